@@ -1,0 +1,40 @@
+"""ngf_spectral: spectral analysis of the nonlocal granular fluidity model on inclines.
+
+Implements Kamrin & Henann, "Modeling the nonlocal behavior of granular flows
+down inclines", Soft Matter 11, 179 (2015).  Lengths are in grain diameters d,
+fluidity in sqrt(G/d), velocities in sqrt(G d), growth rates in 1/t0.
+"""
+
+from ._version import __version__
+from .errors import ConvergenceError, NgfError, NoSteadyStateError
+from .rheology import (
+    B_JOP,
+    BETA_GLASS_BEADS,
+    GLASS_BEADS,
+    L0_OVER_D_GLASS_BEADS,
+    ConsistentRheology,
+    JopRheology,
+    LinearRheology,
+    Material,
+    Rheology,
+    hstop_empirical,
+    make_rheology,
+)
+
+__all__ = [
+    "__version__",
+    "ConvergenceError",
+    "NgfError",
+    "NoSteadyStateError",
+    "B_JOP",
+    "BETA_GLASS_BEADS",
+    "GLASS_BEADS",
+    "L0_OVER_D_GLASS_BEADS",
+    "ConsistentRheology",
+    "JopRheology",
+    "LinearRheology",
+    "Material",
+    "Rheology",
+    "hstop_empirical",
+    "make_rheology",
+]

@@ -1,0 +1,7 @@
+"""``python -m ngf_spectral`` runs the command-line interface."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,77 @@
+"""Input validation shared by every public entry point.
+
+Each helper raises ``ValueError`` whose message names the parameter, the
+offending value and the valid range, so that a user never has to guess.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Any
+
+import numpy as np
+
+
+def real_number(name: str, value: Any) -> float:
+    """Return ``value`` as a finite float, or raise a ValueError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real | np.floating | np.integer):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return out
+
+
+def in_range(
+    name: str,
+    value: Any,
+    lo: float = -math.inf,
+    hi: float = math.inf,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+) -> float:
+    """Return ``value`` as a float inside the interval, else raise ValueError.
+
+    ``lo_open``/``hi_open`` exclude the corresponding end point.
+    """
+    x = real_number(name, value)
+    below = x <= lo if lo_open else x < lo
+    above = x >= hi if hi_open else x > hi
+    if below or above:
+        left = "(" if lo_open else "["
+        right = ")" if hi_open else "]"
+        raise ValueError(f"{name} = {x!r} is outside the valid range {left}{lo:g}, {hi:g}{right}")
+    return x
+
+
+def positive(name: str, value: Any) -> float:
+    """Finite and strictly positive."""
+    return in_range(name, value, 0.0, math.inf, lo_open=True, hi_open=True)
+
+
+def nonnegative(name: str, value: Any) -> float:
+    """Finite and >= 0."""
+    return in_range(name, value, 0.0, math.inf, hi_open=True)
+
+
+def angle_deg(name: str, value: Any) -> float:
+    """An inclination in degrees, strictly inside (0, 90)."""
+    return in_range(name, value, 0.0, 90.0, lo_open=True, hi_open=True)
+
+
+def tolerance(name: str, value: Any) -> float:
+    """A relative tolerance in [1e-14, 1e-2]."""
+    return in_range(name, value, 1e-14, 1e-2)
+
+
+def integer(name: str, value: Any, lo: int, hi: int | None = None) -> int:
+    """An integer in [lo, hi] (bools rejected)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral | np.integer):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    v = int(value)
+    if v < lo or (hi is not None and v > hi):
+        top = "inf" if hi is None else str(hi)
+        raise ValueError(f"{name} = {v} is outside the valid range [{lo}, {top}]")
+    return v

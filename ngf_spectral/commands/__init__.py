@@ -1,0 +1,8 @@
+"""Subcommands of the CLI, one module each (each exposes ``register(subparsers)``).
+
+To add a subcommand, write a module here and append it to ``COMMANDS``.
+"""
+
+from . import hstop, reproduce
+
+COMMANDS = (hstop, reproduce)
