@@ -428,9 +428,11 @@ def hstop_empirical(
     L0 = check.positive("L0_over_d", L0_over_d)
     mu = _as_mu(theta_deg)
     out = np.empty_like(mu)
-    static, _ = _outside_flowing_range(mu, material.mu_s, material.mu2)
+    static, runaway = _outside_flowing_range(mu, material.mu_s, material.mu2)
+    inside = ~(static | runaway)
     out[static] = np.inf
-    m = mu[~static]
-    out[~static] = np.maximum(L0 * (material.delta_mu / (m - material.mu_s) - 1.0), 0.0)
+    out[runaway] = 0.0
+    m = mu[inside]
+    out[inside] = np.maximum(L0 * (material.delta_mu / (m - material.mu_s) - 1.0), 0.0)
     return _scalar_or_array(out)
 
