@@ -26,6 +26,14 @@ def add_material_arguments(p: argparse.ArgumentParser) -> None:
                    help="consistent rheology: use this constant B instead of the exact one")
 
 
+def add_bc_arguments(p: argparse.ArgumentParser) -> None:
+    """Fluidity boundary conditions (default: the paper's)."""
+    p.add_argument("--surface", default="neumann", metavar="BC",
+                   help="fluidity BC at the free surface: neumann (default), dirichlet, robin:ELL (ELL in d)")
+    p.add_argument("--base", default="dirichlet", metavar="BC",
+                   help="fluidity BC at the base: dirichlet (default), neumann, robin:ELL (ELL in d)")
+
+
 def material_from_args(args: argparse.Namespace) -> Material:
     changes = {
         name: getattr(args, attr)

@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import math
 
+from ..eigen import hstop_general
+from ..incline import incline_problem
+from ..problem import DIRICHLET, NEUMANN, parse_bc
 from ._common import (
+    add_bc_arguments,
     add_material_arguments,
     json_number,
     print_json,
@@ -14,27 +19,42 @@ from ._common import (
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("hstop", help="stopping height H_stop/d at given angles (Eq. 11)")
+    p = sub.add_parser("hstop", help="stopping height H_stop/d at given angles (Eq. 11, or the "
+                       "eigenproblem for other fluidity BCs)")
     p.add_argument("--theta", type=float, nargs="+", required=True, metavar="DEG",
                    help="inclination angles in degrees, in (0, 90)")
     add_material_arguments(p)
+    add_bc_arguments(p)
     p.add_argument("--json", action="store_true", help="print a JSON array instead of a table")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     rheology = rheology_from_args(args)
+    surface, base = parse_bc(args.surface), parse_bc(args.base)
+    default_bcs = surface == NEUMANN and base == DIRICHLET
     rows = []
     for theta in args.theta:
-        rows.append({
-            "theta_deg": theta,
-            "hstop_over_d": json_number(float(rheology.hstop(theta))),
-            "rheology": rheology.name,
-            "method": "closed form (Eq. 11)",
-        })
+        closed = float(rheology.hstop(theta))
+        eigen = _eigen_hstop(rheology, theta, surface, base, closed)
+        row = {"theta_deg": theta, "rheology": rheology.name, "surface": surface.name, "base": base.name}
+        if default_bcs:
+            row.update(hstop_over_d=json_number(closed), hstop_eigen_over_d=json_number(eigen),
+                       method="closed form (Eq. 11)")
+        else:
+            row.update(hstop_over_d=json_number(eigen), method="eigenproblem (Robin BCs)")
+        rows.append(row)
     if args.json:
         print_json(rows)
     else:
-        print_table(["theta_deg", "hstop_over_d", "rheology"],
-                    [[r["theta_deg"], r["hstop_over_d"], r["rheology"]] for r in rows])
+        cols = ["theta_deg", "hstop_over_d"] + (["hstop_eigen_over_d"] if default_bcs else []) + ["rheology"]
+        print_table(cols, [[r[c] for c in cols] for r in rows])
     return 0
+
+
+def _eigen_hstop(rheology, theta: float, surface, base, closed: float) -> float:
+    """H_stop from the static state's spectrum; the no-flow limits are answers."""
+    if math.isinf(closed) or closed == 0.0:
+        return closed  # at/below theta_1 or at/above theta_2: no finite root exists
+    problem = incline_problem(rheology, theta, 1.0, z_top=0.0, surface=surface, base=base)
+    return hstop_general(problem)
