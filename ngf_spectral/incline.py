@@ -29,6 +29,7 @@ __all__ = [
     "incline_hstop",
     "incline_branch",
     "solve_incline",
+    "incline_curve",
     "FroudeCurve",
     "froude_curve",
     "scaled_branch",
@@ -234,6 +235,57 @@ def solve_incline(
     branch = follow_branch(problem.with_H, hs, problem.H, tol=tol)
     st = branch.points[-1].state
     return _flow_from_state(st, mu, common)
+
+
+def incline_curve(
+    material: Material,
+    theta_deg: float,
+    H_over_d: np.ndarray | list[float],
+    *,
+    rheology: str | Rheology = "jop",
+    z_top: float = 0.5,
+    surface: str | RobinBC = "neumann",
+    base: str | RobinBC = "dirichlet",
+    tol: float = 1e-10,
+    beta: float | None = None,
+    B: float | None = None,
+) -> list[InclineFlow]:
+    """:func:`solve_incline` for many thicknesses at one angle, aligned with ``H_over_d``.
+
+    One continuation from H_stop to the largest H serves all points, each of
+    which is then solved by Newton from the branch interpolant -- much faster
+    than independent calls.
+    """
+    tol = check.tolerance("tol", tol)
+    Hs = np.atleast_1d(np.asarray(H_over_d, dtype=float))
+    if Hs.ndim != 1 or Hs.size == 0:
+        raise ValueError(f"H_over_d must be a non-empty 1-D array, got shape {Hs.shape}")
+    for h in Hs:
+        check.positive("H_over_d", h)
+    rh = _rheology(material, rheology, beta, B)
+    problem = incline_problem(rh, theta_deg, float(np.max(Hs)), z_top=z_top, surface=surface, base=base)
+    hs = incline_hstop(problem)
+    mu = math.tan(math.radians(float(theta_deg)))
+    out: list[InclineFlow | None] = [None] * Hs.size
+    branch = None
+    flowing_H = Hs[Hs > hs] if math.isfinite(hs) else Hs[:0]
+    if flowing_H.size:
+        branch = follow_branch(problem.with_H, hs, float(np.max(flowing_H)), tol=tol,
+                               ds=min(2e-3, 0.5 * math.log(float(np.min(flowing_H)) / hs)))
+    for i, H in enumerate(Hs):
+        p = problem.with_H(float(H))
+        static = spectrum(p, modes=1)
+        common = dict(theta_deg=float(theta_deg), H_over_d=float(H), z_top=p.z_top, rheology=rh.name,
+                      surface=p.surface.name, base=p.base.name, hstop_over_d=hs,
+                      static_growth_rate=static.leading)
+        if branch is None or static.leading <= 0 or not H > hs:
+            zeros = np.zeros_like(static.z)
+            out[i] = InclineFlow(flowing=False, z=static.z, g=zeros, shear_rate=zeros, velocity=zeros,
+                                 surface_velocity=0.0, Fr=0.0, N=static.N,
+                                 error_estimate=float(static.error_estimate[0]), **common)  # type: ignore[arg-type]
+        else:
+            out[i] = _flow_from_state(branch.solve_at(float(H), tol), mu, common)
+    return out  # type: ignore[return-value]
 
 
 def _flow_from_state(st: SteadyState, mu: float, common: dict[str, object]) -> InclineFlow:
