@@ -35,7 +35,7 @@ from .collocation import Mesh, build_mesh, relayout
 from .errors import ConvergenceError
 from .problem import FluidityProblem
 
-__all__ = ["NewtonReport", "SteadyState", "newton", "residual", "jacobian", "solve_steady", "solve_from",
+__all__ = ["NewtonReport", "SteadyState", "FactorCache", "newton", "residual", "jacobian", "solve_steady", "solve_from",
            "check_flowing"]
 
 _EPS = np.finfo(float).eps
@@ -159,47 +159,97 @@ def jacobian(mesh: Mesh, u: np.ndarray) -> np.ndarray:
     return mesh.system_matrix(np.full(gt.size, p.a), -2.0 * p.b * mesh.zy_rsq_t * gt)
 
 
+@dataclass
+class FactorCache:
+    """A Jacobian factorisation kept between solves of neighbouring problems.
+
+    Along a sweep the Jacobian changes little from one parameter value to the
+    next; :func:`newton` first tries chord (simplified Newton) steps with the
+    cached LU factors and only refactors when they contract too slowly.
+    Valid only for meshes of the same layout (checked).
+    """
+
+    layout: tuple[tuple[int, float, float], ...] | None = None
+    lu: tuple[np.ndarray, np.ndarray] | None = None
+    refactorisations: int = 0
+    chord_solves: int = 0
+
+
+def _chord(
+    mesh: Mesh, u: np.ndarray, cache: FactorCache, tol_eff: float, steps: list[float], max_steps: int = 12
+) -> tuple[np.ndarray, bool, float]:
+    """Chord iterations with the cached factors: (u, converged, contraction)."""
+    assert cache.lu is not None
+    c, prev = 0.0, None
+    for _ in range(max_steps):
+        d = -sla.lu_solve(cache.lu, residual(mesh, u))
+        cache.chord_solves += 1
+        if not np.all(np.isfinite(d)):
+            return u, False, c
+        scale = max(float(np.max(np.abs(u))), _EPS)
+        rel = float(np.max(np.abs(d))) / scale
+        if prev is not None:
+            c = rel / prev if prev > 0 else 0.0
+            if c > 0.5:
+                return u, False, c  # too slow (or diverging): refactor instead
+        u = u + d
+        steps.append(rel)
+        if rel <= tol_eff:
+            return u, True, c
+        prev = rel
+    return u, False, c
+
+
 def newton(
     mesh: Mesh,
     u0: np.ndarray,
     *,
     tol: float = 1e-12,
     max_iter: int = 40,
+    cache: FactorCache | None = None,
 ) -> tuple[np.ndarray, NewtonReport]:
     """Damped Newton for ``residual(mesh, u) = 0`` from ``u0 = [g; w]``.
 
     Stops when the relative correction is below ``tol`` (floored at a few
     hundred ulps so that the test is always reachable), or when corrections
-    stop contracting below ``sqrt(tol)`` (round-off reached).
+    stop contracting below ``sqrt(tol)`` (round-off reached).  With a
+    ``cache`` holding factors for this mesh layout, chord steps come first.
     """
     g = np.array(u0, dtype=float)
     tol_eff = max(tol, 200 * _EPS)
     steps: list[float] = []
     damping: list[float] = []
     c = 0.0
-    for it in range(1, max_iter + 1):
+    if cache is not None and cache.lu is not None and cache.layout == mesh.layout:
+        g, done, c = _chord(mesh, g, cache, tol_eff, steps)
+        damping.extend([1.0] * len(steps))
+        if done:
+            err = steps[-1] * c / (1.0 - c) if 0 < c < 1 else steps[-1]
+            return g, NewtonReport(True, len(steps), steps, damping, c, max(err, _EPS))
+    for it in range(len(steps) + 1, max_iter + 1):
         scale = max(float(np.max(np.abs(g))), _EPS)
         J = jacobian(mesh, g)
         try:
             lu = sla.lu_factor(J, check_finite=True)
         except (ValueError, np.linalg.LinAlgError):
             return g, NewtonReport(False, it, steps, damping, c, math.inf)
+        if cache is not None:
+            cache.layout, cache.lu = mesh.layout, lu
+            cache.refactorisations += 1
         dg = -sla.lu_solve(lu, residual(mesh, g))
         norm_dg = float(np.max(np.abs(dg)))
         lam = 1.0
-        # natural monotonicity test with the same factorisation
-        while True:
+        rel = norm_dg / scale
+        # natural monotonicity test with the same factorisation (skipped for
+        # small corrections, where the full step is always accepted)
+        while rel > 1e-6:
             trial = g + lam * dg
             dbar = -sla.lu_solve(lu, residual(mesh, trial))
-            if not np.all(np.isfinite(dbar)):
-                ok = False
-            else:
-                ok = float(np.max(np.abs(dbar))) <= (1.0 - 0.25 * lam) * norm_dg or norm_dg / scale < 1e-8
+            ok = bool(np.all(np.isfinite(dbar))) and float(np.max(np.abs(dbar))) <= (1.0 - 0.25 * lam) * norm_dg
             if ok or lam < 1e-3:
                 break
             lam *= 0.5
-        g = trial
-        rel = norm_dg / scale
+        g = g + lam * dg
         if steps:
             c = rel / steps[-1] if steps[-1] > 0 else 0.0
         steps.append(rel)
@@ -327,7 +377,13 @@ def solve_steady(
 
 
 def solve_from(
-    mesh: Mesh, u: np.ndarray, *, tol: float = 1e-10, max_n: int = 384, require_flowing: bool = True
+    mesh: Mesh,
+    u: np.ndarray,
+    *,
+    tol: float = 1e-10,
+    max_n: int = 384,
+    require_flowing: bool = True,
+    cache: FactorCache | None = None,
 ) -> SteadyState:
     """:func:`solve_steady` from nodal values ``u = [g; w]`` on ``mesh`` (the problem is ``mesh.problem``)."""
     history: list[tuple[int, bool, float]] = []
@@ -339,7 +395,7 @@ def solve_from(
                                 newton=report, resolution_history=history, suggestion=suggestion)
 
     while True:
-        u, report = newton(mesh, u, tol=newton_tol)
+        u, report = newton(mesh, u, tol=newton_tol, cache=cache)
         happy, tail = _tail(mesh, u, tol)
         history.append((mesh.N, all(happy), tail))
         if not report.converged:

@@ -258,9 +258,21 @@ class Mesh:
         coef = self.zy_t * c_t
         if extra_g_t is not None:
             coef = coef + extra_g_t
-        top = np.hstack([self.PD, -self.zy_t[:, None] * self.P])
-        bottom = np.hstack([coef[:, None] * self.P, self.PD])
-        return np.vstack([top, bottom, self.constraint_rows])
+        A = self._system_template.copy()
+        R = self.P.shape[0]
+        np.multiply(coef[:, None], self.P, out=A[R : 2 * R, : self.S])
+        return A
+
+    @cached_property
+    def _system_template(self) -> np.ndarray:
+        """The parts of :meth:`system_matrix` that do not depend on the coefficients."""
+        R, S = self.P.shape
+        A = np.zeros((self.size, self.size))
+        A[:R, :S] = self.PD
+        A[:R, S:] = -self.zy_t[:, None] * self.P
+        A[R : 2 * R, S:] = self.PD
+        A[2 * R :] = self.constraint_rows
+        return A
 
     @cached_property
     def mass_matrix(self) -> np.ndarray:
@@ -387,13 +399,17 @@ def layer_breakpoints(problem: FluidityProblem, coordinate: str = "sqrt") -> np.
     ``y ~ sqrt(z/H)`` the surface layer is ``R^(-1/2)`` wide.  Below ``R = 6``
     one piece is best; above, pieces grow geometrically away from each
     boundary: widths ``2 R^(-1/2) 3^k`` in ``y`` at the surface and
-    ``2 H_stop 8^k`` in depth at the base, up to 40 % of the layer.  (These
+    ``2 H_stop 8^k`` in depth at the base, up to 40 % of the layer, with ``R``
+    rounded down to a quarter octave.  (These
     ratios minimised the total degree needed for 1e-10 at R = 200, 10^3 and
     10^4 among the layouts tried; see benchmarks/bench_bvp.py.)
     """
     R = problem.R
     if not math.isfinite(R) or R < 6.0:
         return np.array([0.0, 1.0])
+    # constant over quarter octaves of R, so that sweeps reuse a layout (and
+    # its matrices and factorisations) over many steps
+    R = 2.0 ** (math.floor(4.0 * math.log2(R)) / 4.0)
     H = problem.H
     mesh = Mesh(problem, [0.0, 1.0], 4, coordinate)
     y_pts: list[float] = []

@@ -32,13 +32,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
-from .bvp import SteadyState, _tail, check_flowing, jacobian, residual, solve_from
+from .bvp import FactorCache, SteadyState, _tail, check_flowing, jacobian, residual, solve_from
 from .collocation import Mesh, build_mesh, relayout
 from .eigen import _raw_eigenvalues, growth_rate
 from .errors import ConvergenceError
 from .problem import FluidityProblem
 
-__all__ = ["BranchPoint", "Branch", "onset_state", "follow_branch"]
+__all__ = ["BranchPoint", "Branch", "onset_state", "follow_branch", "march"]
 
 Family = Callable[[float], FluidityProblem]
 _EPS = np.finfo(float).eps
@@ -318,6 +318,87 @@ def follow_branch(
             break
         ds = min(ds_max, ds * (1.6 if iters <= 4 else 1.0 if iters <= 6 else 0.6))
     return branch
+
+
+def march(
+    family: Family,
+    p_onset: float,
+    targets: np.ndarray | list[float],
+    *,
+    tol: float = 1e-10,
+    max_bisections: int = 30,
+) -> list[SteadyState]:
+    """Flowing states at increasing parameter values, by natural-parameter steps.
+
+    The fast path for sweeps (Fr curves): from the weakly nonlinear start
+    just above ``p_onset``, each target is reached by Newton from a secant
+    predictor through the two previous states (from the onset scaling
+    ``g ~ (p/p_onset - 1)`` for the first).  A step whose Newton fails, or
+    lands off the flowing branch (trivial or sign-changing, DESIGN.md
+    section 3), is halved -- in ``log p`` -- and retried, so coarse target
+    grids are safe.  Use :func:`follow_branch` when the branch may fold.
+
+    Parameters
+    ----------
+    family : callable p -> FluidityProblem
+    p_onset : float
+        The bifurcation point.
+    targets : array_like
+        Parameter values, increasing, all ``> p_onset``.
+
+    Returns
+    -------
+    list of SteadyState, aligned with ``targets``.
+    """
+    ps = np.asarray(targets, dtype=float)
+    if ps.ndim != 1 or ps.size == 0 or np.any(np.diff(ps) <= 0) or ps[0] <= p_onset:
+        raise ValueError("targets must be increasing and above p_onset")
+    eps = min(1e-3, 0.5 * (ps[0] / p_onset - 1.0))
+    first = onset_state(family, p_onset, eps=eps, tol=tol)
+    hist: list[tuple[float, SteadyState]] = [(p_onset * (1 + eps), first)]
+    out: list[SteadyState] = []
+    cache = FactorCache()
+
+    def predict(p: float) -> tuple[Mesh, np.ndarray]:
+        p1, s1 = hist[-1]
+        mesh = relayout(s1.mesh, family(p))
+        u1 = s1.mesh.transfer(s1.u, mesh) if mesh.layout != s1.mesh.layout else s1.u
+        if len(hist) == 1:
+            # onset scaling: the amplitude grows like p/p_onset - 1
+            return mesh, u1 * ((p / p_onset - 1.0) / (p1 / p_onset - 1.0))
+        # Lagrange extrapolation in log p through the last two or three states
+        pts = hist[-3:]
+        xs = [math.log(q) for q, _ in pts]
+        us = [st.u if st.mesh.layout == mesh.layout else st.mesh.transfer(st.u, mesh) for _, st in pts]
+        x = math.log(p)
+        guess = np.zeros_like(us[-1])
+        for i, (xi, ui) in enumerate(zip(xs, us, strict=True)):
+            w = 1.0
+            for j, xj in enumerate(xs):
+                if j != i:
+                    w *= (x - xj) / (xi - xj)
+            guess += w * ui
+        return mesh, guess
+
+    for target in ps:
+        pending = [float(target)]
+        tries = 0
+        while pending:
+            p = pending[-1]
+            mesh, guess = predict(p)
+            try:
+                st = solve_from(mesh, guess, tol=tol, cache=cache)
+            except ConvergenceError:
+                tries += 1
+                if tries > max_bisections:
+                    raise
+                pending.append(math.sqrt(hist[-1][0] * p))
+                continue
+            hist.append((p, st))
+            pending.pop()
+        out.append(hist[-1][1])
+        del hist[:-3]
+    return out
 
 
 def _infer_lambda(family: Family, st: SteadyState, p_onset: float) -> float:

@@ -17,7 +17,7 @@ import numpy as np
 from . import _validate as check
 from ._version import __version__
 from .bvp import SteadyState
-from .continuation import Branch, follow_branch
+from .continuation import Branch, follow_branch, march
 from .eigen import Spectrum, hstop_general, spectrum
 from .errors import NoSteadyStateError
 from .problem import FluidityProblem, RobinBC, parse_bc, scaled_problem
@@ -207,7 +207,8 @@ def solve_incline(
     InclineFlow
         ``flowing=False`` (g = 0, Fr = 0) when the static state is stable
         (H <= H_stop, any H below theta_1); otherwise the flowing state,
-        reached by continuation from H_stop.
+        reached by continuation from H_stop (weakly nonlinear start, then
+        Newton steps that are halved whenever they leave the flowing branch).
 
     Raises
     ------
@@ -232,8 +233,7 @@ def solve_incline(
         return InclineFlow(flowing=False, z=z, g=zeros, shear_rate=zeros, velocity=zeros,
                            surface_velocity=0.0, Fr=0.0, N=static.N,
                            error_estimate=float(static.error_estimate[0]), **common)  # type: ignore[arg-type]
-    branch = follow_branch(problem.with_H, hs, problem.H, tol=tol)
-    st = branch.points[-1].state
+    st = march(problem.with_H, hs, [problem.H], tol=tol)[0]
     return _flow_from_state(st, mu, common)
 
 
@@ -252,9 +252,9 @@ def incline_curve(
 ) -> list[InclineFlow]:
     """:func:`solve_incline` for many thicknesses at one angle, aligned with ``H_over_d``.
 
-    One continuation from H_stop to the largest H serves all points, each of
-    which is then solved by Newton from the branch interpolant -- much faster
-    than independent calls.
+    The thicknesses are visited in increasing order by one natural-parameter
+    continuation from H_stop (:func:`ngf_spectral.continuation.march`), much
+    faster than independent calls.
     """
     tol = check.tolerance("tol", tol)
     Hs = np.atleast_1d(np.asarray(H_over_d, dtype=float))
@@ -267,24 +267,24 @@ def incline_curve(
     hs = incline_hstop(problem)
     mu = math.tan(math.radians(float(theta_deg)))
     out: list[InclineFlow | None] = [None] * Hs.size
-    branch = None
-    flowing_H = Hs[Hs > hs] if math.isfinite(hs) else Hs[:0]
-    if flowing_H.size:
-        branch = follow_branch(problem.with_H, hs, float(np.max(flowing_H)), tol=tol,
-                               ds=min(2e-3, 0.5 * math.log(float(np.min(flowing_H)) / hs)))
+    flowing = (Hs > hs) if math.isfinite(hs) else np.zeros(Hs.size, dtype=bool)
+    solved: dict[float, SteadyState] = {}
+    if np.any(flowing):
+        targets = np.unique(Hs[flowing])
+        solved = dict(zip(targets.tolist(), march(problem.with_H, hs, targets, tol=tol), strict=True))
     for i, H in enumerate(Hs):
         p = problem.with_H(float(H))
         static = spectrum(p, modes=1)
         common = dict(theta_deg=float(theta_deg), H_over_d=float(H), z_top=p.z_top, rheology=rh.name,
                       surface=p.surface.name, base=p.base.name, hstop_over_d=hs,
                       static_growth_rate=static.leading)
-        if branch is None or static.leading <= 0 or not H > hs:
+        if not flowing[i] or static.leading <= 0:
             zeros = np.zeros_like(static.z)
             out[i] = InclineFlow(flowing=False, z=static.z, g=zeros, shear_rate=zeros, velocity=zeros,
                                  surface_velocity=0.0, Fr=0.0, N=static.N,
                                  error_estimate=float(static.error_estimate[0]), **common)  # type: ignore[arg-type]
         else:
-            out[i] = _flow_from_state(branch.solve_at(float(H), tol), mu, common)
+            out[i] = _flow_from_state(solved[float(H)], mu, common)
     return out  # type: ignore[return-value]
 
 
@@ -357,9 +357,10 @@ def froude_curve(
 
     Notes
     -----
-    ``Fr(1) = 0`` exactly (the bifurcation point).  Each R > 1 is solved by
-    Newton from the branch interpolant, so the result does not depend on the
-    order or spacing of the input.
+    ``Fr(1) = 0`` exactly (the bifurcation point).  The R > 1 are visited in
+    increasing order by :func:`ngf_spectral.continuation.march` (Newton from a
+    secant predictor, steps halved when Newton fails or leaves the flowing
+    branch), so the result does not depend on the order or spacing of the input.
     """
     beta = check.positive("beta", beta)
     tol = check.tolerance("tol", tol)
@@ -376,13 +377,12 @@ def froude_curve(
     states: list[SteadyState | None] = [None] * Rv.size
     flowing = Rv > 1.0
     if np.any(flowing):
-        r_min = float(np.min(Rv[flowing]))
-        branch = follow_branch(lambda r: scaled_problem(r, beta), 1.0, float(np.max(Rv)), tol=tol,
-                               ds=min(2e-3, 0.5 * math.log(r_min)))
-        for i in np.argsort(Rv):
-            if not flowing[i]:
-                continue
-            st = branch.solve_at(float(Rv[i]), tol)
+        order = np.argsort(Rv)
+        order = order[flowing[order]]
+        uniq, inverse = np.unique(Rv[order], return_inverse=True)
+        solved = march(lambda r: scaled_problem(r, beta), 1.0, uniq, tol=tol)
+        for k, i in enumerate(order):
+            st = solved[inverse[k]]
             Fr[i] = Rv[i] * st.first_moment()
             gs[i] = st.g_surface
             N[i] = st.N
