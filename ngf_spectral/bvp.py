@@ -79,7 +79,8 @@ class SteadyState:
     problem : FluidityProblem
     mesh : Mesh
     u : ndarray
-        Nodal values ``[g; w]`` on ``mesh`` (pieces concatenated), ``w = dg/dz``.
+        Nodal values ``[g; H w]`` on ``mesh`` (pieces concatenated), ``w = dg/dz``
+        (the flux is scaled by H, see ``Mesh.flux_scale``).
     N : int
         Total polynomial degree used.
     coefficient_tail : float
@@ -143,12 +144,13 @@ class SteadyState:
 # -- the discrete operator ----------------------------------------------------
 def residual(mesh: Mesh, u: np.ndarray) -> np.ndarray:
     """Collocation residual of ``g_y = z_y w``, ``w_y = -z_y (a g - b g^2/sqrt(z + z_top))``
-    followed by the constraint rows; ``u = [g; w]``."""
+    followed by the constraint rows; ``u = [g; H w]`` (flux rows times H)."""
     p = mesh.problem
-    g, w = mesh.split(u)
+    Hs = mesh.flux_scale
+    g, wt = u[: mesh.S], u[mesh.S :]  # wt = H w, see Mesh.flux_scale
     gt = mesh.P @ g
-    top = mesh.PD @ g - mesh.zy_t * (mesh.P @ w)
-    bottom = mesh.PD @ w + p.a * mesh.zy_t * gt - p.b * mesh.zy_rsq_t * gt * gt
+    top = mesh.PD @ g - (mesh.zy_t / Hs) * (mesh.P @ wt)
+    bottom = mesh.PD @ wt + Hs * (p.a * mesh.zy_t * gt - p.b * mesh.zy_rsq_t * gt * gt)
     return np.concatenate([top, bottom, mesh.constraint_rows @ u])
 
 
@@ -208,7 +210,7 @@ def newton(
     max_iter: int = 40,
     cache: FactorCache | None = None,
 ) -> tuple[np.ndarray, NewtonReport]:
-    """Damped Newton for ``residual(mesh, u) = 0`` from ``u0 = [g; w]``.
+    """Damped Newton for ``residual(mesh, u) = 0`` from ``u0 = [g; H w]``.
 
     Stops when the relative correction is below ``tol`` (floored at a few
     hundred ulps so that the test is always reachable), or when corrections
@@ -317,7 +319,7 @@ def check_flowing(mesh: Mesh, u: np.ndarray, tol: float) -> str | None:
 
 
 def initial_state(mesh: Mesh, guess: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
-    """``[g; w]`` on ``mesh`` from a callable ``g(z)``; ``w`` by spectral differentiation."""
+    """``[g; H w]`` on ``mesh`` from a callable ``g(z)``; ``w`` by spectral differentiation."""
     g = np.asarray(guess(mesh.z), dtype=float)
     w = np.empty_like(g)
     for j, p in enumerate(mesh.pieces):
@@ -325,7 +327,7 @@ def initial_state(mesh: Mesh, guess: Callable[[np.ndarray], np.ndarray]) -> np.n
         gy = cheb.diff_matrix(p.n, p.y0, p.y1) @ g[sl]
         zy = mesh.dz_dy[sl]
         w[sl] = np.divide(gy, zy, out=np.zeros_like(gy), where=zy > 0)
-    return np.concatenate([g, w])
+    return mesh.join(g, w)
 
 
 def solve_steady(
@@ -385,7 +387,7 @@ def solve_from(
     require_flowing: bool = True,
     cache: FactorCache | None = None,
 ) -> SteadyState:
-    """:func:`solve_steady` from nodal values ``u = [g; w]`` on ``mesh`` (the problem is ``mesh.problem``)."""
+    """:func:`solve_steady` from nodal values ``u = [g; H w]`` on ``mesh`` (the problem is ``mesh.problem``)."""
     history: list[tuple[int, bool, float]] = []
     newton_tol = max(min(1e-2 * tol, 1e-12), 200 * _EPS)
     report = NewtonReport(False, 0)

@@ -243,13 +243,25 @@ class Mesh:
         """Block-diagonal: nodal values -> y-derivative at collocation points."""
         return _block_operators(self.layout)[1]
 
+    @property
+    def flux_scale(self) -> float:
+        """The unknowns are ``g`` and ``H w``: scaling the flux by the layer
+        thickness balances the system (``w ~ g/H``), which otherwise loses
+        accuracy in proportion to H (seen: 1e-11 at H = 1e4, 1e-5 at 1e6)."""
+        return self.problem.H
+
     def split(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``u = [g; w]`` -> ``(g, w)``."""
-        return u[: self.S], u[self.S :]
+        """``u = [g; H w]`` -> ``(g, w)`` with ``w = dg/dz``."""
+        return u[: self.S], u[self.S :] / self.flux_scale
+
+    def join(self, g: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """``(g, w)`` -> the unknown vector ``[g; H w]``."""
+        return np.concatenate([g, self.flux_scale * w])
 
     def system_matrix(self, c_t: np.ndarray, extra_g_t: np.ndarray | None = None) -> np.ndarray:
         """Rows of the linear system ``g_y - z_y w = 0``, ``w_y + z_y c g (+ extra g) = 0``
-        followed by the constraints.
+        followed by the constraints, for the unknowns ``[g; H w]`` (flux rows
+        multiplied by H).
 
         ``c_t`` is ``c(z)`` at the collocation points; ``extra_g_t`` an optional
         coefficient already multiplied by ``z_y`` (used where ``c`` alone is
@@ -258,6 +270,7 @@ class Mesh:
         coef = self.zy_t * c_t
         if extra_g_t is not None:
             coef = coef + extra_g_t
+        coef = coef * self.flux_scale
         A = self._system_template.copy()
         R = self.P.shape[0]
         np.multiply(coef[:, None], self.P, out=A[R : 2 * R, : self.S])
@@ -269,7 +282,7 @@ class Mesh:
         R, S = self.P.shape
         A = np.zeros((self.size, self.size))
         A[:R, :S] = self.PD
-        A[:R, S:] = -self.zy_t[:, None] * self.P
+        A[:R, S:] = -(self.zy_t / self.flux_scale)[:, None] * self.P
         A[R : 2 * R, S:] = self.PD
         A[2 * R :] = self.constraint_rows
         return A
@@ -279,7 +292,7 @@ class Mesh:
         """``M`` with ``(system @ u)`` = ``lambda M u`` for ``g_zz + c g = lambda g``."""
         M = np.zeros((self.size, self.size))
         R = self.P.shape[0]
-        M[R : 2 * R, : self.S] = self.zy_t[:, None] * self.P
+        M[R : 2 * R, : self.S] = (self.flux_scale * self.zy_t)[:, None] * self.P
         return M
 
     # -- constraints ---------------------------------------------------------
@@ -292,7 +305,7 @@ class Mesh:
         row = np.zeros(self.size)
         i = self._node(end)
         row[i] = c_g
-        row[self.S + i] = (-1.0 if end == "surface" else 1.0) * c_n
+        row[self.S + i] = (-1.0 if end == "surface" else 1.0) * c_n / self.flux_scale
         return row
 
     @cached_property
@@ -380,13 +393,12 @@ class Mesh:
         return Mesh(self.problem, self.breakpoints, ns, self.coordinate)
 
     def transfer(self, u: np.ndarray, other: Mesh) -> np.ndarray:
-        """A state ``[g; w]`` on ``other``, identified through ``y``.
+        """A state ``[g; H w]`` on ``other``, identified through ``y``.
 
-        ``w = dg/dz`` is rescaled when the two meshes map ``y`` differently
-        only through ``H``: the values are matched pointwise in ``y``, which is
-        what continuation in H needs (a smooth predictor, not an identity).
+        The values are matched pointwise in ``y`` (the scaled flux ``H w``
+        too), which is what continuation in H needs: a smooth predictor.
         """
-        g, w = self.split(u)
+        g, w = u[: self.S], u[self.S :]
         return np.concatenate([self.evaluate_y(g, other.y), self.evaluate_y(w, other.y)])
 
 

@@ -80,7 +80,7 @@ class Spectrum:
 def _raw_eigenvalues(
     mesh: Mesh, g0: BaseState | None, kx: float, vectors: bool = True
 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """All finite eigenvalues ``sigma/kappa`` (decreasing) and the eigenvectors ``[g; w]``."""
+    """All finite eigenvalues ``sigma/kappa`` (decreasing) and the eigenvectors ``[g; H w]``."""
     prob = mesh.problem
     c_t = np.full(mesh.t.size, prob.a - kx * kx)
     extra = None
