@@ -6,7 +6,17 @@ fluidity in sqrt(G/d), velocities in sqrt(G d), growth rates in 1/t0.
 """
 
 from ._version import __version__
+from .eigen import Spectrum, growth_rate, hstop_general, spectrum
 from .errors import ConvergenceError, NgfError, NoSteadyStateError
+from .incline import (
+    FroudeCurve,
+    InclineFlow,
+    froude_curve,
+    incline_curve,
+    incline_problem,
+    solve_incline,
+)
+from .problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC, parse_bc, scaled_problem
 from .rheology import (
     B_JOP,
     BETA_GLASS_BEADS,
@@ -23,6 +33,22 @@ from .rheology import (
 
 __all__ = [
     "__version__",
+    "Spectrum",
+    "growth_rate",
+    "hstop_general",
+    "spectrum",
+    "FroudeCurve",
+    "InclineFlow",
+    "froude_curve",
+    "incline_curve",
+    "incline_problem",
+    "solve_incline",
+    "DIRICHLET",
+    "NEUMANN",
+    "FluidityProblem",
+    "RobinBC",
+    "parse_bc",
+    "scaled_problem",
     "ConvergenceError",
     "NgfError",
     "NoSteadyStateError",

@@ -46,8 +46,8 @@ class Spectrum:
         Eigenvalues ``sigma``, sorted in decreasing order (units of
         ``1/t0`` for dimensional problems).
     eigenfunctions : ndarray
-        Columns: the eigenfunctions at ``z``, normalised to max |g| = 1 and
-        positive where largest.
+        Columns: the eigenfunctions at ``z``, normalised to max |g| = 1, with
+        positive mean (or positive where largest when the mean vanishes).
     z : ndarray
         Depths of the nodes of ``mesh``.
     N : int
@@ -178,10 +178,15 @@ def spectrum(
     k = problem.kappa
     sig = lead[:modes].real * k
     vecs = v2[: fine.S, :modes].real
+    w = fine.quadrature_weights
     for j in range(modes):
         v = vecs[:, j]
         i = int(np.argmax(np.abs(v)))
-        vecs[:, j] = v / v[i]
+        v = v / abs(v[i])
+        # sign: positive mean (ties, e.g. cos(pi z/H), broken by the largest value)
+        mean = float(w @ v)
+        sign = np.sign(mean) if abs(mean) > 1e-8 * float(np.sum(np.abs(w))) else np.sign(v[i])
+        vecs[:, j] = sign * v
     return Spectrum(growth_rates=sig, eigenfunctions=vecs, z=fine.z, N=fine.N,
                     error_estimate=errs[:modes] * k, mesh=fine)
 
@@ -212,14 +217,19 @@ def hstop_general(problem: FluidityProblem, *, rtol: float = 1e-14, n: int = 16)
     so for Robin ends, which Brent's method exploits (5-7 eigen-solves).
     The static modes are trigonometric, resolved to round-off by ``n = 16``.
     """
+    rtol = check.in_range("rtol", rtol, 1e-15, 1e-2)
+    n = check.integer("n", n, 4, 512)
     if problem.a <= 0:
         return math.inf
     if math.isinf(problem.surface.ell) and math.isinf(problem.base.ell):
         return 0.0
     a = problem.a
+    memo: dict[float, float] = {}
 
     def f(s: float) -> float:
-        return -_leading_static(problem.with_H(1.0 / math.sqrt(s)), n)  # = lambda_1 - a
+        if s not in memo:  # brentq re-evaluates the bracket ends
+            memo[s] = -_leading_static(problem.with_H(1.0 / math.sqrt(s)), n)  # = lambda_1 - a
+        return memo[s]
 
     s_lo = a / math.pi**2 * (1 - 1e-12)
     s_hi = 4.0 * a / math.pi**2
@@ -227,5 +237,7 @@ def hstop_general(problem: FluidityProblem, *, rtol: float = 1e-14, n: int = 16)
         if f(s_hi) > 0:
             break
         s_lo, s_hi = s_hi, 4.0 * s_hi
-    s_root = brentq(f, s_lo, s_hi, xtol=1e-300, rtol=max(rtol, 4 * np.finfo(float).eps), maxiter=200)
+    # the eigenvalue is known to ~1e-15 relative, so asking Brent for more than
+    # a few ulps in s only bisects round-off
+    s_root = brentq(f, s_lo, s_hi, xtol=1e-300, rtol=max(rtol, 8 * np.finfo(float).eps), maxiter=200)
     return 1.0 / math.sqrt(s_root)
