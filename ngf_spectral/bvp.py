@@ -388,6 +388,8 @@ def solve_from(
     cache: FactorCache | None = None,
 ) -> SteadyState:
     """:func:`solve_steady` from nodal values ``u = [g; H w]`` on ``mesh`` (the problem is ``mesh.problem``)."""
+    tol = check.tolerance("tol", tol)
+    max_n = check.integer("max_n", max_n, 4, 4096)
     history: list[tuple[int, bool, float]] = []
     newton_tol = max(min(1e-2 * tol, 1e-12), 200 * _EPS)
     report = NewtonReport(False, 0)

@@ -237,7 +237,9 @@ def follow_branch(
 
     def accept(state: SteadyState, lam_v: float, iters: int, step: float) -> bool:
         sigma = growth_rate(state.problem, state) if monitor_stability else None
-        pt = BranchPoint(p_onset * math.exp(lam_v), state, iters, step, sigma)
+        # the end is recorded exactly (p_onset * exp(log(p_end/p_onset)) is off by ulps)
+        p_v = p_end if lam_v == lam_end else p_onset * math.exp(lam_v)
+        pt = BranchPoint(p_v, state, iters, step, sigma)
         if monitor_stability and branch.points and branch.points[-1].growth_rate is not None:
             prev = branch.points[-1]
             if np.sign(prev.growth_rate) != np.sign(sigma):  # type: ignore[arg-type]

@@ -78,7 +78,9 @@ def incline_problem(
         )
     A2 = rheology.material.A ** 2
     if mu <= rheology.mu_min * (1 + 8 * np.finfo(float).eps):
-        a, b = float(rheology.source(mu)) / A2, 0.0
+        # at or below theta_1 (an angle a few ulps above arctan(mu_s) *is* theta_1):
+        # the static state is stable at every H, so the source must not be positive
+        a, b = min(float(rheology.source(mu)) / A2, 0.0), 0.0
     else:
         a, b = rheology.steady_coefficients(theta)
     return FluidityProblem(a=a, b=b, H=H, z_top=zt, surface=parse_bc(surface), base=parse_bc(base), kappa=A2)
