@@ -3,6 +3,6 @@
 To add a subcommand, write a module here and append it to ``COMMANDS``.
 """
 
-from . import froude, growth, hstop, incline, reproduce
+from . import asymptotics, froude, growth, hstop, incline, reproduce
 
-COMMANDS = (hstop, growth, incline, froude, reproduce)
+COMMANDS = (hstop, growth, incline, froude, reproduce, asymptotics)
