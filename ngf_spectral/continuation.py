@@ -49,7 +49,7 @@ class BranchPoint:
     """One accepted point of a branch."""
 
     parameter: float
-    state: SteadyState
+    state: SteadyState = field(repr=False)
     newton_iterations: int
     step: float
     growth_rate: float | None = None
@@ -73,9 +73,9 @@ class Branch:
         Number of rejected (halved) steps.
     """
 
-    family: Family
+    family: Family = field(repr=False)
     onset: float
-    points: list[BranchPoint] = field(default_factory=list)
+    points: list[BranchPoint] = field(default_factory=list, repr=False)
     folds: list[float] = field(default_factory=list)
     branch_points: list[float] = field(default_factory=list)
     rejected: int = 0
