@@ -66,9 +66,11 @@ def incline_problem(
     NoSteadyStateError
         At or above ``theta_2`` for the Jop and consistent rheologies.
     """
+    if not isinstance(rheology, Rheology):
+        raise ValueError(f"rheology must be a Rheology (e.g. make_rheology('jop', material)), got {rheology!r}")
     theta = check.angle_deg("theta_deg", theta_deg)
-    H = check.positive("H_over_d", H_over_d)
-    zt = check.nonnegative("z_top", z_top)
+    H = check.in_range("H_over_d", H_over_d, *check.H_OVER_D_RANGE)
+    zt = check.in_range("z_top", z_top, 0.0, check.Z_TOP_MAX)
     mu = math.tan(math.radians(theta))
     _, runaway = _flow_masks(rheology, theta)
     if runaway:
@@ -235,6 +237,7 @@ def solve_incline(
         return InclineFlow(flowing=False, z=z, g=zeros, shear_rate=zeros, velocity=zeros,
                            surface_velocity=0.0, Fr=0.0, N=static.N,
                            error_estimate=float(static.error_estimate[0]), **common)  # type: ignore[arg-type]
+    _check_flowing_range(problem, hs, problem.H)
     st = march(problem.with_H, hs, [problem.H], tol=tol)[0]
     return _flow_from_state(st, mu, common)
 
@@ -259,11 +262,11 @@ def incline_curve(
     faster than independent calls.
     """
     tol = check.tolerance("tol", tol)
-    Hs = np.atleast_1d(np.asarray(H_over_d, dtype=float))
+    Hs = np.atleast_1d(check.real_array("H_over_d", H_over_d))
     if Hs.ndim != 1 or Hs.size == 0:
         raise ValueError(f"H_over_d must be a non-empty 1-D array, got shape {Hs.shape}")
     for h in Hs:
-        check.positive("H_over_d", h)
+        check.in_range("H_over_d", h, *check.H_OVER_D_RANGE)
     rh = _rheology(material, rheology, beta, B)
     problem = incline_problem(rh, theta_deg, float(np.max(Hs)), z_top=z_top, surface=surface, base=base)
     hs = incline_hstop(problem)
@@ -273,14 +276,20 @@ def incline_curve(
     solved: dict[float, SteadyState] = {}
     if np.any(flowing):
         targets = np.unique(Hs[flowing])
+        _check_flowing_range(problem, hs, float(targets[-1]))
         solved = dict(zip(targets.tolist(), march(problem.with_H, hs, targets, tol=tol), strict=True))
     for i, H in enumerate(Hs):
         p = problem.with_H(float(H))
-        static = spectrum(p, modes=1)
+        if flowing[i] and p.paper_bcs:
+            # Eq. 10's exponent in closed form: the same number the eigen-solve gives
+            rate = p.kappa * (p.a - (0.5 * math.pi / p.H) ** 2)
+        else:
+            static = spectrum(p, modes=1)
+            rate = static.leading
         common = dict(theta_deg=float(theta_deg), H_over_d=float(H), z_top=p.z_top, rheology=rh.name,
                       surface=p.surface.name, base=p.base.name, hstop_over_d=hs,
-                      static_growth_rate=static.leading)
-        if not flowing[i] or static.leading <= 0:
+                      static_growth_rate=rate)
+        if not flowing[i] or rate <= 0:
             zeros = np.zeros_like(static.z)
             out[i] = InclineFlow(flowing=False, z=static.z, g=zeros, shear_rate=zeros, velocity=zeros,
                                  surface_velocity=0.0, Fr=0.0, N=static.N,
@@ -288,6 +297,21 @@ def incline_curve(
         else:
             out[i] = _flow_from_state(solved[float(H)], mu, common)
     return out  # type: ignore[return-value]
+
+
+def _check_flowing_range(problem: FluidityProblem, hs: float, H: float) -> None:
+    """Input checks before a flowing solve: an onset to continue from, and H/H_stop <= R_MAX."""
+    if hs <= 0:
+        raise ValueError(
+            f"base = {problem.base.name!r} with surface = {problem.surface.name!r} is not supported by the "
+            "steady solver: H_stop = 0 (the static layer is unstable at every thickness), so the flowing "
+            "branch has no onset to continue from; use a Dirichlet or Robin condition at one end"
+        )
+    if H / hs > check.R_MAX:
+        raise ValueError(
+            f"H_over_d = {H!r} is {H / hs:.4g} H_stop (H_stop = {hs:.6g} d): outside the supported range "
+            f"H/H_stop <= {check.R_MAX:g} of the steady solver"
+        )
 
 
 def _flow_from_state(st: SteadyState, mu: float, common: dict[str, object]) -> InclineFlow:
@@ -335,6 +359,9 @@ class FroudeCurve:
 
 def scaled_branch(R_max: float, beta: float = BETA_GLASS_BEADS, tol: float = 1e-10) -> Branch:
     """The flowing branch of Eq. 18 from R = 1 to ``R_max``."""
+    R_max = check.in_range("R_max", R_max, 1.0, check.R_MAX, lo_open=True)
+    beta = check.positive("beta", beta)
+    tol = check.tolerance("tol", tol)
     return follow_branch(lambda R: scaled_problem(R, beta), 1.0, R_max, tol=tol)
 
 
@@ -366,12 +393,12 @@ def froude_curve(
     """
     beta = check.positive("beta", beta)
     tol = check.tolerance("tol", tol)
-    Rv = np.atleast_1d(np.asarray(R, dtype=float))
+    Rv = np.atleast_1d(check.real_array("R", R))
     if Rv.ndim != 1 or Rv.size == 0:
         raise ValueError(f"R must be a non-empty 1-D array, got shape {Rv.shape}")
-    if not np.all(np.isfinite(Rv)) or np.any(Rv < 1.0):
-        bad = Rv[~(np.isfinite(Rv) & (Rv >= 1.0))][0]
-        raise ValueError(f"R = {bad!r} is outside the valid range [1, inf)")
+    if not np.all(np.isfinite(Rv)) or np.any(Rv < 1.0) or np.any(Rv > check.R_MAX):
+        bad = Rv[~(np.isfinite(Rv) & (Rv >= 1.0) & (Rv <= check.R_MAX))][0]
+        raise ValueError(f"R = {bad!r} is outside the valid range [1, {check.R_MAX:g}]")
     Fr = np.zeros_like(Rv)
     gs = np.zeros_like(Rv)
     N = np.zeros(Rv.size, dtype=int)
