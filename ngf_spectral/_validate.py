@@ -12,6 +12,15 @@ from typing import Any
 
 import numpy as np
 
+#: Thicknesses accepted by the incline solvers, in grain diameters.
+H_OVER_D_RANGE: tuple[float, float] = (1e-6, 1e9)
+#: Largest surface pressure regularisation z_top/d (the paper's is 1/2).
+Z_TOP_MAX: float = 1e3
+#: Largest H/H_stop of a steady solve.  The base boundary layer has width
+#: ~H_stop, so the resolution grows with R: at R = 1e5 a solve takes ~5 s
+#: (N ~ 1000); at R = 1e6 the solver runs out of resolution after minutes.
+R_MAX: float = 1e5
+
 
 def real_number(name: str, value: Any) -> float:
     """Return ``value`` as a finite float, or raise a ValueError naming ``name``."""
@@ -21,6 +30,27 @@ def real_number(name: str, value: Any) -> float:
     if not math.isfinite(out):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return out
+
+
+def real_array(name: str, value: Any) -> np.ndarray:
+    """``value`` as a float array of finite reals, or a ValueError naming ``name``.
+
+    Strings, bytes, None, bools, complex numbers and other non-numeric objects
+    are rejected (numpy would silently turn ``"24"`` into 24.0).
+    """
+    if isinstance(value, str | bytes | bool | np.bool_) or value is None:
+        raise ValueError(f"{name} must be a real number or an array of them, got {value!r}")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number or an array of them, got {value!r}") from None
+    if arr.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must be a real number or an array of them, got {value!r}")
+    arr = arr.astype(float)
+    if not np.all(np.isfinite(arr)):
+        bad = float(arr[~np.isfinite(arr)].ravel()[0])
+        raise ValueError(f"{name} must be finite, got {bad!r}")
+    return arr
 
 
 def in_range(

@@ -238,7 +238,10 @@ def newton(
         if cache is not None:
             cache.layout, cache.lu = mesh.layout, lu
             cache.refactorisations += 1
-        dg = -sla.lu_solve(lu, residual(mesh, g))
+        F = residual(mesh, g)
+        if not np.all(np.isfinite(F)):  # the iterate overflowed: diverged, not a crash
+            return g, NewtonReport(False, it, steps, damping, c, math.inf)
+        dg = -sla.lu_solve(lu, F)
         norm_dg = float(np.max(np.abs(dg)))
         lam = 1.0
         rel = norm_dg / scale
@@ -246,7 +249,8 @@ def newton(
         # small corrections, where the full step is always accepted)
         while rel > 1e-6:
             trial = g + lam * dg
-            dbar = -sla.lu_solve(lu, residual(mesh, trial))
+            F_trial = residual(mesh, trial)
+            dbar = -sla.lu_solve(lu, F_trial) if np.all(np.isfinite(F_trial)) else F_trial
             ok = bool(np.all(np.isfinite(dbar))) and float(np.max(np.abs(dbar))) <= (1.0 - 0.25 * lam) * norm_dg
             if ok or lam < 1e-3:
                 break
@@ -365,6 +369,10 @@ def solve_steady(
         Newton fails, the resolution limit is reached, or the result is not
         on the flowing branch; ``diagnostics`` holds the best iterate.
     """
+    if not isinstance(problem, FluidityProblem):
+        raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
+    if not (isinstance(guess, SteadyState) or callable(guess)):
+        raise ValueError(f"guess must be a callable z -> g(z) or a SteadyState, got {guess!r}")
     tol = check.tolerance("tol", tol)
     if mesh is None:
         if isinstance(guess, SteadyState) and n is None:
@@ -375,6 +383,8 @@ def solve_steady(
         u = guess.mesh.transfer(guess.u, mesh)
     else:
         u = initial_state(mesh, guess)
+        if not np.all(np.isfinite(u)):
+            raise ValueError("guess must return finite values at the nodes (it gave NaN or inf)")
     return solve_from(mesh, u, tol=tol, max_n=max_n, require_flowing=require_flowing)
 
 

@@ -128,10 +128,17 @@ def onset_state(family: Family, p_onset: float, *, eps: float = 1e-3, tol: float
     mesh = build_mesh(problem, n=24)
     vals, vecs = _raw_eigenvalues(mesh, None, 0.0)
     assert vecs is not None
+    if vals.size == 0:
+        raise ConvergenceError(
+            f"no finite eigenvalue of the static state at p = {p_onset * (1 + eps):.6g}: the problem is "
+            f"not resolved (a = {problem.a:.3g}, H = {problem.H:.3g}, z_top = {problem.z_top:.3g})",
+            N=mesh.N, suggestion="use a smaller z_top relative to H, or less extreme coefficients",
+        )
     lam1 = float(vals[0].real)
     if not lam1 > 0:
         raise ConvergenceError(
             f"the static state is not unstable at p = {p_onset * (1 + eps):.6g} (sigma/kappa = {lam1:.3g})",
+            N=mesh.N, leading_eigenvalue=lam1,
             suggestion="p_onset must be the bifurcation point (H_stop); check the boundary conditions",
         )
     u = vecs[:, 0].real

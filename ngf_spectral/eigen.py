@@ -142,6 +142,10 @@ def spectrum(
     ConvergenceError
         If ``modes`` eigenvalues are not resolved by degree ``max_n``.
     """
+    if not isinstance(problem, FluidityProblem):
+        raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
+    # 1/H^2 sets the eigenvalue scale: keep it representable
+    check.in_range("problem.H", problem.H, 1e-100, 1e100)
     modes = check.integer("modes", modes, 1, 200)
     kx = check.nonnegative("kx", kx)
     tol = check.tolerance("tol", tol)
@@ -217,12 +221,16 @@ def hstop_general(problem: FluidityProblem, *, rtol: float = 1e-14, n: int = 16)
     so for Robin ends, which Brent's method exploits (5-7 eigen-solves).
     The static modes are trigonometric, resolved to round-off by ``n = 16``.
     """
+    if not isinstance(problem, FluidityProblem):
+        raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
     rtol = check.in_range("rtol", rtol, 1e-15, 1e-2)
     n = check.integer("n", n, 4, 512)
     if problem.a <= 0:
         return math.inf
     if math.isinf(problem.surface.ell) and math.isinf(problem.base.ell):
         return 0.0
+    # H_stop ~ a^(-1/2) must lie in the eigen-solver's range of H (see spectrum)
+    check.in_range("problem.a", problem.a, 1e-200, 1e200)
     a = problem.a
     memo: dict[float, float] = {}
 

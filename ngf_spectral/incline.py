@@ -71,6 +71,7 @@ def incline_problem(
     theta = check.angle_deg("theta_deg", theta_deg)
     H = check.in_range("H_over_d", H_over_d, *check.H_OVER_D_RANGE)
     zt = check.in_range("z_top", z_top, 0.0, check.Z_TOP_MAX)
+    surface_bc, base_bc = parse_bc(surface), parse_bc(base)  # all input checked before any outcome
     mu = math.tan(math.radians(theta))
     _, runaway = _flow_masks(rheology, theta)
     if runaway:
@@ -85,7 +86,7 @@ def incline_problem(
         a, b = min(float(rheology.source(mu)) / A2, 0.0), 0.0
     else:
         a, b = rheology.steady_coefficients(theta)
-    return FluidityProblem(a=a, b=b, H=H, z_top=zt, surface=parse_bc(surface), base=parse_bc(base), kappa=A2)
+    return FluidityProblem(a=a, b=b, H=H, z_top=zt, surface=surface_bc, base=base_bc, kappa=A2)
 
 
 def _flow_masks(rheology: Rheology, theta: float) -> tuple[bool, bool]:
@@ -97,6 +98,8 @@ def _flow_masks(rheology: Rheology, theta: float) -> tuple[bool, bool]:
 
 def incline_hstop(problem: FluidityProblem) -> float:
     """H_stop/d of a problem: Eq. 11 for the paper's BCs, the eigenproblem otherwise."""
+    if not isinstance(problem, FluidityProblem):
+        raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
     if problem.paper_bcs:
         return problem.hstop_default
     return hstop_general(problem)
@@ -168,9 +171,12 @@ class InclineFlow:
 
 def incline_branch(problem: FluidityProblem, H_max: float, *, tol: float = 1e-10) -> Branch:
     """The flowing branch of ``problem``'s family in H, from H_stop to ``H_max``."""
+    tol = check.tolerance("tol", tol)
+    H_max = check.in_range("H_max", H_max, *check.H_OVER_D_RANGE)
     hs = incline_hstop(problem)
     if not (math.isfinite(hs) and hs > 0 and H_max > hs):
         raise ValueError(f"H_max = {H_max!r} must exceed H_stop = {hs!r}")
+    _check_flowing_range(problem, hs, H_max)
     return follow_branch(problem.with_H, hs, H_max, tol=tol)
 
 

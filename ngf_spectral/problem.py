@@ -156,7 +156,11 @@ def scaled_problem(R: float, beta: float = 0.136) -> FluidityProblem:
     ``g'(0) = 0``, ``g(1) = 0``; R = H/H_stop.  Time is in units of
     ``t0 H^2 / (A^2 d^2)``.
     """
-    R = check.positive("R", R)
+    R = check.in_range("R", R, 0.0, 1e100, lo_open=True)
     beta = check.positive("beta", beta)
     a = 0.25 * math.pi**2 * R**2
-    return FluidityProblem(a=a, b=a * 2.0 / (5.0 * beta), H=1.0, z_top=0.0)
+    b = a * 2.0 / (5.0 * beta)
+    if not math.isfinite(b):
+        raise ValueError(f"R = {R!r} with beta = {beta!r}: the g^2 coefficient of Eq. 18 overflows "
+                         "(valid range: R^2/beta < 1e300)")
+    return FluidityProblem(a=a, b=b, H=1.0, z_top=0.0)

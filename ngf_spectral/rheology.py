@@ -94,7 +94,8 @@ class Material:
         if mu2 <= mu_s:
             raise ValueError(f"mu2 = {mu2!r} must exceed mu_s = {mu_s!r} (valid range: mu2 > mu_s)")
         check.positive("b", self.b)
-        check.positive("A", self.A)
+        # A^2 sets the diffusion rate (kappa = A^2): keep it a normal float
+        check.in_range("A", self.A, 1e-100, 1e100)
         check.in_range("phi", self.phi, 0.0, 1.0, lo_open=True)
         check.positive("rho_s", self.rho_s)
         check.positive("d", self.d)
@@ -139,12 +140,16 @@ GLASS_BEADS = Material(mu_s=0.382, mu2=0.643, b=0.938, A=0.48, phi=0.6, rho_s=24
 
 
 def _as_mu(theta_deg: ArrayLike) -> np.ndarray:
-    theta = np.asarray(theta_deg, dtype=float)
+    theta = check.real_array("theta_deg", theta_deg)
     if not np.all(np.isfinite(theta)) or np.any((theta <= 0) | (theta >= 90)):
         bad = float(theta[~(np.isfinite(theta) & (theta > 0) & (theta < 90))].ravel()[0])
         raise ValueError(f"theta_deg = {bad!r} is outside the valid range (0, 90)")
     return np.tan(np.radians(theta))
 
+
+#: Largest |mu| accepted: above tan(theta) for every double theta < 90 deg (3.5e15); beyond,
+#: k I_loc and friends overflow for no physical purpose.
+_MU_LIMIT = 1e16
 
 # An angle given in degrees and converted by tan(radians(.)) lands a few ulps
 # off arctan(mu_s); such an angle *is* theta_1 and must give the limiting answer.
@@ -202,15 +207,36 @@ class Rheology(ABC):
         return (math.degrees(math.atan(self.mu_min)), math.degrees(math.atan(self.mu_max)))
 
     def _check_mu(self, mu: ArrayLike) -> np.ndarray:
-        m = np.asarray(mu, dtype=float)
-        ok = np.isfinite(m) & (m > self.mu_min) & (m < self.mu_max)
+        m = check.real_array("mu", mu)
+        ok = np.isfinite(m) & (m > self.mu_min) & (m < self.mu_max) & (m <= _MU_LIMIT)
         if not np.all(ok):
             bad = float(m[~ok].ravel()[0])
+            hi = f"{self.mu_max:g})" if self.mu_max <= _MU_LIMIT else f"{_MU_LIMIT:g}]"
             raise ValueError(
-                f"mu = {bad!r} is outside the valid range ({self.mu_min:g}, {self.mu_max:g}) "
-                f"of the {self.name} rheology"
+                f"mu = {bad!r} is outside the valid range ({self.mu_min:g}, {hi} of the {self.name} rheology"
             )
         return m
+
+    def _check_source_mu(self, mu: ArrayLike) -> np.ndarray:
+        """``mu`` where :meth:`source` is defined: finite and below ``mu_max``."""
+        m = check.real_array("mu", mu)
+        bad_mask = (m >= self.mu_max) | (np.abs(m) > _MU_LIMIT)
+        if np.any(bad_mask):
+            bad = float(m[bad_mask].ravel()[0])
+            hi = f"{self.mu_max:g})" if self.mu_max <= _MU_LIMIT else f"{_MU_LIMIT:g}]"
+            raise ValueError(
+                f"mu = {bad!r} is outside the valid range [-{_MU_LIMIT:g}, {hi} where the {self.name} "
+                "source is defined" + (" (at or above mu2 there is no steady state)" if hi.endswith(")") else "")
+            )
+        return m
+
+    def _finite(self, what: str, mu: np.ndarray, out: ArrayLike) -> float | np.ndarray:
+        """``out`` if finite, else a ValueError (the material's parameters make it overflow)."""
+        o = np.asarray(out, dtype=float)
+        if not np.all(np.isfinite(o)):
+            bad = float(np.broadcast_to(mu, o.shape)[~np.isfinite(o)].ravel()[0])
+            raise ValueError(f"{what}(mu = {bad!r}) of the {self.name} rheology overflows for {self.material!r}")
+        return _scalar_or_array(o)
 
     # -- the rheology -------------------------------------------------------
     @abstractmethod
@@ -268,6 +294,9 @@ class Rheology(ABC):
         A2 = self.material.A**2
         a = float(self.source(mu)) / A2
         b = float(self.k(mu)) * mu / (A2 * math.sqrt(self.material.phi * math.cos(math.radians(theta))))
+        if not (math.isfinite(a) and math.isfinite(b)):
+            raise ValueError(f"the steady coefficients (a, b) = ({a!r}, {b!r}) overflow at theta_deg = {theta!r} "
+                             f"for {self.material!r}")
         return a, b
 
 
@@ -287,15 +316,15 @@ class LinearRheology(Rheology):
 
     def I_loc(self, mu: ArrayLike) -> float | np.ndarray:
         m = self._check_mu(mu)
-        return _scalar_or_array((m - self.material.mu_s) / self.material.b)
+        return self._finite("I_loc", m, (m - self.material.mu_s) / self.material.b)
 
     def k(self, mu: ArrayLike) -> float | np.ndarray:
         m = self._check_mu(mu)
-        return _scalar_or_array(np.full_like(m, self.material.b))
+        return self._finite("k", m, np.full_like(m, self.material.b))
 
     def source(self, mu: ArrayLike) -> float | np.ndarray:
-        m = np.asarray(mu, dtype=float)
-        return _scalar_or_array(m - self.material.mu_s)
+        m = self._check_source_mu(mu)
+        return self._finite("source", m, m - self.material.mu_s)
 
 
 class JopRheology(Rheology):
@@ -314,16 +343,16 @@ class JopRheology(Rheology):
     def I_loc(self, mu: ArrayLike) -> float | np.ndarray:
         m = self._check_mu(mu)
         mat = self.material
-        return _scalar_or_array(mat.I0 * (m - mat.mu_s) / (mat.mu2 - m))
+        return self._finite("I_loc", m, mat.I0 * (m - mat.mu_s) / (mat.mu2 - m))
 
     def k(self, mu: ArrayLike) -> float | np.ndarray:
         m = self._check_mu(mu)
-        return _scalar_or_array(np.full_like(m, self.material.b))
+        return self._finite("k", m, np.full_like(m, self.material.b))
 
     def source(self, mu: ArrayLike) -> float | np.ndarray:
-        m = np.asarray(mu, dtype=float)
+        m = self._check_source_mu(mu)
         mat = self.material
-        return _scalar_or_array(mat.delta_mu * (m - mat.mu_s) / (mat.mu2 - m))
+        return self._finite("source", m, mat.delta_mu * (m - mat.mu_s) / (mat.mu2 - m))
 
 
 @dataclass(frozen=True)
@@ -372,7 +401,10 @@ class ConsistentRheology(Rheology):
 
     def B(self, mu: ArrayLike) -> float | np.ndarray:
         """``B(mu)``: exact ``2 sqrt(phi cos(arctan mu))/(5 beta)`` or the constant (Eq. 15)."""
-        m = np.asarray(mu, dtype=float)
+        m = check.real_array("mu", mu)
+        if np.any(np.abs(m) > _MU_LIMIT):
+            raise ValueError(f"mu = {float(m[np.abs(m) > _MU_LIMIT].ravel()[0])!r} is outside the valid range "
+                             f"[-{_MU_LIMIT:g}, {_MU_LIMIT:g}]")
         if self._choice.B is not None:
             return _scalar_or_array(np.full_like(m, self._choice.B))
         assert self._choice.beta is not None
@@ -385,20 +417,20 @@ class ConsistentRheology(Rheology):
 
     def I_loc(self, mu: ArrayLike) -> float | np.ndarray:
         m = self._check_mu(mu)
-        return _scalar_or_array(1.0 / (np.asarray(self.B(m)) * self._hstop_mu(m)))
+        return self._finite("I_loc", m, 1.0 / (np.asarray(self.B(m)) * self._hstop_mu(m)))
 
     def k(self, mu: ArrayLike) -> float | np.ndarray:
         m = self._check_mu(mu)
         A = self.material.A
-        return _scalar_or_array(0.25 * math.pi**2 * A**2 * np.asarray(self.B(m)) / self._hstop_mu(m))
+        return self._finite("k", m, 0.25 * math.pi**2 * A**2 * np.asarray(self.B(m)) / self._hstop_mu(m))
 
     def source(self, mu: ArrayLike) -> float | np.ndarray:
         # k I_loc = (pi^2 A^2/4)/H_stop^2, which equals the Jop source; for
         # mu <= mu_s we take that same analytic continuation (the paper's
         # footnote allows any monotone extension).
-        m = np.asarray(mu, dtype=float)
+        m = self._check_source_mu(mu)
         mat = self.material
-        return _scalar_or_array(mat.delta_mu * (m - mat.mu_s) / (mat.mu2 - m))
+        return self._finite("source", m, mat.delta_mu * (m - mat.mu_s) / (mat.mu2 - m))
 
 
 RHEOLOGY_NAMES: tuple[str, ...] = ("jop", "linear", "consistent")
@@ -426,6 +458,8 @@ def hstop_empirical(
     ``theta_1``, ``0`` at or above ``theta_2`` (where the formula reaches zero).
     """
     L0 = check.positive("L0_over_d", L0_over_d)
+    if not isinstance(material, Material):
+        raise ValueError(f"material must be a Material, got {material!r}")
     mu = _as_mu(theta_deg)
     out = np.empty_like(mu)
     static, runaway = _outside_flowing_range(mu, material.mu_s, material.mu2)

@@ -67,9 +67,12 @@ def test_cli_errors_one_line_exit_2(capsys: pytest.CaptureFixture[str], argv: li
     assert "Traceback" not in err
 
 
-def test_reproduce_runs(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["reproduce"]) == 0
+def test_reproduce_runs(capsys: pytest.CaptureFixture[str], tmp_path) -> None:
+    # the smoke version of the main job (the full job is what CI's first command runs)
+    argv = ["reproduce", "--small", "--only", "fig2b_hstop", "--formats", "png", "--out", str(tmp_path)]
+    assert main(argv) == 0
     assert "H_stop" in capsys.readouterr().out
+    assert (tmp_path / "fig2b_hstop.png").stat().st_size > 0
 
 
 def test_version(capsys: pytest.CaptureFixture[str]) -> None:

@@ -3,6 +3,6 @@
 To add a subcommand, write a module here and append it to ``COMMANDS``.
 """
 
-from . import asymptotics, froude, growth, hstop, incline, reproduce
+from . import asymptotics, calibrate, figures, froude, growth, hstop, incline, reproduce, sweep
 
-COMMANDS = (hstop, growth, incline, froude, reproduce, asymptotics)
+COMMANDS = (hstop, growth, incline, froude, reproduce, asymptotics, calibrate, sweep, figures)

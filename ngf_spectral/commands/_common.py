@@ -73,3 +73,49 @@ def _fmt(c: Any) -> str:
     if isinstance(c, float):
         return f"{c:.10g}"
     return str(c)
+
+
+def write_output(path: str, write: Any) -> None:
+    """Call ``write(fh)`` on ``path`` opened for text; an OSError becomes a one-line ValueError."""
+    try:
+        with open(path, "w", encoding="utf-8", newline="") as fh:
+            write(fh)
+    except OSError as exc:
+        raise ValueError(f"cannot write {path!r}: {exc.strerror or exc}") from None
+
+
+def write_rows_csv(path: str, rows: Sequence[dict[str, Any]], metadata: dict[str, Any] | None = None) -> None:
+    """Rows of dicts as CSV (union of keys as header); ``# key: value`` metadata lines follow the
+    header, as in :func:`ngf_spectral.export.to_csv`."""
+    import csv
+
+    names: list[str] = []
+    for r in rows:
+        names.extend(k for k in r if k not in names)
+
+    def write(fh: Any) -> None:
+        w = csv.DictWriter(fh, fieldnames=names, lineterminator="\n")
+        w.writeheader()
+        for k, v in (metadata or {}).items():
+            fh.write(f"# {k}: {v}\n")
+        w.writerows([{k: _csv_cell(r.get(k)) for k in names} for r in rows])
+
+    write_output(path, write)
+
+
+def _csv_cell(v: Any) -> Any:
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, list | dict):
+        return json.dumps(v)
+    return "" if v is None else v
+
+
+def material_parameters(args: argparse.Namespace) -> dict[str, Any]:
+    """Every material/rheology input of a command, for the record (JSON and CSV outputs)."""
+    from .._version import __version__
+    from ..export import describe_material
+
+    out: dict[str, Any] = {"version": __version__}
+    out.update(describe_material(rheology_from_args(args)))
+    return out

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import csv
 
 import numpy as np
 
 from .. import _validate as check
+from .._version import __version__
 from ..incline import froude_curve
 from ..rheology import BETA_GLASS_BEADS
-from ._common import print_json, print_table
+from ._common import print_json, print_table, write_rows_csv
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -39,10 +39,8 @@ def run(args: argparse.Namespace) -> int:
     curve = froude_curve(R, beta=args.beta, tol=args.tol)
     records = curve.as_records()
     if args.csv:
-        with open(args.csv, "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(records[0]))
-            w.writeheader()
-            w.writerows(records)
+        write_rows_csv(args.csv, records, metadata={"kind": "FroudeCurve (Eq. 18)", "version": __version__,
+                                                    "beta": args.beta, "tol": args.tol})
     if args.json:
         print_json(records)
     elif not args.csv:

@@ -10,9 +10,11 @@ from ..problem import parse_bc
 from ._common import (
     add_bc_arguments,
     add_material_arguments,
+    material_parameters,
     print_json,
     print_table,
     rheology_from_args,
+    write_rows_csv,
 )
 
 
@@ -29,6 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--z-top", type=float, default=0.5, dest="z_top",
                    help="surface pressure regularisation in d (flowing state; default 0.5)")
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--csv", metavar="FILE", help="also write one row per mode (with all parameters) to a CSV file")
     p.set_defaults(func=run)
 
 
@@ -53,6 +56,13 @@ def run(args: argparse.Namespace) -> int:
                rheology=rheology.name, surface=surface.name, base=base.name)
     if flowing:
         out["z_top"] = args.z_top
+    params = material_parameters(args)
+    out.update({k: v for k, v in params.items() if k not in out})
+    if args.csv:
+        scalars = {k: v for k, v in out.items() if not isinstance(v, list | dict)}
+        write_rows_csv(args.csv, [{**scalars, "mode": i + 1, "sigma": float(s), "error_estimate": float(e)}
+                                  for i, (s, e) in enumerate(zip(spec.growth_rates, spec.error_estimate,
+                                                                 strict=True))])
     if args.json:
         print_json(out)
     else:

@@ -12,9 +12,11 @@ from ._common import (
     add_bc_arguments,
     add_material_arguments,
     json_number,
+    material_parameters,
     print_json,
     print_table,
     rheology_from_args,
+    write_rows_csv,
 )
 
 
@@ -26,6 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_material_arguments(p)
     add_bc_arguments(p)
     p.add_argument("--json", action="store_true", help="print a JSON array instead of a table")
+    p.add_argument("--csv", metavar="FILE", help="also write the rows (with all parameters) to a CSV file")
     p.set_defaults(func=run)
 
 
@@ -33,6 +36,7 @@ def run(args: argparse.Namespace) -> int:
     rheology = rheology_from_args(args)
     surface, base = parse_bc(args.surface), parse_bc(args.base)
     default_bcs = surface == NEUMANN and base == DIRICHLET
+    params = material_parameters(args)
     rows = []
     for theta in args.theta:
         closed = float(rheology.hstop(theta))
@@ -43,7 +47,10 @@ def run(args: argparse.Namespace) -> int:
                        method="closed form (Eq. 11)")
         else:
             row.update(hstop_over_d=json_number(eigen), method="eigenproblem (Robin BCs)")
+        row.update({k: v for k, v in params.items() if k not in row})
         rows.append(row)
+    if args.csv:
+        write_rows_csv(args.csv, rows)
     if args.json:
         print_json(rows)
     else:

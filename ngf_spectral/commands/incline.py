@@ -4,9 +4,16 @@ from __future__ import annotations
 
 import argparse
 
+from ..export import describe_material, to_csv
 from ..incline import solve_incline
 from ..problem import parse_bc
-from ._common import add_bc_arguments, add_material_arguments, print_json, rheology_from_args
+from ._common import (
+    add_bc_arguments,
+    add_material_arguments,
+    print_json,
+    rheology_from_args,
+    write_output,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -18,7 +25,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--z-top", type=float, default=0.5, dest="z_top",
                    help="surface pressure regularisation in d (default 0.5, the paper's; 0 = exact)")
     p.add_argument("--tol", type=float, default=1e-10, help="relative tolerance (default 1e-10)")
-    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--json", action="store_true", help="print JSON (with every input under parameters)")
+    p.add_argument("--csv", metavar="FILE",
+                   help="also write the profiles z, g, shear_rate, velocity as CSV (parameters as # comments)")
     p.set_defaults(func=run)
 
 
@@ -28,6 +37,11 @@ def run(args: argparse.Namespace) -> int:
                          surface=parse_bc(args.surface), base=parse_bc(args.base), tol=args.tol)
     out = flow.as_dict()
     out["units"] = {"H_over_d": "d", "surface_velocity": "sqrt(G d)", "static_growth_rate": "1/t0"}
+    params = {**describe_material(rheology), "theta_deg": flow.theta_deg, "H_over_d": flow.H_over_d,
+              "z_top": flow.z_top, "surface": flow.surface, "base": flow.base, "tol": args.tol}
+    out["parameters"] = params
+    if args.csv:
+        write_output(args.csv, lambda fh: to_csv(flow, fh, parameters=params))
     if args.json:
         print_json(out)
     else:
