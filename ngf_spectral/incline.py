@@ -238,11 +238,7 @@ def solve_incline(
                   surface=problem.surface.name, base=problem.base.name, hstop_over_d=hs,
                   static_growth_rate=static.leading)
     if static.leading <= 0 or not H_over_d > hs:
-        z = static.z
-        zeros = np.zeros_like(z)
-        return InclineFlow(flowing=False, z=z, g=zeros, shear_rate=zeros, velocity=zeros,
-                           surface_velocity=0.0, Fr=0.0, N=static.N,
-                           error_estimate=float(static.error_estimate[0]), **common)  # type: ignore[arg-type]
+        return _static_flow(static, common)
     _check_flowing_range(problem, hs, problem.H)
     st = march(problem.with_H, hs, [problem.H], tol=tol)[0]
     return _flow_from_state(st, mu, common)
@@ -296,10 +292,9 @@ def incline_curve(
                       surface=p.surface.name, base=p.base.name, hstop_over_d=hs,
                       static_growth_rate=rate)
         if not flowing[i] or rate <= 0:
-            zeros = np.zeros_like(static.z)
-            out[i] = InclineFlow(flowing=False, z=static.z, g=zeros, shear_rate=zeros, velocity=zeros,
-                                 surface_velocity=0.0, Fr=0.0, N=static.N,
-                                 error_estimate=float(static.error_estimate[0]), **common)  # type: ignore[arg-type]
+            if flowing[i]:  # rate <= 0 by round-off just above H_stop: report it on a grid
+                static = spectrum(p, modes=1)
+            out[i] = _static_flow(static, common)
         else:
             out[i] = _flow_from_state(solved[float(H)], mu, common)
     return out  # type: ignore[return-value]
@@ -318,6 +313,14 @@ def _check_flowing_range(problem: FluidityProblem, hs: float, H: float) -> None:
             f"H_over_d = {H!r} is {H / hs:.4g} H_stop (H_stop = {hs:.6g} d): outside the supported range "
             f"H/H_stop <= {check.R_MAX:g} of the steady solver"
         )
+
+
+def _static_flow(static: Spectrum, common: dict[str, object]) -> InclineFlow:
+    """The static layer (g = 0, Fr = 0), reported on the eigen-solve's grid and resolution."""
+    zeros = np.zeros_like(static.z)
+    return InclineFlow(flowing=False, z=static.z, g=zeros, shear_rate=zeros, velocity=zeros,
+                       surface_velocity=0.0, Fr=0.0, N=static.N,
+                       error_estimate=float(static.error_estimate[0]), **common)  # type: ignore[arg-type]
 
 
 def _flow_from_state(st: SteadyState, mu: float, common: dict[str, object]) -> InclineFlow:
