@@ -32,7 +32,16 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
-from .bvp import FactorCache, SteadyState, _tail, check_flowing, jacobian, residual, solve_from
+from .bvp import (
+    FactorCache,
+    NewtonReport,
+    SteadyState,
+    _tail,
+    check_flowing,
+    jacobian,
+    residual,
+    solve_from,
+)
 from .collocation import Mesh, build_mesh, relayout
 from .eigen import _raw_eigenvalues, growth_rate
 from .errors import ConvergenceError
@@ -123,7 +132,17 @@ def onset_state(family: Family, p_onset: float, *, eps: float = 1e-3, tol: float
     its (small, positive) eigenvalue ``lambda_1`` give the amplitude ``c`` of
     ``g ~ c phi`` by projecting the steady equation onto ``phi``; Newton then
     corrects the ``O(eps^2)`` error.
+
+    Within ``eps <= 1e-7`` of onset Newton is not used: the Jacobian is
+    singular to ``O(eps)`` there and the state is below round-off of the
+    trivial one, so the weakly nonlinear state itself is returned, with
+    ``lambda_1`` extrapolated from ``eps = 1e-4, 2e-4`` (a tiny eigenvalue is
+    not computable to relative accuracy directly) and the error estimate
+    ``2 eps + 1e-14/eps``: the truncation of the expansion plus the effect of
+    ``p_onset`` being known only to round-off.
     """
+    if eps <= _WNL_EPS:
+        return _weakly_nonlinear_state(family, p_onset, eps, tol)
     problem = family(p_onset * (1.0 + eps))
     mesh = build_mesh(problem, n=24)
     vals, vecs = _raw_eigenvalues(mesh, None, 0.0)
@@ -147,6 +166,44 @@ def onset_state(family: Family, p_onset: float, *, eps: float = 1e-3, tol: float
     g = mesh.split(u)[0]
     c = lam1 * float(mesh.quadrature_weights @ (g * g)) / (problem.b * mesh.integrate_rsq(g**3))
     return solve_from(mesh, c * u, tol=tol)
+
+
+_WNL_EPS = 1e-7
+
+
+def _leading_static_eigenvalue(family: Family, p: float) -> float:
+    mesh = build_mesh(family(p), n=24)
+    vals, _ = _raw_eigenvalues(mesh, None, 0.0, vectors=False)
+    return float(vals[0].real)
+
+
+def _weakly_nonlinear_state(family: Family, p_onset: float, eps: float, tol: float) -> SteadyState:
+    """``g = c phi`` at ``p_onset (1 + eps)`` for ``eps <= 1e-7`` (see :func:`onset_state`)."""
+    if not eps > 0:
+        raise ValueError(f"eps = {eps!r} must be > 0 (the flowing state exists only above onset)")
+    problem = family(p_onset * (1.0 + eps))
+    mesh = build_mesh(problem, n=24)
+    vals, vecs = _raw_eigenvalues(mesh, None, 0.0)
+    if vecs is None or vals.size == 0:
+        raise ConvergenceError("no finite static eigenvalue near onset", N=mesh.N,
+                               suggestion="check the problem's coefficients")
+    d = 1e-4
+    l1 = _leading_static_eigenvalue(family, p_onset * (1 + d))
+    l2 = _leading_static_eigenvalue(family, p_onset * (1 + 2 * d))
+    lam1 = (4.0 * l1 - l2) / (2.0 * d) * eps  # lambda_1 = alpha eps + O(eps^2)
+    if not lam1 > 0:
+        raise ConvergenceError(f"the static state is not unstable just above p = {p_onset:.6g}",
+                               N=mesh.N, suggestion="p_onset must be the bifurcation point (H_stop)")
+    u = vecs[:, 0].real
+    g = mesh.split(u)[0]
+    u = u / g[np.argmax(np.abs(g))]
+    g = mesh.split(u)[0]
+    c = lam1 * float(mesh.quadrature_weights @ (g * g)) / (problem.b * mesh.integrate_rsq(g**3))
+    u = c * u
+    _, tail = _tail(mesh, u, tol)
+    err = max(2.0 * eps + 1e-14 / eps, tail)
+    report = NewtonReport(True, 0, [], [], 0.0, err)
+    return SteadyState(problem, mesh, u, mesh.N, tail, err, report, [(mesh.N, True, tail)])
 
 
 def _arc_weights(mesh: Mesh) -> np.ndarray:
@@ -390,6 +447,9 @@ def march(
         return mesh, guess
 
     for target in ps:
+        if target / p_onset - 1.0 <= _WNL_EPS:
+            out.append(_weakly_nonlinear_state(family, p_onset, target / p_onset - 1.0, tol))
+            continue
         pending = [float(target)]
         tries = 0
         while pending:

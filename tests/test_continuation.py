@@ -268,3 +268,20 @@ def test_robin_base_branch() -> None:
     assert flow.Fr == pytest.approx(Fr[-1], rel=1e-9)
     below = solve_incline(M, THETA, 0.9 * hs, z_top=0.5, base="robin:1")
     assert not below.flowing and below.Fr == 0.0 and below.static_growth_rate < 0
+
+
+@pytest.mark.parametrize("eps", [1e-12, 1e-9, 1e-7])
+def test_weakly_nonlinear_state_near_onset(eps: float) -> None:
+    """Within 1e-7 of onset the weakly nonlinear state is returned; its Fr/(R - 1) must
+    match the closed-form onset slope (Fresnel integrals, asymptotics.onset_expansion)
+    within the error it reports, and the estimate must not be absurdly pessimistic."""
+    from ngf_spectral.asymptotics import onset_expansion
+    from ngf_spectral.incline import froude_curve
+
+    ex = onset_expansion(0.136)
+    fc = froude_curve([1.0 + eps])
+    expected = ex.slope * eps + ex.second * eps**2
+    rel_err = abs(fc.Fr[0] - expected) / expected
+    rel_est = fc.error_estimate[0] / fc.Fr[0]
+    assert fc.Fr[0] > 0 and rel_err <= rel_est
+    assert rel_est < 3 * eps + 2e-14 / eps

@@ -749,11 +749,8 @@ T1, T2 = M.theta1_deg, M.theta2_deg
 HS24 = float(make_rheology("jop", M).hstop(24.0))
 
 
-NEAR_ONSET = pytest.mark.xfail(
-    strict=True, raises=ConvergenceError,
-    reason="library limitation (reported): within H/H_stop - 1 < ~1e-8 of onset the weakly nonlinear start "
-           "has an amplitude below check_flowing's 'trivial state' threshold, so the solve raises "
-           "ConvergenceError instead of returning the (tiny) flowing state")
+# Within 1e-7 of onset the weakly nonlinear state is returned (continuation.onset_state):
+# these were ConvergenceErrors before (the state was below the trivial-state threshold).
 
 
 @pytest.mark.parametrize("theta, H, rheology, expect", [
@@ -764,8 +761,8 @@ NEAR_ONSET = pytest.mark.xfail(
     (T2, 10.0, "linear", "flowing"),
     (24.0, HS24, "jop", "static"),
     (24.0, HS24 * (1 + 1e-6), "jop", "flowing"),
-    pytest.param(24.0, HS24 * (1 + 1e-9), "jop", "flowing", marks=NEAR_ONSET),
-    pytest.param(24.0, HS24 * (1 + 1e-13), "jop", "flowing", marks=NEAR_ONSET),
+    (24.0, HS24 * (1 + 1e-9), "jop", "flowing"),
+    (24.0, HS24 * (1 + 1e-13), "jop", "flowing"),
 ])
 def test_incline_edges(theta, H, rheology, expect) -> None:
     tags: list[bool | None] = [True, True]
@@ -783,7 +780,7 @@ def test_incline_edges(theta, H, rheology, expect) -> None:
 
 
 @pytest.mark.parametrize("R, Fr_zero", [([1.0], True), ([1.0, 2.0, 1.0], None), ([1.0 + 1e-6], None),
-                                        pytest.param([1.0 + 1e-12], None, marks=NEAR_ONSET)])
+                                        ([1.0 + 1e-12], None)])
 def test_froude_edges(R, Fr_zero) -> None:
     out, exc = attempt("froude_curve (edges)", [True], inc.froude_curve, R)
     if isinstance(exc, ConvergenceError):
