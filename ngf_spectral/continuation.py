@@ -25,6 +25,7 @@ dimensional layer, ``p = R`` for the scaled Eq. (18).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -165,7 +166,20 @@ def onset_state(family: Family, p_onset: float, *, eps: float = 1e-3, tol: float
     u = u / g[np.argmax(np.abs(g))]
     g = mesh.split(u)[0]
     c = lam1 * float(mesh.quadrature_weights @ (g * g)) / (problem.b * mesh.integrate_rsq(g**3))
-    return solve_from(mesh, c * u, tol=tol)
+    return _onset_conditioning(solve_from(mesh, c * u, tol=tol), eps)
+
+
+def _onset_conditioning(state: SteadyState, eps: float) -> SteadyState:
+    """Raise the error estimate to the round-off floor ``~1e-15/eps`` near onset.
+
+    The Jacobian of the flowing state is singular to ``O(eps)`` as the branch
+    meets ``g = 0`` (``eps = p/p_onset - 1``), so round-off is amplified by
+    ``1/eps``; neither the Chebyshev tail nor Newton's contraction sees that.
+    """
+    floor = 1e-15 / eps if eps > 0 else math.inf
+    if floor <= state.error_estimate:
+        return state
+    return dataclasses.replace(state, error_estimate=floor)
 
 
 _WNL_EPS = 1e-7
@@ -463,6 +477,7 @@ def march(
                     raise
                 pending.append(math.sqrt(hist[-1][0] * p))
                 continue
+            st = _onset_conditioning(st, p / p_onset - 1.0)
             hist.append((p, st))
             pending.pop()
         out.append(hist[-1][1])
