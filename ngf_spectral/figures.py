@@ -637,7 +637,9 @@ def _save(fig: Figure, out: Path, name: str, formats: Sequence[str]) -> list[Pat
     paths = []
     for ext in formats:
         p = out / f"{name}.{ext}"
-        fig.savefig(p, dpi=130 if ext == "png" else None)
+        # no creation date in the PDF, so that regenerating unchanged figures changes no file
+        meta = {"CreationDate": None} if ext == "pdf" else None
+        fig.savefig(p, dpi=130 if ext == "png" else None, metadata=meta)
         paths.append(p)
     return paths
 
