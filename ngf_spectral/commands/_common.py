@@ -26,6 +26,14 @@ def add_material_arguments(p: argparse.ArgumentParser) -> None:
                    help="consistent rheology: use this constant B instead of the exact one")
 
 
+def add_layer_arguments(p: argparse.ArgumentParser) -> None:
+    """One layer: its angle, thickness, material and fluidity BCs."""
+    p.add_argument("--theta", type=float, required=True, metavar="DEG", help="inclination in degrees")
+    p.add_argument("--H", type=float, required=True, metavar="H_OVER_D", help="layer thickness in d")
+    add_material_arguments(p)
+    add_bc_arguments(p)
+
+
 def add_bc_arguments(p: argparse.ArgumentParser) -> None:
     """Fluidity boundary conditions (default: the paper's)."""
     p.add_argument("--surface", default="neumann", metavar="BC",

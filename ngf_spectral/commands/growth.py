@@ -8,8 +8,7 @@ from ..eigen import spectrum
 from ..incline import incline_problem, solve_incline
 from ..problem import parse_bc
 from ._common import (
-    add_bc_arguments,
-    add_material_arguments,
+    add_layer_arguments,
     material_parameters,
     print_json,
     print_table,
@@ -20,10 +19,7 @@ from ._common import (
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("growth", help="leading growth rates (units 1/t0) of the linearised dynamics")
-    p.add_argument("--theta", type=float, required=True, metavar="DEG", help="inclination in degrees")
-    p.add_argument("--H", type=float, required=True, metavar="H_OVER_D", help="layer thickness in d")
-    add_material_arguments(p)
-    add_bc_arguments(p)
+    add_layer_arguments(p)
     p.add_argument("--kx", type=float, default=0.0, help="wavenumber along the slope, in 1/d (default 0)")
     p.add_argument("--modes", type=int, default=3, help="number of growth rates (default 3)")
     p.add_argument("--state", choices=("static", "flowing"), default="static",

@@ -8,8 +8,7 @@ from ..export import describe_material, to_csv
 from ..incline import solve_incline
 from ..problem import parse_bc
 from ._common import (
-    add_bc_arguments,
-    add_material_arguments,
+    add_layer_arguments,
     print_json,
     rheology_from_args,
     write_output,
@@ -18,10 +17,7 @@ from ._common import (
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("incline", help="steady flow (or rest) of a layer: Fr, surface velocity, H_stop")
-    p.add_argument("--theta", type=float, required=True, metavar="DEG", help="inclination in degrees")
-    p.add_argument("--H", type=float, required=True, metavar="H_OVER_D", help="layer thickness in d")
-    add_material_arguments(p)
-    add_bc_arguments(p)
+    add_layer_arguments(p)
     p.add_argument("--z-top", type=float, default=0.5, dest="z_top",
                    help="surface pressure regularisation in d (default 0.5, the paper's; 0 = exact)")
     p.add_argument("--tol", type=float, default=1e-10, help="relative tolerance (default 1e-10)")
