@@ -145,28 +145,35 @@ def onset_state(family: Family, p_onset: float, *, eps: float = 1e-3, tol: float
     if eps <= _WNL_EPS:
         return _weakly_nonlinear_state(family, p_onset, eps, tol)
     problem = family(p_onset * (1.0 + eps))
-    mesh = build_mesh(problem, n=24)
-    vals, vecs = _raw_eigenvalues(mesh, None, 0.0)
-    assert vecs is not None
-    if vals.size == 0:
-        raise ConvergenceError(
-            f"no finite eigenvalue of the static state at p = {p_onset * (1 + eps):.6g}: the problem is "
-            f"not resolved (a = {problem.a:.3g}, H = {problem.H:.3g}, z_top = {problem.z_top:.3g})",
-            N=mesh.N, suggestion="use a smaller z_top relative to H, or less extreme coefficients",
-        )
-    lam1 = float(vals[0].real)
+    mesh, lam1, u = _critical_mode(problem)
     if not lam1 > 0:
         raise ConvergenceError(
             f"the static state is not unstable at p = {p_onset * (1 + eps):.6g} (sigma/kappa = {lam1:.3g})",
             N=mesh.N, leading_eigenvalue=lam1,
             suggestion="p_onset must be the bifurcation point (H_stop); check the boundary conditions",
         )
+    return _onset_conditioning(solve_from(mesh, _projected_amplitude(mesh, u, lam1) * u, tol=tol), eps)
+
+
+def _critical_mode(problem: FluidityProblem) -> tuple[Mesh, float, np.ndarray]:
+    """(mesh, leading static eigenvalue sigma/kappa, its eigenvector [g; H w] with max |g| = 1)."""
+    mesh = build_mesh(problem, n=24)
+    vals, vecs = _raw_eigenvalues(mesh, None, 0.0)
+    if vecs is None or vals.size == 0:
+        raise ConvergenceError(
+            f"no finite eigenvalue of the static state: the problem is not resolved "
+            f"(a = {problem.a:.3g}, H = {problem.H:.3g}, z_top = {problem.z_top:.3g})",
+            N=mesh.N, suggestion="use a smaller z_top relative to H, or less extreme coefficients",
+        )
     u = vecs[:, 0].real
     g = mesh.split(u)[0]
-    u = u / g[np.argmax(np.abs(g))]
+    return mesh, float(vals[0].real), u / g[np.argmax(np.abs(g))]
+
+
+def _projected_amplitude(mesh: Mesh, u: np.ndarray, lam1: float) -> float:
+    """``c = lambda_1 int phi^2 / (b int phi^3/sqrt(z + z_top))``: the steady equation projected on phi."""
     g = mesh.split(u)[0]
-    c = lam1 * float(mesh.quadrature_weights @ (g * g)) / (problem.b * mesh.integrate_rsq(g**3))
-    return _onset_conditioning(solve_from(mesh, c * u, tol=tol), eps)
+    return lam1 * float(mesh.quadrature_weights @ (g * g)) / (mesh.problem.b * mesh.integrate_rsq(g**3))
 
 
 def _onset_conditioning(state: SteadyState, eps: float) -> SteadyState:
@@ -196,11 +203,7 @@ def _weakly_nonlinear_state(family: Family, p_onset: float, eps: float, tol: flo
     if not eps > 0:
         raise ValueError(f"eps = {eps!r} must be > 0 (the flowing state exists only above onset)")
     problem = family(p_onset * (1.0 + eps))
-    mesh = build_mesh(problem, n=24)
-    vals, vecs = _raw_eigenvalues(mesh, None, 0.0)
-    if vecs is None or vals.size == 0:
-        raise ConvergenceError("no finite static eigenvalue near onset", N=mesh.N,
-                               suggestion="check the problem's coefficients")
+    mesh, _, u = _critical_mode(problem)  # its tiny eigenvalue has no relative accuracy
     d = 1e-4
     l1 = _leading_static_eigenvalue(family, p_onset * (1 + d))
     l2 = _leading_static_eigenvalue(family, p_onset * (1 + 2 * d))
@@ -208,12 +211,7 @@ def _weakly_nonlinear_state(family: Family, p_onset: float, eps: float, tol: flo
     if not lam1 > 0:
         raise ConvergenceError(f"the static state is not unstable just above p = {p_onset:.6g}",
                                N=mesh.N, suggestion="p_onset must be the bifurcation point (H_stop)")
-    u = vecs[:, 0].real
-    g = mesh.split(u)[0]
-    u = u / g[np.argmax(np.abs(g))]
-    g = mesh.split(u)[0]
-    c = lam1 * float(mesh.quadrature_weights @ (g * g)) / (problem.b * mesh.integrate_rsq(g**3))
-    u = c * u
+    u = _projected_amplitude(mesh, u, lam1) * u
     _, tail = _tail(mesh, u, tol)
     err = max(2.0 * eps + 1e-14 / eps, tail)
     report = NewtonReport(True, 0, [], [], 0.0, err)
