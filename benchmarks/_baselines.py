@@ -164,7 +164,7 @@ def machine_info() -> dict[str, object]:
 
 
 # ---------------------------------------------------------------------------
-# the weakly nonlinear start (same formula as ngf_spectral.continuation.onset_state)
+# the weakly nonlinear start (same formula as ngf_spectral.solvers.continuation.onset_state)
 # ---------------------------------------------------------------------------
 _GL64_X, _GL64_W = np.polynomial.legendre.leggauss(64)
 _GL4_X, _GL4_W = np.polynomial.legendre.leggauss(4)

@@ -9,7 +9,7 @@ next to it (it is larger when other jobs share the machine).
 
 1. The Fr curve of the scaled problem (Eq. 18, beta = 0.136): 200 values of
    R = H/H_stop, evenly spaced from 1.001 to 200, by
-   ``ngf_spectral.incline.froude_curve`` and by solve_bvp on the same problem
+   ``ngf_spectral.analysis.incline.froude_curve`` and by solve_bvp on the same problem
    in its smooth form (``s = sqrt z``; see ``_baselines.bvp_continuation``
    for everything done to give it its best chance).  Target: under 0.1 s at
    tol 1e-10; at least 20 times faster than solve_bvp at equal or better
@@ -47,8 +47,8 @@ from _baselines import (  # noqa: E402
     timed,
 )
 
-from ngf_spectral.incline import froude_curve, incline_curve, incline_problem  # noqa: E402
-from ngf_spectral.rheology import BETA_GLASS_BEADS, GLASS_BEADS, make_rheology  # noqa: E402
+from ngf_spectral.analysis.incline import froude_curve, incline_curve, incline_problem  # noqa: E402
+from ngf_spectral.model.rheology import BETA_GLASS_BEADS, GLASS_BEADS, make_rheology  # noqa: E402
 
 CURVE_TARGET_S = 0.1
 SPEEDUP_TARGET = 20.0

@@ -37,7 +37,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from _baselines import machine_info, print_table, save_json, timed  # noqa: E402
 
-from ngf_spectral.incline import froude_curve, scaled_branch  # noqa: E402
+from ngf_spectral.analysis.incline import froude_curve, scaled_branch  # noqa: E402
 
 R_LIST = (1.01, 1.1, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1e3, 2e3, 5e3, 1e4)
 R_BRANCH = 1.5e4

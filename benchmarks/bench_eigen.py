@@ -1,4 +1,4 @@
-"""Benchmark of ngf_spectral.eigen: time per eigen-solve and per stopping height.
+"""Benchmark of ngf_spectral.solvers.eigen: time per eigen-solve and per stopping height.
 
 Run as ``python benchmarks/bench_eigen.py`` (about 5-15 s).  BLAS is pinned to
 one thread, timings are the minimum over several repeats of
@@ -34,11 +34,11 @@ import mpmath as mp  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.linalg import eigh_tridiagonal  # noqa: E402
 
-import ngf_spectral.eigen as eigen_mod  # noqa: E402
-from ngf_spectral.collocation import Mesh  # noqa: E402
-from ngf_spectral.eigen import _raw_eigenvalues, hstop_general, spectrum  # noqa: E402
-from ngf_spectral.problem import FluidityProblem, RobinBC  # noqa: E402
-from ngf_spectral.rheology import GLASS_BEADS, JopRheology  # noqa: E402
+import ngf_spectral.solvers.eigen as eigen_mod  # noqa: E402
+from ngf_spectral.model.problem import FluidityProblem, RobinBC  # noqa: E402
+from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology  # noqa: E402
+from ngf_spectral.solvers.eigen import _raw_eigenvalues, hstop_general, spectrum  # noqa: E402
+from ngf_spectral.spectral.collocation import Mesh  # noqa: E402
 
 HSTOP_TARGET_S = 5e-3
 A_COEF, H_LAYER = 3.0, 1.0  # scaled problem, R = H/H_stop = 1.10
@@ -240,7 +240,7 @@ def main() -> int:
 
     # --- table ------------------------------------------------------------
     M6, t_fd6, _ = fd_rows[1e-6]
-    print(f"ngf_spectral.eigen benchmark  (g'' + a g, a = {a:g}, H = {H:g}; "
+    print(f"ngf_spectral.solvers.eigen benchmark  (g'' + a g, a = {a:g}, H = {H:g}; "
           f"Robin ell_s = {ELL_S:g}, ell_b = {ELL_B:g}; 1 BLAS thread; min of repeats)")
     print("errors: relative to max(|sigma|, 1/H^2) for eigenvalues, relative for H_stop;")
     print("references: closed forms, mpmath (30 digits) for Robin.  'x k' = eigen-solves per call;")

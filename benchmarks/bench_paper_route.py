@@ -61,8 +61,8 @@ from _baselines import (  # noqa: E402
     timed,
 )
 
-from ngf_spectral.incline import incline_problem, solve_incline  # noqa: E402
-from ngf_spectral.rheology import GLASS_BEADS, make_rheology  # noqa: E402
+from ngf_spectral.analysis.incline import incline_problem, solve_incline  # noqa: E402
+from ngf_spectral.model.rheology import GLASS_BEADS, make_rheology  # noqa: E402
 
 THETA, H, Z_TOP = 24.0, 20.0, 0.5
 TARGET_ACC = 1e-10

@@ -11,7 +11,7 @@
 # On an incline $\mu = \tan\theta$ is uniform, $z$ runs down from the free surface
 # ($z = 0$, $g_z = 0$) to the rough base ($z = H$, $g = 0$).  A layer stops when the
 # static state $g = 0$ is stable.  Everything below is derived with SymPy in
-# `ngf_spectral.symbolic`; this notebook walks through the steps and asserts the
+# `ngf_spectral.symbolic.equations`; this notebook walks through the steps and asserts the
 # conclusions.  Run it as a plain script: `python derivations/01_stopping_height.py`.
 
 # %%
@@ -27,7 +27,7 @@ from ngf_spectral import (
     LinearRheology,
     hstop_empirical,
 )
-from ngf_spectral import symbolic as S
+from ngf_spectral.symbolic import equations as S
 
 
 def show(label, expr):

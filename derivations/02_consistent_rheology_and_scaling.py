@@ -8,7 +8,7 @@
 # argument with the NGF model's *own* $H_{\rm stop}$ (Eq. 11) gives a new local rheology
 # (Eq. 16) whose nonlocal dynamics (Eq. 17) collapses $Fr$ onto a function of
 # $H/H_{\rm stop}$ exactly (Eq. 18).  All steps are derived with SymPy in
-# `ngf_spectral.symbolic`; this notebook shows them and asserts the conclusions.
+# `ngf_spectral.symbolic.equations`; this notebook shows them and asserts the conclusions.
 
 # %%
 import math
@@ -23,7 +23,7 @@ from ngf_spectral import (
     L0_OVER_D_GLASS_BEADS,
     ConsistentRheology,
 )
-from ngf_spectral import symbolic as S
+from ngf_spectral.symbolic import equations as S
 
 
 def show(label, expr):

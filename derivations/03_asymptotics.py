@@ -15,7 +15,7 @@
 #    Eq. 18 with an angle-dependent $\beta_{\rm eff}(\theta)$ — why Fig. 5a does not collapse
 #    and 5c does.
 #
-# The results are implemented in `ngf_spectral.asymptotics`; this notebook shows where
+# The results are implemented in `ngf_spectral.analysis.asymptotics`; this notebook shows where
 # they come from and asserts that code, algebra and numerics agree.  Nothing is written
 # to disk (the figure is built with the Agg backend and only inspected).
 
@@ -36,10 +36,10 @@ from ngf_spectral import (
     LinearRheology,
     hstop_empirical,
 )
-from ngf_spectral import asymptotics as asy
-from ngf_spectral.continuation import follow_branch
-from ngf_spectral.eigen import hstop_general
-from ngf_spectral.incline import incline_curve, incline_problem
+from ngf_spectral.analysis import asymptotics as asy
+from ngf_spectral.analysis.incline import incline_curve, incline_problem
+from ngf_spectral.solvers.continuation import follow_branch
+from ngf_spectral.solvers.eigen import hstop_general
 
 mp.mp.dps = 40
 BETA = 0.136

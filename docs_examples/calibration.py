@@ -4,7 +4,7 @@ from pathlib import Path
 import numpy as np
 
 from ngf_spectral import GLASS_BEADS
-from ngf_spectral.calibrate import calibrate, plot_calibration, theta_stop
+from ngf_spectral.analysis.calibrate import calibrate, plot_calibration, theta_stop
 
 # Synthetic measurements: 12 layers, the angle at which each starts to flow, 0.2 deg noise.
 rng = np.random.default_rng(2015)

@@ -8,7 +8,7 @@ from ngf_spectral import (
     NoSteadyStateError,
     solve_incline,
 )
-from ngf_spectral.bvp import solve_steady
+from ngf_spectral.solvers.bvp import solve_steady
 
 # Bad input: a ValueError naming the parameter, its value and the valid range.
 try:

@@ -2,7 +2,7 @@
 import numpy as np
 
 from ngf_spectral import GLASS_BEADS, solve_incline
-from ngf_spectral.export import to_csv, to_dict, to_json
+from ngf_spectral.io.export import to_csv, to_dict, to_json
 
 flow = solve_incline(GLASS_BEADS, 24.0, 12.0)
 record = to_dict(flow, parameters=GLASS_BEADS)  # kind, version, parameters, results, profiles

@@ -1,5 +1,5 @@
 """A sweep over angles and thicknesses on a process pool; failures are recorded per point."""
-from ngf_spectral.sweep import grid, incline_point, sweep
+from ngf_spectral.io.sweep import grid, incline_point, sweep
 
 points = grid(theta_deg=[22.0, 24.0, 26.0, 34.0], H_over_d=[5.0, 20.0])
 

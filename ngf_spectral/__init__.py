@@ -5,10 +5,8 @@ down inclines", Soft Matter 11, 179 (2015).  Lengths are in grain diameters d,
 fluidity in sqrt(G/d), velocities in sqrt(G d), growth rates in 1/t0.
 """
 
-from ._version import __version__
-from .eigen import Spectrum, growth_rate, hstop_general, spectrum
-from .errors import ConvergenceError, NgfError, NoSteadyStateError
-from .incline import (
+from ngf_spectral._version import __version__
+from ngf_spectral.analysis.incline import (
     FroudeCurve,
     InclineFlow,
     froude_curve,
@@ -16,8 +14,16 @@ from .incline import (
     incline_problem,
     solve_incline,
 )
-from .problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC, parse_bc, scaled_problem
-from .rheology import (
+from ngf_spectral.errors import ConvergenceError, NgfError, NoSteadyStateError
+from ngf_spectral.model.problem import (
+    DIRICHLET,
+    NEUMANN,
+    FluidityProblem,
+    RobinBC,
+    parse_bc,
+    scaled_problem,
+)
+from ngf_spectral.model.rheology import (
     B_JOP,
     BETA_GLASS_BEADS,
     GLASS_BEADS,
@@ -30,6 +36,7 @@ from .rheology import (
     hstop_empirical,
     make_rheology,
 )
+from ngf_spectral.solvers.eigen import Spectrum, growth_rate, hstop_general, spectrum
 
 __all__ = [
     "__version__",

@@ -21,12 +21,12 @@ import pytest
 import sympy as sp
 
 from ngf_spectral import GLASS_BEADS, ConsistentRheology, JopRheology, LinearRheology
-from ngf_spectral import asymptotics as asy
-from ngf_spectral.cli import main
-from ngf_spectral.continuation import follow_branch
-from ngf_spectral.eigen import hstop_general
-from ngf_spectral.incline import incline_problem, scaled_branch
-from ngf_spectral.problem import FluidityProblem, parse_bc
+from ngf_spectral.analysis import asymptotics as asy
+from ngf_spectral.analysis.incline import incline_problem, scaled_branch
+from ngf_spectral.cli.main import main
+from ngf_spectral.model.problem import FluidityProblem, parse_bc
+from ngf_spectral.solvers.continuation import follow_branch
+from ngf_spectral.solvers.eigen import hstop_general
 
 BETA = 0.136
 
@@ -215,7 +215,7 @@ def test_froude_proportional_to_beta() -> None:
 
 
 def test_universal_froude_jop(branch) -> None:
-    from ngf_spectral.incline import incline_curve
+    from ngf_spectral.analysis.incline import incline_curve
 
     rh = JopRheology(GLASS_BEADS)
     H = np.array([3.0, 12.0, 80.0])
@@ -254,7 +254,7 @@ def test_curvature_sign_change(branch) -> None:
 
 def test_surface_shear_rate_nonzero(branch) -> None:
     """mu g(0) of a tall Jop layer tends to mu a^(3/4) h0 / b > 0 (Bagnold: 0)."""
-    from ngf_spectral.incline import solve_incline
+    from ngf_spectral.analysis.incline import solve_incline
 
     rh = JopRheology(GLASS_BEADS)
     lim = asy.surface_shear_rate_limit(rh, 25.0)

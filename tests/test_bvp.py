@@ -1,4 +1,4 @@
-"""Tests of ngf_spectral.bvp, each against an independent reference.
+"""Tests of ngf_spectral.solvers.bvp, each against an independent reference.
 
 References:
 
@@ -25,7 +25,10 @@ from hypothesis import strategies as st
 from reference import eq18, solve_reference
 
 from ngf_spectral import GLASS_BEADS, JopRheology
-from ngf_spectral.bvp import (
+from ngf_spectral.analysis.incline import incline_problem
+from ngf_spectral.errors import ConvergenceError
+from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC, scaled_problem
+from ngf_spectral.solvers.bvp import (
     SteadyState,
     initial_state,
     jacobian,
@@ -34,11 +37,8 @@ from ngf_spectral.bvp import (
     solve_from,
     solve_steady,
 )
-from ngf_spectral.collocation import Mesh
-from ngf_spectral.continuation import follow_branch
-from ngf_spectral.errors import ConvergenceError
-from ngf_spectral.incline import incline_problem
-from ngf_spectral.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC, scaled_problem
+from ngf_spectral.solvers.continuation import follow_branch
+from ngf_spectral.spectral.collocation import Mesh
 
 DIAGNOSTIC_KEYS = {"best_iterate", "N", "resolution_history", "suggestion"}
 

@@ -27,7 +27,7 @@ import pytest
 from scipy.optimize import brentq, curve_fit
 
 from ngf_spectral import GLASS_BEADS, FluidityProblem, hstop_empirical, hstop_general, parse_bc
-from ngf_spectral.calibrate import (
+from ngf_spectral.analysis.calibrate import (
     CalibrationResult,
     DataError,
     _hstop_model,
@@ -38,9 +38,9 @@ from ngf_spectral.calibrate import (
     read_hstop_csv,
     theta_stop,
 )
-from ngf_spectral.cli import main
-from ngf_spectral.export import to_csv, to_dict
-from ngf_spectral.problem import DIRICHLET, NEUMANN, RobinBC
+from ngf_spectral.cli.main import main
+from ngf_spectral.io.export import to_csv, to_dict
+from ngf_spectral.model.problem import DIRICHLET, NEUMANN, RobinBC
 
 M = GLASS_BEADS
 PAPER_ANGLES = np.array([22.5, 24.0, 25.5, 27.0, 28.5, 30.0])

@@ -1,4 +1,4 @@
-"""Tests of ngf_spectral.chebyshev, each against an independent reference.
+"""Tests of ngf_spectral.spectral.chebyshev, each against an independent reference.
 
 References used: numpy.polynomial (Chebyshev series with a domain, exact
 derivatives and integrals, chebfit, chebpts1/chebpts2), closed forms
@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from numpy.polynomial import Chebyshev
 from numpy.polynomial import chebyshev as npcheb
 
-from ngf_spectral import chebyshev as cb
+from ngf_spectral.spectral import chebyshev as cb
 
 EPS = np.finfo(float).eps
 SETTINGS = settings(max_examples=40, deadline=None)

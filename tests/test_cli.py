@@ -8,7 +8,7 @@ import math
 import pytest
 
 from ngf_spectral import GLASS_BEADS, JopRheology
-from ngf_spectral.cli import main
+from ngf_spectral.cli.main import main
 
 PAPER_ANGLES = ["22.5", "24", "25.5", "27", "28.5", "30"]
 

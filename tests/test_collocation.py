@@ -1,4 +1,4 @@
-"""Direct tests of ngf_spectral.collocation.Mesh against closed forms.
+"""Direct tests of ngf_spectral.spectral.collocation.Mesh against closed forms.
 
 Quadrature and integrals are checked on polynomials (exact) and on smooth
 non-polynomial functions (spectral accuracy), on one piece and on several
@@ -13,8 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from ngf_spectral.collocation import Mesh, build_mesh, layer_breakpoints
-from ngf_spectral.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC
+from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC
+from ngf_spectral.spectral.collocation import Mesh, build_mesh, layer_breakpoints
 
 BREAKPOINTS = ([0.0, 1.0], [0.0, 0.3, 1.0], [0.0, 0.1, 0.45, 0.7, 1.0])
 

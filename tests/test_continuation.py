@@ -1,4 +1,4 @@
-"""Tests of ngf_spectral.continuation against independent references.
+"""Tests of ngf_spectral.solvers.continuation against independent references.
 
 References: the mpmath shooting solver (tests/reference.py) for points on the
 branch; the weakly nonlinear amplitude c = lambda_1 int phi^2 / (b int
@@ -17,10 +17,10 @@ import pytest
 from reference import eq18, fr_eq18, onset_amplitude, reference_fr, solve_reference
 
 from ngf_spectral import GLASS_BEADS, JopRheology
-from ngf_spectral.continuation import follow_branch, onset_state
-from ngf_spectral.eigen import hstop_general, spectrum
-from ngf_spectral.incline import incline_problem, solve_incline
-from ngf_spectral.problem import FluidityProblem
+from ngf_spectral.analysis.incline import incline_problem, solve_incline
+from ngf_spectral.model.problem import FluidityProblem
+from ngf_spectral.solvers.continuation import follow_branch, onset_state
+from ngf_spectral.solvers.eigen import hstop_general, spectrum
 
 M = GLASS_BEADS
 THETA = 24.0
@@ -275,8 +275,8 @@ def test_weakly_nonlinear_state_near_onset(eps: float) -> None:
     """Within 1e-7 of onset the weakly nonlinear state is returned; its Fr/(R - 1) must
     match the closed-form onset slope (Fresnel integrals, asymptotics.onset_expansion)
     within the error it reports, and the estimate must not be absurdly pessimistic."""
-    from ngf_spectral.asymptotics import onset_expansion
-    from ngf_spectral.incline import froude_curve
+    from ngf_spectral.analysis.asymptotics import onset_expansion
+    from ngf_spectral.analysis.incline import froude_curve
 
     ex = onset_expansion(0.136)
     fc = froude_curve([1.0 + eps])

@@ -17,11 +17,11 @@ import pytest
 from scipy.optimize import brentq
 
 from ngf_spectral import GLASS_BEADS, JopRheology, LinearRheology
-from ngf_spectral import dynamics as dy
-from ngf_spectral.bvp import solve_steady
-from ngf_spectral.eigen import spectrum
-from ngf_spectral.incline import incline_problem, solve_incline
-from ngf_spectral.problem import FluidityProblem, RobinBC
+from ngf_spectral.analysis.incline import incline_problem, solve_incline
+from ngf_spectral.model.problem import FluidityProblem, RobinBC
+from ngf_spectral.solvers import dynamics as dy
+from ngf_spectral.solvers.bvp import solve_steady
+from ngf_spectral.solvers.eigen import spectrum
 
 JOP = JopRheology(GLASS_BEADS)
 MU24 = math.tan(math.radians(24.0))

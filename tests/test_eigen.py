@@ -1,4 +1,4 @@
-"""Tests of ngf_spectral.eigen, each against an independent reference.
+"""Tests of ngf_spectral.solvers.eigen, each against an independent reference.
 
 References: closed-form eigenvalues of ``d^2/dz^2`` (Dirichlet/Neumann ends),
 the paper's Eq. 10 exponent and Eq. 11 (through ``Rheology.source`` and
@@ -21,10 +21,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ngf_spectral.collocation import Mesh
-from ngf_spectral.eigen import _raw_eigenvalues, growth_rate, hstop_general, spectrum
-from ngf_spectral.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC, parse_bc
-from ngf_spectral.rheology import ConsistentRheology, JopRheology, LinearRheology, Material
+from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC, parse_bc
+from ngf_spectral.model.rheology import ConsistentRheology, JopRheology, LinearRheology, Material
+from ngf_spectral.solvers.eigen import _raw_eigenvalues, growth_rate, hstop_general, spectrum
+from ngf_spectral.spectral.collocation import Mesh
 
 SETTINGS = settings(max_examples=25, deadline=None)
 INF = math.inf

@@ -20,10 +20,10 @@ import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from ngf_spectral import GLASS_BEADS, JopRheology, hstop_empirical  # noqa: E402
-from ngf_spectral import collapse as co  # noqa: E402
-from ngf_spectral import figures as fg  # noqa: E402
-from ngf_spectral.cli import main  # noqa: E402
-from ngf_spectral.incline import froude_curve  # noqa: E402
+from ngf_spectral.analysis import collapse as co  # noqa: E402
+from ngf_spectral.analysis.incline import froude_curve  # noqa: E402
+from ngf_spectral.cli.main import main  # noqa: E402
+from ngf_spectral.plotting import figures as fg  # noqa: E402
 
 M = GLASS_BEADS
 
@@ -120,7 +120,7 @@ def test_phase_convergence_and_stability_plots(tmp_path: Path) -> None:
         else:
             assert e[-1] > 1e-6                                          # algebraic in plain z, z_top = 0
     save(fg.plot_convergence(cs), tmp_path / "conv.png")
-    stability = pytest.importorskip("ngf_spectral.stability")
+    stability = pytest.importorskip("ngf_spectral.analysis.stability")
     hs = JopRheology(M).hstop(24.0)
     tab = stability.stability_exchange(M, 24.0, hs * np.array([0.6, 1.0, 1.5, 3.0]))
     save(fg.plot_branch_stability(tab), tmp_path / "stab.png")

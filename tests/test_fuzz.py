@@ -64,13 +64,13 @@ from ngf_spectral import (
     parse_bc,
     scaled_problem,
 )
-from ngf_spectral import incline as inc
-from ngf_spectral.bvp import SteadyState, solve_steady
-from ngf_spectral.calibrate import CalibrationResult, calibrate, hstop_data, read_hstop_csv
-from ngf_spectral.cli import main
-from ngf_spectral.eigen import Spectrum, growth_rate, hstop_general, spectrum
-from ngf_spectral.export import to_csv, to_json
-from ngf_spectral.sweep import SerialExecutor, incline_point, sweep
+from ngf_spectral.analysis import incline as inc
+from ngf_spectral.analysis.calibrate import CalibrationResult, calibrate, hstop_data, read_hstop_csv
+from ngf_spectral.cli.main import main
+from ngf_spectral.io.export import to_csv, to_json
+from ngf_spectral.io.sweep import SerialExecutor, incline_point, sweep
+from ngf_spectral.solvers.bvp import SteadyState, solve_steady
+from ngf_spectral.solvers.eigen import Spectrum, growth_rate, hstop_general, spectrum
 
 CENSUS = os.environ.get("NGF_FUZZ_CENSUS", "") not in ("", "0")
 DOCUMENTED = (ValueError, NgfError)

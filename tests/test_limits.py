@@ -2,7 +2,7 @@
 
 Random materials (mu_s, mu2, A, b, phi in physical ranges) and angles inside
 (theta_1, theta_2).  Each property is checked against the law that
-:mod:`ngf_spectral.asymptotics` predicts, with that law's error as tolerance.
+:mod:`ngf_spectral.analysis.asymptotics` predicts, with that law's error as tolerance.
 
 Depth follows the suite's hypothesis profiles (``tests/conftest.py``): the
 default ``ci`` runs 3 derandomised examples per property (each example costs a
@@ -21,8 +21,8 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from ngf_spectral import ConsistentRheology, JopRheology, LinearRheology, Material
-from ngf_spectral import asymptotics as asy
-from ngf_spectral.incline import incline_curve
+from ngf_spectral.analysis import asymptotics as asy
+from ngf_spectral.analysis.incline import incline_curve
 
 _DEEP = os.environ.get("HYPOTHESIS_PROFILE", "ci").lower() == "deep"
 #: CI: a few derandomised examples and no shrinking (each example costs a continuation);

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from ngf_spectral import GLASS_BEADS, JopRheology
-from ngf_spectral.stability import stability_exchange
+from ngf_spectral.analysis.stability import stability_exchange
 
 THETA = 24.0
 

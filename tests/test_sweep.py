@@ -1,7 +1,7 @@
 """Sweeps on any executor: input order, per-point failures, progress, export, the CLI.
 
 Reference for every swept value: the same solve called directly
-(:func:`ngf_spectral.incline.solve_incline`) in this process, and Eq. 11
+(:func:`ngf_spectral.analysis.incline.solve_incline`) in this process, and Eq. 11
 written out for H_stop.  Sweeps are kept to a few points (the process pool
 has 2 workers at most) so that the file runs in a few seconds.
 """
@@ -23,10 +23,10 @@ import numpy as np
 import pytest
 
 from ngf_spectral import GLASS_BEADS, NoSteadyStateError
-from ngf_spectral.cli import main
-from ngf_spectral.export import to_csv, to_dict
-from ngf_spectral.incline import solve_incline
-from ngf_spectral.sweep import (
+from ngf_spectral.analysis.incline import solve_incline
+from ngf_spectral.cli.main import main
+from ngf_spectral.io.export import to_csv, to_dict
+from ngf_spectral.io.sweep import (
     SerialExecutor,
     SweepResult,
     default_workers,
@@ -210,7 +210,7 @@ def test_partial_and_dict_of_axes() -> None:
     got = [o.result["hstop_over_d"] for o in res.outcomes]
     assert got[0] == pytest.approx(eq11(22.0), rel=1e-14) and got[1] == pytest.approx(eq11(25.0), rel=1e-14)
     assert got[2] == 0.0 and got[3] == "inf"  # the limiting answers, JSON-safe
-    assert res.function == "ngf_spectral.sweep:hstop_point"
+    assert res.function == "ngf_spectral.io.sweep:hstop_point"
 
 
 def test_sweep_export() -> None:

@@ -1,4 +1,4 @@
-"""The SymPy derivations (ngf_spectral.symbolic) and the NumPy formulas of rheology.py."""
+"""The SymPy derivations (ngf_spectral.symbolic.equations) and the NumPy formulas of rheology.py."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from ngf_spectral import (
     Material,
     hstop_empirical,
 )
-from ngf_spectral import symbolic as S
+from ngf_spectral.symbolic import equations as S
 
 RTOL = 1e-12
 SETTINGS = settings(max_examples=30, deadline=None)

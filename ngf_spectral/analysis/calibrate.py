@@ -1,0 +1,698 @@
+"""Calibration: fit the nonlocal amplitude A (and optionally mu_s, mu2) to H_stop(theta) data.
+
+The model is the linear stability of the static layer (Eqs. 10-11): a layer of
+thickness H at angle theta flows when ``k I_loc(tan theta) / A^2 > lambda_1(H)``,
+with ``lambda_1(H)`` the leading eigenvalue of ``-d^2/dz^2`` on ``[0, H]`` with
+the fluidity BCs -- ``(pi/2H)^2`` for the paper's (Neumann surface, Dirichlet
+base), so ``H_stop = (pi A/2)/sqrt(k I_loc)`` (Eq. 11); any Robin BCs through
+the eigenproblem (:func:`ngf_spectral.eigen.spectrum`,
+:func:`ngf_spectral.eigen.hstop_general`).  Only ``k I_loc`` enters: for the
+Jop and consistent rheologies it is ``Delta mu (mu - mu_s)/(mu2 - mu)`` (``b``
+and ``B`` drop out), for the linear one ``mu - mu_s`` (``mu2`` drops out and
+cannot be fitted).
+
+Residuals: in theta at given H (default), or in log H at given theta
+----------------------------------------------------------------------
+``space="theta"`` (default) fits ``theta_stop(H_i) - theta_i`` in degrees,
+with ``theta_stop(H)`` the exact inverse of the stability condition::
+
+    s = A^2 lambda_1(H),   tan theta_stop = (mu2 s + Delta mu mu_s)/(s + Delta mu)   (Jop, consistent)
+                           tan theta_stop = mu_s + s                                  (linear)
+
+This is the better-posed choice: ``H_stop`` diverges at ``theta_1``, so near
+it a tiny error in the angle is a huge error in H (and the H residual is
+undefined when a trial ``theta_1`` passes a data angle), while
+``theta_stop(H)`` is smooth, bounded in ``(theta_1, theta_2)`` and defined for
+*every* trial parameter -- the fit needs no constraints tied to the data and
+the residuals have uniform scale.  It is also how the data are taken (a
+layer of known thickness is tilted until it flows).  ``space="H"`` fits
+``ln H_stop(theta_i) - ln H_i`` (relative errors in H, for data whose error is
+in the measured deposit thickness); it constrains ``mu_s < tan theta_min``
+and ``mu2 > tan theta_max``.
+
+Standard errors are from the Jacobian ``J`` of the residuals at the optimum
+(analytic, not differenced, except ``lambda_1'(H)`` for Robin BCs in
+H-space): ``cov = s^2 (J^T J)^{-1}``, ``s^2 = sum r^2 / (n - p)`` (or
+``sigma^2`` when the measurement error is known).
+
+Data files
+----------
+CSV with a header naming the columns ``theta_deg`` (degrees) and
+``hstop_over_d`` (H_stop in grain diameters); other columns are ignored;
+``#`` starts a comment (whole line or end of line); blank lines are skipped.
+Every error names the file and the line (:class:`DataError`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import logging
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import IO, Any
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ngf_spectral import validation as check
+from ngf_spectral._version import __version__
+from ngf_spectral.errors import ConvergenceError
+from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC, parse_bc
+from ngf_spectral.model.rheology import GLASS_BEADS, RHEOLOGY_NAMES, Material
+from ngf_spectral.solvers.eigen import hstop_general, spectrum
+
+__all__ = ["DataError", "HstopData", "hstop_data", "read_hstop_csv", "CalibrationResult", "calibrate",
+           "theta_stop", "plot_calibration", "FITTABLE", "CSV_COLUMNS"]
+
+log = logging.getLogger(__name__)
+
+#: Parameters that H_stop data can constrain.
+FITTABLE: tuple[str, ...] = ("A", "mu_s", "mu2")
+#: Required CSV columns.
+CSV_COLUMNS: tuple[str, str] = ("theta_deg", "hstop_over_d")
+_DEG = 180.0 / math.pi
+
+
+class DataError(ValueError):
+    """Malformed H_stop data; ``line`` is the 1-based line number in ``source`` (None if not from a file)."""
+
+    def __init__(self, message: str, *, source: str = "<data>", line: int | None = None) -> None:
+        where = source if line is None else f"{source}, line {line}"
+        super().__init__(f"{where}: {message}")
+        self.source, self.line = source, line
+
+
+# -- data ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class HstopData:
+    """Validated H_stop(theta) measurements.
+
+    Attributes
+    ----------
+    theta_deg, hstop_over_d : ndarray
+        Angles in degrees, in (0, 90); stopping heights in d, finite and > 0.
+    lines : ndarray of int
+        Line of each point in ``source`` (0 when given as arrays).
+    source : str
+    """
+
+    theta_deg: np.ndarray
+    hstop_over_d: np.ndarray
+    lines: np.ndarray
+    source: str = "<arrays>"
+
+    def __len__(self) -> int:
+        return int(self.theta_deg.size)
+
+    def where(self, i: int) -> str:
+        return f"line {int(self.lines[i])}" if self.lines[i] > 0 else f"point {i}"
+
+
+def hstop_data(theta_deg: Any, hstop_over_d: Any, *, source: str = "<arrays>") -> HstopData:
+    """:class:`HstopData` from two equal-length sequences (validated; errors name the point)."""
+    th = check.real_array("theta_deg", theta_deg).ravel()
+    hs = check.real_array("hstop_over_d", hstop_over_d).ravel()
+    if th.size != hs.size:
+        raise DataError(f"theta_deg has {th.size} values but hstop_over_d has {hs.size}", source=source)
+    if th.size == 0:
+        raise DataError("no data points", source=source)
+    for i in range(th.size):
+        _check_point(th[i], hs[i], source, None, f"point {i}: ")
+    return HstopData(th, hs, np.zeros(th.size, dtype=int), source)
+
+
+def _check_point(theta: float, h: float, source: str, line: int | None, prefix: str = "") -> None:
+    theta, h = float(theta), float(h)
+    if not 0.0 < theta < 90.0:
+        raise DataError(f"{prefix}theta_deg = {theta!r} is outside the valid range (0, 90)", source=source, line=line)
+    if not (math.isfinite(h) and h > 0.0):
+        raise DataError(f"{prefix}hstop_over_d = {h!r} is outside the valid range (0, inf)", source=source, line=line)
+
+
+def read_hstop_csv(path_or_buffer: str | os.PathLike[str] | IO[str]) -> HstopData:
+    """Read ``theta_deg, hstop_over_d`` data from a CSV file (see the module docstring).
+
+    Raises
+    ------
+    DataError (a ValueError)
+        Unreadable file, missing header or columns, a row with the wrong
+        number of fields, text where a number goes, NaN/inf, an angle outside
+        (0, 90) or a height <= 0 -- always with the line number.
+    """
+    if hasattr(path_or_buffer, "read"):
+        source = str(getattr(path_or_buffer, "name", "<buffer>"))
+        try:
+            text = path_or_buffer.read()  # type: ignore[union-attr]
+        except (OSError, UnicodeDecodeError) as exc:
+            raise DataError(f"cannot read: {exc}", source=source) from None
+    else:
+        if isinstance(path_or_buffer, bool) or not isinstance(path_or_buffer, str | os.PathLike):
+            raise ValueError(f"path_or_buffer must be a path or a text stream, got {path_or_buffer!r}")
+        source = os.fspath(path_or_buffer)
+        try:
+            with open(path_or_buffer, encoding="utf-8-sig") as fh:
+                text = fh.read()
+        except UnicodeDecodeError:
+            raise DataError("not a UTF-8 text file", source=source) from None
+        except OSError as exc:
+            raise DataError(f"cannot read the file ({exc.strerror or exc})", source=source) from None
+    if not isinstance(text, str):
+        raise DataError("expected text, got bytes (open the file in text mode)", source=source)
+    header: list[str] | None = None
+    cols: tuple[int, int] = (0, 1)
+    thetas, heights, lines = [], [], []
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        body = raw.split("#", 1)[0].strip()
+        if not body:
+            continue
+        fields = [f.strip() for f in next(csv.reader(io.StringIO(body)))]
+        if header is None:
+            header = [f.lower() for f in fields]
+            missing = [c for c in CSV_COLUMNS if c not in header]
+            if missing:
+                raise DataError(f"the header {', '.join(fields)!s} lacks the column(s) {', '.join(missing)} "
+                                f"(need {', '.join(CSV_COLUMNS)})", source=source, line=lineno)
+            dup = sorted({c for c in header if header.count(c) > 1 and c in CSV_COLUMNS})
+            if dup:
+                raise DataError(f"column(s) {', '.join(dup)} appear twice in the header", source=source, line=lineno)
+            cols = (header.index(CSV_COLUMNS[0]), header.index(CSV_COLUMNS[1]))
+            continue
+        if len(fields) != len(header):
+            raise DataError(f"expected {len(header)} fields ({', '.join(header)}), found {len(fields)}",
+                            source=source, line=lineno)
+        vals = []
+        for name, j in zip(CSV_COLUMNS, cols, strict=True):
+            try:
+                v = float(fields[j])
+            except ValueError:
+                raise DataError(f"{name} = {fields[j]!r} is not a number", source=source, line=lineno) from None
+            if not math.isfinite(v):
+                raise DataError(f"{name} = {fields[j]!r} is not finite", source=source, line=lineno)
+            vals.append(v)
+        _check_point(vals[0], vals[1], source, lineno)
+        thetas.append(vals[0])
+        heights.append(vals[1])
+        lines.append(lineno)
+    if header is None:
+        raise DataError(f"no header line (expected the columns {', '.join(CSV_COLUMNS)})", source=source)
+    if not thetas:
+        raise DataError("no data rows after the header", source=source)
+    return HstopData(np.array(thetas), np.array(heights), np.array(lines, dtype=int), source)
+
+
+# -- the model ------------------------------------------------------------------------
+def _lambda1(H: np.ndarray, surface: RobinBC, base: RobinBC) -> tuple[np.ndarray, int, float]:
+    """Leading eigenvalue of ``-d^2/dz^2`` on [0, H] with the BCs: ``(values, N, rel. error)``."""
+    ends = {surface.ell, base.ell}
+    if ends <= {0.0, math.inf}:  # Dirichlet/Neumann ends: closed form
+        if surface == NEUMANN and base == NEUMANN:
+            return np.zeros_like(H), 0, 0.0
+        c = (0.5 * math.pi) ** 2 if NEUMANN in (surface, base) else math.pi**2
+        return c / H**2, 0, 0.0
+    lam, N, err = np.empty_like(H), 0, 0.0
+    for i, h in enumerate(H):
+        sp = spectrum(FluidityProblem(a=0.0, b=0.0, H=float(h), z_top=0.0, surface=surface, base=base), modes=1)
+        lam[i] = -sp.leading  # sigma = kappa (a - lambda_1) with kappa = 1, a = 0
+        N = max(N, sp.N)
+        err = max(err, float(sp.error_estimate[0]) / max(abs(lam[i]), 1e-300))
+    return lam, N, err
+
+
+def _source(mu: np.ndarray, mu_s: float, mu2: float, rheology: str) -> np.ndarray:
+    """``k I_loc`` (the coefficient of g in the linearised dynamics)."""
+    if rheology == "linear":
+        return mu - mu_s
+    return (mu2 - mu_s) * (mu - mu_s) / (mu2 - mu)
+
+
+def _theta_model(lam: np.ndarray, A: float, mu_s: float, mu2: float, rheology: str
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """theta_stop(H) in degrees from lambda_1(H), and its gradient in (A, mu_s, mu2) (rows: points)."""
+    s = A * A * lam
+    if rheology == "linear":
+        mu = mu_s + s
+        dmu = np.stack([2 * s / A, np.ones_like(s), np.zeros_like(s)], axis=1)
+    else:
+        dm = mu2 - mu_s
+        D = s + dm
+        mu = (mu2 * s + dm * mu_s) / D
+        dmu_ds = dm * dm / D**2
+        dmu = np.stack([dmu_ds * 2 * s / A, dm * (dm + 2 * s) / D**2, s * s / D**2], axis=1)
+    dtheta = _DEG / (1.0 + mu * mu)
+    return _DEG * np.arctan(mu), dtheta[:, None] * dmu
+
+
+def theta_stop(H_over_d: Any, material: Material = GLASS_BEADS, *, rheology: str = "jop",
+               surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet") -> float | np.ndarray:
+    """The angle at which a layer of thickness ``H_over_d`` starts to flow (inverse of Eq. 11).
+
+    ``theta_1 < theta_stop(H) < theta_2``; ``theta_stop -> theta_1`` as H grows.
+    """
+    H = check.real_array("H_over_d", H_over_d)
+    if np.any(H <= 0):
+        raise ValueError(f"H_over_d = {float(H[H <= 0].ravel()[0])!r} is outside the valid range (0, inf)")
+    rh = _rheology_name(rheology)
+    lam, _, _ = _lambda1(np.atleast_1d(H).astype(float).ravel(), parse_bc(surface), parse_bc(base))
+    th, _ = _theta_model(lam, material.A, material.mu_s, material.mu2, rh)
+    return float(th[0]) if H.ndim == 0 else th.reshape(H.shape)
+
+
+def _hstop_model(theta: np.ndarray, A: float, mu_s: float, mu2: float, rheology: str, surface: RobinBC,
+                 base: RobinBC) -> tuple[np.ndarray, np.ndarray, int]:
+    """ln H_stop(theta_i) and its gradient in (A, mu_s, mu2); requires mu_s < tan theta < mu2."""
+    mu = np.tan(np.radians(theta))
+    src = _source(mu, mu_s, mu2, rheology)
+    a = src / (A * A)
+    if rheology == "linear":
+        dsrc = np.stack([np.zeros_like(mu), -np.ones_like(mu), np.zeros_like(mu)], axis=1)
+    else:
+        dsrc = np.stack([np.zeros_like(mu), -(mu + mu2 - 2 * mu_s) / (mu2 - mu), -((mu - mu_s) / (mu2 - mu)) ** 2],
+                        axis=1)
+    da = dsrc / (A * A)
+    da[:, 0] = -2 * a / A
+    N = 0
+    if {surface.ell, base.ell} <= {0.0, math.inf}:
+        lam_c = (0.5 * math.pi) ** 2 if NEUMANN in (surface, base) else math.pi**2
+        H = np.sqrt(lam_c / a)
+        dlnH_da = -0.5 / a
+    else:
+        H = np.array([hstop_general(FluidityProblem(a=float(ai), b=0.0, H=1.0, surface=surface, base=base))
+                      for ai in a])
+        h = 1e-5 * H
+        lp, N, _ = _lambda1(H + h, surface, base)
+        lm, _, _ = _lambda1(H - h, surface, base)
+        dlnH_da = 1.0 / (H * (lp - lm) / (2 * h))
+    return np.log(H), dlnH_da[:, None] * da, N
+
+
+def _rheology_name(rheology: str) -> str:
+    if rheology not in RHEOLOGY_NAMES:
+        raise ValueError(f"rheology = {rheology!r} is not one of {', '.join(RHEOLOGY_NAMES)}")
+    return rheology
+
+
+# -- the result ---------------------------------------------------------------------
+@dataclass(frozen=True)
+class CalibrationResult:
+    """A least-squares fit of NGF parameters to H_stop(theta) data.
+
+    Attributes
+    ----------
+    parameters, standard_errors : dict
+        Fitted values and their standard errors, keyed by name (``A``,
+        ``mu_s``, ``mu2``).
+    covariance : ndarray
+        ``s^2 (J^T J)^{-1}`` in the order of ``fitted``.
+    fitted : tuple of str
+    material : Material
+        The starting material with the fitted values substituted.
+    rheology, surface, base, space : str
+    data : HstopData
+    residuals : ndarray
+        Model minus data: degrees (``space="theta"``) or ``ln H`` (``space="H"``).
+    residual_std : float
+        ``s`` = sqrt(sum r^2 / dof), same units as ``residuals``.
+    dof : int
+        ``n - p``.
+    sigma : float or None
+        Known measurement error, if given (then used instead of ``s``).
+    success : bool
+    message : str
+        The optimiser's message.
+    nfev : int
+    at_bound : tuple of str
+        Parameters that ended on a bound (their standard errors are not meaningful).
+    N : int
+        Resolution of the eigen-solves behind lambda_1 (0: closed form, Eq. 11).
+    error_estimate : float
+        Relative error of the model evaluations (0 for the closed form).
+    start : dict
+        Starting values of the fitted parameters.
+    bcs : (RobinBC, RobinBC)
+        The surface and base conditions used.
+    version : str
+    """
+
+    parameters: dict[str, float]
+    standard_errors: dict[str, float]
+    covariance: np.ndarray
+    fitted: tuple[str, ...]
+    material: Material
+    rheology: str
+    surface: str
+    base: str
+    space: str
+    data: HstopData
+    residuals: np.ndarray
+    residual_std: float
+    dof: int
+    sigma: float | None
+    success: bool
+    message: str
+    nfev: int
+    at_bound: tuple[str, ...] = ()
+    N: int = 0
+    error_estimate: float = 0.0
+    start: dict[str, float] = field(default_factory=dict)
+    bcs: tuple[RobinBC, RobinBC] = (NEUMANN, DIRICHLET)
+    version: str = __version__
+
+    @property
+    def correlation(self) -> np.ndarray:
+        se = np.sqrt(np.diag(self.covariance))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            c = self.covariance / np.outer(se, se)
+        return np.where(np.isfinite(c), c, 0.0)
+
+    def theta_stop(self, H_over_d: Any) -> float | np.ndarray:
+        """The fitted model's theta_stop(H) in degrees."""
+        return theta_stop(H_over_d, self.material, rheology=self.rheology, surface=self.bcs[0], base=self.bcs[1])
+
+    def hstop(self, theta_deg: Any) -> float | np.ndarray:
+        """The fitted model's H_stop(theta)/d (inf at/below theta_1, 0 at/above theta_2)."""
+        th = check.real_array("theta_deg", theta_deg)
+        flat = np.atleast_1d(th).astype(float).ravel()
+        m = self.material
+        mu = np.tan(np.radians(flat))
+        hi = math.inf if self.rheology == "linear" else m.mu2
+        out = np.where(mu <= m.mu_s, np.inf, 0.0)
+        inside = (mu > m.mu_s) & (mu < hi)
+        if np.any(inside):
+            lnH, _, _ = _hstop_model(flat[inside], m.A, m.mu_s, m.mu2, self.rheology, *self.bcs)
+            out[inside] = np.exp(lnH)
+        return float(out[0]) if th.ndim == 0 else out.reshape(th.shape)
+
+    def summary(self) -> str:
+        """A few lines: the fitted parameters with standard errors and the fit quality."""
+        unit = "deg" if self.space == "theta" else "(relative, ln H)"
+        rows = [f"calibration of {', '.join(self.fitted)} ({self.rheology} rheology, BCs {self.surface}/"
+                f"{self.base}) to {len(self.data)} points of {self.data.source}, residuals in "
+                f"{'theta at given H' if self.space == 'theta' else 'ln H at given theta'}"]
+        for k in self.fitted:
+            flag = "  (at a bound)" if k in self.at_bound else ""
+            rows.append(f"  {k:5s} = {self.parameters[k]:.6g} +- {self.standard_errors[k]:.2g}{flag}")
+        rows.append(f"  residual std = {self.residual_std:.3g} {unit}, dof = {self.dof}")
+        return "\n".join(rows)
+
+    def to_record(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        """(parameters, scalars, columns) for :mod:`ngf_spectral.export`: one row per data point."""
+        m = self.material
+        params = {"fitted": list(self.fitted), "rheology": self.rheology, "surface": self.surface,
+                  "base": self.base, "space": self.space, "data_source": self.data.source, "sigma": self.sigma,
+                  **{f"start_{k}": v for k, v in self.start.items()},
+                  "mu_s_used": m.mu_s, "mu2_used": m.mu2, "A_used": m.A}
+        scalars: dict[str, Any] = {}
+        for k in self.fitted:
+            scalars[k] = self.parameters[k]
+            scalars[f"{k}_se"] = self.standard_errors[k]
+        scalars.update(residual_std=self.residual_std, dof=self.dof, n_points=len(self.data),
+                       success=self.success, message=self.message, nfev=self.nfev, at_bound=list(self.at_bound),
+                       N=self.N, error_estimate=self.error_estimate,
+                       covariance=self.covariance.tolist(), correlation=self.correlation.tolist())
+        th, hs = self.data.theta_deg, self.data.hstop_over_d
+        cols = {"line": self.data.lines, "theta_deg": th, "hstop_over_d": hs,
+                "theta_fit_deg": np.asarray(self.theta_stop(hs), dtype=float),
+                "hstop_fit_over_d": np.asarray(self.hstop(th), dtype=float), "residual": self.residuals}
+        return params, scalars, cols
+
+
+# -- the fit ----------------------------------------------------------------------------
+def calibrate(
+    data: HstopData | Mapping[str, Sequence[float]] | str | os.PathLike[str],
+    *,
+    fit: Sequence[str] = ("A",),
+    material: Material = GLASS_BEADS,
+    rheology: str = "jop",
+    surface: str | RobinBC = "neumann",
+    base: str | RobinBC = "dirichlet",
+    space: str = "theta",
+    sigma: float | None = None,
+) -> CalibrationResult:
+    """Least-squares fit of ``fit`` (a subset of A, mu_s, mu2) to H_stop(theta) data.
+
+    Parameters
+    ----------
+    data : HstopData, mapping with ``theta_deg`` and ``hstop_over_d``, or a CSV path
+    fit : sequence of {"A", "mu_s", "mu2"}
+        Parameters to fit; the others stay at ``material``'s values (which
+        also give the starting point).
+    material : Material
+        Starting values and fixed parameters (default glass beads).
+    rheology : {"jop", "consistent", "linear"}
+        ``consistent`` has the same H_stop as ``jop``; ``linear`` has no mu2.
+    surface, base : str or RobinBC
+        Fluidity BCs (default the paper's); Robin BCs use the eigenproblem.
+    space : {"theta", "H"}
+        Residuals ``theta_stop(H_i) - theta_i`` (default; see the module
+        docstring for why) or ``ln H_stop(theta_i) - ln H_i``.
+    sigma : float, optional
+        Known measurement error (degrees, or relative for ``space="H"``);
+        default: estimated from the residuals.
+
+    Returns
+    -------
+    CalibrationResult
+
+    Raises
+    ------
+    ValueError (DataError for the data)
+        Bad data, unknown parameter names, fewer than ``p + 1`` points (``p``
+        fitted parameters; ``p`` with a known ``sigma``), a parameter the data
+        cannot constrain (linear rheology and mu2; Neumann at both ends; all
+        points at one H), or -- in H-space -- a fixed mu_s or mu2 that puts a
+        data angle outside (theta_1, theta_2).
+    ConvergenceError
+        The optimiser failed (diagnostics: best parameters, message, cost).
+    """
+    d = _as_data(data)
+    rheology = _rheology_name(rheology)
+    if not isinstance(material, Material):
+        raise ValueError(f"material must be a Material, got {material!r}")
+    names = _fit_names(fit, rheology)
+    if space not in ("theta", "H"):
+        raise ValueError(f"space = {space!r} is not one of theta, H")
+    sig = None if sigma is None else check.positive("sigma", sigma)
+    sb, bb = parse_bc(surface), parse_bc(base)
+    if sb == NEUMANN and bb == NEUMANN:
+        raise ValueError("surface = base = neumann: the static layer is neutral at every H (H_stop = 0 above "
+                         "theta_1), so H_stop data cannot constrain the parameters")
+    p = len(names)
+    need = p if sig is not None else p + 1
+    if len(d) < need:
+        span = f" (lines {d.lines[0]}-{d.lines[-1]})" if d.lines[0] > 0 else ""
+        raise DataError(f"{len(d)} data point(s){span}, need at least {need} to fit {p} parameter(s) "
+                        f"({', '.join(names)}){'' if sig is not None else ' and estimate their standard errors'}",
+                        source=d.source, line=int(d.lines[-1]) if d.lines[-1] > 0 else None)
+    start = {"A": material.A, "mu_s": material.mu_s, "mu2": material.mu2}
+    if space == "H":
+        _check_h_space(d, names, start, rheology)
+    lam, N, lam_err = _lambda1(d.hstop_over_d, sb, bb) if space == "theta" else (None, 0, 0.0)
+    to_p, jac_q, q0, lb, ub = _parametrisation(names, start, d, space, rheology)
+    N_box = [N]
+
+    def model(pv: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+        if space == "theta":
+            th, g = _theta_model(lam, pv["A"], pv["mu_s"], pv["mu2"], rheology)  # type: ignore[arg-type]
+            return th - d.theta_deg, g
+        lnH, g, n_used = _hstop_model(d.theta_deg, pv["A"], pv["mu_s"], pv["mu2"], rheology, sb, bb)
+        N_box[0] = max(N_box[0], n_used)
+        return lnH - np.log(d.hstop_over_d), g
+
+    cols = [FITTABLE.index(k) for k in names]
+
+    def fun(q: np.ndarray) -> np.ndarray:
+        return model(to_p(q))[0]
+
+    def jac(q: np.ndarray) -> np.ndarray:
+        return jac_q(model(to_p(q))[1][:, cols])
+
+    with np.errstate(all="ignore"):
+        res = least_squares(fun, _interior(q0, lb, ub), jac=jac, bounds=(lb, ub), method="trf", x_scale="jac",
+                            ftol=1e-15, xtol=1e-15, gtol=1e-15, max_nfev=500 * (p + 1))
+    pv = to_p(res.x)
+    r, grad = model(pv)
+    if not (res.status > 0 and np.all(np.isfinite(r))):
+        raise ConvergenceError(f"the least-squares fit did not converge: {res.message}",
+                               best={k: pv[k] for k in names}, cost=float(res.cost), nfev=int(res.nfev),
+                               suggestion="start closer (material=...), fit fewer parameters, or use space='theta'")
+    J = grad[:, cols]
+    cov, rank = _covariance(J, r, sig, len(d) - p)
+    if rank < p:
+        raise ValueError(f"the data cannot constrain all of {', '.join(names)} (J^T J has rank {rank} < {p}): "
+                         "fit fewer parameters or add points at other thicknesses/angles")
+    se = np.sqrt(np.diag(cov))
+    at_bound = tuple(k for k, x, lo, hi in zip(names, res.x, lb, ub, strict=True)
+                     if (x - lo) <= 1e-9 * max(1.0, abs(lo))
+                     or (math.isfinite(hi) and (hi - x) <= 1e-9 * max(1.0, abs(hi))))
+    if at_bound:
+        log.warning("calibration: %s ended on a bound; their standard errors are not meaningful", at_bound)
+    fitted_material = material.replace(**{k: pv[k] for k in names})
+    dof = len(d) - p
+    s = math.sqrt(float(r @ r) / dof) if dof > 0 else 0.0
+    out = CalibrationResult(
+        parameters={k: float(pv[k]) for k in names}, standard_errors={k: float(v) for k, v in zip(names, se, strict=True)},
+        covariance=cov, fitted=tuple(names), material=fitted_material, rheology=rheology, surface=sb.name,
+        base=bb.name, space=space, data=d, residuals=r, residual_std=s, dof=dof, sigma=sig,
+        success=bool(res.success), message=str(res.message), nfev=int(res.nfev), at_bound=at_bound,
+        N=int(N_box[0]), error_estimate=float(lam_err), start={k: start[k] for k in names}, bcs=(sb, bb))
+    return out
+
+
+def _as_data(data: Any) -> HstopData:
+    if isinstance(data, HstopData):
+        return data
+    if isinstance(data, str | os.PathLike):
+        return read_hstop_csv(data)
+    if isinstance(data, Mapping):
+        missing = [c for c in CSV_COLUMNS if c not in data]
+        if missing:
+            raise DataError(f"data lacks {', '.join(missing)}")
+        return hstop_data(data["theta_deg"], data["hstop_over_d"])
+    raise ValueError(f"data must be HstopData, a mapping with {', '.join(CSV_COLUMNS)}, or a CSV path; got {data!r}")
+
+
+def _fit_names(fit: Any, rheology: str) -> list[str]:
+    if isinstance(fit, str):
+        fit = [fit]
+    try:
+        names = list(fit)
+    except TypeError:
+        raise ValueError(f"fit must be a sequence of parameter names from {', '.join(FITTABLE)}, got {fit!r}") from None
+    if not names:
+        raise ValueError(f"fit is empty: name at least one of {', '.join(FITTABLE)}")
+    bad = [n for n in names if n not in FITTABLE]
+    if bad:
+        raise ValueError(f"fit = {bad[0]!r} is not one of {', '.join(FITTABLE)}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"fit = {names!r} names a parameter twice")
+    if rheology == "linear" and "mu2" in names:
+        raise ValueError("mu2 does not enter H_stop of the linear rheology and cannot be fitted")
+    return [n for n in FITTABLE if n in names]
+
+
+def _check_h_space(d: HstopData, names: list[str], start: dict[str, float], rheology: str) -> None:
+    """In H-space every data angle must lie in (theta_1, theta_2) of the fixed parameters."""
+    mu = np.tan(np.radians(d.theta_deg))
+    if "mu_s" not in names:
+        i = int(np.argmin(mu))
+        if mu[i] <= start["mu_s"]:
+            raise DataError(f"theta_deg = {float(d.theta_deg[i])!r} is at or below theta_1 = "
+                            f"{math.degrees(math.atan(start['mu_s'])):.6g} of the fixed mu_s: H_stop is infinite "
+                            "there; fit mu_s or use space='theta'", source=d.source,
+                            line=int(d.lines[i]) if d.lines[i] else None)
+    if "mu2" not in names and rheology != "linear":
+        i = int(np.argmax(mu))
+        if mu[i] >= start["mu2"]:
+            raise DataError(f"theta_deg = {float(d.theta_deg[i])!r} is at or above theta_2 = "
+                            f"{math.degrees(math.atan(start['mu2'])):.6g} of the fixed mu2: H_stop is 0 there; "
+                            "fit mu2 or use space='theta'", source=d.source,
+                            line=int(d.lines[i]) if d.lines[i] else None)
+
+
+def _parametrisation(names: list[str], start: dict[str, float], d: HstopData, space: str, rheology: str):
+    """Internal variables q with box bounds, their map to (A, mu_s, mu2), and the Jacobian chain rule.
+
+    theta-space: ``(A, mu_s, dmu = mu2 - mu_s)`` (when mu2 is fitted), all > 0,
+    which keeps mu_s < mu2 with box bounds only.  H-space: ``(A, mu_s, mu2)``
+    with ``mu_s < tan theta_min`` and ``mu2 > tan theta_max``.
+    """
+    tiny = 1e-12
+    mu = np.tan(np.radians(d.theta_deg))
+    lb, ub, q0 = [], [], []
+    for k in names:
+        if k == "A":
+            lb.append(tiny), ub.append(np.inf), q0.append(start["A"])
+        elif k == "mu_s":
+            hi = start["mu2"] if "mu2" not in names else np.inf
+            if space == "H":
+                hi = min(hi, float(mu.min()) * (1 - 1e-12))
+            lb.append(tiny), ub.append(hi * (1 - 1e-12) if math.isfinite(hi) else hi), q0.append(start["mu_s"])
+        else:  # mu2
+            if space == "theta":
+                lb.append(tiny), ub.append(np.inf), q0.append(max(start["mu2"] - start["mu_s"], 1e-3))
+            else:
+                lo = float(mu.max()) * (1 + 1e-12) if rheology != "linear" else tiny
+                lo = max(lo, start["mu_s"] * (1 + 1e-12)) if "mu_s" not in names else lo
+                lb.append(lo), ub.append(np.inf), q0.append(start["mu2"])
+    dmu_form = space == "theta" and "mu2" in names
+    idx = {k: i for i, k in enumerate(names)}
+
+    def to_p(q: np.ndarray) -> dict[str, float]:
+        pv = dict(start)
+        for k, i in idx.items():
+            pv[k] = float(q[i])
+        if dmu_form:
+            pv["mu2"] = pv["mu_s"] + float(q[idx["mu2"]])
+        return pv
+
+    def jac_q(Jp: np.ndarray) -> np.ndarray:
+        if not dmu_form:
+            return Jp
+        Jq = Jp.copy()
+        if "mu_s" in idx:  # d/dmu_s at fixed dmu = d/dmu_s + d/dmu2
+            Jq[:, idx["mu_s"]] = Jp[:, idx["mu_s"]] + Jp[:, idx["mu2"]]
+        return Jq
+
+    return to_p, jac_q, np.array(q0, dtype=float), np.array(lb, dtype=float), np.array(ub, dtype=float)
+
+
+def _interior(q0: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """``q0`` moved strictly inside the bounds (least_squares needs a feasible start)."""
+    q = q0.copy()
+    for i in range(q.size):
+        lo, hi = lb[i], ub[i]
+        width = hi - lo if math.isfinite(hi) else max(abs(lo), 1.0)
+        if not lo < q[i] < hi:
+            q[i] = lo + 0.5 * width if math.isfinite(hi) else lo + width
+    return q
+
+
+def _covariance(J: np.ndarray, r: np.ndarray, sigma: float | None, dof: int) -> tuple[np.ndarray, int]:
+    """``s^2 (J^T J)^{-1}`` by the SVD of J, and the numerical rank of J."""
+    U, sv, Vt = np.linalg.svd(J, full_matrices=False)
+    if sv.size == 0 or not np.all(np.isfinite(sv)) or sv[0] == 0:
+        return np.zeros((J.shape[1], J.shape[1])), 0
+    rank = int(np.sum(sv > sv[0] * max(J.shape) * np.finfo(float).eps * 1e3))
+    s2 = sigma**2 if sigma is not None else float(r @ r) / max(dof, 1)
+    inv = (Vt.T / sv**2) @ Vt
+    return s2 * inv, rank
+
+
+# -- the fit plot -----------------------------------------------------------------------
+def plot_calibration(result: CalibrationResult):
+    """Data and fitted H_stop(theta) curve, with the residuals below; returns a Figure (Agg).
+
+    Nothing is drawn on screen or written to disk: save it with
+    ``fig.savefig("fit.png")``.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if not isinstance(result, CalibrationResult):
+        raise ValueError(f"result must be a CalibrationResult, got {result!r}")
+    fig = Figure(figsize=(6.4, 6.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax, axr = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1])
+    d, m = result.data, result.material
+    t1 = m.theta1_deg
+    t2 = m.theta2_deg if result.rheology != "linear" else max(float(d.theta_deg.max()) + 5.0, t1 + 10.0)
+    lo = max(t1 + 1e-3 * (t2 - t1), float(d.theta_deg.min()) - 0.15 * (t2 - t1))
+    hi = min(t2 - 1e-3 * (t2 - t1), float(d.theta_deg.max()) + 0.15 * (t2 - t1))
+    grid = np.linspace(lo, hi, 200)
+    ax.plot(d.theta_deg, d.hstop_over_d, "o", color="k", mfc="none", label=f"data ({d.source})")
+    ax.plot(grid, result.hstop(grid), "-", color="C0", label="fit: " + ", ".join(
+        f"{k} = {result.parameters[k]:.4g} ± {result.standard_errors[k]:.2g}" for k in result.fitted))
+    ax.axvline(t1, color="0.6", ls=":", lw=1)
+    ax.set_yscale("log")
+    ax.set_ylim(float(d.hstop_over_d.min()) / 3.0, float(d.hstop_over_d.max()) * 3.0)
+    ax.set_ylabel(r"$H_{\rm stop}/d$")
+    ax.set_title(f"H_stop(θ) fit, {result.rheology} rheology, BCs {result.surface}/{result.base}")
+    ax.legend(fontsize=8)
+    axr.axhline(0.0, color="0.6", lw=1)
+    axr.plot(d.theta_deg, result.residuals, "o", color="C3")
+    axr.set_xlabel(r"$\theta$ (degrees)")
+    axr.set_ylabel("residual (deg)" if result.space == "theta" else "residual (ln H)")
+    return fig

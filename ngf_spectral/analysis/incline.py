@@ -1,0 +1,429 @@
+"""The physical incline problem: steady flows, the Froude number, the scaled Eq. (18).
+
+Units: depths in grain diameters d, fluidity in sqrt(G/d), shear rate in
+sqrt(G/d), velocity in sqrt(G d), growth rates in 1/t0.  The Froude number
+``Fr = <v>/sqrt(G H)`` is dimensionless.  With no slip at the base,
+``v(z) = int_z^H mu g dz'`` (Eq. 19), so ``<v> = (mu/H) int_0^H z g dz`` and
+``Fr = mu int_0^H z g dz / H^(3/2)`` (Eq. 20).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ngf_spectral import validation as check
+from ngf_spectral._version import __version__
+from ngf_spectral.errors import NoSteadyStateError
+from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc, scaled_problem
+from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, make_rheology
+from ngf_spectral.solvers.bvp import SteadyState
+from ngf_spectral.solvers.continuation import Branch, follow_branch, march
+from ngf_spectral.solvers.eigen import Spectrum, hstop_general, spectrum
+
+__all__ = [
+    "InclineFlow",
+    "incline_problem",
+    "incline_hstop",
+    "incline_branch",
+    "solve_incline",
+    "incline_curve",
+    "FroudeCurve",
+    "froude_curve",
+    "scaled_branch",
+]
+
+
+def _rheology(material: Material | Rheology, rheology: str | Rheology, beta: float | None,
+              B: float | None) -> Rheology:
+    if isinstance(rheology, Rheology):
+        return rheology
+    if isinstance(material, Rheology):
+        return material
+    return make_rheology(rheology, material, beta=beta, B=B)
+
+
+def incline_problem(
+    rheology: Rheology,
+    theta_deg: float,
+    H_over_d: float,
+    *,
+    z_top: float = 0.5,
+    surface: str | RobinBC = "neumann",
+    base: str | RobinBC = "dirichlet",
+) -> FluidityProblem:
+    """The :class:`FluidityProblem` of a layer of thickness H at angle theta.
+
+    ``a = k I_loc / A^2`` and ``b = k mu / (A^2 sqrt(phi cos theta))``
+    (Eq. 7 with Eq. 9), ``kappa = A^2`` so that growth rates are in 1/t0.
+    Below ``theta_1`` the static-state coefficient ``a`` is negative and
+    ``b`` is irrelevant (set to 0).
+
+    Raises
+    ------
+    NoSteadyStateError
+        At or above ``theta_2`` for the Jop and consistent rheologies.
+    """
+    if not isinstance(rheology, Rheology):
+        raise ValueError(f"rheology must be a Rheology (e.g. make_rheology('jop', material)), got {rheology!r}")
+    theta = check.angle_deg("theta_deg", theta_deg)
+    H = check.in_range("H_over_d", H_over_d, *check.H_OVER_D_RANGE)
+    zt = check.in_range("z_top", z_top, 0.0, check.Z_TOP_MAX)
+    surface_bc, base_bc = parse_bc(surface), parse_bc(base)  # all input checked before any outcome
+    mu = math.tan(math.radians(theta))
+    _, runaway = _flow_masks(rheology, theta)
+    if runaway:
+        raise NoSteadyStateError(
+            f"theta = {theta:g} deg is at or above theta_2 = {rheology.theta_range_deg[1]:.6g} deg: "
+            f"the {rheology.name} rheology has no steady state there (every layer accelerates)"
+        )
+    A2 = rheology.material.A ** 2
+    if mu <= rheology.mu_min * (1 + 8 * np.finfo(float).eps):
+        # at or below theta_1 (an angle a few ulps above arctan(mu_s) *is* theta_1):
+        # the static state is stable at every H, so the source must not be positive
+        a, b = min(float(rheology.source(mu)) / A2, 0.0), 0.0
+    else:
+        a, b = rheology.steady_coefficients(theta)
+    return FluidityProblem(a=a, b=b, H=H, z_top=zt, surface=surface_bc, base=base_bc, kappa=A2)
+
+
+def _flow_masks(rheology: Rheology, theta: float) -> tuple[bool, bool]:
+    lo, hi = rheology.theta_range_deg
+    mu = math.tan(math.radians(theta))
+    eps = 8 * np.finfo(float).eps
+    return mu <= rheology.mu_min * (1 + eps), math.isfinite(hi) and mu >= rheology.mu_max * (1 - eps)
+
+
+def incline_hstop(problem: FluidityProblem) -> float:
+    """H_stop/d of a problem: Eq. 11 for the paper's BCs, the eigenproblem otherwise."""
+    if not isinstance(problem, FluidityProblem):
+        raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
+    if problem.paper_bcs:
+        return problem.hstop_default
+    return hstop_general(problem)
+
+
+@dataclass(frozen=True)
+class InclineFlow:
+    """A steady state of a layer on an incline (flowing or static), with its report.
+
+    Attributes
+    ----------
+    theta_deg, H_over_d, z_top : float
+    rheology, surface, base : str
+        Names (``"jop"``, ``"neumann"``, ``"robin:1"``, ...).
+    flowing : bool
+        False below H_stop (decided by the sign of the static state's
+        leading growth rate ``static_growth_rate``).
+    hstop_over_d : float
+    z : ndarray
+        Depth below the free surface, in d (0 at the surface, H at the base).
+    g, shear_rate, velocity : ndarray
+        Fluidity (sqrt(G/d)), shear rate ``mu g`` (sqrt(G/d)) and velocity
+        (sqrt(G d), no slip at the base) at ``z``.
+    surface_velocity, Fr : float
+    N : int
+        Polynomial degree of the solution (or of the eigen-solve when static).
+    error_estimate : float
+        Estimated relative error of ``g`` (and of ``Fr``).
+    static_growth_rate : float
+        Leading growth rate of ``g = 0`` at this H, in 1/t0.
+    version : str
+        Toolkit version that produced it.
+    """
+
+    theta_deg: float
+    H_over_d: float
+    z_top: float
+    rheology: str
+    surface: str
+    base: str
+    flowing: bool
+    hstop_over_d: float
+    z: np.ndarray
+    g: np.ndarray
+    shear_rate: np.ndarray
+    velocity: np.ndarray
+    surface_velocity: float
+    Fr: float
+    N: int
+    error_estimate: float
+    static_growth_rate: float
+    state: SteadyState | None = field(default=None, repr=False)
+    version: str = __version__
+
+    def as_dict(self, profiles: bool = False) -> dict[str, object]:
+        out: dict[str, object] = {
+            "theta_deg": self.theta_deg, "H_over_d": self.H_over_d, "z_top": self.z_top,
+            "rheology": self.rheology, "surface": self.surface, "base": self.base,
+            "flowing": self.flowing, "hstop_over_d": self.hstop_over_d, "Fr": self.Fr,
+            "surface_velocity": self.surface_velocity, "N": self.N,
+            "error_estimate": self.error_estimate, "static_growth_rate": self.static_growth_rate,
+            "version": self.version,
+        }
+        if profiles:
+            out.update(z=self.z.tolist(), g=self.g.tolist(), shear_rate=self.shear_rate.tolist(),
+                       velocity=self.velocity.tolist())
+        return out
+
+
+def incline_branch(problem: FluidityProblem, H_max: float, *, tol: float = 1e-10) -> Branch:
+    """The flowing branch of ``problem``'s family in H, from H_stop to ``H_max``."""
+    tol = check.tolerance("tol", tol)
+    H_max = check.in_range("H_max", H_max, *check.H_OVER_D_RANGE)
+    hs = incline_hstop(problem)
+    if not (math.isfinite(hs) and hs > 0 and H_max > hs):
+        raise ValueError(f"H_max = {H_max!r} must exceed H_stop = {hs!r}")
+    _check_flowing_range(problem, hs, H_max)
+    return follow_branch(problem.with_H, hs, H_max, tol=tol)
+
+
+def solve_incline(
+    material: Material,
+    theta_deg: float,
+    H_over_d: float,
+    *,
+    rheology: str | Rheology = "jop",
+    z_top: float = 0.5,
+    surface: str | RobinBC = "neumann",
+    base: str | RobinBC = "dirichlet",
+    tol: float = 1e-10,
+    beta: float | None = None,
+    B: float | None = None,
+) -> InclineFlow:
+    """The steady state of a layer of thickness ``H_over_d`` (in d) at ``theta_deg``.
+
+    Parameters
+    ----------
+    material : Material
+    theta_deg : float
+        Inclination in degrees, in (0, 90).
+    H_over_d : float
+        Thickness in grain diameters (> 0).
+    rheology : {"jop", "linear", "consistent"} or Rheology
+    z_top : float
+        Surface pressure regularisation in d (default 0.5, the paper's; 0 is exact).
+    surface, base : str or RobinBC
+        ``"neumann"``, ``"dirichlet"`` or ``"robin:ELL"`` (ELL in d).
+    tol : float
+        Relative accuracy of g.
+    beta, B : float, optional
+        For the consistent rheology (exact B from beta, or constant B).
+
+    Returns
+    -------
+    InclineFlow
+        ``flowing=False`` (g = 0, Fr = 0) when the static state is stable
+        (H <= H_stop, any H below theta_1); otherwise the flowing state,
+        reached by continuation from H_stop (weakly nonlinear start, then
+        Newton steps that are halved whenever they leave the flowing branch).
+
+    Raises
+    ------
+    NoSteadyStateError
+        At or above theta_2 for the Jop and consistent rheologies.
+    ValueError
+        Invalid input (names the parameter and the valid range).
+    """
+    tol = check.tolerance("tol", tol)
+    rh = _rheology(material, rheology, beta, B)
+    problem = incline_problem(rh, theta_deg, H_over_d, z_top=z_top, surface=surface, base=base)
+    theta = float(theta_deg)
+    mu = math.tan(math.radians(theta))
+    hs = incline_hstop(problem)
+    static: Spectrum = spectrum(problem, modes=1)
+    common = dict(theta_deg=theta, H_over_d=problem.H, z_top=problem.z_top, rheology=rh.name,
+                  surface=problem.surface.name, base=problem.base.name, hstop_over_d=hs,
+                  static_growth_rate=static.leading)
+    if static.leading <= 0 or not H_over_d > hs:
+        return _static_flow(static, common)
+    _check_flowing_range(problem, hs, problem.H)
+    st = march(problem.with_H, hs, [problem.H], tol=tol)[0]
+    return _flow_from_state(st, mu, common)
+
+
+def incline_curve(
+    material: Material,
+    theta_deg: float,
+    H_over_d: np.ndarray | list[float],
+    *,
+    rheology: str | Rheology = "jop",
+    z_top: float = 0.5,
+    surface: str | RobinBC = "neumann",
+    base: str | RobinBC = "dirichlet",
+    tol: float = 1e-10,
+    beta: float | None = None,
+    B: float | None = None,
+) -> list[InclineFlow]:
+    """:func:`solve_incline` for many thicknesses at one angle, aligned with ``H_over_d``.
+
+    The thicknesses are visited in increasing order by one natural-parameter
+    continuation from H_stop (:func:`ngf_spectral.continuation.march`), much
+    faster than independent calls.
+    """
+    tol = check.tolerance("tol", tol)
+    Hs = np.atleast_1d(check.real_array("H_over_d", H_over_d))
+    if Hs.ndim != 1 or Hs.size == 0:
+        raise ValueError(f"H_over_d must be a non-empty 1-D array, got shape {Hs.shape}")
+    for h in Hs:
+        check.in_range("H_over_d", h, *check.H_OVER_D_RANGE)
+    rh = _rheology(material, rheology, beta, B)
+    problem = incline_problem(rh, theta_deg, float(np.max(Hs)), z_top=z_top, surface=surface, base=base)
+    hs = incline_hstop(problem)
+    mu = math.tan(math.radians(float(theta_deg)))
+    out: list[InclineFlow | None] = [None] * Hs.size
+    flowing = (Hs > hs) if math.isfinite(hs) else np.zeros(Hs.size, dtype=bool)
+    solved: dict[float, SteadyState] = {}
+    if np.any(flowing):
+        targets = np.unique(Hs[flowing])
+        _check_flowing_range(problem, hs, float(targets[-1]))
+        solved = dict(zip(targets.tolist(), march(problem.with_H, hs, targets, tol=tol), strict=True))
+    for i, H in enumerate(Hs):
+        p = problem.with_H(float(H))
+        if flowing[i] and p.paper_bcs:
+            # Eq. 10's exponent in closed form: the same number the eigen-solve gives
+            rate = p.kappa * (p.a - (0.5 * math.pi / p.H) ** 2)
+        else:
+            static = spectrum(p, modes=1)
+            rate = static.leading
+        common = dict(theta_deg=float(theta_deg), H_over_d=float(H), z_top=p.z_top, rheology=rh.name,
+                      surface=p.surface.name, base=p.base.name, hstop_over_d=hs,
+                      static_growth_rate=rate)
+        if not flowing[i] or rate <= 0:
+            if flowing[i]:  # rate <= 0 by round-off just above H_stop: report it on a grid
+                static = spectrum(p, modes=1)
+            out[i] = _static_flow(static, common)
+        else:
+            out[i] = _flow_from_state(solved[float(H)], mu, common)
+    return out  # type: ignore[return-value]
+
+
+def _check_flowing_range(problem: FluidityProblem, hs: float, H: float) -> None:
+    """Input checks before a flowing solve: an onset to continue from, and H/H_stop <= R_MAX."""
+    if hs <= 0:
+        raise ValueError(
+            f"base = {problem.base.name!r} with surface = {problem.surface.name!r} is not supported by the "
+            "steady solver: H_stop = 0 (the static layer is unstable at every thickness), so the flowing "
+            "branch has no onset to continue from; use a Dirichlet or Robin condition at one end"
+        )
+    if H / hs > check.R_MAX:
+        raise ValueError(
+            f"H_over_d = {H!r} is {H / hs:.4g} H_stop (H_stop = {hs:.6g} d): outside the supported range "
+            f"H/H_stop <= {check.R_MAX:g} of the steady solver"
+        )
+
+
+def _static_flow(static: Spectrum, common: dict[str, object]) -> InclineFlow:
+    """The static layer (g = 0, Fr = 0), reported on the eigen-solve's grid and resolution."""
+    zeros = np.zeros_like(static.z)
+    return InclineFlow(flowing=False, z=static.z, g=zeros, shear_rate=zeros, velocity=zeros,
+                       surface_velocity=0.0, Fr=0.0, N=static.N,
+                       error_estimate=float(static.error_estimate[0]), **common)  # type: ignore[arg-type]
+
+
+def _flow_from_state(st: SteadyState, mu: float, common: dict[str, object]) -> InclineFlow:
+    v = mu * st.integral_to_base()
+    H = st.problem.H
+    Fr = mu * st.first_moment() / H**1.5
+    return InclineFlow(flowing=True, z=st.z, g=st.g, shear_rate=mu * st.g, velocity=v,
+                       surface_velocity=float(v[0]), Fr=float(Fr), N=st.N,
+                       error_estimate=float(st.error_estimate), state=st, **common)  # type: ignore[arg-type]
+
+
+# -- the scaled consistent problem, Eq. 18 -------------------------------------
+@dataclass(frozen=True)
+class FroudeCurve:
+    """``Fr(R)`` of the scaled problem (Eq. 18, Fr from Eq. 20), aligned with the input R.
+
+    Attributes
+    ----------
+    R, Fr, g_surface : ndarray
+        ``g_surface`` is the scaled fluidity g~ at the free surface.
+    N : ndarray of int
+        Polynomial degree per point (0 at R = 1, where g = 0 exactly).
+    error_estimate : ndarray
+        Estimated absolute error of each Fr.
+    beta : float
+    states : tuple of SteadyState or None, optional
+        The profiles, when asked for (None at R = 1).
+    """
+
+    R: np.ndarray
+    Fr: np.ndarray
+    g_surface: np.ndarray
+    N: np.ndarray
+    error_estimate: np.ndarray
+    beta: float
+    states: tuple[SteadyState | None, ...] | None = None
+    version: str = __version__
+
+    def as_records(self) -> list[dict[str, float | int]]:
+        return [
+            {"R": float(r), "Fr": float(f), "g_surface": float(g), "N": int(n), "error_estimate": float(e)}
+            for r, f, g, n, e in zip(self.R, self.Fr, self.g_surface, self.N, self.error_estimate, strict=True)
+        ]
+
+
+def scaled_branch(R_max: float, beta: float = BETA_GLASS_BEADS, tol: float = 1e-10) -> Branch:
+    """The flowing branch of Eq. 18 from R = 1 to ``R_max``."""
+    R_max = check.in_range("R_max", R_max, 1.0, check.R_MAX, lo_open=True)
+    beta = check.positive("beta", beta)
+    tol = check.tolerance("tol", tol)
+    return follow_branch(lambda R: scaled_problem(R, beta), 1.0, R_max, tol=tol)
+
+
+def froude_curve(
+    R: np.ndarray | list[float] | float,
+    beta: float = BETA_GLASS_BEADS,
+    tol: float = 1e-10,
+    profiles: bool = False,
+) -> FroudeCurve:
+    """Fr(R) of the scaled consistent problem (paper Eqs. 18-20) by continuation.
+
+    Parameters
+    ----------
+    R : array_like
+        Values of ``H/H_stop >= 1``, in any order (the result is aligned).
+    beta : float
+        Froude slope in Eq. 18 (default 0.136).
+    tol : float
+        Relative accuracy of each solution.
+    profiles : bool
+        Keep the solutions (``states``).
+
+    Notes
+    -----
+    ``Fr(1) = 0`` exactly (the bifurcation point).  The R > 1 are visited in
+    increasing order by :func:`ngf_spectral.continuation.march` (Newton from a
+    secant predictor, steps halved when Newton fails or leaves the flowing
+    branch), so the result does not depend on the order or spacing of the input.
+    """
+    beta = check.positive("beta", beta)
+    tol = check.tolerance("tol", tol)
+    Rv = np.atleast_1d(check.real_array("R", R))
+    if Rv.ndim != 1 or Rv.size == 0:
+        raise ValueError(f"R must be a non-empty 1-D array, got shape {Rv.shape}")
+    if not np.all(np.isfinite(Rv)) or np.any(Rv < 1.0) or np.any(Rv > check.R_MAX):
+        bad = Rv[~(np.isfinite(Rv) & (Rv >= 1.0) & (Rv <= check.R_MAX))][0]
+        raise ValueError(f"R = {bad!r} is outside the valid range [1, {check.R_MAX:g}]")
+    Fr = np.zeros_like(Rv)
+    gs = np.zeros_like(Rv)
+    N = np.zeros(Rv.size, dtype=int)
+    err = np.zeros_like(Rv)
+    states: list[SteadyState | None] = [None] * Rv.size
+    flowing = Rv > 1.0
+    if np.any(flowing):
+        order = np.argsort(Rv)
+        order = order[flowing[order]]
+        uniq, inverse = np.unique(Rv[order], return_inverse=True)
+        solved = march(lambda r: scaled_problem(r, beta), 1.0, uniq, tol=tol)
+        for k, i in enumerate(order):
+            st = solved[inverse[k]]
+            Fr[i] = Rv[i] * st.first_moment()
+            gs[i] = st.g_surface
+            N[i] = st.N
+            err[i] = abs(Fr[i]) * st.error_estimate
+            states[i] = st
+    return FroudeCurve(Rv, Fr, gs, N, err, beta, tuple(states) if profiles else None)

@@ -1,0 +1,150 @@
+"""``ngf-spectral asymptotics``: onset and tall-layer coefficients, Eq. 18 or an incline."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+from ngf_spectral.analysis.asymptotics import (
+    beta_eff,
+    onset_expansion,
+    onset_slope_jop,
+    surface_shear_rate_limit,
+    tall_layer_expansion,
+)
+from ngf_spectral.cli.common import (
+    add_bc_arguments,
+    add_material_arguments,
+    json_number,
+    print_json,
+    rheology_from_args,
+)
+from ngf_spectral.model.problem import parse_bc
+from ngf_spectral.model.rheology import BETA_GLASS_BEADS
+
+_TALL_KEYS = ("c1", "c3_2", "c2", "c3", "c4", "c5", "c6")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "asymptotics",
+        help="onset slope dFr/dR and tall-layer expansion Fr = beta R - c0 + ... (Eq. 18, or an incline)",
+        description="Without --theta: the scaled consistent problem, Eq. 18 (use --beta). With --theta "
+                    "(and --rheology, default jop): the dimensional incline at that angle; the tall-layer "
+                    "coefficients are then (beta_eff/beta) times those of Eq. 18, exact for z_top = 0 "
+                    "and the paper's boundary conditions.",
+    )
+    p.add_argument("--theta", type=float, default=None, metavar="DEG",
+                   help="inclination in degrees: the dimensional incline problem")
+    add_material_arguments(p)
+    add_bc_arguments(p)
+    p.add_argument("--z-top", type=float, default=0.0, dest="z_top",
+                   help="surface pressure regularisation in d (default 0, the exact problem)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    # --rheology only makes sense with --theta: tell "not given" from the default
+    p.set_defaults(func=run, rheology=None)
+
+
+def _tall(beta: float, scale: float = 1.0) -> dict[str, Any]:
+    t = tall_layer_expansion(beta)
+    return {
+        "tall_layer_offset": scale * t.c0,
+        "tall_layer_coefficients": {k: scale * getattr(t, k) for k in _TALL_KEYS},
+        "tall_layer_exponents": list(t.exponents),
+        "tall_layer_remainder_order": t.remainder_order,
+        "surface_layer_order": t.surface_order,
+        "g_surface_coefficient": scale * t.g_surface_coefficient,
+        "tall_layer_closed_forms": dict(t.closed_forms),
+        "tall_layer_error_estimates": {k: scale * v for k, v in t.error_estimates.items()},
+        "surface_layer": {"h0": t.surface.h0, "D": t.surface.D, "N": t.surface.N,
+                          "error_estimate": t.surface.error_estimate},
+        "base_layer": {"B": list(t.base.B), "N": t.base.N, "error_estimate": list(t.base.error_estimate)},
+    }
+
+
+def _eq18(beta: float) -> dict[str, Any]:
+    on = onset_expansion(beta)
+    out: dict[str, Any] = {
+        "problem": "eq18", "beta": beta,
+        "onset_slope": on.slope, "onset_second": on.second,
+        "onset_amplitude": on.amplitude, "onset_amplitude_second": on.amplitude_second,
+        "onset_profile_rate": on.profile_rate, "J3": on.J3,
+        "onset_closed_forms": dict(on.closed_forms), "onset_digits": on.digits,
+        "onset_error_estimate": on.error_estimate,
+    }
+    out.update(_tall(beta))
+    out["closed_forms"] = {"onset_slope": on.closed_forms["slope"],
+                           "tall_layer_offset": out["tall_layer_closed_forms"]["c0"],
+                           **{k: v for k, v in out["tall_layer_closed_forms"].items() if k != "c0"}}
+    return out
+
+
+def _incline(args: argparse.Namespace) -> dict[str, Any]:
+    if args.rheology is None:
+        args.rheology = "jop"
+    rh = rheology_from_args(args)
+    surface, base = parse_bc(args.surface), parse_bc(args.base)
+    on = onset_slope_jop(rh.material, args.theta, args.z_top, surface=surface, base=base, rheology=rh)
+    paper = surface.name == "neumann" and base.name == "dirichlet"
+    exact = paper and args.z_top == 0.0
+    beff = beta_eff(rh, args.theta) if paper else None
+    out: dict[str, Any] = {
+        "problem": "incline", "rheology": rh.name, "theta_deg": args.theta, "z_top": args.z_top,
+        "surface": surface.name, "base": base.name, "hstop_over_d": on.hstop_over_d,
+        "onset_slope": on.slope_R, "onset_slope_H": on.slope_H, "onset_second": on.second_R,
+        "onset_amplitude": on.amplitude, "onset_digits": on.digits, "onset_error_estimate": on.error_estimate,
+        "beta_eff": beff, "maps_onto_eq18": exact,
+        "closed_forms": {"onset_slope": on.closed_form,
+                         "beta_eff": "(pi/5) mu sqrt(a)/b = (2/5) I_loc(mu) sqrt(phi cos theta) H_stop/d"},
+    }
+    if exact:
+        assert beff is not None
+        out.update(_tall(BETA_GLASS_BEADS, beff / BETA_GLASS_BEADS))
+        out["surface_shear_rate_limit"] = surface_shear_rate_limit(rh, args.theta)
+    else:
+        out["tall_layer_offset"] = None
+        out["note"] = "tall-layer coefficients are derived for z_top = 0 and the paper's BCs only"
+    return out
+
+
+def _clean(x: Any) -> Any:
+    if isinstance(x, float):
+        return json_number(x) if math.isfinite(x) or math.isinf(x) else None
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_clean(v) for v in x]
+    return x
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.theta is None:
+        if args.rheology is not None:
+            raise ValueError("--rheology needs --theta (without it the command reports Eq. 18)")
+        if args.z_top != 0.0 or args.surface != "neumann" or args.base != "dirichlet":
+            raise ValueError("--z-top, --surface and --base need --theta (Eq. 18 has the paper's BCs)")
+        out = _eq18(args.beta if args.beta is not None else BETA_GLASS_BEADS)
+    else:
+        out = _incline(args)
+    out = _clean(out)
+    if args.json:
+        print_json(out)
+        return 0
+    if out["problem"] == "eq18":
+        print(f"Eq. 18, beta = {out['beta']:g}")
+    else:
+        print(f"{out['rheology']} rheology, theta = {out['theta_deg']:g} deg, z_top = {out['z_top']:g} d, "
+              f"BCs {out['surface']}/{out['base']}: H_stop/d = {out['hstop_over_d']:.12g}")
+        if out["beta_eff"] is not None:
+            print(f"  beta_eff                 = {out['beta_eff']:.12g}")
+    print(f"  onset slope dFr/dR(1)    = {out['onset_slope']:.14g}")
+    if out.get("onset_second") is not None:
+        print(f"  onset second coefficient = {out['onset_second']:.14g}")
+    if out.get("tall_layer_offset") is not None:
+        print(f"  tall layers: Fr = beta R - c0 + ...,  c0 = {out['tall_layer_offset']:.14g}")
+        for k, v in out["tall_layer_coefficients"].items():
+            print(f"    {k:5s} = {v:.12g}")
+    elif "note" in out:
+        print(f"  ({out['note']})")
+    return 0

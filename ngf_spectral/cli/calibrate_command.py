@@ -1,0 +1,63 @@
+"""``ngf-spectral calibrate DATA.csv``: fit A (and optionally mu_s, mu2) to H_stop(theta) data."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from ngf_spectral.analysis.calibrate import FITTABLE, calibrate, plot_calibration, read_hstop_csv
+from ngf_spectral.cli.common import (
+    add_bc_arguments,
+    add_material_arguments,
+    material_from_args,
+    print_json,
+    write_output,
+)
+from ngf_spectral.io.export import to_csv, to_dict
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "calibrate",
+        help="fit the nonlocal amplitude A (and optionally mu_s, mu2) to measured H_stop(theta) data",
+        description="Least-squares fit of NGF parameters to H_stop(theta) data (CSV with the columns "
+        "theta_deg, hstop_over_d; '#' starts a comment). Residuals in theta at given H by default "
+        "(well posed near theta_1, where H_stop diverges), or in ln H with --space H. Parameters not "
+        "fitted keep the material values given (default glass beads), which also start the fit.",
+    )
+    p.add_argument("data", metavar="DATA.csv", help="CSV file with columns theta_deg, hstop_over_d")
+    p.add_argument("--fit", nargs="+", choices=FITTABLE, default=["A"], metavar="PARAM",
+                   help="parameters to fit: any of A, mu_s, mu2 (default: A)")
+    p.add_argument("--space", choices=("theta", "H"), default="theta",
+                   help="residuals in theta at given H (default) or in ln H at given theta")
+    p.add_argument("--sigma", type=float, default=None,
+                   help="known measurement error (degrees, or relative with --space H); default: from the residuals")
+    add_material_arguments(p)
+    add_bc_arguments(p)
+    p.add_argument("--plot", metavar="FILE", help="save the fit plot (data, fitted curve, residuals) to FILE")
+    p.add_argument("--report", metavar="FILE", help="write the full JSON report to FILE")
+    p.add_argument("--json", action="store_true", help="print the JSON report instead of the summary")
+    p.add_argument("--csv", metavar="FILE", help="write one row per data point (data, fit, residual) to FILE")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    data = read_hstop_csv(args.data)
+    result = calibrate(data, fit=args.fit, material=material_from_args(args), rheology=args.rheology,
+                       surface=args.surface, base=args.base, space=args.space, sigma=args.sigma)
+    report = to_dict(result)
+    if args.report:
+        write_output(args.report, lambda fh: fh.write(json.dumps(report, indent=2, allow_nan=False) + "\n"))
+    if args.csv:
+        write_output(args.csv, lambda fh: to_csv(result, fh))
+    if args.plot:
+        fig = plot_calibration(result)
+        try:
+            fig.savefig(args.plot, dpi=120)
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"cannot save the plot to {args.plot!r}: {exc}") from None
+    if args.json:
+        print_json(report)
+    else:
+        print(result.summary())
+    return 0

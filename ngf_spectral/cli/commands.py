@@ -1,0 +1,28 @@
+"""Subcommands of the CLI, one module each (each exposes ``register(subparsers)``).
+
+To add a subcommand, write a module here and append it to ``COMMANDS``.
+"""
+
+from ngf_spectral.cli import (
+    asymptotics_command,
+    calibrate_command,
+    figures_command,
+    froude_command,
+    growth_command,
+    hstop_command,
+    incline_command,
+    reproduce_command,
+    sweep_command,
+)
+
+COMMANDS = (
+    hstop_command,
+    growth_command,
+    incline_command,
+    froude_command,
+    reproduce_command,
+    asymptotics_command,
+    calibrate_command,
+    sweep_command,
+    figures_command,
+)

@@ -1,0 +1,355 @@
+"""Take-away results: every result object as a plain dict, JSON and CSV columns.
+
+Three functions cover every result of the toolkit --
+:class:`~ngf_spectral.incline.InclineFlow` (and lists of them, e.g. from
+``incline_curve``), :class:`~ngf_spectral.incline.FroudeCurve`,
+:class:`~ngf_spectral.eigen.Spectrum`, :class:`~ngf_spectral.bvp.SteadyState`,
+:class:`~ngf_spectral.calibrate.CalibrationResult`,
+:class:`~ngf_spectral.sweep.SweepResult`, and any other frozen result
+dataclass (generic rule: scalars as fields, equal-length 1-D arrays as columns):
+
+``to_dict(result)``
+    A plain, JSON-safe dict.  It always holds ``kind`` (the class name),
+    ``version`` (the toolkit version that produced the result) and
+    ``parameters`` (everything needed to recompute it that the result knows;
+    pass ``parameters=`` -- a :class:`~ngf_spectral.rheology.Material`, a
+    :class:`~ngf_spectral.rheology.Rheology` or a mapping -- to add what it
+    does not, e.g. the material of an ``InclineFlow``), then the scalar
+    results, ``units``, and the profiles under ``profiles`` (lists).
+``to_json(result, path=None)``
+    ``json.dumps`` of that dict (also written to ``path`` if given).
+``to_csv(result, path_or_buffer)``
+    The profiles as columns (``z, g, shear_rate, velocity`` for a flow; ``R,
+    Fr, ...`` for a Froude curve; one row per point for sweeps and
+    calibrations): the header row first, then ``# key: value`` comment lines
+    holding ``kind``, ``version``, the parameters and the scalar results,
+    then the rows.  Read it back with ``pandas.read_csv(path, comment="#")``,
+    or -- numeric columns only -- ``numpy.genfromtxt(path, delimiter=",",
+    names=True)``; text cells containing commas (sweep error messages) are
+    quoted, which the csv module and pandas understand and numpy does not.
+    ``metadata=False`` omits the comment lines.
+
+JSON has no infinity or NaN: ``inf`` is written as the string ``"inf"`` (the
+CLI's convention, e.g. H_stop at or below theta_1) and NaN as ``null``.  Units
+are those of the toolkit (lengths in d, g and shear rate in sqrt(G/d),
+velocity in sqrt(G d), growth rates in 1/t0).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from typing import IO, Any
+
+import numpy as np
+
+from ngf_spectral._version import __version__
+from ngf_spectral.model.rheology import ConsistentRheology, Material, Rheology
+
+__all__ = ["to_dict", "to_json", "to_csv", "columns", "jsonable", "describe_material", "UNITS"]
+
+#: Units of the quantities that appear in exported results.
+UNITS: dict[str, str] = {
+    "theta_deg": "degrees", "H_over_d": "d", "z_top": "d", "hstop_over_d": "d", "z": "d",
+    "g": "sqrt(G/d)", "shear_rate": "sqrt(G/d)", "velocity": "sqrt(G d)",
+    "surface_velocity": "sqrt(G d)", "Fr": "1 (<v>/sqrt(G H))", "static_growth_rate": "1/t0",
+    "growth_rates": "kappa/length^2 (1/t0 for incline problems)", "dg_dz": "sqrt(G/d)/d",
+}
+
+PathOrBuffer = str | os.PathLike[str] | IO[str]
+
+
+# -- JSON safety ---------------------------------------------------------------
+def jsonable(obj: Any) -> Any:
+    """``obj`` with numpy types, tuples and non-finite floats made JSON-safe.
+
+    ``inf`` -> ``"inf"``, ``-inf`` -> ``"-inf"``, NaN -> ``None``; numpy
+    arrays -> (nested) lists; mappings -> dicts with string keys; results ->
+    :func:`to_dict`.
+    """
+    if isinstance(obj, bool | np.bool_):
+        return bool(obj)
+    if isinstance(obj, int | np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        x = float(obj)
+        if math.isnan(x):
+            return None
+        if math.isinf(x):
+            return "inf" if x > 0 else "-inf"
+        return x
+    if obj is None or isinstance(obj, str):
+        return obj
+    if isinstance(obj, np.ndarray):
+        return [jsonable(x) for x in obj.tolist()] if obj.ndim else jsonable(obj.item())
+    if isinstance(obj, Mapping):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [jsonable(x) for x in obj]
+    if isinstance(obj, complex | np.complexfloating):
+        return {"real": jsonable(obj.real), "imag": jsonable(obj.imag)}
+    if isinstance(obj, Material | Rheology):
+        return describe_material(obj)
+    if _is_result(obj):
+        return to_dict(obj)
+    return str(obj)
+
+
+def describe_material(obj: Material | Rheology) -> dict[str, Any]:
+    """The parameters of a material (and, for a rheology, its name and B choice)."""
+    out: dict[str, Any] = {}
+    if isinstance(obj, Rheology):
+        out["rheology"] = obj.name
+        material = obj.material
+    elif isinstance(obj, Material):
+        material = obj
+    else:
+        raise ValueError(f"expected a Material or a Rheology, got {obj!r}")
+    out.update({f.name: getattr(material, f.name) for f in dataclasses.fields(material)})
+    if isinstance(obj, ConsistentRheology):
+        out["beta"] = obj.beta
+        out["B"] = None if obj.beta is not None else float(np.asarray(obj.B(1.0)))
+    return out
+
+
+def _extra_parameters(parameters: Material | Rheology | Mapping[str, Any] | None) -> dict[str, Any]:
+    if parameters is None:
+        return {}
+    if isinstance(parameters, Material | Rheology):
+        return describe_material(parameters)
+    if isinstance(parameters, Mapping):
+        return {str(k): v for k, v in parameters.items()}
+    raise ValueError(f"parameters must be a Material, a Rheology or a mapping, got {parameters!r}")
+
+
+def _is_result(obj: Any) -> bool:
+    return dataclasses.is_dataclass(obj) and not isinstance(obj, type) or hasattr(obj, "to_record")
+
+
+# -- per-type conversions: (parameters, scalars, profiles) -------------------------
+def _problem_parameters(problem: Any) -> dict[str, Any]:
+    return {"a": problem.a, "b": problem.b, "H": problem.H, "z_top": problem.z_top,
+            "surface": problem.surface.name, "base": problem.base.name, "kappa": problem.kappa}
+
+
+def _parts(result: Any) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+    """Split a result into (parameters, scalar results, equal-length profile columns)."""
+    from ngf_spectral.analysis.incline import FroudeCurve, InclineFlow
+    from ngf_spectral.solvers.bvp import SteadyState
+    from ngf_spectral.solvers.eigen import Spectrum
+
+    if hasattr(result, "to_record"):  # CalibrationResult, SweepResult
+        return result.to_record()
+    if isinstance(result, InclineFlow):
+        params = {k: getattr(result, k) for k in ("theta_deg", "H_over_d", "z_top", "rheology", "surface", "base")}
+        scalars = {k: getattr(result, k) for k in ("flowing", "hstop_over_d", "Fr", "surface_velocity", "N",
+                                                   "error_estimate", "static_growth_rate")}
+        profiles = {k: np.asarray(getattr(result, k)) for k in ("z", "g", "shear_rate", "velocity")}
+        return params, scalars, profiles
+    if isinstance(result, FroudeCurve):
+        profiles = {"R": result.R, "Fr": result.Fr, "g_surface": result.g_surface, "N": result.N,
+                    "error_estimate": result.error_estimate}
+        scalars = {"N_max": int(np.max(result.N)) if result.N.size else 0,
+                   "error_estimate_max": float(np.max(result.error_estimate)) if result.N.size else 0.0}
+        return {"beta": result.beta, "problem": "Eq. 18 (scaled consistent rheology)"}, scalars, profiles
+    if isinstance(result, Spectrum):
+        params = _problem_parameters(result.mesh.problem)
+        scalars = {"N": result.N, "growth_rates": [float(s) for s in result.growth_rates],
+                   "error_estimates": [float(e) for e in result.error_estimate],
+                   "error_estimate": float(np.max(result.error_estimate))}
+        profiles: dict[str, np.ndarray] = {"z": np.asarray(result.z)}
+        for j in range(result.eigenfunctions.shape[1]):
+            profiles[f"eigenfunction_{j + 1}"] = result.eigenfunctions[:, j]
+        return params, scalars, profiles
+    if isinstance(result, SteadyState):
+        params = _problem_parameters(result.problem)
+        scalars = {"N": result.N, "error_estimate": result.error_estimate,
+                   "coefficient_tail": result.coefficient_tail, "g_surface": result.g_surface,
+                   "first_moment": result.first_moment(), "newton_converged": result.newton.converged,
+                   "newton_iterations": result.newton.iterations}
+        profiles = {"z": result.z, "g": result.g, "dg_dz": result.w,
+                    "integral_to_base": result.integral_to_base()}
+        return params, scalars, profiles
+    if dataclasses.is_dataclass(result) and not isinstance(result, type):
+        return _generic_parts(result)
+    raise ValueError(f"cannot export an object of type {type(result).__name__}")
+
+
+def _generic_parts(result: Any) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+    """Any frozen result dataclass: scalars as fields; the longest group of equal-length
+    1-D numeric arrays as the profile columns (other arrays as lists)."""
+    scalars: dict[str, Any] = {}
+    arrays: dict[str, np.ndarray] = {}
+    for f in dataclasses.fields(result):
+        v = getattr(result, f.name)
+        if f.name == "version":
+            continue
+        if isinstance(v, np.ndarray) and v.ndim == 1 and v.dtype.kind in "biuf":
+            arrays[f.name] = v
+        elif isinstance(v, bool | int | float | str | np.number | np.bool_) or v is None:
+            scalars[f.name] = v
+        elif isinstance(v, np.ndarray | list | tuple) and _plain(v):
+            scalars[f.name] = v
+    sizes = [a.size for a in arrays.values()]
+    size = max(set(sizes), key=lambda n: (sizes.count(n), n)) if sizes else 0
+    profiles = {k: a for k, a in arrays.items() if a.size == size}
+    scalars.update({k: a for k, a in arrays.items() if a.size != size})
+    return {}, scalars, profiles
+
+
+def _plain(v: Any) -> bool:
+    try:
+        json.dumps(jsonable(v))
+    except (TypeError, ValueError):
+        return False
+    return not any(_is_result(x) for x in (v if isinstance(v, list | tuple) else []))
+
+
+# -- the three public conversions --------------------------------------------------
+def to_dict(
+    result: Any,
+    *,
+    profiles: bool = True,
+    parameters: Material | Rheology | Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """A plain, JSON-safe dict of ``result`` (see the module docstring for the layout).
+
+    Parameters
+    ----------
+    result : result object, or a list of InclineFlow
+    profiles : bool
+        Include the profile columns (``profiles`` key); off gives the scalar summary.
+    parameters : Material, Rheology or mapping, optional
+        Inputs the result does not record itself (e.g. the material of an
+        ``InclineFlow``), merged into ``parameters``.
+
+    Raises
+    ------
+    ValueError
+        ``result`` is not a result object.
+    """
+    extra = _extra_parameters(parameters)
+    if isinstance(result, list | tuple):
+        return {"kind": "list", "version": __version__,
+                "items": [to_dict(r, profiles=profiles, parameters=parameters) for r in result]}
+    params, scalars, cols = _parts(result)
+    params = {**params, **extra}
+    out: dict[str, Any] = {"kind": type(result).__name__,
+                           "version": str(getattr(result, "version", __version__)),
+                           "parameters": params, **scalars}
+    units = {k: UNITS[k] for k in (*params, *scalars, *cols) if k in UNITS}
+    if units:
+        out["units"] = units
+    if profiles and cols:
+        out["profiles"] = {k: np.asarray(v) for k, v in cols.items()}
+    return jsonable(out)
+
+
+def to_json(
+    result: Any,
+    path: str | os.PathLike[str] | None = None,
+    *,
+    profiles: bool = True,
+    parameters: Material | Rheology | Mapping[str, Any] | None = None,
+    indent: int | None = 2,
+) -> str:
+    """``to_dict(result)`` as strict JSON (no NaN/Infinity tokens); also written to ``path``."""
+    text = json.dumps(to_dict(result, profiles=profiles, parameters=parameters), indent=indent,
+                      allow_nan=False)
+    if path is not None:
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(text + "\n")
+    return text
+
+
+def columns(result: Any, *, parameters: Material | Rheology | Mapping[str, Any] | None = None
+            ) -> dict[str, np.ndarray]:
+    """The CSV columns of ``result`` (equal-length arrays, in order).
+
+    A list of results gives one row per result (its parameters and scalars).
+    """
+    if isinstance(result, list | tuple):
+        rows = [_flat_row(to_dict(r, profiles=False, parameters=parameters)) for r in result]
+        return _rows_to_columns(rows)
+    _, _, cols = _parts(result)
+    return {k: np.asarray(v) for k, v in cols.items()}
+
+
+def to_csv(
+    result: Any,
+    path_or_buffer: PathOrBuffer,
+    *,
+    parameters: Material | Rheology | Mapping[str, Any] | None = None,
+    metadata: bool = True,
+) -> None:
+    """Write ``result``'s columns as CSV (header row, full precision), with
+    ``# key: value`` metadata lines first unless ``metadata=False``.
+
+    A list of InclineFlow becomes one row per flow (the scalar summary).
+    """
+    cols = columns(result, parameters=parameters)
+    if not cols:
+        raise ValueError(f"{type(result).__name__} has no columns to write")
+    lines: list[str] = []
+    if metadata:
+        summary = to_dict(result, profiles=False, parameters=parameters)
+        if isinstance(result, list | tuple):
+            summary = {"kind": f"list of {type(result[0]).__name__}" if result else "list",
+                       "version": summary["version"]}
+        for key, value in _flat_row(summary).items():
+            if key in cols:
+                continue
+            lines.append(f"# {key}: {_cell(value)}")
+    names = list(cols)
+    n = len(next(iter(cols.values())))
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(names)
+    for i in range(n):
+        w.writerow([_cell(cols[k][i]) for k in names])
+    header, _, body = buf.getvalue().partition("\n")
+    # the header comes first (numpy.genfromtxt(names=True) takes the names from line 1), then
+    # the metadata as comment lines (skipped by numpy and by pandas.read_csv(comment="#"))
+    text = header + "\n" + "".join(f"{ln}\n" for ln in lines) + body
+    if hasattr(path_or_buffer, "write"):
+        path_or_buffer.write(text)  # type: ignore[union-attr]
+    else:
+        with open(path_or_buffer, "w", encoding="utf-8", newline="") as fh:  # type: ignore[arg-type]
+            fh.write(text)
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float):
+        return repr(v)
+    if v is None:
+        return ""
+    if isinstance(v, list | dict):
+        return json.dumps(v)
+    return str(v)
+
+
+def _flat_row(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Flatten nested dicts (``parameters``, ``units`` skipped) into one level."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if k in ("profiles", "units"):
+            continue
+        if isinstance(v, Mapping):
+            out.update(_flat_row(v, "" if k == "parameters" else f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _rows_to_columns(rows: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarray]:
+    names: list[str] = []
+    for r in rows:
+        names.extend(k for k in r if k not in names)
+    return {k: np.array([r.get(k) for r in rows], dtype=object) for k in names}

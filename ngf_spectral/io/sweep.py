@@ -1,0 +1,440 @@
+"""Parameter sweeps: independent solves over a grid, on any executor.
+
+``sweep(fn, points, executor=None)`` calls ``fn(**point)`` for every point
+and returns a :class:`SweepResult` whose outcomes are in the *input order*.
+A point that raises is recorded (status ``"error"``, the exception type and
+message), never fatal: one bad corner of a grid does not lose the rest.
+
+Executors
+---------
+Anything with the :class:`concurrent.futures.Executor` interface (its
+``submit(fn, *args)`` returning a future with ``result()``):
+
+* default: a :class:`concurrent.futures.ProcessPoolExecutor` with
+  ``min(2, cpu count)`` workers, created and shut down by the call;
+* ``ThreadPoolExecutor`` (cheap start, useful for small sweeps and tests --
+  numpy/scipy release the GIL in the dense linear algebra);
+* :class:`SerialExecutor` (in-process, in order; for debugging);
+* a dask.distributed cluster, unchanged: ``executor=client.get_executor()``
+  (``Client.get_executor`` returns a ``concurrent.futures.Executor``; dask is
+  not a dependency of this toolkit).
+
+For process pools and clusters ``fn`` must be picklable -- a module-level
+function such as :func:`incline_point` or :func:`hstop_point`, or a
+``functools.partial`` of one -- and so must its results.
+
+Many thicknesses at one angle are far cheaper with
+:func:`ngf_spectral.incline.incline_curve` (one continuation for all H);
+``sweep`` is for independent points: angles, materials, boundary conditions.
+
+Progress
+--------
+Long sweeps report a progress line on stderr (done/total, failures, rate,
+ETA), at most once per ``min_interval`` seconds and at the end; ``quiet=True``
+turns it off (``--quiet`` on the command line).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import itertools
+import logging
+import math
+import os
+import pickle
+import sys
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import IO, Any
+
+import numpy as np
+
+from ngf_spectral import validation as check
+from ngf_spectral._version import __version__
+from ngf_spectral.model.rheology import GLASS_BEADS, Material, make_rheology
+
+__all__ = ["grid", "sweep", "SweepResult", "PointOutcome", "SerialExecutor", "incline_point", "hstop_point",
+           "default_workers"]
+
+log = logging.getLogger(__name__)
+
+
+# -- grids -----------------------------------------------------------------------
+def grid(**axes: Any) -> list[dict[str, Any]]:
+    """The Cartesian product of the axes, as a list of keyword dicts (last axis fastest).
+
+    A scalar (or a string) is a one-value axis.  Example:
+    ``grid(theta_deg=[22, 24], H_over_d=[10, 20], rheology="jop")`` has 4 points.
+    """
+    if not axes:
+        raise ValueError("grid needs at least one axis, e.g. grid(theta_deg=[22, 24])")
+    names, values = [], []
+    for name, v in axes.items():
+        if isinstance(v, str | bytes) or not isinstance(v, Iterable):
+            v = [v]
+        v = list(v.tolist() if isinstance(v, np.ndarray) else v)
+        if not v:
+            raise ValueError(f"grid axis {name!r} is empty")
+        names.append(name)
+        values.append(v)
+    return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*values)]
+
+
+# -- results ----------------------------------------------------------------------
+@dataclass(frozen=True)
+class PointOutcome:
+    """What happened at one point of a sweep.
+
+    Attributes
+    ----------
+    index : int
+        Position in the input.
+    parameters : dict
+        The keyword arguments ``fn`` was called with.
+    status : {"ok", "error"}
+    result : object or None
+        ``fn``'s return value (None on error).
+    error_type, error : str or None
+        Exception class name and ``"Type: message"`` on error (e.g.
+        ``NoSteadyStateError`` at theta >= theta_2, ``ConvergenceError``).
+    seconds : float
+        Wall time of the call on its worker.
+    """
+
+    index: int
+    parameters: dict[str, Any]
+    status: str
+    result: Any = None
+    error_type: str | None = None
+    error: str | None = None
+    seconds: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """All outcomes of a sweep, in input order, with how it was run.
+
+    Attributes
+    ----------
+    function : str
+        ``module:qualname`` of the function swept.
+    outcomes : tuple of PointOutcome
+    executor : str
+        Class name of the executor used.
+    workers : int or None
+        Worker count when the sweep created the executor.
+    elapsed : float
+        Wall time of the whole sweep in seconds.
+    version : str
+        Toolkit version.
+    """
+
+    function: str
+    outcomes: tuple[PointOutcome, ...]
+    executor: str
+    workers: int | None
+    elapsed: float
+    version: str = __version__
+
+    def __len__(self) -> int:
+        return len(self.outcomes)
+
+    @property
+    def results(self) -> list[Any]:
+        """Return values in input order (None where the point failed)."""
+        return [o.result for o in self.outcomes]
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Boolean mask of the points that succeeded."""
+        return np.array([o.ok for o in self.outcomes], dtype=bool)
+
+    @property
+    def failures(self) -> list[PointOutcome]:
+        return [o for o in self.outcomes if not o.ok]
+
+    @property
+    def n_failed(self) -> int:
+        return len(self.failures)
+
+    def to_record(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        """(parameters, scalars, columns) for :mod:`ngf_spectral.export`: one row per point."""
+        from ngf_spectral.io.export import _flat_row, _rows_to_columns, to_dict
+
+        rows = []
+        for o in self.outcomes:
+            row: dict[str, Any] = {"index": o.index, **o.parameters, "status": o.status,
+                                   "error_type": o.error_type or "", "error": o.error or "",
+                                   "seconds": o.seconds}
+            r = o.result
+            if isinstance(r, Mapping):
+                row.update({k: v for k, v in _flat_row(r).items() if k not in row and _scalar(v)})
+            elif r is not None:
+                try:
+                    flat = _flat_row(to_dict(r, profiles=False))
+                except ValueError:
+                    flat = {"result": repr(r)}
+                row.update({k: v for k, v in flat.items() if k not in row and _scalar(v)})
+            elif o.ok:
+                row["result"] = None
+            rows.append(row)
+        params = {"function": self.function, "executor": self.executor, "workers": self.workers,
+                  "points": len(self.outcomes)}
+        scalars = {"n_failed": self.n_failed, "elapsed_seconds": self.elapsed}
+        return params, scalars, _rows_to_columns(rows)
+
+
+def _scalar(v: Any) -> bool:
+    return v is None or isinstance(v, bool | int | float | str | np.number | np.bool_)
+
+
+# -- executors --------------------------------------------------------------------
+class SerialExecutor(cf.Executor):
+    """Runs each call immediately in the calling process (a debugging executor)."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future[Any]:
+        fut: cf.Future[Any] = cf.Future()
+        try:
+            fut.set_result(fn(*args, **kwargs))
+        except BaseException as exc:  # noqa: BLE001 -- delivered through the future
+            fut.set_exception(exc)
+        return fut
+
+
+def default_workers() -> int:
+    """``min(2, cpu count)``: the default size of the process pool."""
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+def _run_point(fn: Callable[..., Any], point: Any) -> tuple[str, Any, str | None, str | None, float]:
+    """Worker side: call ``fn`` and catch *any* exception into a record (picklable)."""
+    t0 = time.perf_counter()
+    try:
+        out = fn(**point) if isinstance(point, Mapping) else fn(point)
+    except Exception as exc:  # noqa: BLE001 -- failures per point are data, not fatal
+        return "error", None, type(exc).__name__, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0
+    return "ok", out, None, None, time.perf_counter() - t0
+
+
+class _Progress:
+    """A rate-limited progress line on a text stream."""
+
+    def __init__(self, total: int, stream: IO[str] | None, min_interval: float, label: str) -> None:
+        self.total, self.stream, self.min_interval, self.label = total, stream, min_interval, label
+        self.t0 = time.perf_counter()
+        self.last = -math.inf
+
+    def update(self, done: int, failed: int, *, final: bool = False) -> None:
+        if self.stream is None:
+            return
+        now = time.perf_counter()
+        if not final and now - self.last < self.min_interval:
+            return
+        self.last = now
+        elapsed = now - self.t0
+        rate = done / elapsed if elapsed > 0 else 0.0
+        eta = (self.total - done) / rate if rate > 0 else math.inf
+        tail = f"done in {elapsed:.1f} s" if final else f"ETA {eta:.0f} s" if math.isfinite(eta) else ""
+        self.stream.write(f"{self.label}: {done}/{self.total} points, {failed} failed, "
+                          f"{rate:.3g} points/s, {tail}\n")
+        self.stream.flush()
+
+
+def _name(fn: Callable[..., Any]) -> str:
+    inner = getattr(fn, "func", fn)  # functools.partial
+    return f"{getattr(inner, '__module__', '?')}:{getattr(inner, '__qualname__', repr(inner))}"
+
+
+def sweep(
+    fn: Callable[..., Any],
+    points: Sequence[Mapping[str, Any]] | Mapping[str, Any] | Iterable[Any],
+    executor: cf.Executor | Any | None = None,
+    *,
+    max_workers: int | None = None,
+    quiet: bool = False,
+    min_interval: float = 2.0,
+    stream: IO[str] | None = None,
+) -> SweepResult:
+    """Run ``fn(**point)`` for every point on ``executor``; outcomes in input order.
+
+    Parameters
+    ----------
+    fn : callable
+        Called as ``fn(**point)`` (``fn(point)`` if a point is not a mapping).
+        Module-level (picklable) for process pools and clusters.
+    points : sequence of dicts, or a dict of axes
+        The points; a dict of axes is expanded by :func:`grid`.
+    executor : concurrent.futures.Executor, optional
+        Anything with ``submit(fn, *args) -> future``.  Default: a process
+        pool of ``max_workers`` (default ``min(2, cpu count)``) workers,
+        created and shut down here.  A dask cluster: ``client.get_executor()``.
+    max_workers : int, optional
+        Size of the default pool (ignored when ``executor`` is given).
+    quiet : bool
+        No progress line.
+    min_interval : float
+        Seconds between progress lines (rate limit); a final line is always
+        written unless ``quiet``.
+    stream : text stream, optional
+        Where the progress goes (default ``sys.stderr``).
+
+    Returns
+    -------
+    SweepResult
+        One :class:`PointOutcome` per point, in input order; a point whose
+        call raised -- or whose result could not be sent back (e.g. not
+        picklable, or a worker died) -- has status ``"error"``.
+
+    Raises
+    ------
+    ValueError
+        ``fn`` not callable, no points, bad ``max_workers``/``min_interval``,
+        ``executor`` without ``submit``, or an unpicklable ``fn`` for the
+        default process pool.
+    """
+    if not callable(fn):
+        raise ValueError(f"fn must be callable, got {fn!r}")
+    pts = grid(**points) if isinstance(points, Mapping) else list(points)
+    if not pts:
+        raise ValueError("points is empty: nothing to sweep")
+    min_interval = check.nonnegative("min_interval", min_interval)
+    own = executor is None
+    workers: int | None = None
+    if own or isinstance(executor, cf.ProcessPoolExecutor):
+        try:
+            pickle.dumps(fn)
+        except Exception as exc:  # noqa: BLE001
+            raise ValueError(f"fn = {fn!r} cannot be pickled for the process pool ({exc}); use a module-level "
+                             "function (or functools.partial of one), or pass executor=ThreadPoolExecutor()") from None
+    if own:
+        workers = default_workers() if max_workers is None else check.integer("max_workers", max_workers, 1, 1024)
+        executor = cf.ProcessPoolExecutor(max_workers=workers)
+    elif not callable(getattr(executor, "submit", None)):
+        raise ValueError(f"executor must have a submit(fn, *args) method (concurrent.futures.Executor), "
+                         f"got {executor!r}")
+    label = "ngf-spectral sweep"
+    progress = _Progress(len(pts), None if quiet else (stream or sys.stderr), min_interval, label)
+    t0 = time.perf_counter()
+    outcomes: list[PointOutcome | None] = [None] * len(pts)
+    log.info("sweep of %s over %d points on %s", _name(fn), len(pts), type(executor).__name__)
+    try:
+        futures = []
+        for p in pts:
+            try:
+                futures.append(executor.submit(_run_point, fn, p))
+            except Exception as exc:  # noqa: BLE001 -- e.g. a broken pool: record, keep going
+                futures.append(exc)
+        done = failed = 0
+
+        def record(i: int, fut: Any) -> None:
+            nonlocal done, failed
+            outcomes[i] = _outcome(i, pts[i], fut)
+            done += 1
+            failed += not outcomes[i].ok  # type: ignore[union-attr]
+            progress.update(done, failed)
+
+        cf_futures = {f: i for i, f in enumerate(futures) if isinstance(f, cf.Future)}
+        for i, f in enumerate(futures):
+            if not isinstance(f, cf.Future):
+                record(i, f)  # a submit that raised, or a non-standard future: resolve in order
+        for f in cf.as_completed(cf_futures):
+            record(cf_futures[f], f)
+    finally:
+        if own:
+            executor.shutdown(wait=True)
+    elapsed = time.perf_counter() - t0
+    final = [o for o in outcomes if o is not None]
+    progress.update(len(final), sum(not o.ok for o in final), final=True)
+    return SweepResult(_name(fn), tuple(final), type(executor).__name__, workers, elapsed)
+
+
+def _outcome(i: int, point: Any, fut: Any) -> PointOutcome:
+    params = dict(point) if isinstance(point, Mapping) else {"point": point}
+    if isinstance(fut, BaseException):
+        return PointOutcome(i, params, "error", None, type(fut).__name__, f"{type(fut).__name__}: {fut}")
+    try:
+        status, result, etype, err, secs = fut.result()
+    except Exception as exc:  # noqa: BLE001 -- transport failure (pickling, dead worker, cancelled)
+        return PointOutcome(i, params, "error", None, type(exc).__name__,
+                            f"{type(exc).__name__}: {exc} (the call or its result could not be transported)")
+    return PointOutcome(i, params, status, result, etype, err, float(secs))
+
+
+# -- ready-made point functions (module level: picklable) ----------------------------
+def _material(mu_s: float | None, mu2: float | None, b: float | None, A: float | None,
+              phi: float | None) -> Material:
+    changes = {k: v for k, v in (("mu_s", mu_s), ("mu2", mu2), ("b", b), ("A", A), ("phi", phi)) if v is not None}
+    return GLASS_BEADS.replace(**changes)
+
+
+def incline_point(
+    theta_deg: float,
+    H_over_d: float,
+    *,
+    rheology: str = "jop",
+    mu_s: float | None = None,
+    mu2: float | None = None,
+    b: float | None = None,
+    A: float | None = None,
+    phi: float | None = None,
+    z_top: float = 0.5,
+    surface: str = "neumann",
+    base: str = "dirichlet",
+    tol: float = 1e-10,
+    beta: float | None = None,
+    B: float | None = None,
+    profiles: bool = False,
+) -> dict[str, Any]:
+    """One steady incline state as a plain record (for sweeps).
+
+    Material parameters default to glass beads (``GLASS_BEADS``); the record
+    is :func:`ngf_spectral.export.to_dict` of the :class:`InclineFlow` with
+    every input in ``parameters`` -- small, picklable and reproducible.
+    ``profiles=True`` keeps z, g, shear rate and velocity.
+    """
+    from ngf_spectral.analysis.incline import solve_incline
+    from ngf_spectral.io.export import to_dict
+
+    rh = make_rheology(rheology, _material(mu_s, mu2, b, A, phi), beta=beta, B=B)
+    flow = solve_incline(rh.material, theta_deg, H_over_d, rheology=rh, z_top=z_top, surface=surface,
+                         base=base, tol=tol)
+    return to_dict(flow, profiles=profiles, parameters={**_describe(rh), "tol": tol})
+
+
+def hstop_point(
+    theta_deg: float,
+    *,
+    rheology: str = "jop",
+    mu_s: float | None = None,
+    mu2: float | None = None,
+    b: float | None = None,
+    A: float | None = None,
+    phi: float | None = None,
+    surface: str = "neumann",
+    base: str = "dirichlet",
+) -> dict[str, Any]:
+    """``H_stop/d`` at one angle (Eq. 11, or the eigenproblem for other BCs) as a record."""
+    from ngf_spectral.analysis.incline import incline_hstop, incline_problem
+    from ngf_spectral.io.export import jsonable
+
+    rh = make_rheology(rheology, _material(mu_s, mu2, b, A, phi))
+    theta = check.angle_deg("theta_deg", theta_deg)
+    closed = float(rh.hstop(theta))
+    if math.isinf(closed) or closed == 0.0:
+        hs = closed  # at/below theta_1 or at/above theta_2: the limiting answers
+    else:
+        hs = incline_hstop(incline_problem(rh, theta, 1.0, z_top=0.0, surface=surface, base=base))
+    return jsonable({"kind": "hstop", "version": __version__,
+                     "parameters": {"theta_deg": theta, **_describe(rh), "surface": surface, "base": base},
+                     "hstop_over_d": hs})
+
+
+def _describe(rh: Any) -> dict[str, Any]:
+    from ngf_spectral.io.export import describe_material
+
+    return describe_material(rh)

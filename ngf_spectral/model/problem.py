@@ -1,0 +1,166 @@
+"""The mathematical problem, kept apart from every solver.
+
+All steady incline problems of the paper -- the dimensional Eqs. (6), (7),
+(17) with the stresses (9), and the scaled Eq. (18) -- have the form ::
+
+    g_zz + a g - b g^2 / sqrt(z + z_top) = 0,    0 <= z <= H,
+
+with Robin conditions ``g + ell dg/dn = 0`` at each end (n the outward normal:
+``-z`` at the free surface z = 0, ``+z`` at the base z = H), and the dynamics
+``dg/dt = kappa (g_zz + a g - b g^2/sqrt(z + z_top))``.  A
+:class:`FluidityProblem` holds exactly these numbers; rheologies build it
+(``Rheology.steady_coefficients``) and solvers take it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ngf_spectral import validation as check
+
+__all__ = ["RobinBC", "FluidityProblem", "NEUMANN", "DIRICHLET", "parse_bc", "scaled_problem"]
+
+
+@dataclass(frozen=True)
+class RobinBC:
+    """Fluidity condition ``g + ell * dg/dn = 0`` at one end of the layer.
+
+    ``ell`` is a length (grain diameters for dimensional problems, units of H
+    for the scaled one); ``ell = 0`` is Dirichlet (g = 0), ``ell = inf``
+    Neumann (dg/dn = 0).
+    """
+
+    ell: float
+
+    def __post_init__(self) -> None:
+        ell = self.ell
+        if isinstance(ell, bool) or not isinstance(ell, int | float) or math.isnan(ell):
+            raise ValueError(f"ell must be a number in [0, inf], got {ell!r}")
+        if ell < 0:
+            raise ValueError(f"ell = {ell!r} is outside the valid range [0, inf]")
+        object.__setattr__(self, "ell", float(ell))
+
+    @property
+    def coefficients(self) -> tuple[float, float]:
+        """``(c_g, c_n)`` with ``c_g g + c_n dg/dn = 0``, normalised so ``c_g + c_n = 1``."""
+        if math.isinf(self.ell):
+            return (0.0, 1.0)
+        return (1.0 / (1.0 + self.ell), self.ell / (1.0 + self.ell))
+
+    @property
+    def name(self) -> str:
+        if self.ell == 0:
+            return "dirichlet"
+        if math.isinf(self.ell):
+            return "neumann"
+        return f"robin:{self.ell:g}"
+
+    def scaled(self, length: float) -> RobinBC:
+        """The same condition with ``ell`` measured in units of ``length``."""
+        return RobinBC(self.ell / length)
+
+
+NEUMANN = RobinBC(math.inf)
+DIRICHLET = RobinBC(0.0)
+
+
+def parse_bc(text: str | RobinBC) -> RobinBC:
+    """``"neumann"``, ``"dirichlet"`` or ``"robin:ELL"`` (ELL >= 0) -> :class:`RobinBC`."""
+    if isinstance(text, RobinBC):
+        return text
+    if not isinstance(text, str):
+        raise ValueError(f"boundary condition must be a string, got {text!r}")
+    t = text.strip().lower()
+    if t == "neumann":
+        return NEUMANN
+    if t == "dirichlet":
+        return DIRICHLET
+    if t.startswith("robin:"):
+        try:
+            ell = float(t.split(":", 1)[1])
+        except ValueError:
+            raise ValueError(f"boundary condition {text!r}: ELL in robin:ELL must be a number >= 0") from None
+        if not ell >= 0:
+            raise ValueError(f"boundary condition {text!r}: ell = {ell!r} is outside the valid range [0, inf]")
+        return RobinBC(ell)
+    raise ValueError(f"boundary condition {text!r} is not one of neumann, dirichlet, robin:ELL")
+
+
+@dataclass(frozen=True)
+class FluidityProblem:
+    """``g_zz + a g - b g^2/sqrt(z + z_top) = 0`` on ``[0, H]`` with Robin BCs.
+
+    Parameters
+    ----------
+    a : float
+        Coefficient of ``g`` (``k I_loc / A^2``); positive for flowing angles.
+    b : float
+        Coefficient of the ``g^2`` term (``k mu / (A^2 sqrt(phi cos theta))``), > 0.
+    H : float
+        Layer thickness (> 0).
+    z_top : float
+        Surface regularisation of the pressure, ``P ~ z + z_top`` (>= 0; the
+        paper uses 1/2 grain diameter, 0 is the exact problem).
+    surface, base : RobinBC
+        Fluidity conditions; the paper's are Neumann at the surface and
+        Dirichlet at the base.
+    kappa : float
+        Time scale factor of the dynamics ``g_t = kappa (...)`` (``A^2`` for
+        the dimensional problem with t in t0; 1 for the scaled problem).
+    """
+
+    a: float
+    b: float
+    H: float
+    z_top: float = 0.0
+    surface: RobinBC = NEUMANN
+    base: RobinBC = DIRICHLET
+    kappa: float = 1.0
+
+    def __post_init__(self) -> None:
+        check.real_number("a", self.a)
+        check.nonnegative("b", self.b)
+        check.positive("H", self.H)
+        check.nonnegative("z_top", self.z_top)
+        check.positive("kappa", self.kappa)
+        for name in ("surface", "base"):
+            if not isinstance(getattr(self, name), RobinBC):
+                raise ValueError(f"{name} must be a RobinBC, got {getattr(self, name)!r}")
+        for name in ("a", "b", "H", "z_top", "kappa"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+    @property
+    def paper_bcs(self) -> bool:
+        """Neumann at the surface and Dirichlet at the base."""
+        return self.surface == NEUMANN and self.base == DIRICHLET
+
+    @property
+    def hstop_default(self) -> float:
+        """``pi / (2 sqrt(a))``: the stopping height for the paper's BCs (Eq. 11), inf if a <= 0."""
+        return math.inf if self.a <= 0 else 0.5 * math.pi / math.sqrt(self.a)
+
+    @property
+    def R(self) -> float:
+        """``H / H_stop`` for the paper's BCs (the natural measure of layer height)."""
+        return 0.0 if self.a <= 0 else self.H / self.hstop_default
+
+    def with_H(self, H: float) -> FluidityProblem:
+        return FluidityProblem(self.a, self.b, H, self.z_top, self.surface, self.base, self.kappa)
+
+
+def scaled_problem(R: float, beta: float = 0.136) -> FluidityProblem:
+    """The scaled consistent problem, paper Eq. (18), as a :class:`FluidityProblem`.
+
+    ``0 = g'' + (pi^2/4) R^2 (g - (2/(5 beta)) z^(-1/2) g^2)`` on ``[0, 1]`` with
+    ``g'(0) = 0``, ``g(1) = 0``; R = H/H_stop.  Time is in units of
+    ``t0 H^2 / (A^2 d^2)``.
+    """
+    R = check.in_range("R", R, 0.0, 1e100, lo_open=True)
+    beta = check.positive("beta", beta)
+    a = 0.25 * math.pi**2 * R**2
+    b = a * 2.0 / (5.0 * beta)
+    if not math.isfinite(b):
+        raise ValueError(f"R = {R!r} with beta = {beta!r}: the g^2 coefficient of Eq. 18 overflows "
+                         "(valid range: R^2/beta < 1e300)")
+    return FluidityProblem(a=a, b=b, H=1.0, z_top=0.0)

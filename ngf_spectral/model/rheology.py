@@ -1,0 +1,472 @@
+"""Materials and the three local rheologies of the NGF incline problem.
+
+Every dynamical form in the paper -- Eqs. (6), (7) and (17) -- is one equation
+(DESIGN.md section 1)::
+
+    t0 dg/dt = A^2 d^2 g_zz + k(mu) g (I_loc(mu) - I_g),   I_g = mu g sqrt(rho_s d^2 / P)
+
+with ``I_loc`` the inverse local rheology and ``k > 0`` a rate.  A rheology is
+therefore a small object exposing ``I_loc``, ``k``, their product
+``source = k * I_loc`` (the coefficient of ``g`` in the linearised dynamics), the
+validity range and the closed-form stopping height.
+
+Units used throughout the toolkit: lengths in grain diameters ``d``, fluidity
+``g`` in ``sqrt(G/d)``, shear rate and velocity in ``sqrt(G/d)`` and
+``sqrt(G d)``, growth rates in ``1/t0``.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ngf_spectral import validation as check
+
+__all__ = [
+    "Material",
+    "GLASS_BEADS",
+    "BETA_GLASS_BEADS",
+    "B_JOP",
+    "L0_OVER_D_GLASS_BEADS",
+    "Rheology",
+    "LinearRheology",
+    "JopRheology",
+    "ConsistentRheology",
+    "make_rheology",
+    "RHEOLOGY_NAMES",
+    "hstop_empirical",
+]
+
+ArrayLike = npt.ArrayLike
+
+#: Froude-collapse slope for glass beads, Fr ~ beta H/H_stop (paper Eq. 13);
+#: Pouliquen, Phys. Fluids 11, 542 (1999).
+BETA_GLASS_BEADS: float = 0.136
+
+#: Constant replacing 2 sqrt(phi cos theta)/(5 beta) in the consistent
+#: rheology (paper Eq. 15); Jop, Forterre & Pouliquen, J. Fluid Mech. 541, 167
+#: (2005), Appendix A.
+B_JOP: float = 2.17
+
+#: Length L0/d of the empirical stopping-height fit (paper Eq. 14);
+#: Forterre & Pouliquen, J. Fluid Mech. 486, 21 (2003), caption of Fig. 8,
+#: fitted to the glass-bead data of Pouliquen (1999).
+L0_OVER_D_GLASS_BEADS: float = 1.65
+
+
+@dataclass(frozen=True)
+class Material:
+    """Parameters of a granular material for the NGF model (validated, frozen).
+
+    Parameters
+    ----------
+    mu_s : float
+        Static friction coefficient, ``mu_loc(I -> 0)`` (Eq. 2/3); ``theta_1 = arctan mu_s``.
+    mu2 : float
+        Limiting friction coefficient of the Jop rheology (Eq. 3); must exceed ``mu_s``.
+    b : float
+        Slope ``d mu_loc / dI`` at ``I = 0`` (Eq. 2); ``I0 = (mu2 - mu_s)/b``.
+    A : float
+        Dimensionless nonlocal amplitude (Eq. 5).
+    phi : float
+        Solid volume fraction, in (0, 1].
+    rho_s : float
+        Grain density in kg/m^3 (drops out of every dimensionless result).
+    d : float
+        Grain diameter in metres (only used to convert results to SI).
+    """
+
+    mu_s: float
+    mu2: float
+    b: float
+    A: float
+    phi: float = 0.6
+    rho_s: float = 2450.0
+    d: float = 0.5e-3
+
+    def __post_init__(self) -> None:
+        mu_s = check.positive("mu_s", self.mu_s)
+        mu2 = check.positive("mu2", self.mu2)
+        if mu2 <= mu_s:
+            raise ValueError(f"mu2 = {mu2!r} must exceed mu_s = {mu_s!r} (valid range: mu2 > mu_s)")
+        check.positive("b", self.b)
+        # A^2 sets the diffusion rate (kappa = A^2): keep it a normal float
+        check.in_range("A", self.A, 1e-100, 1e100)
+        check.in_range("phi", self.phi, 0.0, 1.0, lo_open=True)
+        check.positive("rho_s", self.rho_s)
+        check.positive("d", self.d)
+        for name in ("mu_s", "mu2", "b", "A", "phi", "rho_s", "d"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+    @property
+    def delta_mu(self) -> float:
+        """``mu2 - mu_s`` (the paper's Delta mu)."""
+        return self.mu2 - self.mu_s
+
+    @property
+    def I0(self) -> float:
+        """``I0 = Delta mu / b`` of the Jop rheology (Eq. 3)."""
+        return self.delta_mu / self.b
+
+    @property
+    def theta1_deg(self) -> float:
+        """``theta_1 = arctan(mu_s)`` in degrees: no flow at any H below it."""
+        return math.degrees(math.atan(self.mu_s))
+
+    @property
+    def theta2_deg(self) -> float:
+        """``theta_2 = arctan(mu2)`` in degrees."""
+        return math.degrees(math.atan(self.mu2))
+
+    def replace(self, **changes: float) -> Material:
+        """A copy with some parameters changed (validated again)."""
+        values = {n: getattr(self, n) for n in ("mu_s", "mu2", "b", "A", "phi", "rho_s", "d")}
+        values.update(changes)
+        return Material(**values)
+
+
+#: Glass beads.  Local parameters mu_s = 0.382, mu2 = 0.643, b = 0.938 and
+#: rho_s = 2450 kg/m^3 from Jop, Forterre & Pouliquen, J. Fluid Mech. 541, 167
+#: (2005); nonlocal amplitude A = 0.48 from Henann & Kamrin, PNAS 110, 6730
+#: (2013).  The packing fraction is not given in the paper: phi = 0.6 is
+#: *assumed* (the usual value for dense flows; it is consistent with B = 2.17
+#: and beta = 0.136, since 2 sqrt(0.6 cos 25 deg)/(5 * 0.136) = 2.17).
+#: d = 0.5 mm is the bead size of Jop et al. and only matters for SI output.
+GLASS_BEADS = Material(mu_s=0.382, mu2=0.643, b=0.938, A=0.48, phi=0.6, rho_s=2450.0, d=0.5e-3)
+
+
+def _as_mu(theta_deg: ArrayLike) -> np.ndarray:
+    theta = check.real_array("theta_deg", theta_deg)
+    if not np.all(np.isfinite(theta)) or np.any((theta <= 0) | (theta >= 90)):
+        bad = float(theta[~(np.isfinite(theta) & (theta > 0) & (theta < 90))].ravel()[0])
+        raise ValueError(f"theta_deg = {bad!r} is outside the valid range (0, 90)")
+    return np.tan(np.radians(theta))
+
+
+#: Largest |mu| accepted: above tan(theta) for every double theta < 90 deg (3.5e15); beyond,
+#: k I_loc and friends overflow for no physical purpose.
+_MU_LIMIT = 1e16
+
+# An angle given in degrees and converted by tan(radians(.)) lands a few ulps
+# off arctan(mu_s); such an angle *is* theta_1 and must give the limiting answer.
+_ANGLE_ROUNDOFF = 8 * np.finfo(float).eps
+
+
+def _outside_flowing_range(mu: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """Masks (at or below lo, at or above hi), with a relative tolerance of a few ulps."""
+    return mu <= lo * (1 + _ANGLE_ROUNDOFF), mu >= hi * (1 - _ANGLE_ROUNDOFF)
+
+
+def _scalar_or_array(x: np.ndarray) -> float | np.ndarray:
+    return float(x) if x.ndim == 0 else x
+
+
+class Rheology(ABC):
+    """A local rheology in the unified NGF form (DESIGN.md section 1).
+
+    Subclasses define :meth:`I_loc` and :meth:`k` for ``mu`` inside
+    ``(mu_min, mu_max)`` and :meth:`source` wherever the linearised dynamics
+    about ``g = 0`` is needed (also for ``mu <= mu_s``, where it is negative).
+    """
+
+    #: short name used by the CLI and in results
+    name: str = ""
+
+    def __init__(self, material: Material) -> None:
+        if not isinstance(material, Material):
+            raise ValueError(f"material must be a Material, got {material!r}")
+        self.material = material
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.material!r})"
+
+    def __eq__(self, other: object) -> bool:
+        return type(self) is type(other) and self.__dict__ == other.__dict__
+
+    def __hash__(self) -> int:
+        return hash((type(self), tuple(sorted(self.__dict__.items()))))
+
+    # -- validity -----------------------------------------------------------
+    @property
+    def mu_min(self) -> float:
+        """Lower end of the flowing range: ``mu_s``."""
+        return self.material.mu_s
+
+    @property
+    @abstractmethod
+    def mu_max(self) -> float:
+        """Upper end of the range with steady flow (``mu2``, or inf)."""
+
+    @property
+    def theta_range_deg(self) -> tuple[float, float]:
+        """``(theta_1, theta_2)`` in degrees, the angles with steady flow for some H."""
+        return (math.degrees(math.atan(self.mu_min)), math.degrees(math.atan(self.mu_max)))
+
+    def _check_mu(self, mu: ArrayLike) -> np.ndarray:
+        m = check.real_array("mu", mu)
+        ok = np.isfinite(m) & (m > self.mu_min) & (m < self.mu_max) & (m <= _MU_LIMIT)
+        if not np.all(ok):
+            bad = float(m[~ok].ravel()[0])
+            hi = f"{self.mu_max:g})" if self.mu_max <= _MU_LIMIT else f"{_MU_LIMIT:g}]"
+            raise ValueError(
+                f"mu = {bad!r} is outside the valid range ({self.mu_min:g}, {hi} of the {self.name} rheology"
+            )
+        return m
+
+    def _check_source_mu(self, mu: ArrayLike) -> np.ndarray:
+        """``mu`` where :meth:`source` is defined: finite and below ``mu_max``."""
+        m = check.real_array("mu", mu)
+        bad_mask = (m >= self.mu_max) | (np.abs(m) > _MU_LIMIT)
+        if np.any(bad_mask):
+            bad = float(m[bad_mask].ravel()[0])
+            hi = f"{self.mu_max:g})" if self.mu_max <= _MU_LIMIT else f"{_MU_LIMIT:g}]"
+            raise ValueError(
+                f"mu = {bad!r} is outside the valid range [-{_MU_LIMIT:g}, {hi} where the {self.name} "
+                "source is defined" + (" (at or above mu2 there is no steady state)" if hi.endswith(")") else "")
+            )
+        return m
+
+    def _finite(self, what: str, mu: np.ndarray, out: ArrayLike) -> float | np.ndarray:
+        """``out`` if finite, else a ValueError (the material's parameters make it overflow)."""
+        o = np.asarray(out, dtype=float)
+        if not np.all(np.isfinite(o)):
+            bad = float(np.broadcast_to(mu, o.shape)[~np.isfinite(o)].ravel()[0])
+            raise ValueError(f"{what}(mu = {bad!r}) of the {self.name} rheology overflows for {self.material!r}")
+        return _scalar_or_array(o)
+
+    # -- the rheology -------------------------------------------------------
+    @abstractmethod
+    def I_loc(self, mu: ArrayLike) -> float | np.ndarray:
+        """Inverse local rheology ``I = mu_loc^{-1}(mu)``."""
+
+    @abstractmethod
+    def k(self, mu: ArrayLike) -> float | np.ndarray:
+        """Rate ``k(mu) > 0`` multiplying ``g (I_loc - I_g)`` in the dynamics."""
+
+    @abstractmethod
+    def source(self, mu: ArrayLike) -> float | np.ndarray:
+        """``k(mu) I_loc(mu)``, the coefficient of ``g`` in the linearised dynamics.
+
+        Defined for every ``mu`` below ``mu_max`` (negative for ``mu < mu_s``).
+        """
+
+    def xi(self, mu: ArrayLike) -> float | np.ndarray:
+        """Cooperativity length ``xi(mu)/d = A / sqrt(|k I_loc|)`` (Eqs. 5 and 8)."""
+        s = np.abs(np.asarray(self.source(mu), dtype=float))
+        with np.errstate(divide="ignore"):
+            out = self.material.A / np.sqrt(s)
+        return _scalar_or_array(out)
+
+    def hstop(self, theta_deg: ArrayLike) -> float | np.ndarray:
+        """Closed-form stopping height ``H_stop/d`` for the paper's BCs (Eq. 11).
+
+        The growth rate of the mode ``cos(pi z / 2H)`` of the linearised dynamics
+        is ``-pi^2 A^2/(4 H^2) + k I_loc``, so ``H_stop = (pi A/2)/sqrt(k I_loc)
+        = (pi/2) xi``.  At or below ``theta_1`` the result is ``inf`` (no flow at
+        any thickness); at or above ``theta_2`` it is ``0`` (every layer flows --
+        for the Jop and consistent rheologies there is then no steady state, the
+        layer accelerates).
+        """
+        mu = _as_mu(theta_deg)
+        out = np.empty_like(mu)
+        static, runaway = _outside_flowing_range(mu, self.mu_min, self.mu_max)
+        inside = ~(static | runaway)
+        out[static] = np.inf
+        out[runaway] = 0.0
+        if np.any(inside):
+            src = np.asarray(self.source(mu[inside]), dtype=float)
+            out[inside] = 0.5 * math.pi * self.material.A / np.sqrt(src)
+        return _scalar_or_array(out)
+
+    def steady_coefficients(self, theta_deg: float) -> tuple[float, float]:
+        """Coefficients ``(a, b)`` of the steady problem ``g'' + a g - b g^2/sqrt(z + z_top) = 0``.
+
+        With lengths in ``d`` and ``g`` in ``sqrt(G/d)``: ``a = k I_loc / A^2`` and
+        ``b = k mu / (A^2 sqrt(phi cos theta))`` (from Eq. 7 with the stresses Eq. 9).
+        """
+        theta = check.angle_deg("theta_deg", theta_deg)
+        mu = math.tan(math.radians(theta))
+        self._check_mu(mu)
+        A2 = self.material.A**2
+        a = float(self.source(mu)) / A2
+        b = float(self.k(mu)) * mu / (A2 * math.sqrt(self.material.phi * math.cos(math.radians(theta))))
+        if not (math.isfinite(a) and math.isfinite(b)):
+            raise ValueError(f"the steady coefficients (a, b) = ({a!r}, {b!r}) overflow at theta_deg = {theta!r} "
+                             f"for {self.material!r}")
+        return a, b
+
+
+class LinearRheology(Rheology):
+    """Linear rheology ``mu = mu_s + b I`` (Eq. 2) and its dynamics (Eq. 6).
+
+    ``I_loc = (mu - mu_s)/b``, ``k = b``; steady flow for every ``mu > mu_s``.
+    Its stopping height, mentioned but not printed in the paper, is
+    ``H_stop/d = (pi A / 2) / sqrt(tan theta - mu_s)``.
+    """
+
+    name = "linear"
+
+    @property
+    def mu_max(self) -> float:
+        return math.inf
+
+    def I_loc(self, mu: ArrayLike) -> float | np.ndarray:
+        m = self._check_mu(mu)
+        return self._finite("I_loc", m, (m - self.material.mu_s) / self.material.b)
+
+    def k(self, mu: ArrayLike) -> float | np.ndarray:
+        m = self._check_mu(mu)
+        return self._finite("k", m, np.full_like(m, self.material.b))
+
+    def source(self, mu: ArrayLike) -> float | np.ndarray:
+        m = self._check_source_mu(mu)
+        return self._finite("source", m, m - self.material.mu_s)
+
+
+class JopRheology(Rheology):
+    """Jop et al. rheology ``mu = mu_s + Delta mu/(I0/I + 1)`` (Eq. 3), dynamics Eq. 7.
+
+    ``I_loc = I0 (mu - mu_s)/(mu2 - mu)``, ``k = b``; steady flow for
+    ``mu_s < mu < mu2``.
+    """
+
+    name = "jop"
+
+    @property
+    def mu_max(self) -> float:
+        return self.material.mu2
+
+    def I_loc(self, mu: ArrayLike) -> float | np.ndarray:
+        m = self._check_mu(mu)
+        mat = self.material
+        return self._finite("I_loc", m, mat.I0 * (m - mat.mu_s) / (mat.mu2 - m))
+
+    def k(self, mu: ArrayLike) -> float | np.ndarray:
+        m = self._check_mu(mu)
+        return self._finite("k", m, np.full_like(m, self.material.b))
+
+    def source(self, mu: ArrayLike) -> float | np.ndarray:
+        m = self._check_source_mu(mu)
+        mat = self.material
+        return self._finite("source", m, mat.delta_mu * (m - mat.mu_s) / (mat.mu2 - m))
+
+
+@dataclass(frozen=True)
+class _BChoice:
+    beta: float | None = None
+    B: float | None = None
+
+
+class ConsistentRheology(Rheology):
+    """Local rheology consistent with the theory's own H_stop (Eqs. 15-17).
+
+    ``I_loc(mu) = d / (B H_stop(arctan mu))`` with ``H_stop`` from Eq. 11, i.e.
+    ``I_loc = (2 sqrt(Delta mu) / (pi A B)) sqrt((mu - mu_s)/(mu2 - mu))`` (Eq. 16),
+    and ``k(mu) = (pi^2 A^2 B / 4) d / H_stop`` so that the dynamics is Eq. 17.
+
+    Parameters
+    ----------
+    material : Material
+    beta : float, optional
+        Froude slope; with it ``B = 2 sqrt(phi cos theta)/(5 beta)`` *exactly*
+        (first line of Eq. 15), which makes the collapse Eq. 18 exact.  Default
+        ``BETA_GLASS_BEADS`` unless ``B`` is given.
+    B : float, optional
+        A constant ``B`` instead (second line of Eq. 15; ``B_JOP = 2.17``).
+    """
+
+    name = "consistent"
+
+    def __init__(self, material: Material, beta: float | None = None, B: float | None = None) -> None:
+        super().__init__(material)
+        if beta is not None and B is not None:
+            raise ValueError("give either beta (exact B) or a constant B, not both")
+        if B is not None:
+            self._choice = _BChoice(B=check.positive("B", B))
+        else:
+            self._choice = _BChoice(beta=check.positive("beta", BETA_GLASS_BEADS if beta is None else beta))
+
+    @property
+    def beta(self) -> float | None:
+        """The Froude slope defining the exact B, or None for a constant B."""
+        return self._choice.beta
+
+    @property
+    def mu_max(self) -> float:
+        return self.material.mu2
+
+    def B(self, mu: ArrayLike) -> float | np.ndarray:
+        """``B(mu)``: exact ``2 sqrt(phi cos(arctan mu))/(5 beta)`` or the constant (Eq. 15)."""
+        m = check.real_array("mu", mu)
+        if np.any(np.abs(m) > _MU_LIMIT):
+            raise ValueError(f"mu = {float(m[np.abs(m) > _MU_LIMIT].ravel()[0])!r} is outside the valid range "
+                             f"[-{_MU_LIMIT:g}, {_MU_LIMIT:g}]")
+        if self._choice.B is not None:
+            return _scalar_or_array(np.full_like(m, self._choice.B))
+        assert self._choice.beta is not None
+        cos_theta = 1.0 / np.sqrt(1.0 + m * m)
+        return _scalar_or_array(2.0 * np.sqrt(self.material.phi * cos_theta) / (5.0 * self._choice.beta))
+
+    def _hstop_mu(self, m: np.ndarray) -> np.ndarray:
+        mat = self.material
+        return 0.5 * math.pi * mat.A * np.sqrt((mat.mu2 - m) / (mat.delta_mu * (m - mat.mu_s)))
+
+    def I_loc(self, mu: ArrayLike) -> float | np.ndarray:
+        m = self._check_mu(mu)
+        return self._finite("I_loc", m, 1.0 / (np.asarray(self.B(m)) * self._hstop_mu(m)))
+
+    def k(self, mu: ArrayLike) -> float | np.ndarray:
+        m = self._check_mu(mu)
+        A = self.material.A
+        return self._finite("k", m, 0.25 * math.pi**2 * A**2 * np.asarray(self.B(m)) / self._hstop_mu(m))
+
+    def source(self, mu: ArrayLike) -> float | np.ndarray:
+        # k I_loc = (pi^2 A^2/4)/H_stop^2, which equals the Jop source; for
+        # mu <= mu_s we take that same analytic continuation (the paper's
+        # footnote allows any monotone extension).
+        m = self._check_source_mu(mu)
+        mat = self.material
+        return self._finite("source", m, mat.delta_mu * (m - mat.mu_s) / (mat.mu2 - m))
+
+
+RHEOLOGY_NAMES: tuple[str, ...] = ("jop", "linear", "consistent")
+
+
+def make_rheology(
+    name: str, material: Material, *, beta: float | None = None, B: float | None = None
+) -> Rheology:
+    """Build a rheology by name: ``"jop"``, ``"linear"`` or ``"consistent"``."""
+    if name == "jop":
+        return JopRheology(material)
+    if name == "linear":
+        return LinearRheology(material)
+    if name == "consistent":
+        return ConsistentRheology(material, beta=beta, B=B)
+    raise ValueError(f"rheology = {name!r} is not one of {', '.join(RHEOLOGY_NAMES)}")
+
+
+def hstop_empirical(
+    theta_deg: ArrayLike, material: Material = GLASS_BEADS, L0_over_d: float = L0_OVER_D_GLASS_BEADS
+) -> float | np.ndarray:
+    """Empirical stopping height ``H_stop/d = L0 ((mu2 - mu_s)/(tan theta - mu_s) - 1)`` (Eq. 14).
+
+    Forterre & Pouliquen (2003), fitted to Pouliquen (1999); ``inf`` at or below
+    ``theta_1``, ``0`` at or above ``theta_2`` (where the formula reaches zero).
+    """
+    L0 = check.positive("L0_over_d", L0_over_d)
+    if not isinstance(material, Material):
+        raise ValueError(f"material must be a Material, got {material!r}")
+    mu = _as_mu(theta_deg)
+    out = np.empty_like(mu)
+    static, runaway = _outside_flowing_range(mu, material.mu_s, material.mu2)
+    inside = ~(static | runaway)
+    out[static] = np.inf
+    out[runaway] = 0.0
+    m = mu[inside]
+    out[inside] = np.maximum(L0 * (material.delta_mu / (m - material.mu_s) - 1.0), 0.0)
+    return _scalar_or_array(out)
+

@@ -1,0 +1,513 @@
+"""Continuation of the flowing branch from the bifurcation at H = H_stop.
+
+``g = 0`` solves every steady problem, and near onset the flowing state has
+an amplitude proportional to ``H/H_stop - 1``, so Newton from a crude guess or
+natural-parameter stepping falls onto ``g = 0`` (DESIGN.md section 3).  The
+branch is therefore
+
+1. *started* at the bifurcation from the static state's critical
+   eigenfunction ``phi`` and the weakly nonlinear amplitude: projecting the
+   steady equation onto ``phi`` gives ``c = lambda_1 int phi^2 / (b int phi^3 /
+   sqrt(z + z_top))`` for ``g ~ c phi`` (``lambda_1`` the small positive
+   eigenvalue just above onset) -- valid for any Robin BCs;
+2. *followed* by pseudo-arclength continuation in ``lambda = log(p/p_onset)``:
+   a secant predictor, a corrector that solves the steady equations bordered
+   by the arclength condition, step control from the Newton count (grow when
+   easy, shrink when hard, halve on failure);
+3. *checked* at every accepted point: positive inside the layer, not
+   collapsing to ``g = 0``; folds (``d lambda/ds`` changing sign) and, if
+   asked, branch points (a real eigenvalue of the linearisation crossing
+   zero, located by bisection) are recorded.
+
+The problem family is any callable ``p -> FluidityProblem``: ``p = H`` for a
+dimensional layer, ``p = R`` for the scaled Eq. (18).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+
+from ngf_spectral.errors import ConvergenceError
+from ngf_spectral.model.problem import FluidityProblem
+from ngf_spectral.solvers.bvp import (
+    FactorCache,
+    NewtonReport,
+    SteadyState,
+    _tail,
+    check_flowing,
+    jacobian,
+    residual,
+    solve_from,
+)
+from ngf_spectral.solvers.eigen import _raw_eigenvalues, growth_rate
+from ngf_spectral.spectral.collocation import Mesh, build_mesh, relayout
+
+__all__ = ["BranchPoint", "Branch", "onset_state", "follow_branch", "march"]
+
+Family = Callable[[float], FluidityProblem]
+_EPS = np.finfo(float).eps
+
+
+@dataclass(frozen=True)
+class BranchPoint:
+    """One accepted point of a branch."""
+
+    parameter: float
+    state: SteadyState = field(repr=False)
+    newton_iterations: int
+    step: float
+    growth_rate: float | None = None
+
+
+@dataclass
+class Branch:
+    """The flowing branch: accepted points in increasing parameter, plus events.
+
+    Attributes
+    ----------
+    family : callable p -> FluidityProblem
+    onset : float
+        Parameter value of the bifurcation from ``g = 0``.
+    points : list of BranchPoint
+    folds : list of float
+        Parameter values where the branch turned back.
+    branch_points : list of float
+        Parameter values where a real eigenvalue of the linearisation crossed 0.
+    rejected : int
+        Number of rejected (halved) steps.
+    """
+
+    family: Family = field(repr=False)
+    onset: float
+    points: list[BranchPoint] = field(default_factory=list, repr=False)
+    folds: list[float] = field(default_factory=list)
+    branch_points: list[float] = field(default_factory=list)
+    rejected: int = 0
+
+    @property
+    def parameters(self) -> np.ndarray:
+        return np.array([pt.parameter for pt in self.points])
+
+    def guess_at(self, p: float) -> tuple[Mesh, np.ndarray]:
+        """Linear interpolation in ``log p`` between the two neighbouring points,
+        on the mesh of the nearer one rebuilt for ``family(p)``."""
+        ps = self.parameters
+        if not ps.size:
+            raise ValueError("the branch has no points yet")
+        lam = math.log(p)
+        i = int(np.clip(np.searchsorted(ps, p) - 1, 0, max(ps.size - 2, 0)))
+        problem = self.family(p)
+        if ps.size == 1:
+            st = self.points[0].state
+            mesh = _mesh_for(problem, st.mesh)
+            return mesh, st.mesh.transfer(st.u, mesh)
+        a, b = self.points[i].state, self.points[i + 1].state
+        la, lb = math.log(ps[i]), math.log(ps[i + 1])
+        near = a if abs(lam - la) <= abs(lam - lb) else b
+        mesh = _mesh_for(problem, near.mesh)
+        ua, ub = a.mesh.transfer(a.u, mesh), b.mesh.transfer(b.u, mesh)
+        t = (lam - la) / (lb - la)
+        return mesh, (1 - t) * ua + t * ub
+
+    def solve_at(self, p: float, tol: float = 1e-10) -> SteadyState:
+        """The steady state at parameter ``p`` (Newton from :meth:`guess_at`)."""
+        mesh, u = self.guess_at(p)
+        return solve_from(mesh, u, tol=tol)
+
+
+def _mesh_for(problem: FluidityProblem, like: Mesh) -> Mesh:
+    """``like``'s pieces if the layer structure is unchanged, else new layer-adapted ones."""
+    return relayout(like, problem)
+
+
+def onset_state(family: Family, p_onset: float, *, eps: float = 1e-3, tol: float = 1e-10) -> SteadyState:
+    """The flowing state at ``p = p_onset (1 + eps)`` from the weakly nonlinear start.
+
+    The critical eigenfunction ``phi`` of the static state at that ``p`` and
+    its (small, positive) eigenvalue ``lambda_1`` give the amplitude ``c`` of
+    ``g ~ c phi`` by projecting the steady equation onto ``phi``; Newton then
+    corrects the ``O(eps^2)`` error.
+
+    Within ``eps <= 1e-7`` of onset Newton is not used: the Jacobian is
+    singular to ``O(eps)`` there and the state is below round-off of the
+    trivial one, so the weakly nonlinear state itself is returned, with
+    ``lambda_1`` extrapolated from ``eps = 1e-4, 2e-4`` (a tiny eigenvalue is
+    not computable to relative accuracy directly) and the error estimate
+    ``2 eps + 1e-14/eps``: the truncation of the expansion plus the effect of
+    ``p_onset`` being known only to round-off.
+    """
+    if eps <= _WNL_EPS:
+        return _weakly_nonlinear_state(family, p_onset, eps, tol)
+    problem = family(p_onset * (1.0 + eps))
+    mesh, lam1, u = _critical_mode(problem)
+    if not lam1 > 0:
+        raise ConvergenceError(
+            f"the static state is not unstable at p = {p_onset * (1 + eps):.6g} (sigma/kappa = {lam1:.3g})",
+            N=mesh.N, leading_eigenvalue=lam1,
+            suggestion="p_onset must be the bifurcation point (H_stop); check the boundary conditions",
+        )
+    return _onset_conditioning(solve_from(mesh, _projected_amplitude(mesh, u, lam1) * u, tol=tol), eps)
+
+
+def _critical_mode(problem: FluidityProblem) -> tuple[Mesh, float, np.ndarray]:
+    """(mesh, leading static eigenvalue sigma/kappa, its eigenvector [g; H w] with max |g| = 1)."""
+    mesh = build_mesh(problem, n=24)
+    vals, vecs = _raw_eigenvalues(mesh, None, 0.0)
+    if vecs is None or vals.size == 0:
+        raise ConvergenceError(
+            f"no finite eigenvalue of the static state: the problem is not resolved "
+            f"(a = {problem.a:.3g}, H = {problem.H:.3g}, z_top = {problem.z_top:.3g})",
+            N=mesh.N, suggestion="use a smaller z_top relative to H, or less extreme coefficients",
+        )
+    u = vecs[:, 0].real
+    g = mesh.split(u)[0]
+    return mesh, float(vals[0].real), u / g[np.argmax(np.abs(g))]
+
+
+def _projected_amplitude(mesh: Mesh, u: np.ndarray, lam1: float) -> float:
+    """``c = lambda_1 int phi^2 / (b int phi^3/sqrt(z + z_top))``: the steady equation projected on phi."""
+    g = mesh.split(u)[0]
+    return lam1 * float(mesh.quadrature_weights @ (g * g)) / (mesh.problem.b * mesh.integrate_rsq(g**3))
+
+
+def _onset_conditioning(state: SteadyState, eps: float) -> SteadyState:
+    """Raise the error estimate to the round-off floor ``~1e-15/eps`` near onset.
+
+    The Jacobian of the flowing state is singular to ``O(eps)`` as the branch
+    meets ``g = 0`` (``eps = p/p_onset - 1``), so round-off is amplified by
+    ``1/eps``; neither the Chebyshev tail nor Newton's contraction sees that.
+    """
+    floor = 1e-15 / eps if eps > 0 else math.inf
+    if floor <= state.error_estimate:
+        return state
+    return dataclasses.replace(state, error_estimate=floor)
+
+
+_WNL_EPS = 1e-7
+
+
+def _leading_static_eigenvalue(family: Family, p: float) -> float:
+    mesh = build_mesh(family(p), n=24)
+    vals, _ = _raw_eigenvalues(mesh, None, 0.0, vectors=False)
+    return float(vals[0].real)
+
+
+def _weakly_nonlinear_state(family: Family, p_onset: float, eps: float, tol: float) -> SteadyState:
+    """``g = c phi`` at ``p_onset (1 + eps)`` for ``eps <= 1e-7`` (see :func:`onset_state`)."""
+    if not eps > 0:
+        raise ValueError(f"eps = {eps!r} must be > 0 (the flowing state exists only above onset)")
+    problem = family(p_onset * (1.0 + eps))
+    mesh, _, u = _critical_mode(problem)  # its tiny eigenvalue has no relative accuracy
+    d = 1e-4
+    l1 = _leading_static_eigenvalue(family, p_onset * (1 + d))
+    l2 = _leading_static_eigenvalue(family, p_onset * (1 + 2 * d))
+    lam1 = (4.0 * l1 - l2) / (2.0 * d) * eps  # lambda_1 = alpha eps + O(eps^2)
+    if not lam1 > 0:
+        raise ConvergenceError(f"the static state is not unstable just above p = {p_onset:.6g}",
+                               N=mesh.N, suggestion="p_onset must be the bifurcation point (H_stop)")
+    u = _projected_amplitude(mesh, u, lam1) * u
+    _, tail = _tail(mesh, u, tol)
+    err = max(2.0 * eps + 1e-14 / eps, tail)
+    report = NewtonReport(True, 0, [], [], 0.0, err)
+    return SteadyState(problem, mesh, u, mesh.N, tail, err, report, [(mesh.N, True, tail)])
+
+
+def _arc_weights(mesh: Mesh) -> np.ndarray:
+    """Weights of the arclength norm: RMS of g in units of its natural magnitude
+    (the outer, local solution a/b sqrt(H + z_top)); the flux w is left out, it
+    follows g and would otherwise dominate by a factor ~R."""
+    p = mesh.problem
+    U = max(abs(p.a) / max(p.b, _EPS) * math.sqrt(p.H + p.z_top), _EPS)
+    wts = np.zeros(mesh.size)
+    wts[: mesh.S] = 1.0 / (U * math.sqrt(mesh.S))
+    return wts
+
+
+def _dF_dlam(mesh: Mesh, family: Family, u: np.ndarray, lam: float, p0: float) -> np.ndarray:
+    h = 1e-6 * max(1.0, abs(lam))
+    fp = residual(mesh.with_problem(family(p0 * math.exp(lam + h))), u)
+    fm = residual(mesh.with_problem(family(p0 * math.exp(lam - h))), u)
+    return (fp - fm) / (2 * h)
+
+
+def _corrector(
+    family: Family, mesh: Mesh, p0: float, u_pred: np.ndarray, lam_pred: float,
+    tau_u: np.ndarray, tau_lam: float, W: np.ndarray, tol: float, max_iter: int = 10,
+) -> tuple[np.ndarray, float, Mesh, int] | None:
+    """Newton on [F(u; lam) = 0, tau . (u - u_pred, lam - lam_pred) = 0]; None on failure."""
+    u, lam = u_pred.copy(), lam_pred
+    for it in range(1, max_iter + 1):
+        m = mesh.with_problem(family(p0 * math.exp(lam)))
+        F = residual(m, u)
+        J = jacobian(m, u)
+        Fl = _dF_dlam(m, family, u, lam, p0)
+        arc = float(tau_u @ (W * (u - u_pred)) + tau_lam * (lam - lam_pred))
+        A = np.block([[J, Fl[:, None]], [(tau_u * W)[None, :], np.array([[tau_lam]])]])
+        try:
+            d = -sla.solve(A, np.concatenate([F, [arc]]), check_finite=True)
+        except (ValueError, np.linalg.LinAlgError):
+            return None
+        u, lam = u + d[:-1], lam + d[-1]
+        rel = float(np.max(np.abs(d[:-1]))) / max(float(np.max(np.abs(u))), _EPS)
+        if not np.all(np.isfinite(u)) or rel > 10:
+            return None
+        if rel < max(1e-2 * tol, 1e-13) and abs(d[-1]) < 1e-12 * max(1.0, abs(lam)):
+            return u, lam, mesh.with_problem(family(p0 * math.exp(lam))), it
+    return None
+
+
+def follow_branch(
+    family: Family,
+    p_onset: float,
+    p_end: float,
+    *,
+    start: SteadyState | None = None,
+    tol: float = 1e-9,
+    ds: float = 2e-3,
+    ds_min: float = 1e-7,
+    ds_max: float = 0.4,
+    callback: Callable[[BranchPoint], bool | None] | None = None,
+    monitor_stability: bool = False,
+    max_steps: int = 2000,
+) -> Branch:
+    """Follow the flowing branch from ``p_onset`` (the bifurcation) up to ``p_end``.
+
+    Parameters
+    ----------
+    family : callable p -> FluidityProblem
+    p_onset : float
+        Bifurcation point (H_stop, or R = 1 for Eq. 18).
+    p_end : float
+        Where to stop (> p_onset); the last point is exactly there.
+    start : SteadyState, optional
+        First point (default :func:`onset_state` at ``p_onset (1 + ds)``).
+    tol : float
+        Accuracy of the branch points (the corrector and the happiness test).
+    ds, ds_min, ds_max : float
+        Initial, smallest and largest arclength step (in ``log p`` and
+        ``g / g_local`` units).
+    callback : callable, optional
+        Called with each accepted :class:`BranchPoint`; returning False stops.
+    monitor_stability : bool
+        Compute the leading growth rate of every point and locate sign
+        changes (branch points) by bisection.
+
+    Raises
+    ------
+    ConvergenceError
+        The step fell below ``ds_min`` (diagnostics: the branch so far).
+    """
+    if not p_end > p_onset > 0:
+        raise ValueError(f"need 0 < p_onset < p_end, got p_onset = {p_onset!r}, p_end = {p_end!r}")
+    branch = Branch(family, p_onset)
+    lam_end = math.log(p_end / p_onset)
+    st = start if start is not None else onset_state(family, p_onset, eps=min(ds, 0.5 * lam_end), tol=tol)
+    lam = _infer_lambda(family, st, p_onset)
+    mesh, u = st.mesh, st.u
+
+    def accept(state: SteadyState, lam_v: float, iters: int, step: float) -> bool:
+        sigma = growth_rate(state.problem, state) if monitor_stability else None
+        # the end is recorded exactly (p_onset * exp(log(p_end/p_onset)) is off by ulps)
+        p_v = p_end if lam_v == lam_end else p_onset * math.exp(lam_v)
+        pt = BranchPoint(p_v, state, iters, step, sigma)
+        if monitor_stability and branch.points and branch.points[-1].growth_rate is not None:
+            prev = branch.points[-1]
+            if np.sign(prev.growth_rate) != np.sign(sigma):  # type: ignore[arg-type]
+                branch.branch_points.append(_bisect_branch_point(branch, prev, pt, tol))
+        branch.points.append(pt)
+        return callback(pt) is not False if callback is not None else True
+
+    accept(st, lam, st.newton.iterations, 0.0)
+    # secant from the bifurcation (g = 0, lam = 0) gives the first tangent
+    W = _arc_weights(mesh)
+    u_prev, lam_prev = np.zeros_like(u), 0.0
+    steps = 0
+    while lam < lam_end - 1e-14:
+        steps += 1
+        if steps > max_steps:
+            raise ConvergenceError(f"more than {max_steps} continuation steps", branch=branch,
+                                   suggestion="raise max_steps or ds_max")
+        du, dl = W * (u - u_prev), lam - lam_prev
+        norm = math.sqrt(float(du @ du) + dl * dl)
+        tau_u, tau_lam = du / norm, dl / norm
+        h = ds
+        if tau_lam > 0 and lam + h * tau_lam >= lam_end:
+            # last step: land exactly on p_end with a natural-parameter solve
+            # from the secant predictor
+            t = (lam_end - lam) / dl if dl != 0 else 0.0
+            end_problem = family(p_end)
+            end_mesh = _mesh_for(end_problem, mesh)
+            guess = mesh.transfer(u + t * (u - u_prev), end_mesh)
+            try:
+                state = solve_from(end_mesh, guess, tol=tol)
+            except ConvergenceError:
+                ds *= 0.5
+                branch.rejected += 1
+                if ds < ds_min:
+                    raise
+                continue
+            accept(state, lam_end, state.newton.iterations, lam_end - lam)
+            lam = lam_end
+            break
+        # W is zero on the flux: predict it by the secant in lambda instead
+        Winv = np.divide(1.0, W, out=np.zeros_like(W), where=W > 0)
+        u_pred = u + h * tau_u * Winv
+        if dl != 0:
+            u_pred[mesh.S :] = u[mesh.S :] + (h * tau_lam / dl) * (u[mesh.S :] - u_prev[mesh.S :])
+        lam_pred = lam + h * tau_lam
+        out = _corrector(family, mesh, p_onset, u_pred, lam_pred, tau_u, tau_lam, W, tol)
+        ok = out is not None
+        if ok:
+            u_new, lam_new, mesh_new, iters = out  # type: ignore[misc]
+            ok = check_flowing(mesh_new, u_new, tol) is None and lam_new > lam - 10 * abs(h)
+        if not ok:
+            branch.rejected += 1
+            ds *= 0.5
+            if ds < ds_min:
+                raise ConvergenceError(f"continuation step fell below ds_min = {ds_min:g} at "
+                                       f"p = {p_onset * math.exp(lam):.6g}", branch=branch,
+                                       suggestion="loosen tol or start closer to onset")
+            continue
+        if (lam_new - lam) * tau_lam < 0 or (branch.points and (lam_new - lam) * dl < 0):
+            branch.folds.append(p_onset * math.exp(lam))
+        # re-mesh when the layer structure changes or the state is under-resolved
+        problem_new = family(p_onset * math.exp(lam_new))
+        happy, _ = _tail(mesh_new, u_new, tol)
+        target = _mesh_for(problem_new, mesh_new)
+        if not all(happy) or not np.array_equal(target.breakpoints, mesh_new.breakpoints):
+            state = solve_from(target, mesh_new.transfer(u_new, target), tol=tol)
+            u_prev = mesh.transfer(u, state.mesh)
+            mesh, u_new = state.mesh, state.u
+        else:
+            state = solve_from(mesh_new, u_new, tol=tol)
+            u_prev = u
+            mesh = state.mesh
+            if mesh.N != mesh_new.N:
+                u_prev = mesh_new.transfer(u, mesh)
+        lam_prev, lam, u = lam, lam_new, state.u
+        W = _arc_weights(mesh)
+        if not accept(state, lam, iters, h):
+            break
+        ds = min(ds_max, ds * (1.6 if iters <= 4 else 1.0 if iters <= 6 else 0.6))
+    return branch
+
+
+def march(
+    family: Family,
+    p_onset: float,
+    targets: np.ndarray | list[float],
+    *,
+    tol: float = 1e-10,
+    max_bisections: int = 30,
+) -> list[SteadyState]:
+    """Flowing states at increasing parameter values, by natural-parameter steps.
+
+    The fast path for sweeps (Fr curves): from the weakly nonlinear start
+    just above ``p_onset``, each target is reached by Newton from a secant
+    predictor through the two previous states (from the onset scaling
+    ``g ~ (p/p_onset - 1)`` for the first).  A step whose Newton fails, or
+    lands off the flowing branch (trivial or sign-changing, DESIGN.md
+    section 3), is halved -- in ``log p`` -- and retried, so coarse target
+    grids are safe.  Use :func:`follow_branch` when the branch may fold.
+
+    Parameters
+    ----------
+    family : callable p -> FluidityProblem
+    p_onset : float
+        The bifurcation point.
+    targets : array_like
+        Parameter values, increasing, all ``> p_onset``.
+
+    Returns
+    -------
+    list of SteadyState, aligned with ``targets``.
+    """
+    ps = np.asarray(targets, dtype=float)
+    if ps.ndim != 1 or ps.size == 0 or np.any(np.diff(ps) <= 0) or ps[0] <= p_onset:
+        raise ValueError("targets must be increasing and above p_onset")
+    eps = min(1e-3, 0.5 * (ps[0] / p_onset - 1.0))
+    first = onset_state(family, p_onset, eps=eps, tol=tol)
+    hist: list[tuple[float, SteadyState]] = [(p_onset * (1 + eps), first)]
+    out: list[SteadyState] = []
+    cache = FactorCache()
+
+    def predict(p: float) -> tuple[Mesh, np.ndarray]:
+        p1, s1 = hist[-1]
+        mesh = relayout(s1.mesh, family(p))
+        u1 = s1.mesh.transfer(s1.u, mesh) if mesh.layout != s1.mesh.layout else s1.u
+        if len(hist) == 1:
+            # onset scaling: the amplitude grows like p/p_onset - 1
+            return mesh, u1 * ((p / p_onset - 1.0) / (p1 / p_onset - 1.0))
+        # Lagrange extrapolation in log p through the last two or three states
+        pts = hist[-3:]
+        xs = [math.log(q) for q, _ in pts]
+        us = [st.u if st.mesh.layout == mesh.layout else st.mesh.transfer(st.u, mesh) for _, st in pts]
+        x = math.log(p)
+        guess = np.zeros_like(us[-1])
+        for i, (xi, ui) in enumerate(zip(xs, us, strict=True)):
+            w = 1.0
+            for j, xj in enumerate(xs):
+                if j != i:
+                    w *= (x - xj) / (xi - xj)
+            guess += w * ui
+        return mesh, guess
+
+    for target in ps:
+        if target / p_onset - 1.0 <= _WNL_EPS:
+            out.append(_weakly_nonlinear_state(family, p_onset, target / p_onset - 1.0, tol))
+            continue
+        pending = [float(target)]
+        tries = 0
+        while pending:
+            p = pending[-1]
+            mesh, guess = predict(p)
+            try:
+                st = solve_from(mesh, guess, tol=tol, cache=cache)
+            except ConvergenceError:
+                tries += 1
+                if tries > max_bisections:
+                    raise
+                pending.append(math.sqrt(hist[-1][0] * p))
+                continue
+            st = _onset_conditioning(st, p / p_onset - 1.0)
+            hist.append((p, st))
+            pending.pop()
+        out.append(hist[-1][1])
+        del hist[:-3]
+    return out
+
+
+def _infer_lambda(family: Family, st: SteadyState, p_onset: float) -> float:
+    """``log(p/p_onset)`` of a state, found from its problem (H for a dimensional
+    family, R for Eq. 18)."""
+    prob = st.problem
+    for p in (prob.H, prob.R):
+        try:
+            if family(p) == prob:
+                return math.log(p / p_onset)
+        except ValueError:
+            pass
+    raise ValueError("cannot tell the parameter of the start state from its problem")
+
+
+def _bisect_branch_point(branch: Branch, a: BranchPoint, b: BranchPoint, tol: float) -> float:
+    """Parameter where the leading growth rate changes sign between two points."""
+    lo, hi = a.parameter, b.parameter
+    s_lo = a.growth_rate
+    for _ in range(40):
+        mid = math.sqrt(lo * hi)
+        st = branch.solve_at(mid, tol)
+        s = growth_rate(st.problem, st)
+        if np.sign(s) == np.sign(s_lo):
+            lo, s_lo = mid, s
+        else:
+            hi = mid
+        if hi / lo - 1 < 1e-10:
+            break
+    return math.sqrt(lo * hi)

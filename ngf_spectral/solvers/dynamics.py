@@ -1,0 +1,770 @@
+"""The time-dependent fluidity equation by the method of lines (paper Eqs. 6, 7, 17).
+
+Every dynamical form of the paper is (DESIGN.md section 1; Eq. 7 with the
+stresses Eq. 9) ::
+
+    t0 dg/dt = A^2 d^2 g_zz + k g (I_loc - I_g)
+    <=>  g_t = kappa (g_zz + a g - b g^2 / sqrt(z + z_top)),
+
+a :class:`~ngf_spectral.problem.FluidityProblem` with ``kappa = A^2`` (time
+in t0) for a layer on an incline, any rheology, any Robin BCs and any
+``z_top >= 0``.
+
+Method
+------
+Space is discretised on the same piecewise Chebyshev mesh as the steady and
+eigen solvers (:class:`ngf_spectral.collocation.Mesh`): unknowns ``g`` and the
+flux ``w = dg/dz`` at the Lobatto nodes, in the coordinate
+``sqrt(z + z_top)`` that keeps the ``z^(-1/2)`` coefficient of the exact
+problem (``z_top = 0``) regular.  The collocated system is the index-1 DAE ::
+
+    g_y - z_y w = 0,                                   (flux, algebraic)
+    w_y + z_y (a g - b g^2/sqrt(z + z_top)) = z_y g_t / kappa,
+    BCs and interface continuity of g and w            (algebraic),
+
+at the first-kind collocation points (rectangular collocation).  All its
+algebraic rows are linear and do not change in time, so they are eliminated
+once: the state is ``gt``, the values of ``g`` at the ``R`` collocation
+points, and a fixed matrix ``Q`` (from the square system [flux rows;
+constraints; resampling ``P g = gt``], solved with iterative refinement)
+returns the nodal ``g`` and ``w`` that satisfy every algebraic row.  This
+leaves the ODE ::
+
+    d gt/dt = L gt - c2 * gt^2,       L = kappa (diag(1/z_y) PD Q_w + a I),
+                                      c2 = kappa b / sqrt(z + z_top) at the points,
+
+with the exact Jacobian ``L - 2 diag(c2 gt)``, integrated by scipy's Radau
+(or BDF).  Why this form and not the second-order equation in z: the
+linearisation of this ODE about ``g = 0`` (or about a steady state) *is* the
+eigen solver's pencil (:mod:`ngf_spectral.eigen`), and its fixed points are
+the BVP solver's discrete solutions (:mod:`ngf_spectral.bvp`), so transients,
+growth rates and steady states are comparable discretisation for
+discretisation, and ``z_top = 0`` works.  (For ``z_top = 0`` the ODE is very
+stiff, ``|lambda_max| ~ N^4 / x_min^2`` with ``x_min`` the first point in
+``sqrt z``, and its right-hand side carries ~1e-5 relative round-off near
+the surface; implicit integration is unaffected -- see tests/test_dynamics.py.)
+
+Units: depths in d, g in sqrt(G/d), time in t0 (with ``kappa = A^2``),
+velocities in sqrt(G d) (``v(z) = mu int_z^H g dz'``, Eq. 19).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ngf_spectral import validation as check
+from ngf_spectral.analysis.incline import incline_branch
+from ngf_spectral.model.problem import FluidityProblem
+from ngf_spectral.solvers.bvp import SteadyState
+from ngf_spectral.solvers.eigen import spectrum
+from ngf_spectral.spectral.collocation import Mesh, build_mesh
+
+__all__ = [
+    "SemiDiscretisation",
+    "semi_discretise",
+    "IntegratorStats",
+    "Evolution",
+    "RateFit",
+    "RateCheck",
+    "OnsetCheck",
+    "Relaxation",
+    "bagnold_fluidity",
+    "bagnold_velocity",
+    "evolve",
+    "default_rtol",
+    "default_steady_tol",
+    "log_slope",
+    "decay_to_rest",
+    "growth_from_rest",
+    "relax_to_steady",
+    "steady_branch_state",
+]
+
+log = logging.getLogger(__name__)
+
+Initial = Callable[[np.ndarray], np.ndarray] | SteadyState | np.ndarray | str
+
+
+# -- the semi-discrete system -------------------------------------------------
+@dataclass(frozen=True)
+class SemiDiscretisation:
+    """The ODE ``d gt/dt = L gt - c2 gt^2`` for the collocation values ``gt``.
+
+    Attributes
+    ----------
+    mesh : Mesh
+    Qg, Qw : ndarray, shape (S, R)
+        Collocation values -> nodal ``g`` and ``w = dg/dz`` (BCs and continuity
+        satisfied exactly).
+    L : ndarray, shape (R, R)
+        Linear part (``kappa`` included; eigenvalues in the problem's time units).
+    c2 : ndarray, shape (R,)
+        ``kappa b / sqrt(z + z_top)`` at the collocation points.
+    elimination_error : float
+        Residual of the algebraic rows for ``Q`` after refinement (relative).
+    """
+
+    mesh: Mesh
+    Qg: np.ndarray
+    Qw: np.ndarray
+    L: np.ndarray
+    c2: np.ndarray
+    elimination_error: float
+
+    @property
+    def problem(self) -> FluidityProblem:
+        return self.mesh.problem
+
+    @property
+    def size(self) -> int:
+        """Number of ODE unknowns ``R`` (collocation points)."""
+        return int(self.L.shape[0])
+
+    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        """``d gt/dt``."""
+        return self.L @ y - self.c2 * y * y
+
+    def jac(self, t: float, y: np.ndarray) -> np.ndarray:
+        """Exact Jacobian of :meth:`rhs`."""
+        J = self.L.copy()
+        J[np.diag_indices_from(J)] -= 2.0 * self.c2 * y
+        return J
+
+    def nodal(self, y: np.ndarray) -> np.ndarray:
+        """Nodal ``g`` (length S, or shape (S, nt) for a column per time)."""
+        return self.Qg @ y
+
+    def collocation_values(self, initial: Initial) -> np.ndarray:
+        """``gt`` of an initial condition: a callable ``g(z)``, a SteadyState
+        (interpolated), nodal values on :attr:`mesh` (length S), collocation
+        values (length R), or ``"bagnold"`` (:func:`bagnold_fluidity`)."""
+        mesh = self.mesh
+        if isinstance(initial, str):
+            if initial != "bagnold":
+                raise ValueError(f"initial = {initial!r}: the only named initial condition is 'bagnold'")
+            initial = bagnold_fluidity(self.problem)
+        if isinstance(initial, SteadyState):
+            return np.asarray(initial(mesh.z_t), dtype=float)
+        if callable(initial):
+            y = np.asarray(initial(mesh.z_t), dtype=float)
+        else:
+            v = np.asarray(initial, dtype=float)
+            if v.shape == (mesh.S,):
+                y = mesh.P @ v
+            elif v.shape == (self.size,):
+                y = v.copy()
+            else:
+                raise ValueError(f"initial values must have length S = {mesh.S} (nodes) or R = {self.size} "
+                                 f"(collocation points), got shape {v.shape}")
+        if y.shape != (self.size,) or not np.all(np.isfinite(y)):
+            raise ValueError("initial condition must give finite values at the collocation points")
+        return y
+
+    def linear_growth_rates(self, base: np.ndarray | None = None) -> np.ndarray:
+        """Eigenvalues of the Jacobian (about ``g = 0`` or collocation values
+        ``base``), real parts in decreasing order: the eigen solver's spectrum
+        on this mesh."""
+        J = self.L if base is None else self.jac(0.0, base)
+        ev = np.linalg.eigvals(J)
+        return ev[np.argsort(-ev.real)]
+
+
+def semi_discretise(problem: FluidityProblem, mesh: Mesh | None = None, *, n: int = 32) -> SemiDiscretisation:
+    """Build the method-of-lines ODE of ``problem`` on ``mesh`` (default ``build_mesh(problem, n)``).
+
+    The mesh must use the ``"sqrt"`` coordinate when ``z_top = 0`` and ``b > 0``
+    (the only one in which the ``g^2`` coefficient is regular).
+    """
+    if mesh is None:
+        mesh = build_mesh(problem, n=check.integer("n", n, 4, 2048))
+    elif mesh.problem != problem:
+        mesh = mesh.with_problem(problem)
+    if mesh.coordinate == "linear" and problem.z_top == 0.0 and problem.b != 0.0:
+        raise ValueError("z_top = 0 with b > 0 needs the 'sqrt' coordinate (the g^2 coefficient is singular)")
+    S, R = mesh.S, mesh.P.shape[0]
+    flux = np.hstack([mesh.PD, -mesh.zy_t[:, None] * mesh.P])
+    select = np.hstack([mesh.P, np.zeros_like(mesh.P)])
+    K = np.vstack([flux, mesh.constraint_rows, select])
+    B = np.zeros((2 * S, R))
+    B[-R:] = np.eye(R)
+    Q = np.linalg.solve(K, B)
+    # K is badly scaled when z_top = 0 (z_y -> 0 at the surface): two steps of
+    # iterative refinement bring Q to the accuracy of an extended-precision
+    # solve (checked against mpmath at 40 digits).
+    for _ in range(2):
+        Q += np.linalg.solve(K, B - K @ Q)
+    err = float(np.max(np.abs(B - K @ Q)))
+    Qg, Qw = Q[:S], Q[S:]
+    zy = mesh.zy_t
+    L = problem.kappa * ((mesh.PD @ Qw) / zy[:, None] + problem.a * np.eye(R))
+    c2 = problem.kappa * problem.b * mesh.zy_rsq_t / zy
+    for arr in (Qg, Qw, L, c2):
+        arr.setflags(write=False)
+    return SemiDiscretisation(mesh, Qg, Qw, L, c2, err)
+
+
+# -- initial conditions ---------------------------------------------------------
+def bagnold_fluidity(problem: FluidityProblem) -> Callable[[np.ndarray], np.ndarray]:
+    """The local (inertial-rheology) fluidity ``g_loc = (a/b) sqrt(z + z_top)``.
+
+    It solves ``a g = b g^2/sqrt(z + z_top)``, the steady equation without the
+    nonlocal term; its velocity ``mu int_z^H g`` is the Bagnold profile
+    (Eq. 12), ``v ~ (H + z_top)^(3/2) - (z + z_top)^(3/2)``.  It is the paper's
+    initial guess for the evolution ("the Bagnold profile as the initial
+    guess").  It does not vanish at the base; the evolution imposes the BCs.
+    """
+    if not (problem.a > 0 and problem.b > 0):
+        raise ValueError(f"the Bagnold profile needs a > 0 and b > 0, got a = {problem.a!r}, b = {problem.b!r}")
+    ratio, zt = problem.a / problem.b, problem.z_top
+    return lambda z: ratio * np.sqrt(np.asarray(z, dtype=float) + zt)
+
+
+def bagnold_velocity(z_over_H: np.ndarray) -> np.ndarray:
+    """Normalised Bagnold profile ``v/v_surface = 1 - (z/H)^(3/2)`` (Eq. 12, z from the surface)."""
+    s = np.clip(np.asarray(z_over_H, dtype=float), 0.0, 1.0)
+    return 1.0 - s**1.5
+
+
+# -- results ----------------------------------------------------------------------
+@dataclass(frozen=True)
+class IntegratorStats:
+    """What the stiff integrator did (from ``scipy.integrate.solve_ivp``)."""
+
+    method: str
+    rtol: float
+    atol: float
+    steps: int
+    nfev: int
+    njev: int
+    nlu: int
+    status: int
+    message: str
+
+    @property
+    def success(self) -> bool:
+        return self.status >= 0
+
+
+@dataclass(frozen=True)
+class RateFit:
+    """Least-squares slope of ``log amplitude`` against ``t`` over a window.
+
+    Attributes
+    ----------
+    rate : float
+        The slope (a growth rate; negative for decay), in 1/(time unit).
+    t_start, t_end : float
+        The window.
+    points : int
+        Number of integrator steps in the window.
+    rms_residual : float
+        RMS deviation of ``log amplitude`` from the line (0 for a pure exponential).
+    """
+
+    rate: float
+    t_start: float
+    t_end: float
+    points: int
+    rms_residual: float
+
+
+@dataclass(frozen=True)
+class Evolution:
+    """A solution ``g(z, t)`` of the dynamics, at every integrator step.
+
+    Attributes
+    ----------
+    problem : FluidityProblem
+    mu : float
+        Friction coefficient ``tan theta`` used for the velocity.
+    t : ndarray, shape (nt,)
+        Times (units of the problem: t0 for an incline, ``kappa = A^2``).
+    g : ndarray, shape (nt, S)
+        Snapshots of the fluidity at the nodes ``z``.
+    z : ndarray, shape (S,)
+        Depths of the nodes (0 = free surface, H = base).
+    surface_velocity : ndarray, shape (nt,)
+        ``v(0, t) = mu int_0^H g dz`` (sqrt(G d); no slip at the base).
+    amplitude : ndarray, shape (nt,)
+        ``max_z |g|``.
+    N : int
+        Total polynomial degree of the mesh.
+    error_estimate : float
+        ``max(rtol, Chebyshev tail of the last snapshot relative to max |g|)``.
+    stats : IntegratorStats
+    stop_reason : str
+        ``"t_end"``, ``"amplitude"`` (fell below / rose above a threshold),
+        ``"steady"`` or ``"max_steps"``.
+    """
+
+    problem: FluidityProblem
+    mu: float
+    t: np.ndarray
+    g: np.ndarray
+    z: np.ndarray
+    surface_velocity: np.ndarray
+    amplitude: np.ndarray
+    N: int
+    error_estimate: float
+    stats: IntegratorStats
+    stop_reason: str
+    mesh: Mesh = field(repr=False, compare=False, default=None)  # type: ignore[assignment]
+
+    @property
+    def g_final(self) -> np.ndarray:
+        return self.g[-1]
+
+    @property
+    def t_final(self) -> float:
+        return float(self.t[-1])
+
+    def Fr(self) -> np.ndarray:
+        """Froude number ``mu int z g dz / H^(3/2)`` at every time (Eq. 20; lengths in d)."""
+        w = self.mesh.quadrature_weights
+        return self.mu * (self.g @ (w * self.z)) / self.problem.H**1.5
+
+    def log_slope(self, t_start: float | None = None, t_end: float | None = None) -> RateFit:
+        """:func:`log_slope` of :attr:`amplitude` on ``[t_start, t_end]``."""
+        return log_slope(self.t, self.amplitude, t_start, t_end)
+
+
+def log_slope(t: np.ndarray, amplitude: np.ndarray, t_start: float | None = None,
+              t_end: float | None = None) -> RateFit:
+    """Slope of ``log(amplitude)`` against ``t`` by least squares on ``[t_start, t_end]``."""
+    t = np.asarray(t, dtype=float)
+    a = np.asarray(amplitude, dtype=float)
+    lo = t[0] if t_start is None else t_start
+    hi = t[-1] if t_end is None else t_end
+    sel = (t >= lo) & (t <= hi) & (a > 0)
+    if np.count_nonzero(sel) < 3:
+        raise ValueError(f"fewer than 3 samples in the window [{lo:g}, {hi:g}]")
+    ts, la = t[sel], np.log(a[sel])
+    A = np.column_stack([ts - ts.mean(), np.ones_like(ts)])
+    coef, *_ = np.linalg.lstsq(A, la, rcond=None)
+    res = la - A @ coef
+    return RateFit(float(coef[0]), float(ts[0]), float(ts[-1]), int(ts.size),
+                   float(np.sqrt(np.mean(res * res))))
+
+
+# -- the integrator ------------------------------------------------------------------
+def default_rtol(problem: FluidityProblem) -> float:
+    """Integrator tolerance: 1e-9, or 1e-7 for ``z_top = 0``.
+
+    With ``z_top = 0`` the first collocation point sits at ``z ~ 1e-6 d``;
+    the right-hand side then carries ~1e-6 relative round-off there (stiffness
+    ~1e9 times machine epsilon), and tighter tolerances make the integrator
+    chase it (the step count explodes).  Rates are still measured to ~1e-9.
+    """
+    return 1e-9 if problem.z_top > 0 else 1e-7
+
+
+def default_steady_tol(problem: FluidityProblem) -> float:
+    """Steady-state test of :func:`evolve`: 1e-9, or 1e-6 for ``z_top = 0`` (round-off floors)."""
+    return 1e-9 if problem.z_top > 0 else 1e-6
+
+
+def evolve(
+    problem: FluidityProblem,
+    initial: Initial,
+    t_end: float,
+    *,
+    mu: float = 1.0,
+    mesh: Mesh | None = None,
+    n: int = 32,
+    method: str = "Radau",
+    rtol: float | None = None,
+    atol: float | None = None,
+    atol_factor: float = 0.1,
+    stop_below: float | None = None,
+    stop_above: float | None = None,
+    steady_tol: float | None = None,
+    max_steps: int = 200_000,
+    discretisation: SemiDiscretisation | None = None,
+) -> Evolution:
+    """Integrate ``g_t = kappa (g_zz + a g - b g^2/sqrt(z + z_top))`` from ``initial``.
+
+    Parameters
+    ----------
+    problem : FluidityProblem
+        Any coefficients, Robin BCs and ``z_top >= 0``; time in t0 for an
+        incline problem (``kappa = A^2``).
+    initial : callable, SteadyState, array or "bagnold"
+        See :meth:`SemiDiscretisation.collocation_values`.
+    t_end : float
+        Final time (> 0), unless a stopping condition fires first.
+    mu : float
+        ``tan theta``, only used for the velocity (default 1: ``int g``).
+    mesh : Mesh, optional
+        Default ``build_mesh(problem, n)`` (layer-adapted pieces of degree ``n``).
+    method : {"Radau", "BDF"}
+        Stiff integrator of ``scipy.integrate.solve_ivp``, given the exact Jacobian.
+    rtol : float, optional
+        Relative tolerance (default :func:`default_rtol`: 1e-9, 1e-8 for
+        ``z_top = 0``, where tighter values hit the round-off floor).
+    atol : float, optional
+        Fixed absolute tolerance.  By default the error control follows the
+        amplitude: the integration runs in chunks, each ending when
+        ``max |g|`` has changed tenfold, with ``atol = atol_factor * rtol *
+        max |g|`` at the chunk's start -- so exponentially decaying or growing
+        states keep their relative accuracy (a fixed ``atol`` would either
+        swamp them or, if tiny, make the integrator chase round-off).
+    stop_below, stop_above : float, optional
+        Stop when ``max |g|`` (at the collocation points) falls below / rises above this value.
+    steady_tol : float, optional
+        Stop when the collocation residual of the steady equation is small:
+        ``max |z_y g_t| <= steady_tol * kappa max(|a|, 1/H^2) max |z_y| max |g|``
+        (``z_y`` the metric of the mesh; weighting by it is what the BVP solver
+        zeroes, and it keeps the round-off of the rows next to a ``z_top = 0``
+        surface out of the test).  See :func:`default_steady_tol`.
+    max_steps : int
+        Give up (``stop_reason = "max_steps"``, a warning) after this many steps.
+    discretisation : SemiDiscretisation, optional
+        Reuse a prebuilt ODE (then ``mesh`` and ``n`` are ignored).
+
+    Returns
+    -------
+    Evolution
+        Every accepted integrator step (and the stopping point).
+    """
+    t_end = check.positive("t_end", t_end)
+    mu = check.positive("mu", mu)
+    rtol = check.in_range("rtol", default_rtol(problem) if rtol is None else rtol, 1e-13, 1e-3)
+    atol_factor = check.positive("atol_factor", atol_factor)
+    if method not in ("Radau", "BDF"):
+        raise ValueError(f"method = {method!r} is not one of Radau, BDF")
+    sd = discretisation if discretisation is not None else semi_discretise(problem, mesh, n=n)
+    if sd.problem != problem:
+        raise ValueError("discretisation was built for a different problem")
+    y = sd.collocation_values(initial)
+    if atol is not None:
+        atol = check.positive("atol", atol)
+    lo = None if stop_below is None else check.positive("stop_below", stop_below)
+    hi = None if stop_above is None else check.positive("stop_above", stop_above)
+    st = None if steady_tol is None else check.positive("steady_tol", steady_tol)
+    rate_scale = problem.kappa * max(abs(problem.a), 1.0 / problem.H**2)
+
+    zy = sd.mesh.zy_t
+    zy_max = float(np.max(np.abs(zy)))
+    max_steps = check.integer("max_steps", max_steps, 1)
+
+    def steady_measure(yy: np.ndarray) -> float:
+        amp = float(np.max(np.abs(yy)))
+        res = float(np.max(np.abs(zy * sd.rhs(0.0, yy))))
+        return math.log(res + 1e-300) - math.log(st * rate_scale * zy_max * amp + 1e-300)
+
+    calls = [0]
+
+    def step_guard(tt: float, yy: np.ndarray) -> float:
+        calls[0] += 1
+        return 1.0 if calls[0] <= max_steps else -1.0
+    step_guard.terminal = True  # type: ignore[attr-defined]
+
+    def amp_event(level: float) -> Callable[[float, np.ndarray], float]:
+        def ev(t: float, yy: np.ndarray) -> float:
+            return math.log(float(np.max(np.abs(yy))) + 1e-300) - math.log(level)
+        ev.terminal = True  # type: ignore[attr-defined]
+        return ev
+
+    ts, ys = [0.0], [y]
+    counts = np.zeros(3, dtype=int)
+    t, reason, status, message = 0.0, "t_end", 0, "reached t_end"
+    used_atol = math.inf
+    while t < t_end:
+        if st is not None and steady_measure(y) <= 0:
+            reason = "steady"
+            break
+        amp = float(np.max(np.abs(y)))
+        if amp == 0.0:
+            break  # g = 0 stays 0
+        chunk_atol = atol if atol is not None else atol_factor * rtol * amp
+        used_atol = min(used_atol, chunk_atol)
+        events: list[Callable[[float, np.ndarray], float]] = []
+        kinds: list[str] = []
+        if lo is not None:
+            events.append(amp_event(lo))
+            kinds.append("amplitude")
+        if hi is not None:
+            events.append(amp_event(hi))
+            kinds.append("amplitude")
+        if st is not None:
+            def steady(tt: float, yy: np.ndarray) -> float:
+                return steady_measure(yy)
+            steady.terminal = True  # type: ignore[attr-defined]
+            steady.direction = -1  # type: ignore[attr-defined]
+            events.append(steady)
+            kinds.append("steady")
+        if atol is None:
+            events += [amp_event(10.0 * amp), amp_event(0.1 * amp)]
+            kinds += ["rescale", "rescale"]
+        events.append(step_guard)
+        kinds.append("max_steps")
+        sol = solve_ivp(sd.rhs, (t, t_end), y, method=method, jac=sd.jac, rtol=rtol, atol=chunk_atol,
+                        events=events)
+        counts += (sol.nfev, sol.njev, sol.nlu)
+        ts.extend(sol.t[1:])
+        ys.extend(sol.y[:, 1:].T)
+        if sol.status < 0:
+            status, message = int(sol.status), str(sol.message)
+            log.warning("solve_ivp failed at t = %g: %s", sol.t[-1], sol.message)
+            break
+        if sol.status == 0:
+            break
+        hit = next(i for i, te in enumerate(sol.t_events) if te.size)
+        t, y = float(sol.t_events[hit][0]), np.array(sol.y_events[hit][0])
+        if t > ts[-1]:
+            ts.append(t)
+            ys.append(y)
+        if kinds[hit] != "rescale":
+            reason, message = kinds[hit], f"stopped: {kinds[hit]} condition met"
+            if reason == "max_steps":
+                log.warning("evolve: gave up after about %d steps at t = %g", max_steps, t)
+            break
+        t, y = ts[-1], ys[-1]
+    T = np.array(ts)
+    Y = np.array(ys).T
+    G = sd.nodal(Y).T
+    m = sd.mesh
+    vs = mu * (G @ m.quadrature_weights)
+    amp_nodal = np.max(np.abs(G), axis=1)
+    stats = IntegratorStats(method, rtol, float(used_atol if math.isfinite(used_atol) else 0.0),
+                            int(T.size - 1), int(counts[0]), int(counts[1]), int(counts[2]), status, message)
+    return Evolution(problem, mu, T, G, m.z.copy(), vs, amp_nodal, m.N,
+                     max(rtol, _spatial_error(m, G[-1])), stats, reason, m)
+
+
+def _spatial_error(mesh: Mesh, g: np.ndarray) -> float:
+    """Largest trailing Chebyshev coefficient (last eighth, >= 3) relative to max |g|."""
+    gmax = float(np.max(np.abs(g)))
+    if gmax == 0:
+        return 0.0
+    worst = 0.0
+    for c in mesh.coefficients(g):
+        c = np.abs(np.asarray(c))
+        worst = max(worst, float(np.max(c[-max(3, c.size // 8):])))
+    return worst / gmax
+
+
+# -- checks against the eigen solver and the BVP ----------------------------------------
+@dataclass(frozen=True)
+class RateCheck:
+    """A measured growth/decay rate against the eigen solver's leading ``sigma``.
+
+    Attributes
+    ----------
+    evolution : Evolution
+    fit : RateFit
+        The measured rate (late-time log slope for decay, early-time for growth).
+    sigma : float
+        ``spectrum(problem).leading`` (static state ``g = 0``).
+    sigma_error_estimate : float
+    relative_error : float
+        ``|fit.rate - sigma| / |sigma|``.
+    N : int
+        Degree of the eigen solve.
+    """
+
+    evolution: Evolution
+    fit: RateFit
+    sigma: float
+    sigma_error_estimate: float
+    relative_error: float
+    N: int
+
+
+@dataclass(frozen=True)
+class OnsetCheck:
+    """Growth from a small perturbation of ``g = 0`` and saturation on the flowing branch.
+
+    Attributes
+    ----------
+    growth : RateCheck
+        Early (linear) growth against ``sigma`` of the static state.
+    steady : SteadyState
+        The flowing state from continuation (:func:`steady_branch_state`).
+    g_error : float
+        ``max |g(T) - g_steady| / max |g_steady|`` at the end of the evolution.
+    surface_velocity_steady : float
+        ``mu int g_steady``, in sqrt(G d).
+    """
+
+    growth: RateCheck
+    steady: SteadyState
+    g_error: float
+    surface_velocity_steady: float
+
+    @property
+    def evolution(self) -> Evolution:
+        return self.growth.evolution
+
+
+@dataclass(frozen=True)
+class Relaxation:
+    """The paper's route to a steady state: evolve Eq. 7 from the Bagnold profile.
+
+    Attributes
+    ----------
+    evolution : Evolution
+        Stopped when ``max |g_t| <= steady_tol kappa a max |g|``.
+    steady : SteadyState
+        The continuation's solution at the same H.
+    t_steady : float
+        Time at which the stopping test was met (t0).
+    g_error : float
+        ``max |g(t_steady) - g_steady| / max |g_steady|`` (nodes of the evolution mesh).
+    Fr_evolved, Fr_continuation : float
+        Froude numbers of the two (Eq. 20).
+    approach : RateFit
+        Late-time log slope of ``max |g - g_steady|``.
+    sigma_flowing : float
+        Leading growth rate of the flowing state (``spectrum(problem, steady)``);
+        the approach rate should equal it.
+    """
+
+    evolution: Evolution
+    steady: SteadyState
+    t_steady: float
+    g_error: float
+    Fr_evolved: float
+    Fr_continuation: float
+    approach: RateFit
+    sigma_flowing: float
+
+
+def _rate_check(evo: Evolution, fit: RateFit, problem: FluidityProblem) -> RateCheck:
+    sp = spectrum(problem, modes=1)
+    sigma = sp.leading
+    return RateCheck(evo, fit, sigma, float(sp.error_estimate[0]), abs(fit.rate - sigma) / abs(sigma), sp.N)
+
+
+def decay_to_rest(
+    problem: FluidityProblem,
+    initial: Initial = "bagnold",
+    *,
+    mu: float = 1.0,
+    decades: float = 12.0,
+    fit_decades: float = 4.0,
+    t_max: float = 1e6,
+    mesh: Mesh | None = None,
+    n: int = 32,
+    **evolve_kwargs: object,
+) -> RateCheck:
+    """A perturbed layer below H_stop stops; its decay rate against ``sigma``.
+
+    Evolves until ``max |g|`` has fallen by ``10^decades`` and fits the log
+    slope of ``max |g|`` over the last ``fit_decades`` decades: the late-time
+    regime, where the higher modes (relative size ``exp((sigma_2 - sigma_1) t)``)
+    and the ``g^2`` term (relative size ~ the amplitude) have died out.  With
+    the defaults both are below 1e-8, and the measured rate matches the eigen
+    solver's to ~1e-9.  ``evolve_kwargs`` go to :func:`evolve` (``rtol``,
+    ``method``, ...).
+
+    Raises
+    ------
+    ValueError
+        If the layer does not decay by ``10^decades`` before ``t_max`` (H above H_stop).
+    """
+    decades = check.in_range("decades", decades, 1.0, 14.0)
+    fit_decades = check.in_range("fit_decades", fit_decades, 0.5, decades)
+    sd = semi_discretise(problem, mesh, n=n)
+    a0 = float(np.max(np.abs(sd.collocation_values(initial))))
+    evo = evolve(problem, initial, t_max, mu=mu, discretisation=sd, stop_below=a0 * 10.0**-decades,
+                 **evolve_kwargs)  # type: ignore[arg-type]
+    if evo.stop_reason != "amplitude":
+        raise ValueError(f"the layer did not decay by 10^{decades:g} before t_max = {t_max:g}: is H below H_stop?")
+    level = evo.amplitude[0] * 10.0 ** (fit_decades - decades)
+    t_start = float(evo.t[np.argmax(evo.amplitude <= level)])
+    return _rate_check(evo, evo.log_slope(t_start), problem)
+
+
+def steady_branch_state(problem: FluidityProblem, tol: float = 1e-11) -> SteadyState:
+    """The flowing steady state of ``problem`` by continuation in H from H_stop."""
+    return incline_branch(problem, problem.H, tol=tol).points[-1].state
+
+
+def growth_from_rest(
+    problem: FluidityProblem,
+    *,
+    mu: float = 1.0,
+    epsilon: float = 1e-14,
+    linear_limit: float = 1e-7,
+    settle: float = 100.0,
+    steady_tol: float | None = None,
+    t_max: float = 1e6,
+    **kwargs: object,
+) -> OnsetCheck:
+    """Above H_stop a small perturbation of ``g = 0`` grows at ``sigma`` and saturates.
+
+    The perturbation is ``epsilon`` times the Bagnold fluidity (a generic shape,
+    not the eigenfunction).  The growth rate is the log slope while
+    ``100 epsilon g_s < max |g| < linear_limit g_s`` (``g_s`` the Bagnold
+    scale ``(a/b) sqrt(H + z_top)``): after the higher modes have decayed by
+    ``~100`` relative to the growing one, and before the ``g^2`` term matters.
+    The evolution then runs until steady (``steady_tol``) and is compared with
+    the continuation's flowing state.
+    """
+    epsilon = check.in_range("epsilon", epsilon, 1e-300, 1e-3)
+    g_loc = bagnold_fluidity(problem)
+    scale = float(g_loc(np.array([problem.H]))[0])
+    steady_tol = default_steady_tol(problem) if steady_tol is None else steady_tol
+    evo = evolve(problem, lambda z: epsilon * g_loc(z), t_max, mu=mu, steady_tol=steady_tol,
+                 **kwargs)  # type: ignore[arg-type]
+    if evo.stop_reason != "steady":
+        raise ValueError(f"no steady state reached before t_max = {t_max:g}: is H above H_stop?")
+    amp = evo.amplitude
+    i0 = int(np.argmax(amp >= settle * epsilon * scale))
+    i1 = int(np.argmax(amp >= linear_limit * scale))
+    fit = log_slope(evo.t, amp, float(evo.t[i0]), float(evo.t[i1]))
+    growth = _rate_check(evo, fit, problem)
+    st = steady_branch_state(problem)
+    g_ref = st(evo.z)
+    err = float(np.max(np.abs(evo.g_final - g_ref)) / np.max(np.abs(g_ref)))
+    vs = mu * st.integral(st.g)
+    return OnsetCheck(growth, st, err, float(vs))
+
+
+def relax_to_steady(
+    problem: FluidityProblem,
+    initial: Initial = "bagnold",
+    *,
+    mu: float = 1.0,
+    steady_tol: float | None = None,
+    t_max: float = 1e6,
+    steady: SteadyState | None = None,
+    **kwargs: object,
+) -> Relaxation:
+    """The paper's route: evolve from the Bagnold profile until steady, compare with continuation.
+
+    Parameters
+    ----------
+    steady : SteadyState, optional
+        The continuation solution if already known (else :func:`steady_branch_state`).
+    kwargs
+        Passed to :func:`evolve` (e.g. ``mesh=steady.mesh``, ``n``, ``rtol``).
+    """
+    steady_tol = default_steady_tol(problem) if steady_tol is None else steady_tol
+    evo = evolve(problem, initial, t_max, mu=mu, steady_tol=steady_tol, **kwargs)  # type: ignore[arg-type]
+    if evo.stop_reason != "steady":
+        raise ValueError(f"no steady state reached before t_max = {t_max:g}")
+    st = steady if steady is not None else steady_branch_state(problem)
+    g_ref = st(evo.z)
+    dev = np.max(np.abs(evo.g - g_ref[None, :]), axis=1)
+    err = float(dev[-1] / np.max(np.abs(g_ref)))
+    # late-time approach: the last half of the decades travelled by the deviation
+    lg = np.log10(np.maximum(dev, 1e-300))
+    mid = 0.5 * (lg[0] + lg[-1]) if lg[0] > lg[-1] else lg[-1]
+    t_start = float(evo.t[np.argmax(lg <= mid)])
+    # stop the fit before the deviation reaches the discretisation-noise floor
+    floor = 1e3 * max(dev[-1], 1e-14 * float(np.max(np.abs(g_ref))))
+    t_stop = float(evo.t[np.argmax(dev <= floor)]) if np.any(dev <= floor) else evo.t_final
+    if t_stop <= t_start:
+        t_stop = evo.t_final
+    approach = log_slope(evo.t, dev, t_start, t_stop)
+    sigma_f = spectrum(st.problem, st, modes=1).leading
+    Fr_cont = mu * st.first_moment() / problem.H**1.5
+    return Relaxation(evo, st, evo.t_final, err, float(evo.Fr()[-1]), float(Fr_cont), approach, sigma_f)

@@ -1,0 +1,251 @@
+"""Linear stability: the spectrum of the linearised fluidity dynamics.
+
+About a base state ``g0(z)`` the dynamics ``g_t = kappa (g_zz + a g - b
+g^2/sqrt(z + z_top))`` (DESIGN.md section 1; Eq. 7 with Eq. 9) linearises to
+the Sturm--Liouville problem ::
+
+    sigma g = kappa [ g_zz - kx^2 g + q(z) g ],   q = a - 2 b g0 / sqrt(z + z_top),
+
+with the problem's Robin conditions; ``kx`` is the wavenumber of a
+perturbation along the slope.  For the dimensional problem ``kappa = A^2``
+and ``sigma`` is in ``1/t0``, i.e. ``q kappa = k (I_loc - 2 mu g0 /
+sqrt(phi cos theta (z + z_top)))``.
+
+The eigenproblem is discretised by :mod:`ngf_spectral.collocation` (constraints
+eliminated, so no spurious or infinite eigenvalues enter), solved at two
+resolutions, and only eigenvalues that agree between them are returned.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.optimize import brentq
+
+from ngf_spectral import validation as check
+from ngf_spectral.errors import ConvergenceError
+from ngf_spectral.model.problem import FluidityProblem
+from ngf_spectral.spectral.collocation import Mesh, build_mesh
+
+__all__ = ["Spectrum", "spectrum", "growth_rate", "hstop_general"]
+
+BaseState = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Spectrum:
+    """Leading eigenvalues of the linearised dynamics, all resolved.
+
+    Attributes
+    ----------
+    growth_rates : ndarray
+        Eigenvalues ``sigma``, sorted in decreasing order (units of
+        ``1/t0`` for dimensional problems).
+    eigenfunctions : ndarray
+        Columns: the eigenfunctions at ``z``, normalised to max |g| = 1, with
+        positive mean (or positive where largest when the mean vanishes).
+    z : ndarray
+        Depths of the nodes of ``mesh``.
+    N : int
+        Total polynomial degree of the finer of the two resolutions compared.
+    error_estimate : ndarray
+        Per eigenvalue, ``|sigma_N - sigma_N'|`` between the two resolutions.
+    mesh : Mesh
+    """
+
+    growth_rates: np.ndarray
+    eigenfunctions: np.ndarray
+    z: np.ndarray
+    N: int
+    error_estimate: np.ndarray
+    mesh: Mesh
+
+    @property
+    def leading(self) -> float:
+        return float(self.growth_rates[0])
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "growth_rates": [float(s) for s in self.growth_rates],
+            "N": self.N,
+            "error_estimate": float(np.max(self.error_estimate)),
+            "error_estimates": [float(e) for e in self.error_estimate],
+        }
+
+
+def _raw_eigenvalues(
+    mesh: Mesh, g0: BaseState | None, kx: float, vectors: bool = True
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """All finite eigenvalues ``sigma/kappa`` (decreasing) and the eigenvectors ``[g; H w]``."""
+    prob = mesh.problem
+    c_t = np.full(mesh.t.size, prob.a - kx * kx)
+    extra = None
+    if g0 is not None:
+        # z_y/sqrt(z + z_top) is finite on the sqrt map, also at z = 0
+        extra = -2.0 * prob.b * np.asarray(g0(mesh.z_t), dtype=float) * mesh.zy_rsq_t
+    rows = 2 * mesh.t.size
+    L = mesh.system_matrix(c_t, extra)[:rows]
+    M = mesh.mass_matrix[:rows]
+    E = mesh.elimination
+    # the flux equation carries no sigma: the pencil has infinite eigenvalues,
+    # one per flux unknown, which QZ returns as inf and we drop.
+    if vectors:
+        vals, vecs = sla.eig(L @ E, M @ E)
+    else:
+        vals, vecs = sla.eig(L @ E, M @ E, right=False), None
+    finite = np.isfinite(vals)
+    vals = vals[finite]
+    order = np.argsort(-vals.real)
+    if vecs is None:
+        return vals[order], None
+    return vals[order], E @ vecs[:, finite][:, order]
+
+
+def spectrum(
+    problem: FluidityProblem,
+    base_state: BaseState | None = None,
+    *,
+    modes: int = 3,
+    kx: float = 0.0,
+    n: int | None = None,
+    tol: float = 1e-10,
+    max_n: int = 512,
+    coordinate: str | None = None,
+) -> Spectrum:
+    """Leading ``modes`` eigenvalues of the linearised dynamics about ``base_state``.
+
+    Parameters
+    ----------
+    problem : FluidityProblem
+    base_state : callable z -> g0(z), optional
+        The state linearised about; ``None`` is the static layer ``g = 0``.
+    modes : int
+        How many eigenvalues to return (>= 1).
+    kx : float
+        Wavenumber along the slope (>= 0), in inverse units of length.
+    n : int, optional
+        Starting degree per piece (default: from the layer height).
+    tol : float
+        Eigenvalues are accepted when they agree to ``tol`` (relative to
+        ``max(|sigma|, kappa/H^2)``) between degree ``n`` and ``1.5 n``.
+    coordinate : {"sqrt", "linear"}, optional
+        Default ``"linear"`` for the static state, ``"sqrt"`` otherwise.
+
+    Raises
+    ------
+    ValueError
+        Bad ``modes``, ``kx``, ``tol`` or ``n``.
+    ConvergenceError
+        If ``modes`` eigenvalues are not resolved by degree ``max_n``.
+    """
+    if not isinstance(problem, FluidityProblem):
+        raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
+    # 1/H^2 sets the eigenvalue scale: keep it representable
+    check.in_range("problem.H", problem.H, 1e-100, 1e100)
+    modes = check.integer("modes", modes, 1, 200)
+    kx = check.nonnegative("kx", kx)
+    tol = check.tolerance("tol", tol)
+    if coordinate is None:
+        coordinate = "linear" if base_state is None else "sqrt"
+    if base_state is None:
+        # all modes are trigonometric: n ~ 2 modes + a margin resolves them
+        n0 = max(16, 2 * modes + 12) if n is None else check.integer("n", n, 4, max_n)
+        mesh = Mesh(problem, [0.0, 1.0], n0, coordinate)
+    elif hasattr(base_state, "mesh"):
+        mesh = base_state.mesh.with_problem(problem)  # type: ignore[attr-defined]
+    else:
+        mesh = build_mesh(problem, n=32 if n is None else check.integer("n", n, 4, max_n),
+                          coordinate=coordinate)
+    history = []
+    while True:
+        fine = mesh.refined(1.5)
+        s1, _ = _raw_eigenvalues(mesh, base_state, kx)
+        s2, v2 = _raw_eigenvalues(fine, base_state, kx)
+        lead = s2[: max(modes, 1) + 4]
+        errs = np.array([np.min(np.abs(s1 - s)) if s1.size else np.inf for s in lead])
+        rel = errs / np.maximum(np.abs(lead), 1.0 / problem.H**2)
+        ok = (rel < tol) & (np.abs(lead.imag) <= tol * np.maximum(np.abs(lead.real), 1.0 / problem.H**2))
+        history.append((fine.N, rel[:modes].tolist()))
+        if ok.size >= modes and np.all(ok[:modes]):
+            break
+        if max(p.n for p in fine.pieces) >= max_n:
+            raise ConvergenceError(
+                f"{modes} eigenvalues not resolved to {tol:g} by degree {max_n}",
+                N=fine.N, history=history, best=lead[:modes].real.tolist(),
+                suggestion="ask for fewer modes or a looser tol",
+            )
+        mesh = fine
+    k = problem.kappa
+    sig = lead[:modes].real * k
+    vecs = v2[: fine.S, :modes].real
+    w = fine.quadrature_weights
+    for j in range(modes):
+        v = vecs[:, j]
+        i = int(np.argmax(np.abs(v)))
+        v = v / abs(v[i])
+        # sign: positive mean (ties, e.g. cos(pi z/H), broken by the largest value)
+        mean = float(w @ v)
+        sign = np.sign(mean) if abs(mean) > 1e-8 * float(np.sum(np.abs(w))) else np.sign(v[i])
+        vecs[:, j] = sign * v
+    return Spectrum(growth_rates=sig, eigenfunctions=vecs, z=fine.z, N=fine.N,
+                    error_estimate=errs[:modes] * k, mesh=fine)
+
+
+def growth_rate(problem: FluidityProblem, base_state: BaseState | None = None, **kwargs: object) -> float:
+    """The leading growth rate ``sigma_max`` (see :func:`spectrum`)."""
+    return spectrum(problem, base_state, modes=1, **kwargs).leading  # type: ignore[arg-type]
+
+
+def _leading_static(problem: FluidityProblem, n: int) -> float:
+    mesh = Mesh(problem, [0.0, 1.0], n, "linear")
+    vals, _ = _raw_eigenvalues(mesh, None, 0.0, vectors=False)
+    return float(vals[0].real)
+
+
+def hstop_general(problem: FluidityProblem, *, rtol: float = 1e-14, n: int = 16) -> float:
+    """Stopping height for any Robin BCs: the root of ``sigma_max(H) = 0`` of the static state.
+
+    ``problem.H`` is ignored; ``a`` and the BCs matter.  Returns ``inf`` when
+    ``a <= 0`` (no flow at any thickness) and ``0`` when ``sigma_max > 0``
+    for every ``H`` (Neumann at both ends: the uniform mode grows at rate
+    ``kappa a``).  With the paper's BCs the root is ``pi/(2 sqrt(a))`` (Eq. 11).
+
+    The leading eigenvalue ``lambda_1`` of ``-d^2/dz^2`` is at most its
+    Dirichlet--Dirichlet value ``(pi/H)^2``, so with ``s = 1/H^2`` the root of
+    ``lambda_1 - a`` lies above ``s = a/pi^2``: a bracket is always known.  In
+    ``s`` the function is exactly linear for Dirichlet/Neumann ends and nearly
+    so for Robin ends, which Brent's method exploits (5-7 eigen-solves).
+    The static modes are trigonometric, resolved to round-off by ``n = 16``.
+    """
+    if not isinstance(problem, FluidityProblem):
+        raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
+    rtol = check.in_range("rtol", rtol, 1e-15, 1e-2)
+    n = check.integer("n", n, 4, 512)
+    if problem.a <= 0:
+        return math.inf
+    if math.isinf(problem.surface.ell) and math.isinf(problem.base.ell):
+        return 0.0
+    # H_stop ~ a^(-1/2) must lie in the eigen-solver's range of H (see spectrum)
+    check.in_range("problem.a", problem.a, 1e-200, 1e200)
+    a = problem.a
+    memo: dict[float, float] = {}
+
+    def f(s: float) -> float:
+        if s not in memo:  # brentq re-evaluates the bracket ends
+            memo[s] = -_leading_static(problem.with_H(1.0 / math.sqrt(s)), n)  # = lambda_1 - a
+        return memo[s]
+
+    s_lo = a / math.pi**2 * (1 - 1e-12)
+    s_hi = 4.0 * a / math.pi**2
+    for _ in range(200):
+        if f(s_hi) > 0:
+            break
+        s_lo, s_hi = s_hi, 4.0 * s_hi
+    # the eigenvalue is known to ~1e-15 relative, so asking Brent for more than
+    # a few ulps in s only bisects round-off
+    s_root = brentq(f, s_lo, s_hi, xtol=1e-300, rtol=max(rtol, 8 * np.finfo(float).eps), maxiter=200)
+    return 1.0 / math.sqrt(s_root)
