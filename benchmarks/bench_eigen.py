@@ -37,7 +37,7 @@ from scipy.linalg import eigh_tridiagonal  # noqa: E402
 import ngf_spectral.solvers.eigen as eigen_mod  # noqa: E402
 from ngf_spectral.model.problem import FluidityProblem, RobinBC  # noqa: E402
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology  # noqa: E402
-from ngf_spectral.solvers.eigen import _raw_eigenvalues, hstop_general, spectrum  # noqa: E402
+from ngf_spectral.solvers.eigen import hstop_general, mesh_eigenvalues, spectrum  # noqa: E402
 from ngf_spectral.spectral.collocation import Mesh  # noqa: E402
 
 HSTOP_TARGET_S = 5e-3
@@ -156,18 +156,18 @@ def main() -> int:
     add("spectrum, Robin BCs, modes=1", f"N={s.N}", best_time(lambda: spectrum(p_rob, modes=1)),
         rel(s.leading, exact_rob, scale))
 
-    # --- _raw_eigenvalues at the smallest n reaching 1e-12 ------------------
+    # --- mesh_eigenvalues at the smallest n reaching 1e-12 ------------------
     for label, prob, exact in (("default", p_def, exact_def), ("Robin", p_rob, exact_rob)):
         for n in range(4, 41):
-            v, _ = _raw_eigenvalues(Mesh(prob, [0.0, 1.0], n, "linear"), None, 0.0, vectors=False)
+            v, _ = mesh_eigenvalues(Mesh(prob, [0.0, 1.0], n, "linear"), None, 0.0, vectors=False)
             if rel(v[0].real, exact, scale) < 1e-12:
                 break
         mesh = Mesh(prob, [0.0, 1.0], n, "linear")
-        err = rel(_raw_eigenvalues(mesh, None, 0.0, vectors=False)[0][0].real, exact, scale)
-        add(f"_raw_eigenvalues, {label}, mesh reused", f"n={n}",
-            best_time(lambda m=mesh: _raw_eigenvalues(m, None, 0.0, vectors=False)), err)
-        add(f"_raw_eigenvalues, {label}, new Mesh", f"n={n}",
-            best_time(lambda pr=prob, nn=n: _raw_eigenvalues(Mesh(pr, [0.0, 1.0], nn, "linear"),
+        err = rel(mesh_eigenvalues(mesh, None, 0.0, vectors=False)[0][0].real, exact, scale)
+        add(f"mesh_eigenvalues, {label}, mesh reused", f"n={n}",
+            best_time(lambda m=mesh: mesh_eigenvalues(m, None, 0.0, vectors=False)), err)
+        add(f"mesh_eigenvalues, {label}, new Mesh", f"n={n}",
+            best_time(lambda pr=prob, nn=n: mesh_eigenvalues(Mesh(pr, [0.0, 1.0], nn, "linear"),
                                                              None, 0.0, vectors=False)), err)
 
     # --- stopping heights ----------------------------------------------------

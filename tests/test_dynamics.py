@@ -17,6 +17,7 @@ import pytest
 from scipy.optimize import brentq
 
 from ngf_spectral import GLASS_BEADS, JopRheology, LinearRheology
+from ngf_spectral.analysis import transients as tr
 from ngf_spectral.analysis.incline import incline_problem, solve_incline
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
 from ngf_spectral.solvers import dynamics as dy
@@ -36,7 +37,7 @@ def eq10_rate(problem: FluidityProblem) -> float:
 def test_decay_rate_below_hstop_matches_sigma(z_top: float) -> None:
     # H = 2 d < H_stop(24 deg) = 2.61 d: a layer started on the Bagnold profile stops
     p = incline_problem(JOP, 24.0, 2.0, z_top=z_top)
-    rc = dy.decay_to_rest(p, mu=MU24, n=24)
+    rc = tr.decay_to_rest(p, mu=MU24, n=24)
     assert rc.evolution.stop_reason == "amplitude"
     assert rc.relative_error < 1e-6                                    # against spectrum(problem).leading
     assert rc.fit.rate == pytest.approx(eq10_rate(p), rel=1e-6)        # against Eq. 10
@@ -52,7 +53,7 @@ def test_decay_with_robin_base_and_linear_rheology() -> None:
     k = brentq(lambda k: math.cos(k * H) - ell * k * math.sin(k * H), 1e-9, math.pi / (2 * H))
     sigma = p.kappa * (p.a - k * k)
     assert sigma < 0
-    rc = dy.decay_to_rest(p, mu=MU24, n=20)
+    rc = tr.decay_to_rest(p, mu=MU24, n=20)
     assert rc.fit.rate == pytest.approx(sigma, rel=1e-6)
     assert rc.relative_error < 1e-6
 
@@ -61,7 +62,7 @@ def test_tilt_below_theta_stop_stops_at_sigma_of_the_new_angle() -> None:
     flowing = solve_incline(GLASS_BEADS, 24.0, 4.0, z_top=0.5)
     assert flowing.flowing and flowing.state is not None
     p = incline_problem(JOP, 21.5, 4.0, z_top=0.5)                     # H_stop(21.5) = 6.75 d > 4 d
-    rc = dy.decay_to_rest(p, flowing.state, mu=math.tan(math.radians(21.5)), n=24)
+    rc = tr.decay_to_rest(p, flowing.state, mu=math.tan(math.radians(21.5)), n=24)
     assert rc.fit.rate == pytest.approx(eq10_rate(p), rel=1e-6)
     # g is continuous across the tilt; the shear rate mu g (and so v) jumps with mu = tan(theta)
     ratio = math.tan(math.radians(21.5)) / MU24
@@ -70,7 +71,7 @@ def test_tilt_below_theta_stop_stops_at_sigma_of_the_new_angle() -> None:
 
 def test_growth_above_hstop_and_saturation_on_the_branch() -> None:
     p = incline_problem(JOP, 24.0, 4.0, z_top=0.5)
-    oc = dy.growth_from_rest(p, mu=MU24, n=24)
+    oc = tr.growth_from_rest(p, mu=MU24, n=24)
     assert oc.growth.fit.rate == pytest.approx(eq10_rate(p), rel=1e-6)
     assert oc.growth.relative_error < 1e-6
     assert oc.g_error < 1e-7                                            # lands on the continuation's state
@@ -80,7 +81,7 @@ def test_growth_above_hstop_and_saturation_on_the_branch() -> None:
 def test_relaxation_from_bagnold_lands_on_continuation() -> None:
     # the paper's route to Fig. 4b: evolve Eq. 7 from the Bagnold profile
     p = incline_problem(JOP, 24.0, 10.7, z_top=0.5)
-    rl = dy.relax_to_steady(p, mu=MU24, n=24)
+    rl = tr.relax_to_steady(p, mu=MU24, n=24)
     assert rl.evolution.stop_reason == "steady"
     assert rl.g_error < 1e-7
     assert rl.Fr_evolved == pytest.approx(rl.Fr_continuation, rel=1e-8)
@@ -165,4 +166,4 @@ def test_evolve_validation(kwargs: dict, fragment: str) -> None:
 def test_decay_above_hstop_is_reported() -> None:
     p = incline_problem(JOP, 24.0, 4.0)
     with pytest.raises(ValueError, match="H_stop"):
-        dy.decay_to_rest(p, n=12, t_max=50.0)
+        tr.decay_to_rest(p, n=12, t_max=50.0)

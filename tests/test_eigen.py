@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC, parse_bc
 from ngf_spectral.model.rheology import ConsistentRheology, JopRheology, LinearRheology, Material
-from ngf_spectral.solvers.eigen import _raw_eigenvalues, growth_rate, hstop_general, spectrum
+from ngf_spectral.solvers.eigen import growth_rate, hstop_general, mesh_eigenvalues, spectrum
 from ngf_spectral.spectral.collocation import Mesh
 
 SETTINGS = settings(max_examples=25, deadline=None)
@@ -371,7 +371,7 @@ def test_no_spurious_eigenvalues(a: float, H: float, ell_s: float, ell_b: float,
     assert np.all((est >= true / 100) | ((est < 1e-13) & (true < 1e-13))), (est, true)
     # and in the raw discrete spectrum (finer mesh, all finite eigenvalues) the
     # top 8 are those same eigenvalues: no spurious value in between
-    raw, _ = _raw_eigenvalues(s.mesh, None, 0.0, vectors=False)
+    raw, _ = mesh_eigenvalues(s.mesh, None, 0.0, vectors=False)
     assert np.all(np.isfinite(raw))
     assert np.max(np.abs(raw.imag[:8])) < 1e-10 * max(np.max(np.abs(raw[:8].real)), 1 / H**2)
     assert np.all(scaled_error(kappa * raw[:8].real, exact, kappa, H) < 1e-10)
@@ -441,7 +441,7 @@ def test_sqrt_map_matches_linear(z_top: float, n: int) -> None:
     p = FluidityProblem(a=a, b=1.0, H=H, z_top=z_top, kappa=kappa)
 
     def fixed(coordinate: str) -> np.ndarray:
-        vals, _ = _raw_eigenvalues(Mesh(p, [0.0, 1.0], n, coordinate), None, 0.0, vectors=False)
+        vals, _ = mesh_eigenvalues(Mesh(p, [0.0, 1.0], n, coordinate), None, 0.0, vectors=False)
         return kappa * vals[:3].real
 
     lin, sq = fixed("linear"), fixed("sqrt")
@@ -521,7 +521,7 @@ def test_exponential_convergence_sqrt_map() -> None:
     ns = np.arange(6, 21, 2)
     errs = []
     for n in ns:
-        vals, _ = _raw_eigenvalues(Mesh(p, [0.0, 1.0], int(n), "sqrt"), None, 0.0, vectors=False)
+        vals, _ = mesh_eigenvalues(Mesh(p, [0.0, 1.0], int(n), "sqrt"), None, 0.0, vectors=False)
         errs.append(float(scaled_error(vals[0].real, exact, 1.0, H)))
     errs = np.array(errs)
     pre = errs > 1e-13  # before round-off

@@ -51,7 +51,8 @@ import numpy as np
 from ngf_spectral._version import __version__
 from ngf_spectral.model.rheology import ConsistentRheology, Material, Rheology
 
-__all__ = ["to_dict", "to_json", "to_csv", "columns", "jsonable", "describe_material", "UNITS"]
+__all__ = ["to_dict", "to_json", "to_csv", "columns", "jsonable", "describe_material", "flat_row", "rows_to_columns",
+           "UNITS"]
 
 #: Units of the quantities that appear in exported results.
 UNITS: dict[str, str] = {
@@ -274,8 +275,8 @@ def columns(result: Any, *, parameters: Material | Rheology | Mapping[str, Any] 
     A list of results gives one row per result (its parameters and scalars).
     """
     if isinstance(result, list | tuple):
-        rows = [_flat_row(to_dict(r, profiles=False, parameters=parameters)) for r in result]
-        return _rows_to_columns(rows)
+        rows = [flat_row(to_dict(r, profiles=False, parameters=parameters)) for r in result]
+        return rows_to_columns(rows)
     _, _, cols = _parts(result)
     return {k: np.asarray(v) for k, v in cols.items()}
 
@@ -301,7 +302,7 @@ def to_csv(
         if isinstance(result, list | tuple):
             summary = {"kind": f"list of {type(result[0]).__name__}" if result else "list",
                        "version": summary["version"]}
-        for key, value in _flat_row(summary).items():
+        for key, value in flat_row(summary).items():
             if key in cols:
                 continue
             lines.append(f"# {key}: {_cell(value)}")
@@ -335,20 +336,21 @@ def _cell(v: Any) -> str:
     return str(v)
 
 
-def _flat_row(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+def flat_row(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """Flatten nested dicts (``parameters``, ``units`` skipped) into one level."""
     out: dict[str, Any] = {}
     for k, v in d.items():
         if k in ("profiles", "units"):
             continue
         if isinstance(v, Mapping):
-            out.update(_flat_row(v, "" if k == "parameters" else f"{prefix}{k}."))
+            out.update(flat_row(v, "" if k == "parameters" else f"{prefix}{k}."))
         else:
             out[f"{prefix}{k}"] = v
     return out
 
 
-def _rows_to_columns(rows: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarray]:
+def rows_to_columns(rows: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarray]:
+    """Table of flat rows as columns (object arrays, in first-seen key order; missing cells None)."""
     names: list[str] = []
     for r in rows:
         names.extend(k for k in r if k not in names)

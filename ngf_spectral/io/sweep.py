@@ -164,7 +164,7 @@ class SweepResult:
 
     def to_record(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         """(parameters, scalars, columns) for :mod:`ngf_spectral.export`: one row per point."""
-        from ngf_spectral.io.export import _flat_row, _rows_to_columns, to_dict
+        from ngf_spectral.io.export import flat_row, rows_to_columns, to_dict
 
         rows = []
         for o in self.outcomes:
@@ -173,10 +173,10 @@ class SweepResult:
                                    "seconds": o.seconds}
             r = o.result
             if isinstance(r, Mapping):
-                row.update({k: v for k, v in _flat_row(r).items() if k not in row and _scalar(v)})
+                row.update({k: v for k, v in flat_row(r).items() if k not in row and _scalar(v)})
             elif r is not None:
                 try:
-                    flat = _flat_row(to_dict(r, profiles=False))
+                    flat = flat_row(to_dict(r, profiles=False))
                 except ValueError:
                     flat = {"result": repr(r)}
                 row.update({k: v for k, v in flat.items() if k not in row and _scalar(v)})
@@ -186,7 +186,7 @@ class SweepResult:
         params = {"function": self.function, "executor": self.executor, "workers": self.workers,
                   "points": len(self.outcomes)}
         scalars = {"n_failed": self.n_failed, "elapsed_seconds": self.elapsed}
-        return params, scalars, _rows_to_columns(rows)
+        return params, scalars, rows_to_columns(rows)
 
 
 def _scalar(v: Any) -> bool:

@@ -66,7 +66,7 @@ from ngf_spectral.spectral.collocation import Mesh
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
-    from ngf_spectral.solvers.dynamics import OnsetCheck, RateCheck, Relaxation
+    from ngf_spectral.analysis.transients import OnsetCheck, RateCheck, Relaxation
 
 __all__ = [
     "MARKERS",
@@ -551,19 +551,19 @@ def transients(theta_deg: float = 24.0, *, H_stop_case: float = 2.0, H_tilt: flo
                theta_tilt: float = 21.5, H_onset: float = 4.0, H_relax: float = 10.7,
                z_top: float = 0.5, n: int = 24, material: Material = GLASS_BEADS) -> Transients:
     """Run the four transients (a few seconds)."""
-    from ngf_spectral.solvers import dynamics as dy
+    from ngf_spectral.analysis import transients as tr
 
     jop = JopRheology(material)
     mu = math.tan(math.radians(theta_deg))
     mu_t = math.tan(math.radians(theta_tilt))
     p_stop = incline_problem(jop, theta_deg, H_stop_case, z_top=z_top)
-    stop = dy.decay_to_rest(p_stop, mu=mu, n=n)
+    stop = tr.decay_to_rest(p_stop, mu=mu, n=n)
     flowing = solve_incline(material, theta_deg, H_tilt, z_top=z_top)
     assert flowing.state is not None
     p_tilt = incline_problem(jop, theta_tilt, H_tilt, z_top=z_top)
-    tilt = dy.decay_to_rest(p_tilt, flowing.state, mu=mu_t, n=n)
-    onset = dy.growth_from_rest(incline_problem(jop, theta_deg, H_onset, z_top=z_top), mu=mu, n=n)
-    relax = dy.relax_to_steady(incline_problem(jop, theta_deg, H_relax, z_top=z_top), mu=mu, n=n)
+    tilt = tr.decay_to_rest(p_tilt, flowing.state, mu=mu_t, n=n)
+    onset = tr.growth_from_rest(incline_problem(jop, theta_deg, H_onset, z_top=z_top), mu=mu, n=n)
+    relax = tr.relax_to_steady(incline_problem(jop, theta_deg, H_relax, z_top=z_top), mu=mu, n=n)
     hs = float(jop.hstop(theta_deg))
     labels = {
         "stop": f"H = {H_stop_case:g} d < H_stop = {hs:.3g} d at {theta_deg:g}° (from Bagnold)",

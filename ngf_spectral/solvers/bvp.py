@@ -35,13 +35,12 @@ from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.spectral import chebyshev as cheb
 from ngf_spectral.spectral.collocation import Mesh, build_mesh, relayout
 
-__all__ = ["NewtonReport", "SteadyState", "FactorCache", "newton", "residual", "jacobian", "solve_steady", "solve_from",
+__all__ = ["NewtonReport", "SteadyState", "FactorCache", "newton", "residual", "jacobian", "solve_steady", "solve_from", "resolution",
            "check_flowing"]
 
 _EPS = np.finfo(float).eps
 #: Relative size of the Chebyshev tail that round-off leaves in a converged
 #: solution; tolerances below it are met only up to it (and say so).
-_TAIL_FLOOR = 1e-13
 
 
 @dataclass(frozen=True)
@@ -269,35 +268,16 @@ def newton(
     return g, NewtonReport(False, max_iter, steps, damping, c, steps[-1] if steps else math.inf)
 
 
-def _tail(mesh: Mesh, u: np.ndarray, tol: float) -> tuple[list[bool], float]:
+def resolution(mesh: Mesh, u: np.ndarray, tol: float) -> tuple[list[bool], float]:
     """Per piece, is g resolved to ``tol``?  And the error estimate, relative to max |g|.
 
-    Every piece is judged against the global scale ``max |g|`` (a piece where
-    g is small need not resolve digits that do not matter).  A piece is
-    resolved when its trailing coefficients (the last eighth, at least 3) are
-    below ``tol``, or when standardChop (Aurentz & Trefethen 2017) finds a
-    round-off plateau and what it would discard is below ``tol``.  (Plain
-    standardChop also accepts a plateau up to ``tol^(2/3)``, and a slowly
-    decaying series can look like one; we want the digits, so we ask for both.)
-    The estimate is the size of the trailing coefficients: the truncation
-    error of the interpolant.  Tolerances below the round-off floor
-    (~1e-13 relative) are met only up to it.
+    The rule is :func:`ngf_spectral.spectral.chebyshev.piecewise_resolution`
+    applied to ``g``, with ``max |g|`` as the scale: the estimate is the
+    truncation error of the interpolant.  Tolerances below the round-off
+    floor (~1e-13 relative) are met only up to it.
     """
     g = mesh.split(u)[0]
-    gmax = max(float(np.max(np.abs(g))), _EPS)
-    bar = max(tol, _TAIL_FLOOR)
-    happy: list[bool] = []
-    worst = 0.0
-    for coeffs in mesh.coefficients(g):
-        c = np.abs(np.asarray(coeffs, dtype=float)) / gmax
-        last = float(np.max(c[-max(3, c.size // 8):]))
-        c_env = c.copy()
-        c_env[0] = max(c_env[0], 1.0)  # normalise the envelope by max |g|
-        ok, _, chop_tail = cheb.is_happy(c_env, tol=min(max(tol, 1e-16), 1e-1))
-        by_plateau = ok and chop_tail * float(np.max(c_env)) <= bar
-        happy.append(last <= bar or by_plateau)
-        worst = max(worst, min(last, chop_tail * float(np.max(c_env))) if by_plateau else last)
-    return happy, worst
+    return cheb.piecewise_resolution(mesh.coefficients(g), tol, max(float(np.max(np.abs(g))), _EPS))
 
 
 def check_flowing(mesh: Mesh, u: np.ndarray, tol: float) -> str | None:
@@ -410,7 +390,7 @@ def solve_from(
 
     while True:
         u, report = newton(mesh, u, tol=newton_tol, cache=cache)
-        happy, tail = _tail(mesh, u, tol)
+        happy, tail = resolution(mesh, u, tol)
         history.append((mesh.N, all(happy), tail))
         if not report.converged:
             raise fail(f"Newton did not converge at N = {mesh.N}",

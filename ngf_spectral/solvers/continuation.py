@@ -39,13 +39,13 @@ from ngf_spectral.solvers.bvp import (
     FactorCache,
     NewtonReport,
     SteadyState,
-    _tail,
     check_flowing,
     jacobian,
     residual,
+    resolution,
     solve_from,
 )
-from ngf_spectral.solvers.eigen import _raw_eigenvalues, growth_rate
+from ngf_spectral.solvers.eigen import growth_rate, leading_static_eigenvalue, mesh_eigenvalues
 from ngf_spectral.spectral.collocation import Mesh, build_mesh, relayout
 
 __all__ = ["BranchPoint", "Branch", "onset_state", "follow_branch", "march"]
@@ -158,7 +158,7 @@ def onset_state(family: Family, p_onset: float, *, eps: float = 1e-3, tol: float
 def _critical_mode(problem: FluidityProblem) -> tuple[Mesh, float, np.ndarray]:
     """(mesh, leading static eigenvalue sigma/kappa, its eigenvector [g; H w] with max |g| = 1)."""
     mesh = build_mesh(problem, n=24)
-    vals, vecs = _raw_eigenvalues(mesh, None, 0.0)
+    vals, vecs = mesh_eigenvalues(mesh, None, 0.0)
     if vecs is None or vals.size == 0:
         raise ConvergenceError(
             f"no finite eigenvalue of the static state: the problem is not resolved "
@@ -194,8 +194,7 @@ _WNL_EPS = 1e-7
 
 def _leading_static_eigenvalue(family: Family, p: float) -> float:
     mesh = build_mesh(family(p), n=24)
-    vals, _ = _raw_eigenvalues(mesh, None, 0.0, vectors=False)
-    return float(vals[0].real)
+    return leading_static_eigenvalue(mesh)
 
 
 def _weakly_nonlinear_state(family: Family, p_onset: float, eps: float, tol: float) -> SteadyState:
@@ -212,7 +211,7 @@ def _weakly_nonlinear_state(family: Family, p_onset: float, eps: float, tol: flo
         raise ConvergenceError(f"the static state is not unstable just above p = {p_onset:.6g}",
                                N=mesh.N, suggestion="p_onset must be the bifurcation point (H_stop)")
     u = _projected_amplitude(mesh, u, lam1) * u
-    _, tail = _tail(mesh, u, tol)
+    _, tail = resolution(mesh, u, tol)
     err = max(2.0 * eps + 1e-14 / eps, tail)
     report = NewtonReport(True, 0, [], [], 0.0, err)
     return SteadyState(problem, mesh, u, mesh.N, tail, err, report, [(mesh.N, True, tail)])
@@ -378,7 +377,7 @@ def follow_branch(
             branch.folds.append(p_onset * math.exp(lam))
         # re-mesh when the layer structure changes or the state is under-resolved
         problem_new = family(p_onset * math.exp(lam_new))
-        happy, _ = _tail(mesh_new, u_new, tol)
+        happy, _ = resolution(mesh_new, u_new, tol)
         target = _mesh_for(problem_new, mesh_new)
         if not all(happy) or not np.array_equal(target.breakpoints, mesh_new.breakpoints):
             state = solve_from(target, mesh_new.transfer(u_new, target), tol=tol)

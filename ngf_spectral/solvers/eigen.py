@@ -31,7 +31,7 @@ from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.spectral.collocation import Mesh, build_mesh
 
-__all__ = ["Spectrum", "spectrum", "growth_rate", "hstop_general"]
+__all__ = ["Spectrum", "spectrum", "growth_rate", "hstop_general", "mesh_eigenvalues", "leading_static_eigenvalue"]
 
 BaseState = Callable[[np.ndarray], np.ndarray]
 
@@ -77,10 +77,14 @@ class Spectrum:
         }
 
 
-def _raw_eigenvalues(
+def mesh_eigenvalues(
     mesh: Mesh, g0: BaseState | None, kx: float, vectors: bool = True
 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """All finite eigenvalues ``sigma/kappa`` (decreasing) and the eigenvectors ``[g; H w]``."""
+    """All finite eigenvalues ``sigma/kappa`` on one mesh (decreasing) and the eigenvectors ``[g; H w]``.
+
+    No resolution check (:func:`spectrum` compares two meshes); for callers
+    that choose the mesh themselves.  ``g0`` is the base state (None: ``g = 0``).
+    """
     prob = mesh.problem
     c_t = np.full(mesh.t.size, prob.a - kx * kx)
     extra = None
@@ -163,8 +167,8 @@ def spectrum(
     history = []
     while True:
         fine = mesh.refined(1.5)
-        s1, _ = _raw_eigenvalues(mesh, base_state, kx)
-        s2, v2 = _raw_eigenvalues(fine, base_state, kx)
+        s1, _ = mesh_eigenvalues(mesh, base_state, kx)
+        s2, v2 = mesh_eigenvalues(fine, base_state, kx)
         lead = s2[: max(modes, 1) + 4]
         errs = np.array([np.min(np.abs(s1 - s)) if s1.size else np.inf for s in lead])
         rel = errs / np.maximum(np.abs(lead), 1.0 / problem.H**2)
@@ -200,9 +204,9 @@ def growth_rate(problem: FluidityProblem, base_state: BaseState | None = None, *
     return spectrum(problem, base_state, modes=1, **kwargs).leading  # type: ignore[arg-type]
 
 
-def _leading_static(problem: FluidityProblem, n: int) -> float:
-    mesh = Mesh(problem, [0.0, 1.0], n, "linear")
-    vals, _ = _raw_eigenvalues(mesh, None, 0.0, vectors=False)
+def leading_static_eigenvalue(mesh: Mesh) -> float:
+    """The leading eigenvalue ``sigma/kappa`` of the static state ``g = 0`` on ``mesh`` (Eq. 10)."""
+    vals, _ = mesh_eigenvalues(mesh, None, 0.0, vectors=False)
     return float(vals[0].real)
 
 
@@ -236,7 +240,7 @@ def hstop_general(problem: FluidityProblem, *, rtol: float = 1e-14, n: int = 16)
 
     def f(s: float) -> float:
         if s not in memo:  # brentq re-evaluates the bracket ends
-            memo[s] = -_leading_static(problem.with_H(1.0 / math.sqrt(s)), n)  # = lambda_1 - a
+            memo[s] = -leading_static_eigenvalue(Mesh(problem.with_H(1.0 / math.sqrt(s)), [0.0, 1.0], n, "linear"))  # = lambda_1 - a
         return memo[s]
 
     s_lo = a / math.pi**2 * (1 - 1e-12)

@@ -32,6 +32,7 @@ References
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -56,6 +57,8 @@ __all__ = [
     "chebyshev_tail",
     "standard_chop",
     "is_happy",
+    "piecewise_resolution",
+    "RESOLUTION_FLOOR",
 ]
 
 #: Default relative tolerance of :func:`standard_chop` / :func:`is_happy`
@@ -779,3 +782,56 @@ def is_happy(coeffs: npt.ArrayLike, tol: float = DEFAULT_TOL) -> tuple[bool, int
     tail = mags[cutoff:].max(axis=0)
     ratios = np.divide(tail, scale, out=np.zeros_like(scale, dtype=float), where=scale > 0)
     return True, cutoff, float(ratios.max())
+
+
+#: Relative accuracy below which a Chebyshev series of a solution on these
+#: meshes is not asked to be resolved: the round-off floor of the collocation
+#: (measured ~1e-13 relative, README "convergence").
+RESOLUTION_FLOOR = 1e-13
+
+
+def piecewise_resolution(pieces: Sequence[npt.ArrayLike], tol: float, scale: float,
+                         floor: float = RESOLUTION_FLOOR) -> tuple[list[bool], float]:
+    """The toolkit's one resolution ("happiness") rule for a piecewise Chebyshev function.
+
+    Parameters
+    ----------
+    pieces : sequence of array_like
+        The Chebyshev coefficients of the function on each piece.
+    tol : float
+        Requested accuracy relative to ``scale``.
+    scale : float
+        The function's natural magnitude (e.g. ``max |g|``, > 0); every piece is
+        judged against this global scale, so a piece where the function is
+        small need not resolve digits that do not matter.
+    floor : float
+        Accuracy below which resolution is not asked for (round-off).
+
+    Returns
+    -------
+    happy : list of bool
+        Per piece: its trailing coefficients (the last eighth, at least 3)
+        are below ``max(tol, floor)``, or :func:`standard_chop` (Aurentz &
+        Trefethen 2017) finds a round-off plateau and what it would discard is
+        below that bar.  (Plain standardChop also accepts a plateau up to
+        ``tol^(2/3)``, and a slowly decaying series can look like one; we want
+        the digits, so we ask for both.)
+    estimate : float
+        Truncation error of the interpolant relative to ``scale``: the size of
+        the trailing coefficients (or of the discarded tail beyond a plateau),
+        largest over the pieces.
+    """
+    gmax = float(scale)
+    bar = max(tol, floor)
+    happy: list[bool] = []
+    worst = 0.0
+    for coeffs in pieces:
+        c = np.abs(np.asarray(coeffs, dtype=float)) / gmax
+        last = float(np.max(c[-max(3, c.size // 8):]))
+        c_env = c.copy()
+        c_env[0] = max(c_env[0], 1.0)  # normalise the envelope by the scale
+        ok, _, chop_tail = is_happy(c_env, tol=min(max(tol, 1e-16), 1e-1))
+        by_plateau = ok and chop_tail * float(np.max(c_env)) <= bar
+        happy.append(last <= bar or by_plateau)
+        worst = max(worst, min(last, chop_tail * float(np.max(c_env))) if by_plateau else last)
+    return happy, worst
