@@ -37,7 +37,9 @@ from ngf_spectral import (
     hstop_empirical,
 )
 from ngf_spectral.analysis import asymptotics as asy
-from ngf_spectral.analysis.incline import incline_curve, incline_problem
+from ngf_spectral.analysis.asymptotics import tall_layer
+from ngf_spectral.analysis.incline import incline_curve, incline_problem, scaled_branch
+from ngf_spectral.plotting.asymptotics_figure import asymptotics_figure
 from ngf_spectral.solvers.continuation import follow_branch
 from ngf_spectral.solvers.eigen import hstop_general
 
@@ -83,7 +85,7 @@ show("Eq. 18 in zeta = Lambda z, h = k sqrt(Lambda) g", inner)
 assert sp.simplify(inner - (sp.Subs(sp.diff(h(zeta), zeta, 2), zeta, zeta).doit() + h(zeta)
                             - h(zeta) ** 2 / sp.sqrt(zeta))) == 0
 F_half = fr18(7.0) / BETA
-np.testing.assert_allclose(asy.scaled_branch(7.0, 0.3).solve_at(7.0).first_moment() * 7.0 / 0.3, F_half,
+np.testing.assert_allclose(scaled_branch(7.0, 0.3).solve_at(7.0).first_moment() * 7.0 / 0.3, F_half,
                            rtol=1e-9)
 print("Fr(7; beta)/beta is the same for beta = 0.136 and 0.3:", F_half)
 
@@ -216,7 +218,7 @@ sol = {}
 for i in range(n_outer):
     sol[a_sym[i]] = sp.solve(res.subs(sol).coeff(zeta, -2 * (i + 1)), a_sym[i])[0]
 print("outer coefficients a_1..a_6 (SymPy):", [sol[a] for a in a_sym])
-assert [float(sol[a]) for a in a_sym] == asy._outer_coefficients(n_outer)[1:]
+assert [float(sol[a]) for a in a_sym] == tall_layer.outer_coefficients(n_outer)[1:]
 
 # %% [markdown]
 # ### Base layer
@@ -521,7 +523,7 @@ print("(5/6) z_top/H:    " + "  ".join(f"{5 / 6 * 0.5 / h:+8.4f}" for h in H_pap
 
 # %%
 cmp = asy.compare_with_numerics(BETA, R_max=1e4, branch=branch)
-fig = asy.asymptotics_figure(cmp)
+fig = asymptotics_figure(cmp)
 assert len(fig.axes) == 4
 print("figure built:", [ax.get_title() for ax in fig.axes])
 print("\nall asymptotic results verified against the numerics")

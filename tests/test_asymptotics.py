@@ -22,9 +22,11 @@ import sympy as sp
 
 from ngf_spectral import GLASS_BEADS, ConsistentRheology, JopRheology, LinearRheology
 from ngf_spectral.analysis import asymptotics as asy
+from ngf_spectral.analysis.asymptotics import tall_layer
 from ngf_spectral.analysis.incline import incline_problem, scaled_branch
 from ngf_spectral.cli.main import main
 from ngf_spectral.model.problem import FluidityProblem, parse_bc
+from ngf_spectral.plotting.asymptotics_figure import asymptotics_figure
 from ngf_spectral.solvers.continuation import follow_branch
 from ngf_spectral.solvers.eigen import hstop_general
 
@@ -126,7 +128,7 @@ def test_outer_coefficients_against_sympy() -> None:
     sol: dict = {}
     for i in range(4):
         sol[a[i]] = sp.solve(res.subs(sol).coeff(zeta, -2 * (i + 1)), a[i])[0]
-    assert [float(sol[s]) for s in a] == asy._outer_coefficients(4)[1:]
+    assert [float(sol[s]) for s in a] == tall_layer.outer_coefficients(4)[1:]
 
 
 def test_base_layer_closed_forms() -> None:
@@ -309,5 +311,5 @@ def test_figure(branch) -> None:
     # the remainder after every term is smaller than after the previous one at the largest R
     r = np.abs(cmp.remainders[:, 10])
     assert np.all(np.diff(r[: 6]) < 0)
-    fig = asy.asymptotics_figure(cmp)
+    fig = asymptotics_figure(cmp)
     assert isinstance(fig, Figure) and len(fig.axes) == 4

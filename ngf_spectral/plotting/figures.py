@@ -260,7 +260,7 @@ def profile_sets(theta_deg: float = 24.0, R: Sequence[float] = FIG4B_R, z_tops: 
 
 def plot_profiles(sets: Sequence[ProfileSet]) -> Figure:
     """Fig. 4b: ``v/v_surface`` against depth ``z/H`` (free surface at the top), Bagnold dashed."""
-    from ngf_spectral.solvers.dynamics import bagnold_velocity
+    from ngf_spectral.model.bagnold import bagnold_velocity
 
     fig = _new_figure(4.0 * len(sets) + 1.2, 4.8)
     axes = fig.subplots(1, len(sets), sharey=True, squeeze=False)[0]
@@ -748,7 +748,8 @@ def make_all(
 
     def asymptotics_fig() -> Figure | None:
         try:
-            from ngf_spectral.analysis.asymptotics import asymptotics_figure, compare_with_numerics
+            from ngf_spectral.analysis.asymptotics import compare_with_numerics
+            from ngf_spectral.plotting.asymptotics_figure import asymptotics_figure
         except ImportError as exc:
             skipped["asymptotics"] = f"ngf_spectral.asymptotics has no figure function ({exc})"
             return None
