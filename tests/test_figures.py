@@ -127,7 +127,7 @@ def test_phase_convergence_and_stability_plots(tmp_path: Path) -> None:
 
 
 def test_transients_plot(tmp_path: Path) -> None:
-    tr = fg.transients(H_relax=6.0, n=16)
+    tr = fg.transient_checks(H_relax=6.0, n=16)
     assert tr.stop.relative_error < 1e-6 and tr.tilt.relative_error < 1e-6
     assert tr.onset.growth.relative_error < 1e-6 and tr.relax.g_error < 1e-6
     save(fg.plot_transients(tr), tmp_path / "tr.png")
@@ -142,8 +142,10 @@ def test_main_job_smoke(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     progress = [line for line in cap.err.splitlines() if line.startswith("[")]
     assert [line.split()[1] for line in progress] == ["fig2b_hstop:", "fig4b_profiles:"]   # one line per figure
     assert "done:" in cap.err and "skipped" not in cap.err
-    for fragment in ("Eq.11", "theta_stop", "Fig. 4b heights", "spread", "(c0)"):
+    for fragment in ("Eq.11", "theta_stop", "Fig. 4b heights"):
         assert fragment in cap.out
+    # --only computes only what its figures need: no Fig. 5 data, so no collapse table
+    assert "spread" not in cap.out and "(c0)" not in cap.out
     # the headline H_stop at 24 deg is Eq. 11
     assert f"{JopRheology(M).hstop(24.0):.10g}" in cap.out
 

@@ -17,13 +17,15 @@ Units as in :mod:`ngf_spectral.solvers.dynamics`: time in t0, depths in d.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ngf_spectral import validation as check
-from ngf_spectral.analysis.incline import incline_branch
+from ngf_spectral.analysis.incline import incline_branch, incline_problem, solve_incline
 from ngf_spectral.model.problem import FluidityProblem
+from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology, Material
 from ngf_spectral.solvers.bvp import SteadyState
 from ngf_spectral.solvers.dynamics import (
     Evolution,
@@ -39,6 +41,8 @@ from ngf_spectral.solvers.eigen import spectrum
 from ngf_spectral.spectral.collocation import Mesh
 
 __all__ = [
+    "Transients",
+    "transient_checks",
     "RateCheck",
     "OnsetCheck",
     "Relaxation",
@@ -267,3 +271,54 @@ def relax_to_steady(
     sigma_f = spectrum(st.problem, st, modes=1).leading
     Fr_cont = mu * st.first_moment() / problem.H**1.5
     return Relaxation(evo, st, evo.t_final, err, float(evo.Fr()[-1]), float(Fr_cont), approach, sigma_f)
+
+
+# -- the paper's four transients at 24 deg (the transients figure and the main job) --------
+@dataclass(frozen=True)
+class Transients:
+    """The time-dependent checks of :mod:`ngf_spectral.dynamics` at theta = 24 deg (z_top = d/2).
+
+    Attributes
+    ----------
+    stop : RateCheck
+        H below H_stop, from the Bagnold profile: the layer stops.
+    tilt : RateCheck
+        A steady flowing layer tilted below its theta_stop: it stops.
+    onset : OnsetCheck
+        H above H_stop, a 1e-14 perturbation of g = 0 grows and saturates.
+    relax : Relaxation
+        The paper's route: from the Bagnold profile to the steady state.
+    labels : dict
+    """
+
+    stop: RateCheck
+    tilt: RateCheck
+    onset: OnsetCheck
+    relax: Relaxation
+    labels: dict[str, str] = field(default_factory=dict)
+
+
+def transient_checks(theta_deg: float = 24.0, *, H_stop_case: float = 2.0, H_tilt: float = 4.0,
+                     theta_tilt: float = 21.5, H_onset: float = 4.0, H_relax: float = 10.7,
+                     z_top: float = 0.5, n: int = 24, material: Material = GLASS_BEADS) -> Transients:
+    """Run the four transients (a few seconds)."""
+    jop = JopRheology(material)
+    mu = math.tan(math.radians(theta_deg))
+    mu_t = math.tan(math.radians(theta_tilt))
+    p_stop = incline_problem(jop, theta_deg, H_stop_case, z_top=z_top)
+    stop = decay_to_rest(p_stop, mu=mu, n=n)
+    flowing = solve_incline(material, theta_deg, H_tilt, z_top=z_top)
+    assert flowing.state is not None
+    p_tilt = incline_problem(jop, theta_tilt, H_tilt, z_top=z_top)
+    tilt = decay_to_rest(p_tilt, flowing.state, mu=mu_t, n=n)
+    onset = growth_from_rest(incline_problem(jop, theta_deg, H_onset, z_top=z_top), mu=mu, n=n)
+    relax = relax_to_steady(incline_problem(jop, theta_deg, H_relax, z_top=z_top), mu=mu, n=n)
+    hs = float(jop.hstop(theta_deg))
+    labels = {
+        "stop": f"H = {H_stop_case:g} d < H_stop = {hs:.3g} d at {theta_deg:g}° (from Bagnold)",
+        "tilt": f"H = {H_tilt:g} d flowing at {theta_deg:g}°, tilted to {theta_tilt:g}° "
+                f"(H_stop = {float(jop.hstop(theta_tilt)):.3g} d)",
+        "onset": f"H = {H_onset:g} d > H_stop at {theta_deg:g}°, g(z, 0) = 1e-14 g_Bagnold(z)",
+        "relax": f"H = {H_relax:g} d at {theta_deg:g}° from the Bagnold profile",
+    }
+    return Transients(stop, tilt, onset, relax, labels)

@@ -1,0 +1,244 @@
+"""The main job: compute every figure's data, draw it, save it (``ngf-spectral reproduce``).
+
+Each figure is a :class:`FigureJob`: a *compute* step that returns a frozen
+result (carrying its resolution N and an error estimate) and a *draw* step that
+turns it into a :class:`matplotlib.figure.Figure`.  :func:`make_all` runs the
+jobs asked for -- and only those: ``only=("fig5_froude",)`` computes nothing
+else -- timing computing and drawing (with saving) separately, and hands each
+result to a callback as soon as it exists, so that the command line can print
+a table while the rest is still being computed.
+
+=====================  ==========================================  ==================
+name                   what                                        paper
+=====================  ==========================================  ==================
+fig2b_hstop            H_stop/d vs theta: Eq. 11, Eq. 14, Robin     Fig. 2b
+fig4b_profiles         v/v_s vs z/H at 24 deg, z_top = d/2 and 0    Fig. 4b
+fig5_froude            Fr vs H/H_stop, panels (a) (b) (c)           Fig. 5
+phase_diagram          flow / no flow in (theta, H), Fr contours    beyond
+branch_stability       growth rates along the branch at 24 deg      beyond
+spectral_convergence   error vs N, z_top = 0 and 1/2                beyond
+transients             free-surface velocity vs time (dynamics)     beyond
+asymptotics            expansions vs numerics                       beyond
+=====================  ==========================================  ==================
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ngf_spectral.analysis.asymptotics import compare_with_numerics
+from ngf_spectral.analysis.collapse import (
+    PAPER_ANGLES_DEG,
+    CollapseMetrics,
+    FroudeVariant,
+    collapse_metrics,
+    froude_variants,
+)
+from ngf_spectral.analysis.convergence import convergence_study
+from ngf_spectral.analysis.hstop_curves import hstop_curves
+from ngf_spectral.analysis.incline import FroudeCurve, froude_curve
+from ngf_spectral.analysis.phase_map import phase_map
+from ngf_spectral.analysis.profiles import FIG4B_R, ProfileSet, profile_sets
+from ngf_spectral.analysis.stability import stability_exchange
+from ngf_spectral.analysis.transients import Transients, transient_checks
+from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
+from ngf_spectral.plotting.asymptotics_figure import asymptotics_figure
+from ngf_spectral.plotting.branch_stability import plot_branch_stability
+from ngf_spectral.plotting.fig2b_hstop import plot_hstop
+from ngf_spectral.plotting.fig4b_profiles import plot_profiles
+from ngf_spectral.plotting.fig5_froude import plot_froude
+from ngf_spectral.plotting.phase_diagram import plot_phase
+from ngf_spectral.plotting.spectral_convergence import plot_convergence
+from ngf_spectral.plotting.style import save_figure
+from ngf_spectral.plotting.transients_figure import plot_transients
+
+__all__ = ["FroudeFigureData", "FigureJob", "FIGURE_JOBS", "FIGURE_NAMES", "Reproduction", "make_all"]
+
+log = logging.getLogger(__name__)
+
+FORMATS = ("png", "pdf", "svg")
+
+
+@dataclass(frozen=True)
+class FroudeFigureData:
+    """What Fig. 5 shows: the three variants, their collapse metrics and Eq. 18's exact curve."""
+
+    variants: Mapping[str, FroudeVariant]
+    metrics: Mapping[str, CollapseMetrics]
+    exact: FroudeCurve
+
+
+def _froude_data(small: bool) -> FroudeFigureData:
+    angles = PAPER_ANGLES_DEG[::2] if small else PAPER_ANGLES_DEG
+    variants = froude_variants(angles=angles, **({"H": (12.0, 30.0, 80.0)} if small else {}))
+    metrics = {k: collapse_metrics(v) for k, v in variants.items()}
+    exact = froude_curve(np.linspace(1.0, 100.0, 60 if small else 300))
+    return FroudeFigureData(MappingProxyType(variants), MappingProxyType(metrics), exact)
+
+
+def _stability_data(small: bool) -> Any:
+    hs = float(JopRheology(GLASS_BEADS).hstop(24.0))
+    R = np.concatenate([np.linspace(0.5, 1.0, 6 if small else 13), np.geomspace(1.02, 5.0, 6 if small else 24)])
+    return stability_exchange(GLASS_BEADS, 24.0, R * hs)
+
+
+@dataclass(frozen=True)
+class FigureJob:
+    """One figure of the main job: how to compute its data and how to draw them.
+
+    Attributes
+    ----------
+    name : str
+        File stem and the name ``--only`` takes.
+    what : str
+        One line for the progress report.
+    compute : callable ``(small) -> result``
+        ``small`` asks for coarse grids (a smoke run).
+    draw : callable ``(result) -> Figure``
+    in_small_run : bool
+        False for figures too slow for ``--small`` (skipped there, with a note).
+    """
+
+    name: str
+    what: str
+    compute: Callable[[bool], Any]
+    draw: Callable[[Any], Figure]
+    in_small_run: bool = True
+
+
+FIGURE_JOBS: tuple[FigureJob, ...] = (
+    FigureJob("fig2b_hstop", "H_stop(theta), Eq. 11 vs Eq. 14 and Robin BCs",
+              lambda small: hstop_curves(theta_deg=np.linspace(21.0, 32.7, 30 if small else 120)), plot_hstop),
+    FigureJob("fig4b_profiles", "velocity profiles at 24 deg, z_top = d/2 and 0",
+              lambda small: profile_sets(R=(1.1, 4.1, 20.0) if small else FIG4B_R), plot_profiles),
+    FigureJob("fig5_froude", "Fr vs H/H_stop, (a) Eq. 11, (b) Eq. 14, (c) consistent rheology", _froude_data,
+              lambda d: plot_froude(dict(d.variants), exact=d.exact, metrics=dict(d.metrics))),
+    FigureJob("phase_diagram", "flow/no-flow map with Fr contours",
+              lambda small: phase_map(**({"theta_deg": np.linspace(21.5, 32.0, 5), "n_H": 8} if small else {})),
+              plot_phase),
+    FigureJob("branch_stability", "growth rates of g = 0 and of the flowing state", _stability_data,
+              plot_branch_stability),
+    FigureJob("spectral_convergence", "error vs N for z_top = 0 and d/2",
+              lambda small: convergence_study(n=np.arange(6, 40, 6) if small else None), plot_convergence),
+    FigureJob("transients", "free-surface velocity vs time (method of lines)", lambda small: transient_checks(),
+              plot_transients, in_small_run=False),
+    FigureJob("asymptotics", "onset and tall-layer asymptotics vs numerics",
+              lambda small: compare_with_numerics(R_max=1e3 if small else 1e4), asymptotics_figure),
+)
+
+#: The names ``make_all(only=...)`` (and ``ngf-spectral reproduce --only``) accept, in the order they are made.
+FIGURE_NAMES: tuple[str, ...] = tuple(job.name for job in FIGURE_JOBS)
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    """What :func:`make_all` computed and wrote.
+
+    Attributes
+    ----------
+    results : mapping name -> result
+        The computed data of every figure made (see :data:`FIGURE_JOBS`).
+    files : tuple of Path
+    compute_seconds, draw_seconds : mapping name -> float
+        Wall time of computing the data, and of drawing and saving the figure.
+    skipped : mapping name -> str
+        Figures asked for but not made, and why.
+    """
+
+    results: Mapping[str, Any]
+    files: tuple[Path, ...]
+    compute_seconds: Mapping[str, float]
+    draw_seconds: Mapping[str, float]
+    skipped: Mapping[str, str]
+
+    @property
+    def profiles(self) -> list[ProfileSet] | None:
+        """Fig. 4b's profile sets, if that figure was made."""
+        return self.results.get("fig4b_profiles")
+
+    @property
+    def froude(self) -> FroudeFigureData | None:
+        """Fig. 5's variants and collapse metrics, if that figure was made."""
+        return self.results.get("fig5_froude")
+
+    @property
+    def transients(self) -> Transients | None:
+        """The dynamics checks, if the transients figure was made."""
+        return self.results.get("transients")
+
+
+def _check_request(formats: Sequence[str], only: Sequence[str] | None) -> None:
+    for ext in formats:
+        if ext not in FORMATS:
+            raise ValueError(f"format {ext!r} is not one of {', '.join(FORMATS)}")
+    for name in only or ():
+        if name not in FIGURE_NAMES:
+            raise ValueError(f"figure {name!r} is not one of {', '.join(FIGURE_NAMES)}")
+
+
+def make_all(
+    out_dir: str | Path = "figures",
+    *,
+    formats: Sequence[str] = ("png", "pdf"),
+    progress: Callable[[str], None] | None = None,
+    small: bool = False,
+    only: Sequence[str] | None = None,
+    on_result: Callable[[str, Any], None] | None = None,
+) -> Reproduction:
+    """Compute the figures' data and write ``out_dir/<name>.png`` (and ``.pdf``).
+
+    Parameters
+    ----------
+    out_dir : path
+        Created if missing (not its parents).
+    formats : sequence of {"png", "pdf", "svg"}
+    progress : callable, optional
+        Called with one line per figure (``ngf-spectral reproduce`` prints it to stderr).
+    small : bool
+        Coarse grids (fewer angles and thicknesses): for smoke runs.
+    only : sequence of str, optional
+        Names of the figures to make (:data:`FIGURE_NAMES`; default all).  Only
+        their data are computed.  An unknown name raises ``ValueError`` before
+        anything is computed.
+    on_result : callable ``(name, result)``, optional
+        Called as soon as a figure's data exist (before it is drawn).
+    """
+    _check_request(formats, only)
+    out = Path(out_dir)
+    out.mkdir(exist_ok=True)
+    say = progress or (lambda s: log.info("%s", s))
+    wanted = FIGURE_NAMES if only is None else tuple(n for n in FIGURE_NAMES if n in set(only))
+    results: dict[str, Any] = {}
+    files: list[Path] = []
+    compute_s: dict[str, float] = {}
+    draw_s: dict[str, float] = {}
+    skipped: dict[str, str] = {}
+    for job in FIGURE_JOBS:
+        if job.name not in wanted:
+            continue
+        if small and not job.in_small_run:
+            skipped[job.name] = "not in --small mode"
+            continue
+        t0 = time.perf_counter()
+        results[job.name] = job.compute(small)
+        t1 = time.perf_counter()
+        if on_result is not None:
+            on_result(job.name, results[job.name])
+        t2 = time.perf_counter()
+        written = save_figure(job.draw(results[job.name]), out, job.name, formats)
+        t3 = time.perf_counter()
+        files.extend(written)
+        compute_s[job.name], draw_s[job.name] = t1 - t0, t3 - t2
+        say(f"[{len(compute_s)}] {job.name}: {job.what} -> {', '.join(str(p) for p in written)} "
+            f"(compute {compute_s[job.name]:.1f} s, draw {draw_s[job.name]:.1f} s)")
+    return Reproduction(MappingProxyType(results), tuple(files), MappingProxyType(compute_s),
+                        MappingProxyType(draw_s), MappingProxyType(skipped))
