@@ -21,6 +21,7 @@ RANK = {
     "_version": 0,
     "errors": 0,
     "validation": 0,
+    "results": 0,
     "model": 1,
     "spectral": 2,
     "solvers": 3,

@@ -62,6 +62,7 @@ from ngf_spectral._version import __version__
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC, parse_bc
 from ngf_spectral.model.rheology import GLASS_BEADS, RHEOLOGY_NAMES, Material
+from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.eigen import hstop_general, spectrum
 
 __all__ = ["DataError", "HstopData", "hstop_data", "read_hstop_csv", "CalibrationResult", "calibrate",
@@ -87,7 +88,7 @@ class DataError(ValueError):
 
 # -- data ---------------------------------------------------------------------------
 @dataclass(frozen=True)
-class HstopData:
+class HstopData(FrozenResult):
     """Validated H_stop(theta) measurements.
 
     Attributes
@@ -296,7 +297,7 @@ def _rheology_name(rheology: str) -> str:
 
 # -- the result ---------------------------------------------------------------------
 @dataclass(frozen=True)
-class CalibrationResult:
+class CalibrationResult(FrozenResult):
     """A least-squares fit of NGF parameters to H_stop(theta) data.
 
     Attributes

@@ -37,6 +37,7 @@ from ngf_spectral.model.rheology import (
     hstop_empirical,
     make_rheology,
 )
+from ngf_spectral.results import FrozenResult
 
 __all__ = [
     "PAPER_ANGLES_DEG",
@@ -70,7 +71,7 @@ VARIANTS: dict[str, tuple[str, str, float, str]] = {
 
 
 @dataclass(frozen=True)
-class FroudeSeries:
+class FroudeSeries(FrozenResult):
     """Fr against H at one angle, with the H_stop used to form R = H/H_stop.
 
     Attributes
@@ -101,7 +102,7 @@ class FroudeSeries:
 
 
 @dataclass(frozen=True)
-class FroudeVariant:
+class FroudeVariant(FrozenResult):
     """One panel of Fig. 5: the figure's points and the matched-R points, per angle."""
 
     key: str
@@ -123,7 +124,7 @@ class FroudeVariant:
 
 
 @dataclass(frozen=True)
-class CollapseMetrics:
+class CollapseMetrics(FrozenResult):
     """How well one variant collapses (see the module docstring).
 
     Attributes
@@ -250,7 +251,7 @@ def theta_stop(hstop: Callable[[float], float], H: float, material: Material = G
 
 
 @dataclass(frozen=True)
-class HstopGap:
+class HstopGap(FrozenResult):
     """Eq. 11 against Eq. 14.
 
     Attributes

@@ -10,6 +10,7 @@ import numpy as np
 
 from ngf_spectral.analysis.incline import solve_incline
 from ngf_spectral.model.rheology import GLASS_BEADS, Material
+from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.bvp import initial_state, newton
 from ngf_spectral.spectral.collocation import Mesh
 
@@ -17,7 +18,7 @@ __all__ = ["ConvergenceStudy", "convergence_study"]
 
 
 @dataclass(frozen=True)
-class ConvergenceStudy:
+class ConvergenceStudy(FrozenResult):
     """Relative error of Fr against the polynomial degree N, single Chebyshev piece.
 
     Attributes

@@ -10,13 +10,14 @@ import numpy as np
 from ngf_spectral.analysis.incline import incline_problem
 from ngf_spectral.model.problem import RobinBC
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology, Material, hstop_empirical
+from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.eigen import hstop_general
 
 __all__ = ["HstopCurves", "hstop_curves"]
 
 
 @dataclass(frozen=True)
-class HstopCurves:
+class HstopCurves(FrozenResult):
     """H_stop/d against theta: Eq. 11, Eq. 14 and Robin base conditions.
 
     Attributes

@@ -19,6 +19,7 @@ from ngf_spectral._version import __version__
 from ngf_spectral.errors import NoSteadyStateError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc, scaled_problem
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, make_rheology
+from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.bvp import SteadyState
 from ngf_spectral.solvers.continuation import Branch, follow_branch, march
 from ngf_spectral.solvers.eigen import Spectrum, hstop_general, spectrum
@@ -106,7 +107,7 @@ def incline_hstop(problem: FluidityProblem) -> float:
 
 
 @dataclass(frozen=True)
-class InclineFlow:
+class InclineFlow(FrozenResult):
     """A steady state of a layer on an incline (flowing or static), with its report.
 
     Attributes
@@ -334,7 +335,7 @@ def _flow_from_state(st: SteadyState, mu: float, common: dict[str, object]) -> I
 
 # -- the scaled consistent problem, Eq. 18 -------------------------------------
 @dataclass(frozen=True)
-class FroudeCurve:
+class FroudeCurve(FrozenResult):
     """``Fr(R)`` of the scaled problem (Eq. 18, Fr from Eq. 20), aligned with the input R.
 
     Attributes

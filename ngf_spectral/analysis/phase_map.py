@@ -9,12 +9,13 @@ import numpy as np
 
 from ngf_spectral.analysis.incline import incline_curve
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology, Material
+from ngf_spectral.results import FrozenResult
 
 __all__ = ["PhaseMap", "phase_map"]
 
 
 @dataclass(frozen=True)
-class PhaseMap:
+class PhaseMap(FrozenResult):
     """Fr over the flowing region of (theta, H) for the Jop rheology.
 
     The grid is curvilinear: at each angle, ``H`` runs log-uniformly from

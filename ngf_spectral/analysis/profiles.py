@@ -10,6 +10,7 @@ import numpy as np
 
 from ngf_spectral.analysis.incline import incline_curve
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology, Material
+from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.bvp import SteadyState
 
 __all__ = ["FIG4B_R", "ProfileSet", "profile_sets", "velocity_at"]
@@ -19,7 +20,7 @@ FIG4B_R: tuple[float, ...] = (1.1, 1.9, 2.7, 4.1, 6.4, 20.0)
 
 
 @dataclass(frozen=True)
-class ProfileSet:
+class ProfileSet(FrozenResult):
     """Velocity profiles at one angle for several H/H_stop (one ``z_top``).
 
     Attributes

@@ -18,6 +18,7 @@ from ngf_spectral._version import __version__
 from ngf_spectral.analysis.incline import incline_hstop, incline_problem
 from ngf_spectral.model.problem import RobinBC
 from ngf_spectral.model.rheology import Material, make_rheology
+from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.continuation import march
 from ngf_spectral.solvers.eigen import spectrum
 
@@ -25,7 +26,7 @@ __all__ = ["StabilityTable", "stability_exchange"]
 
 
 @dataclass(frozen=True)
-class StabilityTable:
+class StabilityTable(FrozenResult):
     """Leading growth rates against thickness at one angle.
 
     Attributes

@@ -26,6 +26,7 @@ from ngf_spectral import validation as check
 from ngf_spectral.analysis.incline import incline_branch, incline_problem, solve_incline
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology, Material
+from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.bvp import SteadyState
 from ngf_spectral.solvers.dynamics import (
     Evolution,
@@ -55,7 +56,7 @@ __all__ = [
 
 # -- checks against the eigen solver and the BVP ----------------------------------------
 @dataclass(frozen=True)
-class RateCheck:
+class RateCheck(FrozenResult):
     """A measured growth/decay rate against the eigen solver's leading ``sigma``.
 
     Attributes
@@ -81,7 +82,7 @@ class RateCheck:
 
 
 @dataclass(frozen=True)
-class OnsetCheck:
+class OnsetCheck(FrozenResult):
     """Growth from a small perturbation of ``g = 0`` and saturation on the flowing branch.
 
     Attributes
@@ -107,7 +108,7 @@ class OnsetCheck:
 
 
 @dataclass(frozen=True)
-class Relaxation:
+class Relaxation(FrozenResult):
     """The paper's route to a steady state: evolve Eq. 7 from the Bagnold profile.
 
     Attributes
@@ -275,7 +276,7 @@ def relax_to_steady(
 
 # -- the paper's four transients at 24 deg (the transients figure and the main job) --------
 @dataclass(frozen=True)
-class Transients:
+class Transients(FrozenResult):
     """The time-dependent checks of :mod:`ngf_spectral.dynamics` at theta = 24 deg (z_top = d/2).
 
     Attributes

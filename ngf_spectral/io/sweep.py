@@ -53,6 +53,7 @@ import numpy as np
 from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
 from ngf_spectral.model.rheology import GLASS_BEADS, Material, make_rheology
+from ngf_spectral.results import FrozenResult
 
 __all__ = ["grid", "sweep", "SweepResult", "PointOutcome", "SerialExecutor", "incline_point", "hstop_point",
            "default_workers"]
@@ -83,7 +84,7 @@ def grid(**axes: Any) -> list[dict[str, Any]]:
 
 # -- results ----------------------------------------------------------------------
 @dataclass(frozen=True)
-class PointOutcome:
+class PointOutcome(FrozenResult):
     """What happened at one point of a sweep.
 
     Attributes
@@ -116,7 +117,7 @@ class PointOutcome:
 
 
 @dataclass(frozen=True)
-class SweepResult:
+class SweepResult(FrozenResult):
     """All outcomes of a sweep, in input order, with how it was run.
 
     Attributes

@@ -60,6 +60,7 @@ from ngf_spectral.plotting.phase_diagram import plot_phase
 from ngf_spectral.plotting.spectral_convergence import plot_convergence
 from ngf_spectral.plotting.style import save_figure
 from ngf_spectral.plotting.transients_figure import plot_transients
+from ngf_spectral.results import FrozenResult
 
 __all__ = ["FroudeFigureData", "FigureJob", "FIGURE_JOBS", "FIGURE_NAMES", "Reproduction", "make_all"]
 
@@ -69,7 +70,7 @@ FORMATS = ("png", "pdf", "svg")
 
 
 @dataclass(frozen=True)
-class FroudeFigureData:
+class FroudeFigureData(FrozenResult):
     """What Fig. 5 shows: the three variants, their collapse metrics and Eq. 18's exact curve."""
 
     variants: Mapping[str, FroudeVariant]
@@ -140,7 +141,7 @@ FIGURE_NAMES: tuple[str, ...] = tuple(job.name for job in FIGURE_JOBS)
 
 
 @dataclass(frozen=True)
-class Reproduction:
+class Reproduction(FrozenResult):
     """What :func:`make_all` computed and wrote.
 
     Attributes

@@ -32,6 +32,7 @@ import scipy.linalg as sla
 from ngf_spectral import validation as check
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
+from ngf_spectral.results import FrozenResult
 from ngf_spectral.spectral import chebyshev as cheb
 from ngf_spectral.spectral.collocation import Mesh, build_mesh, relayout
 
@@ -44,7 +45,7 @@ _EPS = np.finfo(float).eps
 
 
 @dataclass(frozen=True)
-class NewtonReport:
+class NewtonReport(FrozenResult):
     """What one Newton solve did.
 
     Attributes
@@ -70,7 +71,7 @@ class NewtonReport:
 
 
 @dataclass(frozen=True)
-class SteadyState:
+class SteadyState(FrozenResult):
     """A steady solution ``g(z)`` on a Chebyshev mesh, with its own error report.
 
     Attributes

@@ -35,6 +35,7 @@ import scipy.linalg as sla
 
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
+from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.bvp import (
     FactorCache,
     NewtonReport,
@@ -55,7 +56,7 @@ _EPS = np.finfo(float).eps
 
 
 @dataclass(frozen=True)
-class BranchPoint:
+class BranchPoint(FrozenResult):
     """One accepted point of a branch."""
 
     parameter: float

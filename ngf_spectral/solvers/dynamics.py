@@ -61,6 +61,7 @@ from scipy.integrate import solve_ivp
 from ngf_spectral import validation as check
 from ngf_spectral.model.bagnold import bagnold_fluidity, bagnold_velocity
 from ngf_spectral.model.problem import FluidityProblem
+from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.bvp import SteadyState
 from ngf_spectral.spectral import chebyshev as cheb
 from ngf_spectral.spectral.collocation import Mesh, build_mesh
@@ -207,7 +208,7 @@ def semi_discretise(problem: FluidityProblem, mesh: Mesh | None = None, *, n: in
 # -- initial conditions ---------------------------------------------------------
 # -- results ----------------------------------------------------------------------
 @dataclass(frozen=True)
-class IntegratorStats:
+class IntegratorStats(FrozenResult):
     """What the stiff integrator did (from ``scipy.integrate.solve_ivp``)."""
 
     method: str
@@ -226,7 +227,7 @@ class IntegratorStats:
 
 
 @dataclass(frozen=True)
-class RateFit:
+class RateFit(FrozenResult):
     """Least-squares slope of ``log amplitude`` against ``t`` over a window.
 
     Attributes
@@ -249,7 +250,7 @@ class RateFit:
 
 
 @dataclass(frozen=True)
-class Evolution:
+class Evolution(FrozenResult):
     """A solution ``g(z, t)`` of the dynamics, at every integrator step.
 
     Attributes

@@ -29,6 +29,7 @@ from scipy.optimize import brentq
 from ngf_spectral import validation as check
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
+from ngf_spectral.results import FrozenResult
 from ngf_spectral.spectral.collocation import Mesh, build_mesh
 
 __all__ = ["Spectrum", "spectrum", "growth_rate", "hstop_general", "mesh_eigenvalues", "leading_static_eigenvalue"]
@@ -37,7 +38,7 @@ BaseState = Callable[[np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True)
-class Spectrum:
+class Spectrum(FrozenResult):
     """Leading eigenvalues of the linearised dynamics, all resolved.
 
     Attributes

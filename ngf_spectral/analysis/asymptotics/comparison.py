@@ -20,6 +20,7 @@ from ngf_spectral.analysis.asymptotics.profile_shape import (
 from ngf_spectral.analysis.asymptotics.tall_layer import TallLayerExpansion, tall_layer_expansion
 from ngf_spectral.analysis.asymptotics.universal import branch_reaching
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
+from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.continuation import Branch
 
 __all__ = ["AsymptoticsComparison", "compare_with_numerics"]
@@ -28,7 +29,7 @@ log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class AsymptoticsComparison:
+class AsymptoticsComparison(FrozenResult):
     """Continuation of Eq. 18 against the onset and tall-layer expansions.
 
     Attributes

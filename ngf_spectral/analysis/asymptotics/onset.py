@@ -30,6 +30,7 @@ from ngf_spectral.analysis.asymptotics.constants import (
 from ngf_spectral.analysis.incline import incline_problem
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, make_rheology
+from ngf_spectral.results import FrozenResult
 
 __all__ = ["OnsetExpansion", "onset_expansion", "OnsetSlope", "onset_slope", "onset_slope_jop", "fr_onset"]
 
@@ -37,7 +38,7 @@ log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class OnsetExpansion:
+class OnsetExpansion(FrozenResult):
     """Weakly nonlinear expansion of Eq. 18 at the bifurcation ``R = 1``.
 
     With ``eps = R - 1``: ``Fr = slope eps + second eps^2 + O(eps^3)`` and
@@ -194,7 +195,7 @@ def fr_onset(R: float | np.ndarray, beta: float = BETA_GLASS_BEADS) -> float | n
 
 # -- the dimensional problem, any Robin BCs and z_top ------------------------------
 @dataclass(frozen=True)
-class OnsetSlope:
+class OnsetSlope(FrozenResult):
     """Onset of a dimensional layer ``g'' + a g - b g^2/sqrt(z + z_top) = 0`` as H passes H_stop.
 
     The Robin lengths are fixed (in d) while H varies.  With ``x = z/H`` the

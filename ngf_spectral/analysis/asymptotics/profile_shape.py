@@ -27,6 +27,7 @@ from ngf_spectral.analysis.asymptotics.onset import onset_expansion
 from ngf_spectral.analysis.asymptotics.universal import branch_reaching
 from ngf_spectral.model.bagnold import bagnold_velocity
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
+from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.bvp import SteadyState
 from ngf_spectral.solvers.continuation import Branch
 
@@ -104,7 +105,7 @@ def bagnold_deviation_prediction(R: float) -> float:
 
 
 @dataclass(frozen=True)
-class ProfileDeviation:
+class ProfileDeviation(FrozenResult):
     """How the normalised velocity ``v/v(0)`` of Eq. 18 departs from the two limits.
 
     Attributes
@@ -196,7 +197,7 @@ def shape_measures(state: SteadyState) -> tuple[float, float]:
 
 
 @dataclass(frozen=True)
-class CurvatureChange:
+class CurvatureChange(FrozenResult):
     """Where the normalised Eq. 18 profile turns from concave up to concave down.
 
     Attributes

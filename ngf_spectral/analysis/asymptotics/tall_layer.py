@@ -34,6 +34,7 @@ from ngf_spectral.analysis.asymptotics.constants import (
 )
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
+from ngf_spectral.results import FrozenResult
 from ngf_spectral.spectral import chebyshev as cheb
 
 __all__ = ["outer_coefficients", "SurfaceLayer", "surface_layer", "BaseLayer", "base_layer", "TallLayerExpansion", "tall_layer_expansion", "fr_tall"]
@@ -57,7 +58,7 @@ def outer_coefficients(n: int) -> list[float]:
 
 
 @dataclass(frozen=True)
-class SurfaceLayer:
+class SurfaceLayer(FrozenResult):
     """The free-surface inner problem ``h'' + h - zeta^(-1/2) h^2 = 0``, ``h'(0) = 0``, ``h ~ sqrt(zeta)``.
 
     Eq. 18 is exactly this equation on ``[0, Lambda]`` (``zeta = Lambda z``,
@@ -147,7 +148,7 @@ def surface_layer(L: float = 42.0, n: int = 96) -> SurfaceLayer:
 
 
 @dataclass(frozen=True)
-class BaseLayer:
+class BaseLayer(FrozenResult):
     """The base boundary layer ``X = Lambda (1 - z)`` to order ``Lambda^(-order)``.
 
     ``Y = Y0 + Y1/Lambda + Y2/Lambda^2 + ...`` solves ``Y'' + Y - (1 - X/Lambda)^(-1/2) Y^2 = 0``,
@@ -245,7 +246,7 @@ def base_layer(order: int = 6, X_max: float = 80.0, n: int = 300) -> BaseLayer:
 
 
 @dataclass(frozen=True)
-class TallLayerExpansion:
+class TallLayerExpansion(FrozenResult):
     """``Fr = beta R - c0 + c1/R + c_{3/2}/R^(3/2) + c2/R^2 + ... + c6/R^6 + O(R^-7)`` (Eq. 18).
 
     In ``Lambda = pi R/2``::
