@@ -384,7 +384,7 @@ def incline_inputs(draw: st.DrawFn) -> dict[str, Any]:
     hostiles = {"theta_deg": hostile(), "H_over_d": hostile(), "z_top": hostile(extreme=EXTREME[1:]),
                 "tol": hostile(extreme=[1e-16, 1e-15, 0.1, 1.0, 0.0, -1e-10]),
                 "surface": hostile(bad=[None, 3, "robin:-1", "robin:x", "Neumann!"]),
-                "rheology": hostile(bad=[None, 3, "JOP", ""])}
+                "rheology": hostile(bad=[3, "JOP", ""])}  # None is legal: the default "jop"
     args, tags = spoil(draw, valid, hostiles)
     if args["surface"] == base == "neumann":  # H_stop = 0: documented as unsupported (ValueError)
         tags = [None]

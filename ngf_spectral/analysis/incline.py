@@ -18,7 +18,7 @@ from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
 from ngf_spectral.errors import NoSteadyStateError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc, scaled_problem
-from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, make_rheology
+from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, resolve_rheology
 from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.bvp import SteadyState
 from ngf_spectral.solvers.continuation import Branch, follow_branch, march
@@ -35,15 +35,6 @@ __all__ = [
     "froude_curve",
     "scaled_branch",
 ]
-
-
-def _rheology(material: Material | Rheology, rheology: str | Rheology, beta: float | None,
-              B: float | None) -> Rheology:
-    if isinstance(rheology, Rheology):
-        return rheology
-    if isinstance(material, Rheology):
-        return material
-    return make_rheology(rheology, material, beta=beta, B=B)
 
 
 def incline_problem(
@@ -182,11 +173,11 @@ def incline_branch(problem: FluidityProblem, H_max: float, *, tol: float = 1e-10
 
 
 def solve_incline(
-    material: Material,
+    material: Material | Rheology,
     theta_deg: float,
     H_over_d: float,
     *,
-    rheology: str | Rheology = "jop",
+    rheology: str | Rheology | None = None,
     z_top: float = 0.5,
     surface: str | RobinBC = "neumann",
     base: str | RobinBC = "dirichlet",
@@ -198,12 +189,17 @@ def solve_incline(
 
     Parameters
     ----------
-    material : Material
+    material : Material or Rheology
     theta_deg : float
         Inclination in degrees, in (0, 90).
     H_over_d : float
         Thickness in grain diameters (> 0).
-    rheology : {"jop", "linear", "consistent"} or Rheology
+    rheology : {"jop", "linear", "consistent"}, Rheology or None
+        A name (with ``material``; default ``"jop"``) or a rheology object, which
+        carries its own material: pass it alone as the first argument or as
+        ``rheology=`` with the same material.  A conflicting material, or
+        ``beta``/``B`` that do not apply, is an error
+        (:func:`ngf_spectral.model.rheology.resolve_rheology`).
     z_top : float
         Surface pressure regularisation in d (default 0.5, the paper's; 0 is exact).
     surface, base : str or RobinBC
@@ -229,7 +225,7 @@ def solve_incline(
         Invalid input (names the parameter and the valid range).
     """
     tol = check.tolerance("tol", tol)
-    rh = _rheology(material, rheology, beta, B)
+    rh = resolve_rheology(material, rheology, beta=beta, B=B)
     problem = incline_problem(rh, theta_deg, H_over_d, z_top=z_top, surface=surface, base=base)
     theta = float(theta_deg)
     mu = math.tan(math.radians(theta))
@@ -246,11 +242,11 @@ def solve_incline(
 
 
 def incline_curve(
-    material: Material,
+    material: Material | Rheology,
     theta_deg: float,
     H_over_d: np.ndarray | list[float],
     *,
-    rheology: str | Rheology = "jop",
+    rheology: str | Rheology | None = None,
     z_top: float = 0.5,
     surface: str | RobinBC = "neumann",
     base: str | RobinBC = "dirichlet",
@@ -270,7 +266,7 @@ def incline_curve(
         raise ValueError(f"H_over_d must be a non-empty 1-D array, got shape {Hs.shape}")
     for h in Hs:
         check.in_range("H_over_d", h, *check.H_OVER_D_RANGE)
-    rh = _rheology(material, rheology, beta, B)
+    rh = resolve_rheology(material, rheology, beta=beta, B=B)
     problem = incline_problem(rh, theta_deg, float(np.max(Hs)), z_top=z_top, surface=surface, base=base)
     hs = incline_hstop(problem)
     mu = math.tan(math.radians(float(theta_deg)))

@@ -17,7 +17,7 @@ from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
 from ngf_spectral.analysis.incline import incline_hstop, incline_problem
 from ngf_spectral.model.problem import RobinBC
-from ngf_spectral.model.rheology import Material, make_rheology
+from ngf_spectral.model.rheology import Material, Rheology, resolve_rheology
 from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.continuation import march
 from ngf_spectral.solvers.eigen import spectrum
@@ -61,11 +61,11 @@ class StabilityTable(FrozenResult):
 
 
 def stability_exchange(
-    material: Material,
+    material: Material | Rheology,
     theta_deg: float,
     H_over_d: np.ndarray | list[float],
     *,
-    rheology: str = "jop",
+    rheology: str | Rheology | None = None,
     z_top: float = 0.5,
     surface: str | RobinBC = "neumann",
     base: str | RobinBC = "dirichlet",
@@ -75,7 +75,9 @@ def stability_exchange(
 
     The flowing states come from one continuation from H_stop
     (:func:`ngf_spectral.continuation.march`); each growth rate is a
-    resolved eigenvalue (:func:`ngf_spectral.eigen.spectrum`).
+    resolved eigenvalue (:func:`ngf_spectral.eigen.spectrum`).  ``material`` and
+    ``rheology`` as for :func:`ngf_spectral.analysis.incline.solve_incline`
+    (a name with a material, or any :class:`Rheology` object).
     """
     tol = check.tolerance("tol", tol)
     Hs = np.atleast_1d(np.asarray(H_over_d, dtype=float))
@@ -83,7 +85,7 @@ def stability_exchange(
         raise ValueError(f"H_over_d must be a non-empty 1-D array, got shape {Hs.shape}")
     for h in Hs:
         check.positive("H_over_d", h)
-    rh = make_rheology(rheology, material)
+    rh = resolve_rheology(material, rheology)
     problem = incline_problem(rh, theta_deg, float(np.max(Hs)), z_top=z_top, surface=surface, base=base)
     hs = incline_hstop(problem)
     flowing = Hs > hs if math.isfinite(hs) else np.zeros(Hs.size, dtype=bool)

@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -37,6 +38,7 @@ __all__ = [
     "JopRheology",
     "ConsistentRheology",
     "make_rheology",
+    "resolve_rheology",
     "RHEOLOGY_NAMES",
     "hstop_empirical",
 ]
@@ -124,7 +126,10 @@ class Material:
 
     def replace(self, **changes: float) -> Material:
         """A copy with some parameters changed (validated again)."""
-        values = {n: getattr(self, n) for n in ("mu_s", "mu2", "b", "A", "phi", "rho_s", "d")}
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        unknown = sorted(set(changes) - set(values))
+        if unknown:
+            raise ValueError(f"{unknown[0]} is not a Material parameter (valid: {', '.join(values)})")
         values.update(changes)
         return Material(**values)
 
@@ -168,13 +173,36 @@ def _scalar_or_array(x: np.ndarray) -> float | np.ndarray:
 class Rheology(ABC):
     """A local rheology in the unified NGF form (DESIGN.md section 1).
 
-    Subclasses define :meth:`I_loc` and :meth:`k` for ``mu`` inside
-    ``(mu_min, mu_max)`` and :meth:`source` wherever the linearised dynamics
-    about ``g = 0`` is needed (also for ``mu <= mu_s``, where it is negative).
+    Every dynamical form of the paper (Eqs. 6, 7, 17) is
+    ``t0 dg/dt = A^2 d^2 g_zz + k(mu) g (I_loc(mu) - I_g)``; a rheology is the
+    pair ``(I_loc, k)`` with its validity range.  To pose your own, subclass
+    and define :meth:`I_loc` and :meth:`k` for ``mu`` inside
+    ``(mu_min, mu_max)`` and the property :attr:`mu_max`; every solver and
+    analysis of the toolkit then accepts it.  Optional:
+
+    * :meth:`source` -- ``k I_loc``, the coefficient of ``g`` in the
+      linearised dynamics about ``g = 0``; the default is that product inside
+      the flowing range.  Override it to analyse layers *below* ``theta_1``
+      (where it is negative and ``I_loc`` is not defined).
+    * parameters of its own (e.g. ``c`` and ``n`` of a power law): take them
+      as keyword arguments of ``__init__(material, **parameters)`` and return
+      them from :meth:`parameters`; :meth:`with_parameters` then rebuilds the
+      rheology with changed values (calibration fits them, exports record
+      them, so a result can be recomputed from its record alone).
+    * :attr:`name` -- a short name for results and tables (default: the class
+      name in lower case).
+
+    A rheology must be picklable (parallel sweeps send it to worker
+    processes): define it at module level, not inside a function.
     """
 
-    #: short name used by the CLI and in results
+    #: short name used by the CLI and in results (subclasses: default the class name in lower case)
     name: str = ""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if not cls.__dict__.get("name"):
+            cls.name = cls.__name__.lower()
 
     def __init__(self, material: Material) -> None:
         if not isinstance(material, Material):
@@ -182,7 +210,34 @@ class Rheology(ABC):
         self.material = material
 
     def __repr__(self) -> str:
-        return f"{type(self).__name__}({self.material!r})"
+        own = "".join(f", {k}={v!r}" for k, v in self.parameters().items())
+        return f"{type(self).__name__}({self.material!r}{own})"
+
+    # -- parameters -----------------------------------------------------------
+    def parameters(self) -> dict[str, float]:
+        """The rheology's own parameters (beyond the :class:`Material`), by keyword name.
+
+        ``type(self)(self.material, **self.parameters())`` rebuilds an equal
+        rheology.  The built-in Jop and linear rheologies have none.
+        """
+        return {}
+
+    def with_parameters(self, **changes: float) -> Rheology:
+        """A copy with changed parameters: material fields (``A``, ``mu_s``, ...) or the rheology's own.
+
+        Raises ``ValueError`` naming a parameter that is neither.
+        """
+        own = self.parameters()
+        material_fields = {f.name for f in fields(Material)}
+        unknown = sorted(set(changes) - material_fields - set(own))
+        if unknown:
+            raise ValueError(
+                f"{unknown[0]} is not a parameter of the {self.name} rheology "
+                f"(material: {', '.join(sorted(material_fields))}; own: {', '.join(own) or 'none'})"
+            )
+        mat = {k: v for k, v in changes.items() if k in material_fields}
+        material = self.material.replace(**mat) if mat else self.material
+        return type(self)(material, **{**own, **{k: v for k, v in changes.items() if k in own}})
 
     def __eq__(self, other: object) -> bool:
         return type(self) is type(other) and self.__dict__ == other.__dict__
@@ -247,12 +302,23 @@ class Rheology(ABC):
     def k(self, mu: ArrayLike) -> float | np.ndarray:
         """Rate ``k(mu) > 0`` multiplying ``g (I_loc - I_g)`` in the dynamics."""
 
-    @abstractmethod
     def source(self, mu: ArrayLike) -> float | np.ndarray:
-        """``k(mu) I_loc(mu)``, the coefficient of ``g`` in the linearised dynamics.
+        """``k(mu) I_loc(mu)``, the coefficient of ``g`` in the linearised dynamics (Eq. 10).
 
-        Defined for every ``mu`` below ``mu_max`` (negative for ``mu < mu_s``).
+        The built-in rheologies define it for every ``mu`` below ``mu_max``
+        (negative for ``mu < mu_s``).  This default is the product inside the
+        flowing range ``(mu_min, mu_max)`` and raises below it: override it to
+        analyse layers at or below ``theta_1``.
         """
+        m = check.real_array("mu", mu)
+        if np.any(m <= self.mu_min):
+            bad = float(m[m <= self.mu_min].ravel()[0])
+            raise ValueError(
+                f"mu = {bad!r} is at or below mu_min = {self.mu_min:g}, where the {self.name} rheology "
+                "defines no source k I_loc (override Rheology.source to analyse layers below theta_1)"
+            )
+        m = self._check_mu(m)
+        return self._finite("source", m, np.asarray(self.k(m), dtype=float) * np.asarray(self.I_loc(m), dtype=float))
 
     def xi(self, mu: ArrayLike) -> float | np.ndarray:
         """Cooperativity length ``xi(mu)/d = A / sqrt(|k I_loc|)`` (Eqs. 5 and 8)."""
@@ -395,6 +461,21 @@ class ConsistentRheology(Rheology):
         """The Froude slope defining the exact B, or None for a constant B."""
         return self._choice.beta
 
+    def parameters(self) -> dict[str, float]:
+        """``{"beta": beta}`` (exact B, Eq. 15 first line) or ``{"B": B}`` (constant B)."""
+        return {"beta": self._choice.beta} if self._choice.beta is not None else {"B": float(self._choice.B)}  # type: ignore[arg-type]
+
+    def with_parameters(self, **changes: float) -> Rheology:
+        """As :meth:`Rheology.with_parameters`; giving ``B`` switches to a constant B, ``beta`` to the exact one."""
+        if "beta" in changes and "B" in changes:
+            raise ValueError("give either beta (exact B) or a constant B, not both")
+        own = dict(changes)
+        choice = {k: own.pop(k) for k in ("beta", "B") if k in own}
+        base = super().with_parameters(**own) if own else self
+        if not choice:
+            return base
+        return ConsistentRheology(base.material, **choice)
+
     @property
     def mu_max(self) -> float:
         return self.material.mu2
@@ -447,6 +528,47 @@ def make_rheology(
     if name == "consistent":
         return ConsistentRheology(material, beta=beta, B=B)
     raise ValueError(f"rheology = {name!r} is not one of {', '.join(RHEOLOGY_NAMES)}")
+
+
+def resolve_rheology(
+    material: Material | Rheology,
+    rheology: str | Rheology | None = None,
+    *,
+    beta: float | None = None,
+    B: float | None = None,
+) -> Rheology:
+    """The one rule by which every entry point turns its arguments into a :class:`Rheology`.
+
+    * ``(material, "jop" | "linear" | "consistent")``: built by :func:`make_rheology`;
+      ``beta`` / ``B`` apply to the consistent rheology only and are an error otherwise.
+    * ``(rheology_object)`` or ``(material, rheology_object)``: the object, which carries
+      its own material and parameters; a ``material`` that differs from
+      ``rheology_object.material``, or a ``beta`` / ``B``, is an error (never silently ignored).
+    * ``rheology=None`` means ``"jop"`` for a material.
+    """
+    if isinstance(rheology, Rheology) or isinstance(material, Rheology):
+        obj = rheology if isinstance(rheology, Rheology) else material
+        assert isinstance(obj, Rheology)
+        if isinstance(rheology, str):
+            raise ValueError(f"rheology = {rheology!r} conflicts with the rheology object {obj!r} given as "
+                             "the material argument: give one of them")
+        if material is not obj and material != obj.material:
+            raise ValueError(f"material = {material!r} conflicts with rheology.material = {obj.material!r}: "
+                             "give the rheology object alone (it carries its material)")
+        if beta is not None or B is not None:
+            raise ValueError(f"beta/B apply to the consistent rheology by name; the rheology object {obj!r} "
+                             "carries its own parameters (use rheology.with_parameters(...))")
+        return obj
+    if not isinstance(material, Material):
+        raise ValueError(f"material must be a Material or a Rheology, got {material!r}")
+    name = "jop" if rheology is None else rheology
+    if not isinstance(name, str):
+        raise ValueError(f"rheology must be one of {', '.join(RHEOLOGY_NAMES)} or a Rheology, got {name!r}")
+    if name != "consistent" and (beta is not None or B is not None):
+        which = "beta" if beta is not None else "B"
+        raise ValueError(f"{which} = {beta if beta is not None else B!r} applies only to the consistent rheology, "
+                         f"not to rheology = {name!r}")
+    return make_rheology(name, material, beta=beta, B=B)
 
 
 def hstop_empirical(

@@ -29,7 +29,7 @@ from ngf_spectral.analysis.asymptotics.constants import (
 )
 from ngf_spectral.analysis.incline import incline_problem
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc
-from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, make_rheology
+from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, resolve_rheology
 from ngf_spectral.results import FrozenResult
 
 __all__ = ["OnsetExpansion", "onset_expansion", "OnsetSlope", "onset_slope", "onset_slope_jop", "fr_onset"]
@@ -342,7 +342,7 @@ def onset_slope_jop(
     *,
     surface: str | RobinBC = "neumann",
     base: str | RobinBC = "dirichlet",
-    rheology: str | Rheology = "jop",
+    rheology: str | Rheology | None = None,
     beta: float | None = None,
     B: float | None = None,
 ) -> OnsetSlope:
@@ -350,6 +350,6 @@ def onset_slope_jop(
 
     ``z_top = 0`` (the exact problem) is the default here, unlike the solvers.
     """
-    rh = rheology if isinstance(rheology, Rheology) else make_rheology(rheology, material, beta=beta, B=B)
+    rh = resolve_rheology(material, rheology, beta=beta, B=B)
     problem = incline_problem(rh, theta_deg, 1.0, z_top=z_top, surface=parse_bc(surface), base=parse_bc(base))
     return onset_slope(problem, math.tan(math.radians(float(theta_deg))))

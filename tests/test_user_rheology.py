@@ -1,0 +1,118 @@
+"""A user's own Rheology subclass (tests/user_rheology.py, outside the package) goes
+through every public entry point that accepts a rheology, and agrees with
+independent references: Eq. 11 and Eq. 10 in closed form for the power law, the
+linear rheology (the power law with n = 1, c = b), and the universal Froude
+function (Eq. 18 solved by the scaled solver, a different discretisation).
+"""
+
+from __future__ import annotations
+
+import math
+import pickle
+
+import numpy as np
+import pytest
+from user_rheology import PowerLawRheology, hstop_closed_form
+
+from ngf_spectral import (
+    GLASS_BEADS,
+    LinearRheology,
+    froude_curve,
+    hstop_general,
+    incline_curve,
+    incline_problem,
+    solve_incline,
+    spectrum,
+)
+from ngf_spectral.analysis.asymptotics import beta_eff, onset_slope_jop
+from ngf_spectral.analysis.stability import stability_exchange
+from ngf_spectral.model.rheology import BETA_GLASS_BEADS, resolve_rheology
+
+M = GLASS_BEADS
+PL = PowerLawRheology(M, c=0.9, n=0.5)
+
+
+@pytest.mark.parametrize("theta", [22.0, 26.0, 35.0, 50.0])
+def test_hstop_is_eq11_in_closed_form(theta: float) -> None:
+    ref = hstop_closed_form(M, 0.9, 0.5, theta)
+    assert PL.hstop(theta) == pytest.approx(ref, rel=1e-14)
+    assert hstop_general(incline_problem(PL, theta, 1.0)) == pytest.approx(ref, rel=1e-12)
+    assert solve_incline(PL, theta, 0.5 * ref).flowing is False
+
+
+def test_static_growth_rate_is_eq10() -> None:
+    theta, H = 26.0, 3.0
+    mu = math.tan(math.radians(theta))
+    sigma = float(PL.source(mu)) - (0.5 * math.pi * M.A / H) ** 2        # k I_loc - A^2 pi^2 / (4 H^2), 1/t0
+    assert spectrum(incline_problem(PL, theta, H), modes=1).leading == pytest.approx(sigma, rel=1e-12)
+    # below theta_1 the user's continuation of the source makes rest stable
+    assert spectrum(incline_problem(PL, 19.0, H), modes=1).leading < 0
+
+
+@pytest.mark.parametrize("z_top", [0.5, 0.0])
+def test_n1_is_the_linear_rheology(z_top: float) -> None:
+    linear_like = PowerLawRheology(M, c=M.b, n=1.0)
+    a = solve_incline(linear_like, 26.0, 12.0, z_top=z_top)
+    b = solve_incline(M, 26.0, 12.0, rheology="linear", z_top=z_top)
+    assert a.Fr == pytest.approx(b.Fr, rel=1e-11)
+    assert a.rheology == "power_law" and b.rheology == "linear"
+
+
+def test_flow_is_the_universal_froude_function() -> None:
+    # z_top = 0, paper BCs: Fr(theta, H) = (beta_eff/beta) Fr_Eq18(H/H_stop) for any rheology
+    theta = 27.0
+    hs = float(PL.hstop(theta))
+    R = np.array([1.5, 4.0, 12.0])
+    flows = incline_curve(PL, theta, R * hs, z_top=0.0, tol=1e-12)
+    scale = beta_eff(PL, theta) / BETA_GLASS_BEADS
+    ref = scale * froude_curve(R, tol=1e-12).Fr
+    assert np.array([f.Fr for f in flows]) == pytest.approx(ref, rel=1e-9)
+
+
+def test_stability_exchange_and_onset_slope() -> None:
+    theta = 27.0
+    hs = float(PL.hstop(theta))
+    table = stability_exchange(PL, theta, np.array([0.8, 1.2]) * hs)
+    assert table.static_growth_rate[0] < 0 < table.static_growth_rate[1]
+    assert table.flowing_growth_rate[1] < 0
+    slope = onset_slope_jop(PL, theta)            # any rheology, despite the historical name
+    assert slope.hstop_over_d == pytest.approx(hs, rel=1e-12)
+    # the onset slope against the continuation's finite difference just above H_stop
+    eps = 1e-4
+    f = solve_incline(PL, theta, (1 + eps) * hs, z_top=0.0, tol=1e-12)
+    assert f.Fr / eps == pytest.approx(slope.slope_R, rel=1e-3)
+
+
+def test_parameters_rebuild_and_pickle() -> None:
+    assert PL.parameters() == {"c": 0.9, "n": 0.5}
+    other = PL.with_parameters(n=0.7, A=0.6)
+    assert isinstance(other, PowerLawRheology) and other.n == 0.7 and other.material.A == 0.6
+    assert other.c == 0.9 and PL.n == 0.5
+    with pytest.raises(ValueError, match="foo is not a parameter of the power_law rheology"):
+        PL.with_parameters(foo=1.0)
+    assert pickle.loads(pickle.dumps(PL)) == PL
+    assert "c=0.9" in repr(PL)
+
+
+def test_conflicting_material_and_rheology_is_an_error() -> None:
+    with pytest.raises(ValueError, match="conflicts with rheology.material"):
+        solve_incline(M.replace(A=0.9), 24.0, 20.0, rheology=PL)
+    with pytest.raises(ValueError, match="carries its own parameters"):
+        solve_incline(PL, 24.0, 20.0, beta=0.2)
+    with pytest.raises(ValueError, match="applies only to the consistent rheology"):
+        solve_incline(M, 24.0, 10.0, beta=-5.0)
+    with pytest.raises(ValueError, match="applies only to the consistent rheology"):
+        solve_incline(M, 24.0, 10.0, rheology="jop", B="x")  # type: ignore[arg-type]
+    assert resolve_rheology(M, PL) is PL and resolve_rheology(PL) is PL
+    assert resolve_rheology(M) == resolve_rheology(M, "jop")
+
+
+def test_default_source_below_theta1_is_a_clear_error() -> None:
+    class NoContinuation(PowerLawRheology):
+        source = LinearRheology.__mro__[1].source  # the base default: k I_loc inside the flowing range
+
+    rh = NoContinuation(M)
+    assert rh.name == "nocontinuation"
+    assert float(rh.source(0.5)) == pytest.approx(float(PL.source(0.5)), rel=1e-15)
+    with pytest.raises(ValueError, match="override Rheology.source to analyse layers below theta_1"):
+        rh.source(0.3)
