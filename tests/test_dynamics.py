@@ -167,3 +167,14 @@ def test_decay_above_hstop_is_reported() -> None:
     p = incline_problem(JOP, 24.0, 4.0)
     with pytest.raises(ValueError, match="H_stop"):
         tr.decay_to_rest(p, n=12, t_max=50.0)
+
+
+@pytest.mark.parametrize("max_steps", [1, 7, 60])
+def test_max_steps_stops_as_documented(max_steps: int) -> None:
+    # the step budget is a continuous event (a discontinuous one made scipy's
+    # event root-finder fail with "f(a) and f(b) must have different signs")
+    p = incline_problem(JOP, 24.0, 4.0)
+    ev = dy.evolve(p, "bagnold", 500.0, max_steps=max_steps, n=16)
+    assert ev.stop_reason == "max_steps"
+    assert max_steps <= ev.stats.steps <= max_steps + 1
+    assert 0 < ev.t[-1] < 500.0 and np.all(np.diff(ev.t) > 0)

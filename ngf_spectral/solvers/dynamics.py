@@ -54,6 +54,7 @@ import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -417,98 +418,166 @@ def evolve(
     if sd.problem != problem:
         raise ValueError("discretisation was built for a different problem")
     y = sd.collocation_values(initial)
-    if atol is not None:
-        atol = check.positive("atol", atol)
-    lo = None if stop_below is None else check.positive("stop_below", stop_below)
-    hi = None if stop_above is None else check.positive("stop_above", stop_above)
-    st = None if steady_tol is None else check.positive("steady_tol", steady_tol)
-    rate_scale = problem.kappa * max(abs(problem.a), 1.0 / problem.H**2)
+    stops = _StopRules(
+        atol=None if atol is None else check.positive("atol", atol),
+        below=None if stop_below is None else check.positive("stop_below", stop_below),
+        above=None if stop_above is None else check.positive("stop_above", stop_above),
+        steady_tol=None if steady_tol is None else check.positive("steady_tol", steady_tol),
+        max_steps=check.integer("max_steps", max_steps, 1),
+    )
+    run = _integrate(sd, y, t_end, method, rtol, atol_factor, stops)
+    return _evolution(sd, mu, rtol, method, run)
 
+
+@dataclass(frozen=True)
+class _StopRules:
+    """The validated stopping conditions of :func:`evolve`."""
+
+    atol: float | None
+    below: float | None
+    above: float | None
+    steady_tol: float | None
+    max_steps: int
+
+
+@dataclass
+class _Run:
+    """What the integration loop produced (internal to :func:`evolve`)."""
+
+    ts: list[float]
+    ys: list[np.ndarray]
+    counts: np.ndarray
+    reason: str = "t_end"
+    status: int = 0
+    message: str = "reached t_end"
+    used_atol: float = math.inf
+
+
+def _amplitude_event(level: float) -> Callable[[float, np.ndarray], float]:
+    """Terminal event: ``max |g|`` crosses ``level`` (in log, so it is smooth in t)."""
+    def ev(t: float, yy: np.ndarray) -> float:
+        return math.log(float(np.max(np.abs(yy))) + 1e-300) - math.log(level)
+    ev.terminal = True  # type: ignore[attr-defined]
+    return ev
+
+
+def _steady_measure(sd: SemiDiscretisation, steady_tol: float) -> Callable[[np.ndarray], float]:
+    """log(residual / allowed): <= 0 when the collocation residual of the steady equation is small."""
+    problem = sd.problem
+    rate_scale = problem.kappa * max(abs(problem.a), 1.0 / problem.H**2)
     zy = sd.mesh.zy_t
     zy_max = float(np.max(np.abs(zy)))
-    max_steps = check.integer("max_steps", max_steps, 1)
 
-    def steady_measure(yy: np.ndarray) -> float:
+    def measure(yy: np.ndarray) -> float:
         amp = float(np.max(np.abs(yy)))
         res = float(np.max(np.abs(zy * sd.rhs(0.0, yy))))
-        return math.log(res + 1e-300) - math.log(st * rate_scale * zy_max * amp + 1e-300)
+        return math.log(res + 1e-300) - math.log(steady_tol * rate_scale * zy_max * amp + 1e-300)
 
-    calls = [0]
+    return measure
 
-    def step_guard(tt: float, yy: np.ndarray) -> float:
-        calls[0] += 1
-        return 1.0 if calls[0] <= max_steps else -1.0
-    step_guard.terminal = True  # type: ignore[attr-defined]
 
-    def amp_event(level: float) -> Callable[[float, np.ndarray], float]:
-        def ev(t: float, yy: np.ndarray) -> float:
-            return math.log(float(np.max(np.abs(yy))) + 1e-300) - math.log(level)
-        ev.terminal = True  # type: ignore[attr-defined]
-        return ev
+def _step_budget(max_steps: int) -> Callable[[float, np.ndarray], float]:
+    """Terminal event that fires once the integrator has taken about ``max_steps`` steps.
 
-    ts, ys = [0.0], [y]
-    counts = np.zeros(3, dtype=int)
-    t, reason, status, message = 0.0, "t_end", 0, "reached t_end"
-    used_atol = math.inf
+    It must be *continuous* in t, or the event root-finder fails ("f(a) and
+    f(b) must have different signs"): positive while within budget; once the
+    budget is spent, ``t_stop - t`` with ``t_stop`` halfway between the last
+    two evaluation times, so the root lies inside the last step.
+    """
+    state = {"calls": 0, "last_t": -math.inf, "t_stop": math.inf}
+
+    def guard(t: float, yy: np.ndarray) -> float:
+        if math.isfinite(state["t_stop"]):
+            return state["t_stop"] - t
+        state["calls"] += 1
+        if state["calls"] > max_steps and math.isfinite(state["last_t"]) and t > state["last_t"]:
+            state["t_stop"] = 0.5 * (state["last_t"] + t)
+            return state["t_stop"] - t
+        state["last_t"] = max(state["last_t"], t)
+        return 1.0
+
+    guard.terminal = True  # type: ignore[attr-defined]
+    return guard
+
+
+def _chunk_events(amp: float, stops: _StopRules, steady: Callable[[np.ndarray], float] | None,
+                  budget: Callable[[float, np.ndarray], float]) -> tuple[list[Any], list[str]]:
+    """The terminal events of one integration chunk and what each means."""
+    events: list[Any] = []
+    kinds: list[str] = []
+    for level in (stops.below, stops.above):
+        if level is not None:
+            events.append(_amplitude_event(level))
+            kinds.append("amplitude")
+    if steady is not None:
+        def steady_event(tt: float, yy: np.ndarray) -> float:
+            return steady(yy)
+        steady_event.terminal = True  # type: ignore[attr-defined]
+        steady_event.direction = -1  # type: ignore[attr-defined]
+        events.append(steady_event)
+        kinds.append("steady")
+    if stops.atol is None:
+        events += [_amplitude_event(10.0 * amp), _amplitude_event(0.1 * amp)]
+        kinds += ["rescale", "rescale"]
+    events.append(budget)
+    kinds.append("max_steps")
+    return events, kinds
+
+
+def _integrate(sd: SemiDiscretisation, y: np.ndarray, t_end: float, method: str, rtol: float,
+               atol_factor: float, stops: _StopRules) -> _Run:
+    """Integrate in chunks (each ending when max |g| has changed tenfold) until a stop fires."""
+    steady = None if stops.steady_tol is None else _steady_measure(sd, stops.steady_tol)
+    budget = _step_budget(stops.max_steps)
+    run = _Run([0.0], [y], np.zeros(3, dtype=int))
+    t = 0.0
     while t < t_end:
-        if st is not None and steady_measure(y) <= 0:
-            reason = "steady"
+        if steady is not None and steady(y) <= 0:
+            run.reason = "steady"
             break
         amp = float(np.max(np.abs(y)))
         if amp == 0.0:
             break  # g = 0 stays 0
-        chunk_atol = atol if atol is not None else atol_factor * rtol * amp
-        used_atol = min(used_atol, chunk_atol)
-        events: list[Callable[[float, np.ndarray], float]] = []
-        kinds: list[str] = []
-        if lo is not None:
-            events.append(amp_event(lo))
-            kinds.append("amplitude")
-        if hi is not None:
-            events.append(amp_event(hi))
-            kinds.append("amplitude")
-        if st is not None:
-            def steady(tt: float, yy: np.ndarray) -> float:
-                return steady_measure(yy)
-            steady.terminal = True  # type: ignore[attr-defined]
-            steady.direction = -1  # type: ignore[attr-defined]
-            events.append(steady)
-            kinds.append("steady")
-        if atol is None:
-            events += [amp_event(10.0 * amp), amp_event(0.1 * amp)]
-            kinds += ["rescale", "rescale"]
-        events.append(step_guard)
-        kinds.append("max_steps")
+        chunk_atol = stops.atol if stops.atol is not None else atol_factor * rtol * amp
+        run.used_atol = min(run.used_atol, chunk_atol)
+        events, kinds = _chunk_events(amp, stops, steady, budget)
         sol = solve_ivp(sd.rhs, (t, t_end), y, method=method, jac=sd.jac, rtol=rtol, atol=chunk_atol,
                         events=events)
-        counts += (sol.nfev, sol.njev, sol.nlu)
-        ts.extend(sol.t[1:])
-        ys.extend(sol.y[:, 1:].T)
+        run.counts += (sol.nfev, sol.njev, sol.nlu)
+        run.ts.extend(sol.t[1:])
+        run.ys.extend(sol.y[:, 1:].T)
         if sol.status < 0:
-            status, message = int(sol.status), str(sol.message)
+            run.status, run.message = int(sol.status), str(sol.message)
             log.warning("solve_ivp failed at t = %g: %s", sol.t[-1], sol.message)
             break
         if sol.status == 0:
             break
         hit = next(i for i, te in enumerate(sol.t_events) if te.size)
         t, y = float(sol.t_events[hit][0]), np.array(sol.y_events[hit][0])
-        if t > ts[-1]:
-            ts.append(t)
-            ys.append(y)
+        if t > run.ts[-1]:
+            run.ts.append(t)
+            run.ys.append(y)
         if kinds[hit] != "rescale":
-            reason, message = kinds[hit], f"stopped: {kinds[hit]} condition met"
-            if reason == "max_steps":
-                log.warning("evolve: gave up after about %d steps at t = %g", max_steps, t)
+            run.reason, run.message = kinds[hit], f"stopped: {kinds[hit]} condition met"
+            if run.reason == "max_steps":
+                log.warning("evolve: gave up after about %d steps at t = %g", stops.max_steps, t)
             break
-        t, y = ts[-1], ys[-1]
-    T = np.array(ts)
-    Y = np.array(ys).T
-    G = sd.nodal(Y).T
+        t, y = run.ts[-1], run.ys[-1]
+    return run
+
+
+def _evolution(sd: SemiDiscretisation, mu: float, rtol: float, method: str, run: _Run) -> Evolution:
+    """The :class:`Evolution` of a finished run: nodal g, velocities, stats and the error estimate."""
+    T = np.array(run.ts)
+    G = sd.nodal(np.array(run.ys).T).T
     m = sd.mesh
     vs = mu * (G @ m.quadrature_weights)
     amp_nodal = np.max(np.abs(G), axis=1)
+    used_atol = run.used_atol
+    c = run.counts
     stats = IntegratorStats(method, rtol, float(used_atol if math.isfinite(used_atol) else 0.0),
-                            int(T.size - 1), int(counts[0]), int(counts[1]), int(counts[2]), status, message)
+                            int(T.size - 1), int(c[0]), int(c[1]), int(c[2]), run.status, run.message)
     g_end = G[-1]
     _, spatial = cheb.piecewise_resolution(m.coefficients(g_end), rtol, max(float(np.max(np.abs(g_end))), _EPS))
-    return Evolution(problem, mu, T, G, m.z.copy(), vs, amp_nodal, m.N, max(rtol, spatial), stats, reason, m)
+    return Evolution(sd.problem, mu, T, G, m.z.copy(), vs, amp_nodal, m.N, max(rtol, spatial), stats,
+                     run.reason, m)
