@@ -20,32 +20,70 @@ Z_TOP_MAX: float = 1e3
 #: ~H_stop, so the resolution grows with R: at R = 1e5 a solve takes ~5 s
 #: (N ~ 1000); at R = 1e6 the solver runs out of resolution after minutes.
 R_MAX: float = 1e5
+#: Froude slopes beta accepted (Eqs. 13, 15, 18).  Fr is proportional to beta
+#: exactly, but the coefficients of the expansions (~ beta x O(1)) and the
+#: scaled fluidity (~ 1/beta) must stay normal doubles: beta is O(0.1) in
+#: every experiment, so 1e-100 .. 1e100 loses nothing.
+BETA_RANGE: tuple[float, float] = (1e-100, 1e100)
+
+
+def show(value: Any) -> str:
+    """A value as a user would write it: ``0.999``, not ``np.float64(0.999)``; long reprs cut."""
+    if isinstance(value, np.number):
+        value = value.item()
+    if isinstance(value, float):
+        return repr(value)
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _refused(name: str, value: Any, what: str = "a real number") -> ValueError:
+    return ValueError(f"{name} must be {what}, got {show(value)}")
 
 
 def real_number(name: str, value: Any) -> float:
-    """Return ``value`` as a finite float, or raise a ValueError naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real | np.floating | np.integer):
-        raise ValueError(f"{name} must be a real number, got {value!r}")
-    out = float(value)
+    """Return ``value`` as a finite float, or raise a ValueError naming ``name``.
+
+    Accepts Python and NumPy reals (numpy scalars too); refuses bools,
+    durations (``np.timedelta64``), complex numbers and integers too large for
+    a float (``10**400``) with a one-line message instead of a numpy error.
+    """
+    if isinstance(value, bool | np.bool_ | np.timedelta64 | np.datetime64) or not isinstance(
+            value, numbers.Real | np.floating | np.integer):
+        raise _refused(name, value)
+    try:
+        out = float(value)
+    except OverflowError:
+        raise ValueError(f"{name} = {show(value)} is outside the range of a double-precision number") from None
     if not math.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {value!r}")
+        raise ValueError(f"{name} must be finite, got {show(value)}")
     return out
 
 
 def real_array(name: str, value: Any) -> np.ndarray:
     """``value`` as a float array of finite reals, or a ValueError naming ``name``.
 
-    Strings, bytes, None, bools, complex numbers and other non-numeric objects
-    are rejected (numpy would silently turn ``"24"`` into 24.0).
+    Strings, bytes and byte buffers (numpy would read ``bytearray(b"24")`` as
+    the numbers 50 and 52), None, bools, complex numbers, durations, masked
+    arrays (the mask would be ignored) and other non-numeric objects are
+    rejected; huge Python ints (``10**400``) are refused, not overflowed.
     """
-    if isinstance(value, str | bytes | bool | np.bool_) or value is None:
-        raise ValueError(f"{name} must be a real number or an array of them, got {value!r}")
+    if isinstance(value, str | bytes | bytearray | memoryview | bool | np.bool_) or value is None:
+        raise _refused(name, value, "a real number or an array of them")
+    if isinstance(value, np.ma.MaskedArray):
+        raise ValueError(f"{name} must be a plain array: a masked array's mask would be ignored "
+                         "(pass value.compressed() or value.filled(...))")
     try:
         arr = np.asarray(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number or an array of them, got {value!r}") from None
+    except (TypeError, ValueError, OverflowError):
+        raise _refused(name, value, "a real number or an array of them") from None
+    if arr.dtype.kind == "O":
+        try:
+            arr = np.asarray([real_number(name, v) for v in arr.ravel()], dtype=float).reshape(arr.shape)
+        except ValueError:
+            raise _refused(name, value, "a real number or an array of them") from None
     if arr.dtype.kind not in "iuf":
-        raise ValueError(f"{name} must be a real number or an array of them, got {value!r}")
+        raise _refused(name, value, "a real number or an array of them")
     arr = arr.astype(float)
     if not np.all(np.isfinite(arr)):
         bad = float(arr[~np.isfinite(arr)].ravel()[0])
@@ -91,6 +129,11 @@ def angle_deg(name: str, value: Any) -> float:
     return in_range(name, value, 0.0, 90.0, lo_open=True, hi_open=True)
 
 
+def froude_slope(name: str, value: Any) -> float:
+    """A Froude slope beta in :data:`BETA_RANGE`."""
+    return in_range(name, value, *BETA_RANGE)
+
+
 def tolerance(name: str, value: Any) -> float:
     """A relative tolerance in [1e-14, 1e-2]."""
     return in_range(name, value, 1e-14, 1e-2)
@@ -98,8 +141,8 @@ def tolerance(name: str, value: Any) -> float:
 
 def integer(name: str, value: Any, lo: int, hi: int | None = None) -> int:
     """An integer in [lo, hi] (bools rejected)."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral | np.integer):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral | np.integer):
+        raise _refused(name, value, "an integer")
     v = int(value)
     if v < lo or (hi is not None and v > hi):
         top = "inf" if hi is None else str(hi)

@@ -218,7 +218,7 @@ def froude_variants(
 
 def collapse_metrics(variant: FroudeVariant, beta: float = BETA_GLASS_BEADS, R_min: float = 2.0) -> CollapseMetrics:
     """The spread across angles at matched R and the deviation from ``beta R`` (Eq. 13)."""
-    beta = check.positive("beta", beta)
+    beta = check.froude_slope("beta", beta)
     F = np.array([s.Fr for s in variant.matched])  # (angles, R)
     mean = F.mean(axis=0)
     spread = np.where(mean > 0, (F.max(axis=0) - F.min(axis=0)) / np.where(mean > 0, mean, 1.0), np.inf)

@@ -15,7 +15,10 @@ with Robin conditions ``g + ell dg/dn = 0`` at each end (n the outward normal:
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
+
+import numpy as np
 
 from ngf_spectral import validation as check
 
@@ -35,11 +38,17 @@ class RobinBC:
 
     def __post_init__(self) -> None:
         ell = self.ell
-        if isinstance(ell, bool) or not isinstance(ell, int | float) or math.isnan(ell):
-            raise ValueError(f"ell must be a number in [0, inf], got {ell!r}")
-        if ell < 0:
-            raise ValueError(f"ell = {ell!r} is outside the valid range [0, inf]")
-        object.__setattr__(self, "ell", float(ell))
+        if isinstance(ell, bool | np.bool_) or not isinstance(ell, numbers.Real | np.floating | np.integer):
+            raise ValueError(f"ell must be a number in [0, inf], got {check.show(ell)}")
+        try:
+            value = float(ell)  # numpy scalars (np.float32(24)) are numbers too
+        except OverflowError:
+            value = math.inf if ell > 0 else -math.inf
+        if math.isnan(value):
+            raise ValueError(f"ell must be a number in [0, inf], got {check.show(ell)}")
+        if value < 0:
+            raise ValueError(f"ell = {check.show(ell)} is outside the valid range [0, inf]")
+        object.__setattr__(self, "ell", value)
 
     @property
     def coefficients(self) -> tuple[float, float]:
@@ -157,7 +166,7 @@ def scaled_problem(R: float, beta: float = 0.136) -> FluidityProblem:
     ``t0 H^2 / (A^2 d^2)``.
     """
     R = check.in_range("R", R, 0.0, 1e100, lo_open=True)
-    beta = check.positive("beta", beta)
+    beta = check.froude_slope("beta", beta)
     a = 0.25 * math.pi**2 * R**2
     b = a * 2.0 / (5.0 * beta)
     if not math.isfinite(b):

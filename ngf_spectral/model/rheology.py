@@ -60,6 +60,10 @@ B_JOP: float = 2.17
 L0_OVER_D_GLASS_BEADS: float = 1.65
 
 
+#: Smallest relative gap (mu2 - mu_s)/mu_s of a material (see Material).
+_MIN_FRICTION_GAP = 1e-9
+
+
 @dataclass(frozen=True)
 class Material:
     """Parameters of a granular material for the NGF model (validated, frozen).
@@ -93,8 +97,11 @@ class Material:
     def __post_init__(self) -> None:
         mu_s = check.positive("mu_s", self.mu_s)
         mu2 = check.positive("mu2", self.mu2)
-        if mu2 <= mu_s:
-            raise ValueError(f"mu2 = {mu2!r} must exceed mu_s = {mu_s!r} (valid range: mu2 > mu_s)")
+        if mu2 <= mu_s * (1.0 + _MIN_FRICTION_GAP):
+            # closer values leave no resolvable flowing range: theta_1 and theta_2
+            # would be the same angle to within the round-off rule below
+            raise ValueError(f"mu2 = {mu2!r} must exceed mu_s = {mu_s!r} by more than {_MIN_FRICTION_GAP:g} "
+                             "relative (valid range: mu2 > mu_s (1 + 1e-9))")
         check.positive("b", self.b)
         # A^2 sets the diffusion rate (kappa = A^2): keep it a normal float
         check.in_range("A", self.A, 1e-100, 1e100)
@@ -454,7 +461,7 @@ class ConsistentRheology(Rheology):
         if B is not None:
             self._choice = _BChoice(B=check.positive("B", B))
         else:
-            self._choice = _BChoice(beta=check.positive("beta", BETA_GLASS_BEADS if beta is None else beta))
+            self._choice = _BChoice(beta=check.froude_slope("beta", BETA_GLASS_BEADS if beta is None else beta))
 
     @property
     def beta(self) -> float | None:

@@ -71,7 +71,7 @@ class AsymptoticsComparison(FrozenResult):
 def compare_with_numerics(beta: float = BETA_GLASS_BEADS, *, R_max: float = 1e4,
                           branch: Branch | None = None) -> AsymptoticsComparison:
     """Evaluate the Eq. 18 branch at onset and tall-layer points and the expansions there."""
-    beta = check.positive("beta", beta)
+    beta = check.froude_slope("beta", beta)
     R_max = check.in_range("R_max", R_max, 20.0, 1e5)
     br = branch_reaching(R_max, beta, branch)
     R_on = 1.0 + np.geomspace(1e-4, 0.3, 12)

@@ -174,7 +174,7 @@ def onset_expansion(beta: float = BETA_GLASS_BEADS, *, digits: int = 30) -> Onse
     >>> round(onset_expansion(0.136).slope, 12)
     0.062299090835
     """
-    beta = check.positive("beta", beta)
+    beta = check.froude_slope("beta", beta)
     digits = check.integer("digits", digits, 20, 60)
     lo, hi = _onset_universal(digits), _onset_universal(digits + 10)
     keys = ("A1", "A2", "s1", "s2", "rate")
@@ -189,8 +189,16 @@ def onset_expansion(beta: float = BETA_GLASS_BEADS, *, digits: int = 30) -> Onse
 
 
 def fr_onset(R: float | np.ndarray, beta: float = BETA_GLASS_BEADS) -> float | np.ndarray:
-    """``Fr ~ s1 (R - 1) + s2 (R - 1)^2`` of Eq. 18 near onset (see :func:`onset_expansion`)."""
-    return onset_expansion(beta).fr(R)
+    """``Fr ~ s1 (R - 1) + s2 (R - 1)^2`` of Eq. 18 near onset (see :func:`onset_expansion`).
+
+    ``R = H/H_stop`` in ``[0, R_MAX]``; ``Fr = 0`` for ``R <= 1`` (no flow below onset).
+    """
+    Rv = np.asarray(check.real_array("R", R), dtype=float)
+    if np.any((Rv < 0) | (Rv > check.R_MAX)):
+        bad = float(Rv[(Rv < 0) | (Rv > check.R_MAX)].ravel()[0])
+        raise ValueError(f"R = {bad!r} is outside the valid range [0, {check.R_MAX:g}]")
+    out = np.where(Rv > 1.0, np.asarray(onset_expansion(beta).fr(np.maximum(Rv, 1.0))), 0.0)
+    return float(out) if out.ndim == 0 else out
 
 
 # -- the dimensional problem, any Robin BCs and z_top ------------------------------

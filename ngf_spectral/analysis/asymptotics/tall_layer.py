@@ -341,7 +341,7 @@ def tall_layer_expansion(beta: float = BETA_GLASS_BEADS) -> TallLayerExpansion:
     >>> round(tall_layer_expansion(0.136).c0, 12)
     0.274448518928
     """
-    beta = check.positive("beta", beta)
+    beta = check.froude_slope("beta", beta)
     surf = surface_layer()
     base = base_layer()
     B, Berr = base.B, base.error_estimate
@@ -374,5 +374,12 @@ def tall_layer_expansion(beta: float = BETA_GLASS_BEADS) -> TallLayerExpansion:
 
 def fr_tall(R: float | np.ndarray, beta: float = BETA_GLASS_BEADS,
             n_terms: int | None = None) -> float | np.ndarray:
-    """Tall-layer approximation of Fr(R) of Eq. 18 (partial sum of :class:`TallLayerExpansion`)."""
-    return tall_layer_expansion(beta).fr(R, n_terms)
+    """Tall-layer approximation of Fr(R) of Eq. 18 (partial sum of :class:`TallLayerExpansion`).
+
+    ``R = H/H_stop`` in ``[1, R_MAX]`` (an expansion for large R: below onset there is no flow to expand).
+    """
+    Rv = check.real_array("R", R)
+    if np.any((Rv < 1) | (Rv > check.R_MAX)):
+        bad = float(Rv[(Rv < 1) | (Rv > check.R_MAX)].ravel()[0])
+        raise ValueError(f"R = {bad!r} is outside the valid range [1, {check.R_MAX:g}] of the tall-layer expansion")
+    return tall_layer_expansion(beta).fr(R if np.ndim(R) == 0 else Rv, n_terms)

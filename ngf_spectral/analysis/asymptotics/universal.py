@@ -72,7 +72,7 @@ def eq18_branch(R_max: float = 1.0e3, beta: float = BETA_GLASS_BEADS, tol: float
     later request).  The branch is shared: do not modify it.
     """
     R_max = check.in_range("R_max", R_max, 1.0, 1e5, lo_open=True)
-    beta = check.positive("beta", beta)
+    beta = check.froude_slope("beta", beta)
     tol = check.tolerance("tol", tol)
     stored = _BRANCHES.setdefault((beta, tol), [])
     reach = [b for b in stored if b.points[-1].parameter >= R_max * (1 - 1e-12)]

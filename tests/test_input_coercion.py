@@ -1,0 +1,87 @@
+"""Input coercion, by cause (issue 12): every public number goes through validation.
+
+Buffers, masks, huge integers, numpy scalars, durations and out-of-range
+parameters give one clear ValueError naming the parameter, or the right
+number -- never a silently reinterpreted input, a numpy error or a NaN.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from ngf_spectral import GLASS_BEADS, Material, RobinBC, froude_curve, solve_incline
+from ngf_spectral.analysis.asymptotics import (
+    fr_onset,
+    fr_tall,
+    onset_expansion,
+    tall_layer_expansion,
+)
+from ngf_spectral.validation import real_array, real_number, show
+
+BAD_ARRAYS = {
+    "bytearray": bytearray(b"24"),          # numpy reads it as the numbers 50 and 52
+    "bytes": b"24",
+    "memoryview": memoryview(b"24"),
+    "masked": np.ma.masked_array([2.0, 3.0], mask=[False, True]),
+    "huge int": [10**400],
+    "duration": np.array([3], dtype="timedelta64[s]"),
+    "complex": [1 + 2j],
+    "string": "24",
+}
+
+
+@pytest.mark.parametrize("kind", sorted(BAD_ARRAYS))
+def test_froude_curve_refuses_reinterpretable_inputs(kind: str) -> None:
+    with pytest.raises(ValueError, match=r"^R "):
+        froude_curve(BAD_ARRAYS[kind])
+
+
+@pytest.mark.parametrize("value", [10**400, -(10**400), np.timedelta64(3, "s"), True, np.bool_(True), 1 + 0j, None])
+def test_scalars_refused_with_the_parameter_name(value: object) -> None:
+    with pytest.raises(ValueError, match="^H_over_d "):
+        solve_incline(GLASS_BEADS, 24.0, value)  # type: ignore[arg-type]
+
+
+@given(st.floats(1e-3, 1e3), st.sampled_from([np.float16, np.float32, np.float64, np.int32, np.int64, float]))
+def test_numpy_scalars_are_numbers(x: float, kind: type) -> None:
+    v = kind(x)
+    assert real_number("x", v) == float(v)
+    assert real_array("x", [v, v])[0] == float(v)
+    assert RobinBC(v).ell == float(v)
+
+
+def test_messages_show_plain_numbers() -> None:
+    assert show(np.float64(0.999)) == "0.999"
+    with pytest.raises(ValueError) as exc:
+        fr_onset([np.float64(-1.0)])
+    assert "np.float64" not in str(exc.value)
+
+
+def test_asymptotic_helpers_inside_their_range() -> None:
+    # below onset there is no flow: Fr = 0, not the expansion's negative value
+    assert fr_onset(0.5) == 0.0 and fr_onset(1.0) == 0.0
+    eps = 1e-3
+    e = onset_expansion()
+    assert fr_onset(1 + eps) == pytest.approx(e.slope * eps + e.second * eps**2, rel=1e-14)
+    with pytest.raises(ValueError, match="R must be finite"):
+        fr_onset(math.nan)
+    with pytest.raises(ValueError, match="valid range \\[1, "):
+        fr_tall(0.5)
+    for f in (onset_expansion, tall_layer_expansion):
+        with pytest.raises(ValueError, match="beta = 1e\\+308 is outside the valid range"):
+            f(1e308)
+    # Fr is proportional to beta exactly, also far from glass beads
+    assert tall_layer_expansion(1e-90).c0 == pytest.approx(1e-90 / 0.136 * tall_layer_expansion(0.136).c0, rel=1e-13)
+
+
+def test_degenerate_material_refused() -> None:
+    with pytest.raises(ValueError, match="must exceed mu_s = 0.382 by more than 1e-09 relative"):
+        GLASS_BEADS.replace(mu2=0.382 * (1 + 4e-16))
+    with pytest.raises(ValueError, match="foo is not a Material parameter"):
+        GLASS_BEADS.replace(foo=1.0)
+    assert isinstance(GLASS_BEADS.replace(mu2=0.382 * (1 + 1e-6)), Material)
