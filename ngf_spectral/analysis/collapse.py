@@ -185,7 +185,7 @@ def froude_variants(
     unknown = [k for k in keys if k not in VARIANTS]
     if unknown:
         raise ValueError(f"variant {unknown[0]!r} is not one of {', '.join(VARIANTS)}")
-    H = np.asarray(H, dtype=float)
+    H_all = np.asarray(H, dtype=float)
     Rm = np.asarray(R_matched, dtype=float)
     groups: dict[tuple[str, float], list[str]] = {}
     for k in keys:
@@ -193,12 +193,12 @@ def froude_variants(
         groups.setdefault((rh, zt), []).append(k)
     series: dict[str, tuple[list[FroudeSeries], list[FroudeSeries]]] = {k: ([], []) for k in keys}
     for (rh_name, zt), members in groups.items():
-        rh = make_rheology(rh_name, material, beta=beta if rh_name == "consistent" else None)
+        rheology = make_rheology(rh_name, material, beta=beta if rh_name == "consistent" else None)
         for th in angles:
             hs = {k: _hstop_of(VARIANTS[k][3], material)(th) for k in members}
-            wanted = [H] + [Rm * hs[k] for k in members]
+            wanted = [H_all] + [Rm * hs[k] for k in members]
             allH = np.unique(np.concatenate(wanted))
-            flows = incline_curve(material, th, allH, rheology=rh, z_top=zt, tol=tol)
+            flows = incline_curve(rheology, th, allH, z_top=zt, tol=tol)
             table = {float(h): f for h, f in zip(allH, flows, strict=True)}
 
             def pick(hv: np.ndarray, hstop: float, table: dict = table, th: float = th) -> FroudeSeries:
@@ -207,7 +207,7 @@ def froude_variants(
                                     max(f.N for f in fs), max(f.error_estimate for f in fs))
 
             for k in members:
-                series[k][0].append(pick(H, hs[k]))
+                series[k][0].append(pick(H_all, hs[k]))
                 series[k][1].append(pick(Rm * hs[k], hs[k]))
     out = {}
     for k in keys:
@@ -222,7 +222,7 @@ def collapse_metrics(variant: FroudeVariant, beta: float = BETA_GLASS_BEADS, R_m
     F = np.array([s.Fr for s in variant.matched])  # (angles, R)
     mean = F.mean(axis=0)
     spread = np.where(mean > 0, (F.max(axis=0) - F.min(axis=0)) / np.where(mean > 0, mean, 1.0), np.inf)
-    dev = []
+    dev: list[float] = []
     for s in variant.figure:
         R = s.R
         sel = R > R_min

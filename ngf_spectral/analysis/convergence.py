@@ -44,7 +44,7 @@ class ConvergenceStudy(FrozenResult):
     error_estimate: float
 
 
-def convergence_study(theta_deg: float = 24.0, H: float = 10.0, n: Sequence[int] | None = None, *,
+def convergence_study(theta_deg: float = 24.0, H: float = 10.0, n: Sequence[int] | np.ndarray | None = None, *,
                       material: Material = GLASS_BEADS) -> ConvergenceStudy:
     """Fixed-degree Newton solves against an adaptive reference, for z_top = 0 and 1/2.
 

@@ -45,7 +45,7 @@ class HstopCurves(FrozenResult):
     error_estimate: float = 1e-14
 
 
-def hstop_curves(material: Material = GLASS_BEADS, *, theta_deg: Sequence[float] | None = None,
+def hstop_curves(material: Material = GLASS_BEADS, *, theta_deg: Sequence[float] | np.ndarray | None = None,
                  robin_ells: Sequence[float] = (0.5, 1.0, 2.0)) -> HstopCurves:
     """The data of Fig. 2b (Eq. 11 and Eq. 14) plus Robin base conditions."""
     jop = JopRheology(material)

@@ -42,7 +42,7 @@ class PhaseMap(FrozenResult):
     error_estimate: float
 
 
-def phase_map(theta_deg: Sequence[float] | None = None, n_H: int = 24, *, H_max: float = 60.0,
+def phase_map(theta_deg: Sequence[float] | np.ndarray | None = None, n_H: int = 24, *, H_max: float = 60.0,
               material: Material = GLASS_BEADS, z_top: float = 0.5, tol: float = 1e-8) -> PhaseMap:
     """The flow / no-flow map with Fr, one continuation per angle (``n_H`` thicknesses each)."""
     jop = JopRheology(material)

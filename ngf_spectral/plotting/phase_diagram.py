@@ -26,7 +26,7 @@ def plot_phase(pm: PhaseMap) -> Figure:
                      extend="both")
     ax.contour(T, Y, F, levels=levels, colors="k", linewidths=0.4)
     cb = fig.colorbar(cs, ax=ax, label=r"Fr = $\langle v\rangle/\sqrt{GH}$")
-    cb.set_ticks(levels, labels=[f"{v:g}" for v in levels])
+    cb.set_ticks(list(levels), labels=[f"{v:g}" for v in levels])
     jop = JopRheology(GLASS_BEADS)
     t1, t2 = jop.theta_range_deg
     tt = np.linspace(t1 + 0.01, t2 - 0.005, 400)

@@ -79,8 +79,10 @@ class FroudeFigureData(FrozenResult):
 
 
 def _froude_data(small: bool) -> FroudeFigureData:
-    angles = PAPER_ANGLES_DEG[::2] if small else PAPER_ANGLES_DEG
-    variants = froude_variants(angles=angles, **({"H": (12.0, 30.0, 80.0)} if small else {}))
+    if small:
+        variants = froude_variants(angles=PAPER_ANGLES_DEG[::2], H=(12.0, 30.0, 80.0))
+    else:
+        variants = froude_variants(angles=PAPER_ANGLES_DEG)
     metrics = {k: collapse_metrics(v) for k, v in variants.items()}
     exact = froude_curve(np.linspace(1.0, 100.0, 60 if small else 300))
     return FroudeFigureData(MappingProxyType(variants), MappingProxyType(metrics), exact)
@@ -124,8 +126,7 @@ FIGURE_JOBS: tuple[FigureJob, ...] = (
     FigureJob("fig5_froude", "Fr vs H/H_stop, (a) Eq. 11, (b) Eq. 14, (c) consistent rheology", _froude_data,
               lambda d: plot_froude(dict(d.variants), exact=d.exact, metrics=dict(d.metrics))),
     FigureJob("phase_diagram", "flow/no-flow map with Fr contours",
-              lambda small: phase_map(**({"theta_deg": np.linspace(21.5, 32.0, 5), "n_H": 8} if small else {})),
-              plot_phase),
+              lambda small: phase_map(np.linspace(21.5, 32.0, 5), 8) if small else phase_map(), plot_phase),
     FigureJob("branch_stability", "growth rates of g = 0 and of the flowing state", _stability_data,
               plot_branch_stability),
     FigureJob("spectral_convergence", "error vs N for z_top = 0 and d/2",

@@ -1007,7 +1007,7 @@ def lambdified(quantity: str, rheology: str) -> Callable[..., object]:
     """
     raw = sp.lambdify(_NUMERIC_SYMBOLS, _quantity(quantity, rheology), modules="numpy")
 
-    def f(*args: object) -> object:
+    def f(*args: float | np.ndarray) -> float | np.ndarray:
         out = np.asarray(raw(*args), dtype=float)
         shape = np.broadcast_shapes(*(np.shape(a) for a in args))
         return np.broadcast_to(out, shape).copy() if shape else float(out)

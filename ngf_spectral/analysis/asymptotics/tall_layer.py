@@ -362,7 +362,8 @@ def tall_layer_expansion(beta: float = BETA_GLASS_BEADS) -> TallLayerExpansion:
         errs[f"c{n}"] = pref * lam**n * Berr[n]
     names = ("c1", "c3_2", "c2", "c3", "c4", "c5", "c6")
     return TallLayerExpansion(
-        beta=beta, **coef,
+        beta=beta, c0=coef["c0"], c1=coef["c1"], c3_2=coef["c3_2"], c2=coef["c2"], c3=coef["c3"], c4=coef["c4"],
+        c5=coef["c5"], c6=coef["c6"],
         exponents=(1.0, 0.0) + tuple(-o for o in _TALL_ORDERS),
         coefficients=(beta, -c0) + tuple(coef[k] for k in names),
         remainder_order=-7.0, surface_order=-1.5,
