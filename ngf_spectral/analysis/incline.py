@@ -16,12 +16,13 @@ import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
+from ngf_spectral.analysis.hstop import problem_hstop
 from ngf_spectral.errors import NoSteadyStateError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc, scaled_problem
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, make_rheology
 from ngf_spectral.solvers.bvp import SteadyState
 from ngf_spectral.solvers.continuation import Branch, follow_branch, march
-from ngf_spectral.solvers.eigen import Spectrum, hstop_general, spectrum
+from ngf_spectral.solvers.eigen import Spectrum, spectrum
 
 __all__ = [
     "InclineFlow",
@@ -80,9 +81,10 @@ def incline_problem(
             f"the {rheology.name} rheology has no steady state there (every layer accelerates)"
         )
     A2 = rheology.material.A ** 2
-    if mu <= rheology.mu_min * (1 + 8 * np.finfo(float).eps):
-        # at or below theta_1 (an angle a few ulps above arctan(mu_s) *is* theta_1):
-        # the static state is stable at every H, so the source must not be positive
+    if bool(rheology.flow_masks(mu)[0]):
+        # at or below theta_1 (an angle a few ulps above arctan(mu_s) *is* theta_1, the one
+        # rule of Rheology.flow_masks): the static state is stable at every H, so the source
+        # must not be positive
         a, b = min(float(rheology.source(mu)) / A2, 0.0), 0.0
     else:
         a, b = rheology.steady_coefficients(theta)
@@ -90,19 +92,17 @@ def incline_problem(
 
 
 def _flow_masks(rheology: Rheology, theta: float) -> tuple[bool, bool]:
-    lo, hi = rheology.theta_range_deg
-    mu = math.tan(math.radians(theta))
-    eps = 8 * np.finfo(float).eps
-    return mu <= rheology.mu_min * (1 + eps), math.isfinite(hi) and mu >= rheology.mu_max * (1 - eps)
+    static, runaway = rheology.flow_masks(math.tan(math.radians(theta)))
+    return bool(static), bool(runaway)
 
 
 def incline_hstop(problem: FluidityProblem) -> float:
-    """H_stop/d of a problem: Eq. 11 for the paper's BCs, the eigenproblem otherwise."""
-    if not isinstance(problem, FluidityProblem):
-        raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
-    if problem.paper_bcs:
-        return problem.hstop_default
-    return hstop_general(problem)
+    """H_stop/d of a problem: Eq. 11 for the paper's BCs, the static layer's equation otherwise.
+
+    The one policy of :func:`ngf_spectral.analysis.hstop.problem_hstop` (which
+    also returns the error bound).
+    """
+    return problem_hstop(problem).hstop_over_d
 
 
 @dataclass(frozen=True)

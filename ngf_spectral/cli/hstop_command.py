@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from ngf_spectral.analysis.hstop import METHOD_ROBIN, stopping_height
 from ngf_spectral.analysis.incline import incline_problem
 from ngf_spectral.cli.common import (
     add_bc_arguments,
@@ -21,8 +22,8 @@ from ngf_spectral.solvers.eigen import hstop_general
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("hstop", help="stopping height H_stop/d at given angles (Eq. 11, or the "
-                       "eigenproblem for other fluidity BCs)")
+    p = sub.add_parser("hstop", help="stopping height H_stop/d at given angles (Eq. 11, or the static "
+                       "layer's transcendental equation for other fluidity BCs)")
     p.add_argument("--theta", type=float, nargs="+", required=True, metavar="DEG",
                    help="inclination angles in degrees, in (0, 90)")
     add_material_arguments(p)
@@ -39,14 +40,15 @@ def run(args: argparse.Namespace) -> int:
     params = material_parameters(args)
     rows = []
     for theta in args.theta:
-        closed = float(rheology.hstop(theta))
-        eigen = _eigen_hstop(rheology, theta, surface, base, closed)
+        hs = stopping_height(rheology, theta, surface=surface, base=base)  # the one H_stop policy
         row = {"theta_deg": theta, "rheology": rheology.name, "surface": surface.name, "base": base.name}
         if default_bcs:
-            row.update(hstop_over_d=json_number(closed), hstop_eigen_over_d=json_number(eigen),
+            # the same H_stop from the static layer's equation in a = k I_loc/A^2 (a second formula)
+            row.update(hstop_over_d=json_number(hs.hstop_over_d),
+                       hstop_eigen_over_d=json_number(_equation_hstop(rheology, theta, hs.hstop_over_d)),
                        method="closed form (Eq. 11)")
         else:
-            row.update(hstop_over_d=json_number(eigen), method="eigenproblem (Robin BCs)")
+            row.update(hstop_over_d=json_number(hs.hstop_over_d), method=METHOD_ROBIN)
         row.update({k: v for k, v in params.items() if k not in row})
         rows.append(row)
     if args.csv:
@@ -59,9 +61,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _eigen_hstop(rheology, theta: float, surface, base, closed: float) -> float:
-    """H_stop from the static state's spectrum; the no-flow limits are answers."""
+def _equation_hstop(rheology, theta: float, closed: float) -> float:
+    """H_stop from the static layer's equation; the no-flow limits are answers."""
     if math.isinf(closed) or closed == 0.0:
         return closed  # at/below theta_1 or at/above theta_2: no finite root exists
-    problem = incline_problem(rheology, theta, 1.0, z_top=0.0, surface=surface, base=base)
-    return hstop_general(problem)
+    return hstop_general(incline_problem(rheology, theta, 1.0, z_top=0.0))

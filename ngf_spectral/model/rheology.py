@@ -206,6 +206,18 @@ class Rheology(ABC):
         """``(theta_1, theta_2)`` in degrees, the angles with steady flow for some H."""
         return (math.degrees(math.atan(self.mu_min)), math.degrees(math.atan(self.mu_max)))
 
+    def flow_masks(self, mu: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """The one angle rule: masks ``(static, runaway)`` of ``mu = tan theta``.
+
+        ``static``: at or below ``theta_1`` (H_stop = inf), ``runaway``: at or
+        above ``theta_2`` (H_stop = 0), each with a relative tolerance of
+        ``8 eps`` in ``mu`` -- an angle given in degrees lands a few ulps off
+        ``arctan(mu_s)`` after ``tan(radians(.))``, and such an angle *is*
+        ``theta_1``.  Used by :meth:`hstop`, the incline problem and the H_stop
+        policy (:mod:`ngf_spectral.analysis.hstop`) alike.
+        """
+        return _outside_flowing_range(np.asarray(mu, dtype=float), self.mu_min, self.mu_max)
+
     def _check_mu(self, mu: ArrayLike) -> np.ndarray:
         m = check.real_array("mu", mu)
         ok = np.isfinite(m) & (m > self.mu_min) & (m < self.mu_max) & (m <= _MU_LIMIT)
@@ -273,7 +285,7 @@ class Rheology(ABC):
         """
         mu = _as_mu(theta_deg)
         out = np.empty_like(mu)
-        static, runaway = _outside_flowing_range(mu, self.mu_min, self.mu_max)
+        static, runaway = self.flow_masks(mu)
         inside = ~(static | runaway)
         out[static] = np.inf
         out[runaway] = 0.0

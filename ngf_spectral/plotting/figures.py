@@ -44,6 +44,7 @@ from ngf_spectral.analysis.collapse import (
     froude_variants,
     hstop_gap,
 )
+from ngf_spectral.analysis.hstop import stopping_height
 from ngf_spectral.analysis.incline import (
     FroudeCurve,
     froude_curve,
@@ -60,7 +61,6 @@ from ngf_spectral.model.rheology import (
     hstop_empirical,
 )
 from ngf_spectral.solvers.bvp import SteadyState, initial_state, newton
-from ngf_spectral.solvers.eigen import hstop_general
 from ngf_spectral.spectral.collocation import Mesh
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -140,12 +140,13 @@ class HstopCurves:
         Closed forms (Neumann surface, Dirichlet base for Eq. 11).
     robin : dict ell -> ndarray
         Neumann surface, Robin base ``g + ell dg/dz = 0`` (ell in d), from the
-        eigenproblem (:func:`ngf_spectral.eigen.hstop_general`).
+        static layer's equation (:func:`ngf_spectral.analysis.hstop.stopping_height`).
     theta1_deg, theta2_deg : float
     N : int
-        Degree of the eigen-solves (static modes, resolved to round-off).
+        0: every curve is a closed form (no discretisation).
     error_estimate : float
-        Relative accuracy of the eigen roots (Brent tolerance).
+        Largest relative error bound over the Robin curves (as returned by
+        :func:`~ngf_spectral.analysis.hstop.stopping_height`).
     """
 
     theta_deg: np.ndarray
@@ -154,8 +155,8 @@ class HstopCurves:
     robin: dict[float, np.ndarray]
     theta1_deg: float
     theta2_deg: float
-    N: int = 16
-    error_estimate: float = 1e-14
+    N: int = 0
+    error_estimate: float = 0.0
 
 
 def hstop_curves(material: Material = GLASS_BEADS, *, theta_deg: Sequence[float] | None = None,
@@ -166,12 +167,12 @@ def hstop_curves(material: Material = GLASS_BEADS, *, theta_deg: Sequence[float]
     th = np.linspace(t1 + 0.05, t2 - 0.02, 120) if theta_deg is None else np.asarray(theta_deg, dtype=float)
     eq11 = np.asarray(jop.hstop(th), dtype=float)
     eq14 = np.asarray(hstop_empirical(th, material), dtype=float)
-    robin = {}
+    robin, err = {}, 0.0
     for ell in robin_ells:
-        base = RobinBC(float(ell))
-        robin[float(ell)] = np.array([
-            hstop_general(incline_problem(jop, float(t), 1.0, z_top=0.0, base=base)) for t in th])
-    return HstopCurves(th, eq11, eq14, robin, t1, t2)
+        hs = [stopping_height(jop, float(t), base=RobinBC(float(ell))) for t in th]
+        robin[float(ell)] = np.array([h.hstop_over_d for h in hs])
+        err = max([err] + [h.error_estimate / h.hstop_over_d for h in hs if 0 < h.hstop_over_d < math.inf])
+    return HstopCurves(th, eq11, eq14, robin, t1, t2, N=0, error_estimate=err)
 
 
 def plot_hstop(curves: HstopCurves, *, data_angles: Sequence[float] = (21.5, 22.0, 22.5, 23.0, 24.0, 25.0,

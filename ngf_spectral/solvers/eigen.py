@@ -29,9 +29,11 @@ from scipy.optimize import brentq
 from ngf_spectral import validation as check
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
+from ngf_spectral.solvers.static_layer import static_hstop
 from ngf_spectral.spectral.collocation import Mesh, build_mesh
 
-__all__ = ["Spectrum", "spectrum", "growth_rate", "hstop_general", "mesh_eigenvalues", "leading_static_eigenvalue"]
+__all__ = ["Spectrum", "spectrum", "growth_rate", "hstop_general", "hstop_chebyshev", "mesh_eigenvalues",
+           "leading_static_eigenvalue"]
 
 BaseState = Callable[[np.ndarray], np.ndarray]
 
@@ -211,12 +213,45 @@ def leading_static_eigenvalue(mesh: Mesh) -> float:
 
 
 def hstop_general(problem: FluidityProblem, *, rtol: float = 1e-14, n: int = 16) -> float:
-    """Stopping height for any Robin BCs: the root of ``sigma_max(H) = 0`` of the static state.
+    """Stopping height for any Robin BCs: where the static state's leading growth rate crosses zero.
 
     ``problem.H`` is ignored; ``a`` and the BCs matter.  Returns ``inf`` when
-    ``a <= 0`` (no flow at any thickness) and ``0`` when ``sigma_max > 0``
-    for every ``H`` (Neumann at both ends: the uniform mode grows at rate
-    ``kappa a``).  With the paper's BCs the root is ``pi/(2 sqrt(a))`` (Eq. 11).
+    ``a <= 0`` (no flow at any thickness) and ``0`` for Neumann at both ends
+    (the uniform mode grows at rate ``kappa a`` for every H).  Otherwise the
+    closed-form root of the static layer's scalar equation,
+    ``H_stop = (arctan(1/(ell_s sqrt a)) + arctan(1/(ell_b sqrt a)))/sqrt(a)``
+    (:func:`ngf_spectral.solvers.static_layer.static_hstop`, which also
+    returns the error bound): ``pi/(2 sqrt(a))`` for the paper's BCs (Eq. 11).
+    Its relative rounding error is below ``HSTOP_RTOL = 4 eps < 1e-15``, so every
+    accepted ``rtol`` is met.  :func:`hstop_chebyshev` is the independent
+    (eigen-solver) route.
+
+    Parameters
+    ----------
+    rtol : float
+        Requested relative accuracy, in ``[1e-15, 1e-2]``.
+    n : int
+        Unused (no discretisation); checked and kept for the signature
+        shared with :func:`hstop_chebyshev`.
+    """
+    if not isinstance(problem, FluidityProblem):
+        raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
+    rtol = check.in_range("rtol", rtol, 1e-15, 1e-2)
+    check.integer("n", n, 4, 512)
+    res = static_hstop(problem)
+    # the bound is 4 eps < 1e-15 <= rtol: kept as a guard should the formula change
+    if res.error_estimate > rtol * res.hstop:
+        raise ConvergenceError(f"H_stop error bound {res.error_estimate:.3g} exceeds rtol = {rtol:g} relative",
+                               best=res.hstop, suggestion="use a looser rtol")
+    return res.hstop
+
+
+def hstop_chebyshev(problem: FluidityProblem, *, rtol: float = 1e-14, n: int = 16) -> float:
+    """H_stop by the Chebyshev eigen solver: Brent's root of ``sigma_max(H) = 0``.
+
+    The route :func:`hstop_general` took before the closed form; kept as the
+    independent check (tests) and the speed baseline (benchmarks/bench_hstop.py).
+    ``inf`` for ``a <= 0``, ``0`` for Neumann at both ends.
 
     The leading eigenvalue ``lambda_1`` of ``-d^2/dz^2`` is at most its
     Dirichlet--Dirichlet value ``(pi/H)^2``, so with ``s = 1/H^2`` the root of
@@ -224,6 +259,8 @@ def hstop_general(problem: FluidityProblem, *, rtol: float = 1e-14, n: int = 16)
     ``s`` the function is exactly linear for Dirichlet/Neumann ends and nearly
     so for Robin ends, which Brent's method exploits (5-7 eigen-solves).
     The static modes are trigonometric, resolved to round-off by ``n = 16``.
+    Loses accuracy when ``lambda_1 H^2`` is small (large Robin lengths ``ell >>
+    H_stop``): the eigenvalue's absolute error ~ eps/H^2 is then comparable to it.
     """
     if not isinstance(problem, FluidityProblem):
         raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
