@@ -5,8 +5,9 @@ thickness H at angle theta flows when ``k I_loc(tan theta) / A^2 > lambda_1(H)``
 with ``lambda_1(H)`` the leading eigenvalue of ``-d^2/dz^2`` on ``[0, H]`` with
 the fluidity BCs -- ``(pi/2H)^2`` for the paper's (Neumann surface, Dirichlet
 base), so ``H_stop = (pi A/2)/sqrt(k I_loc)`` (Eq. 11); any Robin BCs through
-the eigenproblem (:func:`ngf_spectral.eigen.spectrum`,
-:func:`ngf_spectral.eigen.hstop_general`).  Only ``k I_loc`` enters: for the
+the static layer's scalar equation (:mod:`ngf_spectral.solvers.static_layer`:
+``lambda_1(H)`` by monotone Newton, ``H_stop(a)`` and its derivative in closed
+form -- no eigen-solve, one evaluation per distinct H).  Only ``k I_loc`` enters: for the
 Jop and consistent rheologies it is ``Delta mu (mu - mu_s)/(mu2 - mu)`` (``b``
 and ``B`` drop out), for the linear one ``mu - mu_s`` (``mu2`` drops out and
 cannot be fitted).
@@ -31,9 +32,20 @@ in the measured deposit thickness); it constrains ``mu_s < tan theta_min``
 and ``mu2 > tan theta_max``.
 
 Standard errors are from the Jacobian ``J`` of the residuals at the optimum
-(analytic, not differenced, except ``lambda_1'(H)`` for Robin BCs in
-H-space): ``cov = s^2 (J^T J)^{-1}``, ``s^2 = sum r^2 / (n - p)`` (or
-``sigma^2`` when the measurement error is known).
+(analytic, not differenced): ``cov = s^2 (J^T J)^{-1}``, ``s^2 = sum r^2 /
+(n - p)`` (or ``sigma^2`` when the measurement error is known).
+
+What ``success`` means
+----------------------
+The optimiser stopped on a tolerance *and* the fit is sensible: (i) the
+residual is orthogonal to the Jacobian's columns (first-order optimality,
+``|J_j . r| <= 1e-4 |J_j| |r|`` with J by differences of the residuals,
+independent of the analytic Jacobian the optimiser used -- its ``xtol`` stop
+also fires when a wrong derivative keeps it from moving); (ii) no
+parameter ended on a bound; (iii) the residual std is at most
+``MAX_RESIDUAL_STD`` (2 degrees, or ln 2 -- a factor 2 -- in ln H), or with a
+known ``sigma`` the reduced chi^2 is below its 99.9% quantile.  Otherwise
+``success`` is False and ``message`` says which test failed.
 
 Data files
 ----------
@@ -56,16 +68,17 @@ from typing import IO, Any
 
 import numpy as np
 from scipy.optimize import least_squares
+from scipy.stats import chi2
 
 from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
 from ngf_spectral.errors import ConvergenceError
-from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC, parse_bc
+from ngf_spectral.model.problem import DIRICHLET, NEUMANN, RobinBC, parse_bc
 from ngf_spectral.model.rheology import GLASS_BEADS, RHEOLOGY_NAMES, Material
-from ngf_spectral.solvers.eigen import hstop_general, spectrum
+from ngf_spectral.solvers.static_layer import HSTOP_RTOL, static_eigenvalues, static_hstop_values
 
 __all__ = ["DataError", "HstopData", "hstop_data", "read_hstop_csv", "CalibrationResult", "calibrate",
-           "theta_stop", "plot_calibration", "FITTABLE", "CSV_COLUMNS"]
+           "theta_stop", "plot_calibration", "FITTABLE", "CSV_COLUMNS", "MAX_RESIDUAL_STD"]
 
 log = logging.getLogger(__name__)
 
@@ -73,6 +86,10 @@ log = logging.getLogger(__name__)
 FITTABLE: tuple[str, ...] = ("A", "mu_s", "mu2")
 #: Required CSV columns.
 CSV_COLUMNS: tuple[str, str] = ("theta_deg", "hstop_over_d")
+#: Largest residual std of a sensible fit without a known sigma: degrees (space "theta"), ln H (space "H").
+MAX_RESIDUAL_STD: dict[str, float] = {"theta": 2.0, "H": math.log(2.0)}
+#: First-order optimality: largest |cos| between the residual and a Jacobian column at a success.
+_OPTIMALITY_COS = 1e-4
 _DEG = 180.0 / math.pi
 
 
@@ -205,20 +222,21 @@ def read_hstop_csv(path_or_buffer: str | os.PathLike[str] | IO[str]) -> HstopDat
 
 # -- the model ------------------------------------------------------------------------
 def _lambda1(H: np.ndarray, surface: RobinBC, base: RobinBC) -> tuple[np.ndarray, int, float]:
-    """Leading eigenvalue of ``-d^2/dz^2`` on [0, H] with the BCs: ``(values, N, rel. error)``."""
+    """Leading eigenvalue of ``-d^2/dz^2`` on [0, H] with the BCs: ``(values, N, rel. error)``.
+
+    Closed forms for Dirichlet/Neumann ends, else the static layer's scalar
+    equation, solved once per distinct H (N = 0: no discretisation either way).
+    """
     ends = {surface.ell, base.ell}
     if ends <= {0.0, math.inf}:  # Dirichlet/Neumann ends: closed form
         if surface == NEUMANN and base == NEUMANN:
             return np.zeros_like(H), 0, 0.0
         c = (0.5 * math.pi) ** 2 if NEUMANN in (surface, base) else math.pi**2
         return c / H**2, 0, 0.0
-    lam, N, err = np.empty_like(H), 0, 0.0
-    for i, h in enumerate(H):
-        sp = spectrum(FluidityProblem(a=0.0, b=0.0, H=float(h), z_top=0.0, surface=surface, base=base), modes=1)
-        lam[i] = -sp.leading  # sigma = kappa (a - lambda_1) with kappa = 1, a = 0
-        N = max(N, sp.N)
-        err = max(err, float(sp.error_estimate[0]) / max(abs(lam[i]), 1e-300))
-    return lam, N, err
+    uniq, inverse = np.unique(H, return_inverse=True)
+    lam, err = static_eigenvalues(uniq, surface, base)
+    rel = float(np.max(err / lam)) if lam.size else 0.0
+    return lam[inverse].reshape(H.shape), 0, rel
 
 
 def _source(mu: np.ndarray, mu_s: float, mu2: float, rheology: str) -> np.ndarray:
@@ -273,19 +291,16 @@ def _hstop_model(theta: np.ndarray, A: float, mu_s: float, mu2: float, rheology:
                         axis=1)
     da = dsrc / (A * A)
     da[:, 0] = -2 * a / A
-    N = 0
     if {surface.ell, base.ell} <= {0.0, math.inf}:
         lam_c = (0.5 * math.pi) ** 2 if NEUMANN in (surface, base) else math.pi**2
         H = np.sqrt(lam_c / a)
         dlnH_da = -0.5 / a
     else:
-        H = np.array([hstop_general(FluidityProblem(a=float(ai), b=0.0, H=1.0, surface=surface, base=base))
-                      for ai in a])
-        h = 1e-5 * H
-        lp, N, _ = _lambda1(H + h, surface, base)
-        lm, _, _ = _lambda1(H - h, surface, base)
-        dlnH_da = 1.0 / (H * (lp - lm) / (2 * h))
-    return np.log(H), dlnH_da[:, None] * da, N
+        # closed form and its exact derivative (a differenced lambda_1'(H) of eigen-solves lost
+        # every digit once ell >> H_stop, which froze the fit at its start)
+        H, dlnH_dlna = static_hstop_values(a, surface, base)
+        dlnH_da = dlnH_dlna / a
+    return np.log(H), dlnH_da[:, None] * da, 0
 
 
 def _rheology_name(rheology: str) -> str:
@@ -489,7 +504,8 @@ def calibrate(
     start = {"A": material.A, "mu_s": material.mu_s, "mu2": material.mu2}
     if space == "H":
         _check_h_space(d, names, start, rheology)
-    lam, N, lam_err = _lambda1(d.hstop_over_d, sb, bb) if space == "theta" else (None, 0, 0.0)
+    robin = not {sb.ell, bb.ell} <= {0.0, math.inf}
+    lam, N, lam_err = _lambda1(d.hstop_over_d, sb, bb) if space == "theta" else (None, 0, HSTOP_RTOL * robin)
     to_p, jac_q, q0, lb, ub = _parametrisation(names, start, d, space, rheology)
     N_box = [N]
 
@@ -532,12 +548,70 @@ def calibrate(
     fitted_material = material.replace(**{k: pv[k] for k in names})
     dof = len(d) - p
     s = math.sqrt(float(r @ r) / dof) if dof > 0 else 0.0
+    free = [i for i, k in enumerate(names) if k not in at_bound]
+    problems = _fit_problems(_difference_jacobian(fun, res.x, lb, ub, free), r, s, sig, dof, space, at_bound)
+    message = str(res.message) if not problems else f"{res.message}; but the fit is not sensible: {'; '.join(problems)}"
+    if problems:
+        log.warning("calibration: %s", message)
     out = CalibrationResult(
         parameters={k: float(pv[k]) for k in names}, standard_errors={k: float(v) for k, v in zip(names, se, strict=True)},
         covariance=cov, fitted=tuple(names), material=fitted_material, rheology=rheology, surface=sb.name,
         base=bb.name, space=space, data=d, residuals=r, residual_std=s, dof=dof, sigma=sig,
-        success=bool(res.success), message=str(res.message), nfev=int(res.nfev), at_bound=at_bound,
+        success=bool(res.success) and not problems, message=message, nfev=int(res.nfev), at_bound=at_bound,
         N=int(N_box[0]), error_estimate=float(lam_err), start={k: start[k] for k in names}, bcs=(sb, bb))
+    return out
+
+
+def _difference_jacobian(fun: Any, q: np.ndarray, lb: np.ndarray, ub: np.ndarray, free: list[int]) -> np.ndarray:
+    """Columns ``free`` of the residuals' Jacobian in q by differences (central where the bounds allow).
+
+    Independent of the analytic Jacobian the optimiser used, so a wrong
+    derivative cannot certify its own stopping point.
+    """
+    r0 = fun(q)
+    cols = []
+    for j in free:
+        h = 1e-6 * max(abs(q[j]), 1e-3)
+        up, dn = q.copy(), q.copy()
+        up[j] += h
+        dn[j] -= h
+        if up[j] < ub[j] and dn[j] > lb[j]:
+            cols.append((fun(up) - fun(dn)) / (2 * h))
+        elif up[j] < ub[j]:
+            cols.append((fun(up) - r0) / h)
+        else:
+            cols.append((r0 - fun(dn)) / h)
+    return np.array(cols).T.reshape(r0.size, len(free))
+
+
+def _fit_problems(J: np.ndarray, r: np.ndarray, s: float, sigma: float | None, dof: int, space: str,
+                  at_bound: tuple[str, ...]) -> list[str]:
+    """Why a converged fit is not sensible (empty list: it is); see the module docstring.
+
+    ``J``: difference Jacobian of the free parameters (:func:`_difference_jacobian`).
+    """
+    out = []
+    rn = float(np.linalg.norm(r))
+    # residuals at round-off (exact data) have no direction to test
+    if rn > 1e-9 * math.sqrt(r.size) and J.size:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cos = np.abs(J.T @ r) / (np.linalg.norm(J, axis=0) * rn)
+        # a column of zeros (residuals that do not depend on a parameter) counts as a failure
+        worst = float(np.max(np.where(np.isfinite(cos), cos, np.inf)))
+        if worst > _OPTIMALITY_COS:
+            out.append(f"the residual is not orthogonal to the Jacobian (|cos| = {worst:.2g} > {_OPTIMALITY_COS:g}): "
+                       "the optimiser stopped away from an optimum")
+    if at_bound:
+        out.append(f"{', '.join(at_bound)} ended on a bound")
+    unit = "deg" if space == "theta" else "in ln H"
+    if sigma is not None and dof > 0:
+        limit = float(chi2.ppf(0.999, dof)) / dof
+        red = (s / sigma) ** 2
+        if red > limit:
+            out.append(f"reduced chi^2 = {red:.3g} exceeds its 99.9% quantile {limit:.3g} for sigma = {sigma:g}")
+    elif s > MAX_RESIDUAL_STD[space]:
+        out.append(f"residual std {s:.3g} {unit} exceeds {MAX_RESIDUAL_STD[space]:.3g}: the model does not "
+                   "describe the data (check the BCs and the rheology)")
     return out
 
 
