@@ -6,6 +6,7 @@ References:
   (Jop) and ``(pi A/2)/sqrt(mu - mu_s)`` (linear), inverted by brentq; for Robin
   BCs the leading eigenvalue from the transcendental equation
   ``tan(kH)(1 - l_s l_b k^2) = -k (l_s + l_b)`` solved with mpmath;
+* for Robin BCs in H-space the first root in ``kH`` of the same determinant (mpmath);
 * the Jacobian: central differences of the model;
 * the fit and its standard errors: scipy.optimize.curve_fit (Levenberg--Marquardt,
   finite-difference Jacobian, ``pcov = s^2 (J^T J)^{-1}``) on the residuals built
@@ -26,7 +27,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, curve_fit
 
-from ngf_spectral import GLASS_BEADS, FluidityProblem, hstop_empirical, hstop_general, parse_bc
+from ngf_spectral import GLASS_BEADS, hstop_empirical, parse_bc
 from ngf_spectral.analysis.calibrate import (
     CalibrationResult,
     DataError,
@@ -175,8 +176,25 @@ def hstop_true(theta: np.ndarray, m, surface: str, base: str) -> np.ndarray:
     for t in theta:
         mu = math.tan(math.radians(t))
         a = m.delta_mu * (mu - m.mu_s) / (m.mu2 - mu) / m.A**2
-        out.append(hstop_general(FluidityProblem(a=a, b=0.0, H=1.0, surface=parse_bc(surface), base=parse_bc(base))))
+        out.append(hstop_robin_mp(a, parse_bc(surface).ell, parse_bc(base).ell))
     return np.array(out)
+
+
+def hstop_robin_mp(a: float, ell_s: float, ell_b: float) -> float:
+    """Root in H of lambda_1(H) = a: the first root t = kH in (0, pi) of the determinant of
+    tests/test_eigen.py, ``(1 - l_s l_b k^2) sin t + k (l_s + l_b) cos t`` divided by
+    ``(1 + l_s)(1 + l_b)`` (so that l = inf, Neumann, is allowed; mpmath)."""
+
+    def ab(ell: float) -> tuple[mp.mpf, mp.mpf]:
+        return (mp.mpf(0), mp.mpf(1)) if math.isinf(ell) else (1 / (1 + mp.mpf(ell)), mp.mpf(ell) / (1 + mp.mpf(ell)))
+
+    with mp.workdps(40):
+        k = mp.sqrt(mp.mpf(a))
+        (a_s, b_s), (a_b, b_b) = ab(ell_s), ab(ell_b)
+        f = lambda t: (a_s * a_b - b_s * b_b * k * k) * mp.sin(t) + k * (a_s * b_b + b_s * a_b) * mp.cos(t)  # noqa: E731
+        t = mp.findroot(f, (mp.mpf(10) ** -35, mp.pi), solver="anderson")
+        assert 0 < t < mp.pi
+        return float(t / k)
 
 
 @pytest.mark.parametrize("space", ["theta", "H"])
@@ -365,3 +383,88 @@ def test_cli_calibrate_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert "line 3" in err and err.count("\n") == 1
     assert main(["calibrate", str(tmp_path / "nope.csv")]) == 2
     assert "cannot read" in capsys.readouterr().err
+
+
+# -- Robin BCs: no eigen-solves, honest success -------------------------------------------------
+@pytest.mark.parametrize("bcs", [(NEUMANN, RobinBC(0.7)), (RobinBC(0.5), RobinBC(0.2)), (NEUMANN, RobinBC(1e6))])
+def test_robin_h_model_jacobian_matches_finite_differences(bcs) -> None:
+    p0 = np.array([0.55, 0.39, 0.62])
+    th = np.array([22.0, 25.0, 29.0])
+    _, J, N = _hstop_model(th, *p0, "jop", *bcs)
+    assert N == 0
+    for j in range(3):
+        h = 1e-6 * p0[j]
+        e = np.zeros(3)
+        e[j] = h
+        fd = (_hstop_model(th, *(p0 + e), "jop", *bcs)[0] - _hstop_model(th, *(p0 - e), "jop", *bcs)[0]) / (2 * h)
+        np.testing.assert_allclose(J[:, j], fd, rtol=1e-6, atol=1e-9)
+
+
+def _robin_data(A: float, ell: float, noise: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    th = np.array([22.5, 23.5, 24.5, 26.0, 28.0, 30.0, 31.0])
+    true = M.replace(A=A)
+    H = np.array([hstop_robin_mp(true.delta_mu * (math.tan(math.radians(t)) - M.mu_s)
+                                 / (M.mu2 - math.tan(math.radians(t))) / A**2, math.inf, ell) for t in th])
+    return th, H * np.exp(np.random.default_rng(seed).normal(0.0, noise, th.size))
+
+
+def test_issue_large_robin_length_h_space_fit_moves() -> None:
+    """robin:1e6 base, H-space, good synthetic data (5% noise): the fit leaves its start (it stayed
+    there with residual std 13 while reporting success) and recovers A within 3 standard errors."""
+    th, H = _robin_data(0.6, 1e6, 0.05, seed=11)
+    assert np.all(H < 1e-5)  # H_stop ~ 1/(ell a): far below ell, where the eigen route failed
+    res = calibrate(hstop_data(th, H), base="robin:1e6", space="H")
+    assert res.success, res.message
+    assert res.parameters["A"] != M.A
+    assert abs(res.parameters["A"] - 0.6) < 3 * res.standard_errors["A"]
+    assert res.residual_std == pytest.approx(0.05, rel=0.6)
+    assert res.N == 0 and res.error_estimate < 1e-15
+
+
+def test_wrong_model_is_not_success() -> None:
+    """Eq. 11-shaped data fitted with a robin:1e6 base: the optimiser converges, but with the known
+    5% error the misfit is chi^2-implausible, so success is False and message says why."""
+    th = np.array([22.5, 23.5, 24.5, 26.0, 28.0, 30.0])
+    H = hstop_true(th, M.replace(A=0.6), "neumann", "dirichlet")
+    res = calibrate(hstop_data(th, H), base="robin:1e6", space="H", sigma=0.05)
+    assert not res.success
+    assert "not sensible" in res.message and "chi^2" in res.message
+
+
+def test_success_is_not_taken_from_a_stuck_optimiser(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A wrong analytic Jacobian (sign flipped) stalls the optimiser at its start with an xtol
+    'success'; the optimality check by differences catches it."""
+    import ngf_spectral.analysis.calibrate as cal
+
+    true_model = cal._hstop_model
+
+    def flipped(*args, **kwargs):
+        v, g, n = true_model(*args, **kwargs)
+        return v, -g, n
+
+    monkeypatch.setattr(cal, "_hstop_model", flipped)
+    th, H = _robin_data(0.6, 1.0, 0.02, seed=3)
+    res = calibrate(hstop_data(th, H), base="robin:1", space="H")
+    assert not res.success
+    assert "orthogonal" in res.message
+
+
+def test_equal_thicknesses_are_solved_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    """1e4 rows at 5 distinct H (theta-space, Robin ends): lambda_1 is computed for 5 values."""
+    import ngf_spectral.analysis.calibrate as cal
+
+    sizes: list[int] = []
+    real = cal.static_eigenvalues
+
+    def counting(H, *args, **kwargs):
+        sizes.append(int(np.size(H)))
+        return real(H, *args, **kwargs)
+
+    monkeypatch.setattr(cal, "static_eigenvalues", counting)
+    Hs = np.array([2.0, 4.0, 6.0, 8.0, 12.0])
+    H = np.tile(Hs, 2000)
+    th = np.asarray(theta_stop(H, M, base="robin:1")) + np.random.default_rng(5).normal(0, 0.1, H.size)
+    sizes.clear()
+    res = calibrate(hstop_data(th, H), base="robin:1")
+    assert sizes == [5]
+    assert res.success and abs(res.parameters["A"] - M.A) < 3 * res.standard_errors["A"]

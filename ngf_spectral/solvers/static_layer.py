@@ -170,7 +170,8 @@ def static_hstop(problem: FluidityProblem) -> StaticHstop:
     check.in_range("problem.a", a, *A_RANGE)
     H, _ = static_hstop_values(a, problem.surface, problem.base)
     h = float(H)
-    omega = h * math.sqrt(a)
+    k = math.sqrt(a)
+    omega = float(boundary_phase(problem.surface.ell, k) + boundary_phase(problem.base.ell, k))
     return StaticHstop(h, HSTOP_RTOL * h, omega,
                        message=f"closed-form root of the static-layer equation, omega = sqrt(a) H_stop = {omega:.17g}")
 
