@@ -35,7 +35,7 @@ import numpy as np
 from ngf_spectral import validation as check
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc
 from ngf_spectral.model.rheology import Rheology
-from ngf_spectral.solvers.static_layer import HSTOP_RTOL, static_hstop, static_hstop_values
+from ngf_spectral.solvers.static_layer import HSTOP_RTOL, hstop_log_slope, static_hstop
 
 __all__ = ["Hstop", "stopping_height", "problem_hstop", "METHOD_EQ11", "METHOD_ROBIN", "METHOD_STATIC",
            "METHOD_RUNAWAY"]
@@ -127,8 +127,8 @@ def stopping_height(rheology: Rheology, theta_deg: float, *, surface: str | Robi
     res = static_hstop(FluidityProblem(a=a, b=0.0, H=1.0, surface=sb, base=bb))
     if res.hstop == 0.0:  # Neumann at both ends
         return Hstop(0.0, 0.0, METHOD_ROBIN, message=res.message)
-    _, slope = static_hstop_values(a, sb, bb)
-    return Hstop(res.hstop, res.error_estimate + res.hstop * abs(float(slope)) * rel_a, METHOD_ROBIN,
+    slope = hstop_log_slope(a, sb, bb)
+    return Hstop(res.hstop, res.error_estimate + res.hstop * abs(slope) * rel_a, METHOD_ROBIN,
                  message=res.message)
 
 

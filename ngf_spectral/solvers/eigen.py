@@ -236,8 +236,10 @@ def hstop_general(problem: FluidityProblem, *, rtol: float = 1e-14, n: int = 16)
     """
     if not isinstance(problem, FluidityProblem):
         raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
-    rtol = check.in_range("rtol", rtol, 1e-15, 1e-2)
-    check.integer("n", n, 4, 512)
+    if not (type(rtol) is float and 1e-15 <= rtol <= 1e-2):  # the check costs more than the formula
+        rtol = check.in_range("rtol", rtol, 1e-15, 1e-2)
+    if not (type(n) is int and 4 <= n <= 512):
+        check.integer("n", n, 4, 512)
     res = static_hstop(problem)
     # the bound is 4 eps < 1e-15 <= rtol: kept as a guard should the formula change
     if res.error_estimate > rtol * res.hstop:

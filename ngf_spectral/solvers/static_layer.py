@@ -69,7 +69,7 @@ from ngf_spectral import validation as check
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
 
 __all__ = ["HSTOP_RTOL", "StaticHstop", "boundary_phase", "static_hstop", "static_hstop_values",
-           "static_eigenvalues"]
+           "hstop_log_slope", "static_eigenvalues"]
 
 _EPS = float(np.finfo(float).eps)
 
@@ -79,6 +79,8 @@ HSTOP_RTOL = 4.0 * _EPS
 #: Range of ``a`` accepted by :func:`static_hstop` (as for the eigen solver: ``H_stop ~ a^(-1/2)``
 #: stays well inside the doubles, and so do ``1/H_stop^2`` and ``ell sqrt(a)``).
 A_RANGE = (1e-200, 1e200)
+
+_ROOT_MESSAGE = "closed-form root of the static layer's equation: sqrt(a) H_stop = phi_s + phi_b"
 
 
 def boundary_phase(ell: float | np.ndarray, k: float | np.ndarray) -> np.ndarray:
@@ -116,6 +118,26 @@ def static_hstop_values(a: float | np.ndarray, surface: RobinBC, base: RobinBC) 
     t = boundary_phase(surface.ell, k) + boundary_phase(base.ell, k)
     slope = -0.5 * (1.0 + (_phase_slope(surface.ell, k) + _phase_slope(base.ell, k)) / t)
     return t / k, slope
+
+
+def _phase(ell: float, k: float) -> float:
+    """Scalar :func:`boundary_phase` for ``k > 0`` (math module: ~50x cheaper than numpy on scalars)."""
+    return 0.0 if ell == math.inf else math.atan2(1.0, ell * k)
+
+
+def _slope(ell: float, k: float) -> float:
+    """Scalar :func:`_phase_slope` for ``k > 0``."""
+    if ell == math.inf or ell == 0.0:
+        return 0.0
+    y = ell * k
+    return 0.0 if y == math.inf else 1.0 / (y + 1.0 / y)
+
+
+def hstop_log_slope(a: float, surface: RobinBC, base: RobinBC) -> float:
+    """``d ln H_stop / d ln a`` at one ``a > 0`` (scalar :func:`static_hstop_values`)."""
+    k = math.sqrt(a)
+    t = _phase(surface.ell, k) + _phase(base.ell, k)
+    return -0.5 * (1.0 + (_slope(surface.ell, k) + _slope(base.ell, k)) / t)
 
 
 @dataclass(frozen=True)
@@ -167,13 +189,13 @@ def static_hstop(problem: FluidityProblem) -> StaticHstop:
     if math.isinf(problem.surface.ell) and math.isinf(problem.base.ell):
         return StaticHstop(0.0, 0.0, 0.0, message="Neumann at both ends: the uniform mode grows at kappa a "
                            "for every H (H_stop = 0)")
-    check.in_range("problem.a", a, *A_RANGE)
-    H, _ = static_hstop_values(a, problem.surface, problem.base)
-    h = float(H)
+    if not A_RANGE[0] <= a <= A_RANGE[1]:
+        check.in_range("problem.a", a, *A_RANGE)  # raises, with the standard message
+    # scalar math throughout: same operations, same rounding as static_hstop_values
     k = math.sqrt(a)
-    omega = float(boundary_phase(problem.surface.ell, k) + boundary_phase(problem.base.ell, k))
-    return StaticHstop(h, HSTOP_RTOL * h, omega,
-                       message=f"closed-form root of the static-layer equation, omega = sqrt(a) H_stop = {omega:.17g}")
+    omega = _phase(problem.surface.ell, k) + _phase(problem.base.ell, k)
+    h = omega / k
+    return StaticHstop(h, HSTOP_RTOL * h, omega, message=_ROOT_MESSAGE)
 
 
 def _equation(t: np.ndarray, r_s: np.ndarray, r_b: np.ndarray, shift: float) -> tuple[np.ndarray, np.ndarray]:
