@@ -74,7 +74,7 @@ from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, RobinBC, parse_bc
-from ngf_spectral.model.rheology import GLASS_BEADS, RHEOLOGY_NAMES, Material
+from ngf_spectral.model.rheology import GLASS_BEADS, RHEOLOGY_NAMES, Material, make_rheology
 from ngf_spectral.solvers.static_layer import HSTOP_RTOL, static_eigenvalues, static_hstop_values
 
 __all__ = ["DataError", "HstopData", "hstop_data", "read_hstop_csv", "CalibrationResult", "calibrate",
@@ -392,9 +392,10 @@ class CalibrationResult:
         flat = np.atleast_1d(th).astype(float).ravel()
         m = self.material
         mu = np.tan(np.radians(flat))
-        hi = math.inf if self.rheology == "linear" else m.mu2
-        out = np.where(mu <= m.mu_s, np.inf, 0.0)
-        inside = (mu > m.mu_s) & (mu < hi)
+        # the one angle rule (Rheology.flow_masks): a few ulps above theta_1 is theta_1
+        static, runaway = make_rheology(self.rheology, m).flow_masks(mu)
+        out = np.where(static, np.inf, 0.0)
+        inside = ~(static | runaway)
         if np.any(inside):
             lnH, _, _ = _hstop_model(flat[inside], m.A, m.mu_s, m.mu2, self.rheology, *self.bcs)
             out[inside] = np.exp(lnH)

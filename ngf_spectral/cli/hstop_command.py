@@ -49,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
                        method="closed form (Eq. 11)")
         else:
             row.update(hstop_over_d=json_number(hs.hstop_over_d), method=METHOD_ROBIN)
+        # absolute bound: rounding of the formula and of a(theta) (analysis/hstop.py)
+        row.update(hstop_error_estimate=json_number(hs.error_estimate))
         row.update({k: v for k, v in params.items() if k not in row})
         rows.append(row)
     if args.csv:
