@@ -234,6 +234,16 @@ def test_static_eigenvalues_match_the_spectrum() -> None:
     np.testing.assert_allclose(s.growth_rates, kappa * (a - lam), rtol=0, atol=1e-11 * kappa / H**2)
 
 
+def test_underflow_is_an_error_not_a_zero() -> None:
+    """Both ends Robin with ell sqrt(a) ~ 1e300: H_stop ~ 1e-400 is not representable -> ValueError
+    (a returned 0 would claim 'every layer flows'); one huge end with the other Dirichlet is fine."""
+    p = FluidityProblem(a=1e100, b=0.0, H=1.0, surface=RobinBC(1e300), base=RobinBC(1e300))
+    with pytest.raises(ValueError, match="underflows"):
+        hstop_general(p)
+    q = FluidityProblem(a=1e100, b=0.0, H=1.0, surface=RobinBC(1e300), base=DIRICHLET)
+    assert hstop_general(q) == pytest.approx(0.5 * math.pi / 1e50, rel=4 * EPS)
+
+
 def test_static_eigenvalues_validation() -> None:
     with pytest.raises(ValueError, match="H = 0.0 is outside"):
         static_eigenvalues([1.0, 0.0], NEUMANN, DIRICHLET)

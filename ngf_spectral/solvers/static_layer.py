@@ -80,6 +80,8 @@ HSTOP_RTOL = 4.0 * _EPS
 #: stays well inside the doubles, and so do ``1/H_stop^2`` and ``ell sqrt(a)``).
 A_RANGE = (1e-200, 1e200)
 
+# below 2^-1000 the absolute rounding of a subnormal phase (2^-1074) could exceed 2^-74 relative
+_NORMAL = 2.0**-1000
 _ROOT_MESSAGE = "closed-form root of the static layer's equation: sqrt(a) H_stop = phi_s + phi_b"
 
 
@@ -177,8 +179,9 @@ def static_hstop(problem: FluidityProblem) -> StaticHstop:
     Raises
     ------
     ValueError
-        ``problem`` is not a FluidityProblem, or ``0 < a`` is outside
-        ``[1e-200, 1e200]``.
+        ``problem`` is not a FluidityProblem, ``0 < a`` is outside
+        ``[1e-200, 1e200]``, or H_stop underflows (both ends Robin with ``ell
+        sqrt(a)`` beyond ~1e300: the layer is Neumann--Neumann to double precision).
     """
     if not isinstance(problem, FluidityProblem):
         raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
@@ -195,6 +198,12 @@ def static_hstop(problem: FluidityProblem) -> StaticHstop:
     k = math.sqrt(a)
     omega = _phase(problem.surface.ell, k) + _phase(problem.base.ell, k)
     h = omega / k
+    if not (omega >= _NORMAL and h >= _NORMAL):
+        # huge Robin lengths at both ends: phi ~ 1/(ell k) reaches the subnormals (or 0), where
+        # the 4 eps bound fails; H_stop ~ (1/ell_s + 1/ell_b)/a is then below any layer
+        raise ValueError(f"H_stop ~ {(omega / k) if omega else 0.0:.3g} underflows for a = {a!r}, ell_s = "
+                         f"{problem.surface.ell!r}, ell_b = {problem.base.ell!r} (valid range: ell sqrt(a) "
+                         f"<= 1e300 at one end at least)")
     return StaticHstop(h, HSTOP_RTOL * h, omega, message=_ROOT_MESSAGE)
 
 
