@@ -29,6 +29,7 @@ from scipy.optimize import brentq, curve_fit
 
 from ngf_spectral import GLASS_BEADS, hstop_empirical, parse_bc
 from ngf_spectral.analysis.calibrate import (
+    MAX_RESIDUAL_STD,
     CalibrationResult,
     DataError,
     _hstop_model,
@@ -468,3 +469,14 @@ def test_equal_thicknesses_are_solved_once(monkeypatch: pytest.MonkeyPatch) -> N
     res = calibrate(hstop_data(th, H), base="robin:1")
     assert sizes == [5]
     assert res.success and abs(res.parameters["A"] - M.A) < 3 * res.standard_errors["A"]
+
+
+def test_scattered_data_is_not_success() -> None:
+    """Without a known sigma, a residual std above MAX_RESIDUAL_STD (ln 2 in ln H) is not a success."""
+    th = np.array([22.5, 23.5, 24.5, 26.0, 28.0, 30.0, 31.0])
+    H = hstop_true(th, M, "neumann", "dirichlet") * np.exp(np.array([1.5, -1.5, 1.5, -1.5, 1.5, -1.5, 1.5]))
+    res = calibrate(hstop_data(th, H), space="H")
+    assert res.residual_std > MAX_RESIDUAL_STD["H"]
+    assert not res.success and "residual std" in res.message
+    good = calibrate(hstop_data(th, hstop_true(th, M, "neumann", "dirichlet") * 1.01), space="H")
+    assert good.success and "not sensible" not in good.message

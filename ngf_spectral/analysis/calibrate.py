@@ -335,8 +335,10 @@ class CalibrationResult:
     sigma : float or None
         Known measurement error, if given (then used instead of ``s``).
     success : bool
+        The optimiser converged *and* the fit is sensible (module docstring,
+        "What success means").
     message : str
-        The optimiser's message.
+        The optimiser's message, followed by why the fit is not sensible when it is not.
     nfev : int
     at_bound : tuple of str
         Parameters that ended on a bound (their standard errors are not meaningful).
@@ -676,22 +678,30 @@ def _parametrisation(names: list[str], start: dict[str, float], d: HstopData, sp
     """
     tiny = 1e-12
     mu = np.tan(np.radians(d.theta_deg))
-    lb, ub, q0 = [], [], []
+    lb: list[float] = []
+    ub: list[float] = []
+    q0: list[float] = []
+
+    def add(lo: float, hi: float, start_value: float) -> None:
+        lb.append(lo)
+        ub.append(hi)
+        q0.append(start_value)
+
     for k in names:
         if k == "A":
-            lb.append(tiny), ub.append(np.inf), q0.append(start["A"])
+            add(tiny, np.inf, start["A"])
         elif k == "mu_s":
             hi = start["mu2"] if "mu2" not in names else np.inf
             if space == "H":
                 hi = min(hi, float(mu.min()) * (1 - 1e-12))
-            lb.append(tiny), ub.append(hi * (1 - 1e-12) if math.isfinite(hi) else hi), q0.append(start["mu_s"])
+            add(tiny, hi * (1 - 1e-12) if math.isfinite(hi) else hi, start["mu_s"])
         else:  # mu2
             if space == "theta":
-                lb.append(tiny), ub.append(np.inf), q0.append(max(start["mu2"] - start["mu_s"], 1e-3))
+                add(tiny, np.inf, max(start["mu2"] - start["mu_s"], 1e-3))
             else:
                 lo = float(mu.max()) * (1 + 1e-12) if rheology != "linear" else tiny
                 lo = max(lo, start["mu_s"] * (1 + 1e-12)) if "mu_s" not in names else lo
-                lb.append(lo), ub.append(np.inf), q0.append(start["mu2"])
+                add(lo, np.inf, start["mu2"])
     dmu_form = space == "theta" and "mu2" in names
     idx = {k: i for i, k in enumerate(names)}
 
