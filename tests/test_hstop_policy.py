@@ -288,6 +288,17 @@ def test_one_answer_per_layer(rh) -> None:
             assert r.hstop_over_d == incline_hstop(p) == hstop_general(p)
 
 
+T1, T2 = JopRheology(GLASS_BEADS).theta_range_deg
+EDGE_ANGLES = [T1 * (1 + 1e-9), T1 * (1 + 1e-13), T2 * (1 - 1e-9), T2 * (1 - 1e-13), T2 - 1e-6]
+
+
+@pytest.mark.parametrize("theta", EDGE_ANGLES)
+@pytest.mark.parametrize("ell", [0.0, 1.0, 1e12])
+def test_error_estimate_at_the_edges(theta: float, ell: float) -> None:
+    """Near theta_1 and theta_2 (H_stop -> inf, 0; ell = 1 near theta_2 was a reported failure)."""
+    test_error_estimate_covers_the_angle_to_a_rounding.hypothesis.inner_test(theta, ell)  # type: ignore[attr-defined]
+
+
 @settings(max_examples=30, deadline=None, derandomize=True)
 @given(theta=st.floats(20.95, 32.7), ell=st.sampled_from([0.0, 0.3, 1.0, 1e3, 1e12]))
 def test_error_estimate_covers_the_angle_to_a_rounding(theta: float, ell: float) -> None:
@@ -304,7 +315,9 @@ def test_error_estimate_covers_the_angle_to_a_rounding(theta: float, ell: float)
         k = mp.sqrt(a)
         exact = (mp.atan(1 / (mp.mpf(ell) * k)) if ell > 0 else mp.pi / 2) / k  # Neumann surface: phi_s = 0
     assert float(abs(mp.mpf(h.hstop_over_d) - exact)) <= h.error_estimate, (theta, ell)
-    assert h.error_estimate < 1e-9 * h.hstop_over_d
+    # the bound is the formula's 4 eps plus the conditioning of a(theta) near the ends
+    rel_cond = float(mu / (mu - m.mu_s) + mu / (m.mu2 - mu))
+    assert h.error_estimate <= 20 * EPS * (1 + rel_cond) * h.hstop_over_d
 
 
 def test_figure_curves_report_a_measured_bound() -> None:
