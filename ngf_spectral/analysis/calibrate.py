@@ -343,9 +343,11 @@ class CalibrationResult:
     at_bound : tuple of str
         Parameters that ended on a bound (their standard errors are not meaningful).
     N : int
-        Resolution of the eigen-solves behind lambda_1 (0: closed form, Eq. 11).
+        Resolution behind lambda_1: 0, no discretisation (Eq. 11, or the static layer's
+        scalar equation for Robin BCs); kept for the common report.
     error_estimate : float
-        Relative error of the model evaluations (0 for the closed form).
+        Relative error bound of the model evaluations (0 for Eq. 11; for Robin BCs the
+        rounding of lambda_1(H), or of H_stop(a) in H-space, 4 eps).
     start : dict
         Starting values of the fitted parameters.
     bcs : (RobinBC, RobinBC)
@@ -462,7 +464,7 @@ def calibrate(
     rheology : {"jop", "consistent", "linear"}
         ``consistent`` has the same H_stop as ``jop``; ``linear`` has no mu2.
     surface, base : str or RobinBC
-        Fluidity BCs (default the paper's); Robin BCs use the eigenproblem.
+        Fluidity BCs (default the paper's); Robin BCs use the static layer's scalar equation.
     space : {"theta", "H"}
         Residuals ``theta_stop(H_i) - theta_i`` (default; see the module
         docstring for why) or ``ln H_stop(theta_i) - ln H_i``.
