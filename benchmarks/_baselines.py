@@ -16,7 +16,7 @@ b = a * 2/(5 beta), H = 1, z_top = 0):
   and the predictor between parameter values is exactly "scale by the ratio
   of the predicted amplitudes"), a start at the bifurcation from the
   eigenfunction, its mesh thinned between steps, and every answer checked to
-  be on the flowing branch (not g = 0, no sign change; DESIGN.md section 3),
+  be on the flowing branch (not g = 0, no sign change; docs/design.md, section 3),
   with step halving when it is not.
 * :func:`fd_explicit` / :func:`fd_implicit` -- the paper's route: method of
   lines with second-order centred differences on a uniform grid

@@ -2,7 +2,7 @@
 # # 01 — The stopping height from the linear stability of $g = 0$
 #
 # Kamrin & Henann (2015), Section 3, Eqs. (6)–(11).  Every dynamical form of the
-# nonlocal granular fluidity (NGF) model is one equation (DESIGN.md §1),
+# nonlocal granular fluidity (NGF) model is one equation (docs/design.md, section 1),
 #
 # $$ t_0 g_t = A^2 d^2 g_{zz}
 #    + k(\mu)\, g\,\bigl(I_{\rm loc}(\mu) - \mu g \sqrt{\rho_s d^2/P}\bigr), $$

@@ -269,7 +269,7 @@ def test_small_constant_guess_raises() -> None:
 
 
 def test_sign_changing_solution_rejected() -> None:
-    """DESIGN.md section 3: at R = 5 the guess 0.1 (1 - z) converges (on the discrete level) to
+    """docs/design.md, section 3: at R = 5 the guess 0.1 (1 - z) converges (on the discrete level) to
     a genuine sign-changing solution, Fr ~ 0.0136, min g ~ -0.10.  It is one: with
     require_flowing=False it is returned with a tiny residual; with the default it raises
     ConvergenceError naming the sign change."""

@@ -39,3 +39,39 @@ def test_readme_shows_the_example_verbatim(path: Path) -> None:
     assert m, f"no ```python block after {marker}"
     assert m.group(1).strip() == path.read_text(encoding="utf-8").strip(), (
         f"the README block after {marker} differs from docs_examples/{path.name}")
+
+
+# -- every file the README and the code refer to exists ------------------------------------
+_TEXT_DIRS = ("ngf_spectral", "derivations", "tests", "benchmarks", "docs", "docs_examples")
+
+
+def _text_files() -> list[Path]:
+    files = [ROOT / "README.md"]
+    for d in _TEXT_DIRS:
+        files += [p for p in (ROOT / d).rglob("*") if p.suffix in (".py", ".md") and p.is_file()]
+    return files
+
+
+def test_design_notes_are_in_the_repository() -> None:
+    """The design notes live in docs/design.md; no file points to a DESIGN.md outside the repo,
+    and every "docs/design.md, section N" names a section that exists."""
+    design = (ROOT / "docs" / "design.md").read_text(encoding="utf-8")
+    sections = set(re.findall(r"^## (\d+)\. ", design, re.M))
+    assert sections >= {"1", "2", "3", "4"}
+    for path in _text_files():
+        text = path.read_text(encoding="utf-8")
+        if path.name == Path(__file__).name:
+            continue
+        assert "DESIGN.md" not in text, f"{path.relative_to(ROOT)} still refers to DESIGN.md"
+        for n in re.findall(r"docs/design\.md,\s+section\s+(\d+)", text):
+            assert n in sections, f"{path.relative_to(ROOT)} refers to docs/design.md section {n}, which is missing"
+
+
+def test_files_named_in_the_readme_exist() -> None:
+    """Every repository path the README names (images, notebooks, scripts, docs) exists."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    pattern = r"(?<![\w./-])((?:figures|derivations|docs|docs_examples|benchmarks|tests|\.ci)/[\w./-]*[\w])"
+    named = set(re.findall(pattern, readme))
+    assert len(named) > 10, named
+    missing = [p for p in sorted(named) if not (ROOT / p).exists()]
+    assert not missing, f"the README names files that do not exist: {missing}"

@@ -1,7 +1,7 @@
 """Materials and the three local rheologies of the NGF incline problem.
 
 Every dynamical form in the paper -- Eqs. (6), (7) and (17) -- is one equation
-(DESIGN.md section 1)::
+(docs/design.md, section 1)::
 
     t0 dg/dt = A^2 d^2 g_zz + k(mu) g (I_loc(mu) - I_g),   I_g = mu g sqrt(rho_s d^2 / P)
 
@@ -166,7 +166,7 @@ def _scalar_or_array(x: np.ndarray) -> float | np.ndarray:
 
 
 class Rheology(ABC):
-    """A local rheology in the unified NGF form (DESIGN.md section 1).
+    """A local rheology in the unified NGF form (docs/design.md, section 1).
 
     Subclasses define :meth:`I_loc` and :meth:`k` for ``mu`` inside
     ``(mu_min, mu_max)`` and :meth:`source` wherever the linearised dynamics

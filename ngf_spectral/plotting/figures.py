@@ -479,7 +479,7 @@ def convergence_study(theta_deg: float = 24.0, H: float = 10.0, n: Sequence[int]
     """Fixed-degree Newton solves against an adaptive reference, for z_top = 0 and 1/2.
 
     Also plain Chebyshev in ``z`` (the ``"linear"`` coordinate) for ``z_top = 0``,
-    where the ``z^(3/2)`` term of g limits convergence to algebraic (DESIGN.md section 3).
+    where the ``z^(3/2)`` term of g limits convergence to algebraic (docs/design.md, section 3).
     """
     ns = np.arange(6, 61, 3) if n is None else np.asarray(n, dtype=int)
     mu = math.tan(math.radians(theta_deg))

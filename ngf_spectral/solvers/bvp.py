@@ -284,7 +284,7 @@ def check_flowing(mesh: Mesh, u: np.ndarray, tol: float) -> str | None:
     """Why ``u`` is not a physical flowing state, or None if it is one.
 
     Physical means: not the trivial state, and ``g > 0`` inside the layer
-    (DESIGN.md section 3: sign-changing solutions exist and solvers do
+    (docs/design.md, section 3: sign-changing solutions exist and solvers do
     converge to them).
     """
     g = mesh.split(u)[0]

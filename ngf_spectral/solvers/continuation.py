@@ -2,7 +2,7 @@
 
 ``g = 0`` solves every steady problem, and near onset the flowing state has
 an amplitude proportional to ``H/H_stop - 1``, so Newton from a crude guess or
-natural-parameter stepping falls onto ``g = 0`` (DESIGN.md section 3).  The
+natural-parameter stepping falls onto ``g = 0`` (docs/design.md, section 3).  The
 branch is therefore
 
 1. *started* at the bifurcation from the static state's critical
@@ -411,8 +411,8 @@ def march(
     just above ``p_onset``, each target is reached by Newton from a secant
     predictor through the two previous states (from the onset scaling
     ``g ~ (p/p_onset - 1)`` for the first).  A step whose Newton fails, or
-    lands off the flowing branch (trivial or sign-changing, DESIGN.md
-    section 3), is halved -- in ``log p`` -- and retried, so coarse target
+    lands off the flowing branch (trivial or sign-changing,
+    docs/design.md, section 3), is halved -- in ``log p`` -- and retried, so coarse target
     grids are safe.  Use :func:`follow_branch` when the branch may fold.
 
     Parameters

@@ -1,6 +1,6 @@
 """The time-dependent fluidity equation by the method of lines (paper Eqs. 6, 7, 17).
 
-Every dynamical form of the paper is (DESIGN.md section 1; Eq. 7 with the
+Every dynamical form of the paper is (docs/design.md, section 1; Eq. 7 with the
 stresses Eq. 9) ::
 
     t0 dg/dt = A^2 d^2 g_zz + k g (I_loc - I_g)

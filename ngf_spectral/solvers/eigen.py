@@ -1,7 +1,7 @@
 """Linear stability: the spectrum of the linearised fluidity dynamics.
 
 About a base state ``g0(z)`` the dynamics ``g_t = kappa (g_zz + a g - b
-g^2/sqrt(z + z_top))`` (DESIGN.md section 1; Eq. 7 with Eq. 9) linearises to
+g^2/sqrt(z + z_top))`` (docs/design.md, section 1; Eq. 7 with Eq. 9) linearises to
 the Sturm--Liouville problem ::
 
     sigma g = kappa [ g_zz - kx^2 g + q(z) g ],   q = a - 2 b g0 / sqrt(z + z_top),

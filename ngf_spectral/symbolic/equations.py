@@ -2,14 +2,14 @@
 
 Everything here is *derived* with SymPy from a small set of model inputs -- the
 local rheologies (Eqs. 2, 3), the rates ``k`` of the unified dynamics
-(DESIGN.md section 1), the incline stresses (Eq. 9), the boundary conditions
+(docs/design.md, section 1), the incline stresses (Eq. 9), the boundary conditions
 ``g_z(0) = 0``, ``g(H) = 0`` and the Froude collapse (Eq. 13).  The paper's
 printed equations are transcribed separately, in :func:`paper_forms`, *only* as
 references: :func:`check_all` compares every derived expression with its printed
 counterpart (their difference must simplify to zero).
 
 Equation numbers (1)..(20) count the paper's displayed equations in order, the
-footnote's xi(mu) included (see DESIGN.md):
+footnote's xi(mu) included (see docs/design.md):
 
 (1) inertial rheology, (2) linear mu(I), (3) Jop mu(I), (4) steady-only NGF,
 (5) xi(mu), (6) small-mu dynamics, (7) big-mu dynamics, (8) xi(mu) for (7),
@@ -169,7 +169,7 @@ def inverse_local_rheology(rheology: str) -> sp.Expr:
 
 @cache
 def rate_k(rheology: str) -> sp.Expr:
-    """The rate ``k(mu)`` of the unified dynamics (DESIGN.md section 1).
+    """The rate ``k(mu)`` of the unified dynamics (docs/design.md, section 1).
 
     ``k = b`` for the linear and Jop rheologies (the thermodynamic derivation of
     Henann & Kamrin 2014, reproduced by Eqs. 6, 7).  For the consistent rheology
