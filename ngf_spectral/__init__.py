@@ -5,15 +5,9 @@ down inclines", Soft Matter 11, 179 (2015).  Lengths are in grain diameters d,
 fluidity in sqrt(G/d), velocities in sqrt(G d), growth rates in 1/t0.
 """
 
+from typing import TYPE_CHECKING, Any
+
 from ngf_spectral._version import __version__
-from ngf_spectral.analysis.incline import (
-    FroudeCurve,
-    InclineFlow,
-    froude_curve,
-    incline_curve,
-    incline_problem,
-    solve_incline,
-)
 from ngf_spectral.errors import ConvergenceError, NgfError, NoSteadyStateError
 from ngf_spectral.model.problem import (
     DIRICHLET,
@@ -36,7 +30,47 @@ from ngf_spectral.model.rheology import (
     hstop_empirical,
     make_rheology,
 )
-from ngf_spectral.solvers.eigen import Spectrum, growth_rate, hstop_general, spectrum
+
+# The solvers pull in scipy (about half a second of imports); they load on first use so that
+# ``import ngf_spectral`` -- and with it ``ngf-spectral --help`` and ``hstop`` -- stays fast.
+_LAZY = {
+    "FroudeCurve": "ngf_spectral.analysis.incline",
+    "InclineFlow": "ngf_spectral.analysis.incline",
+    "froude_curve": "ngf_spectral.analysis.incline",
+    "incline_curve": "ngf_spectral.analysis.incline",
+    "incline_problem": "ngf_spectral.analysis.incline",
+    "solve_incline": "ngf_spectral.analysis.incline",
+    "Spectrum": "ngf_spectral.solvers.eigen",
+    "growth_rate": "ngf_spectral.solvers.eigen",
+    "hstop_general": "ngf_spectral.solvers.eigen",
+    "spectrum": "ngf_spectral.solvers.eigen",
+}
+
+if TYPE_CHECKING:
+    from ngf_spectral.analysis.incline import (
+        FroudeCurve,
+        InclineFlow,
+        froude_curve,
+        incline_curve,
+        incline_problem,
+        solve_incline,
+    )
+    from ngf_spectral.solvers.eigen import Spectrum, growth_rate, hstop_general, spectrum
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value  # later lookups bypass __getattr__
+        return value
+    raise AttributeError(f"module 'ngf_spectral' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "__version__",

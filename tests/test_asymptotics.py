@@ -278,7 +278,8 @@ def test_cli_eq18(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_cli_incline(capsys: pytest.CaptureFixture[str]) -> None:
-    out = run_json(capsys, ["asymptotics", "--rheology", "jop", "--theta", "25", "--json"])
+    # --z-top defaults to 0.5 d in every command: the exact mapping onto Eq. 18 needs z_top = 0
+    out = run_json(capsys, ["asymptotics", "--rheology", "jop", "--theta", "25", "--z-top", "0", "--json"])
     rh = JopRheology(GLASS_BEADS)
     be = asy.beta_eff(rh, 25.0)
     assert out["beta_eff"] == pytest.approx(be, rel=1e-15) and out["maps_onto_eq18"] is True

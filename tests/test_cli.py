@@ -80,10 +80,16 @@ def test_version(capsys: pytest.CaptureFixture[str]) -> None:
     assert "ngf-spectral" in capsys.readouterr().out
 
 
-def test_hstop_default_bcs_carry_eigen_value(capsys: pytest.CaptureFixture[str]) -> None:
-    rows = run_json(capsys, ["hstop", "--theta", "24", "27", "--json"])
+def test_hstop_check_adds_the_eigen_value(capsys: pytest.CaptureFixture[str]) -> None:
+    # the eigenproblem (an independent method) against the closed form Eq. 11, on request only:
+    # the default answer needs no solver (and no scipy import)
+    rows = run_json(capsys, ["hstop", "--theta", "24", "27", "--check", "--json"])
     for r in rows:
         assert r["hstop_eigen_over_d"] == pytest.approx(r["hstop_over_d"], rel=1e-12)
+        assert r["units"]["hstop_eigen_over_d"] == "d"
+    assert "hstop_eigen_over_d" not in run_json(capsys, ["hstop", "--theta", "24", "--json"])[0]
+    assert main(["hstop", "--theta", "24", "--check"]) == 0
+    assert "hstop_eigen_over_d" in capsys.readouterr().out
 
 
 def test_hstop_robin_base_from_eigenproblem(capsys: pytest.CaptureFixture[str]) -> None:
@@ -133,3 +139,262 @@ def test_incline_and_froude_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert out["flowing"] is True and out["Fr"] > 0 and out["surface_velocity"] > 0
     rows = run_json(capsys, ["froude", "--R", "1", "3", "--json"])
     assert rows[0]["Fr"] == 0.0 and rows[1]["Fr"] > 0 and set(rows[1]) >= {"R", "Fr", "g_surface", "N", "error_estimate"}
+
+
+# -- one convention for every subcommand ---------------------------------------------------
+import os  # noqa: E402
+import signal  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from ngf_spectral._version import __version__  # noqa: E402
+from ngf_spectral.cli.main import build_parser  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _subparsers() -> dict[str, object]:
+    parser = build_parser()
+    action = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    return dict(action.choices)  # type: ignore[attr-defined]
+
+
+def fast_argv(cmd: str, tmp_path: Path) -> list[str]:
+    """A quick, valid call of every subcommand (a new subcommand must be added here)."""
+    data = tmp_path / "hstop.csv"
+    data.write_text("theta_deg,hstop_over_d\n22,6.0\n23,4.1\n24,2.7\n25,2.1\n27,1.5\n29,1.1\n")
+    figs = ["--small", "--only", "fig2b_hstop", "--formats", "png", "--out", str(tmp_path / "figs")]
+    return {
+        "hstop": ["hstop", "--theta", "24", "27"],
+        "growth": ["growth", "--theta", "24", "--H", "5", "--modes", "2"],
+        "incline": ["incline", "--theta", "24", "--H", "10"],
+        "froude": ["froude", "--R", "1.5", "3"],
+        "asymptotics": ["asymptotics"],
+        "calibrate": ["calibrate", str(data)],
+        "sweep": ["sweep", "--theta", "24", "--H", "5", "10", "--executor", "serial"],
+        "reproduce": ["reproduce", *figs],
+        "figures": ["figures", *figs],
+    }[cmd]
+
+
+def _records(out: object) -> list[dict]:
+    return out if isinstance(out, list) else [out]  # type: ignore[list-item, return-value]
+
+
+@pytest.mark.parametrize("cmd", sorted(_subparsers()))
+def test_every_subcommand_follows_the_json_convention(cmd: str, tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    """README "JSON convention": every record has kind, version, parameters and units beside its
+    results, the units name keys that exist, and the output is strict JSON."""
+    out = json.loads(run_json_text(capsys, [*fast_argv(cmd, tmp_path), "--json"]),
+                     parse_constant=lambda c: pytest.fail(f"{cmd} --json wrote {c}"))
+    recs = _records(out)
+    assert recs, cmd
+    for r in recs:
+        assert isinstance(r["kind"], str) and r["kind"], cmd
+        assert r["version"] == __version__, cmd
+        assert isinstance(r["parameters"], dict) and r["parameters"], cmd
+        assert isinstance(r["units"], dict) and all(isinstance(v, str) for v in r["units"].values()), cmd
+        columns = set(r.get("profiles") or {})  # per-point columns (sweep, calibrate)
+        stray = set(r["units"]) - set(r) - set(r["parameters"]) - columns - {"error_estimate", "error_estimates"}
+        assert not stray, f"{cmd}: units for keys that are not in the record: {stray}"
+
+
+def run_json_text(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
+    rc = main(argv)
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    return cap.out
+
+
+def test_the_keys_scripts_read_stay_where_they_were(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = run_json(capsys, ["hstop", "--theta", "24", "--json"])
+    assert rows[0]["theta_deg"] == 24.0 and rows[0]["hstop_over_d"] > 0 and rows[0]["A"] == GLASS_BEADS.A
+    out = run_json(capsys, ["growth", "--theta", "24", "--H", "5", "--modes", "1", "--json"])
+    assert len(out["growth_rates"]) == 1 and out["theta_deg"] == 24.0 and out["units"]["growth_rates"] == "1/t0"
+    rows = run_json(capsys, ["froude", "--R", "2", "--json"])
+    assert set(rows[0]) >= {"R", "Fr", "g_surface", "N", "error_estimate"} and rows[0]["parameters"]["beta"] == 0.136
+    out = run_json(capsys, ["asymptotics", "--theta", "25", "--json"])
+    assert out["theta_deg"] == 25.0 and out["parameters"]["z_top"] == 0.5 and out["hstop_over_d"] > 0
+
+
+@pytest.mark.parametrize("cmd", sorted(_subparsers()))
+def test_every_help_page_has_description_example_units_json_csv(cmd: str,
+                                                               capsys: pytest.CaptureFixture[str]) -> None:
+    assert main([cmd, "--help"]) == 0
+    page = capsys.readouterr().out
+    for fragment in ("examples:", "  $ ngf-spectral ", "units:", "--json", "--csv FILE"):
+        assert fragment in page, f"{cmd} --help lacks {fragment!r}"
+    description = page.split("\n\n")[1]  # usage, then the description paragraph
+    assert len(description.split()) >= 20, f"{cmd} --help: description too short: {description!r}"
+
+
+def test_same_option_same_default_everywhere() -> None:
+    seen: dict[str, set[str]] = {}
+    for name, sub in _subparsers().items():
+        for action in sub._actions:  # type: ignore[attr-defined]
+            for flag in action.option_strings:
+                if flag in ("--z-top", "--tol", "--surface", "--base", "--rheology", "--formats"):
+                    default = action.default[0] if isinstance(action.default, list) and len(action.default) == 1 \
+                        else action.default
+                    seen.setdefault(flag, set()).add(repr(default))
+        assert name == "asymptotics" or all(a.dest != "z_top" or a.default in (0.5, [0.5])
+                                            for a in sub._actions), name  # type: ignore[attr-defined]
+    for flag, defaults in seen.items():
+        # asymptotics keeps None for "not given" (Eq. 18 is z_top = 0; with --theta it uses 0.5)
+        assert len(defaults - {"None"}) == 1, f"{flag} has different defaults: {defaults}"
+    sweep_flags = {f for a in _subparsers()["sweep"]._actions for f in a.option_strings}  # type: ignore[attr-defined]
+    assert {"--beta", "--B-const", "--z-top"} <= sweep_flags
+
+
+def test_asymptotics_incline_default_z_top_is_half_a_grain(capsys: pytest.CaptureFixture[str]) -> None:
+    from ngf_spectral.analysis.asymptotics import onset_slope_jop
+
+    out = run_json(capsys, ["asymptotics", "--theta", "25", "--json"])
+    assert out["z_top"] == 0.5
+    assert out["onset_slope"] == pytest.approx(onset_slope_jop(GLASS_BEADS, 25.0, 0.5).slope_R, rel=1e-14)
+    assert main(["asymptotics", "--z-top", "0.5"]) == 2  # Eq. 18 is the exact problem
+    assert "need --theta" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("cmd", ["hstop", "growth", "incline", "froude", "asymptotics", "sweep", "calibrate"])
+def test_csv_dash_writes_to_stdout(cmd: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import csv
+    import io
+
+    text = run_json_text(capsys, [*fast_argv(cmd, tmp_path), "--csv", "-"])
+    rows = list(csv.DictReader(ln for ln in io.StringIO(text) if not ln.startswith("#")))
+    assert rows, f"{cmd} --csv - wrote no rows"
+    assert not (tmp_path / "-").exists() and not Path("-").exists()
+    f = tmp_path / "out.csv"
+    table = run_json_text(capsys, [*fast_argv(cmd, tmp_path), "--csv", str(f)])
+    written = f.read_text()  # the same CSV in the file (timings aside), and the table on stdout
+    assert written.splitlines()[0] == text.splitlines()[0] and len(written.splitlines()) == len(text.splitlines())
+    assert table.strip() and table != text
+
+
+def test_csv_dash_and_json_together_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["hstop", "--theta", "24", "--json", "--csv", "-"]) == 2
+    assert "standard output" in capsys.readouterr().err
+
+
+# -- angles in radians by mistake --------------------------------------------------------------
+def test_radians_warning(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["hstop", "--theta", "0.4189"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "warning" in err and "radians" in err and "24.0012 deg" in err
+    assert main(["hstop", "--theta", "24"]) == 0 and capsys.readouterr().err == ""
+    assert main(["incline", "--theta", "0.4189", "--H", "-1"]) == 2  # an error keeps its one line
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "H_over_d" in err
+
+
+def test_calibration_file_in_radians_warns(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    f = tmp_path / "rad.csv"
+    f.write_text("theta_deg,hstop_over_d\n0.384,6.0\n0.401,4.1\n0.419,2.7\n0.436,2.1\n0.471,1.5\n0.506,1.1\n")
+    rc = main(["calibrate", str(f)])
+    err = capsys.readouterr().err
+    assert "radians" in err and "below 2 deg" in err, err
+    assert rc in (0, 2) and "Traceback" not in err
+
+
+# -- no tracebacks: one line, exit 2 ----------------------------------------------------------
+@pytest.mark.parametrize("argv, fragment", [
+    (["froude", "--R", "2", "--beta", "1e308"], "--beta"),
+    (["froude", "--R", "2", "--beta", "1e-300"], "--beta"),
+    (["reproduce", "--only", "fig5_frude", "--out", "IGNORED"], "fig5_frude"),
+    (["figures", "--out", "/proc/x", "--only", "fig2b_hstop"], "/proc/x"),
+])
+def test_cli_failures_are_one_line(argv: list[str], fragment: str, capsys: pytest.CaptureFixture[str]) -> None:
+    t0 = time.perf_counter()
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and err.count("\n") == 1 and "Traceback" not in err
+    assert time.perf_counter() - t0 < 20  # refused before any figure is computed
+    assert not Path("IGNORED").exists()
+
+
+def test_figures_out_does_not_create_missing_parents(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    target = tmp_path / "a" / "b" / "c"
+    assert main(["figures", "--out", str(target), "--only", "fig2b_hstop", "--small"]) == 2
+    assert "parent directory" in capsys.readouterr().err and not (tmp_path / "a").exists()
+
+
+def test_output_that_is_an_input_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    data = tmp_path / "data.csv"
+    data.write_text("theta_deg,hstop_over_d\n22,6.0\n23,4.1\n24,2.7\n25,2.1\n27,1.5\n29,1.1\n")
+    before = data.read_bytes()
+    for flag in ("--csv", "--report", "--plot"):
+        assert main(["calibrate", str(data), flag, str(data)]) == 2
+        err = capsys.readouterr().err
+        assert "input" in err and err.count("\n") == 1
+    link = tmp_path / "alias.csv"
+    link.symlink_to(data)
+    assert main(["calibrate", str(data), "--csv", str(link)]) == 2
+    assert data.read_bytes() == before
+
+
+def test_closed_pipe_is_a_quiet_exit() -> None:
+    thetas = [f"{21 + 0.011 * i:.3f}" for i in range(1000)]
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    proc = subprocess.Popen([sys.executable, "-m", "ngf_spectral", "hstop", "--theta", *thetas], cwd=ROOT,
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    first = proc.stdout.readline()
+    proc.stdout.close()  # what `| head -1` does
+    err = proc.stderr.read()
+    proc.wait(timeout=60)
+    assert first.startswith("theta_deg")
+    assert err == "", err
+
+
+def test_full_disk_is_a_one_line_error() -> None:
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full on this system")
+    with open("/dev/full", "w") as full:
+        env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+        proc = subprocess.run([sys.executable, "-m", "ngf_spectral", "hstop", "--theta", "24"], cwd=ROOT, env=env,
+                              text=True, stdout=full, stderr=subprocess.PIPE, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "No space left on device" in proc.stderr
+
+
+def test_csv_to_a_full_disk_file_is_a_one_line_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full on this system")
+    assert main(["hstop", "--theta", "24", "--csv", "/dev/full"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left" in err and "--csv" in err
+
+
+def test_ctrl_c_during_a_process_sweep_stops_at_once() -> None:
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    thetas = [str(t) for t in range(22, 30)]
+    args = ["sweep", "--theta", *thetas, "--H", "300", "400", "500", "600", "700", "800", "--executor", "process",
+            "--workers", "2", "--quiet"]
+    proc = subprocess.Popen([sys.executable, "-m", "ngf_spectral", *args], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)  # imports done, points in flight
+    if proc.poll() is not None:
+        pytest.skip("the sweep finished before the interrupt")
+    t0 = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    waited = time.perf_counter() - t0
+    assert proc.returncode == 130, err
+    assert err.strip() == "ngf-spectral: interrupted", err
+    assert waited < 3.0, f"took {waited:.1f} s to stop"
+
+
+def test_help_and_hstop_import_no_solver_stack() -> None:
+    """--help and hstop need neither scipy, sympy nor matplotlib (about 1 s of imports)."""
+    code = ("import sys, contextlib, io\n"
+            "from ngf_spectral.cli.main import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    main(['--help']); main(['hstop', '--help']); main(['hstop', '--theta', '24', '--json'])\n"
+            "print(sorted(m for m in ('scipy', 'sympy', 'matplotlib') if m in sys.modules))\n")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"

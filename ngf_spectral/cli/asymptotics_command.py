@@ -6,19 +6,22 @@ import argparse
 import math
 from typing import Any
 
-from ngf_spectral.analysis.asymptotics import (
-    beta_eff,
-    onset_expansion,
-    onset_slope_jop,
-    surface_shear_rate_limit,
-    tall_layer_expansion,
-)
 from ngf_spectral.cli.common import (
+    Z_TOP_DEFAULT,
     add_bc_arguments,
+    add_command,
     add_material_arguments,
+    add_output_arguments,
+    add_z_top_argument,
+    check_degrees,
+    check_outputs,
+    describe_inputs,
     json_number,
     print_json,
+    record,
     rheology_from_args,
+    rows_csv,
+    write_output,
 )
 from ngf_spectral.model.problem import parse_bc
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
@@ -27,26 +30,37 @@ _TALL_KEYS = ("c1", "c3_2", "c2", "c3", "c4", "c5", "c6")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "asymptotics",
+    p = add_command(
+        sub, "asymptotics",
         help="onset slope dFr/dR and tall-layer expansion Fr = beta R - c0 + ... (Eq. 18, or an incline)",
-        description="Without --theta: the scaled consistent problem, Eq. 18 (use --beta). With --theta "
-                    "(and --rheology, default jop): the dimensional incline at that angle; the tall-layer "
-                    "coefficients are then (beta_eff/beta) times those of Eq. 18, exact for z_top = 0 "
-                    "and the paper's boundary conditions.",
+        description="Asymptotic laws of the Froude number, derived in derivations/03_asymptotics.py. "
+                    "Without --theta: the scaled consistent problem, Eq. 18 (use --beta), which has "
+                    "z_top = 0 and the paper's BCs. With --theta (and --rheology, default jop): the "
+                    "dimensional incline at that angle, with z_top = 0.5 d by default like every command; "
+                    "the onset slope holds for any BCs and z_top, the tall-layer coefficients are "
+                    "(beta_eff/beta) times those of Eq. 18 and are given for z_top = 0 and the paper's "
+                    "BCs only, where that mapping is exact.",
+        examples=["ngf-spectral asymptotics --json",
+                  "ngf-spectral asymptotics --theta 25 --z-top 0",
+                  "ngf-spectral asymptotics --theta 25 --surface robin:1"],
+        units="all coefficients dimensionless (Fr and R = H/H_stop are); onset_slope_H in 1/d, "
+              "hstop_over_d in grain diameters d, theta in degrees",
     )
     p.add_argument("--theta", type=float, default=None, metavar="DEG",
                    help="inclination in degrees: the dimensional incline problem")
     add_material_arguments(p)
     add_bc_arguments(p)
-    p.add_argument("--z-top", type=float, default=0.0, dest="z_top",
-                   help="surface pressure regularisation in d (default 0, the exact problem)")
-    p.add_argument("--json", action="store_true", help="print JSON")
+    # None = not given: Eq. 18 is the exact problem (z_top = 0); with --theta the default applies
+    add_z_top_argument(p, default=None, extra="; Eq. 18 (no --theta) has z_top = 0")
+    add_output_arguments(p, json_help="print one JSON record instead of the summary",
+                         csv_help="also write the scalar results as quantity,value rows to FILE")
     # --rheology only makes sense with --theta: tell "not given" from the default
     p.set_defaults(func=run, rheology=None)
 
 
 def _tall(beta: float, scale: float = 1.0) -> dict[str, Any]:
+    from ngf_spectral.analysis.asymptotics import tall_layer_expansion
+
     t = tall_layer_expansion(beta)
     return {
         "tall_layer_offset": scale * t.c0,
@@ -64,6 +78,8 @@ def _tall(beta: float, scale: float = 1.0) -> dict[str, Any]:
 
 
 def _eq18(beta: float) -> dict[str, Any]:
+    from ngf_spectral.analysis.asymptotics import onset_expansion
+
     on = onset_expansion(beta)
     out: dict[str, Any] = {
         "problem": "eq18", "beta": beta,
@@ -81,6 +97,14 @@ def _eq18(beta: float) -> dict[str, Any]:
 
 
 def _incline(args: argparse.Namespace) -> dict[str, Any]:
+    from ngf_spectral.analysis.asymptotics import (
+        beta_eff,
+        onset_slope_jop,
+        surface_shear_rate_limit,
+    )
+
+    if args.z_top is None:
+        args.z_top = Z_TOP_DEFAULT
     if args.rheology is None:
         args.rheology = "jop"
     rh = rheology_from_args(args)
@@ -108,6 +132,22 @@ def _incline(args: argparse.Namespace) -> dict[str, Any]:
     return out
 
 
+def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested results as dotted scalar keys (the CSV rows); ``units`` left out."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if k == "units" and not prefix:
+            continue
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{key}."))
+        elif isinstance(v, list):
+            out.update(_flatten({str(i): x for i, x in enumerate(v)}, f"{key}."))
+        else:
+            out[key] = v
+    return out
+
+
 def _clean(x: Any) -> Any:
     if isinstance(x, float):
         return json_number(x) if math.isfinite(x) or math.isinf(x) else None
@@ -119,17 +159,29 @@ def _clean(x: Any) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_outputs(args, {"--csv": args.csv})
     if args.theta is None:
         if args.rheology is not None:
             raise ValueError("--rheology needs --theta (without it the command reports Eq. 18)")
-        if args.z_top != 0.0 or args.surface != "neumann" or args.base != "dirichlet":
-            raise ValueError("--z-top, --surface and --base need --theta (Eq. 18 has the paper's BCs)")
-        out = _eq18(args.beta if args.beta is not None else BETA_GLASS_BEADS)
+        if args.z_top not in (None, 0.0) or args.surface != "neumann" or args.base != "dirichlet":
+            raise ValueError("--z-top, --surface and --base need --theta (Eq. 18 has z_top = 0 and the "
+                             "paper's BCs)")
+        beta = args.beta if args.beta is not None else BETA_GLASS_BEADS
+        out = _eq18(beta)
+        params: dict[str, Any] = {"problem": "eq18", "beta": beta}
     else:
+        check_degrees("--theta", [args.theta])
         out = _incline(args)
-    out = _clean(out)
+        params = {"problem": "incline", "theta_deg": args.theta, **describe_inputs(args),
+                  "z_top": args.z_top, "surface": out["surface"], "base": out["base"]}
+    out = _clean(record("Asymptotics", out, params))
+    if args.csv:
+        rows = [{"quantity": k, "value": v} for k, v in _flatten(out).items()]
+        write_output(args.csv, lambda fh: rows_csv(fh, rows))
     if args.json:
         print_json(out)
+        return 0
+    if args.csv == "-":
         return 0
     if out["problem"] == "eq18":
         print(f"Eq. 18, beta = {out['beta']:g}")

@@ -1,14 +1,27 @@
-"""Argument helpers shared by the subcommands."""
+"""What the subcommands share: argument groups, the output convention, warnings.
+
+Every subcommand module imports only this module, :mod:`argparse` and the
+model layer at import time; solvers, scipy and matplotlib are imported inside
+``run`` so that ``ngf-spectral --help`` and ``hstop`` answer in a fraction of a
+second.
+
+The JSON convention (README, "Command line") lives in :func:`record`: every
+record carries its results at the top level, and beside them ``kind``,
+``version``, ``parameters`` (every input) and ``units`` (a mapping from each
+dimensional key to its unit).
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import os
 import sys
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import IO, Any
 
+from ngf_spectral._version import __version__
 from ngf_spectral.model.rheology import (
     GLASS_BEADS,
     RHEOLOGY_NAMES,
@@ -16,6 +29,46 @@ from ngf_spectral.model.rheology import (
     Rheology,
     make_rheology,
 )
+
+#: The default surface pressure regularisation of every command, in d (the paper's).
+Z_TOP_DEFAULT = 0.5
+
+#: Below this angle (degrees) an input is almost certainly in radians by mistake.
+RADIANS_SUSPECT_DEG = 2.0
+
+#: Units of every key a command prints (``units`` of the JSON records).
+UNITS: dict[str, str] = {
+    "theta_deg": "deg", "H_over_d": "d", "z_top": "d", "hstop_over_d": "d", "hstop_eigen_over_d": "d",
+    "z": "d", "g": "sqrt(G/d)", "shear_rate": "sqrt(G/d)", "velocity": "sqrt(G d)",
+    "surface_velocity": "sqrt(G d)", "Fr": "1 (<v>/sqrt(G H))", "static_growth_rate": "1/t0",
+    "growth_rates": "1/t0", "sigma": "1/t0", "kx": "1/d", "R": "1 (H/H_stop)",
+    "g_surface": "1 (Eq. 18 scaling)", "rho_s": "kg/m^3", "d": "m", "ell": "d",
+    "onset_slope": "1 (dFr/dR at R = 1)", "onset_slope_H": "1/d (dFr/dH at H_stop)",
+    "tall_layer_offset": "1 (c0 in Fr = beta R - c0 + ...)", "beta": "1", "beta_eff": "1",
+}
+
+
+# -- parsers ------------------------------------------------------------------------
+def add_command(
+    sub: argparse._SubParsersAction,
+    name: str,
+    *,
+    help: str,
+    description: str,
+    examples: Sequence[str],
+    units: str,
+) -> argparse.ArgumentParser:
+    """A subcommand parser whose ``--help`` has a description, examples and the output units."""
+    epilog = "examples:\n" + "".join(f"  $ {e}\n" for e in examples) + f"\nunits: {units}\n"
+    return sub.add_parser(name, help=help, description=description, epilog=epilog,  # type: ignore[no-any-return]
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+def add_output_arguments(p: argparse.ArgumentParser, *, json_help: str, csv_help: str) -> None:
+    """``--json`` (records on stdout) and ``--csv FILE`` (``-``: standard output)."""
+    p.add_argument("--json", action="store_true", help=json_help)
+    p.add_argument("--csv", metavar="FILE", help=csv_help + " ('-' writes it to standard output instead "
+                   "of the table)")
 
 
 def add_material_arguments(p: argparse.ArgumentParser) -> None:
@@ -30,6 +83,12 @@ def add_material_arguments(p: argparse.ArgumentParser) -> None:
                    help="consistent rheology: Froude slope for the exact B (default 0.136)")
     p.add_argument("--B-const", type=float, default=None, dest="B_const",
                    help="consistent rheology: use this constant B instead of the exact one")
+
+
+def add_z_top_argument(p: argparse.ArgumentParser, default: float | None = Z_TOP_DEFAULT, extra: str = "") -> None:
+    p.add_argument("--z-top", type=float, default=default, dest="z_top", metavar="Z_TOP",
+                   help=f"surface pressure regularisation in d (default {Z_TOP_DEFAULT:g}, the paper's; "
+                        f"0 = the exact problem){extra}")
 
 
 def add_layer_arguments(p: argparse.ArgumentParser) -> None:
@@ -61,6 +120,40 @@ def rheology_from_args(args: argparse.Namespace) -> Rheology:
     return make_rheology(args.rheology, material_from_args(args), beta=args.beta, B=args.B_const)
 
 
+def material_parameters(args: argparse.Namespace) -> dict[str, Any]:
+    """``version`` and every material/rheology input of a command (the flat keys of the hstop and
+    growth records, kept where scripts read them)."""
+    return {"version": __version__, **describe_inputs(args)}
+
+
+def describe_inputs(args: argparse.Namespace) -> dict[str, Any]:
+    """The rheology's name, every material parameter and the B choice (for ``parameters``)."""
+    from ngf_spectral.io.export import describe_material
+
+    return describe_material(rheology_from_args(args))
+
+
+# -- warnings -------------------------------------------------------------------------
+#: Warnings of the running command; :func:`ngf_spectral.cli.main.main` prints them on
+#: stderr after a success, or appends them to the one-line error after a failure.
+WARNINGS: list[str] = []
+
+
+def warn(message: str) -> None:
+    if message not in WARNINGS:
+        WARNINGS.append(message)
+
+
+def check_degrees(flag: str, values: Iterable[float], where: str = "") -> None:
+    """Warn when angles look like radians: below 2 deg nothing of interest happens (theta_1 is
+    about 21 deg for glass beads), and 0.4189 (24 deg in radians) silently gives H_stop = inf."""
+    for v in values:
+        if isinstance(v, float) and 0.0 < v < RADIANS_SUSPECT_DEG:
+            warn(f"{flag} {v:g}{where} is below {RADIANS_SUSPECT_DEG:g} deg: angles are in degrees; "
+                 f"if {v:g} is in radians, that is {math.degrees(v):.6g} deg")
+
+
+# -- output -----------------------------------------------------------------------------
 def json_number(x: float) -> float | str:
     """JSON has no inf: write it as the string "inf" (documented in the README)."""
     if math.isinf(x):
@@ -68,9 +161,25 @@ def json_number(x: float) -> float | str:
     return x
 
 
+def record(kind: str, results: Mapping[str, Any], parameters: Mapping[str, Any],
+           units: Mapping[str, str] | None = None) -> dict[str, Any]:
+    """One JSON record of the CLI convention: the results at the top level (where scripts read
+    them), then ``kind``, ``version``, ``parameters`` and ``units`` beside them."""
+    out: dict[str, Any] = {"kind": kind, **results}
+    out["version"] = __version__
+    out["parameters"] = dict(parameters)
+    keys = [*results, *parameters]
+    unit_map = {k: UNITS[k] for k in keys if k in UNITS}
+    unit_map.update(units or {})
+    out["units"] = unit_map
+    return out
+
+
 def print_json(obj: Any) -> None:
-    json.dump(obj, sys.stdout, indent=2)
-    sys.stdout.write("\n")
+    """Strict JSON on stdout (numpy types, inf and NaN made JSON-safe first)."""
+    from ngf_spectral.io.export import jsonable
+
+    sys.stdout.write(json.dumps(jsonable(obj), indent=2, allow_nan=False) + "\n")
 
 
 def print_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> None:
@@ -89,32 +198,72 @@ def _fmt(c: Any) -> str:
     return str(c)
 
 
-def write_output(path: str, write: Any) -> None:
-    """Call ``write(fh)`` on ``path`` opened for text; an OSError becomes a one-line ValueError."""
+def check_outputs(args: argparse.Namespace, outputs: Mapping[str, str | None],
+                  inputs: Sequence[str] = ()) -> None:
+    """Refuse, before any work, outputs that would clobber an input or each other, and ``--csv -``
+    together with ``--json`` (both would write to standard output)."""
+    if getattr(args, "json", False) and getattr(args, "csv", None) == "-":
+        raise ValueError("--csv - and --json both write to standard output: give --csv a file name")
+    seen: dict[str, str] = {}
+    ins = {_real(p): p for p in inputs}
+    for flag, path in outputs.items():
+        if path is None or path == "-":
+            continue
+        real = _real(path)
+        if real in ins:
+            raise ValueError(f"{flag} {path!r} is the input file {ins[real]!r}: refusing to overwrite "
+                             "the input; choose another output file")
+        if real in seen:
+            raise ValueError(f"{flag} {path!r} is also given to {seen[real]}: choose different files")
+        seen[real] = flag
+        if os.path.isdir(path):
+            raise ValueError(f"{flag} {path!r} is a directory: give a file name")
+        parent = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(parent):
+            raise ValueError(f"cannot write {flag} {path!r}: the directory {parent!r} does not exist")
+
+
+def _real(path: str) -> str:
+    return os.path.realpath(os.path.abspath(path))
+
+
+def write_output(path: str, write: Callable[[IO[str]], Any], flag: str = "--csv") -> None:
+    """Call ``write(fh)`` on ``path`` opened for text (``-``: standard output).
+
+    Files are written to a temporary file beside ``path`` and renamed over it only when
+    complete, so an interrupted run never leaves a half-written file where a good one was.
+    An OSError becomes a one-line ValueError naming the flag.
+    """
+    if path == "-":
+        write(sys.stdout)
+        return
+    from ngf_spectral.io.export import atomic_open
+
     try:
-        with open(path, "w", encoding="utf-8", newline="") as fh:
+        with atomic_open(path) as fh:
             write(fh)
     except OSError as exc:
-        raise ValueError(f"cannot write {path!r}: {exc.strerror or exc}") from None
+        raise ValueError(f"cannot write {flag} {path!r}: {exc.strerror or exc}") from None
 
 
-def write_rows_csv(path: str, rows: Sequence[dict[str, Any]], metadata: dict[str, Any] | None = None) -> None:
+def write_rows_csv(path: str, rows: Sequence[Mapping[str, Any]], metadata: Mapping[str, Any] | None = None,
+                   flag: str = "--csv") -> None:
     """Rows of dicts as CSV (union of keys as header); ``# key: value`` metadata lines follow the
-    header, as in :func:`ngf_spectral.export.to_csv`."""
+    header, as in :func:`ngf_spectral.io.export.to_csv`."""
+    write_output(path, lambda fh: rows_csv(fh, rows, metadata), flag)
+
+
+def rows_csv(fh: IO[str], rows: Sequence[Mapping[str, Any]], metadata: Mapping[str, Any] | None = None) -> None:
     import csv
 
     names: list[str] = []
     for r in rows:
         names.extend(k for k in r if k not in names)
-
-    def write(fh: Any) -> None:
-        w = csv.DictWriter(fh, fieldnames=names, lineterminator="\n")
-        w.writeheader()
-        for k, v in (metadata or {}).items():
-            fh.write(f"# {k}: {v}\n")
-        w.writerows([{k: _csv_cell(r.get(k)) for k in names} for r in rows])
-
-    write_output(path, write)
+    w = csv.DictWriter(fh, fieldnames=names, lineterminator="\n")
+    w.writeheader()
+    for k, v in (metadata or {}).items():
+        fh.write(f"# {k}: {_csv_cell(v)}\n")
+    w.writerows([{k: _csv_cell(r.get(k)) for k in names} for r in rows])
 
 
 def _csv_cell(v: Any) -> Any:
@@ -125,11 +274,26 @@ def _csv_cell(v: Any) -> Any:
     return "" if v is None else v
 
 
-def material_parameters(args: argparse.Namespace) -> dict[str, Any]:
-    """Every material/rheology input of a command, for the record (JSON and CSV outputs)."""
-    from ngf_spectral._version import __version__
-    from ngf_spectral.io.export import describe_material
-
-    out: dict[str, Any] = {"version": __version__}
-    out.update(describe_material(rheology_from_args(args)))
+def flat_scalars(d: Mapping[str, Any]) -> dict[str, Any]:
+    """The scalar entries of a record, ``parameters`` flattened in (for CSV rows and metadata)."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if k == "parameters" and isinstance(v, Mapping):
+            out.update({pk: pv for pk, pv in v.items() if pk not in d and not isinstance(pv, list | dict)})
+        elif k != "units" and not isinstance(v, list | dict):
+            out[k] = v
     return out
+
+
+def progress_enabled(args: argparse.Namespace) -> bool:
+    """Progress on stderr, unless --json, --csv - or --quiet: then stderr carries nothing but errors and
+    warnings, and stdout only the data."""
+    return not (getattr(args, "json", False) or getattr(args, "csv", None) == "-" or getattr(args, "quiet", False))
+
+
+def stderr_is_terminal() -> bool:
+    """A progress *bar* only on a terminal; a log file or a pipe gets plain lines (no carriage returns)."""
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):
+        return False

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from ngf_spectral.cli.reproduce_command import add_arguments
+from ngf_spectral.cli.common import add_command
+from ngf_spectral.cli.reproduce_command import DESCRIPTION, UNITS_TEXT, add_arguments
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("figures", help="regenerate every figure (PNG + PDF) and print the headline numbers "
-                       "(same as reproduce)")
+    p = add_command(sub, "figures", help="regenerate every figure (PNG + PDF) and print the headline numbers "
+                    "(same as reproduce)", description="An alias of 'ngf-spectral reproduce'. " + DESCRIPTION,
+                    examples=["ngf-spectral figures --out figures", "ngf-spectral figures --only fig2b_hstop"],
+                    units=UNITS_TEXT)
     add_arguments(p)

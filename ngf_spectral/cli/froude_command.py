@@ -4,30 +4,56 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 from ngf_spectral import validation as check
-from ngf_spectral._version import __version__
-from ngf_spectral.analysis.incline import froude_curve
-from ngf_spectral.cli.common import print_json, print_table, write_rows_csv
+from ngf_spectral.cli.common import (
+    add_command,
+    add_output_arguments,
+    check_outputs,
+    print_json,
+    print_table,
+    record,
+    rows_csv,
+    write_output,
+)
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
+
+#: --beta: Fr is exactly proportional to beta; outside this range the scaled solve under- or
+#: overflows (1e308 divided by zero), and beta is about 0.1 for real materials.
+BETA_RANGE = (1e-10, 1e10)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("froude", help="Froude number against R = H/H_stop of Eq. 18 (consistent rheology)")
+    p = add_command(
+        sub, "froude",
+        help="Froude number against R = H/H_stop of Eq. 18 (consistent rheology)",
+        description="The Froude number Fr = <v>/sqrt(G H) against R = H/H_stop for the consistent "
+        "rheology with the exact B, where every angle collapses onto one curve: the scaled boundary-"
+        "value problem Eq. 18, solved along R by continuation from the onset R = 1 (Fr = 0). "
+        "Fr(R) approaches beta R - 0.2744... for tall layers (see 'ngf-spectral asymptotics').",
+        examples=["ngf-spectral froude --R 1.5 2 5 100",
+                  "ngf-spectral froude --R-range 1 200 --points 200 --csv fr.csv"],
+        units="R = H/H_stop and Fr are dimensionless; g_surface is the scaled fluidity at the surface of Eq. 18",
+    )
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--R", type=float, nargs="+", help="values of R >= 1")
     g.add_argument("--R-range", type=float, nargs=2, metavar=("RMIN", "RMAX"), dest="R_range",
                    help="equally spaced R from RMIN to RMAX (with --points)")
     p.add_argument("--points", type=int, default=50, help="number of points in --R-range (default 50)")
-    p.add_argument("--beta", type=float, default=BETA_GLASS_BEADS, help="Froude slope beta (default 0.136)")
+    p.add_argument("--beta", type=float, default=BETA_GLASS_BEADS,
+                   help=f"Froude slope beta (default 0.136), in [{BETA_RANGE[0]:g}, {BETA_RANGE[1]:g}]")
     p.add_argument("--tol", type=float, default=1e-10, help="relative tolerance (default 1e-10)")
-    p.add_argument("--json", action="store_true", help="print a JSON array")
-    p.add_argument("--csv", metavar="FILE", help="write the curve to a CSV file")
+    add_output_arguments(p, json_help="print a JSON array, one record per R, instead of the table",
+                         csv_help="also write the curve to FILE")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ngf_spectral.analysis.incline import froude_curve
+
+    check_outputs(args, {"--csv": args.csv})
+    beta = check.in_range("--beta", args.beta, *BETA_RANGE)
     if args.R is not None:
         R = np.array(args.R, dtype=float)
     else:
@@ -36,14 +62,17 @@ def run(args: argparse.Namespace) -> int:
         check.in_range("RMAX", hi, lo, lo_open=True)
         pts = check.integer("points", args.points, 2, 100000)
         R = np.linspace(lo, hi, pts)
-    curve = froude_curve(R, beta=args.beta, tol=args.tol)
-    records = curve.as_records()
+    curve = froude_curve(R, beta=beta, tol=args.tol)
+    params = {"beta": beta, "tol": args.tol, "problem": "Eq. 18 (scaled consistent rheology)"}
+    records = [record("FroudePoint", r, params) for r in curve.as_records()]
     if args.csv:
-        write_rows_csv(args.csv, records, metadata={"kind": "FroudeCurve (Eq. 18)", "version": __version__,
-                                                    "beta": args.beta, "tol": args.tol})
+        # the header row first, then the metadata as comments (as to_csv writes them)
+        meta = {"kind": "FroudeCurve (Eq. 18)", "version": records[0]["version"] if records else "",
+                "beta": beta, "tol": args.tol}
+        write_output(args.csv, lambda fh: rows_csv(fh, curve.as_records(), meta))
     if args.json:
         print_json(records)
-    elif not args.csv:
+    elif args.csv != "-":
         print_table(["R", "Fr", "g_surface", "N", "error_estimate"],
                     [[r["R"], r["Fr"], r["g_surface"], r["N"], r["error_estimate"]] for r in records])
     return 0

@@ -3,35 +3,57 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
-from ngf_spectral.analysis.incline import incline_problem, solve_incline
 from ngf_spectral.cli.common import (
+    add_command,
     add_layer_arguments,
+    add_output_arguments,
+    add_z_top_argument,
+    check_degrees,
+    check_outputs,
+    flat_scalars,
     material_parameters,
     print_json,
     print_table,
+    record,
     rheology_from_args,
-    write_rows_csv,
+    rows_csv,
+    write_output,
 )
 from ngf_spectral.model.problem import parse_bc
-from ngf_spectral.solvers.eigen import spectrum
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("growth", help="leading growth rates (units 1/t0) of the linearised dynamics")
+    p = add_command(
+        sub, "growth",
+        help="leading growth rates (units 1/t0) of the linearised dynamics",
+        description="The leading growth rates sigma of small perturbations ~ exp(sigma t + i kx x) of a "
+        "layer, from the Chebyshev eigenproblem of the linearised fluidity dynamics (Eqs. 7, 10): about "
+        "the static state g = 0 (default; sigma_1 > 0 exactly when H > H_stop) or about the steady "
+        "flowing state (--state flowing, which must exist: H > H_stop). Each rate carries an error "
+        "estimate (agreement between two resolutions).",
+        examples=["ngf-spectral growth --theta 24 --H 5 --modes 3",
+                  "ngf-spectral growth --theta 24 --H 5 --state flowing --json"],
+        units="growth_rates (sigma) in 1/t0, kx in 1/d, H in grain diameters d, theta in degrees",
+    )
     add_layer_arguments(p)
     p.add_argument("--kx", type=float, default=0.0, help="wavenumber along the slope, in 1/d (default 0)")
     p.add_argument("--modes", type=int, default=3, help="number of growth rates (default 3)")
     p.add_argument("--state", choices=("static", "flowing"), default="static",
                    help="linearise about g = 0 (default) or about the steady flowing state")
-    p.add_argument("--z-top", type=float, default=0.5, dest="z_top",
-                   help="surface pressure regularisation in d (flowing state; default 0.5)")
-    p.add_argument("--json", action="store_true", help="print JSON")
-    p.add_argument("--csv", metavar="FILE", help="also write one row per mode (with all parameters) to a CSV file")
+    add_z_top_argument(p)
+    add_output_arguments(p, json_help="print one JSON record instead of the table",
+                         csv_help="also write one row per mode (with all parameters) to FILE")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from ngf_spectral.analysis.incline import incline_problem, solve_incline
+    from ngf_spectral.solvers.eigen import spectrum
+
+    check_outputs(args, {"--csv": args.csv})
+    check_degrees("--theta", [args.theta])
     rheology = rheology_from_args(args)
     surface, base = parse_bc(args.surface), parse_bc(args.base)
     if args.state == "static":
@@ -42,26 +64,30 @@ def run(args: argparse.Namespace) -> int:
         flow = solve_incline(rheology.material, args.theta, args.H, rheology=rheology, z_top=args.z_top,
                              surface=surface, base=base)
         if not flow.flowing:
-            raise ValueError(f"H = {args.H:g} d is not above H_stop = {flow.hstop_over_d:.6g} d: "
+            raise ValueError(f"--H {args.H:g} is not above H_stop = {flow.hstop_over_d:.6g} d: "
                              "there is no flowing state (use --state static)")
         assert flow.state is not None
         spec = spectrum(flow.state.problem, flow.state, modes=args.modes, kx=args.kx)
         flowing = True
-    out = spec.as_dict()
-    out.update(state=args.state, theta_deg=args.theta, H_over_d=args.H, kx=args.kx, units="1/t0",
+    out: dict[str, Any] = spec.as_dict()
+    out.update(state=args.state, theta_deg=args.theta, H_over_d=args.H, kx=args.kx,
                rheology=rheology.name, surface=surface.name, base=base.name)
     if flowing:
         out["z_top"] = args.z_top
     params = material_parameters(args)
     out.update({k: v for k, v in params.items() if k not in out})
+    inputs = {"state": args.state, "theta_deg": args.theta, "H_over_d": args.H, "kx": args.kx,
+              "modes": args.modes, **{k: v for k, v in params.items() if k != "version"},
+              "z_top": args.z_top, "surface": surface.name, "base": base.name}
+    rec = record("Spectrum", out, inputs, {"error_estimate": "1/t0", "error_estimates": "1/t0"})
     if args.csv:
-        scalars = {k: v for k, v in out.items() if not isinstance(v, list | dict)}
-        write_rows_csv(args.csv, [{**scalars, "mode": i + 1, "sigma": float(s), "error_estimate": float(e)}
-                                  for i, (s, e) in enumerate(zip(spec.growth_rates, spec.error_estimate,
-                                                                 strict=True))])
+        scalars = flat_scalars(rec)
+        rows = [{**scalars, "mode": i + 1, "sigma": float(s), "error_estimate": float(e)}
+                for i, (s, e) in enumerate(zip(spec.growth_rates, spec.error_estimate, strict=True))]
+        write_output(args.csv, lambda fh: rows_csv(fh, rows))
     if args.json:
-        print_json(out)
-    else:
+        print_json(rec)
+    elif args.csv != "-":
         print(f"growth rates (1/t0) of the {args.state} state, theta = {args.theta:g} deg, H = {args.H:g} d, "
               f"N = {spec.N}")
         print_table(["mode", "sigma", "error_estimate"],

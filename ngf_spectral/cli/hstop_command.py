@@ -4,64 +4,94 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import Any
 
-from ngf_spectral.analysis.incline import incline_problem
 from ngf_spectral.cli.common import (
     add_bc_arguments,
+    add_command,
     add_material_arguments,
+    add_output_arguments,
+    check_degrees,
+    check_outputs,
     json_number,
     material_parameters,
     print_json,
     print_table,
+    record,
     rheology_from_args,
-    write_rows_csv,
+    rows_csv,
+    write_output,
 )
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, parse_bc
-from ngf_spectral.solvers.eigen import hstop_general
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("hstop", help="stopping height H_stop/d at given angles (Eq. 11, or the "
-                       "eigenproblem for other fluidity BCs)")
+    p = add_command(
+        sub, "hstop",
+        help="stopping height H_stop/d at given angles (Eq. 11, or the eigenproblem for other fluidity BCs)",
+        description="The stopping height H_stop(theta): layers thinner than H_stop stop, thicker ones "
+        "flow. With the paper's fluidity boundary conditions (Neumann surface, Dirichlet base) it is "
+        "the closed form Eq. 11; with any Robin condition it is the thickness at which the leading "
+        "growth rate of the static state g = 0 crosses zero (Chebyshev eigenproblem). At or below "
+        "theta_1 = arctan(mu_s) no layer flows (H_stop = inf); at or above theta_2 = arctan(mu2) "
+        "every layer flows (H_stop = 0). --check adds the eigenproblem's value beside the closed form.",
+        examples=["ngf-spectral hstop --theta 22.5 24 25.5 27 28.5 30",
+                  "ngf-spectral hstop --theta 24 --base robin:1 --json"],
+        units="theta_deg in degrees, hstop_over_d (and hstop_eigen_over_d) in grain diameters d",
+    )
     p.add_argument("--theta", type=float, nargs="+", required=True, metavar="DEG",
                    help="inclination angles in degrees, in (0, 90)")
     add_material_arguments(p)
     add_bc_arguments(p)
-    p.add_argument("--json", action="store_true", help="print a JSON array instead of a table")
-    p.add_argument("--csv", metavar="FILE", help="also write the rows (with all parameters) to a CSV file")
+    p.add_argument("--check", action="store_true",
+                   help="paper's BCs: also solve the eigenproblem (hstop_eigen_over_d), a check of Eq. 11")
+    add_output_arguments(p, json_help="print a JSON array, one record per angle, instead of a table",
+                         csv_help="also write the rows (with all parameters) to FILE")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    check_outputs(args, {"--csv": args.csv})
+    check_degrees("--theta", args.theta)
     rheology = rheology_from_args(args)
     surface, base = parse_bc(args.surface), parse_bc(args.base)
     default_bcs = surface == NEUMANN and base == DIRICHLET
     params = material_parameters(args)
-    rows = []
+    rows: list[dict[str, Any]] = []
     for theta in args.theta:
         closed = float(rheology.hstop(theta))
-        eigen = _eigen_hstop(rheology, theta, surface, base, closed)
-        row = {"theta_deg": theta, "rheology": rheology.name, "surface": surface.name, "base": base.name}
+        row: dict[str, Any] = {"theta_deg": theta, "rheology": rheology.name, "surface": surface.name,
+                               "base": base.name}
         if default_bcs:
-            row.update(hstop_over_d=json_number(closed), hstop_eigen_over_d=json_number(eigen),
-                       method="closed form (Eq. 11)")
+            row.update(hstop_over_d=json_number(closed), method="closed form (Eq. 11)")
+            if args.check:
+                row["hstop_eigen_over_d"] = json_number(_eigen_hstop(rheology, theta, surface, base, closed))
         else:
-            row.update(hstop_over_d=json_number(eigen), method="eigenproblem (Robin BCs)")
+            row.update(hstop_over_d=json_number(_eigen_hstop(rheology, theta, surface, base, closed)),
+                       method="eigenproblem (Robin BCs)")
+        # the material stays flat in the row, where scripts read it today, and under parameters
         row.update({k: v for k, v in params.items() if k not in row})
-        rows.append(row)
+        inputs = {k: v for k, v in params.items() if k != "version"}
+        rows.append(record("hstop", row, {"theta_deg": theta, **inputs, "surface": surface.name,
+                                          "base": base.name}))
+    cols = ["theta_deg", "hstop_over_d"] + (["hstop_eigen_over_d"] if "hstop_eigen_over_d" in rows[0] else [])
+    cols += ["rheology"]
+    flat = [{k: v for k, v in r.items() if k not in ("parameters", "units")} for r in rows]
     if args.csv:
-        write_rows_csv(args.csv, rows)
+        write_output(args.csv, lambda fh: rows_csv(fh, flat))
     if args.json:
         print_json(rows)
-    else:
-        cols = ["theta_deg", "hstop_over_d"] + (["hstop_eigen_over_d"] if default_bcs else []) + ["rheology"]
+    elif args.csv != "-":
         print_table(cols, [[r[c] for c in cols] for r in rows])
     return 0
 
 
-def _eigen_hstop(rheology, theta: float, surface, base, closed: float) -> float:
+def _eigen_hstop(rheology: Any, theta: float, surface: Any, base: Any, closed: float) -> float:
     """H_stop from the static state's spectrum; the no-flow limits are answers."""
     if math.isinf(closed) or closed == 0.0:
         return closed  # at/below theta_1 or at/above theta_2: no finite root exists
+    from ngf_spectral.analysis.incline import incline_problem
+    from ngf_spectral.solvers.eigen import hstop_general
+
     problem = incline_problem(rheology, theta, 1.0, z_top=0.0, surface=surface, base=base)
     return hstop_general(problem)

@@ -1,102 +1,233 @@
 """``ngf-spectral reproduce``: the main job -- every figure and the headline numbers.
 
-Regenerates every figure of :mod:`ngf_spectral.figures` (PNG and PDF) into
-``--out`` (default ``figures/``), printing one progress line per figure on
-stderr, then prints the headline table on stdout: H_stop at the paper's
-angles (Eq. 11 against Eq. 14), theta_stop at given H, Fr at the Fig. 4b
-heights, the collapse metrics of Fig. 5, and the dynamics checks (decay and
-growth rates against the eigen solver, evolution against continuation).
+Regenerates every figure of :mod:`ngf_spectral.plotting.figures` (PNG and PDF)
+into ``--out`` (default ``figures/``), then prints the headline tables on stdout:
+H_stop at the paper's angles (Eq. 11 against Eq. 14), theta_stop at given H, Fr
+at the Fig. 4b heights, the collapse metrics of Fig. 5, and the dynamics checks
+(decay and growth rates against the eigen solver, evolution against
+continuation).  Progress goes to stderr: a bar on a terminal (with the optional
+tqdm), one line per figure otherwise; nothing with --json or --csv -.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
+from dataclasses import dataclass, field
+from typing import Any
 
-from ngf_spectral.cli.common import print_table
+from ngf_spectral.cli.common import (
+    add_command,
+    add_output_arguments,
+    check_outputs,
+    print_json,
+    print_table,
+    progress_enabled,
+    record,
+    rows_csv,
+    stderr_is_terminal,
+    write_output,
+)
 from ngf_spectral.model.rheology import GLASS_BEADS
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", default="figures", metavar="DIR", help="directory for the figures (default figures/)")
+    p.add_argument("--out", default="figures", metavar="DIR",
+                   help="directory for the figures (default figures/; created if its parent exists)")
     p.add_argument("--formats", nargs="+", default=["png", "pdf"], choices=["png", "pdf", "svg"],
                    help="file formats (default png pdf)")
     p.add_argument("--only", nargs="+", default=None, metavar="NAME",
                    help="make only these figures (fig2b_hstop fig4b_profiles fig5_froude phase_diagram "
                         "branch_stability spectral_convergence transients asymptotics)")
     p.add_argument("--small", action="store_true", help="coarse grids, for a quick smoke run")
+    add_output_arguments(p, json_help="print the headline tables (and the files written) as one JSON "
+                         "record instead of text", csv_help="also write the headline tables to FILE in long "
+                         "form: one row per cell (table, row, column, value)")
     p.set_defaults(func=run)
 
 
+DESCRIPTION = ("The main job: regenerate every figure of the paper that the toolkit reproduces (Fig. 2b, "
+                "4b, 5a-c) and four more (phase diagram, branch stability, spectral convergence, transients, "
+                "asymptotics) as PNG and PDF, then print the headline numbers: H_stop at the paper's "
+                "angles (Eq. 11 against Eq. 14), theta_stop at given H, Fr at the Fig. 4b heights, the "
+                "Froude-collapse metrics of Fig. 5 and the dynamics checks. About 20 s on two cores; "
+                "--small is a coarse smoke run.")
+UNITS_TEXT = ("H_stop and H in grain diameters d, angles in degrees, velocities in sqrt(G d), rates in 1/t0, "
+          "Fr and the collapse metrics dimensionless, times in seconds")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("reproduce", help="the main job: regenerate every figure and print the headline numbers")
+    p = add_command(sub, "reproduce", help="the main job: regenerate every figure and print the headline numbers",
+                    description=DESCRIPTION,
+                    examples=["ngf-spectral reproduce", "ngf-spectral reproduce --only fig5_froude --formats png",
+                              "ngf-spectral reproduce --small --out /tmp/figs --json"],
+                    units=UNITS_TEXT)
     add_arguments(p)
 
 
+@dataclass
+class Table:
+    """One headline table: its title lines, columns and rows, and lines printed after it."""
+
+    name: str
+    title: list[str]
+    columns: list[str] = field(default_factory=list)
+    rows: list[list[Any]] = field(default_factory=list)
+    after: list[str] = field(default_factory=list)
+
+    def print(self) -> None:
+        for line in self.title:
+            print(line)
+        if self.columns:
+            print_table(self.columns, self.rows)
+        for line in self.after:
+            print(line)
+
+
+def _check_out(out: str) -> None:
+    """The output directory must exist or have an existing parent: a typo must not silently
+    create a tree of directories, and an impossible place (/proc/x) is a one-line error."""
+    if os.path.isdir(out):
+        if not os.access(out, os.W_OK | os.X_OK):
+            raise ValueError(f"--out {out!r}: the directory is not writable")
+        return
+    if os.path.exists(out):
+        raise ValueError(f"--out {out!r} exists and is not a directory")
+    parent = os.path.dirname(os.path.abspath(out))
+    if not os.path.isdir(parent):
+        raise ValueError(f"--out {out!r}: the parent directory {parent!r} does not exist "
+                         "(create it first; only the last level is created)")
+    try:
+        os.mkdir(out)
+    except OSError as exc:
+        raise ValueError(f"--out {out!r}: cannot create the directory: {exc.strerror or exc}") from None
+
+
 def run(args: argparse.Namespace) -> int:
+    check_outputs(args, {"--csv": args.csv})
     import matplotlib
 
     matplotlib.use("Agg")
-    from ngf_spectral.plotting.figures import make_all
+    from ngf_spectral.plotting.figures import FIGURE_NAMES, make_all
 
+    if args.only is not None:
+        unknown = [n for n in args.only if n not in FIGURE_NAMES]
+        if unknown:
+            raise ValueError(f"--only {' '.join(unknown)}: no such figure; choose from {' '.join(FIGURE_NAMES)}")
+    _check_out(args.out)
     t0 = time.perf_counter()
+    show = progress_enabled(args)
+    wanted = [n for n in FIGURE_NAMES if args.only is None or n in args.only]
+    bar = _bar(len(wanted)) if show and stderr_is_terminal() else None
 
     def progress(line: str) -> None:
-        print(line, file=sys.stderr, flush=True)
+        if bar is not None:
+            bar.write(line, file=sys.stderr)
+            bar.update(1)
+        elif show:
+            print(line, file=sys.stderr, flush=True)
 
-    rep = make_all(args.out, formats=args.formats, progress=progress, small=args.small, only=args.only)
+    try:
+        rep = make_all(args.out, formats=args.formats, progress=progress, small=args.small, only=args.only)
+    finally:
+        if bar is not None:
+            bar.close()
     for name, why in rep.skipped.items():
-        progress(f"skipped {name}: {why}")
-    print_headline(rep)
-    progress(f"done: {len(rep.files)} files in {args.out}/, {time.perf_counter() - t0:.1f} s")
+        if show:
+            print(f"skipped {name}: {why}", file=sys.stderr)
+    tables = headline_tables(rep)
+    elapsed = time.perf_counter() - t0
+    if args.csv:
+        cells = [{"table": t.name, "row": i, "column": c, "value": v}
+                 for t in tables for i, row in enumerate(t.rows) for c, v in zip(t.columns, row, strict=True)]
+        write_output(args.csv, lambda fh: rows_csv(fh, cells))
+    if args.json:
+        results = {
+            "tables": [{"name": t.name, "title": " ".join(t.title).strip(), "columns": t.columns, "rows": t.rows,
+                        "notes": t.after} for t in tables],
+            "files": [str(f) for f in rep.files], "timings": rep.timings, "skipped": rep.skipped,
+            "elapsed_seconds": elapsed,
+        }
+        params = {"out": args.out, "formats": args.formats, "only": args.only, "small": args.small,
+                  **{f.name: getattr(GLASS_BEADS, f.name) for f in GLASS_BEADS.__dataclass_fields__.values()}}
+        print_json(record("Reproduction", results, params, {"timings": "s", "elapsed_seconds": "s"}))
+    elif args.csv != "-":
+        for t in tables:
+            t.print()
+    if show:
+        print(f"done: {len(rep.files)} files in {args.out}/, {elapsed:.1f} s", file=sys.stderr)
     return 0
 
 
+def _bar(total: int) -> Any:
+    """A tqdm bar over the figures, or None without tqdm (then one line per figure)."""
+    try:
+        from tqdm import tqdm  # type: ignore[import-untyped,import-not-found,unused-ignore]
+    except ImportError:
+        return None
+    return tqdm(total=total, unit="figure", desc="ngf-spectral reproduce", file=sys.stderr, leave=False)
+
+
 def print_headline(rep) -> None:  # type: ignore[no-untyped-def]
-    """The headline table of the main job (stdout)."""
+    """The headline tables of the main job (stdout)."""
+    for t in headline_tables(rep):
+        t.print()
+
+
+def headline_tables(rep) -> list[Table]:  # type: ignore[no-untyped-def]
+    """The headline numbers of the main job, as tables (text, JSON and CSV share them)."""
     m = GLASS_BEADS
-    print(f"Glass beads: mu_s = {m.mu_s}, mu2 = {m.mu2}, b = {m.b}, A = {m.A}, phi = {m.phi}; "
-          f"theta_1 = {m.theta1_deg:.4f} deg, theta_2 = {m.theta2_deg:.4f} deg")
+    tables = [Table("material", [f"Glass beads: mu_s = {m.mu_s}, mu2 = {m.mu2}, b = {m.b}, A = {m.A}, "
+                                 f"phi = {m.phi}; theta_1 = {m.theta1_deg:.4f} deg, "
+                                 f"theta_2 = {m.theta2_deg:.4f} deg"])]
     g = rep.hstop_gap
-    print("\nH_stop/d at the paper's angles: theory (Eq. 11) against the empirical fit (Eq. 14)")
-    print_table(["theta_deg", "Eq.11", "Eq.14", "Eq.11/Eq.14"],
-                [[float(t), float(a), float(b), float(a / b)]
-                 for t, a, b in zip(g.theta_deg, g.hstop_eq11, g.hstop_eq14, strict=True)])
-    print("\ntheta_stop(H) in degrees: the angle below which a layer of thickness H stops")
-    print_table(["H/d", "Eq.11", "Eq.14", "gap (deg)"],
-                [[float(h), float(a), float(b), float(a - b)]
-                 for h, a, b in zip(g.H, g.theta_stop_eq11, g.theta_stop_eq14, strict=True)])
-    print("\nFig. 4b heights at theta = 24 deg (Jop): Fr and v_surface/sqrt(G d)")
+    tables.append(Table(
+        "hstop", ["\nH_stop/d at the paper's angles: theory (Eq. 11) against the empirical fit (Eq. 14)"],
+        ["theta_deg", "Eq.11", "Eq.14", "Eq.11/Eq.14"],
+        [[float(t), float(a), float(b), float(a / b)]
+         for t, a, b in zip(g.theta_deg, g.hstop_eq11, g.hstop_eq14, strict=True)]))
+    tables.append(Table(
+        "theta_stop", ["\ntheta_stop(H) in degrees: the angle below which a layer of thickness H stops"],
+        ["H/d", "Eq.11", "Eq.14", "gap (deg)"],
+        [[float(h), float(a), float(b), float(a - b)]
+         for h, a, b in zip(g.H, g.theta_stop_eq11, g.theta_stop_eq14, strict=True)]))
     ps = {p.z_top: p for p in rep.profiles}
     p5, p0 = ps.get(0.5), ps.get(0.0)
     rows = []
     for i, r in enumerate(p5.R if p5 is not None else p0.R):
-        row = [float(r), float((p5 or p0).H[i])]
+        row: list[Any] = [float(r), float((p5 or p0).H[i])]
         for p in (p5, p0):
             row += [float(p.Fr[i]), float(p.surface_velocity[i])] if p is not None else ["-", "-"]
         row.append(int(max(p.N[i] for p in (p5, p0) if p is not None)))
         rows.append(row)
-    print_table(["H/H_stop", "H/d", "Fr z_top=d/2", "v_s z_top=d/2", "Fr z_top=0", "v_s z_top=0", "N"], rows)
-    print("\nFroude collapse (Fig. 5): spread = (max - min)/mean of Fr over the angles at matched H/H_stop;")
-    print("dev = |Fr - beta H/H_stop|/(beta H/H_stop) over the figure's points (H = 12-80 d) with H/H_stop > 2")
+    tables.append(Table(
+        "fig4b", ["\nFig. 4b heights at theta = 24 deg (Jop): Fr and v_surface/sqrt(G d)"],
+        ["H/H_stop", "H/d", "Fr z_top=d/2", "v_s z_top=d/2", "Fr z_top=0", "v_s z_top=0", "N"], rows))
     R = next(iter(rep.metrics.values())).R
-    hdr = ["variant"] + [f"spread@R={r:g}" for r in R] + ["spread max", "dev RMS", "dev max"]
     rows = []
     for k, mt in rep.metrics.items():
         rows.append([f"({k}) {mt.description}"] + [f"{s:.3g}" for s in mt.spread]
                     + [f"{mt.spread_max:.3g}", f"{mt.beta_rms:.3g}", f"{mt.beta_max:.3g}"])
-    print_table(hdr, rows)
+    tables.append(Table(
+        "collapse",
+        ["\nFroude collapse (Fig. 5): spread = (max - min)/mean of Fr over the angles at matched H/H_stop;",
+         "dev = |Fr - beta H/H_stop|/(beta H/H_stop) over the figure's points (H = 12-80 d) with H/H_stop > 2"],
+        ["variant"] + [f"spread@R={r:g}" for r in R] + ["spread max", "dev RMS", "dev max"], rows))
     tr = rep.transients
     if tr is not None:
-        print("\nDynamics (method of lines, Radau, z_top = d/2, theta = 24 deg): measured rate vs eigen sigma (1/t0)")
         rows = []
         for key, rc in (("stop", tr.stop), ("tilt", tr.tilt), ("onset", tr.onset.growth)):
             rows.append([key, tr.labels[key], f"{rc.fit.rate:.10f}", f"{rc.sigma:.10f}", f"{rc.relative_error:.1e}",
                          rc.evolution.stats.steps])
-        print_table(["case", "setup", "fitted rate", "eigen sigma", "rel. error", "steps"], rows)
         rl = tr.relax
-        print(f"Bagnold -> steady: t = {rl.t_steady:.1f} t0; max|g - g_continuation|/max g = {rl.g_error:.2e}; "
-              f"Fr = {rl.Fr_evolved:.10f} (evolved) vs {rl.Fr_continuation:.10f} (continuation); "
-              f"approach rate {rl.approach.rate:.6f} vs flowing-state sigma {rl.sigma_flowing:.6f}")
-        print(f"onset saturation: max|g - g_continuation|/max g = {tr.onset.g_error:.2e}")
+        tables.append(Table(
+            "dynamics",
+            ["\nDynamics (method of lines, Radau, z_top = d/2, theta = 24 deg): measured rate vs eigen sigma (1/t0)"],
+            ["case", "setup", "fitted rate", "eigen sigma", "rel. error", "steps"], rows,
+            [f"Bagnold -> steady: t = {rl.t_steady:.1f} t0; max|g - g_continuation|/max g = {rl.g_error:.2e}; "
+             f"Fr = {rl.Fr_evolved:.10f} (evolved) vs {rl.Fr_continuation:.10f} (continuation); "
+             f"approach rate {rl.approach.rate:.6f} vs flowing-state sigma {rl.sigma_flowing:.6f}",
+             f"onset saturation: max|g - g_continuation|/max g = {tr.onset.g_error:.2e}"]))
+    return tables

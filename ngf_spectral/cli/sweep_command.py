@@ -4,12 +4,22 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
+import os
 from typing import Any
 
 from ngf_spectral import validation as check
-from ngf_spectral.cli.common import print_json, print_table, write_output
-from ngf_spectral.io.export import to_csv, to_dict
-from ngf_spectral.io.sweep import SerialExecutor, default_workers, grid, incline_point, sweep
+from ngf_spectral.cli.common import (
+    Z_TOP_DEFAULT,
+    add_command,
+    add_output_arguments,
+    check_degrees,
+    check_outputs,
+    print_json,
+    print_table,
+    progress_enabled,
+    record,
+    write_output,
+)
 from ngf_spectral.model.problem import parse_bc
 from ngf_spectral.model.rheology import GLASS_BEADS, RHEOLOGY_NAMES, make_rheology
 
@@ -18,13 +28,20 @@ _MATERIAL = (("mu_s", "mu_s"), ("mu2", "mu2"), ("b", "b"), ("A", "A"), ("phi", "
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "sweep",
+    p = add_command(
+        sub, "sweep",
         help="steady states over a grid (every combination of the values given), in parallel",
-        description="Solve the steady incline problem at every combination of the values given "
-        "(flags taking several values span grid axes). Points fail independently: a failure "
-        "(e.g. no steady state at theta >= theta_2) is recorded with its reason, the rest go on. "
-        "Many thicknesses at a single angle are faster with one continuation (Python: incline_curve).",
+        description="Solve the steady incline problem (as 'ngf-spectral incline') at every combination "
+        "of the values given (flags taking several values span grid axes), on a process pool by "
+        "default. Points fail independently: a failure (e.g. no steady state at theta >= theta_2) is "
+        "recorded with its reason, the rest go on. Each worker's BLAS runs one thread (several "
+        "threads per worker on a small machine made sweeps slower than serial). Many thicknesses at "
+        "a single angle are faster with one continuation (Python: incline_curve). A progress bar "
+        "shows on a terminal (with the optional tqdm: pip install \".[progress]\").",
+        examples=["ngf-spectral sweep --theta 22.5 25.5 28.5 --H 10 20 40 --A 0.4 0.48 --csv sweep.csv",
+                  "ngf-spectral sweep --theta 24 --H 10 --rheology consistent --beta 0.12 0.136 --json"],
+        units="as 'incline': lengths in grain diameters d, velocities in sqrt(G d), Fr dimensionless, "
+              "seconds of wall time per point",
     )
     p.add_argument("--theta", type=float, nargs="+", required=True, metavar="DEG", help="angles in degrees")
     p.add_argument("--H", type=float, nargs="+", required=True, metavar="H_OVER_D", help="thicknesses in d")
@@ -33,24 +50,31 @@ def register(sub: argparse._SubParsersAction) -> None:
         flag = "--mu-s" if dest == "mu_s" else f"--{dest}"
         p.add_argument(flag, type=float, nargs="+", default=None, dest=dest,
                        help=f"values of {dest} (default {getattr(GLASS_BEADS, dest)})")
-    p.add_argument("--z-top", type=float, nargs="+", default=[0.5], dest="z_top",
-                   help="surface pressure regularisation(s) in d (default 0.5)")
+    p.add_argument("--beta", type=float, nargs="+", default=None,
+                   help="consistent rheology: Froude slope(s) for the exact B (default 0.136)")
+    p.add_argument("--B-const", type=float, nargs="+", default=None, dest="B_const",
+                   help="consistent rheology: constant B value(s) instead of the exact one")
+    p.add_argument("--z-top", type=float, nargs="+", default=[Z_TOP_DEFAULT], dest="z_top", metavar="Z_TOP",
+                   help=f"surface pressure regularisation(s) in d (default {Z_TOP_DEFAULT:g}, the paper's; "
+                        "0 = the exact problem)")
     p.add_argument("--surface", nargs="+", default=["neumann"], metavar="BC", help="surface BC(s)")
     p.add_argument("--base", nargs="+", default=["dirichlet"], metavar="BC", help="base BC(s)")
     p.add_argument("--tol", type=float, default=1e-10, help="relative tolerance (default 1e-10)")
     p.add_argument("--executor", choices=("process", "thread", "serial"), default="process",
                    help="process pool (default), thread pool, or serial in-process")
     p.add_argument("--workers", type=int, default=None,
-                   help=f"number of workers (default min(2, cpu count) = {default_workers()})")
+                   help=f"number of workers (default min(2, cpu count) = {max(1, min(2, os.cpu_count() or 1))})")
     p.add_argument("--profiles", action="store_true", help="keep z, g, shear rate, velocity per point (JSON)")
-    p.add_argument("--json", action="store_true", help="print the full JSON record instead of a table")
-    p.add_argument("--csv", metavar="FILE", help="write one row per point (inputs, status, results) to FILE")
-    p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+    add_output_arguments(p, json_help="print the full JSON record instead of a table",
+                         csv_help="write one row per point (inputs, status, results) to FILE")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr (it shows only on a terminal)")
     p.set_defaults(func=run)
 
 
 def _points(args: argparse.Namespace) -> list[dict[str, Any]]:
     """The grid, validated up front (bad input is an error; physical outcomes are per point)."""
+    from ngf_spectral.io.sweep import grid
+
     axes: dict[str, Any] = {
         "theta_deg": [check.angle_deg("theta", t) for t in args.theta],
         "H_over_d": [check.in_range("H", h, *check.H_OVER_D_RANGE) for h in args.H],
@@ -60,6 +84,10 @@ def _points(args: argparse.Namespace) -> list[dict[str, Any]]:
         values = getattr(args, dest)
         if values is not None:
             axes[key] = values
+    if args.beta is not None:
+        axes["beta"] = args.beta
+    if args.B_const is not None:
+        axes["B"] = args.B_const
     axes["z_top"] = [check.in_range("z_top", z, 0.0, check.Z_TOP_MAX) for z in args.z_top]
     axes["surface"] = [parse_bc(s).name for s in args.surface]
     axes["base"] = [parse_bc(b).name for b in args.base]
@@ -67,11 +95,11 @@ def _points(args: argparse.Namespace) -> list[dict[str, Any]]:
     tol = check.tolerance("tol", args.tol)
     seen = set()
     for pt in pts:  # every material combination must be valid
-        key = tuple(pt.get(k) for _, k in _MATERIAL) + (pt["rheology"],)
+        key = tuple(pt.get(k) for _, k in _MATERIAL) + (pt["rheology"], pt.get("beta"), pt.get("B"))
         if key not in seen:
             seen.add(key)
             changes = {k: pt[k] for _, k in _MATERIAL if k in pt}
-            make_rheology(pt["rheology"], GLASS_BEADS.replace(**changes))
+            make_rheology(pt["rheology"], GLASS_BEADS.replace(**changes), beta=pt.get("beta"), B=pt.get("B"))
         pt["tol"] = tol
         if args.profiles:
             pt["profiles"] = True
@@ -79,6 +107,8 @@ def _points(args: argparse.Namespace) -> list[dict[str, Any]]:
 
 
 def _executor(args: argparse.Namespace) -> cf.Executor:
+    from ngf_spectral.io.sweep import SerialExecutor, default_workers
+
     workers = default_workers() if args.workers is None else check.integer("workers", args.workers, 1, 256)
     if args.executor == "serial":
         return SerialExecutor()
@@ -88,13 +118,28 @@ def _executor(args: argparse.Namespace) -> cf.Executor:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ngf_spectral.io.export import to_csv, to_dict
+    from ngf_spectral.io.sweep import incline_point, shutdown_now, sweep
+
+    check_outputs(args, {"--csv": args.csv})
+    check_degrees("--theta", args.theta)
     points = _points(args)
-    with _executor(args) as executor:
-        result = sweep(incline_point, points, executor=executor, quiet=args.quiet)
+    executor = _executor(args)
+    try:
+        result = sweep(incline_point, points, executor=executor, quiet=not progress_enabled(args))
+    except KeyboardInterrupt:
+        shutdown_now(executor)  # Ctrl-C: do not wait for the points in flight
+        raise
+    executor.shutdown(wait=True)
     if args.csv:
         write_output(args.csv, lambda fh: to_csv(result, fh))
     if args.json:
-        print_json(to_dict(result))
+        d = to_dict(result)
+        d.pop("kind", None)
+        units = d.pop("units", {})
+        print_json(record("SweepResult", d, d.pop("parameters", {}), units))
+        return 0
+    if args.csv == "-":
         return 0
     # the grid axes: theta, H, and whatever else varies between points
     varying = [k for k in points[0] if k not in ("theta_deg", "H_over_d")

@@ -17,7 +17,8 @@ dataclass (generic rule: scalars as fields, equal-length 1-D arrays as columns):
     does not, e.g. the material of an ``InclineFlow``), then the scalar
     results, ``units``, and the profiles under ``profiles`` (lists).
 ``to_json(result, path=None)``
-    ``json.dumps`` of that dict (also written to ``path`` if given).
+    ``json.dumps`` of that dict (also written to ``path`` if given: a file
+    path -- not a file descriptor, not a directory).
 ``to_csv(result, path_or_buffer)``
     The profiles as columns (``z, g, shear_rate, velocity`` for a flow; ``R,
     Fr, ...`` for a Froude curve; one row per point for sweeps and
@@ -29,6 +30,10 @@ dataclass (generic rule: scalars as fields, equal-length 1-D arrays as columns):
     quoted, which the csv module and pandas understand and numpy does not.
     ``metadata=False`` omits the comment lines.
 
+Files are written atomically (:func:`atomic_open`): to a temporary file in
+the same directory, renamed over ``path`` only once complete, so that an
+interrupted run never leaves a half-written file where a good one was.
+
 JSON has no infinity or NaN: ``inf`` is written as the string ``"inf"`` (the
 CLI's convention, e.g. H_stop at or below theta_1) and NaN as ``null``.  Units
 are those of the toolkit (lengths in d, g and shear rate in sqrt(G/d),
@@ -37,13 +42,16 @@ velocity in sqrt(G d), growth rates in 1/t0).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import io
 import json
 import math
 import os
-from collections.abc import Mapping, Sequence
+import secrets
+import stat
+from collections.abc import Iterator, Mapping, Sequence
 from typing import IO, Any
 
 import numpy as np
@@ -52,7 +60,7 @@ from ngf_spectral._version import __version__
 from ngf_spectral.model.rheology import ConsistentRheology, Material, Rheology
 
 __all__ = ["to_dict", "to_json", "to_csv", "columns", "jsonable", "describe_material", "flat_row", "rows_to_columns",
-           "UNITS"]
+           "UNITS", "atomic_open", "check_path"]
 
 #: Units of the quantities that appear in exported results.
 UNITS: dict[str, str] = {
@@ -63,6 +71,55 @@ UNITS: dict[str, str] = {
 }
 
 PathOrBuffer = str | os.PathLike[str] | IO[str]
+
+
+# -- files ------------------------------------------------------------------------
+def check_path(name: str, path: Any) -> str:
+    """``path`` as a string if it names a file that can be written; else ValueError.
+
+    An int is refused although ``open`` takes it as a file descriptor: ``to_json(r, 2)`` (a slip for
+    ``indent=2``) would write to stderr and close it.
+    """
+    if isinstance(path, bool | int) or not isinstance(path, str | os.PathLike):
+        hint = f" (did you mean indent={path}?)" if isinstance(path, int) and not isinstance(path, bool) else ""
+        raise ValueError(f"{name} = {path!r} is not a file path: give a str or os.PathLike{hint}")
+    text = os.fspath(path)
+    if isinstance(text, bytes) or not text:
+        raise ValueError(f"{name} = {path!r} is not a file path: give a non-empty str or os.PathLike")
+    if os.path.isdir(text):
+        raise ValueError(f"{name} = {text!r} is a directory: give a file name inside it")
+    return text
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | os.PathLike[str], *, name: str = "path") -> Iterator[IO[str]]:
+    """Open ``path`` for writing text; the content appears at ``path`` only when the block ends
+    without an exception (temporary file in the same directory + :func:`os.replace`).
+
+    Raises ValueError for a path that is not a file path (see :func:`check_path`) and OSError when
+    the directory cannot be written (it is not created).
+    """
+    target = check_path(name, path)
+    if os.path.exists(target) and not stat.S_ISREG(os.stat(target).st_mode):
+        # a device, a FIFO, /dev/stdout: there is no file to replace -- write through
+        with open(target, "w", encoding="utf-8", newline="") as fh:
+            yield fh
+        return
+    folder, base = os.path.split(os.path.abspath(target))
+    tmp = os.path.join(folder, f".{base}.{secrets.token_hex(4)}.tmp")
+    # os.open with mode 0o666 honours the umask, as open(path, "w") would for a new file
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        with open(fd, "w", encoding="utf-8", newline="") as fh:
+            yield fh
+        if os.path.exists(target):
+            with contextlib.suppress(OSError):  # keep the mode of the file it replaces
+                os.chmod(tmp, os.stat(target).st_mode & 0o7777)
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
 
 
 # -- JSON safety ---------------------------------------------------------------
@@ -260,10 +317,12 @@ def to_json(
     indent: int | None = 2,
 ) -> str:
     """``to_dict(result)`` as strict JSON (no NaN/Infinity tokens); also written to ``path``."""
+    if path is not None:
+        check_path("path", path)  # before the work, and never an int taken as a file descriptor
     text = json.dumps(to_dict(result, profiles=profiles, parameters=parameters), indent=indent,
                       allow_nan=False)
     if path is not None:
-        with open(path, "w", encoding="utf-8") as fh:
+        with atomic_open(path) as fh:
             fh.write(text + "\n")
     return text
 
@@ -293,6 +352,8 @@ def to_csv(
 
     A list of InclineFlow becomes one row per flow (the scalar summary).
     """
+    if not hasattr(path_or_buffer, "write"):
+        check_path("path_or_buffer", path_or_buffer)
     cols = columns(result, parameters=parameters)
     if not cols:
         raise ValueError(f"{type(result).__name__} has no columns to write")
@@ -320,7 +381,7 @@ def to_csv(
     if hasattr(path_or_buffer, "write"):
         path_or_buffer.write(text)  # type: ignore[union-attr]
     else:
-        with open(path_or_buffer, "w", encoding="utf-8", newline="") as fh:  # type: ignore[arg-type]
+        with atomic_open(path_or_buffer, name="path_or_buffer") as fh:  # type: ignore[arg-type]
             fh.write(text)
 
 

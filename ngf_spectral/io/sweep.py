@@ -27,16 +27,35 @@ Many thicknesses at one angle are far cheaper with
 :func:`ngf_spectral.incline.incline_curve` (one continuation for all H);
 ``sweep`` is for independent points: angles, materials, boundary conditions.
 
+BLAS threads
+------------
+Each point is many small dense solves.  With the BLAS's own threads on top of
+the pool's workers, a 50-point sweep on 8 workers ran 4-5x *slower* than
+serial on a 2-core machine: every worker's OpenBLAS spawned threads on the same
+cores.  ``blas_threads=1`` (the default) limits the BLAS of every worker to one
+thread while a point runs (:mod:`threadpoolctl`, per call in worker processes
+and on clusters; once around the whole sweep for in-process executors, whose
+threads share one BLAS).  ``blas_threads=None`` leaves the BLAS alone.
+
 Progress
 --------
-Long sweeps report a progress line on stderr (done/total, failures, rate,
-ETA), at most once per ``min_interval`` seconds and at the end; ``quiet=True``
-turns it off (``--quiet`` on the command line).
+Long sweeps report progress on stderr: a bar on a terminal when the optional
+:mod:`tqdm` is installed (``pip install ".[progress]"``), else a line (done/total,
+failures, rate, ETA) at most once per ``min_interval`` seconds and at the end;
+``quiet=True`` turns it off (``--quiet`` on the command line).
+
+Interruption
+------------
+Ctrl-C (KeyboardInterrupt) cancels the points not yet started and, for the
+pool the call created, stops its worker processes at once instead of waiting
+for the points in flight; the KeyboardInterrupt is then re-raised.
+:func:`shutdown_now` does the same for an executor of the caller's.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import itertools
 import logging
 import math
@@ -55,7 +74,7 @@ from ngf_spectral._version import __version__
 from ngf_spectral.model.rheology import GLASS_BEADS, Material, make_rheology
 
 __all__ = ["grid", "sweep", "SweepResult", "PointOutcome", "SerialExecutor", "incline_point", "hstop_point",
-           "default_workers"]
+           "default_workers", "shutdown_now"]
 
 log = logging.getLogger(__name__)
 
@@ -211,27 +230,80 @@ def default_workers() -> int:
     return max(1, min(2, os.cpu_count() or 1))
 
 
-def _run_point(fn: Callable[..., Any], point: Any) -> tuple[str, Any, str | None, str | None, float]:
+def _blas_limit(threads: int | None) -> contextlib.AbstractContextManager[Any]:
+    """Limit the BLAS (and OpenMP) thread pools of this process while the block runs."""
+    if threads is None:
+        return contextlib.nullcontext()
+    try:
+        from threadpoolctl import threadpool_limits  # type: ignore[import-untyped,unused-ignore]
+    except ImportError:  # a dependency; tolerate an environment without it (no limit, as before)
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=threads)
+
+
+def _run_point(fn: Callable[..., Any], point: Any, blas_threads: int | None = None
+               ) -> tuple[str, Any, str | None, str | None, float]:
     """Worker side: call ``fn`` and catch *any* exception into a record (picklable)."""
     t0 = time.perf_counter()
     try:
-        out = fn(**point) if isinstance(point, Mapping) else fn(point)
+        with _blas_limit(blas_threads):
+            out = fn(**point) if isinstance(point, Mapping) else fn(point)
     except Exception as exc:  # noqa: BLE001 -- failures per point are data, not fatal
         return "error", None, type(exc).__name__, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0
     return "ok", out, None, None, time.perf_counter() - t0
 
 
+def _in_process(executor: Any) -> bool:
+    """Executors whose calls share this process's BLAS (limit it once, not per call from threads)."""
+    return isinstance(executor, SerialExecutor | cf.ThreadPoolExecutor)
+
+
+def shutdown_now(executor: Any) -> None:
+    """Stop ``executor`` without waiting for the points in flight: cancel the pending ones and, for a
+    process pool, terminate its workers (what Ctrl-C during a sweep wants)."""
+    with contextlib.suppress(Exception):
+        executor.shutdown(wait=False, cancel_futures=True)
+    if isinstance(executor, cf.ProcessPoolExecutor):
+        terminate = getattr(executor, "terminate_workers", None)  # Python >= 3.14
+        if terminate is not None:
+            with contextlib.suppress(Exception):
+                terminate()
+            return
+        # before 3.14 the pool exposes its processes only as a private attribute of the stdlib
+        for proc in list((getattr(executor, "_processes", None) or {}).values()):
+            with contextlib.suppress(Exception):
+                proc.terminate()
+
+
 class _Progress:
-    """A rate-limited progress line on a text stream."""
+    """Progress on a text stream: a tqdm bar on a terminal (if tqdm is installed), else a
+    rate-limited line."""
 
     def __init__(self, total: int, stream: IO[str] | None, min_interval: float, label: str) -> None:
         self.total, self.stream, self.min_interval, self.label = total, stream, min_interval, label
         self.t0 = time.perf_counter()
         self.last = -math.inf
+        self.bar: Any = None
+        if stream is not None and _isatty(stream):
+            try:
+                from tqdm import tqdm  # type: ignore[import-untyped,import-not-found,unused-ignore]
+            except ImportError:
+                pass
+            else:
+                self.bar = tqdm(total=total, desc=label, unit="point", file=stream, leave=False,
+                                mininterval=0.5)
 
     def update(self, done: int, failed: int, *, final: bool = False) -> None:
         if self.stream is None:
             return
+        if self.bar is not None:
+            self.bar.n = done
+            self.bar.set_postfix(failed=failed, refresh=False)
+            self.bar.refresh()
+            if not final:
+                return
+            self.bar.close()
+            self.bar = None
         now = time.perf_counter()
         if not final and now - self.last < self.min_interval:
             return
@@ -243,6 +315,13 @@ class _Progress:
         self.stream.write(f"{self.label}: {done}/{self.total} points, {failed} failed, "
                           f"{rate:.3g} points/s, {tail}\n")
         self.stream.flush()
+
+
+def _isatty(stream: Any) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False
 
 
 def _name(fn: Callable[..., Any]) -> str:
@@ -259,6 +338,7 @@ def sweep(
     quiet: bool = False,
     min_interval: float = 2.0,
     stream: IO[str] | None = None,
+    blas_threads: int | None = 1,
 ) -> SweepResult:
     """Run ``fn(**point)`` for every point on ``executor``; outcomes in input order.
 
@@ -282,6 +362,9 @@ def sweep(
         written unless ``quiet``.
     stream : text stream, optional
         Where the progress goes (default ``sys.stderr``).
+    blas_threads : int or None
+        BLAS threads per worker while a point runs (default 1; see "BLAS threads"
+        in the module docstring); None leaves the BLAS as it is.
 
     Returns
     -------
@@ -295,7 +378,10 @@ def sweep(
     ValueError
         ``fn`` not callable, no points, bad ``max_workers``/``min_interval``,
         ``executor`` without ``submit``, or an unpicklable ``fn`` for the
-        default process pool.
+        default process pool, or ``blas_threads`` not None nor in [1, 1024].
+    KeyboardInterrupt
+        Re-raised after cancelling the pending points (and stopping the workers
+        of the pool this call created).
     """
     if not callable(fn):
         raise ValueError(f"fn must be callable, got {fn!r}")
@@ -303,6 +389,8 @@ def sweep(
     if not pts:
         raise ValueError("points is empty: nothing to sweep")
     min_interval = check.nonnegative("min_interval", min_interval)
+    if blas_threads is not None:
+        blas_threads = check.integer("blas_threads", blas_threads, 1, 1024)
     own = executor is None
     workers: int | None = None
     if own or isinstance(executor, cf.ProcessPoolExecutor):
@@ -322,35 +410,54 @@ def sweep(
     t0 = time.perf_counter()
     outcomes: list[PointOutcome | None] = [None] * len(pts)
     log.info("sweep of %s over %d points on %s", _name(fn), len(pts), type(executor).__name__)
+    # in-process executors share one BLAS: limit it once here (per-call limits from several
+    # threads would race); worker processes and cluster workers limit their own, per call
+    local = _in_process(executor)
+    interrupted = False
+    futures: list[Any] = []
     try:
-        futures = []
-        for p in pts:
-            try:
-                futures.append(executor.submit(_run_point, fn, p))
-            except Exception as exc:  # noqa: BLE001 -- e.g. a broken pool: record, keep going
-                futures.append(exc)
-        done = failed = 0
-
-        def record(i: int, fut: Any) -> None:
-            nonlocal done, failed
-            outcomes[i] = _outcome(i, pts[i], fut)
-            done += 1
-            failed += not outcomes[i].ok  # type: ignore[union-attr]
-            progress.update(done, failed)
-
-        cf_futures = {f: i for i, f in enumerate(futures) if isinstance(f, cf.Future)}
-        for i, f in enumerate(futures):
-            if not isinstance(f, cf.Future):
-                record(i, f)  # a submit that raised, or a non-standard future: resolve in order
-        for f in cf.as_completed(cf_futures):
-            record(cf_futures[f], f)
-    finally:
+        with _blas_limit(blas_threads if local else None):
+            _submit_and_collect(executor, fn, pts, futures, None if local else blas_threads, outcomes, progress)
+    except KeyboardInterrupt:
+        interrupted = True
+        for f in futures:
+            if isinstance(f, cf.Future):
+                f.cancel()
         if own:
+            shutdown_now(executor)
+        raise
+    finally:
+        if own and not interrupted:
             executor.shutdown(wait=True)
     elapsed = time.perf_counter() - t0
     final = [o for o in outcomes if o is not None]
     progress.update(len(final), sum(not o.ok for o in final), final=True)
     return SweepResult(_name(fn), tuple(final), type(executor).__name__, workers, elapsed)
+
+
+def _submit_and_collect(executor: Any, fn: Callable[..., Any], pts: list[Any], futures: list[Any],
+                        blas_threads: int | None, outcomes: list[PointOutcome | None], progress: _Progress) -> None:
+    """Submit every point (recording a submit that raises), then record the outcomes as they complete."""
+    for p in pts:
+        try:
+            futures.append(executor.submit(_run_point, fn, p, blas_threads))
+        except Exception as exc:  # noqa: BLE001 -- e.g. a broken pool: record, keep going
+            futures.append(exc)
+    done = failed = 0
+
+    def record(i: int, fut: Any) -> None:
+        nonlocal done, failed
+        outcomes[i] = _outcome(i, pts[i], fut)
+        done += 1
+        failed += not outcomes[i].ok  # type: ignore[union-attr]
+        progress.update(done, failed)
+
+    cf_futures = {f: i for i, f in enumerate(futures) if isinstance(f, cf.Future)}
+    for i, f in enumerate(futures):
+        if not isinstance(f, cf.Future):
+            record(i, f)  # a submit that raised, or a non-standard future: resolve in order
+    for f in cf.as_completed(cf_futures):
+        record(cf_futures[f], f)
 
 
 def _outcome(i: int, point: Any, fut: Any) -> PointOutcome:

@@ -656,6 +656,10 @@ def _save(fig: Figure, out: Path, name: str, formats: Sequence[str]) -> list[Pat
     return paths
 
 
+#: The figures of make_all, in the order it makes them (``reproduce --only`` takes these names).
+FIGURE_NAMES = ("fig2b_hstop", "fig4b_profiles", "fig5_froude", "phase_diagram", "branch_stability", "spectral_convergence", "transients", "asymptotics")  # noqa: E501
+
+
 def make_all(
     out_dir: str | Path = "figures",
     *,
