@@ -201,3 +201,65 @@ def test_cli_unwritable_csv_is_one_line_error(tmp_path: Path, capsys, cmd) -> No
     assert main([*cmd, "--csv", bad]) == 2
     err = capsys.readouterr().err
     assert "cannot write" in err and err.count("\n") == 1
+
+
+# -- writing files: never a file descriptor, never a directory, never half a file -------------------
+def test_to_json_refuses_an_int_path_and_leaves_fd_2_open(tmp_path: Path) -> None:
+    import os
+
+    flow = froude_curve([2.0])
+    with pytest.raises(ValueError, match=r"path = 2 is not a file path.*indent=2"):
+        to_json(flow, 2)  # type: ignore[arg-type]
+    os.fstat(2)  # still open (the bug wrote to stderr and closed it)
+    with pytest.raises(ValueError, match="path = True"):
+        to_json(flow, True)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="is a directory"):
+        to_json(flow, tmp_path)
+    with pytest.raises(ValueError, match="is a directory"):
+        to_csv(flow, str(tmp_path))
+    with pytest.raises(ValueError, match="not a file path"):
+        to_csv(flow, 3)  # type: ignore[arg-type]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_writes_are_atomic(tmp_path: Path) -> None:
+    from ngf_spectral.io.export import atomic_open
+
+    target = tmp_path / "result.json"
+    target.write_text("good\n")
+    target.chmod(0o640)
+    with pytest.raises(RuntimeError), atomic_open(target) as fh:
+        fh.write("half")
+        raise RuntimeError("interrupted")
+    assert target.read_text() == "good\n"  # the old file survives an interrupted write
+    assert [p.name for p in tmp_path.iterdir()] == ["result.json"]  # and no temporary is left
+    to_json(froude_curve([2.0]), target)
+    assert strict_loads(target.read_text())["kind"] == "FroudeCurve"
+    assert target.stat().st_mode & 0o777 == 0o640  # the mode of the file it replaced
+    fresh = tmp_path / "new.csv"
+    to_csv(froude_curve([2.0]), fresh)
+    import os
+
+    umask = os.umask(0)
+    os.umask(umask)
+    assert fresh.stat().st_mode & 0o777 == 0o666 & ~umask  # as open(path, "w") would create it
+    with pytest.raises(FileNotFoundError):
+        to_csv(froude_curve([2.0]), tmp_path / "missing" / "x.csv")  # parents are not created
+
+
+def test_atomic_open_writes_through_devices() -> None:
+    from ngf_spectral.io.export import atomic_open
+
+    with atomic_open("/dev/null") as fh:  # not replaced by a regular file
+        fh.write("x")
+    assert not Path("/dev/null").is_file()
+
+
+def test_cli_outputs_are_written_atomically(tmp_path: Path, capsys) -> None:
+    f = tmp_path / "h.csv"
+    f.write_text("previous\n")
+    assert main(["hstop", "--theta", "24", "--csv", str(f), "--mu2", "0.1"]) == 2  # fails before writing
+    assert f.read_text() == "previous\n"
+    capsys.readouterr()
+    run(capsys, ["hstop", "--theta", "24", "--csv", str(f)])
+    assert f.read_text().startswith("theta_deg,") and [p.name for p in tmp_path.iterdir()] == ["h.csv"]

@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
               "z_top": args.z_top, "surface": surface.name, "base": base.name}
     rec = record("Spectrum", out, inputs, {"error_estimate": "1/t0", "error_estimates": "1/t0"})
     if args.csv:
-        scalars = flat_scalars(rec)
+        scalars = {k: v for k, v in flat_scalars(rec).items() if k != "kind"}
         rows = [{**scalars, "mode": i + 1, "sigma": float(s), "error_estimate": float(e)}
                 for i, (s, e) in enumerate(zip(spec.growth_rates, spec.error_estimate, strict=True))]
         write_output(args.csv, lambda fh: rows_csv(fh, rows))

@@ -76,7 +76,8 @@ def run(args: argparse.Namespace) -> int:
                                           "base": base.name}))
     cols = ["theta_deg", "hstop_over_d"] + (["hstop_eigen_over_d"] if "hstop_eigen_over_d" in rows[0] else [])
     cols += ["rheology"]
-    flat = [{k: v for k, v in r.items() if k not in ("parameters", "units")} for r in rows]
+    # the CSV keeps its columns of before: the flat row, without the JSON-only keys
+    flat = [{k: v for k, v in r.items() if k not in ("kind", "parameters", "units")} for r in rows]
     if args.csv:
         write_output(args.csv, lambda fh: rows_csv(fh, flat))
     if args.json:
