@@ -1,8 +1,10 @@
-"""Every derivation notebook (``derivations/*.py``, percent format) runs as a script."""
+"""Every derivation notebook (``derivations/*.py``, percent format) runs as a script, and opens as a
+notebook: jupytext (``derivations/jupytext.toml``) pairs each with an ``.ipynb`` without rewriting it."""
 
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -28,3 +30,24 @@ def test_notebook_runs(path: Path, tmp_path: Path) -> None:
         f"{path.name} exited with {proc.returncode}\n"
         f"--- stdout (tail) ---\n{proc.stdout[-3000:]}\n--- stderr ---\n{proc.stderr[-5000:]}"
     )
+
+
+def test_notebooks_are_paired_with_ipynb() -> None:
+    config = (ROOT / "derivations" / "jupytext.toml").read_text(encoding="utf-8")  # (no tomllib on 3.10)
+    m = re.search(r'^formats\s*=\s*"([^"]+)"', config, re.M)
+    assert m and set(m.group(1).split(",")) == {"ipynb", "py:percent"}
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_notebook_opens_as_a_notebook(path: Path) -> None:
+    """jupytext reads the script as a valid notebook of markdown and code cells, and writes it back
+    unchanged (so opening and saving it in Jupyter does not rewrite the source)."""
+    jupytext = pytest.importorskip("jupytext", reason="the notebooks extra is not installed")
+    import nbformat
+
+    nb = jupytext.read(path)
+    nbformat.validate(nb)
+    kinds = {c.cell_type for c in nb.cells}
+    assert kinds == {"markdown", "code"} and len(nb.cells) >= 6
+    assert nb.cells[0].cell_type == "markdown" and nb.cells[0].source.startswith("# ")  # a title
+    assert jupytext.writes(nb, fmt="py:percent") == path.read_text(encoding="utf-8")

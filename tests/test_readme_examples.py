@@ -23,6 +23,8 @@ def test_there_are_examples() -> None:
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.name for p in EXAMPLES])
 def test_example_runs(path: Path, tmp_path: Path) -> None:
+    if path.name == "dask_sweep.py":  # needs the dask extra and a cluster: run by tests/test_sweep.py
+        pytest.skip("executed by tests/test_sweep.py::test_dask_local_cluster_runs_the_readme_example")
     env = dict(os.environ, MPLBACKEND="Agg", MPLCONFIGDIR=str(tmp_path / "mpl"), OPENBLAS_NUM_THREADS="1")
     proc = subprocess.run([sys.executable, str(path)], cwd=tmp_path, env=env, capture_output=True, text=True,
                           timeout=300)
@@ -70,8 +72,53 @@ def test_design_notes_are_in_the_repository() -> None:
 def test_files_named_in_the_readme_exist() -> None:
     """Every repository path the README names (images, notebooks, scripts, docs) exists."""
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    pattern = r"(?<![\w./-])((?:figures|derivations|docs|docs_examples|benchmarks|tests|\.ci)/[\w./-]*[\w])"
+    pattern = r"(?<![\w./-])((?:figures|derivations|docs|docs_examples|benchmarks|tests|\.ci)/[\w./-]*[\w])(?![*\w])"
     named = set(re.findall(pattern, readme))
     assert len(named) > 10, named
     missing = [p for p in sorted(named) if not (ROOT / p).exists()]
     assert not missing, f"the README names files that do not exist: {missing}"
+
+
+# -- README command-line examples that show output print that output ----------------------------
+def _console_examples() -> list[tuple[str, list[str]]]:
+    """(command, expected output lines) for every ``$ ngf-spectral ...`` line of the README that is
+    followed by output; a line ``  ...`` ends the expected part (the rest is elided)."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    examples = []
+    for block in re.findall(r"```\n(.*?)```", readme, re.S):
+        current: tuple[str, list[str]] | None = None
+        for line in block.splitlines():
+            if line.startswith("$ "):
+                current = (line[2:].split("  #")[0].strip(), [])
+                examples.append(current)
+            elif current is not None:
+                current[1].append(line)
+    return [(cmd, out) for cmd, out in examples if out]
+
+
+CONSOLE = _console_examples()
+
+
+def test_readme_shows_command_output() -> None:
+    assert len(CONSOLE) >= 2 and any("hstop" in cmd for cmd, _ in CONSOLE)
+
+
+@pytest.mark.parametrize("command, expected", CONSOLE, ids=[c for c, _ in CONSOLE])
+def test_readme_command_output(command: str, expected: list[str]) -> None:
+    import contextlib
+    import io
+    import shlex
+
+    from ngf_spectral.cli.main import main
+
+    argv = shlex.split(command)
+    assert argv[0] == "ngf-spectral"
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        assert main(argv[1:]) == 0, err.getvalue()
+    got = [ln.rstrip() for ln in out.getvalue().splitlines()]
+    if expected and expected[-1].strip() == "...":
+        want = [ln.rstrip() for ln in expected[:-1]]
+        assert got[: len(want)] == want and len(got) > len(want), f"README output of {command!r} is stale"
+    else:
+        assert got == [ln.rstrip() for ln in expected], f"README output of {command!r} is stale"

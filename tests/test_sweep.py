@@ -260,3 +260,75 @@ def test_cli_sweep_errors(capsys: pytest.CaptureFixture[str], argv: list[str], f
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert fragment in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+# -- BLAS threads inside workers ------------------------------------------------------------
+def blas_threads_now(x: float) -> int:
+    """The BLAS thread count where the point runs (module level: picklable)."""
+    from threadpoolctl import threadpool_info
+
+    return max([i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"] or [0])
+
+
+def _blas_available() -> int:
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=2, user_api="blas"):
+        return blas_threads_now(0.0)
+
+
+@pytest.mark.parametrize("make", [lambda: cf.ProcessPoolExecutor(2), lambda: cf.ThreadPoolExecutor(2), SerialExecutor])
+def test_blas_threads_are_limited_in_workers(make) -> None:
+    if _blas_available() < 2:
+        pytest.skip("this BLAS runs one thread at most: nothing to limit")
+    before = blas_threads_now(0.0)
+    pts = [{"x": float(i)} for i in range(4)]
+    with make() as ex:
+        assert sweep(blas_threads_now, pts, executor=ex, quiet=True).results == [1] * 4  # the default
+        assert sweep(blas_threads_now, pts, executor=ex, quiet=True, blas_threads=2).results == [2] * 4
+    assert blas_threads_now(0.0) == before  # the caller's BLAS is given back as it was
+    with pytest.raises(ValueError, match="blas_threads"):
+        sweep(blas_threads_now, pts, executor=SerialExecutor(), blas_threads=0)
+
+
+# -- a real distributed engine -------------------------------------------------------------------
+def test_dask_local_cluster_runs_the_readme_example() -> None:
+    """docs_examples/dask_sweep.py (in the README) on a dask.distributed LocalCluster of two worker
+    processes: the outcomes equal the serial run's, bit for bit, in input order."""
+    pytest.importorskip("dask.distributed", reason="the dask extra is not installed (pip install '.[dask]')")
+    import os
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parent.parent
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    proc = subprocess.run([sys.executable, str(root / "docs_examples" / "dask_sweep.py")], cwd=root, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "8 points on a dask cluster, 2 failed" in proc.stdout
+
+
+def test_dask_local_cluster_in_process() -> None:
+    """The same, in this process, with the thread-based cluster and against direct calls."""
+    distributed = pytest.importorskip("dask.distributed", reason="the dask extra is not installed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        res = sweep(incline_point, POINTS, executor=client.get_executor(), quiet=True)
+    check_against_direct(res, POINTS)
+    assert [o.index for o in res.outcomes] == list(range(len(POINTS)))
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_bar_on_a_terminal_plain_lines_elsewhere() -> None:
+    pytest.importorskip("tqdm", reason="the progress extra is not installed")
+    term = _Terminal()
+    sweep(incline_point, POINTS[:3], executor=SerialExecutor(), min_interval=0.0, stream=term)
+    text = term.getvalue()
+    assert "\r" in text and "ngf-spectral sweep" in text and "3/3" in text  # a tqdm bar, redrawn in place
+    log = io.StringIO()  # a pipe or a log file: lines, no carriage returns
+    sweep(incline_point, POINTS[:3], executor=SerialExecutor(), min_interval=0.0, stream=log)
+    assert "\r" not in log.getvalue() and log.getvalue().count("\n") == 4
