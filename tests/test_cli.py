@@ -398,3 +398,35 @@ def test_help_and_hstop_import_no_solver_stack() -> None:
     proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["froude", "--R", "0.999"], "--R = 0.999 is outside"),  # the flag and a plain number, no numpy repr
+    (["froude", "--R-range", "0.5", "2"], "--R-range RMIN = 0.5"),
+    (["asymptotics", "--beta", "1e308"], "--beta = 1e+308"),
+    (["incline", "--theta", "24", "--H", "10", "--beta", "-5"], "--beta applies only to --rheology consistent"),
+    (["hstop", "--theta", "24", "--B-const", "2"], "--B-const applies only"),
+    (["sweep", "--theta", "24", "--H", "5", "--beta", "0.1", "--executor", "serial"], "--beta applies only"),
+    (["growth", "--theta", "24", "--H", "1e5", "--state", "flowing"], "H/H_stop <= 500"),
+])
+def test_flags_that_do_not_apply_or_are_out_of_range(argv: list[str], fragment: str,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    t0 = time.perf_counter()
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and err.count("\n") == 1 and "np.float64" not in err
+    assert time.perf_counter() - t0 < 10
+
+
+def test_consistent_rheology_flags_are_used(capsys: pytest.CaptureFixture[str]) -> None:
+    from ngf_spectral import ConsistentRheology
+
+    rows = run_json(capsys, ["hstop", "--theta", "25", "--rheology", "consistent", "--B-const", "2.17", "--json"])
+    assert rows[0]["hstop_over_d"] == pytest.approx(float(ConsistentRheology(GLASS_BEADS, B=2.17).hstop(25.0)),
+                                                    rel=1e-15)
+    out = run_json(capsys, ["sweep", "--theta", "25", "--H", "10", "--rheology", "consistent", "--beta", "0.1",
+                            "0.136", "--executor", "serial", "--json"])
+    assert out["profiles"]["beta"] == [0.1, 0.136] and out["profiles"]["status"] == ["ok", "ok"]
+    from ngf_spectral.analysis.incline import solve_incline
+
+    assert out["profiles"]["Fr"][0] == solve_incline(GLASS_BEADS, 25.0, 10.0, rheology="consistent", beta=0.1).Fr

@@ -6,7 +6,9 @@ import argparse
 import math
 from typing import Any
 
+from ngf_spectral import validation as check
 from ngf_spectral.cli.common import (
+    BETA_RANGE,
     Z_TOP_DEFAULT,
     add_bc_arguments,
     add_command,
@@ -166,7 +168,7 @@ def run(args: argparse.Namespace) -> int:
         if args.z_top not in (None, 0.0) or args.surface != "neumann" or args.base != "dirichlet":
             raise ValueError("--z-top, --surface and --base need --theta (Eq. 18 has z_top = 0 and the "
                              "paper's BCs)")
-        beta = args.beta if args.beta is not None else BETA_GLASS_BEADS
+        beta = check.in_range("--beta", args.beta if args.beta is not None else BETA_GLASS_BEADS, *BETA_RANGE)
         out = _eq18(beta)
         params: dict[str, Any] = {"problem": "eq18", "beta": beta}
     else:

@@ -33,6 +33,10 @@ from ngf_spectral.model.rheology import (
 #: The default surface pressure regularisation of every command, in d (the paper's).
 Z_TOP_DEFAULT = 0.5
 
+#: --beta: Fr is exactly proportional to beta; outside this range the scaled solve under- or
+#: overflows (1e308 gave a division by zero), and beta is about 0.1 for real materials.
+BETA_RANGE = (1e-10, 1e10)
+
 #: Below this angle (degrees) an input is almost certainly in radians by mistake.
 RADIANS_SUSPECT_DEG = 2.0
 
@@ -117,7 +121,17 @@ def material_from_args(args: argparse.Namespace) -> Material:
 
 
 def rheology_from_args(args: argparse.Namespace) -> Rheology:
+    check_consistent_only(args.rheology, args.beta, args.B_const)
     return make_rheology(args.rheology, material_from_args(args), beta=args.beta, B=args.B_const)
+
+
+def check_consistent_only(rheology: str | None, beta: Any, B: Any) -> None:
+    """--beta and --B-const belong to the consistent rheology: given with another one they would be
+    ignored, so they are an error (a flag that does not apply is not a no-op)."""
+    given = [flag for flag, v in (("--beta", beta), ("--B-const", B)) if v is not None]
+    if given and rheology not in (None, "consistent"):
+        verb = "applies" if len(given) == 1 else "apply"
+        raise ValueError(f"{' and '.join(given)} {verb} only to --rheology consistent (got --rheology {rheology})")
 
 
 def material_parameters(args: argparse.Namespace) -> dict[str, Any]:

@@ -6,6 +6,7 @@ import argparse
 
 from ngf_spectral import validation as check
 from ngf_spectral.cli.common import (
+    BETA_RANGE,
     add_command,
     add_output_arguments,
     check_outputs,
@@ -16,10 +17,6 @@ from ngf_spectral.cli.common import (
     write_output,
 )
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
-
-#: --beta: Fr is exactly proportional to beta; outside this range the scaled solve under- or
-#: overflows (1e308 divided by zero), and beta is about 0.1 for real materials.
-BETA_RANGE = (1e-10, 1e10)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -55,12 +52,12 @@ def run(args: argparse.Namespace) -> int:
     check_outputs(args, {"--csv": args.csv})
     beta = check.in_range("--beta", args.beta, *BETA_RANGE)
     if args.R is not None:
-        R = np.array(args.R, dtype=float)
+        R = np.array([check.in_range("--R", r, 1.0, check.R_MAX) for r in args.R], dtype=float)
     else:
         lo, hi = args.R_range
-        check.in_range("RMIN", lo, 1.0)
-        check.in_range("RMAX", hi, lo, lo_open=True)
-        pts = check.integer("points", args.points, 2, 100000)
+        check.in_range("--R-range RMIN", lo, 1.0, check.R_MAX)
+        check.in_range("--R-range RMAX", hi, lo, check.R_MAX, lo_open=True)
+        pts = check.integer("--points", args.points, 2, 100000)
         R = np.linspace(lo, hi, pts)
     curve = froude_curve(R, beta=beta, tol=args.tol)
     params = {"beta": beta, "tol": args.tol, "problem": "Eq. 18 (scaled consistent rheology)"}

@@ -12,6 +12,7 @@ from ngf_spectral.cli.common import (
     Z_TOP_DEFAULT,
     add_command,
     add_output_arguments,
+    check_consistent_only,
     check_degrees,
     check_outputs,
     print_json,
@@ -84,6 +85,8 @@ def _points(args: argparse.Namespace) -> list[dict[str, Any]]:
         values = getattr(args, dest)
         if values is not None:
             axes[key] = values
+    for rh in args.rheology:
+        check_consistent_only(rh, args.beta, args.B_const)
     if args.beta is not None:
         axes["beta"] = args.beta
     if args.B_const is not None:
