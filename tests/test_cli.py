@@ -430,3 +430,30 @@ def test_consistent_rheology_flags_are_used(capsys: pytest.CaptureFixture[str]) 
     from ngf_spectral.analysis.incline import solve_incline
 
     assert out["profiles"]["Fr"][0] == solve_incline(GLASS_BEADS, 25.0, 10.0, rheology="consistent", beta=0.1).Fr
+
+
+def test_errors_name_the_flag(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["hstop", "--theta", "95"]) == 2
+    assert capsys.readouterr().err.startswith("ngf-spectral: error: --theta (theta_deg) = 95.0 is outside")
+    assert main(["hstop", "--theta", "24", "--mu2", "0.1"]) == 2
+    assert capsys.readouterr().err.startswith("ngf-spectral: error: --mu2 = 0.1 must exceed mu_s")
+
+
+def test_python_warnings_are_one_line(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    import warnings
+
+    import ngf_spectral.cli.hstop_command as hstop_command
+
+    real = hstop_command.run
+
+    def noisy(args):  # type: ignore[no-untyped-def]
+        warnings.warn("overflow encountered\n  in exp", RuntimeWarning, stacklevel=1)
+        return real(args)
+
+    monkeypatch.setattr(hstop_command, "run", noisy)
+    assert main(["hstop", "--theta", "24"]) == 0
+    err = capsys.readouterr().err
+    assert err == "ngf-spectral: warning: RuntimeWarning: overflow encountered in exp\n"
+    assert main(["hstop", "--theta", "95"]) == 2  # with an error: still one line
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "note: RuntimeWarning" in err

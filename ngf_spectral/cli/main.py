@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
+import warnings
 from collections.abc import Sequence
 
 from ngf_spectral._version import __version__
@@ -50,6 +52,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: The library's parameter names and the CLI flags that set them: an error about ``theta_deg``
+#: names ``--theta (theta_deg)`` on the command line.
+FLAGS = {"theta_deg": "--theta", "H_over_d": "--H", "z_top": "--z-top", "mu_s": "--mu-s", "mu2": "--mu2",
+         "b": "--b", "A": "--A", "phi": "--phi", "B": "--B-const", "tol": "--tol", "kx": "--kx",
+         "modes": "--modes", "workers": "--workers", "sigma": "--sigma"}
+_NAMED = re.compile(r"^(ngf-spectral: error: )([A-Za-z_]\w*)( = | must )")
+
+
+def _with_flag(message: str) -> str:
+    m = _NAMED.match(message)
+    if m and m.group(2) in FLAGS:
+        name, flag = m.group(2), FLAGS[m.group(2)]
+        label = flag if flag == f"--{name}" else f"{flag} ({name})"
+        return f"{m.group(1)}{label}{message[m.end(2):]}"
+    return message
+
+
+def _one_line_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                      file: object = None, line: str | None = None) -> None:
+    """Python warnings (numpy's RuntimeWarning, ...) as one line each, with the command's own."""
+    common.warn(f"{category.__name__}: {' '.join(str(message).split())}")
+
+
 def _error(message: str) -> int:
     notes = "".join(f"; note: {w}" for w in common.WARNINGS)
     text = " ".join(f"{message}{notes}".split())  # one line, whatever the message held
@@ -71,6 +96,12 @@ def _quiet_broken_pipe() -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit status (0 success, 2 bad input or failure)."""
     common.WARNINGS.clear()
+    with warnings.catch_warnings():
+        warnings.showwarning = _one_line_warning
+        return _main(argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
@@ -85,7 +116,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _UsageError as exc:
         return _error(str(exc))
     except (ValueError, NgfError) as exc:
-        return _error(f"ngf-spectral: error: {exc}")
+        return _error(_with_flag(f"ngf-spectral: error: {exc}"))
     except SystemExit as exc:  # --help / --version
         return int(exc.code or 0) if isinstance(exc.code, int) else 0
     except BrokenPipeError:
