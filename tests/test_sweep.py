@@ -332,3 +332,17 @@ def test_progress_bar_on_a_terminal_plain_lines_elsewhere() -> None:
     log = io.StringIO()  # a pipe or a log file: lines, no carriage returns
     sweep(incline_point, POINTS[:3], executor=SerialExecutor(), min_interval=0.0, stream=log)
     assert "\r" not in log.getvalue() and log.getvalue().count("\n") == 4
+
+
+def interrupted_at_two(x: float) -> float:
+    if x == 2.0:
+        raise KeyboardInterrupt
+    return x
+
+
+def test_ctrl_c_is_not_recorded_as_a_failure() -> None:
+    """KeyboardInterrupt is not a point's failure: the sweep stops and re-raises it."""
+    with pytest.raises(KeyboardInterrupt):
+        sweep(interrupted_at_two, [{"x": float(i)} for i in range(5)], executor=SerialExecutor(), quiet=True)
+    with cf.ThreadPoolExecutor(1) as ex, pytest.raises(KeyboardInterrupt):
+        sweep(interrupted_at_two, [{"x": float(i)} for i in range(5)], executor=ex, quiet=True)

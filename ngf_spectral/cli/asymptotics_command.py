@@ -126,7 +126,7 @@ def _incline(args: argparse.Namespace) -> dict[str, Any]:
     }
     if exact:
         assert beff is not None
-        out.update(_tall(BETA_GLASS_BEADS, beff / BETA_GLASS_BEADS))
+        out.update(_tall(BETA_GLASS_BEADS, float(beff) / BETA_GLASS_BEADS))
         out["surface_shear_rate_limit"] = surface_shear_rate_limit(rh, args.theta)
     else:
         out["tall_layer_offset"] = None

@@ -195,9 +195,11 @@ def headline_tables(rep) -> list[Table]:  # type: ignore[no-untyped-def]
          for h, a, b in zip(g.H, g.theta_stop_eq11, g.theta_stop_eq14, strict=True)]))
     ps = {p.z_top: p for p in rep.profiles}
     p5, p0 = ps.get(0.5), ps.get(0.0)
+    first = p5 if p5 is not None else p0
+    assert first is not None, "make_all computed no Fig. 4b profiles"
     rows = []
-    for i, r in enumerate(p5.R if p5 is not None else p0.R):
-        row: list[Any] = [float(r), float((p5 or p0).H[i])]
+    for i, r in enumerate(first.R):
+        row: list[Any] = [float(r), float(first.H[i])]
         for p in (p5, p0):
             row += [float(p.Fr[i]), float(p.surface_velocity[i])] if p is not None else ["-", "-"]
         row.append(int(max(p.N[i] for p in (p5, p0) if p is not None)))

@@ -96,11 +96,11 @@ def _points(args: argparse.Namespace) -> list[dict[str, Any]]:
     axes["base"] = [parse_bc(b).name for b in args.base]
     pts = grid(**axes)
     tol = check.tolerance("tol", args.tol)
-    seen = set()
+    seen: set[tuple[Any, ...]] = set()
     for pt in pts:  # every material combination must be valid
-        key = tuple(pt.get(k) for _, k in _MATERIAL) + (pt["rheology"], pt.get("beta"), pt.get("B"))
-        if key not in seen:
-            seen.add(key)
+        combo = tuple(pt.get(k) for _, k in _MATERIAL) + (pt["rheology"], pt.get("beta"), pt.get("B"))
+        if combo not in seen:
+            seen.add(combo)
             changes = {k: pt[k] for _, k in _MATERIAL if k in pt}
             make_rheology(pt["rheology"], GLASS_BEADS.replace(**changes), beta=pt.get("beta"), B=pt.get("B"))
         pt["tol"] = tol

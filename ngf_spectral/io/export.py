@@ -220,10 +220,10 @@ def _parts(result: Any) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.nd
         scalars = {"N": result.N, "growth_rates": [float(s) for s in result.growth_rates],
                    "error_estimates": [float(e) for e in result.error_estimate],
                    "error_estimate": float(np.max(result.error_estimate))}
-        profiles: dict[str, np.ndarray] = {"z": np.asarray(result.z)}
+        modes: dict[str, np.ndarray] = {"z": np.asarray(result.z)}
         for j in range(result.eigenfunctions.shape[1]):
-            profiles[f"eigenfunction_{j + 1}"] = result.eigenfunctions[:, j]
-        return params, scalars, profiles
+            modes[f"eigenfunction_{j + 1}"] = result.eigenfunctions[:, j]
+        return params, scalars, modes
     if isinstance(result, SteadyState):
         params = _problem_parameters(result.problem)
         scalars = {"N": result.N, "error_estimate": result.error_estimate,

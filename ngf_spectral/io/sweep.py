@@ -428,6 +428,7 @@ def sweep(
         raise
     finally:
         if own and not interrupted:
+            assert executor is not None
             executor.shutdown(wait=True)
     elapsed = time.perf_counter() - t0
     final = [o for o in outcomes if o is not None]
