@@ -1,4 +1,4 @@
-"""Layer 6, the command line: ``ngf-spectral SUBCOMMAND ...``.
+"""The top layer, the command line: ``ngf-spectral SUBCOMMAND ...``.
 
 :mod:`ngf_spectral.cli.main` assembles the subcommands (one module each,
 ``*_command.py``, listed in :mod:`ngf_spectral.cli.commands`) and turns input

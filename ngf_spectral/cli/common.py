@@ -63,9 +63,13 @@ def add_command(
     units: str,
 ) -> argparse.ArgumentParser:
     """A subcommand parser whose ``--help`` has a description, examples and the output units."""
-    epilog = "examples:\n" + "".join(f"  $ {e}\n" for e in examples) + f"\nunits: {units}\n"
-    return sub.add_parser(name, help=help, description=description, epilog=epilog,  # type: ignore[no-any-return]
-                          formatter_class=argparse.RawDescriptionHelpFormatter)
+    import textwrap
+
+    # raw formatting keeps the example lines as they are; the prose is wrapped here
+    epilog = ("examples:\n" + "".join(f"  $ {e}\n" for e in examples) + "\n"
+              + textwrap.fill(f"units: {units}", width=88, subsequent_indent="  ") + "\n")
+    return sub.add_parser(name, help=help, description=textwrap.fill(description, width=88),  # type: ignore[no-any-return]
+                          epilog=epilog, formatter_class=argparse.RawDescriptionHelpFormatter)
 
 
 def add_output_arguments(p: argparse.ArgumentParser, *, json_help: str, csv_help: str) -> None:
