@@ -1,6 +1,6 @@
 """The static layer ``g = 0`` in closed form: its spectrum and H_stop for any Robin BCs.
 
-About ``g = 0`` the dynamics linearise to (paper Eq. 10, DESIGN.md section 1) ::
+About ``g = 0`` the dynamics linearise to (paper Eq. 10, docs/design.md, section 1) ::
 
     sigma g / kappa = g'' + a g   on [0, H],
     g - ell_s g' = 0 at z = 0,    g + ell_b g' = 0 at z = H,
