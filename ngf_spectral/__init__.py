@@ -6,6 +6,7 @@ fluidity in sqrt(G/d), velocities in sqrt(G d), growth rates in 1/t0.
 """
 
 from ngf_spectral._version import __version__
+from ngf_spectral.analysis.flow_rule import flow_rule, flow_rule_inverse
 from ngf_spectral.analysis.incline import (
     FroudeCurve,
     InclineFlow,
@@ -70,4 +71,6 @@ __all__ = [
     "Rheology",
     "hstop_empirical",
     "make_rheology",
+    "flow_rule",
+    "flow_rule_inverse",
 ]

@@ -7,6 +7,7 @@ from ngf_spectral.cli import (
     asymptotics_command,
     calibrate_command,
     figures_command,
+    flowrule_command,
     froude_command,
     growth_command,
     hstop_command,
@@ -25,4 +26,5 @@ COMMANDS = (
     calibrate_command,
     sweep_command,
     figures_command,
+    flowrule_command,
 )

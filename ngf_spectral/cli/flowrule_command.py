@@ -1,0 +1,90 @@
+"""``ngf-spectral flowrule``: the closed-form flow rule Fr(H/H_stop), its inverse and its dimensional form."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+import numpy as np
+
+from ngf_spectral import validation as check
+from ngf_spectral._version import __version__
+from ngf_spectral.analysis.flow_rule import (
+    REL_ERROR_BOUND,
+    flow_rule,
+    flow_rule_dimensional,
+    flow_rule_error_bound,
+    flow_rule_inverse,
+)
+from ngf_spectral.cli.common import (
+    add_material_arguments,
+    print_json,
+    print_table,
+    rheology_from_args,
+)
+from ngf_spectral.io.export import describe_material
+from ngf_spectral.model.rheology import BETA_GLASS_BEADS
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "flowrule",
+        help="closed-form flow rule Fr(H/H_stop) with its error bound (--R), inverse (--Fr), dimensional (--theta/--H)",
+        description=f"Fr_rule(R) = beta (R - 1) P(u)/S(u), u = R^(-1/2): relative error <= {REL_ERROR_BOUND:g} "
+                    "against Eq. 18 for every R >= 1.  --R evaluates it, --Fr inverts it, --theta with --H "
+                    "gives the dimensional rule beta_eff(theta) F(H/H_stop) (z_top = 0, paper BCs).",
+    )
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--R", type=float, nargs="+", help="values of R = H/H_stop >= 1")
+    g.add_argument("--Fr", type=float, nargs="+", help="Froude numbers >= 0 to invert (gives R)")
+    g.add_argument("--theta", type=float, metavar="DEG", help="inclination in degrees (with --H)")
+    p.add_argument("--H", type=float, nargs="+", metavar="H_OVER_D", help="layer thicknesses in d (with --theta)")
+    add_material_arguments(p)
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=run)
+
+
+def _beta(args: argparse.Namespace) -> float:
+    return BETA_GLASS_BEADS if args.beta is None else args.beta
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.theta is None and args.H is not None:
+        raise ValueError("--H needs --theta (the dimensional rule)")
+    out: dict[str, Any] = {"version": __version__, "rel_error_bound": REL_ERROR_BOUND}
+    if args.beta is not None:
+        check.positive("--beta", args.beta)
+    if args.R is not None:
+        beta = _beta(args)
+        R = np.array([check.in_range("--R", r, 1.0, math.inf, hi_open=True) for r in args.R])
+        fr = np.atleast_1d(flow_rule(R, beta))
+        eb = np.atleast_1d(flow_rule_error_bound(R, beta))
+        out.update(beta=beta, R=R.tolist(), Fr_rule=fr.tolist(), error_bound=eb.tolist())
+        header, cols = ["R", "Fr_rule", "error_bound"], [R, fr, eb]
+    elif args.Fr is not None:
+        beta = _beta(args)
+        Fr = [check.in_range("--Fr", f, 0.0, math.inf, hi_open=True) for f in args.Fr]
+        inv = flow_rule_inverse(np.array(Fr), beta)
+        Rv, eb = np.atleast_1d(inv.R), np.atleast_1d(inv.error_bound)
+        out.update(beta=beta, Fr=list(args.Fr), R=Rv.tolist(), error_bound=eb.tolist(), converged=inv.converged)
+        header, cols = ["Fr", "R", "error_bound"], [np.array(args.Fr), Rv, eb]
+    else:
+        if args.H is None:
+            raise ValueError("--theta needs --H (layer thicknesses in d)")
+        rheology = rheology_from_args(args)
+        lo, hi = rheology.theta_range_deg
+        check.in_range("--theta", args.theta, lo, hi, lo_open=True, hi_open=True)
+        for h in args.H:
+            check.positive("--H", h)
+        d = flow_rule_dimensional(rheology, args.theta, np.array(args.H, dtype=float))
+        R, fr, eb = (np.atleast_1d(x) for x in (d.R, d.Fr, d.error_bound))
+        out.update(theta_deg=d.theta_deg, H_over_d=list(args.H), hstop_over_d=d.hstop_over_d, beta_eff=d.beta_eff,
+                   R=R.tolist(), Fr_rule=fr.tolist(), error_bound=eb.tolist(), z_top=0.0,
+                   parameters=describe_material(rheology))
+        header, cols = ["H_over_d", "R", "Fr_rule", "error_bound"], [np.array(args.H), R, fr, eb]
+    if args.json:
+        print_json(out)
+    else:
+        print_table(header, [[float(c[i]) for c in cols] for i in range(cols[0].size)])
+    return 0
