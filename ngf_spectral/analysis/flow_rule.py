@@ -609,11 +609,9 @@ def flow_rule_implied(v_mean: float, H_over_d: float, theta_deg: float, rheology
     # small A: H_stop -> 0, Fr -> the Bagnold value (largest); A at H_stop = H: Fr = 0
     hi = math.log(H / float(rheology.hstop(theta)))  # H_stop(A0 e^hi) = H (H_stop is prop. to A)
     lo = hi - 5.0
-    n = 0
     while f(lo) < 0:
         lo -= 5.0
-        n += 1
-        if n > 60:
+        if A0 * math.exp(lo) < 1e-80:  # F(R)/R -> 1: Fr has reached its Bagnold limit long before
             raise ValueError(f"v_mean = {v!r} is outside the valid range: Fr = {Fr:.6g} exceeds the Bagnold "
                              f"limit of the {rheology.name} rheology at theta_deg = {theta!r}, H_over_d = {H!r}")
     x, res = brentq(f, lo, hi - 1e-15, xtol=1e-15, rtol=4 * np.finfo(float).eps, full_output=True)
