@@ -49,7 +49,7 @@ def test_constants_match_the_asymptotics() -> None:
     assert k.gamma0 == pytest.approx(tall.c0, rel=1e-15)
     assert k.gamma1 == pytest.approx(tall.c1, rel=1e-15)
     assert k.gamma3_2 == pytest.approx(tall.c3_2, abs=2 * tall.error_estimates["c3_2"] + 1e-15)
-    assert k.N == len(k.numerator) - 1 == len(k.denominator) - 1 == 7
+    assert len(k.numerator) - 1 == 7 and k.N == len(k.denominator) - 1 == 10
     assert k.error_estimate == k.rel_error_bound == BOUND
 
 
@@ -58,8 +58,8 @@ def test_onset_conditions_are_exact() -> None:
     P, S = np.array(k.numerator), np.array(k.denominator)
     assert fr.flow_rule(1.0) == 0.0
     assert P.sum() / S.sum() == pytest.approx(k.sigma1, rel=1e-13)
-    i = np.arange(8)
-    dQ = ((i * P).sum() * S.sum() - P.sum() * (i * S).sum()) / S.sum() ** 2
+    i, j = np.arange(P.size), np.arange(S.size)
+    dQ = ((i * P).sum() * S.sum() - P.sum() * (j * S).sum()) / S.sum() ** 2
     assert dQ == pytest.approx(-2.0 * k.sigma2, rel=1e-12)
     # against the two-term onset expansion: relative difference O(eps^2) (the unmatched
     # s3 eps^3 term; a wrong s2 would show as O(eps), a wrong slope as O(1))
@@ -89,9 +89,10 @@ def test_bound_holds_against_the_continuation(comparison: fr.FlowRuleComparison)
     assert c.error_estimate < 1e-8
     assert np.all(c.continuation_error[c.R - 1 >= 1e-3] < 1e-11)
     assert np.all(c.rel_error <= BOUND), (c.worst_R, c.worst_error)
-    # the documented maximum (6.24e-6 near R = 2.1) is what this grid sees too
-    assert 4e-6 < c.worst_error < BOUND
-    assert 1.5 < c.worst_R < 3.0
+    # the documented maximum (6.05e-7; the error equioscillates, peaks ~6e-7 on 1.1 < R < 10)
+    # is what this grid sees too
+    assert 4e-7 < c.worst_error < BOUND
+    assert 1.05 < c.worst_R < 20.0
 
 
 def test_bound_near_onset_and_tall_limits(comparison: fr.FlowRuleComparison) -> None:
@@ -99,7 +100,7 @@ def test_bound_near_onset_and_tall_limits(comparison: fr.FlowRuleComparison) -> 
     near = c.R - 1 < 1e-3
     assert np.all(c.rel_error[near] < 1e-8)
     tall = c.R > 1e3
-    assert np.all(c.rel_error[tall] < 1e-6)
+    assert np.all(c.rel_error[tall] < 1e-7)
 
 
 def test_error_bound_function() -> None:
@@ -127,10 +128,10 @@ def test_monotone(r1: float, r2: float) -> None:
 def test_inverse_of_rule_is_identity(R: float, beta: float) -> None:
     inv = fr.flow_rule_inverse(fr.flow_rule(R, beta), beta)
     assert inv.converged
-    # round-off: ~2e-14 relative in F, i.e. ~2e-14 F/F' in R, plus ulps of R
+    # round-off: ~1e-13 relative in F, i.e. ~1e-13 F/F' in R, plus ulps of R
     F = fr.flow_rule(R, 1.0)
     dF = float(fr._universal_derivative(np.array(R))) if R > 1 else 1.0
-    assert abs(inv.R - R) <= 2e-13 * F / dF + 8 * np.finfo(float).eps * R
+    assert abs(inv.R - R) <= 1e-12 * F / dF + 8 * np.finfo(float).eps * R
 
 
 @given(R_values, st.floats(1e-3, 10.0))
@@ -141,7 +142,7 @@ def test_beta_scaling_is_exact(R: float, beta: float) -> None:
 def test_inverse_arrays_and_bound() -> None:
     R = np.array([1.0, 1.0 + 1e-9, 1.3, 2.0, 7.0, 123.0, 1e7])
     inv = fr.flow_rule_inverse(fr.flow_rule(R))
-    np.testing.assert_allclose(inv.R, R, rtol=1e-13)
+    np.testing.assert_allclose(inv.R, R, rtol=1e-12)
     assert inv.R[0] == 1.0 and inv.error_bound[0] == 0.0
     # error propagation: dR = eps F/F'; at large R F' -> 1 so dR -> eps R
     assert inv.error_bound[-1] == pytest.approx(BOUND * R[-1], rel=1e-3)

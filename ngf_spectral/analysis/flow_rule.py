@@ -3,7 +3,7 @@
 The derivation is in ``derivations/04_flow_rule.py``.  With ``u = R^(-1/2)``,
 ``R = H/H_stop``::
 
-    Fr_rule(R) = beta (R - 1) P(u) / S(u),     P, S polynomials of degree 7, S(0) = P(0) = 1
+    Fr_rule(R) = beta (R - 1) P(u) / S(u),    deg P = 7, deg S = 10, P(0) = S(0) = 1
 
 Why this construction (a two-point rational approximation in ``u``):
 
@@ -18,12 +18,15 @@ Why this construction (a two-point rational approximation in ``u``):
   ``R^(-3/2)`` is ``u^3``), so ``u`` -- not ``1/R`` -- is the variable in which
   Q is regular at ``R = inf``; ``R in [1, inf)`` is ``u in (0, 1]``.
 * A plain two-point Pade (all coefficients from the two expansions) is poor
-  in between (max relative error 7e-2 for [3/3], worse with higher degree:
-  the tall series is divergent, with exponentially small ``e^(-pi R/2)``
-  terms from the base layer's tail).  So the *numerator* is fixed by eight
-  conditions from the asymptotics, and the seven free *denominator*
+  in between (max relative error 7e-2 for [3/3], worse and with poles for
+  higher degrees: the tall series is divergent, c6 = -10 beta and growing).
+  So the *numerator* (degree 7) is fixed by eight
+  conditions from the asymptotics, and the ten free *denominator*
   coefficients are the relative-minimax fit to the continuation
-  (:func:`fit_denominator`, a linear-programming bisection).
+  (:func:`fit_denominator`, a linear-programming bisection, ``S >= 0.01`` on
+  ``[0, 1]``: no poles).  Ten is the fewest reaching the 1e-6 aim (measured
+  maxima of the same fit: deg S = 7: 5.8e-6, 8: 4.5e-6, 9: 2.9e-6, 10: 6.1e-7,
+  11: 3.6e-7).
 
 The eight conditions (all exact in the rule, see :func:`numerator`):
 
@@ -36,12 +39,13 @@ The eight conditions (all exact in the rule, see :func:`numerator`):
 
 Error bound (what is proven and what is measured), relative, ``|Fr_rule/Fr - 1|``:
 
-* measured: ``<= 6.24e-6`` (worst at R = 2.12) on 3196 points of
+* measured: ``<= 6.05e-7`` (worst at R = 1.685) on 3196 points of
   ``[1 + 1e-6, 1e4]`` (dense in ``log(R - 1)`` and in ``u``, none of them a fit
-  point) against :func:`ngf_spectral.analysis.incline.froude_curve` at
-  ``tol = 1e-12``, whose own error estimate is <= 1e-12 relative for
-  ``R - 1 >= 1e-3`` and <= 1e-9 below (an absolute floor ~5e-16 over
-  ``Fr ~ 0.46 (R - 1)``): far below the rule's error everywhere;
+  point; the fit itself reached 5.90e-7 on its 659 samples) against
+  :func:`ngf_spectral.analysis.incline.froude_curve` at ``tol = 1e-12``, whose
+  own error estimate is <= 1e-12 relative for ``R - 1 >= 1e-3`` and <= 1e-9
+  below (an absolute floor ~5e-16 over ``Fr ~ 0.46 (R - 1)``): far below the
+  rule's error wherever that is near the bound;
 * for ``R > 1e4`` the rule and the nine-term tall-layer expansion agree to
   < 1e-13 relative (checked on 20000 points of ``u`` in [1e-8, 1e-2]); both are
   ``beta R - c0 + c1/R + c_{3/2} R^(-3/2) + O(R^-2)`` (the four tall-layer
@@ -49,14 +53,16 @@ Error bound (what is proven and what is measured), relative, ``|Fr_rule/Fr - 1|`
   nine terms is ``O(R^-7)``: its last term is ~1e-23 at R = 1e4;
 * for ``R - 1 < 1e-6`` both the rule and Fr are ``s1 eps + s2 eps^2 + O(eps^3)``
   (the two onset conditions are exact in the rule), so the relative error
-  is ``O(eps^2)``; its measured ``eps^2`` coefficient is 1.7e-3 - 2.2e-3 on
-  ``1e-4 <= eps <= 3e-2``, i.e. ~2e-15 at ``eps = 1e-6``.
+  is ``O(eps^2)``; its measured ``eps^2`` coefficient is <= 5e-5 on
+  ``1e-3 <= eps <= 3e-2``, i.e. ~1e-16 at ``eps = 1e-6``.
 
-:data:`REL_ERROR_BOUND` = 1e-5 is that measured maximum rounded up (a margin
-of 1.5 for the unsampled gaps between the 3196 points, where the error is a
-smooth function of u varying on scales >> the spacing).  It is a measured
-bound, not a theorem: the asymptotic expansions themselves are derived,
-not proven.
+:data:`REL_ERROR_BOUND` = 1e-6 is that measured maximum rounded up (a margin
+of 1.65 for the unsampled gaps between the 3196 points, where the error is a
+smooth function of u varying on scales much longer than the spacing, see the
+figure).  It is a measured bound, not a theorem: the asymptotic expansions
+themselves are derived, not proven.  Round-off: the coefficients alternate
+in sign (condition number <= 820 on ``[0, 1]``), so the rule is evaluated to
+~1e-13 relative.
 
 Dimensional rule (z_top = 0, paper BCs, any rheology of the unified form):
 ``Fr(theta, H) = beta_eff(theta) F(H/H_stop(theta))`` exactly
@@ -108,25 +114,30 @@ __all__ = [
     "fit_denominator",
 ]
 
-#: Degree of P and S.
+#: Degree of P (fixed by the eight asymptotic conditions) and of S (fitted).
 DEGREE = 7
+DEN_DEGREE = 10
 
-#: Denominator ``S(u) = sum_j S_j u^j``, ``S_0 = 1``: the seven fitted constants
-#: (relative minimax of the rule against the continuation, :func:`fit_denominator`,
-#: on 600 points of [1 + 1e-6, 1e4] plus the tall-layer expansion on [1e4, 1e12]).
+#: Denominator ``S(u) = sum_j S_j u^j``, ``S_0 = 1``: the ten fitted constants
+#: (relative minimax of the rule against the continuation, :func:`fit_denominator`
+#: with ``ratio = 1.002``, on 600 points of [1 + 1e-6, 1e4] at tol 1e-12 plus the
+#: nine-term tall-layer expansion at 59 points of (1e4, 1e12]).  Stated to 17 digits.
 DENOMINATOR: tuple[float, ...] = (
     1.0,
-    -6.419699605534815,
-    17.213309052998635,
-    -21.308455242735555,
-    6.77139058482195,
-    13.585825649426281,
-    -17.577489343346734,
-    8.014650529677487,
+    -6.865095076654898,
+    18.082358832366015,
+    -18.121705390828886,
+    -9.381828093183113,
+    45.24635266734169,
+    -56.38743519099961,
+    45.85575399212601,
+    -32.696735990113055,
+    19.622965159259305,
+    -4.794715898259526,
 )
 
 #: Relative error bound of :func:`flow_rule` on ``R in (1, inf)`` (measured; module docstring).
-REL_ERROR_BOUND: float = 1e-5
+REL_ERROR_BOUND: float = 1e-6
 
 #: ``d^2 Fr/dR^2 (1) / (2 beta)``: the onset second coefficient per unit beta
 #: (no closed form; from :func:`ngf_spectral.analysis.asymptotics.onset_expansion`,
@@ -142,7 +153,7 @@ GAMMA3_2: float = 0.5221161446683158
 #: Fig. 5 ranges), by :func:`ngf_spectral.analysis.incline.solve_incline` at tol 1e-11:
 #: 8.51e-2 at (22.5 deg, 12 d), falling roughly like 1/H to 5.2e-3 - 5.5e-3 at 80 d;
 #: z_top = d/2 always *raises* Fr.  (At z_top = 0 the same 25 solves agree with the
-#: rule to <= 5.9e-6, inside the bound.)
+#: rule to <= 5.9e-7, inside the bound.)
 Z_TOP_HALF_CORRECTION: float = 0.086
 
 
@@ -166,9 +177,9 @@ class FlowRuleConstants:
     gamma3_2 : float
         ``c_{3/2}/beta`` (stated digits, :data:`GAMMA3_2`).
     numerator, denominator : tuple of float
-        ``P_0 .. P_7`` and ``S_0 .. S_7`` (ascending powers of ``u = R^(-1/2)``).
+        ``P_0 .. P_7`` and ``S_0 .. S_10`` (ascending powers of ``u = R^(-1/2)``).
     N : int
-        Degree of P and S.
+        Degree of S (the number of fitted constants); P has degree 7.
     rel_error_bound : float
     worst_R : float
         Where the measured relative error is largest.
@@ -210,7 +221,7 @@ _CLOSED_FORMS = {
 }
 
 #: Where the measured relative error is largest (module docstring).
-WORST_R: float = 2.12
+WORST_R: float = 1.685
 
 
 def _closed_form_constants() -> tuple[float, float, float]:
@@ -234,15 +245,16 @@ def numerator(denominator: tuple[float, ...] | np.ndarray, sigma1: float, sigma2
     (``dR/du = -2`` at ``u = 1``).
     """
     S = np.asarray(denominator, dtype=float)
-    if S.shape != (DEGREE + 1,) or S[0] != 1.0:
-        raise ValueError(f"denominator must be {DEGREE + 1} coefficients with S_0 = 1, got {denominator!r}")
+    if S.shape != (DEN_DEGREE + 1,) or S[0] != 1.0:
+        raise ValueError(f"denominator must be {DEN_DEGREE + 1} coefficients with S_0 = 1, got {denominator!r}")
     q = np.array([1.0, 0.0, 1.0 - gamma0, 0.0, 1.0 - gamma0 + gamma1, gamma3_2])
     P = np.zeros(DEGREE + 1)
     for i in range(6):
         P[i] = sum(S[j] * q[i - j] for j in range(i + 1))
     idx = np.arange(DEGREE + 1)
+    jdx = np.arange(DEN_DEGREE + 1)
     a = sigma1 * S.sum() - P[:6].sum()
-    b = sigma1 * (idx * S).sum() - 2.0 * sigma2 * S.sum() - (idx[:6] * P[:6]).sum()
+    b = sigma1 * (jdx * S).sum() - 2.0 * sigma2 * S.sum() - (idx[:6] * P[:6]).sum()
     P[6], P[7] = 7.0 * a - b, b - 6.0 * a
     return P
 
@@ -254,7 +266,7 @@ def flow_rule_constants() -> FlowRuleConstants:
     P = numerator(DENOMINATOR, sigma1, SIGMA2, gamma0, gamma1, GAMMA3_2)
     return FlowRuleConstants(
         sigma1=sigma1, sigma2=SIGMA2, gamma0=gamma0, gamma1=gamma1, gamma3_2=GAMMA3_2,
-        numerator=tuple(float(p) for p in P), denominator=DENOMINATOR, N=DEGREE,
+        numerator=tuple(float(p) for p in P), denominator=DENOMINATOR, N=DEN_DEGREE,
         rel_error_bound=REL_ERROR_BOUND, worst_R=WORST_R, closed_forms=MappingProxyType(dict(_CLOSED_FORMS)),
         converged=True, message="closed form; bound measured against the continuation (module docstring)",
         error_estimate=REL_ERROR_BOUND,
@@ -287,7 +299,7 @@ def _universal_derivative(R: np.ndarray) -> np.ndarray:
     u = 1.0 / np.sqrt(R)
     P, S = np.asarray(k.numerator), np.asarray(k.denominator)
     dP = np.arange(1, DEGREE + 1) * P[1:]
-    dS = np.arange(1, DEGREE + 1) * S[1:]
+    dS = np.arange(1, DEN_DEGREE + 1) * S[1:]
     p, s = _horner(P, u), _horner(S, u)
     dQdu = (_horner(dP, u) * s - p * _horner(dS, u)) / s**2
     return p / s + (R - 1.0) * dQdu * (-0.5 * u**3)
@@ -324,7 +336,7 @@ def flow_rule(R: float | np.ndarray | list[float], beta: float = BETA_GLASS_BEAD
     Examples
     --------
     >>> round(flow_rule(10.0), 6)
-    1.097549
+    1.097543
     """
     beta = check.positive("beta", beta)
     Rv = _check_R(R)
@@ -336,7 +348,7 @@ def flow_rule_error_bound(R: float | np.ndarray | list[float],
     """Absolute error bound of :func:`flow_rule`: ``REL_ERROR_BOUND * Fr_rule(R)``.
 
     (``|Fr - Fr_rule| <= eps Fr`` and ``Fr_rule = Fr (1 +- eps)``; using
-    ``Fr_rule`` instead of Fr changes the bound by a factor ``1 +- 1e-5``.)
+    ``Fr_rule`` instead of Fr changes the bound by a factor ``1 +- 1e-6``.)
     """
     fr = np.asarray(flow_rule(R, beta), dtype=float)
     return _out(REL_ERROR_BOUND * fr / (1.0 - REL_ERROR_BOUND), R)
@@ -399,9 +411,9 @@ def _invert_universal(target: np.ndarray) -> tuple[np.ndarray, int, bool]:
         dF = _universal_derivative(Ra)
         Rn = Ra - f / dF
         Rn = np.where((Rn > la) & (Rn < ha), Rn, 0.5 * (la + ha))
-        # stop at the rule's own round-off, ~2e-14 relative in F (alternating coefficients,
-        # condition ~220), i.e. ~2e-14 F/F' in R, or at a few ulps of R
-        fin = (np.abs(Rn - Ra) <= 1e-13 * ta / dF + 4.0 * np.finfo(float).eps * Rn) | (
+        # stop at the rule's own round-off, ~1e-13 relative in F (alternating coefficients,
+        # condition <= 820), i.e. ~1e-13 F/F' in R, or at a few ulps of R
+        fin = (np.abs(Rn - Ra) <= 5e-13 * ta / dF + 4.0 * np.finfo(float).eps * Rn) | (
             ha - la <= 4.0 * np.finfo(float).eps * ha)
         R[active], lo[active], hi[active] = Rn, la, ha
         idx = np.flatnonzero(active)
@@ -511,7 +523,7 @@ def flow_rule_dimensional(rheology: Rheology, theta_deg: float,
     bound = REL_ERROR_BOUND * fr / (1.0 - REL_ERROR_BOUND)
     return DimensionalFlowRule(theta_deg=theta, H_over_d=_out(Hv, H_over_d), R=_out(R, H_over_d),
                                Fr=_out(fr, H_over_d), error_bound=_out(bound, H_over_d), hstop_over_d=hs,
-                               beta_eff=be, rheology=rheology.name, N=DEGREE, converged=True,
+                               beta_eff=be, rheology=rheology.name, N=DEN_DEGREE, converged=True,
                                message="closed form (z_top = 0, paper BCs)", error_estimate=REL_ERROR_BOUND)
 
 
@@ -765,7 +777,7 @@ def fit_denominator(R: np.ndarray, F: np.ndarray, *, constants: FlowRuleConstant
     Returns
     -------
     S : ndarray
-        ``S_0 .. S_7`` (``S_0 = 1``).
+        ``S_0 .. S_10`` (``S_0 = 1``).
     level : float
         The attained max relative error on the samples.
     """
@@ -777,27 +789,31 @@ def fit_denominator(R: np.ndarray, F: np.ndarray, *, constants: FlowRuleConstant
         raise ValueError("R and F must be 1-D arrays of the same length with R > 1, F > 0")
     u = Rv**-0.5
     Q = Fv / (Rv - 1.0)
-    n = DEGREE
-    # P = M_P s + p0 with s = (S_1 .. S_7): numerator() is affine in s; build it column by column
+    n = DEN_DEGREE
+    # P = M_P s + p0 with s = (S_1 .. S_10): numerator() is affine in s; build it column by column
     base = numerator(np.eye(n + 1)[0], k.sigma1, k.sigma2, k.gamma0, k.gamma1, k.gamma3_2)
     cols = [numerator(np.eye(n + 1)[0] + np.eye(n + 1)[j], k.sigma1, k.sigma2, k.gamma0, k.gamma1,
                       k.gamma3_2) - base for j in range(1, n + 1)]
     MP = np.array(cols).T
     V = np.vander(u, n + 1, increasing=True)
+    Vp = V[:, : DEGREE + 1]
     ug = np.linspace(0.0, 1.0, 2001)
     Vg = np.vander(ug, n + 1, increasing=True)
-    Pl, P0 = V @ MP, V @ base  # P(u_i) = Pl s + P0
+    Pl, P0 = Vp @ MP, Vp @ base  # P(u_i) = Pl s + P0
     Sl = V[:, 1:]  # S(u_i) = 1 + Sl s
 
     def feasible(d: float) -> np.ndarray | None:
-        A1 = Pl - (1 + d) * Q[:, None] * Sl
-        b1 = (1 + d) * Q - P0
-        A2 = -Pl + (1 - d) * Q[:, None] * Sl
-        b2 = P0 - (1 - d) * Q
+        # rows divided by d: the slack is then O(1), not O(d), so HiGHS's absolute
+        # feasibility tolerance does not swamp levels d ~ 1e-6 (it did: the fit stalled at 5e-6)
+        A1 = (Pl - (1 + d) * Q[:, None] * Sl) / d
+        b1 = ((1 + d) * Q - P0) / d
+        A2 = (-Pl + (1 - d) * Q[:, None] * Sl) / d
+        b2 = (P0 - (1 - d) * Q) / d
         A3 = -Vg[:, 1:]
         b3 = np.full(ug.size, 1.0 - S_min)
         res = linprog(np.zeros(n), A_ub=np.vstack([A1, A2, A3]), b_ub=np.concatenate([b1, b2, b3]),
-                      bounds=[(-1e3, 1e3)] * n, method="highs")
+                      bounds=[(-1e4, 1e4)] * n, method="highs",
+                      options={"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10})
         return res.x if res.status == 0 else None
 
     lo, hi, best = 0.0, 1.0, feasible(1.0)
