@@ -103,6 +103,14 @@ def test_bound_near_onset_and_tall_limits(comparison: fr.FlowRuleComparison) -> 
     assert np.all(c.rel_error[tall] < 1e-7)
 
 
+def test_derivative_against_finite_differences() -> None:
+    R = np.array([1.0, 1.2, 2.0, 5.0, 50.0, 1e4])
+    h = 1e-6 * R
+    fd = (fr.flow_rule(R + h) - fr.flow_rule(np.maximum(R - h, 1.0))) / (R + h - np.maximum(R - h, 1.0))
+    np.testing.assert_allclose(fr.flow_rule_derivative(R), fd, rtol=1e-5)
+    assert np.all(fr.flow_rule_derivative(np.geomspace(1, 1e8, 2000), 1.0) > 0.45)
+
+
 def test_error_bound_function() -> None:
     R = np.array([1.0, 1.5, 3.0, 10.0, 1e6])
     eb = fr.flow_rule_error_bound(R, 0.2)
@@ -130,7 +138,7 @@ def test_inverse_of_rule_is_identity(R: float, beta: float) -> None:
     assert inv.converged
     # round-off: ~1e-13 relative in F, i.e. ~1e-13 F/F' in R, plus ulps of R
     F = fr.flow_rule(R, 1.0)
-    dF = float(fr._universal_derivative(np.array(R))) if R > 1 else 1.0
+    dF = fr.flow_rule_derivative(R, 1.0)
     assert abs(inv.R - R) <= 1e-12 * F / dF + 8 * np.finfo(float).eps * R
 
 
@@ -227,10 +235,13 @@ def test_refit_reproduces_the_error_level() -> None:
     # the refit rule is pole-free and close to the published one
     k = fr.flow_rule_constants()
     u = np.linspace(0, 1, 1001)
-    assert np.all(fr._horner(S, u) > 0)
+    def poly(c, x):
+        return np.polyval(np.asarray(c)[::-1], x)
+
+    assert np.all(poly(S, u) > 0)
     P = fr.numerator(S, k.sigma1, k.sigma2, k.gamma0, k.gamma1, k.gamma3_2)
-    Q_pub = fr._horner(np.array(k.numerator), u) / fr._horner(np.array(k.denominator), u)
-    assert np.max(np.abs(fr._horner(P, u) / fr._horner(S, u) / Q_pub - 1)) < 3 * BOUND
+    Q_pub = poly(k.numerator, u) / poly(k.denominator, u)
+    assert np.max(np.abs(poly(P, u) / poly(S, u) / Q_pub - 1)) < 3 * BOUND
 
 
 # -- validation, top level, CLI --------------------------------------------------------------

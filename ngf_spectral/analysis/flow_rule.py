@@ -101,6 +101,7 @@ __all__ = [
     "numerator",
     "flow_rule",
     "flow_rule_error_bound",
+    "flow_rule_derivative",
     "FlowRuleInverse",
     "flow_rule_inverse",
     "DimensionalFlowRule",
@@ -352,6 +353,14 @@ def flow_rule_error_bound(R: float | np.ndarray | list[float],
     """
     fr = np.asarray(flow_rule(R, beta), dtype=float)
     return _out(REL_ERROR_BOUND * fr / (1.0 - REL_ERROR_BOUND), R)
+
+
+def flow_rule_derivative(R: float | np.ndarray | list[float],
+                         beta: float = BETA_GLASS_BEADS) -> float | np.ndarray:
+    """``dFr_rule/dR`` (exact derivative of the rational form; > 0.45 beta for every R >= 1, measured)."""
+    beta = check.positive("beta", beta)
+    Rv = _check_R(R)
+    return _out(beta * _universal_derivative(Rv), R)
 
 
 # =============================================================================
