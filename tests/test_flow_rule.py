@@ -279,6 +279,12 @@ def test_cli_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert dim["z_top"] == 0.0 and len(dim["Fr_rule"]) == 2
     assert main(["flowrule", "--R", "2"]) == 0
     assert "Fr_rule" in capsys.readouterr().out
+    v = float(fr.flow_rule_dimensional(JopRheology(GLASS_BEADS), 24.0, 30.0).Fr) * float(np.sqrt(30.0))
+    assert main(["flowrule", "--theta", "24", "--H", "30", "--v-mean", repr(v), "--json"]) == 0
+    imp = json.loads(capsys.readouterr().out)
+    assert imp["A"] == pytest.approx(GLASS_BEADS.A, rel=1e-10) and imp["A_error_bound"] > 0
+    assert main(["flowrule", "--theta", "24", "--H", "30", "--v-mean", repr(v)]) == 0
+    assert "A = 0.48" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("argv, flag", [
@@ -289,6 +295,9 @@ def test_cli_json(capsys: pytest.CaptureFixture[str]) -> None:
     (["--theta", "24"], "--H"),
     (["--R", "2", "--beta", "-1"], "--beta"),
     (["--R", "2", "--H", "3"], "--H"),
+    (["--theta", "24", "--H", "30", "40", "--v-mean", "1"], "--v-mean"),
+    (["--theta", "24", "--H", "30", "--v-mean", "-1"], "--v-mean"),
+    (["--theta", "24", "--H", "30", "--v-mean", "1e4"], "v_mean"),
 ])
 def test_cli_bad_input(capsys: pytest.CaptureFixture[str], argv: list[str], flag: str) -> None:
     assert main(["flowrule", *argv]) == 2

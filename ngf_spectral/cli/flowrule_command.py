@@ -15,6 +15,7 @@ from ngf_spectral.analysis.flow_rule import (
     flow_rule,
     flow_rule_dimensional,
     flow_rule_error_bound,
+    flow_rule_implied,
     flow_rule_inverse,
 )
 from ngf_spectral.cli.common import (
@@ -33,13 +34,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="closed-form flow rule Fr(H/H_stop) with its error bound (--R), inverse (--Fr), dimensional (--theta/--H)",
         description=f"Fr_rule(R) = beta (R - 1) P(u)/S(u), u = R^(-1/2): relative error <= {REL_ERROR_BOUND:g} "
                     "against Eq. 18 for every R >= 1.  --R evaluates it, --Fr inverts it, --theta with --H "
-                    "gives the dimensional rule beta_eff(theta) F(H/H_stop) (z_top = 0, paper BCs).",
+                    "gives the dimensional rule beta_eff(theta) F(H/H_stop) (z_top = 0, paper BCs); adding "
+                    "--v-mean gives the H_stop and nonlocal amplitude A that a measured mean velocity implies.",
     )
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--R", type=float, nargs="+", help="values of R = H/H_stop >= 1")
     g.add_argument("--Fr", type=float, nargs="+", help="Froude numbers >= 0 to invert (gives R)")
     g.add_argument("--theta", type=float, metavar="DEG", help="inclination in degrees (with --H)")
     p.add_argument("--H", type=float, nargs="+", metavar="H_OVER_D", help="layer thicknesses in d (with --theta)")
+    p.add_argument("--v-mean", type=float, default=None, dest="v_mean", metavar="V",
+                   help="measured mean velocity in sqrt(g d) (with --theta and one --H): the implied H_stop and A")
     add_material_arguments(p)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)
@@ -52,6 +56,8 @@ def _beta(args: argparse.Namespace) -> float:
 def run(args: argparse.Namespace) -> int:
     if args.theta is None and args.H is not None:
         raise ValueError("--H needs --theta (the dimensional rule)")
+    if args.v_mean is not None and (args.theta is None or args.H is None or len(args.H) != 1):
+        raise ValueError("--v-mean needs --theta and exactly one --H")
     out: dict[str, Any] = {"version": __version__, "rel_error_bound": REL_ERROR_BOUND}
     if args.beta is not None:
         check.positive("--beta", args.beta)
@@ -77,6 +83,20 @@ def run(args: argparse.Namespace) -> int:
         check.in_range("--theta", args.theta, lo, hi, lo_open=True, hi_open=True)
         for h in args.H:
             check.positive("--H", h)
+        if args.v_mean is not None:
+            check.positive("--v-mean", args.v_mean)
+            imp = flow_rule_implied(args.v_mean, args.H[0], args.theta, rheology)
+            out.update(theta_deg=imp.theta_deg, H_over_d=imp.H_over_d, v_mean=imp.v_mean, Fr=imp.Fr, R=imp.R,
+                       hstop_over_d=imp.hstop_over_d, A=imp.A, R_error_bound=imp.R_error_bound,
+                       hstop_error_bound=imp.hstop_error_bound, A_error_bound=imp.A_error_bound,
+                       converged=imp.converged, z_top=0.0, parameters=describe_material(rheology))
+            if args.json:
+                print_json(out)
+            else:
+                print(f"Fr = {imp.Fr:.10g}: R = {imp.R:.10g} +- {imp.R_error_bound:.2g}, "
+                      f"H_stop/d = {imp.hstop_over_d:.10g} +- {imp.hstop_error_bound:.2g}, "
+                      f"A = {imp.A:.10g} +- {imp.A_error_bound:.2g} ({rheology.name} rheology, z_top = 0)")
+            return 0
         d = flow_rule_dimensional(rheology, args.theta, np.array(args.H, dtype=float))
         R, fr, eb = (np.atleast_1d(x) for x in (d.R, d.Fr, d.error_bound))
         out.update(theta_deg=d.theta_deg, H_over_d=list(args.H), hstop_over_d=d.hstop_over_d, beta_eff=d.beta_eff,
