@@ -111,6 +111,7 @@ __all__ = [
     "flow_rule_sympy",
     "flow_rule_function",
     "FlowRuleComparison",
+    "comparison_grid",
     "flow_rule_comparison",
     "fit_denominator",
 ]
@@ -597,7 +598,9 @@ def flow_rule_implied(v_mean: float, H_over_d: float, theta_deg: float, rheology
     ``Fr = (H beta_eff/H_stop) F(R)/R`` and the answer is unique because
     ``F(R)/R`` is increasing; for the consistent rheology (exact B)
     ``beta_eff = beta`` and ``H_stop`` is proportional to A, unique because F is
-    increasing.
+    increasing.  The bracket assumes ``H_stop`` proportional to A, true for the
+    three built-in rheologies (``H_stop = (pi A/2)/sqrt(source)`` with a source
+    independent of A); a user rheology without it may get a bracketing error.
 
     Error propagation: ``|d ln Fr / d ln A|`` at the answer converts the rule's
     relative bound into a bound on ``ln A``; ``H_stop`` and R inherit
