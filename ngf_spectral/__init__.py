@@ -34,6 +34,8 @@ from ngf_spectral.model.rheology import (
 # The solvers pull in scipy (about half a second of imports); they load on first use so that
 # ``import ngf_spectral`` -- and with it ``ngf-spectral --help`` and ``hstop`` -- stays fast.
 _LAZY = {
+    "flow_rule": "ngf_spectral.analysis.flow_rule",
+    "flow_rule_inverse": "ngf_spectral.analysis.flow_rule",
     "FroudeCurve": "ngf_spectral.analysis.incline",
     "InclineFlow": "ngf_spectral.analysis.incline",
     "froude_curve": "ngf_spectral.analysis.incline",
@@ -47,6 +49,7 @@ _LAZY = {
 }
 
 if TYPE_CHECKING:
+    from ngf_spectral.analysis.flow_rule import flow_rule, flow_rule_inverse
     from ngf_spectral.analysis.incline import (
         FroudeCurve,
         InclineFlow,
@@ -104,4 +107,6 @@ __all__ = [
     "Rheology",
     "hstop_empirical",
     "make_rheology",
+    "flow_rule",
+    "flow_rule_inverse",
 ]

@@ -176,6 +176,7 @@ def fast_argv(cmd: str, tmp_path: Path) -> list[str]:
         "sweep": ["sweep", "--theta", "24", "--H", "5", "10", "--executor", "serial"],
         "reproduce": ["reproduce", *figs],
         "figures": ["figures", *figs],
+        "flowrule": ["flowrule", "--R", "1.5", "3"],
     }[cmd]
 
 

@@ -36,6 +36,7 @@ from ngf_spectral.model.rheology import GLASS_BEADS
 
 if TYPE_CHECKING:  # the heavy layers are imported when the command runs, not when the CLI starts
     from ngf_spectral.analysis.collapse import HstopGap
+    from ngf_spectral.analysis.flow_rule import FlowRuleComparison
     from ngf_spectral.analysis.profiles import ProfileSet
     from ngf_spectral.analysis.transients import Transients
     from ngf_spectral.plotting.reproduce import FroudeFigureData
@@ -48,7 +49,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="file formats (default png pdf)")
     p.add_argument("--only", nargs="+", default=None, metavar="NAME",
                    help="make only these figures (fig2b_hstop fig4b_profiles fig5_froude phase_diagram "
-                        "branch_stability spectral_convergence transients asymptotics)")
+                        "branch_stability spectral_convergence transients asymptotics flow_rule_error)")
     p.add_argument("--small", action="store_true", help="coarse grids, for a quick smoke run")
     add_output_arguments(p, json_help="print the headline tables (and the files written) as one JSON "
                          "record instead of text", csv_help="also write the headline tables to FILE in long "
@@ -60,7 +61,7 @@ DESCRIPTION = ("The main job: regenerate every figure of the paper that the tool
                 "4b, 5a-c) and four more (phase diagram, branch stability, spectral convergence, transients, "
                 "asymptotics) as PNG and PDF, then print the headline numbers: H_stop at the paper's "
                 "angles (Eq. 11 against Eq. 14), theta_stop at given H, Fr at the Fig. 4b heights, the "
-                "Froude-collapse metrics of Fig. 5 and the dynamics checks. About 20 s on two cores; "
+                "Froude-collapse metrics of Fig. 5, the dynamics checks and the closed-form flow rule's error. "
                 "--small is a coarse smoke run.")
 UNITS_TEXT = ("H_stop and H in grain diameters d, angles in degrees, velocities in sqrt(G d), rates in 1/t0, "
           "Fr and the collapse metrics dimensionless, times in seconds")
@@ -260,5 +261,16 @@ def dynamics_tables(tr: Transients) -> list[Table]:
          f"onset saturation: max|g - g_continuation|/max g = {tr.onset.g_error:.2e}"])]
 
 
+def flow_rule_tables(cmp: FlowRuleComparison) -> list[Table]:
+    """The closed-form flow rule against the continuation of Eq. 18."""
+    return [Table(
+        "flow_rule",
+        ["\nClosed-form flow rule Fr_rule(R) against the continuation of Eq. 18 (relative error)"],
+        ["points", "R min", "R max", "max rel. error", "at R", "stated bound", "max continuation error"],
+        [[int(cmp.R.size), float(cmp.R.min()), float(cmp.R.max()), f"{cmp.worst_error:.3g}",
+          f"{cmp.worst_R:.6g}", f"{cmp.bound:.3g}", f"{float(cmp.continuation_error.max()):.2g}"]])]
+
+
 #: The headline tables each figure's data give (the others give none).
-TABLES_OF_FIGURE = {"fig4b_profiles": profiles_tables, "fig5_froude": collapse_tables, "transients": dynamics_tables}
+TABLES_OF_FIGURE = {"fig4b_profiles": profiles_tables, "fig5_froude": collapse_tables, "transients": dynamics_tables,
+                    "flow_rule_error": flow_rule_tables}

@@ -19,6 +19,7 @@ branch_stability       growth rates along the branch at 24 deg      beyond
 spectral_convergence   error vs N, z_top = 0 and 1/2                beyond
 transients             free-surface velocity vs time (dynamics)     beyond
 asymptotics            expansions vs numerics                       beyond
+flow_rule_error        the closed-form flow rule's error vs R      beyond
 =====================  ==========================================  ==================
 """
 
@@ -44,6 +45,7 @@ from ngf_spectral.analysis.collapse import (
     froude_variants,
 )
 from ngf_spectral.analysis.convergence import convergence_study
+from ngf_spectral.analysis.flow_rule import comparison_grid, flow_rule_comparison
 from ngf_spectral.analysis.hstop_curves import hstop_curves
 from ngf_spectral.analysis.incline import FroudeCurve, froude_curve
 from ngf_spectral.analysis.phase_map import phase_map
@@ -56,6 +58,7 @@ from ngf_spectral.plotting.branch_stability import plot_branch_stability
 from ngf_spectral.plotting.fig2b_hstop import plot_hstop
 from ngf_spectral.plotting.fig4b_profiles import plot_profiles
 from ngf_spectral.plotting.fig5_froude import plot_froude
+from ngf_spectral.plotting.flow_rule_figure import flow_rule_figure
 from ngf_spectral.plotting.phase_diagram import plot_phase
 from ngf_spectral.plotting.spectral_convergence import plot_convergence
 from ngf_spectral.plotting.style import save_figure
@@ -135,6 +138,8 @@ FIGURE_JOBS: tuple[FigureJob, ...] = (
               plot_transients, in_small_run=False),
     FigureJob("asymptotics", "onset and tall-layer asymptotics vs numerics",
               lambda small: compare_with_numerics(R_max=1e3 if small else 1e4), asymptotics_figure),
+    FigureJob("flow_rule_error", "the closed-form flow rule against the continuation of Eq. 18",
+              lambda small: flow_rule_comparison(comparison_grid(60) if small else None), flow_rule_figure),
 )
 
 #: The names ``make_all(only=...)`` (and ``ngf-spectral reproduce --only``) accept, in the order they are made.
