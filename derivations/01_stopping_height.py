@@ -28,19 +28,7 @@ from ngf_spectral import (
     hstop_empirical,
 )
 from ngf_spectral.symbolic import equations as S
-
-
-def show(label, expr):
-    print(f"{label}:")
-    print(sp.pretty(expr, use_unicode=True, wrap_line=False))
-    print()
-
-
-def check(name):
-    ok = S.run_check(name)
-    print(f"  [{'ok' if ok else 'FAILED'}] {name}")
-    assert ok, name
-
+from ngf_spectral.symbolic.notebook import check, show
 
 # %% [markdown]
 # ## 1. The local rheologies and the unified dynamics

@@ -42,6 +42,7 @@ from ngf_spectral.analysis.incline import incline_curve, incline_problem, scaled
 from ngf_spectral.plotting.asymptotics_figure import asymptotics_figure
 from ngf_spectral.solvers.continuation import follow_branch
 from ngf_spectral.solvers.eigen import hstop_general
+from ngf_spectral.symbolic.notebook import show
 
 mp.mp.dps = 40
 BETA = 0.136
@@ -50,12 +51,6 @@ branch = asy.eq18_branch(1e4, BETA)   # one continuation R = 1 .. 1e4 (a few sec
 
 def fr18(R, tol=1e-12):
     return R * branch.solve_at(float(R), tol).first_moment()
-
-
-def show(label, expr):
-    print(f"{label}:")
-    print(sp.pretty(expr, use_unicode=True, wrap_line=False))
-    print()
 
 
 # %% [markdown]
