@@ -122,3 +122,15 @@ def test_readme_command_output(command: str, expected: list[str]) -> None:
         assert got[: len(want)] == want and len(got) > len(want), f"README output of {command!r} is stale"
     else:
         assert got == [ln.rstrip() for ln in expected], f"README output of {command!r} is stale"
+
+
+def test_packaging_uses_an_spdx_license() -> None:
+    """setuptools deprecates ``license = {text = ...}`` (a warning on every build, unsupported after
+    2027-02-18); the SPDX form needs setuptools >= 77, which the build requirement pins."""
+    text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    assert re.search(r'^license = "MIT"$', text, re.M) and 'license-files = ["LICENSE"]' in text
+    assert (ROOT / "LICENSE").read_text(encoding="utf-8").startswith("MIT License")
+    m = re.search(r'^requires = \["setuptools>=([\d.]+),<(\d+)"\]', text, re.M)
+    assert m and tuple(int(x) for x in m.group(1).split(".")) >= (77,)
+    deps = re.search(r"^dependencies = \[(.*)\]$", text, re.M)
+    assert deps and all(">=" in d for d in deps.group(1).split(",")), "every runtime dependency has a lower bound"
