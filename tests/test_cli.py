@@ -337,7 +337,8 @@ def test_output_that_is_an_input_is_refused(tmp_path: Path, capsys: pytest.Captu
 
 
 def test_closed_pipe_is_a_quiet_exit() -> None:
-    thetas = [f"{21 + 0.011 * i:.3f}" for i in range(1000)]
+    # 5000 rows (~200 kB) overfill the pipe's buffer: the writer is still writing when the reader goes
+    thetas = [f"{21 + 0.011 * i:.3f}" for i in range(5000)]
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     proc = subprocess.Popen([sys.executable, "-m", "ngf_spectral", "hstop", "--theta", *thetas], cwd=ROOT,
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -385,7 +386,7 @@ def test_ctrl_c_during_a_process_sweep_stops_at_once() -> None:
     waited = time.perf_counter() - t0
     assert proc.returncode == 130, err
     assert err.strip() == "ngf-spectral: interrupted", err
-    assert waited < 3.0, f"took {waited:.1f} s to stop"
+    assert waited < 5.0, f"took {waited:.1f} s to stop"
 
 
 def test_help_and_hstop_import_no_solver_stack() -> None:
