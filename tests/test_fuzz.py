@@ -485,8 +485,9 @@ def test_stability(p, which, data) -> None:
         if out is not None and not (isinstance(out, float) and math.isfinite(out)):
             violation("growth_rate", f"growth_rate({p!r}) = {out!r}")
     else:
-        # documented range of hstop_general: a <= 0 (inf), or 1e-200 <= a <= 1e200
-        out, _ = attempt("hstop_general", [True if p.a <= 0 or 1e-200 <= p.a else None], hstop_general, p)
+        # documented range of hstop_general: a <= 0 (inf), or any positive normal a
+        out, _ = attempt("hstop_general", [True if p.a <= 0 or np.finfo(float).tiny <= p.a else None],
+                         hstop_general, p)
         if out is not None and not (isinstance(out, float) and out >= 0 and not math.isnan(out)):
             violation("hstop_general", f"hstop_general({p!r}) = {out!r}")
         if out is not None and p.a > 0 and p.paper_bcs and not math.isclose(out, p.hstop_default, rel_tol=1e-9):

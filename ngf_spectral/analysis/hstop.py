@@ -103,8 +103,7 @@ def stopping_height(rheology: Rheology, theta_deg: float, *, surface: str | Robi
     Raises
     ------
     ValueError
-        Bad rheology, angle or BC; ``a = k I_loc/A^2`` outside ``[1e-200,
-        1e200]`` for Robin BCs.
+        Bad rheology, angle or BC; ``a = k I_loc/A^2`` subnormal for Robin BCs.
     """
     if not isinstance(rheology, Rheology):
         raise ValueError(f"rheology must be a Rheology (e.g. make_rheology('jop', material)), got {rheology!r}")

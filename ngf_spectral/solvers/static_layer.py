@@ -76,9 +76,12 @@ _EPS = float(np.finfo(float).eps)
 #: Bound on the relative rounding error of :func:`static_hstop` (see the module docstring).
 HSTOP_RTOL = 4.0 * _EPS
 
-#: Range of ``a`` accepted by :func:`static_hstop` (as for the eigen solver: ``H_stop ~ a^(-1/2)``
-#: stays well inside the doubles, and so do ``1/H_stop^2`` and ``ell sqrt(a)``).
-A_RANGE = (1e-200, 1e200)
+#: Range of ``a`` accepted by :func:`static_hstop`: every positive normal double.  The closed
+#: form needs no more: ``k = sqrt(a)`` lies in [1.5e-154, 1.3e154], so ``H_stop = omega/k <= pi/k``
+#: is finite, and ``ell k`` may overflow to inf harmlessly (its phase is then 0).  A legal material
+#: (A in [1e-100, 1e100]) gives a = k I_loc/A^2 anywhere in ~(1e-216, 1e216), so a narrower range
+#: would refuse legal layers with a message about an internal quantity.
+A_RANGE = (float(np.finfo(float).tiny), float(np.finfo(float).max))
 
 # below 2^-1000 the absolute rounding of a subnormal phase (2^-1074) could exceed 2^-74 relative
 _NORMAL = 2.0**-1000
@@ -179,8 +182,7 @@ def static_hstop(problem: FluidityProblem) -> StaticHstop:
     Raises
     ------
     ValueError
-        ``problem`` is not a FluidityProblem, ``0 < a`` is outside
-        ``[1e-200, 1e200]``, or H_stop underflows (both ends Robin with ``ell
+        ``problem`` is not a FluidityProblem, ``0 < a`` is subnormal, or H_stop underflows (both ends Robin with ``ell
         sqrt(a)`` beyond ~1e300: the layer is Neumann--Neumann to double precision).
     """
     if not isinstance(problem, FluidityProblem):
