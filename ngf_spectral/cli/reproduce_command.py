@@ -17,6 +17,7 @@ import argparse
 import os
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -272,5 +273,5 @@ def flow_rule_tables(cmp: FlowRuleComparison) -> list[Table]:
 
 
 #: The headline tables each figure's data give (the others give none).
-TABLES_OF_FIGURE = {"fig4b_profiles": profiles_tables, "fig5_froude": collapse_tables, "transients": dynamics_tables,
+TABLES_OF_FIGURE: dict[str, Callable[[Any], list[Table]]] = {"fig4b_profiles": profiles_tables, "fig5_froude": collapse_tables, "transients": dynamics_tables,
                     "flow_rule_error": flow_rule_tables}

@@ -188,6 +188,7 @@ def spectrum(
         mesh = fine
     k = problem.kappa
     sig = lead[:modes].real * k
+    assert v2 is not None  # asked for with vectors
     vecs = v2[: fine.S, :modes].real
     w = fine.quadrature_weights
     for j in range(modes):
