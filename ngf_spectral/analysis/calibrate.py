@@ -419,7 +419,7 @@ class CalibrationResult(FrozenResult):
         return "\n".join(rows)
 
     def to_record(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
-        """(parameters, scalars, columns) for :mod:`ngf_spectral.export`: one row per data point."""
+        """(parameters, scalars, columns) for :mod:`ngf_spectral.io.export`: one row per data point."""
         m = self.material
         params = {"fitted": list(self.fitted), "rheology": self.rheology, "surface": self.surface,
                   "base": self.base, "space": self.space, "data_source": self.data.source, "sigma": self.sigma,

@@ -74,8 +74,8 @@ def stability_exchange(
     """Growth rates of the static and the flowing state for thicknesses ``H_over_d``.
 
     The flowing states come from one continuation from H_stop
-    (:func:`ngf_spectral.continuation.march`); each growth rate is a
-    resolved eigenvalue (:func:`ngf_spectral.eigen.spectrum`).  ``material`` and
+    (:func:`ngf_spectral.solvers.continuation.march`); each growth rate is a
+    resolved eigenvalue (:func:`ngf_spectral.solvers.eigen.spectrum`).  ``material`` and
     ``rheology`` as for :func:`ngf_spectral.analysis.incline.solve_incline`
     (a name with a material, or any :class:`Rheology` object).
     """

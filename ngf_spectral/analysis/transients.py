@@ -277,7 +277,7 @@ def relax_to_steady(
 # -- the paper's four transients at 24 deg (the transients figure and the main job) --------
 @dataclass(frozen=True)
 class Transients(FrozenResult):
-    """The time-dependent checks of :mod:`ngf_spectral.dynamics` at theta = 24 deg (z_top = d/2).
+    """The time-dependent checks of :mod:`ngf_spectral.solvers.dynamics` at theta = 24 deg (z_top = d/2).
 
     Attributes
     ----------

@@ -1,19 +1,19 @@
 """Take-away results: every result object as a plain dict, JSON and CSV columns.
 
 Three functions cover every result of the toolkit --
-:class:`~ngf_spectral.incline.InclineFlow` (and lists of them, e.g. from
-``incline_curve``), :class:`~ngf_spectral.incline.FroudeCurve`,
-:class:`~ngf_spectral.eigen.Spectrum`, :class:`~ngf_spectral.bvp.SteadyState`,
-:class:`~ngf_spectral.calibrate.CalibrationResult`,
-:class:`~ngf_spectral.sweep.SweepResult`, and any other frozen result
+:class:`~ngf_spectral.analysis.incline.InclineFlow` (and lists of them, e.g. from
+``incline_curve``), :class:`~ngf_spectral.analysis.incline.FroudeCurve`,
+:class:`~ngf_spectral.solvers.eigen.Spectrum`, :class:`~ngf_spectral.solvers.bvp.SteadyState`,
+:class:`~ngf_spectral.analysis.calibrate.CalibrationResult`,
+:class:`~ngf_spectral.io.sweep.SweepResult`, and any other frozen result
 dataclass (generic rule: scalars as fields, equal-length 1-D arrays as columns):
 
 ``to_dict(result)``
     A plain, JSON-safe dict.  It always holds ``kind`` (the class name),
     ``version`` (the toolkit version that produced the result) and
     ``parameters`` (everything needed to recompute it that the result knows;
-    pass ``parameters=`` -- a :class:`~ngf_spectral.rheology.Material`, a
-    :class:`~ngf_spectral.rheology.Rheology` or a mapping -- to add what it
+    pass ``parameters=`` -- a :class:`~ngf_spectral.model.rheology.Material`, a
+    :class:`~ngf_spectral.model.rheology.Rheology` or a mapping -- to add what it
     does not, e.g. the material of an ``InclineFlow``), then the scalar
     results, ``units``, and the profiles under ``profiles`` (lists).
 ``to_json(result, path=None)``

@@ -24,7 +24,7 @@ function such as :func:`incline_point` or :func:`hstop_point`, or a
 ``functools.partial`` of one -- and so must its results.
 
 Many thicknesses at one angle are far cheaper with
-:func:`ngf_spectral.incline.incline_curve` (one continuation for all H);
+:func:`ngf_spectral.analysis.incline.incline_curve` (one continuation for all H);
 ``sweep`` is for independent points: angles, materials, boundary conditions.
 
 BLAS threads
@@ -183,7 +183,7 @@ class SweepResult(FrozenResult):
         return len(self.failures)
 
     def to_record(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
-        """(parameters, scalars, columns) for :mod:`ngf_spectral.export`: one row per point."""
+        """(parameters, scalars, columns) for :mod:`ngf_spectral.io.export`: one row per point."""
         from ngf_spectral.io.export import flat_row, rows_to_columns, to_dict
 
         rows = []
@@ -502,7 +502,7 @@ def incline_point(
     """One steady incline state as a plain record (for sweeps).
 
     Material parameters default to glass beads (``GLASS_BEADS``); the record
-    is :func:`ngf_spectral.export.to_dict` of the :class:`InclineFlow` with
+    is :func:`ngf_spectral.io.export.to_dict` of the :class:`InclineFlow` with
     every input in ``parameters`` -- small, picklable and reproducible.
     ``profiles=True`` keeps z, g, shear rate and velocity.
     """

@@ -6,14 +6,14 @@ stresses Eq. 9) ::
     t0 dg/dt = A^2 d^2 g_zz + k g (I_loc - I_g)
     <=>  g_t = kappa (g_zz + a g - b g^2 / sqrt(z + z_top)),
 
-a :class:`~ngf_spectral.problem.FluidityProblem` with ``kappa = A^2`` (time
+a :class:`~ngf_spectral.model.problem.FluidityProblem` with ``kappa = A^2`` (time
 in t0) for a layer on an incline, any rheology, any Robin BCs and any
 ``z_top >= 0``.
 
 Method
 ------
 Space is discretised on the same piecewise Chebyshev mesh as the steady and
-eigen solvers (:class:`ngf_spectral.collocation.Mesh`): unknowns ``g`` and the
+eigen solvers (:class:`ngf_spectral.spectral.collocation.Mesh`): unknowns ``g`` and the
 flux ``w = dg/dz`` at the Lobatto nodes, in the coordinate
 ``sqrt(z + z_top)`` that keeps the ``z^(-1/2)`` coefficient of the exact
 problem (``z_top = 0``) regular.  The collocated system is the index-1 DAE ::
@@ -36,8 +36,8 @@ leaves the ODE ::
 with the exact Jacobian ``L - 2 diag(c2 gt)``, integrated by scipy's Radau
 (or BDF).  Why this form and not the second-order equation in z: the
 linearisation of this ODE about ``g = 0`` (or about a steady state) *is* the
-eigen solver's pencil (:mod:`ngf_spectral.eigen`), and its fixed points are
-the BVP solver's discrete solutions (:mod:`ngf_spectral.bvp`), so transients,
+eigen solver's pencil (:mod:`ngf_spectral.solvers.eigen`), and its fixed points are
+the BVP solver's discrete solutions (:mod:`ngf_spectral.solvers.bvp`), so transients,
 growth rates and steady states are comparable discretisation for
 discretisation, and ``z_top = 0`` works.  (For ``z_top = 0`` the ODE is very
 stiff, ``|lambda_max| ~ N^4 / x_min^2`` with ``x_min`` the first point in

@@ -11,7 +11,7 @@ perturbation along the slope.  For the dimensional problem ``kappa = A^2``
 and ``sigma`` is in ``1/t0``, i.e. ``q kappa = k (I_loc - 2 mu g0 /
 sqrt(phi cos theta (z + z_top)))``.
 
-The eigenproblem is discretised by :mod:`ngf_spectral.collocation` (constraints
+The eigenproblem is discretised by :mod:`ngf_spectral.spectral.collocation` (constraints
 eliminated, so no spurious or infinite eigenvalues enter), solved at two
 resolutions, and only eigenvalues that agree between them are returned.
 """
