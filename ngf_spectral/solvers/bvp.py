@@ -143,14 +143,41 @@ class SteadyState:
 # -- the discrete operator ----------------------------------------------------
 def residual(mesh: Mesh, u: np.ndarray) -> np.ndarray:
     """Collocation residual of ``g_y = z_y w``, ``w_y = -z_y (a g - b g^2/sqrt(z + z_top))``
-    followed by the constraint rows; ``u = [g; H w]`` (flux rows times H)."""
+    followed by the constraint rows; ``u = [g; H w]`` (flux rows times H).
+
+    The coefficient-free part is one product with the mesh's template
+    (:meth:`Mesh.system_matrix` with ``c = 0``, shared by all meshes of one
+    geometry); ``H (a z_y g - b z_y/sqrt(z + z_top) g^2)`` is added on the
+    flux rows.  (Two matrix-vector products instead of six: the residual is
+    evaluated several times per Newton solve.)
+    """
     p = mesh.problem
-    Hs = mesh.flux_scale
-    g, wt = u[: mesh.S], u[mesh.S :]  # wt = H w, see Mesh.flux_scale
-    gt = mesh.P @ g
-    top = mesh.PD @ g - (mesh.zy_t / Hs) * (mesh.P @ wt)
-    bottom = mesh.PD @ wt + Hs * (p.a * mesh.zy_t * gt - p.b * mesh.zy_rsq_t * gt * gt)
-    return np.concatenate([top, bottom, mesh.constraint_rows @ u])
+    gt = mesh.P @ u[: mesh.S]
+    F = mesh.system_template @ u
+    R = gt.size
+    F[R : 2 * R] += mesh.flux_scale * gt * (p.a * mesh.zy_t - p.b * mesh.zy_rsq_t * gt)
+    return F
+
+
+# -- dense LU through LAPACK directly ----------------------------------------
+# scipy.linalg.lu_factor/lu_solve spend ~50 us per call in argument checks,
+# more than getrs itself on these ~100-400 unknowns (issue 11's profile).
+_GETRF, _GETRS = sla.lapack.get_lapack_funcs(("getrf", "getrs"), (np.zeros((2, 2)),))
+
+
+def lu_factor(J: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """LU factors ``(lu, piv)`` of ``J`` (LAPACK getrf), or None if ``J`` is
+    not finite or exactly singular (the Newton step is then undefined)."""
+    if not np.isfinite(J).all():
+        return None
+    lu, piv, info = _GETRF(J, overwrite_a=True)
+    return None if info != 0 else (lu, piv)
+
+
+def lu_solve(lu: tuple[np.ndarray, np.ndarray], b: np.ndarray) -> np.ndarray:
+    """Solve with factors from :func:`lu_factor` (LAPACK getrs)."""
+    x, _ = _GETRS(lu[0], lu[1], b)
+    return x
 
 
 def jacobian(mesh: Mesh, u: np.ndarray) -> np.ndarray:
@@ -183,7 +210,7 @@ def _chord(
     assert cache.lu is not None
     c, prev = 0.0, None
     for _ in range(max_steps):
-        d = -sla.lu_solve(cache.lu, residual(mesh, u))
+        d = -lu_solve(cache.lu, residual(mesh, u))
         cache.chord_solves += 1
         if not np.all(np.isfinite(d)):
             return u, False, c
@@ -229,10 +256,8 @@ def newton(
             return g, NewtonReport(True, len(steps), steps, damping, c, max(err, _EPS))
     for it in range(len(steps) + 1, max_iter + 1):
         scale = max(float(np.max(np.abs(g))), _EPS)
-        J = jacobian(mesh, g)
-        try:
-            lu = sla.lu_factor(J, check_finite=True)
-        except (ValueError, np.linalg.LinAlgError):
+        lu = lu_factor(jacobian(mesh, g))
+        if lu is None:
             return g, NewtonReport(False, it, steps, damping, c, math.inf)
         if cache is not None:
             cache.layout, cache.lu = mesh.layout, lu
@@ -240,7 +265,7 @@ def newton(
         F = residual(mesh, g)
         if not np.all(np.isfinite(F)):  # the iterate overflowed: diverged, not a crash
             return g, NewtonReport(False, it, steps, damping, c, math.inf)
-        dg = -sla.lu_solve(lu, F)
+        dg = -lu_solve(lu, F)
         norm_dg = float(np.max(np.abs(dg)))
         lam = 1.0
         rel = norm_dg / scale
@@ -249,7 +274,7 @@ def newton(
         while rel > 1e-6:
             trial = g + lam * dg
             F_trial = residual(mesh, trial)
-            dbar = -sla.lu_solve(lu, F_trial) if np.all(np.isfinite(F_trial)) else F_trial
+            dbar = -lu_solve(lu, F_trial) if np.all(np.isfinite(F_trial)) else F_trial
             ok = bool(np.all(np.isfinite(dbar))) and float(np.max(np.abs(dbar))) <= (1.0 - 0.25 * lam) * norm_dg
             if ok or lam < 1e-3:
                 break

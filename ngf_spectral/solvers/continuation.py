@@ -52,6 +52,9 @@ __all__ = ["BranchPoint", "Branch", "onset_state", "follow_branch", "march"]
 
 Family = Callable[[float], FluidityProblem]
 _EPS = np.finfo(float).eps
+#: states the sweep predictor extrapolates through (cubic in log p: fewer
+#: chord steps than the quadratic, measured on the 200-point Fr curve)
+_NPRED = 4
 
 
 @dataclass(frozen=True)
@@ -438,13 +441,13 @@ def march(
 
     def predict(p: float) -> tuple[Mesh, np.ndarray]:
         p1, s1 = hist[-1]
-        mesh = relayout(s1.mesh, family(p))
+        mesh = relayout(s1.mesh, family(p), tol)
         u1 = s1.mesh.transfer(s1.u, mesh) if mesh.layout != s1.mesh.layout else s1.u
         if len(hist) == 1:
             # onset scaling: the amplitude grows like p/p_onset - 1
             return mesh, u1 * ((p / p_onset - 1.0) / (p1 / p_onset - 1.0))
-        # Lagrange extrapolation in log p through the last two or three states
-        pts = hist[-3:]
+        # Lagrange extrapolation in log p through the last (up to) _NPRED states
+        pts = hist[-_NPRED:]
         xs = [math.log(q) for q, _ in pts]
         us = [st.u if st.mesh.layout == mesh.layout else st.mesh.transfer(st.u, mesh) for _, st in pts]
         x = math.log(p)
@@ -478,7 +481,7 @@ def march(
             hist.append((p, st))
             pending.pop()
         out.append(hist[-1][1])
-        del hist[:-3]
+        del hist[:-_NPRED]
     return out
 
 

@@ -40,7 +40,7 @@ import scipy.linalg as sla
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
 from ngf_spectral.spectral import chebyshev as cheb
 
-__all__ = ["Piece", "Mesh", "build_mesh", "layer_breakpoints", "relayout"]
+__all__ = ["Piece", "Mesh", "build_mesh", "layer_breakpoints", "relayout", "apriori_degrees", "apriori_mesh"]
 
 
 @lru_cache(maxsize=256)
@@ -82,6 +82,39 @@ def _block_operators(layout: tuple[tuple[int, float, float], ...]) -> tuple[np.n
     for arr in (P, PD, t):
         arr.setflags(write=False)
     return P, PD, t
+
+
+@lru_cache(maxsize=256)
+def _transfer_matrix(source: tuple[tuple[int, float, float], ...],
+                     target: tuple[tuple[int, float, float], ...]) -> np.ndarray:
+    """Interpolation from the nodes of layout ``source`` to those of ``target``
+    (the matrix of :meth:`Mesh.evaluate_y`, row for row): a sweep transfers
+    between the same two layouts many times."""
+    bp = np.array([y0 for _, y0, _ in source] + [source[-1][2]])
+    y = np.clip(np.concatenate([_piece_matrices(*key)[0] for key in target]), 0.0, 1.0)
+    offsets = np.concatenate([[0], np.cumsum([n + 1 for n, _, _ in source])]).astype(int)
+    T = np.zeros((y.size, int(offsets[-1])))
+    idx = np.clip(np.searchsorted(bp, y, side="right") - 1, 0, len(source) - 1)
+    for j, (n, y0, y1) in enumerate(source):
+        sel = np.flatnonzero(idx == j)
+        if sel.size:
+            T[sel, offsets[j] : offsets[j + 1]] = cheb.interp_matrix(n, y[sel], y0, y1)
+    T.setflags(write=False)
+    return T
+
+
+#: Templates of :meth:`Mesh.system_matrix` shared by the meshes of one
+#: geometry (a sweep in R rebuilds the mesh at every point; only ``a`` and
+#: ``b`` change).  Keyed by (layout, coordinate, H, z_top, surface, base).
+_TEMPLATES: dict[tuple[object, ...], np.ndarray] = {}
+
+
+@lru_cache(maxsize=256)
+def _quadrature_y(layout: tuple[tuple[int, float, float], ...]) -> np.ndarray:
+    """Clenshaw--Curtis weights in ``y`` over all pieces of a layout."""
+    w = np.concatenate([cheb.clenshaw_curtis_weights(n, y0, y1) for n, y0, y1 in layout])
+    w.setflags(write=False)
+    return w
 
 
 @dataclass(frozen=True)
@@ -206,7 +239,7 @@ class Mesh:
     def z(self) -> np.ndarray:
         return self.z_of_y(self.y)
 
-    @property
+    @cached_property
     def layout(self) -> tuple[tuple[int, float, float], ...]:
         return tuple((p.n, p.y0, p.y1) for p in self.pieces)
 
@@ -276,9 +309,25 @@ class Mesh:
         np.multiply(coef[:, None], self.P, out=A[R : 2 * R, : self.S])
         return A
 
+    @property
+    def system_template(self) -> np.ndarray:
+        """:meth:`system_matrix` with ``c = 0`` (read-only, shared by the meshes of one geometry)."""
+        return self._system_template
+
     @cached_property
     def _system_template(self) -> np.ndarray:
         """The parts of :meth:`system_matrix` that do not depend on the coefficients."""
+        p = self.problem
+        key = (self.layout, self.coordinate, p.H, p.z_top, p.surface, p.base)
+        A = _TEMPLATES.get(key)
+        if A is None:
+            if len(_TEMPLATES) >= 128:
+                _TEMPLATES.clear()
+            A = _TEMPLATES[key] = self._build_template()
+            A.setflags(write=False)
+        return A
+
+    def _build_template(self) -> np.ndarray:
         R, S = self.P.shape
         A = np.zeros((self.size, self.size))
         A[:R, :S] = self.PD
@@ -340,8 +389,7 @@ class Mesh:
     # -- functions on the mesh ----------------------------------------------
     def integrate_rsq(self, values: np.ndarray) -> float:
         """``int_0^H f / sqrt(z + z_top) dz`` from nodal values (finite at z = 0 on the sqrt map)."""
-        w = np.concatenate([cheb.clenshaw_curtis_weights(p.n, p.y0, p.y1) for p in self.pieces])
-        return float(w @ (values * self._zy_rsq(self.y)))
+        return float(_quadrature_y(self.layout) @ (values * self._zy_rsq(self.y)))
 
     def piece_values(self, values: np.ndarray) -> list[np.ndarray]:
         return [values[self.offsets[j] : self.offsets[j + 1]] for j in range(len(self.pieces))]
@@ -353,8 +401,7 @@ class Mesh:
     @cached_property
     def quadrature_weights(self) -> np.ndarray:
         """Weights for ``int_0^H f dz`` from the nodal values of ``f``."""
-        w = np.concatenate([cheb.clenshaw_curtis_weights(p.n, p.y0, p.y1) for p in self.pieces])
-        return w * self.dz_dy
+        return _quadrature_y(self.layout) * self.dz_dy
 
     def evaluate_y(self, values: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Interpolate nodal values (length S) to reference coordinates ``y``."""
@@ -398,8 +445,10 @@ class Mesh:
         The values are matched pointwise in ``y`` (the scaled flux ``H w``
         too), which is what continuation in H needs: a smooth predictor.
         """
-        g, w = u[: self.S], u[self.S :]
-        return np.concatenate([self.evaluate_y(g, other.y), self.evaluate_y(w, other.y)])
+        if other.layout == self.layout:
+            return np.array(u, dtype=float)
+        T = _transfer_matrix(self.layout, other.layout)
+        return np.concatenate([T @ u[: self.S], T @ u[self.S :]])
 
 
 def layer_breakpoints(problem: FluidityProblem, coordinate: str = "sqrt") -> np.ndarray:
@@ -422,8 +471,14 @@ def layer_breakpoints(problem: FluidityProblem, coordinate: str = "sqrt") -> np.
     # constant over quarter octaves of R, so that sweeps reuse a layout (and
     # its matrices and factorisations) over many steps
     R = 2.0 ** (math.floor(4.0 * math.log2(R)) / 4.0)
-    H = problem.H
-    mesh = Mesh(problem, [0.0, 1.0], 4, coordinate)
+    return _layer_breakpoints(R, problem.H, problem.z_top, coordinate).copy()
+
+
+@lru_cache(maxsize=512)
+def _layer_breakpoints(R: float, H: float, z_top: float, coordinate: str) -> np.ndarray:
+    """:func:`layer_breakpoints` for ``R`` already rounded (cached: a sweep asks
+    for the same layout at every point of a quarter octave)."""
+    mesh = Mesh(FluidityProblem(a=1.0, b=0.0, H=H, z_top=z_top), [0.0, 1.0], 4, coordinate)
     y_pts: list[float] = []
     width = 2.0 / math.sqrt(R)
     while width < 0.4:
@@ -434,22 +489,81 @@ def layer_breakpoints(problem: FluidityProblem, coordinate: str = "sqrt") -> np.
         y_pts.append(float(mesh.y_of_z(np.array([H - depth]))[0]))
         depth *= 8.0
     y = np.unique(np.concatenate([[0.0, 1.0], y_pts]))
+    # merge breakpoints closer than a fraction of the base layer's width in y
+    # (~1/(2R)); a fixed gap would swallow the thinnest base piece for R > 1e3
+    gap = min(1e-3, 0.25 / R)
     keep = [float(y[0])]
     for v in y[1:]:
-        if v - keep[-1] > 1e-3:
+        if v - keep[-1] > gap:
             keep.append(float(v))
     keep[-1] = 1.0
     # rounded so that equal layouts compare (and cache) equal across H and R
     return np.round(np.array(keep), 12)
 
 
-def relayout(mesh: Mesh, problem: FluidityProblem) -> Mesh:
+def apriori_degrees(problem: FluidityProblem, breakpoints: np.ndarray, tol: float = 1e-10) -> list[int]:
+    """Degrees per piece of :func:`layer_breakpoints` that resolve the flowing state to ``tol``.
+
+    A measured rule, not a guarantee: the solvers still apply the happiness
+    test (:func:`ngf_spectral.spectral.chebyshev.piecewise_resolution`) and
+    refine the unhappy pieces.  It was fitted (benchmarks/bench_cost_growth.py)
+    to the smallest degree per piece that passes that test for Eq. 18 at
+    tol 1e-10, every quarter octave of ``R`` from 1 to 1e4, plus a margin of
+    about 10 %:
+
+    * one piece (``R < 6``): ``20 + 5 (R - 1)`` (measured 18 ... 38);
+    * the base piece: 20 (measured 18);
+    * the piece above it: ``10 sqrt(R) + 4`` when it reaches the surface
+      (``6 <= R < 25``, measured 28 ... 48), 48 when it spans most of the
+      layer (``y0 < 0.5``, measured 42 ... 46), else 32 (measured 28 ... 30);
+    * the wide interior piece (the third from the base, ending above
+      ``y = 0.8``): 32 (measured 20 ... 32);
+    * the other (surface) pieces: 22 (measured 18 ... 22).
+
+    The needed degree grows like ``log(1/tol)`` (measured: 1.2x at 1e-12,
+    0.65x at 1e-6), so the degrees are scaled by ``(log10(1/tol) + 1.5)/11.5``
+    (at least 10).  The pieces number ``O(log R)`` and each has a bounded
+    degree, so the total N grows like ``log R`` (target 6 of issue 11).
+    """
+    bp = np.asarray(breakpoints, dtype=float)
+    P = bp.size - 1
+    R = problem.R if math.isfinite(problem.R) else 1.0
+    if P == 1:
+        base = [20.0 + 5.0 * max(R - 1.0, 0.0)]
+    else:
+        base = []
+        for j in range(P):
+            y0, y1 = float(bp[j]), float(bp[j + 1])
+            if j == P - 1:
+                n = 20.0
+            elif j == P - 2:
+                n = 10.0 * math.sqrt(R) + 4.0 if j == 0 else 48.0 if y0 < 0.5 else 32.0
+            elif j == P - 3 and y1 > 0.8:
+                n = 32.0
+            else:
+                n = 22.0
+            base.append(n)
+    scale = (math.log10(1.0 / min(max(tol, 1e-16), 1e-1)) + 1.5) / 11.5
+    return [max(10, int(math.ceil(n * scale))) for n in base]
+
+
+def apriori_mesh(problem: FluidityProblem, tol: float = 1e-10, coordinate: str = "sqrt") -> Mesh:
+    """The layer-adapted mesh with :func:`apriori_degrees`: one solve, no trial resolutions."""
+    bp = layer_breakpoints(problem, coordinate)
+    return Mesh(problem, bp, apriori_degrees(problem, bp, tol), coordinate)
+
+
+def relayout(mesh: Mesh, problem: FluidityProblem, tol: float | None = None) -> Mesh:
     """A mesh for ``problem`` with its layer-adapted breakpoints, keeping the
     degrees of ``mesh`` where the layout is unchanged and, otherwise, giving
-    each new piece the degree of the old piece containing its midpoint."""
+    each new piece the degree of the old piece containing its midpoint -- or,
+    with ``tol``, the a-priori degrees of :func:`apriori_degrees` (which may be
+    lower: a sweep then does not carry a refinement made for one R on)."""
     bp = layer_breakpoints(problem, mesh.coordinate)
     if np.array_equal(bp, mesh.breakpoints):
         return mesh.with_problem(problem)
+    if tol is not None:
+        return Mesh(problem, bp, apriori_degrees(problem, bp, tol), mesh.coordinate)
     mids = 0.5 * (bp[:-1] + bp[1:])
     idx = np.clip(np.searchsorted(mesh.breakpoints, mids, side="right") - 1, 0, len(mesh.pieces) - 1)
     return Mesh(problem, bp, [max(16, mesh.pieces[i].n) for i in idx], mesh.coordinate)
