@@ -20,7 +20,7 @@ from ngf_spectral.errors import NoSteadyStateError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc, scaled_problem
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, make_rheology
 from ngf_spectral.solvers.bvp import SteadyState
-from ngf_spectral.solvers.continuation import Branch, follow_branch, march
+from ngf_spectral.solvers.continuation import Branch, follow_branch, march, solve_direct
 from ngf_spectral.solvers.eigen import Spectrum, hstop_general, spectrum
 
 __all__ = [
@@ -216,9 +216,10 @@ def solve_incline(
     -------
     InclineFlow
         ``flowing=False`` (g = 0, Fr = 0) when the static state is stable
-        (H <= H_stop, any H below theta_1); otherwise the flowing state,
-        reached by continuation from H_stop (weakly nonlinear start, then
-        Newton steps that are halved whenever they leave the flowing branch).
+        (H <= H_stop, any H below theta_1); otherwise the flowing state, by
+        Newton from the leading-order onset / tall-layer predictor on the
+        a-priori mesh (:func:`ngf_spectral.solvers.continuation.solve_direct`;
+        no march from H_stop), with continuation from H_stop as the fallback.
 
     Raises
     ------
@@ -233,14 +234,20 @@ def solve_incline(
     theta = float(theta_deg)
     mu = math.tan(math.radians(theta))
     hs = incline_hstop(problem)
-    static: Spectrum = spectrum(problem, modes=1)
+    static: Spectrum | None = None
+    if problem.paper_bcs and problem.H > hs:
+        # Eq. 10's exponent in closed form (as incline_curve): no eigen-solve for a flowing layer
+        rate = problem.kappa * (problem.a - (0.5 * math.pi / problem.H) ** 2)
+    else:
+        static = spectrum(problem, modes=1)
+        rate = static.leading
     common = dict(theta_deg=theta, H_over_d=problem.H, z_top=problem.z_top, rheology=rh.name,
                   surface=problem.surface.name, base=problem.base.name, hstop_over_d=hs,
-                  static_growth_rate=static.leading)
-    if static.leading <= 0 or not H_over_d > hs:
-        return _static_flow(static, common)
+                  static_growth_rate=rate)
+    if rate <= 0 or not H_over_d > hs:
+        return _static_flow(static if static is not None else spectrum(problem, modes=1), common)
     _check_flowing_range(problem, hs, problem.H)
-    st = march(problem.with_H, hs, [problem.H], tol=tol)[0]
+    st = solve_direct(problem.with_H, hs, problem.H, tol=tol)
     return _flow_from_state(st, mu, common)
 
 
@@ -399,6 +406,8 @@ def froude_curve(
     increasing order by :func:`ngf_spectral.continuation.march` (Newton from a
     secant predictor, steps halved when Newton fails or leaves the flowing
     branch), so the result does not depend on the order or spacing of the input.
+    A single R > 1 is solved directly, by Newton from the leading-order
+    predictor (:func:`ngf_spectral.solvers.continuation.solve_direct`).
     """
     beta = check.positive("beta", beta)
     tol = check.tolerance("tol", tol)
@@ -418,7 +427,11 @@ def froude_curve(
         order = np.argsort(Rv)
         order = order[flowing[order]]
         uniq, inverse = np.unique(Rv[order], return_inverse=True)
-        solved = march(lambda r: scaled_problem(r, beta), 1.0, uniq, tol=tol)
+        family = lambda r: scaled_problem(r, beta)  # noqa: E731
+        if uniq.size == 1:  # one point: Newton from the leading-order predictor, no march
+            solved = [solve_direct(family, 1.0, float(uniq[0]), tol=tol)]
+        else:
+            solved = march(family, 1.0, uniq, tol=tol)
         for k, i in enumerate(order):
             st = solved[inverse[k]]
             Fr[i] = Rv[i] * st.first_moment()

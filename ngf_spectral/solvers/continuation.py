@@ -40,15 +40,16 @@ from ngf_spectral.solvers.bvp import (
     NewtonReport,
     SteadyState,
     check_flowing,
+    initial_state,
     jacobian,
     residual,
     resolution,
     solve_from,
 )
 from ngf_spectral.solvers.eigen import growth_rate, leading_static_eigenvalue, mesh_eigenvalues
-from ngf_spectral.spectral.collocation import Mesh, build_mesh, relayout
+from ngf_spectral.spectral.collocation import Mesh, apriori_mesh, build_mesh, relayout
 
-__all__ = ["BranchPoint", "Branch", "onset_state", "follow_branch", "march"]
+__all__ = ["BranchPoint", "Branch", "onset_state", "follow_branch", "march", "leading_order_guess", "solve_direct"]
 
 Family = Callable[[float], FluidityProblem]
 _EPS = np.finfo(float).eps
@@ -483,6 +484,95 @@ def march(
         out.append(hist[-1][1])
         del hist[:-_NPRED]
     return out
+
+
+# -- one point without a march (issue 11, target 2) ----------------------------
+#: Below this R the weakly nonlinear one-mode state is the better start, above
+#: it the tall-layer composite (measured: Newton iterations from each, Eq. 18
+#: and the Jop layer at theta = 24 deg, z_top = 0.5 and 0, R = 1.001 ... 1e4).
+_ONSET_PREDICTOR_R = 1.5
+#: ``f(0) = 0`` for ``f(X) = 1 - (3/2) sech^2(X/2 + c)``: ``cosh^2 c = 3/2``.
+_LAYER_SHIFT = math.acosh(math.sqrt(1.5))
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
+
+
+def _wall_layer(X: np.ndarray) -> np.ndarray:
+    """``f(X) = 1 - (3/2) sech^2(X/2 + c)``, ``f(0) = 0``, ``f -> 1``: the exact
+    solution of the wall-layer equation ``f'' + f - f^2 = 0``."""
+    return 1.0 - 1.5 / np.cosh(np.minimum(0.5 * np.maximum(X, 0.0) + _LAYER_SHIFT, 350.0)) ** 2
+
+
+def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.ndarray]:
+    """A start for Newton at any height, from the leading terms of the two expansions.
+
+    * Near onset (``R = H/H_stop < 1.5``, paper BCs): the weakly nonlinear
+      state ``c cos(pi z/2H)`` (DESIGN.md section 3; the leading term of
+      ``ngf_spectral.analysis.asymptotics.onset_expansion``), with the
+      projected amplitude ``c = lambda_1 int phi^2 / (b int phi^3/sqrt(z + z_top))``
+      and ``lambda_1 = a - (pi/2H)^2`` in closed form.
+    * Otherwise the leading-order tall-layer composite (the leading term of
+      ``tall_layer_expansion``): the outer, local solution
+      ``(a/b) sqrt(z + z_top)`` (``a g = b g^2/sqrt(z + z_top)``) times the
+      wall layer ``f(sqrt(a)(H + ell_b - z))`` at a Dirichlet or Robin base
+      (and ``f(sqrt(a)(z + ell_s))`` at such a surface), where ``f`` solves
+      ``f'' + f - f^2 = 0``, ``f(0) = 0``, ``f(inf) = 1`` (the steady
+      equation with ``z + z_top`` frozen at the wall); a Robin length ``ell``
+      moves the wall's zero outside the layer by ``ell`` (leading order).
+
+    The steady operator is concave in ``g`` (``-b g^2``), so Newton from the
+    composite, which lies above the flowing state in the interior, descends to
+    it without crossing ``g = 0`` (measured: 5-15 iterations at every R tried
+    from 1.001 to 1e4).
+    """
+    a, b, H, zt = problem.a, problem.b, problem.H, problem.z_top
+    if problem.paper_bcs and problem.R < _ONSET_PREDICTOR_R:
+        k = 0.5 * math.pi / H
+        s0, s1 = math.sqrt(zt), math.sqrt(H + zt)
+        s = 0.5 * (s1 + s0) + 0.5 * (s1 - s0) * _GL_X
+        i3 = 0.5 * (s1 - s0) * float(_GL_W @ (2.0 * np.cos(k * (s * s - zt)) ** 3))  # dz/sqrt = 2 ds
+        c = (a - k * k) * 0.5 * H / (b * i3)  # int_0^H cos^2 = H/2
+        return lambda z: c * np.cos(k * np.asarray(z))
+    ra = math.sqrt(a)
+    ell_s, ell_b = problem.surface.ell, problem.base.ell
+
+    def guess(z: np.ndarray) -> np.ndarray:
+        z = np.asarray(z, dtype=float)
+        g = (a / b) * np.sqrt(z + zt)
+        if math.isfinite(ell_b):
+            g = g * _wall_layer(ra * (H + ell_b - z))
+        if math.isfinite(ell_s):
+            g = g * _wall_layer(ra * (z + ell_s))
+        return g
+
+    return guess
+
+
+def solve_direct(family: Family, p_onset: float, p: float, *, tol: float = 1e-10) -> SteadyState:
+    """The flowing state at one parameter value ``p > p_onset``, without a march.
+
+    Newton starts from :func:`leading_order_guess` on the a-priori mesh
+    (:func:`ngf_spectral.spectral.collocation.apriori_mesh`) and is followed
+    by the usual resolution and flowing-branch checks of
+    :func:`ngf_spectral.solvers.bvp.solve_from`; the error estimate is raised
+    to the near-onset round-off floor exactly as in :func:`march`.  Should
+    that fail (it has not at any R tried), the state comes from :func:`march`
+    instead, so the answer and its guarantees are those of the march.
+    """
+    eps = p / p_onset - 1.0
+    if not eps > 0:
+        raise ValueError(f"p = {p!r} must exceed p_onset = {p_onset!r}")
+    if eps <= _WNL_EPS:
+        return _weakly_nonlinear_state(family, p_onset, eps, tol)
+    problem = family(p)
+    if problem.a > 0 and problem.b > 0:
+        mesh = apriori_mesh(problem, tol)
+        u = initial_state(mesh, leading_order_guess(problem))
+        if np.all(np.isfinite(u)):
+            try:
+                return _onset_conditioning(solve_from(mesh, u, tol=tol), eps)
+            except ConvergenceError:
+                pass
+    return march(family, p_onset, [p], tol=tol)[0]
 
 
 def _infer_lambda(family: Family, st: SteadyState, p_onset: float) -> float:
