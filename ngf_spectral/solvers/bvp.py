@@ -22,12 +22,16 @@ Chebyshev coefficients of the solution pass the happiness test of
 
 from __future__ import annotations
 
+import functools
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 import numpy as np
 import scipy.linalg as sla
+from threadpoolctl import ThreadpoolController  # type: ignore[import-untyped]
 
 from ngf_spectral import validation as check
 from ngf_spectral.errors import ConvergenceError
@@ -36,7 +40,7 @@ from ngf_spectral.spectral import chebyshev as cheb
 from ngf_spectral.spectral.collocation import Mesh, build_mesh, relayout
 
 __all__ = ["NewtonReport", "SteadyState", "FactorCache", "newton", "residual", "jacobian", "solve_steady", "solve_from", "resolution",
-           "check_flowing"]
+           "check_flowing", "BLAS_THREADS", "blas_capped", "lu_factor", "lu_solve"]
 
 _EPS = np.finfo(float).eps
 #: Relative size of the Chebyshev tail that round-off leaves in a converged
@@ -157,6 +161,43 @@ def residual(mesh: Mesh, u: np.ndarray) -> np.ndarray:
     R = gt.size
     F[R : 2 * R] += mesh.flux_scale * gt * (p.a * mesh.zy_t - p.b * mesh.zy_rsq_t * gt)
     return F
+
+
+# -- BLAS threads -------------------------------------------------------------
+#: Package policy: the steady solvers factor and solve dense systems of ~50 to
+#: ~1000 unknowns, where BLAS threads only add synchronisation (issue 11: with
+#: numpy/scipy's default threads on a loaded 2-core machine the Fr sweep ran
+#: up to 7x slower).  Inside the solvers' public entry points BLAS is capped
+#: at this many threads with threadpoolctl; the environment variable
+#: ``NGF_SPECTRAL_BLAS_THREADS`` overrides it, 0 leaves BLAS alone.
+BLAS_THREADS = int(os.environ.get("NGF_SPECTRAL_BLAS_THREADS", "1"))
+_F = TypeVar("_F", bound=Callable[..., Any])
+_controller: ThreadpoolController | None = None
+_capped_depth = 0
+
+
+def blas_capped(fn: _F) -> _F:
+    """Run ``fn`` with BLAS capped at :data:`BLAS_THREADS` threads (restored after).
+
+    Nested calls pay nothing: only the outermost call sets the limit (one
+    ``ThreadpoolController.limit`` costs ~30 us, a small Newton solve ~1 ms).
+    """
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        global _controller, _capped_depth
+        if _capped_depth or BLAS_THREADS <= 0:
+            return fn(*args, **kwargs)
+        if _controller is None:
+            _controller = ThreadpoolController()
+        _capped_depth += 1
+        try:
+            with _controller.limit(limits=BLAS_THREADS, user_api="blas"):
+                return fn(*args, **kwargs)
+        finally:
+            _capped_depth -= 1
+
+    return wrapper  # type: ignore[return-value]
 
 
 # -- dense LU through LAPACK directly ----------------------------------------
@@ -339,6 +380,7 @@ def initial_state(mesh: Mesh, guess: Callable[[np.ndarray], np.ndarray]) -> np.n
     return mesh.join(g, w)
 
 
+@blas_capped
 def solve_steady(
     problem: FluidityProblem,
     guess: Callable[[np.ndarray], np.ndarray] | SteadyState,
@@ -393,6 +435,7 @@ def solve_steady(
     return solve_from(mesh, u, tol=tol, max_n=max_n, require_flowing=require_flowing)
 
 
+@blas_capped
 def solve_from(
     mesh: Mesh,
     u: np.ndarray,

@@ -39,6 +39,7 @@ from ngf_spectral.solvers.bvp import (
     FactorCache,
     NewtonReport,
     SteadyState,
+    blas_capped,
     check_flowing,
     initial_state,
     jacobian,
@@ -130,6 +131,7 @@ def _mesh_for(problem: FluidityProblem, like: Mesh) -> Mesh:
     return relayout(like, problem)
 
 
+@blas_capped
 def onset_state(family: Family, p_onset: float, *, eps: float = 1e-3, tol: float = 1e-10) -> SteadyState:
     """The flowing state at ``p = p_onset (1 + eps)`` from the weakly nonlinear start.
 
@@ -265,6 +267,7 @@ def _corrector(
     return None
 
 
+@blas_capped
 def follow_branch(
     family: Family,
     p_onset: float,
@@ -401,6 +404,7 @@ def follow_branch(
     return branch
 
 
+@blas_capped
 def march(
     family: Family,
     p_onset: float,
@@ -547,6 +551,7 @@ def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.n
     return guess
 
 
+@blas_capped
 def solve_direct(family: Family, p_onset: float, p: float, *, tol: float = 1e-10) -> SteadyState:
     """The flowing state at one parameter value ``p > p_onset``, without a march.
 
