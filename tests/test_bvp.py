@@ -378,3 +378,37 @@ def test_scaled_problem_is_eq18(R: float, beta: float) -> None:
     assert p.a == pytest.approx(a, rel=1e-15) and p.b == pytest.approx(b, rel=1e-15)
     assert (p.H, p.z_top, p.kappa) == (H, 0.0, 1.0) and p.paper_bcs
     assert p.R == pytest.approx(R, rel=1e-15)
+
+
+# ---------------------------------------------------------------------------
+# BLAS thread policy (issue 11)
+# ---------------------------------------------------------------------------
+def test_blas_capped_inside_solvers_and_restored() -> None:
+    """Inside a solver entry point BLAS runs on BLAS_THREADS threads (threadpoolctl's
+    own report); the caller's setting is restored afterwards, also after an error."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from ngf_spectral.solvers import bvp
+
+    if bvp.BLAS_THREADS <= 0:
+        pytest.skip("NGF_SPECTRAL_BLAS_THREADS=0: the policy is switched off")
+
+    def blas_threads() -> set[int]:
+        return {d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"}
+
+    seen: list[set[int]] = []
+
+    @bvp.blas_capped
+    def probe(fail: bool) -> None:
+        seen.append(blas_threads())
+        if fail:
+            raise RuntimeError("boom")
+
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = blas_threads()
+        probe(False)
+        with pytest.raises(RuntimeError):
+            probe(True)
+        after = blas_threads()
+    assert seen == [{bvp.BLAS_THREADS}] * 2
+    assert before == after == {2}

@@ -256,3 +256,63 @@ def test_layer_breakpoints_tall_layer(R: float, coordinate: str) -> None:
     if R >= 100:
         assert bp.size >= 5  # pieces at both boundary layers
     Mesh(_problem_R(R), bp, 8, coordinate)  # a valid mesh
+
+
+# ---------------------------------------------------------------------------
+# a-priori layout and degrees (issue 11)
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize("R", [1e3, 3e3, 1e4, 1e5])
+def test_base_piece_kept_at_large_R(R: float) -> None:
+    """The thinnest base piece (depth 2 H/R, i.e. ~1/R in y) survives the merging
+    of close breakpoints: its width in y is below 2/R (it was swallowed by a fixed
+    1e-3 gap for R > 1e3, which made the last piece need degree ~180)."""
+    from ngf_spectral.model.problem import scaled_problem
+
+    bp = layer_breakpoints(scaled_problem(R))
+    assert np.all(np.diff(bp) > 0) and bp[0] == 0.0 and bp[-1] == 1.0
+    assert 0.25 / R < 1.0 - bp[-2] < 2.0 / R
+
+
+@pytest.mark.parametrize("tol", [1e-6, 1e-10, 1e-12])
+@pytest.mark.parametrize("R", [1.2, 2.5, 5.5, 8.0, 20.0, 30.0, 64.0, 181.0, 1e3, 3e3, 1e4])
+def test_apriori_degrees_need_no_refinement(R: float, tol: float) -> None:
+    """Newton on the a-priori mesh passes the happiness test at the first
+    resolution (no trial resolutions) and meets tol against the solution at
+    tol 1e-12 on a 1.5x finer mesh (independent resolution)."""
+    from ngf_spectral.model.problem import scaled_problem
+    from ngf_spectral.solvers.bvp import initial_state, solve_from
+    from ngf_spectral.solvers.continuation import leading_order_guess
+    from ngf_spectral.spectral.collocation import apriori_mesh
+
+    p = scaled_problem(R)
+    m = apriori_mesh(p, tol)
+    st = solve_from(m, initial_state(m, leading_order_guess(p)), tol=tol)
+    assert len(st.resolution_history) == 1, st.resolution_history
+    fine = apriori_mesh(p, 1e-12).refined(1.5)
+    ref = solve_from(fine, st.mesh.transfer(st.u, fine), tol=1e-12)
+    g_err = float(np.max(np.abs(st.mesh.transfer(st.u, ref.mesh)[: ref.mesh.S] - ref.g))) / ref.max_g
+    assert g_err <= 3 * tol  # measured <= 0.3 tol
+    assert abs(st.first_moment() / ref.first_moment() - 1.0) <= tol
+
+
+def test_apriori_resolution_grows_like_log_R() -> None:
+    """Target 6 of issue 11: total degree O(log R) -- the same increment (at most
+    50) per decade of R from 100 to 1e5, where a single piece would need ~R^(1/2)."""
+    from ngf_spectral.model.problem import scaled_problem
+    from ngf_spectral.spectral.collocation import apriori_mesh
+
+    Ns = [apriori_mesh(scaled_problem(R), 1e-10).N for R in (100.0, 1e3, 1e4, 1e5)]
+    steps = np.diff(Ns)
+    assert np.all(steps <= 50) and np.all(steps > 0), Ns  # measured 44 per decade
+
+
+def test_transfer_is_evaluate_y() -> None:
+    """The cached transfer matrix reproduces barycentric evaluation node by node."""
+    src = mesh([0.0, 0.2, 0.7, 1.0], [12, 20, 9], H=3.0)
+    dst = mesh([0.0, 0.5, 0.9, 0.95, 1.0], [7, 30, 11, 5], H=3.0)
+    rng = np.random.default_rng(3)
+    u = rng.standard_normal(src.size)
+    out = src.transfer(u, dst)
+    ref = np.concatenate([src.evaluate_y(u[: src.S], dst.y), src.evaluate_y(u[src.S :], dst.y)])
+    assert np.max(np.abs(out - ref)) <= 1e-13 * np.max(np.abs(u))
+    assert np.array_equal(src.transfer(u, src.with_problem(src.problem)), u)

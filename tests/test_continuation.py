@@ -285,3 +285,65 @@ def test_weakly_nonlinear_state_near_onset(eps: float) -> None:
     rel_est = fc.error_estimate[0] / fc.Fr[0]
     assert fc.Fr[0] > 0 and rel_err <= rel_est
     assert rel_est < 3 * eps + 2e-14 / eps
+
+
+# ---------------------------------------------------------------------------
+# one point without a march (issue 11, target 2)
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize("R", [20.0, 50.0, 100.0])
+def test_solve_direct_matches_reference(R: float) -> None:
+    """Newton from the leading-order predictor (no march) gives Fr of Eq. 18 to
+    1e-10 against the mpmath shooting reference, and its estimate covers the error."""
+    from ngf_spectral.model.problem import scaled_problem
+    from ngf_spectral.solvers.continuation import solve_direct
+
+    st = solve_direct(scaled_problem, 1.0, R, tol=1e-10)
+    ref = reference_fr(R)
+    err = abs(R * st.first_moment() / ref - 1.0)
+    assert err <= 1e-10
+    assert st.error_estimate <= 1e-10
+    assert err <= max(10 * st.error_estimate, 1e-13)
+
+
+@pytest.mark.parametrize("R", [1.0001, 1.01, 1.3, 1.6, 3.0, 7.0, 30.0, 300.0, 3e3, 1e4])
+def test_leading_order_guess_converges_in_few_iterations(R: float) -> None:
+    """From the predictor, damped Newton on the a-priori mesh reaches the flowing
+    state within 16 iterations at every R (no fallback to the march), and it is the
+    state the march reaches (Fr to 1e-11 relative, near onset to the onset floor)."""
+    from ngf_spectral.model.problem import scaled_problem
+    from ngf_spectral.solvers.bvp import initial_state, solve_from
+    from ngf_spectral.solvers.continuation import leading_order_guess, march
+    from ngf_spectral.spectral.collocation import apriori_mesh
+
+    p = scaled_problem(R)
+    mesh = apriori_mesh(p, 1e-10)
+    st = solve_from(mesh, initial_state(mesh, leading_order_guess(p)), tol=1e-10)
+    assert st.newton.iterations <= 16
+    marched = march(scaled_problem, 1.0, [R], tol=1e-10)[0]
+    fr_d, fr_m = st.first_moment(), marched.first_moment()
+    assert abs(fr_d / fr_m - 1.0) <= max(1e-11, 1e-15 / (R - 1.0) * 10)
+
+
+@pytest.mark.parametrize("z_top", [0.5, 0.0])
+@pytest.mark.parametrize("bcs", [("neumann", "dirichlet"), ("neumann", "robin:1"), ("robin:2", "dirichlet")])
+@pytest.mark.parametrize("H", [1.2, 4.0, 60.0])
+def test_solve_direct_dimensional_any_bcs(z_top: float, bcs: tuple[str, str], H: float) -> None:
+    """For the Jop layer (Robin BCs too) the direct solve agrees with the march
+    from H_stop to 1e-11 in int z g dz, and its predictor converges unaided."""
+    from ngf_spectral.model.rheology import make_rheology
+    from ngf_spectral.solvers.bvp import initial_state, solve_from
+    from ngf_spectral.solvers.continuation import leading_order_guess, march, solve_direct
+    from ngf_spectral.spectral.collocation import apriori_mesh
+
+    problem = incline_problem(make_rheology("jop", M), THETA, 10.0, z_top=z_top, surface=bcs[0], base=bcs[1])
+    hs = hstop_general(problem) if not problem.paper_bcs else problem.hstop_default
+    Hv = H * hs
+    p = problem.with_H(Hv)
+    mesh = apriori_mesh(p, 1e-10)
+    alone = solve_from(mesh, initial_state(mesh, leading_order_guess(p)), tol=1e-10)
+    assert alone.newton.iterations <= 16
+    direct = solve_direct(problem.with_H, hs, Hv, tol=1e-10)
+    marched = march(problem.with_H, hs, [Hv], tol=1e-10)[0]
+    m_d, m_m = direct.first_moment(), marched.first_moment()
+    assert abs(m_d / m_m - 1.0) <= 1e-11 + 1e-15 / (H - 1.0)
+    assert direct.error_estimate <= 1e-10

@@ -397,3 +397,45 @@ def test_solve_incline_bad_input(kw: dict, name: str) -> None:
     theta, H = args.pop("theta_deg"), args.pop("H_over_d")
     with pytest.raises(ValueError, match=name):
         solve_incline(M, theta, H, **args)
+
+
+# ---------------------------------------------------------------------------
+# one point, no march (issue 11, target 2)
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize("R", [20.0, 50.0, 100.0])
+def test_single_point_froude_against_reference(R: float) -> None:
+    """froude_curve([R]) (Newton from the leading-order predictor, no march) meets
+    1e-10 against the mpmath reference and reports an estimate that covers its error."""
+    fc = froude_curve([R])
+    ref = reference_fr(R)
+    err = abs(fc.Fr[0] - ref)
+    assert err <= 1e-10 * ref  # measured ~1e-14
+    assert err <= max(10 * fc.error_estimate[0], 1e-13 * ref)
+    assert fc.N[0] > 0
+
+
+@pytest.mark.parametrize("z_top", [0.5, 0.0])
+@pytest.mark.parametrize("H", [3.0, 20.0, 64.0, 400.0])
+def test_solve_incline_single_point_matches_sweep(z_top: float, H: float) -> None:
+    """One solve_incline (direct) equals the same H in an incline_curve sweep
+    (march from H_stop) to 1e-11 in Fr, and the closed-form static growth rate
+    it reports equals the eigen-solve's."""
+    from ngf_spectral.analysis.incline import incline_curve, incline_problem
+    from ngf_spectral.model.rheology import make_rheology
+    from ngf_spectral.solvers.eigen import spectrum
+
+    one = solve_incline(M, 24.0, H, z_top=z_top)
+    sweep = incline_curve(M, 24.0, [2.9, H], z_top=z_top)[-1]
+    assert one.flowing and sweep.flowing
+    assert abs(one.Fr / sweep.Fr - 1.0) <= 1e-11
+    assert one.error_estimate <= 1e-10
+    p = incline_problem(make_rheology("jop", M), 24.0, H, z_top=z_top)
+    assert abs(one.static_growth_rate - spectrum(p, modes=1).leading) <= 1e-10 * abs(one.static_growth_rate)
+
+
+def test_solve_incline_dimensional_against_reference() -> None:
+    """theta = 24 deg, H = 20 d, z_top = 0.5: Fr to 1e-10 against the mpmath shooting reference."""
+    a, b = jop_ab(24.0)
+    ref = reference_Fr_dimensional(a, b, 20.0, 0.5, mu_of(24.0))
+    one = solve_incline(M, 24.0, 20.0)
+    assert abs(one.Fr / ref - 1.0) <= 1e-10
