@@ -585,3 +585,150 @@ def fd_observables(g: np.ndarray, dz: float, H: float, mu: float) -> tuple[float
     w[0] = 0.5 * dz
     moment = float(w @ (z * g))
     return mu * moment / H**1.5, float(g[0])
+
+
+# ---------------------------------------------------------------------------
+# issue 11: single-point solve_bvp from the Bagnold profile, LU floor, thread modes
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class BvpSingle:
+    """One solve_bvp solve from the Bagnold profile."""
+
+    ok: bool
+    moment: float  # int_0^H z g dz
+    g_surface: float
+    nodes: int
+    message: str
+
+
+def bvp_single(a: float, b: float, H: float, z_top: float, *, tol: float, nodes: int = 60,
+               max_nodes: int = 100000) -> BvpSingle:
+    """``solve_bvp`` on one layer from the Bagnold profile (:func:`bagnold_initial`).
+
+    Its best chance, as in :func:`bvp_continuation`: the smooth ``s = sqrt(z + z_top)``
+    form with analytic Jacobians, and the unknown normalised by the Bagnold scale
+    ``U = (a/b) sqrt(H + z_top)`` so that its tolerance is relative.  The initial
+    mesh is uniform in ``s`` with ``nodes`` points, clustered towards the base
+    by the map ``s = s0 + (s1 - s0) sin(pi t / 2)`` (the base layer is the
+    sharpest feature)."""
+    s0, s1 = math.sqrt(z_top), math.sqrt(H + z_top)
+    t = np.linspace(0.0, 1.0, nodes)
+    s = s0 + (s1 - s0) * np.sin(0.5 * math.pi * t)
+    z = np.clip(s * s - z_top, 0.0, H)
+    U = (a / b) * s1
+    g = bagnold_initial(a, b, H, z_top, z) / U
+    w = np.gradient(g, z)
+    w[0] = 0.0
+    fun, jac = _s_form(a, b * U)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sol = solve_bvp(fun, _bc, s, np.vstack([g, w]), fun_jac=jac, bc_jac=_bc_jac, tol=tol,
+                        max_nodes=max_nodes)
+    if sol.status != 0 or not np.all(np.isfinite(sol.y)):
+        return BvpSingle(False, math.nan, math.nan, sol.x.size, f"status {sol.status}: {sol.message}")
+    G = sol.y[0]
+    gmax = float(np.max(np.abs(G)))
+    if gmax < 1e-6 or float(np.min(G[:-1])) < -max(tol, 1e-12) * gmax:
+        return BvpSingle(False, math.nan, math.nan, sol.x.size, "left the flowing branch")
+    return BvpSingle(True, _moment(sol, s0, s1, z_top, "s", U), U * float(G[0]), sol.x.size, "ok")
+
+
+class LUCounter:
+    """Counts the package's dense LU kernels by system size while active.
+
+    Patches ``ngf_spectral.solvers.bvp.lu_factor`` / ``lu_solve`` (the only
+    dense factorisations of the steady solvers' Newton and chord steps;
+    ``follow_branch``'s bordered corrector is not used by the timed calls)."""
+
+    def __init__(self) -> None:
+        self.factor: dict[int, int] = {}
+        self.solve: dict[int, int] = {}
+
+    def __enter__(self) -> LUCounter:
+        from ngf_spectral.solvers import bvp
+
+        self._bvp, self._f, self._s = bvp, bvp.lu_factor, bvp.lu_solve
+        f0, s0 = self._f, self._s
+
+        def lf(J):
+            self.factor[J.shape[0]] = self.factor.get(J.shape[0], 0) + 1
+            return f0(J)
+
+        def ls(lu, rhs):
+            self.solve[rhs.shape[0]] = self.solve.get(rhs.shape[0], 0) + 1
+            return s0(lu, rhs)
+
+        bvp.lu_factor, bvp.lu_solve = lf, ls
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._bvp.lu_factor, self._bvp.lu_solve = self._f, self._s
+
+    def floor_s(self) -> float:
+        """Seconds the counted getrf/getrs calls take alone (same sizes, same
+        LAPACK entry points, a well-conditioned random matrix; minimum over repeats)."""
+        from ngf_spectral.solvers.bvp import blas_capped
+
+        return blas_capped(self._floor)()  # under the solvers' own BLAS policy
+
+    def _floor(self) -> float:
+        from ngf_spectral.solvers.bvp import lu_factor, lu_solve
+
+        rng = np.random.default_rng(0)
+        total = 0.0
+        for n in sorted(set(self.factor) | set(self.solve)):
+            A = rng.standard_normal((n, n)) + n * np.eye(n)
+            rhs = rng.standard_normal(n)
+            reps = max(3, int(2e7 / n**3))
+
+            def fac(A=A, reps=reps):
+                for _ in range(reps):
+                    lu_factor(A.copy())
+
+            lu = lu_factor(A.copy())
+
+            def sol(lu=lu, rhs=rhs, reps=reps):
+                for _ in range(reps):
+                    lu_solve(lu, rhs)
+
+            tc, _ = timed(lambda A=A, reps=reps: [A.copy() for _ in range(reps)], budget_s=0.2)
+            tf, _ = timed(fac, budget_s=0.3)
+            ts, _ = timed(sol, budget_s=0.2)
+            t_f = max(tf.wall - tc.wall, 0.0) / reps  # the copy is not part of the kernel
+            total += self.factor.get(n, 0) * t_f + self.solve.get(n, 0) * ts.wall / reps
+        return total
+
+    @property
+    def factorisations(self) -> int:
+        return sum(self.factor.values())
+
+    @property
+    def solves(self) -> int:
+        return sum(self.solve.values())
+
+
+def thread_modes(script: str, argv: list[str]) -> list[dict]:
+    """Run ``script --child`` twice, with BLAS at its default thread count and at
+    one thread (OPENBLAS/OMP/MKL_NUM_THREADS), and return the two JSON records
+    the children print on their last line."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    out = []
+    for mode in ("default", "1"):
+        env = dict(os.environ)
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            env.pop(var, None)
+            if mode == "1":
+                env[var] = "1"
+        print(f"\n#### BLAS threads: {mode} ####", flush=True)
+        proc = subprocess.run([sys.executable, script, "--child", *argv], env=env, stdout=subprocess.PIPE,
+                              text=True, check=True)
+        lines = proc.stdout.rstrip().splitlines()
+        print("\n".join(lines[:-1]), flush=True)
+        rec = json.loads(lines[-1])
+        rec["blas_threads"] = mode
+        out.append(rec)
+    return out
