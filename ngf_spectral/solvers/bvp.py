@@ -163,6 +163,12 @@ def residual(mesh: Mesh, u: np.ndarray) -> np.ndarray:
     return F
 
 
+#: Relative Newton step below which :func:`newton` continues with chord
+#: steps on the same factors (measured: saves 1-2 of 5-7 factorisations per
+#: solve from the leading-order predictor, same convergence test).
+_CHORD_SWITCH = 1e-3
+
+
 # -- BLAS threads -------------------------------------------------------------
 #: Package policy: the steady solvers factor and solve dense systems of ~50 to
 #: ~1000 unknowns, where BLAS threads only add synchronisation (issue 11: with
@@ -245,11 +251,16 @@ class FactorCache:
 
 
 def _chord(
-    mesh: Mesh, u: np.ndarray, cache: FactorCache, tol_eff: float, steps: list[float], max_steps: int = 12
+    mesh: Mesh, u: np.ndarray, cache: FactorCache, tol_eff: float, steps: list[float], max_steps: int = 12,
+    prev: float | None = None,
 ) -> tuple[np.ndarray, bool, float]:
-    """Chord iterations with the cached factors: (u, converged, contraction)."""
+    """Chord iterations with the cached factors: (u, converged, contraction).
+
+    ``prev`` is the size of the step that preceded them (a Newton step with
+    the same factors), so that the first chord step already measures the
+    contraction."""
     assert cache.lu is not None
-    c, prev = 0.0, None
+    c = 0.0
     for _ in range(max_steps):
         d = -lu_solve(cache.lu, residual(mesh, u))
         cache.chord_solves += 1
@@ -295,7 +306,9 @@ def newton(
         if done:
             err = steps[-1] * c / (1.0 - c) if 0 < c < 1 else steps[-1]
             return g, NewtonReport(True, len(steps), steps, damping, c, max(err, _EPS))
-    for it in range(len(steps) + 1, max_iter + 1):
+    it = len(steps)
+    while it < max_iter:
+        it += 1
         scale = max(float(np.max(np.abs(g))), _EPS)
         lu = lu_factor(jacobian(mesh, g))
         if lu is None:
@@ -331,6 +344,20 @@ def newton(
         if lam == 1.0 and len(steps) >= 3 and c > 0.5 and rel < math.sqrt(tol_eff):
             # no longer contracting: round-off floor of this discretisation
             return g, NewtonReport(True, it, steps, damping, c, rel)
+        if lam == 1.0 and rel < _CHORD_SWITCH:
+            # quadratic phase: these factors contract like ``rel`` itself, so
+            # chord steps with them are as good as new Newton steps and much
+            # cheaper than refactoring (one LU ~ 10-40 solves here)
+            local = cache if cache is not None else FactorCache(mesh.layout, lu)
+            n0 = len(steps)
+            g, done, c_chord = _chord(mesh, g, local, tol_eff, steps, max_steps=max_iter - it, prev=rel)
+            damping.extend([1.0] * (len(steps) - n0))
+            it = len(steps)
+            if len(steps) > n0:
+                c = c_chord
+            if done:
+                err = steps[-1] * c / (1.0 - c) if 0 < c < 1 else steps[-1]
+                return g, NewtonReport(True, it, steps, damping, c, max(err, _EPS))
     return g, NewtonReport(False, max_iter, steps, damping, c, steps[-1] if steps else math.inf)
 
 
@@ -371,12 +398,8 @@ def check_flowing(mesh: Mesh, u: np.ndarray, tol: float) -> str | None:
 def initial_state(mesh: Mesh, guess: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
     """``[g; H w]`` on ``mesh`` from a callable ``g(z)``; ``w`` by spectral differentiation."""
     g = np.asarray(guess(mesh.z), dtype=float)
-    w = np.empty_like(g)
-    for j, p in enumerate(mesh.pieces):
-        sl = slice(mesh.offsets[j], mesh.offsets[j + 1])
-        gy = cheb.diff_matrix(p.n, p.y0, p.y1) @ g[sl]
-        zy = mesh.dz_dy[sl]
-        w[sl] = np.divide(gy, zy, out=np.zeros_like(gy), where=zy > 0)
+    gy, zy = mesh.diff_y(g), mesh.dz_dy
+    w = np.divide(gy, zy, out=np.zeros_like(gy), where=zy > 0)
     return mesh.join(g, w)
 
 

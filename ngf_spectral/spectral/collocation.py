@@ -109,6 +109,15 @@ def _transfer_matrix(source: tuple[tuple[int, float, float], ...],
 _TEMPLATES: dict[tuple[object, ...], np.ndarray] = {}
 
 
+@lru_cache(maxsize=512)
+def _piece_operator(kind: str, n: int, y0: float, y1: float) -> np.ndarray:
+    """Cached ``diff_matrix`` / ``integration_matrix`` of one piece (read-only):
+    every solve of a sweep or of a single point builds the same few."""
+    M = (cheb.diff_matrix if kind == "diff" else cheb.integration_matrix)(n, y0, y1)
+    M.setflags(write=False)
+    return M
+
+
 @lru_cache(maxsize=256)
 def _quadrature_y(layout: tuple[tuple[int, float, float], ...]) -> np.ndarray:
     """Clenshaw--Curtis weights in ``y`` over all pieces of a layout."""
@@ -424,10 +433,15 @@ class Mesh:
         cum = []
         total = 0.0
         for p, v in zip(self.pieces, self.piece_values(f), strict=True):
-            c = cheb.integration_matrix(p.n, p.y0, p.y1) @ v + total
+            c = _piece_operator("int", p.n, p.y0, p.y1) @ v + total
             cum.append(c)
             total = float(c[-1])
         return total - np.concatenate(cum)
+
+    def diff_y(self, values: np.ndarray) -> np.ndarray:
+        """``d/dy`` of nodal values (length S), piece by piece (spectral differentiation)."""
+        return np.concatenate([_piece_operator("diff", p.n, p.y0, p.y1) @ v
+                               for p, v in zip(self.pieces, self.piece_values(values), strict=True)])
 
     def with_problem(self, problem: FluidityProblem) -> Mesh:
         """The same pieces for another problem (e.g. another H along a branch)."""
