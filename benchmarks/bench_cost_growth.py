@@ -1,121 +1,173 @@
-"""Benchmark: how the cost of the steady solver grows with R = H/H_stop (Eq. 18).
+"""Benchmark, issue 11 target 6: how resolution and time per point grow with R = H/H_stop (Eq. 18).
 
-Run as ``python benchmarks/bench_cost_growth.py`` (well under a minute on one
-core; BLAS pinned to one thread).
+Run as ``python benchmarks/bench_cost_growth.py`` (under a minute).  Measured
+twice, in child processes, with BLAS at its default thread count and at one
+thread.  Writes ``results/bench_cost_growth.json`` and the plot
+``results/cost_growth.png``.
 
-For R = 1.01 ... 1e4 (beta = 0.136, tol 1e-10):
+For R = 1.01 ... 1e4 (beta = 0.136, tol 1e-10), each from scratch:
 
-* ``froude_curve([R])`` -- everything from scratch: the weakly nonlinear
-  start at R = 1 and the march up to R;
-* ``branch.solve_at(R)`` -- one Newton solve from the interpolant of a
-  nearby branch point, on a branch ``scaled_branch(1.5e4)`` computed once
-  (untimed here; its cost is printed) so that every R lies between branch
-  points, as a sweep would use it.
+* ``froude_curve([R])`` -- one point: Newton from the leading-order predictor
+  on the a-priori mesh (no march); CPU and wall time (minimum over warm
+  repeats), the polynomial degree N, the pieces, the Newton steps;
+* **floor** -- the dense LU kernels (getrf/getrs) alone for the
+  factorisations and solves that call made, at its sizes;
+* **minimal N** -- the smallest degree per piece (same breakpoints, steps of
+  2) at which the solution passes the happiness test at 1e-10: how generous
+  the a-priori rule (``collocation.apriori_degrees``, fitted to this column)
+  is;
+* **accuracy** -- relative error of Fr against ``froude_curve([R], tol=1e-12)``
+  on a 1.5x finer mesh (the solver's own, at higher resolution: not
+  independent) and, at R = 1.01, 2, 10, 100, against the mpmath shooting
+  reference (tests/reference.py; live for R <= 10, tabulated at 100).
 
-Columns: CPU seconds (minimum over repeats after a warm-up call; one cold
-run when a call takes over a second), the polynomial degree N and the number
-of Chebyshev pieces, Fr, the solver's own error estimate and the measured
-error against ``froude_curve([R], tol=1e-12)``.  The laws are least-squares
-fits in log-log (and N against log R) over R >= 10, where the base boundary
-layer of width ~1/R sets the resolution.
+Target 6: N and time per point O(log R) up to R = 1e4.  The fits are N and
+time against log10 R (linear: O(log R)) and log-log (power law) over R >= 10.
 """
 
 from __future__ import annotations
 
+import json
 import os
+import sys
+import time
 
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ[_var] = "1"
+import numpy as np
 
-import math  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(os.path.dirname(HERE), "tests"))
 
-import numpy as np  # noqa: E402
+from _baselines import LUCounter, machine_info, print_table, save_json, thread_modes, timed  # noqa: E402
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-
-from _baselines import machine_info, print_table, save_json, timed  # noqa: E402
-
-from ngf_spectral.analysis.incline import froude_curve, scaled_branch  # noqa: E402
+from ngf_spectral.analysis.incline import froude_curve  # noqa: E402
+from ngf_spectral.solvers.bvp import newton, resolution, solve_from  # noqa: E402
+from ngf_spectral.spectral.collocation import Mesh, layer_breakpoints  # noqa: E402
 
 R_LIST = (1.01, 1.1, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1e3, 2e3, 5e3, 1e4)
-R_BRANCH = 1.5e4
 TOL = 1e-10
 
 
+def minimal_degrees(st) -> list[int]:
+    """Smallest degree per piece (steps of 2 from 12) passing the happiness test at TOL."""
+    bp = layer_breakpoints(st.problem)
+    ns = [12] * (len(bp) - 1)
+    for _ in range(100):
+        m = Mesh(st.problem, bp, ns)
+        u, _ = newton(m, st.mesh.transfer(st.u, m), tol=1e-13)
+        happy, _ = resolution(m, u, TOL)
+        if all(happy):
+            return ns
+        ns = [n if h else n + 2 for n, h in zip(ns, happy, strict=True)]
+    return ns
+
+
+def child() -> dict:
+    recs = []
+    for R in R_LIST:
+        call = lambda R=R: froude_curve([R], tol=TOL, profiles=True)  # noqa: E731
+        t, fc = timed(call, budget_s=1.0, max_runs=6)
+        with LUCounter() as lu:
+            call()
+        st = fc.states[0]
+        recs.append(dict(R=R, cpu_s=t.cpu, wall_s=t.wall, runs=t.runs, floor_s=lu.floor_s(),
+                         factorisations=lu.factorisations, lu_solves=lu.solves, N=st.N,
+                         pieces=len(st.mesh.pieces), degrees=[p.n for p in st.mesh.pieces],
+                         newton_steps=st.newton.iterations, Fr=float(fc.Fr[0]),
+                         estimate=float(fc.error_estimate[0] / fc.Fr[0])))
+    return dict(rows=recs, machine=machine_info())
+
+
+def accuracy_and_minimal(rows: list[dict]) -> None:
+    from reference import TABLE_FR, fr_eq18
+
+    for r in rows:
+        R = r["R"]
+        st = froude_curve([R], tol=TOL, profiles=True).states[0]
+        fine = st.mesh.refined(1.5)
+        ref = solve_from(fine, st.mesh.transfer(st.u, fine), tol=1e-12)
+        r["err_fine"] = abs(r["Fr"] / (R * ref.first_moment()) - 1.0)
+        r["minimal_degrees"] = minimal_degrees(st)
+        r["minimal_N"] = int(sum(r["minimal_degrees"]))
+        if R in TABLE_FR:
+            r["err_mpmath"] = abs(r["Fr"] / float(TABLE_FR[R]) - 1.0)
+        elif R in (1.01, 2.0, 10.0):
+            r["err_mpmath"] = abs(r["Fr"] / fr_eq18(R) - 1.0)
+
+
 def fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
-    """Least squares ``y = c0 + c1 x``: (c1, c0, rms residual)."""
     c1, c0 = np.polyfit(x, y, 1)
     return float(c1), float(c0), float(np.sqrt(np.mean((c0 + c1 * x - y) ** 2)))
 
 
-def main() -> int:
-    t_start = time.perf_counter()
-    c0, w0 = time.process_time(), time.perf_counter()
-    branch = scaled_branch(R_BRANCH, tol=TOL)
-    branch_cpu, branch_wall = time.process_time() - c0, time.perf_counter() - w0
-    ps = branch.parameters
-
-    rows, recs = [], []
-    for R in R_LIST:
-        t_fc, fc = timed(lambda R=R: froude_curve([R], tol=TOL), budget_s=1.5, max_runs=3)
-        t_sa, st = timed(lambda R=R: branch.solve_at(R, TOL), budget_s=1.0, max_runs=4)
-        ref = froude_curve([R], tol=1e-12)
-        Fr_fc = float(fc.Fr[0])
-        Fr_sa = R * st.first_moment()
-        Fr_ref = float(ref.Fr[0])
-        i = int(np.searchsorted(ps, R))
-        near = min((ps[j] for j in (i - 1, i) if 0 <= j < ps.size), key=lambda q: abs(math.log(q / R)))
-        rec = dict(R=R, fc_cpu_s=t_fc.cpu, fc_wall_s=t_fc.wall, fc_runs=t_fc.runs, fc_N=int(fc.N[0]),
-                   Fr=Fr_fc, fc_err_estimate=float(fc.error_estimate[0]) / Fr_fc,
-                   fc_err=abs(Fr_fc / Fr_ref - 1.0), sa_cpu_s=t_sa.cpu, sa_wall_s=t_sa.wall, sa_runs=t_sa.runs,
-                   sa_N=st.N, sa_pieces=len(st.mesh.pieces), sa_err_estimate=st.error_estimate,
-                   sa_err=abs(Fr_sa / Fr_ref - 1.0), sa_newton=st.newton.iterations, nearest_branch_point=near,
-                   ref_N=int(ref.N[0]))
-        recs.append(rec)
-        rows.append([R, rec["fc_cpu_s"], rec["fc_N"], rec["fc_err"], rec["fc_err_estimate"], rec["sa_cpu_s"],
-                     rec["sa_N"], rec["sa_pieces"], rec["sa_newton"], near, rec["sa_err"], rec["sa_err_estimate"],
-                     Fr_fc])
-    print_table(f"Cost against R (Eq. 18, beta = 0.136, tol {TOL:g}); errors relative in Fr vs tol 1e-12",
-                ["R", "froude_curve cpu [s]", "N", "err", "estimate", "solve_at cpu [s]", "N", "pieces",
-                 "Newton", "from R_b", "err", "estimate", "Fr"],
-                rows, [".6g", ".3g", "d", ".1e", ".1e", ".3g", "d", "d", "d", ".4g", ".1e", ".1e", ".12g"])
-    print(f"   branch scaled_branch({R_BRANCH:g}): {len(branch.points)} points, {branch_cpu:.2f} s CPU "
-          f"({branch_wall:.2f} s wall), computed once")
-
-    big = [r for r in recs if r["R"] >= 10]
-    lr = np.log(np.array([r["R"] for r in big]))
-    laws = {}
-    law_rows = []
-    for key, label in (("fc_N", "N, froude_curve"), ("sa_N", "N, solve_at"), ("fc_cpu_s", "cpu, froude_curve"),
-                       ("sa_cpu_s", "cpu, solve_at")):
+def laws(rows: list[dict]) -> dict:
+    big = [r for r in rows if r["R"] >= 10]
+    lR = np.log10([r["R"] for r in big])
+    out = {}
+    for key in ("N", "cpu_s", "wall_s", "floor_s"):
         y = np.array([r[key] for r in big], dtype=float)
-        slope, _, rms = fit(lr, np.log(y))
-        entry = dict(loglog_slope=slope, loglog_rms=rms)
-        row = [label, slope, rms]
-        if key.endswith("_N"):
-            b1, b0, rms_lin = fit(lr / math.log(10.0), y)
-            entry.update(per_decade=b1, intercept=b0, linear_in_logR_rms=rms_lin)
-            row += [b1, b0, rms_lin]
-        else:
-            row += ["-", "-", "-"]
-        laws[key] = entry
-        law_rows.append(row)
-    print_table("Fitted laws over R >= 10: y ~ R^p (log-log slope p, rms of log y), and N = n0 + n1 log10 R",
-                ["quantity", "p", "rms (log)", "n1 per decade", "n0", "rms (N)"],
-                law_rows, ["s", ".3f", ".2f", ".1f", ".1f", ".1f"])
-    pN, pt = laws["sa_N"]["loglog_slope"], laws["sa_cpu_s"]["loglog_slope"]
-    pNf, ptf = laws["fc_N"]["loglog_slope"], laws["fc_cpu_s"]["loglog_slope"]
-    print(f"   observed: N ~ R^{pNf:.2f} (froude_curve) / R^{pN:.2f} (solve_at) -- below the R^(1/2) a single "
-          f"Chebyshev piece needs for an end layer of width ~1/R (the layer-adapted pieces grow in number "
-          f"with log R); time ~ R^{ptf:.2f} from scratch, R^{pt:.2f} per solve from a branch point")
-    elapsed = time.perf_counter() - t_start
-    path = save_json("bench_cost_growth", dict(machine=machine_info(), tol=TOL, beta=0.136,
-                                               branch=dict(R_max=R_BRANCH, points=len(branch.points),
-                                                           cpu_s=branch_cpu, wall_s=branch_wall),
-                                               rows=recs, laws_R_ge_10=laws, elapsed_s=elapsed))
-    print(f"\nwrote {os.path.relpath(path)}; total {elapsed:.1f} s")
+        per_decade, at_10, rms = fit(lR - 1.0, y)
+        p, _, rms_log = fit(np.log(10.0) * lR, np.log(y))
+        out[key] = dict(per_decade=per_decade, at_R10=at_10, linear_in_log10R_rel_rms=rms / float(np.mean(y)),
+                        loglog_slope=p, loglog_rms=rms_log)
+    return out
+
+
+def plot(recs: list[dict], path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9.0, 3.6))
+    R = np.array([r["R"] for r in recs[0]["rows"]])
+    ax1.semilogx(R, [r["N"] for r in recs[0]["rows"]], "o-", label="N (a-priori)")
+    ax1.semilogx(R, [r["minimal_N"] for r in recs[-1]["rows"]], "s--", label="minimal N (happy at 1e-10)")
+    ax1.set_xlabel("R = H/H_stop")
+    ax1.set_ylabel("total degree N")
+    ax1.legend(fontsize=8)
+    for rec, m in zip(recs, ("o-", "s-"), strict=True):
+        ax2.loglog(R, [1e3 * r["cpu_s"] for r in rec["rows"]], m, label=f"froude_curve([R]) CPU, BLAS {rec['blas_threads']}")
+    ax2.loglog(R, [1e3 * r["floor_s"] for r in recs[-1]["rows"]], "k:", label="LU kernels alone (floor)")
+    ax2.set_xlabel("R = H/H_stop")
+    ax2.set_ylabel("CPU time per point [ms]")
+    ax2.legend(fontsize=8)
+    fig.suptitle("Cost growth of one steady solve (Eq. 18, tol 1e-10)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> int:
+    if "--child" in sys.argv:
+        print(json.dumps(child()))
+        return 0
+    t0 = time.perf_counter()
+    recs = thread_modes(os.path.abspath(__file__), [])
+    accuracy_and_minimal(recs[-1]["rows"])
+    for rec in recs[:-1]:
+        for r, q in zip(rec["rows"], recs[-1]["rows"], strict=True):
+            r.update({k: q[k] for k in ("err_fine", "minimal_degrees", "minimal_N") if k in q})
+    for rec in recs:
+        rec["laws_R_ge_10"] = laws(rec["rows"])
+        print_table(f"Cost against R (Eq. 18, tol {TOL:g}), BLAS threads {rec['blas_threads']}",
+                    ["R", "wall [ms]", "cpu [ms]", "floor [ms]", "LU", "N", "minimal N", "pieces", "Newton",
+                     "err (fine)", "err (mpmath)", "estimate", "Fr"],
+                    [[r["R"], 1e3 * r["wall_s"], 1e3 * r["cpu_s"], 1e3 * r["floor_s"], r["factorisations"], r["N"],
+                      r.get("minimal_N"), r["pieces"], r["newton_steps"], r.get("err_fine"),
+                      recs[-1]["rows"][i].get("err_mpmath"), r["estimate"], r["Fr"]]
+                     for i, r in enumerate(rec["rows"])],
+                    [".6g", ".2f", ".2f", ".2f", "d", "d", "d", "d", "d", ".1e", ".1e", ".1e", ".12g"])
+        lw = rec["laws_R_ge_10"]
+        print(f"   R >= 10: N grows by {lw['N']['per_decade']:.1f} per decade of R (log-log slope "
+              f"{lw['N']['loglog_slope']:.2f}); wall time {1e3 * lw['wall_s']['per_decade']:.2f} ms per decade "
+              f"(log-log slope {lw['wall_s']['loglog_slope']:.2f}, linear-in-log R rms "
+              f"{100 * lw['wall_s']['linear_in_log10R_rel_rms']:.0f} %); LU floor log-log slope "
+              f"{lw['floor_s']['loglog_slope']:.2f}")
+    png = os.path.join(HERE, "results", "cost_growth.png")
+    plot(recs, png)
+    path = save_json("bench_cost_growth", dict(tol=TOL, beta=0.136, modes=recs, elapsed_s=time.perf_counter() - t0))
+    print(f"\nwrote {os.path.relpath(path)} and {os.path.relpath(png)}; total {time.perf_counter() - t0:.1f} s")
     return 0
 
 

@@ -30,13 +30,19 @@ import os
 import sys
 import time
 
-import numpy as np
-
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(os.path.dirname(HERE), "tests"))
 
-from _baselines import LUCounter, bvp_single, machine_info, print_table, save_json, thread_modes, timed  # noqa: E402
+from _baselines import (  # noqa: E402
+    LUCounter,
+    bvp_single,
+    machine_info,
+    print_table,
+    save_json,
+    thread_modes,
+    timed,
+)
 
 from ngf_spectral.analysis.incline import froude_curve, incline_problem, solve_incline  # noqa: E402
 from ngf_spectral.model.problem import scaled_problem  # noqa: E402
@@ -75,7 +81,7 @@ def child() -> dict:
         floor = lu.floor_s()
         bvp, t_b, tol_b = None, None, None
         for tol in (1e-10, 1e-9, 1e-8):
-            t_b, bvp = timed(lambda tol=tol: bvp_single(c["a"], c["b"], c["H"], c["z_top"], tol=tol),
+            t_b, bvp = timed(lambda tol=tol, c=c: bvp_single(c["a"], c["b"], c["H"], c["z_top"], tol=tol),
                              budget_s=2.0, max_runs=3)
             if bvp.ok:
                 tol_b = tol
