@@ -79,8 +79,11 @@ def lu_cost(n: int) -> float:
 
 
 def count_lu(fn):
-    """Run ``fn`` with scipy.linalg.lu_factor instrumented: (result, sizes, CPU seconds in LU)."""
-    orig = sla.lu_factor
+    """Run ``fn`` with the solvers' LU factorisation (``ngf_spectral.solvers.bvp.lu_factor``,
+    LAPACK getrf) instrumented: (result, sizes, CPU seconds in LU)."""
+    from ngf_spectral.solvers import bvp
+
+    orig = bvp.lu_factor
     log: list[tuple[int, float]] = []
 
     def counting(a, *args, **kw):
@@ -89,11 +92,11 @@ def count_lu(fn):
         log.append((int(np.shape(a)[0]), time.process_time() - c0))
         return out
 
-    sla.lu_factor = counting
+    bvp.lu_factor = counting
     try:
         result = fn()
     finally:
-        sla.lu_factor = orig
+        bvp.lu_factor = orig
     return result, [n for n, _ in log], sum(t for _, t in log)
 
 
