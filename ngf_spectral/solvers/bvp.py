@@ -11,13 +11,20 @@ that the iteration converges spectrally also for ``z_top = 0``.
 Newton is damped by the natural monotonicity test (Deuflhard): a step
 ``lambda dg`` is accepted when the simplified correction at the new point,
 computed with the *same* factorisation, is smaller than ``(1 - lambda/4)``
-times ``dg``.  It stops when the relative correction is below the Newton
-tolerance, or when it no longer contracts at round-off level; its error
-estimate is ``|dg| c/(1 - c)`` with ``c`` the observed contraction.
+times ``dg``.  Once a full step is below 1e-3 (the quadratic phase) it
+continues with chord steps on the same factors, refactoring only if they
+contract by less than 1/2.  It stops when the relative correction is below
+the Newton tolerance, or when it no longer contracts at round-off level; its
+error estimate is ``|dg| c/(1 - c)`` with ``c`` the observed contraction.
 
-Resolution adapts: the degree of every piece grows by 1.5 until the
-Chebyshev coefficients of the solution pass the happiness test of
-:func:`ngf_spectral.chebyshev.is_happy` at the requested tolerance.
+Resolution: the solvers start on the a-priori mesh of
+:func:`ngf_spectral.spectral.collocation.apriori_mesh` (degrees per piece
+from R and tol); the degree of every unhappy piece then grows by 1.5 until
+the Chebyshev coefficients of the solution pass the happiness test of
+:func:`ngf_spectral.spectral.chebyshev.piecewise_resolution` at the
+requested tolerance.
+
+BLAS threads are capped in the public entry points (:data:`BLAS_THREADS`).
 """
 
 from __future__ import annotations
@@ -37,7 +44,7 @@ from ngf_spectral import validation as check
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.spectral import chebyshev as cheb
-from ngf_spectral.spectral.collocation import Mesh, build_mesh, relayout
+from ngf_spectral.spectral.collocation import Mesh, apriori_mesh, build_mesh, relayout
 
 __all__ = ["NewtonReport", "SteadyState", "FactorCache", "newton", "residual", "jacobian", "solve_steady", "solve_from", "resolution",
            "check_flowing", "BLAS_THREADS", "blas_capped", "lu_factor", "lu_solve"]
@@ -425,7 +432,8 @@ def solve_steady(
     tol : float
         Relative accuracy in ``max |g|``, in [1e-14, 1e-2].
     n : int, optional
-        Starting degree per piece (default 16, or that of ``guess``).
+        Starting degree per piece (default: that of ``guess``, or the
+        a-priori degrees of :func:`ngf_spectral.spectral.collocation.apriori_degrees`).
     max_n : int
         Largest degree per piece before giving up.
     mesh : Mesh, optional
@@ -448,7 +456,8 @@ def solve_steady(
         if isinstance(guess, SteadyState) and n is None:
             mesh = relayout(guess.mesh, problem)
         else:
-            mesh = build_mesh(problem, n=16 if n is None else check.integer("n", n, 4, max_n))
+            mesh = (apriori_mesh(problem, tol) if n is None
+                    else build_mesh(problem, n=check.integer("n", n, 4, max_n)))
     if isinstance(guess, SteadyState):
         u = guess.mesh.transfer(guess.u, mesh)
     else:
