@@ -412,3 +412,27 @@ def test_blas_capped_inside_solvers_and_restored() -> None:
         after = blas_threads()
     assert seen == [{bvp.BLAS_THREADS}] * 2
     assert before == after == {2}
+
+
+def test_chord_batch_equals_one_by_one() -> None:
+    """Chord steps for several Eq. 18 problems at once land on the states the
+    single-point solver finds (to 1e-12 relative in g), report converged with an
+    error estimate below the Newton tolerance, and give up (None) on a column
+    whose start is too far off to contract -- never a wrong state."""
+    from ngf_spectral.solvers.bvp import FactorCache, chord_batch, newton_tolerance, solve_from
+    from ngf_spectral.solvers.continuation import solve_direct
+    from ngf_spectral.spectral.collocation import relayout
+
+    base = solve_direct(scaled_problem, 1.0, 100.0, tol=1e-10)
+    Rs = [100.5, 101.0, 102.0, 103.0]
+    meshes = [relayout(base.mesh, scaled_problem(R), 1e-10) for R in Rs]
+    assert all(m.layout == base.mesh.layout for m in meshes)
+    U = np.column_stack([base.u * (R / 100.0) for R in Rs] + [0.05 * base.u])  # last: far off
+    meshes.append(meshes[-1])
+    reports = chord_batch(meshes, U, FactorCache(), 1e-10)
+    assert reports[-1] is None
+    for k in range(len(Rs)):
+        rep = reports[k]
+        assert rep is not None and rep.converged and rep.error_estimate <= newton_tolerance(1e-10)
+        one = solve_from(meshes[k], base.u.copy(), tol=1e-10)
+        assert np.max(np.abs(U[: one.mesh.S, k] - one.g)) <= 1e-12 * one.max_g

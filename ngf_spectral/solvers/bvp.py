@@ -47,7 +47,8 @@ from ngf_spectral.spectral import chebyshev as cheb
 from ngf_spectral.spectral.collocation import Mesh, apriori_mesh, build_mesh, relayout
 
 __all__ = ["NewtonReport", "SteadyState", "FactorCache", "newton", "residual", "jacobian", "solve_steady", "solve_from", "resolution",
-           "check_flowing", "BLAS_THREADS", "blas_capped", "lu_factor", "lu_solve"]
+           "check_flowing", "BLAS_THREADS", "blas_capped", "lu_factor", "lu_solve", "newton_tolerance",
+           "chord_batch"]
 
 _EPS = np.finfo(float).eps
 #: Relative size of the Chebyshev tail that round-off leaves in a converged
@@ -476,12 +477,19 @@ def solve_from(
     max_n: int = 384,
     require_flowing: bool = True,
     cache: FactorCache | None = None,
+    converged: NewtonReport | None = None,
 ) -> SteadyState:
-    """:func:`solve_steady` from nodal values ``u = [g; H w]`` on ``mesh`` (the problem is ``mesh.problem``)."""
+    """:func:`solve_steady` from nodal values ``u = [g; H w]`` on ``mesh`` (the problem is ``mesh.problem``).
+
+    ``converged``: the report of a Newton (chord) solve that already brought
+    ``u`` to :func:`newton_tolerance` on this mesh (e.g. :func:`chord_batch`);
+    the first Newton solve is then skipped and everything else (resolution,
+    refinement, the flowing-branch check, the error estimate) is as usual.
+    """
     tol = check.tolerance("tol", tol)
     max_n = check.integer("max_n", max_n, 4, 4096)
     history: list[tuple[int, bool, float]] = []
-    newton_tol = max(min(1e-2 * tol, 1e-12), 200 * _EPS)
+    newton_tol = newton_tolerance(tol)
     report = NewtonReport(False, 0)
 
     def fail(message: str, suggestion: str) -> ConvergenceError:
@@ -489,7 +497,10 @@ def solve_from(
                                 newton=report, resolution_history=history, suggestion=suggestion)
 
     while True:
-        u, report = newton(mesh, u, tol=newton_tol, cache=cache)
+        if converged is not None and converged.converged:
+            report, converged = converged, None
+        else:
+            u, report = newton(mesh, u, tol=newton_tol, cache=cache)
         happy, tail = resolution(mesh, u, tol)
         history.append((mesh.N, all(happy), tail))
         if not report.converged:
@@ -509,3 +520,80 @@ def solve_from(
         mesh = finer
     err = max(tail, report.error_estimate)
     return SteadyState(mesh.problem, mesh, u, mesh.N, tail, err, report, history)
+
+
+def newton_tolerance(tol: float) -> float:
+    """Relative Newton tolerance used by :func:`solve_from` for accuracy ``tol``
+    (``1e-2 tol``, at most 1e-12, floored at 200 ulps)."""
+    return max(min(1e-2 * tol, 1e-12), 200 * _EPS)
+
+
+def chord_batch(
+    meshes: list[Mesh], U: np.ndarray, cache: FactorCache, tol: float, max_steps: int = 25,
+) -> list[NewtonReport | None]:
+    """Chord iterations for several problems at once, with one set of factors.
+
+    ``meshes`` share one layout and one system template (e.g. Eq. 18 at
+    neighbouring R: only ``a`` and ``b`` differ); ``U`` holds their iterates as
+    columns and is updated in place.  Every iteration is one product with the
+    template and one LAPACK solve with all columns as right-hand sides -- the
+    per-point Python cost of a sweep is what this removes.  Each column obeys
+    the rules of the chord steps in :func:`newton`: it stops when its
+    relative step is below :func:`newton_tolerance` (report: converged, with
+    the contraction-based error estimate), and it is abandoned (None) as soon
+    as it contracts by less than 1/2 or leaves the finite numbers -- the
+    caller then solves that problem on its own.  The factors are those in
+    ``cache`` if it holds this layout, else of the Jacobian at the first column.
+    """
+    m0 = meshes[0]
+    K = len(meshes)
+    tol_eff = max(newton_tolerance(tol), 200 * _EPS)
+    if cache.lu is None or cache.layout != m0.layout:
+        lu = lu_factor(jacobian(m0, U[:, 0]))
+        if lu is None:
+            return [None] * K
+        cache.layout, cache.lu = m0.layout, lu
+        cache.refactorisations += 1
+    T, P, S = m0.system_template, m0.P, m0.S
+    R = P.shape[0]
+    a = np.array([m.problem.a for m in meshes])
+    b = np.array([m.problem.b for m in meshes])
+    zy, zr, Hs = m0.zy_t[:, None], m0.zy_rsq_t[:, None], m0.flux_scale
+    steps: list[list[float]] = [[] for _ in range(K)]
+    status = np.zeros(K, dtype=int)  # 0 active, 1 converged, -1 abandoned
+    contraction = np.zeros(K)
+    for _ in range(max_steps):
+        act = np.flatnonzero(status == 0)
+        if act.size == 0:
+            break
+        Ua = U[:, act]
+        gt = P @ Ua[:S]
+        F = T @ Ua
+        F[R : 2 * R] += Hs * gt * (a[act] * zy - b[act] * zr * gt)
+        D = -lu_solve(cache.lu, F)
+        cache.chord_solves += 1
+        with np.errstate(invalid="ignore", over="ignore"):
+            rel = np.max(np.abs(D), axis=0) / np.maximum(np.max(np.abs(Ua), axis=0), _EPS)
+        for i, k in enumerate(act):
+            r = float(rel[i])
+            if not math.isfinite(r):
+                status[k] = -1
+                continue
+            if steps[k]:
+                contraction[k] = r / steps[k][-1] if steps[k][-1] > 0 else 0.0
+                if contraction[k] > 0.5:
+                    status[k] = -1
+                    continue
+            U[:, k] += D[:, i]
+            steps[k].append(r)
+            if r <= tol_eff:
+                status[k] = 1
+    out: list[NewtonReport | None] = []
+    for k in range(K):
+        if status[k] != 1:
+            out.append(None)
+            continue
+        c, last = float(contraction[k]), steps[k][-1]
+        err = last * c / (1.0 - c) if 0 < c < 1 else last
+        out.append(NewtonReport(True, len(steps[k]), steps[k], [1.0] * len(steps[k]), c, max(err, _EPS)))
+    return out

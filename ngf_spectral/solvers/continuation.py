@@ -41,6 +41,7 @@ from ngf_spectral.solvers.bvp import (
     SteadyState,
     blas_capped,
     check_flowing,
+    chord_batch,
     initial_state,
     jacobian,
     residual,
@@ -48,7 +49,13 @@ from ngf_spectral.solvers.bvp import (
     solve_from,
 )
 from ngf_spectral.solvers.eigen import growth_rate, leading_static_eigenvalue, mesh_eigenvalues
-from ngf_spectral.spectral.collocation import Mesh, apriori_mesh, build_mesh, relayout
+from ngf_spectral.spectral.collocation import (
+    Mesh,
+    apriori_mesh,
+    build_mesh,
+    layer_breakpoints,
+    relayout,
+)
 
 __all__ = ["BranchPoint", "Branch", "onset_state", "follow_branch", "march", "leading_order_guess", "solve_direct"]
 
@@ -57,6 +64,12 @@ _EPS = np.finfo(float).eps
 #: states the sweep predictor extrapolates through (cubic in log p: fewer
 #: chord steps than the quadratic, measured on the 200-point Fr curve)
 _NPRED = 4
+#: Targets a sweep solves together by :func:`ngf_spectral.solvers.bvp.chord_batch`
+#: when they share a layout and a template (Eq. 18 within a quarter octave).
+#: Measured on the 200-point Fr curve, same process: 178 ms CPU one by one,
+#: 158 ms in groups of 8, 156 ms in groups of 16 (the happiness test, done
+#: per point either way, is then the largest cost).
+_BATCH = 16
 
 
 @dataclass(frozen=True)
@@ -434,6 +447,15 @@ def march(
     Returns
     -------
     list of SteadyState, aligned with ``targets``.
+
+    Notes
+    -----
+    Runs of targets that share the last state's layout and system template
+    (Eq. 18 within a quarter octave of R) are predicted together from the
+    same states and corrected together by chord steps with one
+    factorisation (:func:`ngf_spectral.solvers.bvp.chord_batch`); each then
+    passes the same resolution and flowing-branch checks as a single solve,
+    and a target whose chord steps do not contract is solved on its own.
     """
     ps = np.asarray(targets, dtype=float)
     if ps.ndim != 1 or ps.size == 0 or np.any(np.diff(ps) <= 0) or ps[0] <= p_onset:
@@ -444,17 +466,8 @@ def march(
     out: list[SteadyState] = []
     cache = FactorCache()
 
-    def predict(p: float) -> tuple[Mesh, np.ndarray]:
-        p1, s1 = hist[-1]
-        mesh = relayout(s1.mesh, family(p), tol)
-        u1 = s1.mesh.transfer(s1.u, mesh) if mesh.layout != s1.mesh.layout else s1.u
-        if len(hist) == 1:
-            # onset scaling: the amplitude grows like p/p_onset - 1
-            return mesh, u1 * ((p / p_onset - 1.0) / (p1 / p_onset - 1.0))
-        # Lagrange extrapolation in log p through the last (up to) _NPRED states
-        pts = hist[-_NPRED:]
-        xs = [math.log(q) for q, _ in pts]
-        us = [st.u if st.mesh.layout == mesh.layout else st.mesh.transfer(st.u, mesh) for _, st in pts]
+    def extrapolate(mesh: Mesh, xs: list[float], us: list[np.ndarray], p: float) -> np.ndarray:
+        """Lagrange extrapolation in log p through the states ``us`` at ``log p = xs``."""
         x = math.log(p)
         guess = np.zeros_like(us[-1])
         for i, (xi, ui) in enumerate(zip(xs, us, strict=True)):
@@ -463,12 +476,70 @@ def march(
                 if j != i:
                     w *= (x - xj) / (xi - xj)
             guess += w * ui
-        return mesh, guess
+        return guess
 
-    for target in ps:
+    def history_on(mesh: Mesh) -> tuple[list[float], list[np.ndarray]]:
+        pts = hist[-_NPRED:]
+        return ([math.log(q) for q, _ in pts],
+                [st.u if st.mesh.layout == mesh.layout else st.mesh.transfer(st.u, mesh) for _, st in pts])
+
+    def predict(p: float) -> tuple[Mesh, np.ndarray]:
+        p1, s1 = hist[-1]
+        mesh = relayout(s1.mesh, family(p), tol)
+        if len(hist) == 1:
+            # onset scaling: the amplitude grows like p/p_onset - 1
+            u1 = s1.mesh.transfer(s1.u, mesh) if mesh.layout != s1.mesh.layout else s1.u
+            return mesh, u1 * ((p / p_onset - 1.0) / (p1 / p_onset - 1.0))
+        # Lagrange extrapolation in log p through the last (up to) _NPRED states
+        return mesh, extrapolate(mesh, *history_on(mesh), p)
+
+    def batch(start: int) -> int:
+        """Solve ps[start:start + k] together (:func:`chord_batch`) when they share
+        the last state's layout and template; returns how many were accepted."""
+        if len(hist) < _NPRED or _BATCH <= 1:
+            return 0
+        last = hist[-1][1]
+        ref, group = last.problem, []
+        xs, us = history_on(last.mesh)
+        for q in ps[start : start + _BATCH]:
+            pq = family(float(q))
+            if (q / p_onset - 1.0 <= _WNL_EPS or (pq.H, pq.z_top, pq.surface, pq.base) !=
+                    (ref.H, ref.z_top, ref.surface, ref.base)
+                    or not np.array_equal(layer_breakpoints(pq), last.mesh.breakpoints)):
+                break
+            mesh = last.mesh.with_problem(pq)
+            group.append((float(q), mesh, extrapolate(mesh, xs, us, float(q))))
+        if len(group) < 2:
+            return 0
+        U = np.column_stack([gss for _, _, gss in group])
+        reports = chord_batch([m for _, m, _ in group], U, cache, tol)
+        done = 0
+        for k, ((q, mesh, _), rep) in enumerate(zip(group, reports, strict=True)):
+            if rep is None:
+                break
+            try:
+                st = solve_from(mesh, U[:, k].copy(), tol=tol, cache=cache, converged=rep)
+            except ConvergenceError:
+                break
+            st = _onset_conditioning(st, q / p_onset - 1.0)
+            hist.append((q, st))
+            out.append(st)
+            del hist[:-_NPRED]
+            done += 1
+        return done
+
+    i = 0
+    while i < ps.size:
+        target = ps[i]
         if target / p_onset - 1.0 <= _WNL_EPS:
             out.append(_weakly_nonlinear_state(family, p_onset, target / p_onset - 1.0, tol))
+            i += 1
             continue
+        done = batch(i)
+        if done:
+            i += done
+            continue
+        i += 1
         pending = [float(target)]
         tries = 0
         while pending:
