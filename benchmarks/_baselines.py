@@ -655,7 +655,8 @@ class LUCounter:
             return f0(J)
 
         def ls(lu, rhs):
-            self.solve[rhs.shape[0]] = self.solve.get(rhs.shape[0], 0) + 1
+            key = (rhs.shape[0], 1 if rhs.ndim == 1 else rhs.shape[1])  # batched sweeps solve matrices
+            self.solve[key] = self.solve.get(key, 0) + 1
             return s0(lu, rhs)
 
         bvp.lu_factor, bvp.lu_solve = lf, ls
@@ -676,26 +677,29 @@ class LUCounter:
 
         rng = np.random.default_rng(0)
         total = 0.0
-        for n in sorted(set(self.factor) | set(self.solve)):
+        for n in sorted(set(self.factor) | {k[0] for k in self.solve}):
             A = rng.standard_normal((n, n)) + n * np.eye(n)
-            rhs = rng.standard_normal(n)
             reps = max(3, int(2e7 / n**3))
 
             def fac(A=A, reps=reps):
                 for _ in range(reps):
                     lu_factor(A.copy())
 
-            lu = lu_factor(A.copy())
-
-            def sol(lu=lu, rhs=rhs, reps=reps):
-                for _ in range(reps):
-                    lu_solve(lu, rhs)
-
             tc, _ = timed(lambda A=A, reps=reps: [A.copy() for _ in range(reps)], budget_s=0.2)
             tf, _ = timed(fac, budget_s=0.3)
-            ts, _ = timed(sol, budget_s=0.2)
-            t_f = max(tf.wall - tc.wall, 0.0) / reps  # the copy is not part of the kernel
-            total += self.factor.get(n, 0) * t_f + self.solve.get(n, 0) * ts.wall / reps
+            total += self.factor.get(n, 0) * max(tf.wall - tc.wall, 0.0) / reps  # the copy is not the kernel
+            lu = lu_factor(A.copy())
+            for (m, cols), count in self.solve.items():
+                if m != n:
+                    continue
+                rhs = rng.standard_normal(n) if cols == 1 else rng.standard_normal((n, cols))
+
+                def sol(lu=lu, rhs=rhs, reps=reps):
+                    for _ in range(reps):
+                        lu_solve(lu, rhs)
+
+                ts, _ = timed(sol, budget_s=0.2)
+                total += count * ts.wall / reps
         return total
 
     @property
@@ -704,6 +708,7 @@ class LUCounter:
 
     @property
     def solves(self) -> int:
+        """Solve calls (a batched call with several right-hand sides counts once)."""
         return sum(self.solve.values())
 
 
