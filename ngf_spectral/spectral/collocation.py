@@ -84,7 +84,7 @@ def _block_operators(layout: tuple[tuple[int, float, float], ...]) -> tuple[np.n
     return P, PD, t
 
 
-@lru_cache(maxsize=256)
+@lru_cache(maxsize=64)  # a few MB at most for the largest layouts
 def _transfer_matrix(source: tuple[tuple[int, float, float], ...],
                      target: tuple[tuple[int, float, float], ...]) -> np.ndarray:
     """Interpolation from the nodes of layout ``source`` to those of ``target``
@@ -330,7 +330,7 @@ class Mesh:
         key = (self.layout, self.coordinate, p.H, p.z_top, p.surface, p.base)
         A = _TEMPLATES.get(key)
         if A is None:
-            if len(_TEMPLATES) >= 128:
+            if len(_TEMPLATES) >= 24:  # a template of 800 unknowns is 5 MB
                 _TEMPLATES.clear()
             A = _TEMPLATES[key] = self._build_template()
             A.setflags(write=False)
