@@ -500,14 +500,16 @@ def march(
             return 0
         last = hist[-1][1]
         ref, group = last.problem, []
-        xs, us = history_on(last.mesh)
+        # the layout of the first target (a new one when R crosses a quarter octave)
+        mesh0 = relayout(last.mesh, family(float(ps[start])), tol)
+        xs, us = history_on(mesh0)
         for q in ps[start : start + _BATCH]:
             pq = family(float(q))
             if (q / p_onset - 1.0 <= _WNL_EPS or (pq.H, pq.z_top, pq.surface, pq.base) !=
                     (ref.H, ref.z_top, ref.surface, ref.base)
-                    or not np.array_equal(layer_breakpoints(pq), last.mesh.breakpoints)):
+                    or not np.array_equal(layer_breakpoints(pq, mesh0.coordinate), mesh0.breakpoints)):
                 break
-            mesh = last.mesh.with_problem(pq)
+            mesh = mesh0.with_problem(pq)
             group.append((float(q), mesh, extrapolate(mesh, xs, us, float(q))))
         if len(group) < 2:
             return 0
