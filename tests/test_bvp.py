@@ -378,3 +378,61 @@ def test_scaled_problem_is_eq18(R: float, beta: float) -> None:
     assert p.a == pytest.approx(a, rel=1e-15) and p.b == pytest.approx(b, rel=1e-15)
     assert (p.H, p.z_top, p.kappa) == (H, 0.0, 1.0) and p.paper_bcs
     assert p.R == pytest.approx(R, rel=1e-15)
+
+
+# ---------------------------------------------------------------------------
+# BLAS thread policy (issue 11)
+# ---------------------------------------------------------------------------
+def test_blas_capped_inside_solvers_and_restored() -> None:
+    """Inside a solver entry point BLAS runs on BLAS_THREADS threads (threadpoolctl's
+    own report); the caller's setting is restored afterwards, also after an error."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from ngf_spectral.solvers import bvp
+
+    if bvp.BLAS_THREADS <= 0:
+        pytest.skip("NGF_SPECTRAL_BLAS_THREADS=0: the policy is switched off")
+
+    def blas_threads() -> set[int]:
+        return {d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"}
+
+    seen: list[set[int]] = []
+
+    @bvp.blas_capped
+    def probe(fail: bool) -> None:
+        seen.append(blas_threads())
+        if fail:
+            raise RuntimeError("boom")
+
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = blas_threads()
+        probe(False)
+        with pytest.raises(RuntimeError):
+            probe(True)
+        after = blas_threads()
+    assert seen == [{bvp.BLAS_THREADS}] * 2
+    assert before == after == {2}
+
+
+def test_chord_batch_equals_one_by_one() -> None:
+    """Chord steps for several Eq. 18 problems at once land on the states the
+    single-point solver finds (to 1e-12 relative in g), report converged with an
+    error estimate below the Newton tolerance, and give up (None) on a column
+    whose start is too far off to contract -- never a wrong state."""
+    from ngf_spectral.solvers.bvp import FactorCache, chord_batch, newton_tolerance, solve_from
+    from ngf_spectral.solvers.continuation import solve_direct
+    from ngf_spectral.spectral.collocation import relayout
+
+    base = solve_direct(scaled_problem, 1.0, 100.0, tol=1e-10)
+    Rs = [100.5, 101.0, 102.0, 103.0]
+    meshes = [relayout(base.mesh, scaled_problem(R), 1e-10) for R in Rs]
+    assert all(m.layout == base.mesh.layout for m in meshes)
+    U = np.column_stack([base.u * (R / 100.0) for R in Rs] + [0.05 * base.u])  # last: far off
+    meshes.append(meshes[-1])
+    reports = chord_batch(meshes, U, FactorCache(), 1e-10)
+    assert reports[-1] is None
+    for k in range(len(Rs)):
+        rep = reports[k]
+        assert rep is not None and rep.converged and rep.error_estimate <= newton_tolerance(1e-10)
+        one = solve_from(meshes[k], base.u.copy(), tol=1e-10)
+        assert np.max(np.abs(U[: one.mesh.S, k] - one.g)) <= 1e-12 * one.max_g

@@ -11,33 +11,45 @@ that the iteration converges spectrally also for ``z_top = 0``.
 Newton is damped by the natural monotonicity test (Deuflhard): a step
 ``lambda dg`` is accepted when the simplified correction at the new point,
 computed with the *same* factorisation, is smaller than ``(1 - lambda/4)``
-times ``dg``.  It stops when the relative correction is below the Newton
-tolerance, or when it no longer contracts at round-off level; its error
-estimate is ``|dg| c/(1 - c)`` with ``c`` the observed contraction.
+times ``dg``.  Once a full step is below 1e-3 (the quadratic phase) it
+continues with chord steps on the same factors, refactoring only if they
+contract by less than 1/2.  It stops when the relative correction is below
+the Newton tolerance, or when it no longer contracts at round-off level; its
+error estimate is ``|dg| c/(1 - c)`` with ``c`` the observed contraction.
 
-Resolution adapts: the degree of every piece grows by 1.5 until the
-Chebyshev coefficients of the solution pass the happiness test of
-:func:`ngf_spectral.chebyshev.is_happy` at the requested tolerance.
+Resolution: the solvers start on the a-priori mesh of
+:func:`ngf_spectral.spectral.collocation.apriori_mesh` (degrees per piece
+from R and tol); the degree of every unhappy piece then grows by 1.5 until
+the Chebyshev coefficients of the solution pass the happiness test of
+:func:`ngf_spectral.spectral.chebyshev.piecewise_resolution` at the
+requested tolerance.
+
+BLAS threads are capped in the public entry points (:data:`BLAS_THREADS`).
 """
 
 from __future__ import annotations
 
+import functools
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 import numpy as np
 import scipy.linalg as sla
+from threadpoolctl import ThreadpoolController  # type: ignore[import-untyped]
 
 from ngf_spectral import validation as check
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.results import FrozenResult
 from ngf_spectral.spectral import chebyshev as cheb
-from ngf_spectral.spectral.collocation import Mesh, build_mesh, relayout
+from ngf_spectral.spectral.collocation import Mesh, apriori_mesh, build_mesh, relayout
 
 __all__ = ["NewtonReport", "SteadyState", "FactorCache", "newton", "residual", "jacobian", "solve_steady", "solve_from", "resolution",
-           "check_flowing"]
+           "check_flowing", "BLAS_THREADS", "blas_capped", "lu_factor", "lu_solve", "newton_tolerance",
+           "chord_batch"]
 
 _EPS = np.finfo(float).eps
 #: Relative size of the Chebyshev tail that round-off leaves in a converged
@@ -144,14 +156,84 @@ class SteadyState(FrozenResult):
 # -- the discrete operator ----------------------------------------------------
 def residual(mesh: Mesh, u: np.ndarray) -> np.ndarray:
     """Collocation residual of ``g_y = z_y w``, ``w_y = -z_y (a g - b g^2/sqrt(z + z_top))``
-    followed by the constraint rows; ``u = [g; H w]`` (flux rows times H)."""
+    followed by the constraint rows; ``u = [g; H w]`` (flux rows times H).
+
+    The coefficient-free part is one product with the mesh's template
+    (:meth:`Mesh.system_matrix` with ``c = 0``, shared by all meshes of one
+    geometry); ``H (a z_y g - b z_y/sqrt(z + z_top) g^2)`` is added on the
+    flux rows.  (Two matrix-vector products instead of six: the residual is
+    evaluated several times per Newton solve.)
+    """
     p = mesh.problem
-    Hs = mesh.flux_scale
-    g, wt = u[: mesh.S], u[mesh.S :]  # wt = H w, see Mesh.flux_scale
-    gt = mesh.P @ g
-    top = mesh.PD @ g - (mesh.zy_t / Hs) * (mesh.P @ wt)
-    bottom = mesh.PD @ wt + Hs * (p.a * mesh.zy_t * gt - p.b * mesh.zy_rsq_t * gt * gt)
-    return np.concatenate([top, bottom, mesh.constraint_rows @ u])
+    gt = mesh.P @ u[: mesh.S]
+    F = mesh.system_template @ u
+    R = gt.size
+    F[R : 2 * R] += mesh.flux_scale * gt * (p.a * mesh.zy_t - p.b * mesh.zy_rsq_t * gt)
+    return F
+
+
+#: Relative Newton step below which :func:`newton` continues with chord
+#: steps on the same factors (measured: saves 1-2 of 5-7 factorisations per
+#: solve from the leading-order predictor, same convergence test).
+_CHORD_SWITCH = 1e-3
+
+
+# -- BLAS threads -------------------------------------------------------------
+#: Package policy: the steady solvers factor and solve dense systems of ~50 to
+#: ~1000 unknowns, where BLAS threads only add synchronisation (issue 11: with
+#: numpy/scipy's default threads on a loaded 2-core machine the Fr sweep ran
+#: up to 7x slower).  Inside the solvers' public entry points BLAS is capped
+#: at this many threads with threadpoolctl; the environment variable
+#: ``NGF_SPECTRAL_BLAS_THREADS`` overrides it, 0 leaves BLAS alone.
+BLAS_THREADS = int(os.environ.get("NGF_SPECTRAL_BLAS_THREADS", "1"))
+_F = TypeVar("_F", bound=Callable[..., Any])
+_controller: ThreadpoolController | None = None
+_capped_depth = 0
+
+
+def blas_capped(fn: _F) -> _F:
+    """Run ``fn`` with BLAS capped at :data:`BLAS_THREADS` threads (restored after).
+
+    Nested calls pay nothing: only the outermost call sets the limit (one
+    ``ThreadpoolController.limit`` costs ~30 us, a small Newton solve ~1 ms).
+    """
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        global _controller, _capped_depth
+        if _capped_depth or BLAS_THREADS <= 0:
+            return fn(*args, **kwargs)
+        if _controller is None:
+            _controller = ThreadpoolController()
+        _capped_depth += 1
+        try:
+            with _controller.limit(limits=BLAS_THREADS, user_api="blas"):
+                return fn(*args, **kwargs)
+        finally:
+            _capped_depth -= 1
+
+    return wrapper  # type: ignore[return-value]
+
+
+# -- dense LU through LAPACK directly ----------------------------------------
+# scipy.linalg.lu_factor/lu_solve spend ~50 us per call in argument checks,
+# more than getrs itself on these ~100-400 unknowns (issue 11's profile).
+_GETRF, _GETRS = sla.lapack.get_lapack_funcs(("getrf", "getrs"), (np.zeros((2, 2)),))
+
+
+def lu_factor(J: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """LU factors ``(lu, piv)`` of ``J`` (LAPACK getrf), or None if ``J`` is
+    not finite or exactly singular (the Newton step is then undefined)."""
+    if not np.isfinite(J).all():
+        return None
+    lu, piv, info = _GETRF(J, overwrite_a=True)
+    return None if info != 0 else (lu, piv)
+
+
+def lu_solve(lu: tuple[np.ndarray, np.ndarray], b: np.ndarray) -> np.ndarray:
+    """Solve with factors from :func:`lu_factor` (LAPACK getrs)."""
+    x, _ = _GETRS(lu[0], lu[1], b)
+    return x
 
 
 def jacobian(mesh: Mesh, u: np.ndarray) -> np.ndarray:
@@ -178,13 +260,18 @@ class FactorCache:
 
 
 def _chord(
-    mesh: Mesh, u: np.ndarray, cache: FactorCache, tol_eff: float, steps: list[float], max_steps: int = 12
+    mesh: Mesh, u: np.ndarray, cache: FactorCache, tol_eff: float, steps: list[float], max_steps: int = 12,
+    prev: float | None = None,
 ) -> tuple[np.ndarray, bool, float]:
-    """Chord iterations with the cached factors: (u, converged, contraction)."""
+    """Chord iterations with the cached factors: (u, converged, contraction).
+
+    ``prev`` is the size of the step that preceded them (a Newton step with
+    the same factors), so that the first chord step already measures the
+    contraction."""
     assert cache.lu is not None
-    c, prev = 0.0, None
+    c = 0.0
     for _ in range(max_steps):
-        d = -sla.lu_solve(cache.lu, residual(mesh, u))
+        d = -lu_solve(cache.lu, residual(mesh, u))
         cache.chord_solves += 1
         if not np.all(np.isfinite(d)):
             return u, False, c
@@ -228,12 +315,12 @@ def newton(
         if done:
             err = steps[-1] * c / (1.0 - c) if 0 < c < 1 else steps[-1]
             return g, NewtonReport(True, len(steps), steps, damping, c, max(err, _EPS))
-    for it in range(len(steps) + 1, max_iter + 1):
+    it = len(steps)
+    while it < max_iter:
+        it += 1
         scale = max(float(np.max(np.abs(g))), _EPS)
-        J = jacobian(mesh, g)
-        try:
-            lu = sla.lu_factor(J, check_finite=True)
-        except (ValueError, np.linalg.LinAlgError):
+        lu = lu_factor(jacobian(mesh, g))
+        if lu is None:
             return g, NewtonReport(False, it, steps, damping, c, math.inf)
         if cache is not None:
             cache.layout, cache.lu = mesh.layout, lu
@@ -241,7 +328,7 @@ def newton(
         F = residual(mesh, g)
         if not np.all(np.isfinite(F)):  # the iterate overflowed: diverged, not a crash
             return g, NewtonReport(False, it, steps, damping, c, math.inf)
-        dg = -sla.lu_solve(lu, F)
+        dg = -lu_solve(lu, F)
         norm_dg = float(np.max(np.abs(dg)))
         lam = 1.0
         rel = norm_dg / scale
@@ -250,7 +337,7 @@ def newton(
         while rel > 1e-6:
             trial = g + lam * dg
             F_trial = residual(mesh, trial)
-            dbar = -sla.lu_solve(lu, F_trial) if np.all(np.isfinite(F_trial)) else F_trial
+            dbar = -lu_solve(lu, F_trial) if np.all(np.isfinite(F_trial)) else F_trial
             ok = bool(np.all(np.isfinite(dbar))) and float(np.max(np.abs(dbar))) <= (1.0 - 0.25 * lam) * norm_dg
             if ok or lam < 1e-3:
                 break
@@ -266,6 +353,20 @@ def newton(
         if lam == 1.0 and len(steps) >= 3 and c > 0.5 and rel < math.sqrt(tol_eff):
             # no longer contracting: round-off floor of this discretisation
             return g, NewtonReport(True, it, steps, damping, c, rel)
+        if lam == 1.0 and rel < _CHORD_SWITCH:
+            # quadratic phase: these factors contract like ``rel`` itself, so
+            # chord steps with them are as good as new Newton steps and much
+            # cheaper than refactoring (one LU ~ 10-40 solves here)
+            local = cache if cache is not None else FactorCache(mesh.layout, lu)
+            n0 = len(steps)
+            g, done, c_chord = _chord(mesh, g, local, tol_eff, steps, max_steps=max_iter - it, prev=rel)
+            damping.extend([1.0] * (len(steps) - n0))
+            it = len(steps)
+            if len(steps) > n0:
+                c = c_chord
+            if done:
+                err = steps[-1] * c / (1.0 - c) if 0 < c < 1 else steps[-1]
+                return g, NewtonReport(True, it, steps, damping, c, max(err, _EPS))
     return g, NewtonReport(False, max_iter, steps, damping, c, steps[-1] if steps else math.inf)
 
 
@@ -306,15 +407,12 @@ def check_flowing(mesh: Mesh, u: np.ndarray, tol: float) -> str | None:
 def initial_state(mesh: Mesh, guess: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
     """``[g; H w]`` on ``mesh`` from a callable ``g(z)``; ``w`` by spectral differentiation."""
     g = np.asarray(guess(mesh.z), dtype=float)
-    w = np.empty_like(g)
-    for j, p in enumerate(mesh.pieces):
-        sl = slice(mesh.offsets[j], mesh.offsets[j + 1])
-        gy = cheb.diff_matrix(p.n, p.y0, p.y1) @ g[sl]
-        zy = mesh.dz_dy[sl]
-        w[sl] = np.divide(gy, zy, out=np.zeros_like(gy), where=zy > 0)
+    gy, zy = mesh.diff_y(g), mesh.dz_dy
+    w = np.divide(gy, zy, out=np.zeros_like(gy), where=zy > 0)
     return mesh.join(g, w)
 
 
+@blas_capped
 def solve_steady(
     problem: FluidityProblem,
     guess: Callable[[np.ndarray], np.ndarray] | SteadyState,
@@ -336,7 +434,8 @@ def solve_steady(
     tol : float
         Relative accuracy in ``max |g|``, in [1e-14, 1e-2].
     n : int, optional
-        Starting degree per piece (default 16, or that of ``guess``).
+        Starting degree per piece (default: that of ``guess``, or the
+        a-priori degrees of :func:`ngf_spectral.spectral.collocation.apriori_degrees`).
     max_n : int
         Largest degree per piece before giving up.
     mesh : Mesh, optional
@@ -359,7 +458,8 @@ def solve_steady(
         if isinstance(guess, SteadyState) and n is None:
             mesh = relayout(guess.mesh, problem)
         else:
-            mesh = build_mesh(problem, n=16 if n is None else check.integer("n", n, 4, max_n))
+            mesh = (apriori_mesh(problem, tol) if n is None
+                    else build_mesh(problem, n=check.integer("n", n, 4, max_n)))
     if isinstance(guess, SteadyState):
         u = guess.mesh.transfer(guess.u, mesh)
     else:
@@ -369,6 +469,7 @@ def solve_steady(
     return solve_from(mesh, u, tol=tol, max_n=max_n, require_flowing=require_flowing)
 
 
+@blas_capped
 def solve_from(
     mesh: Mesh,
     u: np.ndarray,
@@ -377,12 +478,19 @@ def solve_from(
     max_n: int = 384,
     require_flowing: bool = True,
     cache: FactorCache | None = None,
+    converged: NewtonReport | None = None,
 ) -> SteadyState:
-    """:func:`solve_steady` from nodal values ``u = [g; H w]`` on ``mesh`` (the problem is ``mesh.problem``)."""
+    """:func:`solve_steady` from nodal values ``u = [g; H w]`` on ``mesh`` (the problem is ``mesh.problem``).
+
+    ``converged``: the report of a Newton (chord) solve that already brought
+    ``u`` to :func:`newton_tolerance` on this mesh (e.g. :func:`chord_batch`);
+    the first Newton solve is then skipped and everything else (resolution,
+    refinement, the flowing-branch check, the error estimate) is as usual.
+    """
     tol = check.tolerance("tol", tol)
     max_n = check.integer("max_n", max_n, 4, 4096)
     history: list[tuple[int, bool, float]] = []
-    newton_tol = max(min(1e-2 * tol, 1e-12), 200 * _EPS)
+    newton_tol = newton_tolerance(tol)
     report = NewtonReport(False, 0)
 
     def fail(message: str, suggestion: str) -> ConvergenceError:
@@ -390,7 +498,10 @@ def solve_from(
                                 newton=report, resolution_history=history, suggestion=suggestion)
 
     while True:
-        u, report = newton(mesh, u, tol=newton_tol, cache=cache)
+        if converged is not None and converged.converged:
+            report, converged = converged, None
+        else:
+            u, report = newton(mesh, u, tol=newton_tol, cache=cache)
         happy, tail = resolution(mesh, u, tol)
         history.append((mesh.N, all(happy), tail))
         if not report.converged:
@@ -410,3 +521,80 @@ def solve_from(
         mesh = finer
     err = max(tail, report.error_estimate)
     return SteadyState(mesh.problem, mesh, u, mesh.N, tail, err, report, history)
+
+
+def newton_tolerance(tol: float) -> float:
+    """Relative Newton tolerance used by :func:`solve_from` for accuracy ``tol``
+    (``1e-2 tol``, at most 1e-12, floored at 200 ulps)."""
+    return max(min(1e-2 * tol, 1e-12), 200 * _EPS)
+
+
+def chord_batch(
+    meshes: list[Mesh], U: np.ndarray, cache: FactorCache, tol: float, max_steps: int = 25,
+) -> list[NewtonReport | None]:
+    """Chord iterations for several problems at once, with one set of factors.
+
+    ``meshes`` share one layout and one system template (e.g. Eq. 18 at
+    neighbouring R: only ``a`` and ``b`` differ); ``U`` holds their iterates as
+    columns and is updated in place.  Every iteration is one product with the
+    template and one LAPACK solve with all columns as right-hand sides -- the
+    per-point Python cost of a sweep is what this removes.  Each column obeys
+    the rules of the chord steps in :func:`newton`: it stops when its
+    relative step is below :func:`newton_tolerance` (report: converged, with
+    the contraction-based error estimate), and it is abandoned (None) as soon
+    as it contracts by less than 1/2 or leaves the finite numbers -- the
+    caller then solves that problem on its own.  The factors are those in
+    ``cache`` if it holds this layout, else of the Jacobian at the first column.
+    """
+    m0 = meshes[0]
+    K = len(meshes)
+    tol_eff = max(newton_tolerance(tol), 200 * _EPS)
+    if cache.lu is None or cache.layout != m0.layout:
+        lu = lu_factor(jacobian(m0, U[:, 0]))
+        if lu is None:
+            return [None] * K
+        cache.layout, cache.lu = m0.layout, lu
+        cache.refactorisations += 1
+    T, P, S = m0.system_template, m0.P, m0.S
+    R = P.shape[0]
+    a = np.array([m.problem.a for m in meshes])
+    b = np.array([m.problem.b for m in meshes])
+    zy, zr, Hs = m0.zy_t[:, None], m0.zy_rsq_t[:, None], m0.flux_scale
+    steps: list[list[float]] = [[] for _ in range(K)]
+    status = np.zeros(K, dtype=int)  # 0 active, 1 converged, -1 abandoned
+    contraction = np.zeros(K)
+    for _ in range(max_steps):
+        act = np.flatnonzero(status == 0)
+        if act.size == 0:
+            break
+        Ua = U[:, act]
+        gt = P @ Ua[:S]
+        F = T @ Ua
+        F[R : 2 * R] += Hs * gt * (a[act] * zy - b[act] * zr * gt)
+        D = -lu_solve(cache.lu, F)
+        cache.chord_solves += 1
+        with np.errstate(invalid="ignore", over="ignore"):
+            rel = np.max(np.abs(D), axis=0) / np.maximum(np.max(np.abs(Ua), axis=0), _EPS)
+        for i, k in enumerate(act):
+            r = float(rel[i])
+            if not math.isfinite(r):
+                status[k] = -1
+                continue
+            if steps[k]:
+                contraction[k] = r / steps[k][-1] if steps[k][-1] > 0 else 0.0
+                if contraction[k] > 0.5:
+                    status[k] = -1
+                    continue
+            U[:, k] += D[:, i]
+            steps[k].append(r)
+            if r <= tol_eff:
+                status[k] = 1
+    out: list[NewtonReport | None] = []
+    for k in range(K):
+        if status[k] != 1:
+            out.append(None)
+            continue
+        c, last = float(contraction[k]), steps[k][-1]
+        err = last * c / (1.0 - c) if 0 < c < 1 else last
+        out.append(NewtonReport(True, len(steps[k]), steps[k], [1.0] * len(steps[k]), c, max(err, _EPS)))
+    return out

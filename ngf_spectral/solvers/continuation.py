@@ -40,19 +40,37 @@ from ngf_spectral.solvers.bvp import (
     FactorCache,
     NewtonReport,
     SteadyState,
+    blas_capped,
     check_flowing,
+    chord_batch,
+    initial_state,
     jacobian,
     residual,
     resolution,
     solve_from,
 )
 from ngf_spectral.solvers.eigen import growth_rate, leading_static_eigenvalue, mesh_eigenvalues
-from ngf_spectral.spectral.collocation import Mesh, build_mesh, relayout
+from ngf_spectral.spectral.collocation import (
+    Mesh,
+    apriori_mesh,
+    build_mesh,
+    layer_breakpoints,
+    relayout,
+)
 
-__all__ = ["BranchPoint", "Branch", "onset_state", "follow_branch", "march"]
+__all__ = ["BranchPoint", "Branch", "onset_state", "follow_branch", "march", "leading_order_guess", "solve_direct"]
 
 Family = Callable[[float], FluidityProblem]
 _EPS = np.finfo(float).eps
+#: states the sweep predictor extrapolates through (cubic in log p: fewer
+#: chord steps than the quadratic, measured on the 200-point Fr curve)
+_NPRED = 4
+#: Targets a sweep solves together by :func:`ngf_spectral.solvers.bvp.chord_batch`
+#: when they share a layout and a template (Eq. 18 within a quarter octave).
+#: Measured on the 200-point Fr curve, same process: 178 ms CPU one by one,
+#: 158 ms in groups of 8, 156 ms in groups of 16 (the happiness test, done
+#: per point either way, is then the largest cost).
+_BATCH = 16
 
 
 @dataclass(frozen=True)
@@ -127,6 +145,7 @@ def _mesh_for(problem: FluidityProblem, like: Mesh) -> Mesh:
     return relayout(like, problem)
 
 
+@blas_capped
 def onset_state(family: Family, p_onset: float, *, eps: float = 1e-3, tol: float = 1e-10) -> SteadyState:
     """The flowing state at ``p = p_onset (1 + eps)`` from the weakly nonlinear start.
 
@@ -262,6 +281,7 @@ def _corrector(
     return None
 
 
+@blas_capped
 def follow_branch(
     family: Family,
     p_onset: float,
@@ -398,6 +418,7 @@ def follow_branch(
     return branch
 
 
+@blas_capped
 def march(
     family: Family,
     p_onset: float,
@@ -427,6 +448,15 @@ def march(
     Returns
     -------
     list of SteadyState, aligned with ``targets``.
+
+    Notes
+    -----
+    Runs of targets that share the last state's layout and system template
+    (Eq. 18 within a quarter octave of R) are predicted together from the
+    same states and corrected together by chord steps with one
+    factorisation (:func:`ngf_spectral.solvers.bvp.chord_batch`); each then
+    passes the same resolution and flowing-branch checks as a single solve,
+    and a target whose chord steps do not contract is solved on its own.
     """
     ps = np.asarray(targets, dtype=float)
     if ps.ndim != 1 or ps.size == 0 or np.any(np.diff(ps) <= 0) or ps[0] <= p_onset:
@@ -437,17 +467,8 @@ def march(
     out: list[SteadyState] = []
     cache = FactorCache()
 
-    def predict(p: float) -> tuple[Mesh, np.ndarray]:
-        p1, s1 = hist[-1]
-        mesh = relayout(s1.mesh, family(p))
-        u1 = s1.mesh.transfer(s1.u, mesh) if mesh.layout != s1.mesh.layout else s1.u
-        if len(hist) == 1:
-            # onset scaling: the amplitude grows like p/p_onset - 1
-            return mesh, u1 * ((p / p_onset - 1.0) / (p1 / p_onset - 1.0))
-        # Lagrange extrapolation in log p through the last two or three states
-        pts = hist[-3:]
-        xs = [math.log(q) for q, _ in pts]
-        us = [st.u if st.mesh.layout == mesh.layout else st.mesh.transfer(st.u, mesh) for _, st in pts]
+    def extrapolate(mesh: Mesh, xs: list[float], us: list[np.ndarray], p: float) -> np.ndarray:
+        """Lagrange extrapolation in log p through the states ``us`` at ``log p = xs``."""
         x = math.log(p)
         guess = np.zeros_like(us[-1])
         for i, (xi, ui) in enumerate(zip(xs, us, strict=True)):
@@ -456,12 +477,72 @@ def march(
                 if j != i:
                     w *= (x - xj) / (xi - xj)
             guess += w * ui
-        return mesh, guess
+        return guess
 
-    for target in ps:
+    def history_on(mesh: Mesh) -> tuple[list[float], list[np.ndarray]]:
+        pts = hist[-_NPRED:]
+        return ([math.log(q) for q, _ in pts],
+                [st.u if st.mesh.layout == mesh.layout else st.mesh.transfer(st.u, mesh) for _, st in pts])
+
+    def predict(p: float) -> tuple[Mesh, np.ndarray]:
+        p1, s1 = hist[-1]
+        mesh = relayout(s1.mesh, family(p), tol)
+        if len(hist) == 1:
+            # onset scaling: the amplitude grows like p/p_onset - 1
+            u1 = s1.mesh.transfer(s1.u, mesh) if mesh.layout != s1.mesh.layout else s1.u
+            return mesh, u1 * ((p / p_onset - 1.0) / (p1 / p_onset - 1.0))
+        # Lagrange extrapolation in log p through the last (up to) _NPRED states
+        return mesh, extrapolate(mesh, *history_on(mesh), p)
+
+    def batch(start: int) -> int:
+        """Solve ps[start:start + k] together (:func:`chord_batch`) when they share
+        the last state's layout and template; returns how many were accepted."""
+        if len(hist) < _NPRED or _BATCH <= 1:
+            return 0
+        last = hist[-1][1]
+        ref, group = last.problem, []
+        # the layout of the first target (a new one when R crosses a quarter octave)
+        mesh0 = relayout(last.mesh, family(float(ps[start])), tol)
+        xs, us = history_on(mesh0)
+        for q in ps[start : start + _BATCH]:
+            pq = family(float(q))
+            if (q / p_onset - 1.0 <= _WNL_EPS or (pq.H, pq.z_top, pq.surface, pq.base) !=
+                    (ref.H, ref.z_top, ref.surface, ref.base)
+                    or not np.array_equal(layer_breakpoints(pq, mesh0.coordinate), mesh0.breakpoints)):
+                break
+            mesh = mesh0.with_problem(pq)
+            group.append((float(q), mesh, extrapolate(mesh, xs, us, float(q))))
+        if len(group) < 2:
+            return 0
+        U = np.column_stack([gss for _, _, gss in group])
+        reports = chord_batch([m for _, m, _ in group], U, cache, tol)
+        done = 0
+        for k, ((q, mesh, _), rep) in enumerate(zip(group, reports, strict=True)):
+            if rep is None:
+                break
+            try:
+                st = solve_from(mesh, U[:, k].copy(), tol=tol, cache=cache, converged=rep)
+            except ConvergenceError:
+                break
+            st = _onset_conditioning(st, q / p_onset - 1.0)
+            hist.append((q, st))
+            out.append(st)
+            del hist[:-_NPRED]
+            done += 1
+        return done
+
+    i = 0
+    while i < ps.size:
+        target = ps[i]
         if target / p_onset - 1.0 <= _WNL_EPS:
             out.append(_weakly_nonlinear_state(family, p_onset, target / p_onset - 1.0, tol))
+            i += 1
             continue
+        done = batch(i)
+        if done:
+            i += done
+            continue
+        i += 1
         pending = [float(target)]
         tries = 0
         while pending:
@@ -479,8 +560,98 @@ def march(
             hist.append((p, st))
             pending.pop()
         out.append(hist[-1][1])
-        del hist[:-3]
+        del hist[:-_NPRED]
     return out
+
+
+# -- one point without a march (issue 11, target 2) ----------------------------
+#: Below this R the weakly nonlinear one-mode state is the better start, above
+#: it the tall-layer composite (measured: Newton iterations from each, Eq. 18
+#: and the Jop layer at theta = 24 deg, z_top = 0.5 and 0, R = 1.001 ... 1e4).
+_ONSET_PREDICTOR_R = 1.5
+#: ``f(0) = 0`` for ``f(X) = 1 - (3/2) sech^2(X/2 + c)``: ``cosh^2 c = 3/2``.
+_LAYER_SHIFT = math.acosh(math.sqrt(1.5))
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
+
+
+def _wall_layer(X: np.ndarray) -> np.ndarray:
+    """``f(X) = 1 - (3/2) sech^2(X/2 + c)``, ``f(0) = 0``, ``f -> 1``: the exact
+    solution of the wall-layer equation ``f'' + f - f^2 = 0``."""
+    return 1.0 - 1.5 / np.cosh(np.minimum(0.5 * np.maximum(X, 0.0) + _LAYER_SHIFT, 350.0)) ** 2
+
+
+def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.ndarray]:
+    """A start for Newton at any height, from the leading terms of the two expansions.
+
+    * Near onset (``R = H/H_stop < 1.5``, paper BCs): the weakly nonlinear
+      state ``c cos(pi z/2H)`` (DESIGN.md section 3; the leading term of
+      ``ngf_spectral.analysis.asymptotics.onset_expansion``), with the
+      projected amplitude ``c = lambda_1 int phi^2 / (b int phi^3/sqrt(z + z_top))``
+      and ``lambda_1 = a - (pi/2H)^2`` in closed form.
+    * Otherwise the leading-order tall-layer composite (the leading term of
+      ``tall_layer_expansion``): the outer, local solution
+      ``(a/b) sqrt(z + z_top)`` (``a g = b g^2/sqrt(z + z_top)``) times the
+      wall layer ``f(sqrt(a)(H + ell_b - z))`` at a Dirichlet or Robin base
+      (and ``f(sqrt(a)(z + ell_s))`` at such a surface), where ``f`` solves
+      ``f'' + f - f^2 = 0``, ``f(0) = 0``, ``f(inf) = 1`` (the steady
+      equation with ``z + z_top`` frozen at the wall); a Robin length ``ell``
+      moves the wall's zero outside the layer by ``ell`` (leading order).
+
+    The steady operator is concave in ``g`` (``-b g^2``), so Newton from the
+    composite, which lies above the flowing state in the interior, descends to
+    it without crossing ``g = 0`` (measured: 5-15 iterations at every R tried
+    from 1.001 to 1e4).
+    """
+    a, b, H, zt = problem.a, problem.b, problem.H, problem.z_top
+    if problem.paper_bcs and problem.R < _ONSET_PREDICTOR_R:
+        k = 0.5 * math.pi / H
+        s0, s1 = math.sqrt(zt), math.sqrt(H + zt)
+        s = 0.5 * (s1 + s0) + 0.5 * (s1 - s0) * _GL_X
+        i3 = 0.5 * (s1 - s0) * float(_GL_W @ (2.0 * np.cos(k * (s * s - zt)) ** 3))  # dz/sqrt = 2 ds
+        c = (a - k * k) * 0.5 * H / (b * i3)  # int_0^H cos^2 = H/2
+        return lambda z: c * np.cos(k * np.asarray(z))
+    ra = math.sqrt(a)
+    ell_s, ell_b = problem.surface.ell, problem.base.ell
+
+    def guess(z: np.ndarray) -> np.ndarray:
+        z = np.asarray(z, dtype=float)
+        g = (a / b) * np.sqrt(z + zt)
+        if math.isfinite(ell_b):
+            g = g * _wall_layer(ra * (H + ell_b - z))
+        if math.isfinite(ell_s):
+            g = g * _wall_layer(ra * (z + ell_s))
+        return g
+
+    return guess
+
+
+@blas_capped
+def solve_direct(family: Family, p_onset: float, p: float, *, tol: float = 1e-10) -> SteadyState:
+    """The flowing state at one parameter value ``p > p_onset``, without a march.
+
+    Newton starts from :func:`leading_order_guess` on the a-priori mesh
+    (:func:`ngf_spectral.spectral.collocation.apriori_mesh`) and is followed
+    by the usual resolution and flowing-branch checks of
+    :func:`ngf_spectral.solvers.bvp.solve_from`; the error estimate is raised
+    to the near-onset round-off floor exactly as in :func:`march`.  Should
+    that fail (it has not at any R tried), the state comes from :func:`march`
+    instead, so the answer and its guarantees are those of the march.
+    """
+    eps = p / p_onset - 1.0
+    if not eps > 0:
+        raise ValueError(f"p = {p!r} must exceed p_onset = {p_onset!r}")
+    if eps <= _WNL_EPS:
+        return _weakly_nonlinear_state(family, p_onset, eps, tol)
+    problem = family(p)
+    if problem.a > 0 and problem.b > 0:
+        mesh = apriori_mesh(problem, tol)
+        u = initial_state(mesh, leading_order_guess(problem))
+        if np.all(np.isfinite(u)):
+            try:
+                return _onset_conditioning(solve_from(mesh, u, tol=tol), eps)
+            except ConvergenceError:
+                pass
+    return march(family, p_onset, [p], tol=tol)[0]
 
 
 def _infer_lambda(family: Family, st: SteadyState, p_onset: float) -> float:
