@@ -22,6 +22,7 @@ RANK = {
     "errors": 0,
     "validation": 0,
     "results": 0,
+    "blas": 0,
     "model": 1,
     "spectral": 2,
     "solvers": 3,

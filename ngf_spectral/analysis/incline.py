@@ -264,7 +264,7 @@ def incline_curve(
     """:func:`solve_incline` for many thicknesses at one angle, aligned with ``H_over_d``.
 
     The thicknesses are visited in increasing order by one natural-parameter
-    continuation from H_stop (:func:`ngf_spectral.continuation.march`), much
+    continuation from H_stop (:func:`ngf_spectral.solvers.continuation.march`), much
     faster than independent calls.
     """
     tol = check.tolerance("tol", tol)
@@ -400,7 +400,7 @@ def froude_curve(
     Notes
     -----
     ``Fr(1) = 0`` exactly (the bifurcation point).  The R > 1 are visited in
-    increasing order by :func:`ngf_spectral.continuation.march` (Newton from a
+    increasing order by :func:`ngf_spectral.solvers.continuation.march` (Newton from a
     secant predictor, steps halved when Newton fails or leaves the flowing
     branch), so the result does not depend on the order or spacing of the input.
     A single R > 1 is solved directly, by Newton from the leading-order

@@ -20,6 +20,7 @@ import warnings
 from collections.abc import Sequence
 
 from ngf_spectral._version import __version__
+from ngf_spectral.blas import blas_capped
 from ngf_spectral.cli import common
 from ngf_spectral.cli.commands import COMMANDS
 from ngf_spectral.errors import NgfError
@@ -108,7 +109,7 @@ def _main(argv: Sequence[str] | None) -> int:
         if getattr(args, "func", None) is None:
             parser.print_help(sys.stderr)
             return 2
-        status = int(args.func(args) or 0)
+        status = int(blas_capped(args.func)(args) or 0)  # one BLAS thread: faster and reproducible
         sys.stdout.flush()  # a write failure (full disk) must surface here, not at exit
         for w in common.WARNINGS:
             print(f"ngf-spectral: warning: {w}", file=sys.stderr)

@@ -52,6 +52,7 @@ from ngf_spectral.analysis.phase_map import phase_map
 from ngf_spectral.analysis.profiles import FIG4B_R, ProfileSet, profile_sets
 from ngf_spectral.analysis.stability import stability_exchange
 from ngf_spectral.analysis.transients import Transients, transient_checks
+from ngf_spectral.blas import blas_capped
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
 from ngf_spectral.plotting.asymptotics_figure import asymptotics_figure
 from ngf_spectral.plotting.branch_stability import plot_branch_stability
@@ -192,6 +193,7 @@ def _check_request(formats: Sequence[str], only: Sequence[str] | None) -> None:
             raise ValueError(f"figure {name!r} is not one of {', '.join(FIGURE_NAMES)}")
 
 
+@blas_capped
 def make_all(
     out_dir: str | Path = "figures",
     *,

@@ -4,7 +4,7 @@ We solve ``F(g) = g_zz + a g - b g^2/sqrt(z + z_top) = 0`` with the
 problem's Robin conditions (the steady form of Eqs. 7, 17, and Eq. 18).
 Newton--Kantorovich linearises the *continuous* operator,
 ``F'(g) dg = dg_zz + (a - 2 b g/sqrt(z + z_top)) dg``, and the correction
-solves ``F'(g) dg = -F(g)`` on the mesh of :mod:`ngf_spectral.collocation`,
+solves ``F'(g) dg = -F(g)`` on the mesh of :mod:`ngf_spectral.spectral.collocation`,
 where the map ``x = sqrt(z + z_top)`` makes all coefficients polynomial so
 that the iteration converges spectrally also for ``z_top = 0``.
 
@@ -29,18 +29,15 @@ BLAS threads are capped in the public entry points (:data:`BLAS_THREADS`).
 
 from __future__ import annotations
 
-import functools
 import math
-import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
 
 import numpy as np
 import scipy.linalg as sla
-from threadpoolctl import ThreadpoolController  # type: ignore[import-untyped]
 
 from ngf_spectral import validation as check
+from ngf_spectral.blas import BLAS_THREADS, blas_capped
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.results import FrozenResult
@@ -176,43 +173,6 @@ def residual(mesh: Mesh, u: np.ndarray) -> np.ndarray:
 #: steps on the same factors (measured: saves 1-2 of 5-7 factorisations per
 #: solve from the leading-order predictor, same convergence test).
 _CHORD_SWITCH = 1e-3
-
-
-# -- BLAS threads -------------------------------------------------------------
-#: Package policy: the steady solvers factor and solve dense systems of ~50 to
-#: ~1000 unknowns, where BLAS threads only add synchronisation (issue 11: with
-#: numpy/scipy's default threads on a loaded 2-core machine the Fr sweep ran
-#: up to 7x slower).  Inside the solvers' public entry points BLAS is capped
-#: at this many threads with threadpoolctl; the environment variable
-#: ``NGF_SPECTRAL_BLAS_THREADS`` overrides it, 0 leaves BLAS alone.
-BLAS_THREADS = int(os.environ.get("NGF_SPECTRAL_BLAS_THREADS", "1"))
-_F = TypeVar("_F", bound=Callable[..., Any])
-_controller: ThreadpoolController | None = None
-_capped_depth = 0
-
-
-def blas_capped(fn: _F) -> _F:
-    """Run ``fn`` with BLAS capped at :data:`BLAS_THREADS` threads (restored after).
-
-    Nested calls pay nothing: only the outermost call sets the limit (one
-    ``ThreadpoolController.limit`` costs ~30 us, a small Newton solve ~1 ms).
-    """
-
-    @functools.wraps(fn)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        global _controller, _capped_depth
-        if _capped_depth or BLAS_THREADS <= 0:
-            return fn(*args, **kwargs)
-        if _controller is None:
-            _controller = ThreadpoolController()
-        _capped_depth += 1
-        try:
-            with _controller.limit(limits=BLAS_THREADS, user_api="blas"):
-                return fn(*args, **kwargs)
-        finally:
-            _capped_depth -= 1
-
-    return wrapper  # type: ignore[return-value]
 
 
 # -- dense LU through LAPACK directly ----------------------------------------
@@ -510,7 +470,7 @@ def solve_from(
         if require_flowing:
             why = check_flowing(mesh, u, tol)
             if why is not None:
-                raise fail(why, "use continuation from H_stop (ngf_spectral.continuation)")
+                raise fail(why, "use continuation from H_stop (ngf_spectral.solvers.continuation)")
         if all(happy):
             break
         if max(p.n for p in mesh.pieces) >= max_n:
@@ -561,10 +521,10 @@ def chord_batch(
     b = np.array([m.problem.b for m in meshes])
     zy, zr, Hs = m0.zy_t[:, None], m0.zy_rsq_t[:, None], m0.flux_scale
     steps: list[list[float]] = [[] for _ in range(K)]
-    status = np.zeros(K, dtype=int)  # 0 active, 1 converged, -1 abandoned
+    status: list[int] = [0] * K  # 0 active, 1 converged, -1 abandoned
     contraction = np.zeros(K)
     for _ in range(max_steps):
-        act = np.flatnonzero(status == 0)
+        act = np.flatnonzero(np.asarray(status) == 0)
         if act.size == 0:
             break
         Ua = U[:, act]
@@ -575,7 +535,7 @@ def chord_batch(
         cache.chord_solves += 1
         with np.errstate(invalid="ignore", over="ignore"):
             rel = np.max(np.abs(D), axis=0) / np.maximum(np.max(np.abs(Ua), axis=0), _EPS)
-        for i, k in enumerate(act):
+        for i, k in enumerate(act.tolist()):
             r = float(rel[i])
             if not math.isfinite(r):
                 status[k] = -1

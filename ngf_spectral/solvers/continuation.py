@@ -584,7 +584,7 @@ def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.n
     """A start for Newton at any height, from the leading terms of the two expansions.
 
     * Near onset (``R = H/H_stop < 1.5``, paper BCs): the weakly nonlinear
-      state ``c cos(pi z/2H)`` (DESIGN.md section 3; the leading term of
+      state ``c cos(pi z/2H)`` (docs/design.md, section 3; the leading term of
       ``ngf_spectral.analysis.asymptotics.onset_expansion``), with the
       projected amplitude ``c = lambda_1 int phi^2 / (b int phi^3/sqrt(z + z_top))``
       and ``lambda_1 = a - (pi/2H)^2`` in closed form.
@@ -670,7 +670,8 @@ def _infer_lambda(family: Family, st: SteadyState, p_onset: float) -> float:
 def _bisect_branch_point(branch: Branch, a: BranchPoint, b: BranchPoint, tol: float) -> float:
     """Parameter where the leading growth rate changes sign between two points."""
     lo, hi = a.parameter, b.parameter
-    s_lo = a.growth_rate
+    assert a.growth_rate is not None  # branch points are bisected only between points with rates
+    s_lo: float = a.growth_rate
     for _ in range(40):
         mid = math.sqrt(lo * hi)
         st = branch.solve_at(mid, tol)

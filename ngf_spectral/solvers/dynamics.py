@@ -60,6 +60,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ngf_spectral import validation as check
+from ngf_spectral.blas import blas_capped
 from ngf_spectral.model.bagnold import bagnold_fluidity, bagnold_velocity
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.results import FrozenResult
@@ -172,6 +173,7 @@ class SemiDiscretisation:
         return ev[np.argsort(-ev.real)]
 
 
+@blas_capped
 def semi_discretise(problem: FluidityProblem, mesh: Mesh | None = None, *, n: int = 32) -> SemiDiscretisation:
     """Build the method-of-lines ODE of ``problem`` on ``mesh`` (default ``build_mesh(problem, n)``).
 
@@ -345,6 +347,7 @@ def default_steady_tol(problem: FluidityProblem) -> float:
     return 1e-9 if problem.z_top > 0 else 1e-6
 
 
+@blas_capped
 def evolve(
     problem: FluidityProblem,
     initial: Initial,

@@ -27,6 +27,7 @@ import scipy.linalg as sla
 from scipy.optimize import brentq
 
 from ngf_spectral import validation as check
+from ngf_spectral.blas import blas_capped
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.results import FrozenResult
@@ -112,6 +113,7 @@ def mesh_eigenvalues(
     return vals[order], E @ vecs[:, finite][:, order]
 
 
+@blas_capped
 def spectrum(
     problem: FluidityProblem,
     base_state: BaseState | None = None,
@@ -250,6 +252,7 @@ def hstop_general(problem: FluidityProblem, *, rtol: float = 1e-14, n: int = 16)
     return res.hstop
 
 
+@blas_capped
 def hstop_chebyshev(problem: FluidityProblem, *, rtol: float = 1e-14, n: int = 16) -> float:
     """H_stop by the Chebyshev eigen solver: Brent's root of ``sigma_max(H) = 0``.
 

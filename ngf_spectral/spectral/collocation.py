@@ -180,7 +180,7 @@ class Mesh:
             raise ValueError(f"breakpoints must increase from 0 to 1, got {bp!r}")
         if coordinate not in ("sqrt", "linear"):
             raise ValueError(f"coordinate = {coordinate!r} is not one of sqrt, linear")
-        ns = [int(n)] * (bp.size - 1) if np.isscalar(n) else [int(v) for v in n]  # type: ignore[arg-type]
+        ns = [int(v) for v in n] if isinstance(n, list | tuple | np.ndarray) else [int(n)] * (bp.size - 1)
         if len(ns) != bp.size - 1 or min(ns) < 4:
             raise ValueError(f"n must give one degree >= 4 per piece, got {n!r}")
         if coordinate == "linear" and problem.z_top == 0.0 and problem.b != 0.0:

@@ -1,0 +1,59 @@
+"""BLAS threads: one policy for the whole package (threadpoolctl).
+
+The toolkit's linear algebra is many small dense factorisations, where BLAS
+threads cost more than they give and make the last bits depend on the thread
+count.  :func:`blas_capped` caps them around an entry point.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import sys
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+from threadpoolctl import ThreadpoolController  # type: ignore[import-untyped]
+
+__all__ = ["BLAS_THREADS", "blas_capped"]
+
+#: Package policy: the solvers factor and solve dense systems of ~50 to
+#: ~1000 unknowns, where BLAS threads only add synchronisation (issue 11: with
+#: numpy/scipy's default threads on a loaded 2-core machine the Fr sweep ran
+#: up to 7x slower), and the threads' reduction order changes the last bits,
+#: so a run is reproducible only at a fixed thread count.  Inside the solvers'
+#: public entry points (steady, continuation, eigen, method of lines) and the
+#: command line BLAS is capped
+#: at this many threads with threadpoolctl; the environment variable
+#: ``NGF_SPECTRAL_BLAS_THREADS`` overrides it, 0 leaves BLAS alone.
+BLAS_THREADS = int(os.environ.get("NGF_SPECTRAL_BLAS_THREADS", "1"))
+_F = TypeVar("_F", bound=Callable[..., Any])
+_controller: ThreadpoolController | None = None
+_controller_modules = -1  # len(sys.modules) when the controller was made
+_capped_depth = 0
+
+
+def blas_capped(fn: _F) -> _F:
+    """Run ``fn`` with BLAS capped at :data:`BLAS_THREADS` threads (restored after).
+
+    Nested calls pay nothing: only the outermost call sets the limit (one
+    ``ThreadpoolController.limit`` costs ~30 us, a small Newton solve ~1 ms).
+    """
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        global _controller, _controller_modules, _capped_depth
+        if _capped_depth or BLAS_THREADS <= 0:
+            return fn(*args, **kwargs)
+        if _controller is None or len(sys.modules) != _controller_modules:
+            # a controller knows the BLAS libraries loaded when it was made (~0.4 ms to make):
+            # remake it after imports, which may have loaded another (scipy ships its own OpenBLAS)
+            _controller, _controller_modules = ThreadpoolController(), len(sys.modules)
+        _capped_depth += 1
+        try:
+            with _controller.limit(limits=BLAS_THREADS, user_api="blas"):
+                return fn(*args, **kwargs)
+        finally:
+            _capped_depth -= 1
+
+    return wrapper  # type: ignore[return-value]
