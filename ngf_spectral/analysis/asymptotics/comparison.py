@@ -19,6 +19,7 @@ from ngf_spectral.analysis.asymptotics.profile_shape import (
 )
 from ngf_spectral.analysis.asymptotics.tall_layer import TallLayerExpansion, tall_layer_expansion
 from ngf_spectral.analysis.asymptotics.universal import branch_reaching
+from ngf_spectral.blas import blas_capped
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
 from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.continuation import Branch
@@ -68,6 +69,7 @@ class AsymptoticsComparison(FrozenResult):
     version: str = __version__
 
 
+@blas_capped
 def compare_with_numerics(beta: float = BETA_GLASS_BEADS, *, R_max: float = 1e4,
                           branch: Branch | None = None) -> AsymptoticsComparison:
     """Evaluate the Eq. 18 branch at onset and tall-layer points and the expansions there."""

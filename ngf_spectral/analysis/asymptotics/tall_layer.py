@@ -32,6 +32,7 @@ from ngf_spectral.analysis.asymptotics.constants import (
     C_BASE,
     frozen_forms,
 )
+from ngf_spectral.blas import blas_capped
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
 from ngf_spectral.results import FrozenResult
@@ -93,6 +94,7 @@ class SurfaceLayer(FrozenResult):
     version: str = __version__
 
 
+@blas_capped
 def _solve_surface(L: float, n: int) -> tuple[float, float, np.ndarray, np.ndarray, float]:
     """Newton on ``h_s = 2 s w``, ``w_s = 2 h^2 - 2 s h`` (``zeta = s^2``, ``w = dh/dzeta``)."""
     S = math.sqrt(L)
@@ -198,6 +200,7 @@ def _outer_poly(n: int, X: np.ndarray, a: list[float]) -> np.ndarray:
     return out
 
 
+@blas_capped
 def _solve_base(order: int, X_max: float, n: int) -> tuple[list[float], np.ndarray, np.ndarray]:
     X = cheb.cheb_points(n, 0.0, X_max)
     D2 = cheb.diff_matrices(n, 0.0, X_max, 2)[1]
