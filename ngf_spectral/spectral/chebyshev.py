@@ -828,6 +828,12 @@ def piecewise_resolution(pieces: Sequence[npt.ArrayLike], tol: float, scale: flo
     for coeffs in pieces:
         c = np.abs(np.asarray(coeffs, dtype=float)) / gmax
         last = float(np.max(c[-max(3, c.size // 8):]))
+        if last <= bar:
+            # resolved by the cheap test: the trailing coefficients are the estimate, and
+            # standardChop (a Python loop, most of this function's cost) is not needed
+            happy.append(True)
+            worst = max(worst, last)
+            continue
         c_env = c.copy()
         c_env[0] = max(c_env[0], 1.0)  # normalise the envelope by the scale
         ok, _, chop_tail = is_happy(c_env, tol=min(max(tol, 1e-16), 1e-1))
