@@ -15,7 +15,8 @@ Baselines measured in the same run:
   the same with one Richardson extrapolation (h, h/2);
 * the closed-form Eq. 11 (``JopRheology.hstop``, and the bare formula).
 
-Target: ``hstop_general`` for general (Robin) BCs under 5 ms on one core.
+Target: ``hstop_chebyshev`` (the Chebyshev eigen route to H_stop, the independent check of
+``hstop_general``'s closed form; see bench_hstop.py) for general (Robin) BCs under 5 ms on one core.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from scipy.linalg import eigh_tridiagonal  # noqa: E402
 import ngf_spectral.solvers.eigen as eigen_mod  # noqa: E402
 from ngf_spectral.model.problem import FluidityProblem, RobinBC  # noqa: E402
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology  # noqa: E402
-from ngf_spectral.solvers.eigen import hstop_general, mesh_eigenvalues, spectrum  # noqa: E402
+from ngf_spectral.solvers.eigen import hstop_chebyshev, mesh_eigenvalues, spectrum  # noqa: E402
 from ngf_spectral.spectral.collocation import Mesh  # noqa: E402
 
 HSTOP_TARGET_S = 5e-3
@@ -172,29 +173,29 @@ def main() -> int:
 
     # --- stopping heights ----------------------------------------------------
     def solves(prob: FluidityProblem) -> int:
-        """Eigen-solves made by one hstop_general call (counted by wrapping the helper)."""
-        orig = eigen_mod._leading_static
+        """Eigen-solves made by one hstop_chebyshev call (counted by wrapping the helper)."""
+        orig = eigen_mod.leading_static_eigenvalue
         count = [0]
 
         def counted(*args, **kw):
             count[0] += 1
             return orig(*args, **kw)
 
-        eigen_mod._leading_static = counted
+        eigen_mod.leading_static_eigenvalue = counted
         try:
-            hstop_general(prob)
+            hstop_chebyshev(prob)
         finally:
-            eigen_mod._leading_static = orig
+            eigen_mod.leading_static_eigenvalue = orig
         return count[0]
 
-    t_hdef = best_time(lambda: hstop_general(p_def))
-    add("hstop_general, default BCs", f"n=16 x{solves(p_def)}", t_hdef, rel(hstop_general(p_def), hstop_def))
-    t_hrob = best_time(lambda: hstop_general(p_rob))
-    add(f"hstop_general, Robin {ELL_S:g}/{ELL_B:g}", f"n=16 x{solves(p_rob)}", t_hrob, rel(hstop_general(p_rob), hstop_rob))
+    t_hdef = best_time(lambda: hstop_chebyshev(p_def))
+    add("hstop_chebyshev, default BCs", f"n=16 x{solves(p_def)}", t_hdef, rel(hstop_chebyshev(p_def), hstop_def))
+    t_hrob = best_time(lambda: hstop_chebyshev(p_rob))
+    add(f"hstop_chebyshev, Robin {ELL_S:g}/{ELL_B:g}", f"n=16 x{solves(p_rob)}", t_hrob, rel(hstop_chebyshev(p_rob), hstop_rob))
     p_rob2 = FluidityProblem(a=a, b=1.0, H=H, surface=RobinBC(4.0), base=RobinBC(4.0))
-    t_hrob2 = best_time(lambda: hstop_general(p_rob2))
-    add("hstop_general, Robin 4/4", f"n=16 x{solves(p_rob2)}", t_hrob2,
-        rel(hstop_general(p_rob2), robin_hstop(a, 4.0, 4.0)))
+    t_hrob2 = best_time(lambda: hstop_chebyshev(p_rob2))
+    add("hstop_chebyshev, Robin 4/4", f"n=16 x{solves(p_rob2)}", t_hrob2,
+        rel(hstop_chebyshev(p_rob2), robin_hstop(a, 4.0, 4.0)))
 
     jop = JopRheology(GLASS_BEADS)
     mat = GLASS_BEADS
@@ -210,8 +211,8 @@ def main() -> int:
     add("Eq. 11, bare math formula", "-", t_eq11_bare, "ref")
     a_gb, _ = jop.steady_coefficients(theta)
     p_gb = FluidityProblem(a=a_gb, b=1.0, H=10.0, kappa=mat.A**2)
-    add("hstop_general, glass beads 25 deg", f"n=16 x{solves(p_gb)}", best_time(lambda: hstop_general(p_gb)),
-        rel(hstop_general(p_gb), float(jop.hstop(theta))))
+    add("hstop_chebyshev, glass beads 25 deg", f"n=16 x{solves(p_gb)}", best_time(lambda: hstop_chebyshev(p_gb)),
+        rel(hstop_chebyshev(p_gb), float(jop.hstop(theta))))
 
     # --- finite-difference baseline -----------------------------------------
     c_fd = rel(fd_leading(a, H, 1000), exact_def) * 1000**2  # error ~ c/M^2
@@ -257,7 +258,7 @@ def main() -> int:
     print()
     worst = max(t_hdef, t_hrob, t_hrob2)
     verdict = "PASS" if worst < HSTOP_TARGET_S else "FAIL"
-    print(f"target hstop_general (general BCs) < {HSTOP_TARGET_S * 1e3:g} ms on one core: "
+    print(f"target hstop_chebyshev (general BCs) < {HSTOP_TARGET_S * 1e3:g} ms on one core: "
           f"worst {worst * 1e3:.2f} ms -> {verdict}")
     print(f"FD2 needs M = {M6} intervals for 1e-6 ({t_fd6 * 1e3:.2f} ms); "
           f"1e-10 is below its double-precision round-off floor (best {e_best:.1e} at M = {M_best}).")
