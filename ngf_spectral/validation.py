@@ -21,10 +21,10 @@ Z_TOP_MAX: float = 1e3
 #: (N ~ 1000); at R = 1e6 the solver runs out of resolution after minutes.
 R_MAX: float = 1e5
 #: Froude slopes beta accepted (Eqs. 13, 15, 18).  Fr is proportional to beta
-#: exactly, but the coefficients of the expansions (~ beta x O(1)) and the
-#: scaled fluidity (~ 1/beta) must stay normal doubles: beta is O(0.1) in
-#: every experiment, so 1e-100 .. 1e100 loses nothing.
-BETA_RANGE: tuple[float, float] = (1e-100, 1e100)
+#: exactly (the solvers work at unit scale and rescale), so only the results
+#: themselves (~ beta x O(10) for the tall-layer coefficients) must stay
+#: normal doubles.
+BETA_RANGE: tuple[float, float] = (1e-300, 1e300)
 
 
 def show(value: Any) -> str:

@@ -85,3 +85,17 @@ def test_degenerate_material_refused() -> None:
     with pytest.raises(ValueError, match="foo is not a Material parameter"):
         GLASS_BEADS.replace(foo=1.0)
     assert isinstance(GLASS_BEADS.replace(mu2=0.382 * (1 + 1e-6)), Material)
+
+
+def test_extreme_but_legal_scales_are_solved_in_scaled_form() -> None:
+    # g'' + a g - b g^2/sqrt(z + z_top) = 0 is invariant under (g, b) -> (c g, b/c), and Fr of
+    # Eq. 18 is proportional to beta: the exact scalings are the independent reference.
+    ref = froude_curve([2.0, 5.0])
+    tiny = froude_curve([2.0, 5.0], beta=1e-150)
+    assert tiny.Fr == pytest.approx(ref.Fr * (1e-150 / 0.136), rel=1e-13)
+    base = solve_incline(GLASS_BEADS, 24.0, 10.0)
+    for phi in (1e-300, 1e-100):                 # b ~ 1/sqrt(phi), so Fr ~ sqrt(phi)
+        f = solve_incline(GLASS_BEADS.replace(phi=phi), 24.0, 10.0)
+        assert f.flowing and f.Fr == pytest.approx(base.Fr * math.sqrt(phi / GLASS_BEADS.phi), rel=1e-12)
+    huge_b = solve_incline(GLASS_BEADS.replace(b=1e300), 24.0, 10.0)
+    assert huge_b.flowing and 0 < huge_b.Fr < 1e-290

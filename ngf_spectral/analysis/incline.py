@@ -9,6 +9,7 @@ sqrt(G/d), velocity in sqrt(G d), growth rates in 1/t0.  The Froude number
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -21,7 +22,7 @@ from ngf_spectral.errors import NoSteadyStateError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc, scaled_problem
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, resolve_rheology
 from ngf_spectral.results import FrozenResult
-from ngf_spectral.solvers.bvp import SteadyState
+from ngf_spectral.solvers.bvp import SteadyState, rescaled_state
 from ngf_spectral.solvers.continuation import Branch, follow_branch, march, solve_direct
 from ngf_spectral.solvers.eigen import Spectrum, spectrum
 
@@ -35,6 +36,7 @@ __all__ = [
     "FroudeCurve",
     "froude_curve",
     "scaled_branch",
+    "unit_scaled",
 ]
 
 
@@ -244,7 +246,7 @@ def solve_incline(
     if rate <= 0 or not H_over_d > hs:
         return _static_flow(static if static is not None else spectrum(problem, modes=1), common)
     _check_flowing_range(problem, hs, problem.H)
-    st = solve_direct(problem.with_H, hs, problem.H, tol=tol)
+    st = rescaled_state(solve_direct(unit_scaled(problem).with_H, hs, problem.H, tol=tol), problem)
     return _flow_from_state(st, mu, common)
 
 
@@ -283,7 +285,8 @@ def incline_curve(
     if np.any(flowing):
         targets = np.unique(Hs[flowing])
         _check_flowing_range(problem, hs, float(targets[-1]))
-        solved = dict(zip(targets.tolist(), march(problem.with_H, hs, targets, tol=tol), strict=True))
+        states = march(unit_scaled(problem).with_H, hs, targets, tol=tol)
+        solved = {float(H): rescaled_state(st, problem.with_H(float(H))) for H, st in zip(targets, states, strict=True)}
     for i, H in enumerate(Hs):
         p = problem.with_H(float(H))
         if flowing[i] and p.paper_bcs:
@@ -302,6 +305,19 @@ def incline_curve(
         else:
             out[i] = _flow_from_state(solved[float(H)], mu, common)
     return out  # type: ignore[return-value]
+
+
+def unit_scaled(problem: FluidityProblem) -> FluidityProblem:
+    """``problem`` with ``b = a``: the form the steady solvers work in.
+
+    ``g'' + a g - b g^2/sqrt(z + z_top) = 0`` is invariant under
+    ``(g, b) -> (c g, b/c)`` (:func:`ngf_spectral.solvers.bvp.rescaled_state`),
+    so the flowing state is ``(a/b)`` times that of the unit-scale problem,
+    whose ``g`` is of order one.  Solving there keeps legal but extreme
+    materials (``b = 1e300``, ``phi = 1e-300``, ``beta = 1e-150``) inside the
+    normal doubles, where the unscaled state would underflow to "g = 0".
+    """
+    return dataclasses.replace(problem, b=problem.a) if problem.a > 0 and problem.b > 0 else problem
 
 
 def _check_flowing_range(problem: FluidityProblem, hs: float, H: float) -> None:
@@ -406,7 +422,7 @@ def froude_curve(
     A single R > 1 is solved directly, by Newton from the leading-order
     predictor (:func:`ngf_spectral.solvers.continuation.solve_direct`).
     """
-    beta = check.positive("beta", beta)
+    beta = check.froude_slope("beta", beta)
     tol = check.tolerance("tol", tol)
     Rv = np.atleast_1d(check.real_array("R", R))
     if Rv.ndim != 1 or Rv.size == 0:
@@ -424,11 +440,13 @@ def froude_curve(
         order = np.argsort(Rv)
         order = order[flowing[order]]
         uniq, inverse = np.unique(Rv[order], return_inverse=True)
-        family = lambda r: scaled_problem(r, beta)  # noqa: E731
+        unit = lambda r: unit_scaled(scaled_problem(r, BETA_GLASS_BEADS))  # noqa: E731
         if uniq.size == 1:  # one point: Newton from the leading-order predictor, no march
-            solved = [solve_direct(family, 1.0, float(uniq[0]), tol=tol)]
+            found = [solve_direct(unit, 1.0, float(uniq[0]), tol=tol)]
         else:
-            solved = march(family, 1.0, uniq, tol=tol)
+            found = march(unit, 1.0, uniq, tol=tol)
+        # g of Eq. 18 is proportional to beta: any beta > 0 from the one unit-scale solve
+        solved = [rescaled_state(st, scaled_problem(float(r), beta)) for r, st in zip(uniq, found, strict=True)]
         for k, i in enumerate(order):
             st = solved[inverse[k]]
             Fr[i] = Rv[i] * st.first_moment()

@@ -29,6 +29,7 @@ BLAS threads are capped in the public entry points (:data:`BLAS_THREADS`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -44,7 +45,7 @@ from ngf_spectral.results import FrozenResult
 from ngf_spectral.spectral import chebyshev as cheb
 from ngf_spectral.spectral.collocation import Mesh, apriori_mesh, build_mesh, relayout
 
-__all__ = ["NewtonReport", "SteadyState", "FactorCache", "newton", "residual", "jacobian", "solve_steady", "solve_from", "resolution",
+__all__ = ["NewtonReport", "SteadyState", "FactorCache", "newton", "residual", "jacobian", "solve_steady", "solve_from", "resolution", "rescaled_state",
            "check_flowing", "BLAS_THREADS", "blas_capped", "lu_factor", "lu_solve", "newton_tolerance",
            "chord_batch"]
 
@@ -340,6 +341,22 @@ def resolution(mesh: Mesh, u: np.ndarray, tol: float) -> tuple[list[bool], float
     """
     g = mesh.split(u)[0]
     return cheb.piecewise_resolution(mesh.coefficients(g), tol, max(float(np.max(np.abs(g))), _EPS))
+
+
+def rescaled_state(state: SteadyState, problem: FluidityProblem) -> SteadyState:
+    """``state`` as the solution of ``problem``, which differs from ``state.problem`` only in ``b``.
+
+    The steady equation ``g'' + a g - b g^2/sqrt(z + z_top) = 0`` (and its Robin
+    conditions) is invariant under ``(g, b) -> (c g, b/c)``: with
+    ``c = state.problem.b / problem.b`` the scaled values solve ``problem``
+    exactly, with the same resolution and the same relative error estimate.
+    Solvers use it to work at ``b = a`` (``g`` of order one) whatever the
+    material's scales, and report the answer for the problem asked.
+    """
+    if dataclasses.replace(state.problem, b=problem.b) != problem or not problem.b > 0:
+        raise ValueError("rescaled_state: the problems must differ only in b > 0")
+    c = state.problem.b / problem.b
+    return dataclasses.replace(state, problem=problem, mesh=state.mesh.with_problem(problem), u=state.u * c)
 
 
 def check_flowing(mesh: Mesh, u: np.ndarray, tol: float) -> str | None:

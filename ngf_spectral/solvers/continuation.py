@@ -197,13 +197,16 @@ def _projected_amplitude(mesh: Mesh, u: np.ndarray, lam1: float) -> float:
 
 
 def _onset_conditioning(state: SteadyState, eps: float) -> SteadyState:
-    """Raise the error estimate to the round-off floor ``~1e-15/eps`` near onset.
+    """Raise the error estimate to the round-off floor ``4e-15/eps`` near onset.
 
     The Jacobian of the flowing state is singular to ``O(eps)`` as the branch
     meets ``g = 0`` (``eps = p/p_onset - 1``), so round-off is amplified by
     ``1/eps``; neither the Chebyshev tail nor Newton's contraction sees that.
+    The constant is measured: against the closed-form onset expansion (Eq. 18,
+    ``1e-7 <= eps <= 2e-6``, tol 1e-10 and 1e-12) the relative error of Fr
+    reached ``1.3e-15/eps``; 4e-15 leaves a factor 3.
     """
-    floor = 1e-15 / eps if eps > 0 else math.inf
+    floor = 4e-15 / eps if eps > 0 else math.inf
     if floor <= state.error_estimate:
         return state
     return dataclasses.replace(state, error_estimate=floor)
