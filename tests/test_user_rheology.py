@@ -116,3 +116,40 @@ def test_default_source_below_theta1_is_a_clear_error() -> None:
     assert float(rh.source(0.5)) == pytest.approx(float(PL.source(0.5)), rel=1e-15)
     with pytest.raises(ValueError, match="override Rheology.source to analyse layers below theta_1"):
         rh.source(0.3)
+
+
+def test_sweep_point_export_record_recomputes_the_result() -> None:
+    from ngf_spectral.io.export import rheology_from_record, to_dict
+    from ngf_spectral.io.sweep import SerialExecutor, incline_point, sweep
+
+    rec = incline_point(26.0, 12.0, rheology=PL)
+    again = rheology_from_record(rec)
+    assert again == PL and type(again) is PowerLawRheology
+    assert rec["Fr"] == solve_incline(again, 26.0, 12.0).Fr
+    with pytest.raises(ValueError, match="carries its material"):
+        incline_point(26.0, 12.0, rheology=PL, A=0.6)
+    res = sweep(incline_point, [dict(theta_deg=26.0, H_over_d=h, rheology=PL) for h in (8.0, 12.0)],
+                SerialExecutor())
+    assert [o.result["Fr"] for o in res.outcomes] == [solve_incline(PL, 26.0, h).Fr for h in (8.0, 12.0)]
+    flow_rec = to_dict(solve_incline(PL, 26.0, 12.0), parameters=PL)
+    assert flow_rec["parameters"]["rheology_parameters"] == {"c": 0.9, "n": 0.5}
+
+
+def test_cli_takes_a_user_rheology(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+    from pathlib import Path
+
+    from ngf_spectral.cli import main
+
+    monkeypatch.chdir(Path(__file__).parent)     # the module is found in the working directory
+    argv = ["hstop", "--theta", "26", "--rheology", "user_rheology:PowerLawRheology",
+            "--rheology-param", "n=0.5", "--rheology-param", "c=0.9", "--json"]
+    assert main(argv) == 0
+    row = json.loads(capsys.readouterr().out)[0]
+    assert row["hstop_over_d"] == pytest.approx(hstop_closed_form(M, 0.9, 0.5, 26.0), rel=1e-14)
+    assert row["parameters"]["rheology_class"] == "user_rheology:PowerLawRheology"
+    assert main(["hstop", "--theta", "26", "--rheology", "no_such_module:X"]) == 2
+    assert "cannot import module 'no_such_module'" in capsys.readouterr().err
+    assert main(["hstop", "--theta", "26", "--rheology", "user_rheology:PowerLawRheology",
+                 "--rheology-param", "k=1"]) == 2
+    assert "cannot build it with parameters" in capsys.readouterr().err

@@ -81,7 +81,11 @@ def add_output_arguments(p: argparse.ArgumentParser, *, json_help: str, csv_help
 
 def add_material_arguments(p: argparse.ArgumentParser) -> None:
     """Material overrides (defaults: glass beads) and the rheology choice."""
-    p.add_argument("--rheology", choices=RHEOLOGY_NAMES, default="jop", help="local rheology (default jop)")
+    p.add_argument("--rheology", default="jop", metavar="NAME",
+                   help="local rheology: jop (default), linear, consistent, or your own Rheology subclass as "
+                        "package.module:ClassName (importable; see README, 'Your own rheology')")
+    p.add_argument("--rheology-param", action="append", default=None, metavar="NAME=VALUE", dest="rheology_param",
+                   help="a parameter of your own rheology class (repeat for several), e.g. --rheology-param n=0.5")
     p.add_argument("--mu-s", type=float, default=None, help=f"static friction (default {GLASS_BEADS.mu_s})")
     p.add_argument("--mu2", type=float, default=None, help=f"limiting friction (default {GLASS_BEADS.mu2})")
     p.add_argument("--b", type=float, default=None, help=f"rheology slope b (default {GLASS_BEADS.b})")
@@ -126,7 +130,37 @@ def material_from_args(args: argparse.Namespace) -> Material:
 
 def rheology_from_args(args: argparse.Namespace) -> Rheology:
     check_consistent_only(args.rheology, args.beta, args.B_const)
-    return make_rheology(args.rheology, material_from_args(args), beta=args.beta, B=args.B_const)
+    own = _rheology_params(getattr(args, "rheology_param", None))
+    if own and ":" not in args.rheology:
+        raise ValueError(f"--rheology-param applies to your own rheology class (--rheology package.module:Class), "
+                         f"not to --rheology {args.rheology}")
+    if ":" not in args.rheology and args.rheology not in RHEOLOGY_NAMES:
+        raise ValueError(f"--rheology {args.rheology!r} is not one of {', '.join(RHEOLOGY_NAMES)} "
+                         "or package.module:ClassName")
+    if ":" in args.rheology and os.getcwd() not in sys.path:
+        # as uvicorn and gunicorn do: a module in the working directory is importable by name
+        sys.path.insert(0, os.getcwd())
+    material = material_from_args(args)
+    try:
+        return make_rheology(args.rheology, material, beta=args.beta, B=args.B_const, parameters=own or None)
+    except ValueError as exc:
+        if str(exc).startswith("rheology = "):  # about the user's class: name the flag
+            raise ValueError(f"--rheology: {exc}") from None
+        raise
+
+
+def _rheology_params(items: list[str] | None) -> dict[str, float]:
+    """``--rheology-param NAME=VALUE`` (repeatable) as a mapping of floats."""
+    out: dict[str, float] = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise ValueError(f"--rheology-param {item!r} must be NAME=VALUE")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise ValueError(f"--rheology-param {item!r}: {value!r} is not a number") from None
+    return out
 
 
 def check_consistent_only(rheology: str | None, beta: Any, B: Any) -> None:

@@ -57,10 +57,17 @@ from typing import IO, Any
 import numpy as np
 
 from ngf_spectral._version import __version__
-from ngf_spectral.model.rheology import ConsistentRheology, Material, Rheology
+from ngf_spectral.model.rheology import (
+    RHEOLOGY_NAMES,
+    ConsistentRheology,
+    Material,
+    Rheology,
+    make_rheology,
+    rheology_class_path,
+)
 
 __all__ = ["to_dict", "to_json", "to_csv", "columns", "jsonable", "describe_material", "flat_row", "rows_to_columns",
-           "UNITS", "atomic_open", "check_path"]
+           "UNITS", "atomic_open", "check_path", "rheology_from_record"]
 
 #: Units of the quantities that appear in exported results.
 UNITS: dict[str, str] = {
@@ -172,7 +179,36 @@ def describe_material(obj: Material | Rheology) -> dict[str, Any]:
     if isinstance(obj, ConsistentRheology):
         out["beta"] = obj.beta
         out["B"] = None if obj.beta is not None else float(np.asarray(obj.B(1.0)))
+    elif isinstance(obj, Rheology) and obj.name not in RHEOLOGY_NAMES:
+        # a user's class: the record says where it lives and what its own parameters are,
+        # so that rheology_from_record rebuilds it and the result can be recomputed
+        out["rheology_class"] = rheology_class_path(obj)
+        out["rheology_parameters"] = dict(obj.parameters())
     return out
+
+
+def rheology_from_record(record: Mapping[str, Any]) -> Rheology:
+    """The rheology a record describes (the inverse of :func:`describe_material`).
+
+    Takes ``record["parameters"]`` if present (the layout of :func:`to_dict`),
+    else the record itself; a user's rheology is imported from its
+    ``rheology_class`` and rebuilt with its own parameters.
+    """
+    params = record.get("parameters", record)
+    if not isinstance(params, Mapping) or "rheology" not in params:
+        raise ValueError("the record has no rheology (pass parameters= to to_dict or export)")
+    names = [f.name for f in dataclasses.fields(Material)]
+    missing = [n for n in names if n not in params]
+    if missing:
+        raise ValueError(f"the record lacks the material parameters {missing}")
+    material = Material(**{n: params[n] for n in names})
+    if "rheology_class" in params:
+        own = params.get("rheology_parameters") or {}
+        return make_rheology(str(params["rheology_class"]), material, parameters=dict(own))
+    name = str(params["rheology"])
+    if name == "consistent":
+        return make_rheology(name, material, beta=params.get("beta"), B=params.get("B"))
+    return make_rheology(name, material)
 
 
 def _extra_parameters(parameters: Material | Rheology | Mapping[str, Any] | None) -> dict[str, Any]:

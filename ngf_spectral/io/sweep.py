@@ -71,7 +71,13 @@ import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
-from ngf_spectral.model.rheology import GLASS_BEADS, Material, make_rheology
+from ngf_spectral.model.rheology import (
+    GLASS_BEADS,
+    Material,
+    Rheology,
+    make_rheology,
+    resolve_rheology,
+)
 from ngf_spectral.results import FrozenResult
 
 __all__ = ["grid", "sweep", "SweepResult", "PointOutcome", "SerialExecutor", "incline_point", "hstop_point",
@@ -481,11 +487,27 @@ def _material(mu_s: float | None, mu2: float | None, b: float | None, A: float |
     return GLASS_BEADS.replace(**changes)
 
 
+def _point_rheology(rheology: str | Rheology, material_changes: dict[str, float | None],
+                    beta: float | None = None, B: float | None = None) -> Rheology:
+    """A sweep point's rheology: a name with material overrides, or a (picklable) Rheology object.
+
+    An object carries its material and parameters: overrides given with it would be
+    ignored, so they are an error (use ``rheology.with_parameters(...)`` per point).
+    """
+    if isinstance(rheology, Rheology):
+        given = sorted(k for k, v in material_changes.items() if v is not None)
+        if given:
+            raise ValueError(f"{', '.join(given)} given with the rheology object {rheology!r}: it carries its "
+                             "material; pass rheology.with_parameters(...) instead")
+        return resolve_rheology(rheology, None, beta=beta, B=B)
+    return make_rheology(rheology, _material(**material_changes), beta=beta, B=B)  # type: ignore[arg-type]
+
+
 def incline_point(
     theta_deg: float,
     H_over_d: float,
     *,
-    rheology: str = "jop",
+    rheology: str | Rheology = "jop",
     mu_s: float | None = None,
     mu2: float | None = None,
     b: float | None = None,
@@ -501,7 +523,8 @@ def incline_point(
 ) -> dict[str, Any]:
     """One steady incline state as a plain record (for sweeps).
 
-    Material parameters default to glass beads (``GLASS_BEADS``); the record
+    ``rheology`` is a name (material parameters default to glass beads, ``GLASS_BEADS``)
+    or any picklable :class:`Rheology` object (which carries its material); the record
     is :func:`ngf_spectral.io.export.to_dict` of the :class:`InclineFlow` with
     every input in ``parameters`` -- small, picklable and reproducible.
     ``profiles=True`` keeps z, g, shear rate and velocity.
@@ -509,16 +532,15 @@ def incline_point(
     from ngf_spectral.analysis.incline import solve_incline
     from ngf_spectral.io.export import to_dict
 
-    rh = make_rheology(rheology, _material(mu_s, mu2, b, A, phi), beta=beta, B=B)
-    flow = solve_incline(rh.material, theta_deg, H_over_d, rheology=rh, z_top=z_top, surface=surface,
-                         base=base, tol=tol)
+    rh = _point_rheology(rheology, dict(mu_s=mu_s, mu2=mu2, b=b, A=A, phi=phi), beta, B)
+    flow = solve_incline(rh, theta_deg, H_over_d, z_top=z_top, surface=surface, base=base, tol=tol)
     return to_dict(flow, profiles=profiles, parameters={**_describe(rh), "tol": tol})
 
 
 def hstop_point(
     theta_deg: float,
     *,
-    rheology: str = "jop",
+    rheology: str | Rheology = "jop",
     mu_s: float | None = None,
     mu2: float | None = None,
     b: float | None = None,
@@ -531,7 +553,7 @@ def hstop_point(
     from ngf_spectral.analysis.incline import incline_hstop, incline_problem
     from ngf_spectral.io.export import jsonable
 
-    rh = make_rheology(rheology, _material(mu_s, mu2, b, A, phi))
+    rh = _point_rheology(rheology, dict(mu_s=mu_s, mu2=mu2, b=b, A=A, phi=phi))
     theta = check.angle_deg("theta_deg", theta_deg)
     closed = float(rh.hstop(theta))
     if math.isinf(closed) or closed == 0.0:

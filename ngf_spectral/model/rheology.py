@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -39,6 +40,8 @@ __all__ = [
     "ConsistentRheology",
     "make_rheology",
     "resolve_rheology",
+    "rheology_class_path",
+    "load_rheology_class",
     "RHEOLOGY_NAMES",
     "hstop_empirical",
 ]
@@ -537,16 +540,67 @@ RHEOLOGY_NAMES: tuple[str, ...] = ("jop", "linear", "consistent")
 
 
 def make_rheology(
-    name: str, material: Material, *, beta: float | None = None, B: float | None = None
+    name: str, material: Material, *, beta: float | None = None, B: float | None = None,
+    parameters: Mapping[str, float] | None = None,
 ) -> Rheology:
-    """Build a rheology by name: ``"jop"``, ``"linear"`` or ``"consistent"``."""
+    """Build a rheology by name: ``"jop"``, ``"linear"``, ``"consistent"``, or a user's class.
+
+    ``name = "package.module:ClassName"`` imports a :class:`Rheology` subclass and
+    builds ``ClassName(material, **parameters)`` (the convention of
+    :meth:`Rheology.parameters`); ``parameters`` apply to such classes only.
+    """
+    if not isinstance(name, str):
+        raise ValueError(f"rheology must be one of {', '.join(RHEOLOGY_NAMES)} or 'module:Class', got {name!r}")
+    if ":" in name:
+        if beta is not None or B is not None:
+            raise ValueError(f"beta/B apply to the consistent rheology, not to rheology = {name!r} "
+                             "(pass its own parameters instead)")
+        cls = load_rheology_class(name)
+        try:
+            return cls(material, **dict(parameters or {}))
+        except TypeError as exc:
+            raise ValueError(f"rheology = {name!r}: cannot build it with parameters {dict(parameters or {})}: "
+                             f"{exc}") from None
+    if parameters:
+        raise ValueError(f"parameters {sorted(parameters)} apply to a user's rheology class "
+                         f"('module:Class'), not to rheology = {name!r}")
     if name == "jop":
         return JopRheology(material)
     if name == "linear":
         return LinearRheology(material)
     if name == "consistent":
         return ConsistentRheology(material, beta=beta, B=B)
-    raise ValueError(f"rheology = {name!r} is not one of {', '.join(RHEOLOGY_NAMES)}")
+    raise ValueError(f"rheology = {name!r} is not one of {', '.join(RHEOLOGY_NAMES)} or 'module:Class'")
+
+
+def rheology_class_path(rheology: Rheology) -> str:
+    """``"module:QualName"`` of a rheology's class (what :func:`make_rheology` takes back)."""
+    cls = type(rheology)
+    return f"{cls.__module__}:{cls.__qualname__}"
+
+
+def load_rheology_class(path: str) -> type[Rheology]:
+    """The :class:`Rheology` subclass named ``"package.module:ClassName"`` (imported).
+
+    Raises ``ValueError`` with the reason when the module cannot be imported,
+    has no such name, or the object is not a Rheology subclass.
+    """
+    import importlib
+
+    module_name, _, qualname = path.partition(":")
+    if not module_name or not qualname:
+        raise ValueError(f"rheology = {path!r} must be 'package.module:ClassName'")
+    try:
+        obj: Any = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ValueError(f"rheology = {path!r}: cannot import module {module_name!r} ({exc})") from None
+    for part in qualname.split("."):
+        if not hasattr(obj, part):
+            raise ValueError(f"rheology = {path!r}: module {module_name!r} has no {qualname!r}")
+        obj = getattr(obj, part)
+    if not (isinstance(obj, type) and issubclass(obj, Rheology)):
+        raise ValueError(f"rheology = {path!r} is not a Rheology subclass (got {obj!r})")
+    return obj
 
 
 def resolve_rheology(
