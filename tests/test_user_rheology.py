@@ -153,3 +153,28 @@ def test_cli_takes_a_user_rheology(monkeypatch: pytest.MonkeyPatch, capsys: pyte
     assert main(["hstop", "--theta", "26", "--rheology", "user_rheology:PowerLawRheology",
                  "--rheology-param", "k=1"]) == 2
     assert "cannot build it with parameters" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("space", ["theta", "H"])
+def test_calibrate_fits_the_rheologys_own_parameters(space: str) -> None:
+    """Synthetic H_stop data from the closed form (c = 0.7, n = 0.6) plus 0.1 deg noise:
+    the fit of (c, n) recovers them within three standard errors, from a start elsewhere."""
+    from ngf_spectral.analysis.calibrate import calibrate, hstop_data, theta_stop_of
+
+    rng = np.random.default_rng(7)
+    truth = PowerLawRheology(M, c=0.7, n=0.6)
+    H = np.geomspace(1.5, 40.0, 14)
+    theta = theta_stop_of(truth, H) + rng.normal(0.0, 0.1, H.size)
+    # the inversion is Eq. 11 in closed form, solved for theta
+    for t_i, h_i in zip(theta_stop_of(truth, H[:3]), H[:3], strict=True):
+        assert hstop_closed_form(M, 0.7, 0.6, t_i) == pytest.approx(h_i, rel=1e-10)
+    res = calibrate(hstop_data(theta, H), rheology=PowerLawRheology(M, c=0.9, n=0.5), fit=("c", "n"), space=space)
+    assert res.success, res.message
+    for k, true in (("c", 0.7), ("n", 0.6)):
+        assert abs(res.parameters[k] - true) < 3 * res.standard_errors[k] + 1e-9
+        assert 0 < res.standard_errors[k] < 0.5 * true
+    assert isinstance(res.fitted_rheology, PowerLawRheology) and res.fitted_rheology.n == res.parameters["n"]
+    assert res.hstop(30.0) == pytest.approx(
+        hstop_closed_form(M, res.parameters["c"], res.parameters["n"], 30.0), rel=1e-12)
+    with pytest.raises(ValueError, match="k is not a parameter of the power_law rheology"):
+        calibrate(hstop_data(theta, H), rheology=PL, fit=("k",))

@@ -58,6 +58,7 @@ Every error names the file and the line (:class:`DataError`).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import logging
 import math
@@ -74,12 +75,18 @@ from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, RobinBC, parse_bc
-from ngf_spectral.model.rheology import GLASS_BEADS, RHEOLOGY_NAMES, Material, make_rheology
+from ngf_spectral.model.rheology import (
+    GLASS_BEADS,
+    RHEOLOGY_NAMES,
+    Material,
+    Rheology,
+    make_rheology,
+)
 from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.static_layer import HSTOP_RTOL, static_eigenvalues, static_hstop_values
 
 __all__ = ["DataError", "HstopData", "hstop_data", "read_hstop_csv", "CalibrationResult", "calibrate",
-           "theta_stop", "plot_calibration", "FITTABLE", "CSV_COLUMNS", "MAX_RESIDUAL_STD"]
+           "theta_stop", "theta_stop_of", "plot_calibration", "FITTABLE", "CSV_COLUMNS", "MAX_RESIDUAL_STD"]
 
 log = logging.getLogger(__name__)
 
@@ -378,6 +385,7 @@ class CalibrationResult(FrozenResult):
     error_estimate: float = 0.0
     start: dict[str, float] = field(default_factory=dict)
     bcs: tuple[RobinBC, RobinBC] = (NEUMANN, DIRICHLET)
+    fitted_rheology: Rheology | None = None
     version: str = __version__
 
     @property
@@ -389,11 +397,20 @@ class CalibrationResult(FrozenResult):
 
     def theta_stop(self, H_over_d: Any) -> float | np.ndarray:
         """The fitted model's theta_stop(H) in degrees."""
+        if self.fitted_rheology is not None:
+            out = theta_stop_of(self.fitted_rheology, H_over_d, surface=self.bcs[0], base=self.bcs[1])
+            return float(out) if np.ndim(H_over_d) == 0 else out
         return theta_stop(H_over_d, self.material, rheology=self.rheology, surface=self.bcs[0], base=self.bcs[1])
 
     def hstop(self, theta_deg: Any) -> float | np.ndarray:
         """The fitted model's H_stop(theta)/d (inf at/below theta_1, 0 at/above theta_2)."""
         th = check.real_array("theta_deg", theta_deg)
+        if self.fitted_rheology is not None:
+            from ngf_spectral.analysis.hstop import stopping_height
+
+            vals = np.array([stopping_height(self.fitted_rheology, float(x), surface=self.bcs[0],
+                                             base=self.bcs[1]).hstop_over_d for x in np.atleast_1d(th).ravel()])
+            return float(vals[0]) if th.ndim == 0 else vals.reshape(th.shape)
         flat = np.atleast_1d(th).astype(float).ravel()
         m = self.material
         mu = np.tan(np.radians(flat))
@@ -446,7 +463,7 @@ def calibrate(
     *,
     fit: Sequence[str] = ("A",),
     material: Material = GLASS_BEADS,
-    rheology: str = "jop",
+    rheology: str | Rheology = "jop",
     surface: str | RobinBC = "neumann",
     base: str | RobinBC = "dirichlet",
     space: str = "theta",
@@ -462,8 +479,14 @@ def calibrate(
         also give the starting point).
     material : Material
         Starting values and fixed parameters (default glass beads).
-    rheology : {"jop", "consistent", "linear"}
+    rheology : {"jop", "consistent", "linear"} or Rheology
         ``consistent`` has the same H_stop as ``jop``; ``linear`` has no mu2.
+        A :class:`Rheology` object (any subclass, a user's too) carries its
+        material (``material`` must then be left at its default or equal it)
+        and can fit its own parameters by name (``fit=("c", "n")``, from
+        :meth:`Rheology.parameters`) as well as the material's; its H_stop
+        comes from the one policy (:func:`ngf_spectral.analysis.hstop.stopping_height`),
+        theta_stop by inverting it, the derivatives by differences.
     surface, base : str or RobinBC
         Fluidity BCs (default the paper's); Robin BCs use the static layer's scalar equation.
     space : {"theta", "H"}
@@ -489,6 +512,11 @@ def calibrate(
         The optimiser failed (diagnostics: best parameters, message, cost).
     """
     d = _as_data(data)
+    if isinstance(rheology, Rheology):
+        if material is not GLASS_BEADS and material != rheology.material:
+            raise ValueError(f"material = {material!r} conflicts with rheology.material = {rheology.material!r}: "
+                             "give the rheology object alone (it carries its material)")
+        return _calibrate_rheology(d, rheology, fit, surface, base, space, sigma)
     rheology = _rheology_name(rheology)
     if not isinstance(material, Material):
         raise ValueError(f"material must be a Material, got {material!r}")
@@ -566,6 +594,108 @@ def calibrate(
         success=bool(res.success) and not problems, message=message, nfev=int(res.nfev), at_bound=at_bound,
         N=int(N_box[0]), error_estimate=float(lam_err), start={k: start[k] for k in names}, bcs=(sb, bb))
     return out
+
+
+def theta_stop_of(rheology: Rheology, H_over_d: Any, *, surface: str | RobinBC = "neumann",
+                  base: str | RobinBC = "dirichlet") -> np.ndarray:
+    """theta_stop(H) of any rheology: the angle where the one H_stop policy gives ``H_over_d``.
+
+    Brent's root of ``ln H_stop(theta) - ln H`` on ``(theta_1, theta_2)`` (H_stop
+    falls monotonically from inf at theta_1 to 0 at theta_2); thicknesses beyond
+    the range the rheology reaches are clamped to its ends.
+    """
+    from scipy.optimize import brentq
+
+    from ngf_spectral.analysis.hstop import stopping_height
+
+    H = np.atleast_1d(check.real_array("H_over_d", H_over_d)).astype(float)
+    lo, hi = rheology.theta_range_deg
+    hi = min(hi, 89.9)
+    span = hi - lo
+    t_lo, t_hi = lo + 1e-9 * span, hi - 1e-9 * span
+
+    def ln_hstop(t: float) -> float:
+        return math.log(max(stopping_height(rheology, t, surface=surface, base=base).hstop_over_d, 1e-300))
+
+    f_lo, f_hi = ln_hstop(t_lo), ln_hstop(t_hi)
+    out = np.empty(H.size)
+    for i, h in enumerate(H.ravel()):
+        target = math.log(h)
+        if target >= f_lo:
+            out[i] = t_lo
+        elif target <= f_hi:
+            out[i] = t_hi
+        else:
+            out[i] = brentq(lambda t, y=target: ln_hstop(t) - y, t_lo, t_hi, xtol=1e-13, rtol=1e-14)
+    return out.reshape(H.shape)
+
+
+def _calibrate_rheology(d: HstopData, rheology: Rheology, fit: Sequence[str], surface: str | RobinBC,
+                        base: str | RobinBC, space: str, sigma: float | None) -> CalibrationResult:
+    """:func:`calibrate` for a rheology object: its own parameters and the material's, by name."""
+    from ngf_spectral.analysis.hstop import stopping_height
+
+    own = rheology.parameters()
+    material_names = [f.name for f in dataclasses.fields(Material)]
+    names = list(dict.fromkeys(fit))
+    unknown = [k for k in names if k not in own and k not in material_names]
+    if not names or unknown:
+        raise ValueError(f"fit = {list(fit)!r}: {unknown[0] if unknown else 'nothing'} is not a parameter of the "
+                         f"{rheology.name} rheology (own: {', '.join(own) or 'none'}; material: "
+                         f"{', '.join(material_names)})")
+    if space not in ("theta", "H"):
+        raise ValueError(f"space = {space!r} is not one of theta, H")
+    sig = None if sigma is None else check.positive("sigma", sigma)
+    sb, bb = parse_bc(surface), parse_bc(base)
+    p = len(names)
+    need = p if sig is not None else p + 1
+    if len(d) < need:
+        raise DataError(f"{len(d)} data point(s), need at least {need} to fit {p} parameter(s) ({', '.join(names)})",
+                        source=d.source)
+    start = {k: float(own[k]) if k in own else float(getattr(rheology.material, k)) for k in names}
+    if any(v <= 0 for v in start.values()):
+        raise ValueError(f"every fitted parameter must start positive (they are fitted in log): {start}")
+
+    def rheology_at(q: np.ndarray) -> Rheology:
+        return rheology.with_parameters(**{k: float(math.exp(x)) for k, x in zip(names, q, strict=True)})
+
+    def fun(q: np.ndarray) -> np.ndarray:
+        try:
+            rh = rheology_at(q)
+        except ValueError:  # outside the rheology's or the material's valid range
+            return np.full(len(d), 1e3)
+        if space == "theta":
+            return theta_stop_of(rh, d.hstop_over_d, surface=sb, base=bb) - d.theta_deg
+        hs = np.array([stopping_height(rh, float(t), surface=sb, base=bb).hstop_over_d for t in d.theta_deg])
+        return np.log(np.clip(hs, 1e-300, 1e300)) - np.log(d.hstop_over_d)
+
+    q0 = np.log(np.array([start[k] for k in names]))
+    with np.errstate(all="ignore"):
+        res = least_squares(fun, q0, method="trf", x_scale="jac", ftol=1e-14, xtol=1e-14, gtol=1e-14,
+                            max_nfev=200 * (p + 1))
+    r = fun(res.x)
+    if not (res.status > 0 and np.all(np.isfinite(r))):
+        raise ConvergenceError(f"the least-squares fit did not converge: {res.message}",
+                               best=dict(zip(names, np.exp(res.x).tolist(), strict=True)), cost=float(res.cost))
+    Jq = _difference_jacobian(fun, res.x, np.full(p, -np.inf), np.full(p, np.inf), list(range(p)))
+    values = np.exp(res.x)
+    Jp = Jq / values[None, :]                        # d r / d p = d r / d q / p
+    dof = len(d) - p
+    cov, rank = _covariance(Jp, r, sig, dof)
+    if rank < p:
+        raise ValueError(f"the data cannot constrain all of {', '.join(names)} (J^T J has rank {rank} < {p}): "
+                         "fit fewer parameters or add points at other thicknesses/angles")
+    s = math.sqrt(float(r @ r) / dof) if dof > 0 else 0.0
+    problems = _fit_problems(Jq, r, s, sig, dof, space, ())
+    message = str(res.message) if not problems else f"{res.message}; but the fit is not sensible: {'; '.join(problems)}"
+    fitted = rheology_at(res.x)
+    return CalibrationResult(
+        parameters=dict(zip(names, values.tolist(), strict=True)),
+        standard_errors=dict(zip(names, np.sqrt(np.diag(cov)).tolist(), strict=True)), covariance=cov,
+        fitted=tuple(names), material=fitted.material, rheology=fitted.name, surface=sb.name, base=bb.name,
+        space=space, data=d, residuals=r, residual_std=s, dof=dof, sigma=sig,
+        success=bool(res.success) and not problems, message=message, nfev=int(res.nfev), N=0,
+        error_estimate=float(HSTOP_RTOL), start=start, bcs=(sb, bb), fitted_rheology=fitted)
 
 
 def _difference_jacobian(fun: Any, q: np.ndarray, lb: np.ndarray, ub: np.ndarray, free: list[int]) -> np.ndarray:
