@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ngf_spectral import validation as check
+from ngf_spectral.model.local_term import LocalTerm
 
 __all__ = ["RobinBC", "FluidityProblem", "NEUMANN", "DIRICHLET", "parse_bc", "scaled_problem"]
 
@@ -117,6 +118,14 @@ class FluidityProblem:
     kappa : float
         Time scale factor of the dynamics ``g_t = kappa (...)`` (``A^2`` for
         the dimensional problem with t in t0; 1 for the scaled problem).
+    local : LocalTerm, optional
+        A general local term ``f(g, s)``, ``s = sqrt(z + z_top)``, replacing
+        ``a g - b g^2/s`` in the steady solver, the spectrum of a flowing
+        state, continuation and the dynamics (None: the quadratic).  ``a``
+        must then be ``df/dg`` at ``g = 0`` (the static layer's coefficient,
+        used by the H_stop/H_start eigenproblem) and ``b`` a positive scale
+        of the nonlinearity (used only for the natural magnitude ``a/b`` of
+        the flowing state in solver heuristics).
     """
 
     a: float
@@ -126,6 +135,7 @@ class FluidityProblem:
     surface: RobinBC = NEUMANN
     base: RobinBC = DIRICHLET
     kappa: float = 1.0
+    local: LocalTerm | None = None
 
     def __post_init__(self) -> None:
         check.real_number("a", self.a)
@@ -136,6 +146,8 @@ class FluidityProblem:
         for name in ("surface", "base"):
             if not isinstance(getattr(self, name), RobinBC):
                 raise ValueError(f"{name} must be a RobinBC, got {getattr(self, name)!r}")
+        if self.local is not None and not isinstance(self.local, LocalTerm):
+            raise ValueError(f"local must be a LocalTerm or None, got {self.local!r}")
         for name in ("a", "b", "H", "z_top", "kappa"):
             object.__setattr__(self, name, float(getattr(self, name)))
 
@@ -155,7 +167,7 @@ class FluidityProblem:
         return 0.0 if self.a <= 0 else self.H / self.hstop_default
 
     def with_H(self, H: float) -> FluidityProblem:
-        return FluidityProblem(self.a, self.b, H, self.z_top, self.surface, self.base, self.kappa)
+        return FluidityProblem(self.a, self.b, H, self.z_top, self.surface, self.base, self.kappa, self.local)
 
 
 def scaled_problem(R: float, beta: float = 0.136) -> FluidityProblem:

@@ -150,6 +150,9 @@ def residual(mesh: Mesh, u: np.ndarray) -> np.ndarray:
     g, wt = u[: mesh.S], u[mesh.S :]  # wt = H w, see Mesh.flux_scale
     gt = mesh.P @ g
     top = mesh.PD @ g - (mesh.zy_t / Hs) * (mesh.P @ wt)
+    if p.local is not None:  # a general local term f(g, s), s = sqrt(z + z_top)
+        bottom = mesh.PD @ wt + Hs * mesh.zy_t * p.local.value(gt, np.sqrt(mesh.z_t + p.z_top))
+        return np.concatenate([top, bottom, mesh.constraint_rows @ u])
     bottom = mesh.PD @ wt + Hs * (p.a * mesh.zy_t * gt - p.b * mesh.zy_rsq_t * gt * gt)
     return np.concatenate([top, bottom, mesh.constraint_rows @ u])
 
@@ -158,6 +161,8 @@ def jacobian(mesh: Mesh, u: np.ndarray) -> np.ndarray:
     """Fréchet derivative of :func:`residual` at ``u`` (exact, not differenced)."""
     p = mesh.problem
     gt = mesh.P @ mesh.split(u)[0]
+    if p.local is not None:
+        return mesh.system_matrix(np.asarray(p.local.dg(gt, np.sqrt(mesh.z_t + p.z_top)), dtype=float))
     return mesh.system_matrix(np.full(gt.size, p.a), -2.0 * p.b * mesh.zy_rsq_t * gt)
 
 

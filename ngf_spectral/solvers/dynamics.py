@@ -125,11 +125,18 @@ class SemiDiscretisation:
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """``d gt/dt``."""
+        p = self.problem
+        if p.local is not None:  # L holds kappa a I; the local term replaces a g - b g^2/s
+            return self.L @ y + p.kappa * (p.local.value(y, np.sqrt(self.mesh.z_t + p.z_top)) - p.a * y)
         return self.L @ y - self.c2 * y * y
 
     def jac(self, t: float, y: np.ndarray) -> np.ndarray:
         """Exact Jacobian of :meth:`rhs`."""
         J = self.L.copy()
+        p = self.problem
+        if p.local is not None:
+            J[np.diag_indices_from(J)] += p.kappa * (p.local.dg(y, np.sqrt(self.mesh.z_t + p.z_top)) - p.a)
+            return J
         J[np.diag_indices_from(J)] -= 2.0 * self.c2 * y
         return J
 

@@ -91,7 +91,10 @@ def mesh_eigenvalues(
     prob = mesh.problem
     c_t = np.full(mesh.t.size, prob.a - kx * kx)
     extra = None
-    if g0 is not None:
+    if prob.local is not None:  # q = df/dg at the base state (g = 0 when g0 is None)
+        base = np.zeros(mesh.t.size) if g0 is None else np.asarray(g0(mesh.z_t), dtype=float)
+        c_t = np.asarray(prob.local.dg(base, np.sqrt(mesh.z_t + prob.z_top)), dtype=float) - kx * kx
+    elif g0 is not None:
         # z_y/sqrt(z + z_top) is finite on the sqrt map, also at z = 0
         extra = -2.0 * prob.b * np.asarray(g0(mesh.z_t), dtype=float) * mesh.zy_rsq_t
     rows = 2 * mesh.t.size

@@ -1,0 +1,111 @@
+"""A general local term f(g, s) in the solvers (issue 13, step 1).
+
+``local = None`` keeps the built-in quadratic code path, so every existing
+number is unchanged bit for bit (pinned below against values computed on the
+branch point before the LocalTerm existed).  A ``QuadraticLocalTerm`` equal to
+the quadratic goes through the *general* branches; it must give the same
+steady states, spectra and dynamics to round-off.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from ngf_spectral.analysis.incline import incline_problem, solve_incline
+from ngf_spectral.model.local_term import LocalTerm, QuadraticLocalTerm
+from ngf_spectral.model.problem import FluidityProblem
+from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
+from ngf_spectral.solvers import bvp, dynamics, eigen
+from ngf_spectral.solvers.continuation import march
+from ngf_spectral.spectral.collocation import build_mesh
+
+
+def _with_quadratic(p: FluidityProblem) -> FluidityProblem:
+    return dataclasses.replace(p, local=QuadraticLocalTerm(p.a, p.b))
+
+
+#: Fr at theta = 24 deg, H = 20 d, z_top = 0.5 (Jop, glass beads), printed before issue 13
+FR_24_20 = 0.40621032805748414
+
+
+def test_none_path_is_bit_identical_to_before() -> None:
+    flow = solve_incline(GLASS_BEADS, 24.0, 20.0)
+    assert flow.Fr == FR_24_20
+
+
+def test_quadratic_local_term_reproduces_froude_numbers() -> None:
+    rh = JopRheology(GLASS_BEADS)
+    mu = math.tan(math.radians(24.0))
+    for z_top in (0.5, 0.0):
+        p = incline_problem(rh, 24.0, 40.0, z_top=z_top)
+        q = _with_quadratic(p)
+        hs = 0.5 * math.pi / math.sqrt(p.a)
+        Hs = [15.0, 25.0, 40.0]
+        ref = march(p.with_H, hs, Hs, tol=1e-11)
+        new = march(q.with_H, hs, Hs, tol=1e-11)
+        for r, n in zip(ref, new, strict=True):
+            assert n.problem.local is not None
+            fr_r = mu * r.first_moment() / r.problem.H**1.5
+            fr_n = mu * n.first_moment() / n.problem.H**1.5
+            assert abs(fr_n - fr_r) <= 1e-11 * fr_r
+
+
+def test_residual_and_jacobian_agree_with_the_quadratic() -> None:
+    rh = JopRheology(GLASS_BEADS)
+    p = incline_problem(rh, 25.0, 30.0, z_top=0.0)
+    q = _with_quadratic(p)
+    st = solve_incline(GLASS_BEADS, 25.0, 30.0, z_top=0.0)
+    mesh = build_mesh(p, n=40)
+    rng = np.random.default_rng(3)
+    u = mesh.join(np.interp(mesh.z, st.z, st.g) * (1 + 0.1 * rng.standard_normal(mesh.S)), np.zeros(mesh.S))
+    mq = mesh.with_problem(q)
+    r0, r1 = bvp.residual(mesh, u), bvp.residual(mq, u)
+    assert np.max(np.abs(r1 - r0)) <= 1e-13 * np.max(np.abs(r0))
+    J0, J1 = bvp.jacobian(mesh, u), bvp.jacobian(mq, u)
+    assert np.max(np.abs(J1 - J0)) <= 1e-13 * np.max(np.abs(J0))
+
+
+def test_flowing_spectrum_and_dynamics_agree_with_the_quadratic() -> None:
+    rh = JopRheology(GLASS_BEADS)
+    p = incline_problem(rh, 24.0, 20.0)
+    q = _with_quadratic(p)
+    hs = 0.5 * math.pi / math.sqrt(p.a)
+    st_p = march(p.with_H, hs, [20.0], tol=1e-11)[0]
+    st_q = march(q.with_H, hs, [20.0], tol=1e-11)[0]
+    s_p = eigen.spectrum(p, st_p, modes=2)
+    s_q = eigen.spectrum(q, st_q, modes=2)
+    np.testing.assert_allclose(s_q.growth_rates, s_p.growth_rates, rtol=1e-9)
+    assert np.all(s_q.growth_rates < 0)  # the flowing state is stable
+    # static spectrum (H_stop eigenproblem) through the local branch: Eq. 10's rate
+    s0 = eigen.spectrum(q, modes=1)
+    assert abs(s0.leading - q.kappa * (q.a - (0.5 * math.pi / q.H) ** 2)) <= 1e-10 * abs(s0.leading)
+    sd_p, sd_q = dynamics.semi_discretise(p, n=24), dynamics.semi_discretise(q, n=24)
+    y = st_p(sd_p.mesh.z_t) * 1.3
+    np.testing.assert_allclose(sd_q.rhs(0.0, y), sd_p.rhs(0.0, y), rtol=0, atol=1e-11 * np.max(np.abs(sd_p.rhs(0.0, y))))
+    np.testing.assert_allclose(sd_q.jac(0.0, y), sd_p.jac(0.0, y), rtol=0, atol=1e-12 * np.max(np.abs(sd_p.jac(0.0, y))))
+    ev_p = dynamics.evolve(p, lambda z: 0.5 * st_p(z), 200.0, n=24)
+    ev_q = dynamics.evolve(q, lambda z: 0.5 * st_p(z), 200.0, n=24)
+    assert abs(ev_q.Fr()[-1] - ev_p.Fr()[-1]) <= 1e-7 * ev_p.Fr()[-1]
+
+
+def test_second_derivative_default_is_a_finite_difference() -> None:
+    class Cubic(LocalTerm):
+        def value(self, g: np.ndarray, s: np.ndarray) -> np.ndarray:
+            return g - g**3 / s
+
+        def dg(self, g: np.ndarray, s: np.ndarray) -> np.ndarray:
+            return 1 - 3 * g**2 / s
+
+    g = np.linspace(0.1, 2.0, 7)
+    s = np.linspace(0.5, 3.0, 7)
+    np.testing.assert_allclose(Cubic().dgg(g, s), -6 * g / s, rtol=1e-7)
+    np.testing.assert_allclose(QuadraticLocalTerm(1.0, 2.0).dgg(g, s), -4.0 / s, rtol=0)
+
+
+def test_local_must_be_a_local_term() -> None:
+    with pytest.raises(ValueError, match="local must be a LocalTerm"):
+        FluidityProblem(a=1.0, b=1.0, H=2.0, local="quadratic")  # type: ignore[arg-type]
