@@ -80,7 +80,8 @@ def incline_problem(
         a, b = min(float(rheology.source(mu)) / A2, 0.0), 0.0
     else:
         a, b = rheology.steady_coefficients(theta)
-    return FluidityProblem(a=a, b=b, H=H, z_top=zt, surface=surface_bc, base=base_bc, kappa=A2)
+    return FluidityProblem(a=a, b=b, H=H, z_top=zt, surface=surface_bc, base=base_bc, kappa=A2,
+                           local=rheology.local_term(theta))
 
 
 def _flow_masks(rheology: Rheology, theta: float) -> tuple[bool, bool]:

@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ngf_spectral import validation as check
+from ngf_spectral.model.local_term import LocalTerm
 
 __all__ = [
     "Material",
@@ -366,6 +367,17 @@ class Rheology(ABC):
             src = np.asarray(self.source(mu[inside]), dtype=float)
             out[inside] = 0.5 * math.pi * self.material.A / np.sqrt(src)
         return _scalar_or_array(out)
+
+    def local_term(self, theta_deg: float) -> LocalTerm | None:
+        """The steady nonlinearity ``f(g, s)`` at ``theta_deg`` when it is not ``a g - b g^2/s``.
+
+        Default None: the quadratic of Eqs. 7/17 with :meth:`steady_coefficients`.
+        A rheology whose dynamics has another local term (e.g.
+        :class:`~ngf_spectral.model.velocity_weakening.VelocityWeakeningRheology`)
+        returns a :class:`~ngf_spectral.model.local_term.LocalTerm`;
+        the incline problem then carries it to every solver.
+        """
+        return None
 
     def steady_coefficients(self, theta_deg: float) -> tuple[float, float]:
         """Coefficients ``(a, b)`` of the steady problem ``g'' + a g - b g^2/sqrt(z + z_top) = 0``.
