@@ -1,0 +1,360 @@
+"""Hysteresis: H_start and H_stop from one nonlocal model (issue 13).
+
+With the velocity-weakening law of
+:mod:`ngf_spectral.model.velocity_weakening` the layer has two thresholds:
+
+* **H_start(theta)** -- rest ``g = 0`` loses linear stability.  The
+  linearisation about rest is Jop's for every ``delta_mu``, so this is the
+  paper's eigenproblem (Eqs. 10-11; any Robin BCs through the one policy
+  :func:`ngf_spectral.analysis.hstop.stopping_height`): ``inf`` at or below
+  ``theta_1 = arctan mu_s``.
+* **H_stop(theta)** -- the thinnest layer with a flowing steady state: the
+  fold of the flowing branch, solved for directly as a regular point of the
+  extended system (:func:`ngf_spectral.solvers.fold.locate_fold`), from the
+  turning point of a pseudo-arclength trace that starts on the stable upper
+  branch of a thick layer and goes down in H.
+
+The bifurcation from rest at H_start is transcritical (one-sided, g > 0);
+its normal form, from the steady equation projected on the critical mode
+``phi`` (the solvability condition behind the onset slope of Eq. 18), is ::
+
+    d eps/dt = kappa (lambda_1'(H_start) (H - H_start) eps + c2 eps^2),
+    c2 = int f2 phi^3 dz / int phi^2 dz,    f2 = (1/2) d2f/dg2 (0, s) = K c_I h'(0) / s,
+
+with ``h'(0) = mu - mu2 + alpha I0/I_w`` (module notes of the rheology).
+``c2 < 0`` is supercritical (flowing states for H > H_start, Jop's case,
+``h'(0) = mu - mu2 < 0``); ``c2 > 0`` subcritical: the branch leaves rest
+*backwards*, unstable, turns at the fold H_stop < H_start and returns as the
+stable upper branch.  Because ``alpha >= b I_w`` whenever the law dips,
+``alpha I0/I_w >= Delta mu > mu2 - mu``: every ``delta_mu > 0`` is
+subcritical at every angle of the flowing range, and the sign changes exactly
+at ``delta_mu = 0`` (where the fold merges with H_start).
+
+Thick layers: below ``theta_1`` rest never starts, while flowing layers
+persist down to the angle at which the base boundary layer -- a front from
+the upper branch to rest, ``g'' + f(g) = 0`` at the base pressure -- ceases
+to exist: ``int_0^{g_u} f dg = 0`` (a Maxwell condition,
+:func:`maxwell_angle`).  That angle lies *above* ``arctan mu_m`` (see the
+notebook derivations/05_hysteresis.py).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ngf_spectral import validation as check
+from ngf_spectral.analysis.hstop import stopping_height
+from ngf_spectral.analysis.incline import incline_problem
+from ngf_spectral.errors import ConvergenceError
+from ngf_spectral.model.problem import FluidityProblem, RobinBC
+from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
+from ngf_spectral.results import FrozenResult
+from ngf_spectral.solvers.bvp import initial_state, solve_from
+from ngf_spectral.solvers.eigen import leading_static_eigenvalue, spectrum
+from ngf_spectral.solvers.fold import BranchTrace, FoldPoint, locate_fold, trace_branch
+from ngf_spectral.spectral.collocation import Mesh, build_mesh
+
+__all__ = ["NormalForm", "HysteresisPoint", "HysteresisCurves", "normal_form", "hstart", "hstop_fold",
+           "hysteresis_point", "hysteresis_curves", "flowing_branch", "maxwell_angle",
+           "METHOD_FOLD", "METHOD_SUPERCRITICAL", "METHOD_NO_FLOW"]
+
+METHOD_FOLD = "fold of the flowing branch (extended system)"
+METHOD_SUPERCRITICAL = "supercritical onset: H_stop = H_start (Eq. 11)"
+METHOD_NO_FLOW = "no flowing state up to H_max"
+
+_H_MAX = 2000.0
+
+
+@dataclass(frozen=True)
+class NormalForm(FrozenResult):
+    """Normal form ``d eps/dt = kappa (lambda1_H (H - H_start) eps + c2 eps^2)`` at H_start.
+
+    ``eps`` is the amplitude of the critical mode ``phi`` (max |phi| = 1).
+    Attributes: ``hstart`` (d), ``lambda1_H`` (``d lambda_1/dH`` at H_start,
+    1/d^3), ``c2`` (1/(d^2 sqrt(G/d))), ``c2_sign_closed_form`` (sign of
+    ``h'(0)``), ``subcritical``, ``N`` and ``error_estimate`` (of ``c2``,
+    from two resolutions), ``converged``, ``message``.
+    """
+
+    hstart: float
+    lambda1_H: float
+    c2: float
+    c2_sign_closed_form: float
+    subcritical: bool
+    N: int
+    error_estimate: float
+    converged: bool
+    message: str
+
+    def amplitude(self, H: float) -> float:
+        """Steady amplitude ``eps = -lambda1_H (H - H_start)/c2`` of the bifurcating branch."""
+        return -self.lambda1_H * (H - self.hstart) / self.c2
+
+
+def _problem(rheology: VelocityWeakeningRheology, theta_deg: float, H: float, z_top: float,
+             surface: str | RobinBC, base: str | RobinBC) -> FluidityProblem:
+    return incline_problem(rheology, theta_deg, H, z_top=z_top, surface=surface, base=base)
+
+
+def _check_rheology(rheology: object) -> VelocityWeakeningRheology:
+    if not isinstance(rheology, VelocityWeakeningRheology):
+        raise ValueError(f"rheology must be a VelocityWeakeningRheology, got {rheology!r}")
+    return rheology
+
+
+def hstart(rheology: VelocityWeakeningRheology, theta_deg: float, *, surface: str | RobinBC = "neumann",
+           base: str | RobinBC = "dirichlet") -> tuple[float, float]:
+    """``(H_start/d, error bound)``: loss of stability of rest (Eqs. 10-11, any Robin BCs; inf below theta_1)."""
+    res = stopping_height(_check_rheology(rheology), theta_deg, surface=surface, base=base)
+    return res.hstop_over_d, res.error_estimate
+
+
+def _f2_coefficient(rheology: VelocityWeakeningRheology, theta_deg: float) -> float:
+    """``K c_I h'(0)``: ``f2 = (1/2) f_gg(0, s)`` is this over ``s`` (Jop: ``-b_coef``)."""
+    m = rheology.material
+    mu = math.tan(math.radians(theta_deg))
+    K = m.b / (m.A**2 * (m.mu2 - mu))
+    c_I = mu / math.sqrt(m.phi * math.cos(math.radians(theta_deg)))
+    slope = rheology.alpha * m.I0 / rheology.I_w if rheology.delta_mu > 0 else 0.0
+    return K * c_I * (mu - m.mu2 + slope)
+
+
+def normal_form(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: float = 0.5,
+                surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet") -> NormalForm:
+    """The normal form at H_start (module notes): ``c2`` by quadrature of ``f2 phi^3``.
+
+    ``phi`` is the static eigenfunction at H_start from the Chebyshev
+    eigen solver (sqrt coordinate, so ``1/s`` is integrable to round-off also
+    for ``z_top = 0``); ``lambda1_H`` by a Richardson-extrapolated central
+    difference of the leading static eigenvalue.  Raises ValueError at or
+    below theta_1 (there is no H_start).
+    """
+    rh = _check_rheology(rheology)
+    Hs, _ = hstart(rh, theta_deg, surface=surface, base=base)
+    if not (math.isfinite(Hs) and Hs > 0):
+        raise ValueError(f"theta_deg = {theta_deg!r} is outside the valid range "
+                         f"({rh.theta_range_deg[0]:.6g}, {rh.theta_range_deg[1]:.6g}) where H_start is finite")
+    p = _problem(rh, theta_deg, Hs, z_top, surface, base)
+    K2 = _f2_coefficient(rh, theta_deg)
+    values = []
+    for n in (24, 36):
+        sp = spectrum(p, modes=1, n=n, coordinate="sqrt")
+        phi = sp.eigenfunctions[:, 0]
+        mesh = sp.mesh
+        values.append(K2 * mesh.integrate_rsq(phi**3) / float(mesh.quadrature_weights @ (phi * phi)))
+        N = sp.N
+
+    def lam(H: float) -> float:
+        return leading_static_eigenvalue(Mesh(p.with_H(H), [0.0, 1.0], 32, "linear"))
+
+    def dl(h: float) -> float:
+        return (lam(Hs * (1 + h)) - lam(Hs * (1 - h))) / (2 * h * Hs)
+
+    d1, d2 = dl(1e-3), dl(5e-4)
+    lam_H = (4 * d2 - d1) / 3
+    c2 = values[-1]
+    err = abs(values[-1] - values[0]) + 1e-13 * abs(c2)
+    sign = float(np.sign(K2))
+    return NormalForm(Hs, lam_H, c2, sign, bool(c2 > 0), N, err, True,
+                      f"normal form at H_start = {Hs:.6g} d: {'sub' if c2 > 0 else 'super'}critical")
+
+
+@dataclass(frozen=True)
+class HysteresisPoint(FrozenResult):
+    """H_start and H_stop at one angle, with their reports.
+
+    Attributes
+    ----------
+    theta_deg, hstart_over_d, hstop_over_d : float
+        Thicknesses in d (``inf`` when rest never starts / no flow up to H_max).
+    hstart_error, hstop_error : float
+        Absolute error bounds.
+    method : str
+        How H_stop was found (METHOD_FOLD, METHOD_SUPERCRITICAL, METHOD_NO_FLOW).
+    N : int
+        Degree of the finer fold mesh (0 if none).
+    converged : bool
+    message : str
+    error_estimate : float
+        ``max(hstart_error, hstop_error)``.
+    fold : FoldPoint or None
+    trace : BranchTrace or None
+    """
+
+    theta_deg: float
+    hstart_over_d: float
+    hstop_over_d: float
+    hstart_error: float
+    hstop_error: float
+    method: str
+    N: int
+    converged: bool
+    message: str
+    error_estimate: float
+    fold: FoldPoint | None = field(default=None, repr=False)
+    trace: BranchTrace | None = field(default=None, repr=False)
+
+    def as_dict(self) -> dict[str, object]:
+        return {"theta_deg": self.theta_deg, "hstart_over_d": self.hstart_over_d,
+                "hstop_over_d": self.hstop_over_d, "hstart_error": self.hstart_error,
+                "hstop_error": self.hstop_error, "method": self.method, "N": self.N,
+                "converged": self.converged, "message": self.message}
+
+
+def _upper_state(rh: VelocityWeakeningRheology, theta_deg: float, H: float, z_top: float,
+                 surface: str | RobinBC, base: str | RobinBC) -> tuple[Mesh, np.ndarray] | None:
+    """A flowing state on the upper branch at H, by Newton from the local upper-branch profile; None if none."""
+    p = _problem(rh, theta_deg, H, z_top, surface, base)
+    lt = p.local
+    assert lt is not None
+    mu = math.tan(math.radians(theta_deg))
+    Iu = rh.I_branches(mu)[1]
+    mesh = build_mesh(p, n=32)
+    ell = 2.0  # a few grain diameters: the base boundary layer of the guess
+    base_factor = (lambda z: 1.0 - np.exp(-(H - z) / ell)) if p.base.ell == 0 else (lambda z: np.ones_like(z))
+    u = initial_state(mesh, lambda z: Iu / lt.c_I * np.sqrt(z + z_top) * base_factor(z))
+    try:
+        st = solve_from(mesh, u, tol=1e-10, max_n=256)
+    except ConvergenceError:
+        return None
+    return st.mesh, st.u
+
+
+def flowing_branch(rheology: VelocityWeakeningRheology, theta_deg: float, *, H_top: float | None = None,
+                   z_top: float = 0.5, surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet",
+                   full: bool = True, ds_max: float = 0.04) -> BranchTrace:
+    """The flowing branch from a thick layer ``H_top`` down through the fold (and, if ``full``, back along
+    the unstable lower branch until it meets rest at H_start or returns above ``H_top``).
+
+    ``H_top`` defaults to ``3 H_start`` (or, below theta_1, to the first of
+    20, 40, 80, ... d with a flowing state).  Raises ConvergenceError if no
+    flowing state is found up to 2000 d.
+    """
+    rh = _check_rheology(rheology)
+    if rh.delta_mu == 0:
+        raise ValueError("delta_mu = 0 has no fold (the Jop law, supercritical): use ngf_spectral.analysis.incline")
+    Hs, _ = hstart(rh, theta_deg, surface=surface, base=base)
+    H0 = H_top if H_top is not None else (3.0 * Hs if math.isfinite(Hs) else 20.0)
+    start = _upper_state(rh, theta_deg, H0, z_top, surface, base)
+    while start is None and H_top is None and H0 < _H_MAX:
+        H0 *= 2.0
+        start = _upper_state(rh, theta_deg, H0, z_top, surface, base)
+    if start is None:
+        raise ConvergenceError(f"no flowing state found at theta = {theta_deg:g} deg up to H = {H0:g} d",
+                               suggestion="the angle may be below the thick-layer stopping angle (maxwell_angle)")
+    mesh, u = start
+    family = _problem(rh, theta_deg, H0, z_top, surface, base).with_H
+    turned: list[int] = []
+
+    def stop(H: float, g: np.ndarray) -> str | None:
+        if H > 1.01 * H0:
+            return "returned above H_top"
+        if not full and turned:
+            return "past the fold"
+        return None
+
+    def stop_tracking(H: float, g: np.ndarray, _last: list[float] = [H0]) -> str | None:  # noqa: B006
+        if H > _last[0] and not turned:
+            turned.append(1)
+        _last[0] = H
+        return stop(H, g)
+
+    return trace_branch(family, mesh, u, H0, -1.0, stop=stop_tracking, ds_max=ds_max)
+
+
+def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: float = 0.5,
+               surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet",
+               full_branch: bool = False) -> HysteresisPoint:
+    """H_start and H_stop at one angle (module notes); ``delta_mu = 0`` gives ``H_stop = H_start`` (Eq. 11)."""
+    rh = _check_rheology(rheology)
+    theta = check.angle_deg("theta_deg", theta_deg)
+    Hs, Hs_err = hstart(rh, theta, surface=surface, base=base)
+    if rh.delta_mu == 0.0 or Hs == 0.0:
+        return HysteresisPoint(theta, Hs, Hs, Hs_err, Hs_err, METHOD_SUPERCRITICAL, 0, True,
+                               "delta_mu = 0: Jop law, supercritical onset" if rh.delta_mu == 0 else
+                               "theta >= theta_2: every layer flows", Hs_err)
+    try:
+        tr = flowing_branch(rh, theta, z_top=z_top, surface=surface, base=base, full=full_branch)
+    except ConvergenceError as e:
+        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, 0, True, str(e), Hs_err)
+    if not tr.turning_points:
+        return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_FOLD, tr.N, False,
+                               f"the branch did not turn: {tr.message}", math.inf, None, tr)
+    i = tr.turning_points[0]
+    family = tr.points[i].mesh.problem.with_H
+    fold = locate_fold(family, tr.points[i].mesh, tr.points[i].u, tr.points[i].H)
+    return HysteresisPoint(theta, Hs, fold.H, Hs_err, fold.error_estimate, METHOD_FOLD, fold.N, fold.converged,
+                           fold.message, max(Hs_err, fold.error_estimate), fold, tr)
+
+
+hysteresis_point = hstop_fold
+
+
+@dataclass(frozen=True)
+class HysteresisCurves(FrozenResult):
+    """H_start(theta) and H_stop(theta) with one report per angle (``points``)."""
+
+    theta_deg: np.ndarray
+    hstart_over_d: np.ndarray
+    hstop_over_d: np.ndarray
+    points: list[HysteresisPoint]
+    parameters: dict[str, float]
+    N: int
+    converged: bool
+    message: str
+    error_estimate: float
+
+
+def hysteresis_curves(rheology: VelocityWeakeningRheology, theta_deg: np.ndarray | list[float], *,
+                      z_top: float = 0.5, surface: str | RobinBC = "neumann",
+                      base: str | RobinBC = "dirichlet") -> HysteresisCurves:
+    """Both curves: :func:`hstop_fold` at every angle."""
+    rh = _check_rheology(rheology)
+    th = np.atleast_1d(check.real_array("theta_deg", theta_deg)).astype(float)
+    pts = [hstop_fold(rh, float(t), z_top=z_top, surface=surface, base=base) for t in th]
+    ok = all(p.converged for p in pts)
+    errs = [p.error_estimate for p in pts if math.isfinite(p.error_estimate)]
+    return HysteresisCurves(th, np.array([p.hstart_over_d for p in pts]), np.array([p.hstop_over_d for p in pts]),
+                            pts, {"delta_mu": rh.delta_mu, "width": rh.width, **{
+                                k: getattr(rh.material, k) for k in ("mu_s", "mu2", "b", "A", "phi")}},
+                            max((p.N for p in pts), default=0), ok,
+                            "all angles converged" if ok else "some angles did not converge (see points)",
+                            max(errs, default=0.0))
+
+
+def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[float, float] | None = None
+                  ) -> tuple[float, float]:
+    """``(theta_M in degrees, error bound)``: thick flowing layers need ``int_0^{I_u} I h(I) dI >= 0``.
+
+    In the base boundary layer of a thick layer the pressure is locally
+    constant, so ``g'' + f(g) = 0`` is autonomous; a front from the upper
+    fixed point ``g_u`` (where ``g' -> 0``) to ``g = 0`` at the base has
+    ``g'(H)^2/2 = int_0^{g_u} f dg``, which must be >= 0.  With ``g = s I/c_I``
+    that is ``int_0^{I_u} I (I0 + I)(mu - mu_loc(I)) dI >= 0``, independent of
+    the depth: the root in ``(mu_m, mu_s)`` is the thick-layer stopping
+    friction.  Adaptive quadrature (scipy quad, rtol 1e-13) and Brent's root.
+    """
+    from scipy.integrate import quad
+    from scipy.optimize import brentq
+
+    rh = _check_rheology(rheology)
+    if rh.delta_mu == 0:
+        return rh.theta_range_deg[0], 0.0
+    m = rh.material
+
+    def root(epsabs: float) -> float:
+        def area(mu: float) -> float:
+            Iu = rh.I_branches(mu)[1]
+            return float(quad(lambda i: i * (m.I0 + i) * (mu - float(rh.mu_loc(i))), 0.0, Iu,
+                              epsabs=epsabs, epsrel=1e-13, points=[rh.I_m], limit=200)[0])
+
+        return float(brentq(area, rh.mu_m * (1 + 1e-12), m.mu_s * (1 - 1e-12), xtol=1e-15, rtol=1e-14))
+
+    # the area is ~ I_u^3 I0 delta_mu; its quadrature error, at two tolerances, bounds the root's
+    scale = rh.I_branches(m.mu_s * (1 - 1e-12))[1] ** 3 * m.I0 * rh.delta_mu
+    mu_M, mu_M2 = root(1e-14 * scale), root(1e-11 * scale)
+    theta = math.degrees(math.atan(mu_M))
+    return theta, abs(theta - math.degrees(math.atan(mu_M2))) + 1e-13 * theta

@@ -1,0 +1,199 @@
+"""H_start, H_stop (the fold), stability along the branch, normal form, thick layers (issue 13)."""
+
+from __future__ import annotations
+
+import math
+
+import mpmath as mp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+from scipy.optimize import minimize_scalar
+
+from ngf_spectral.analysis import hysteresis as hy
+from ngf_spectral.analysis.hstop import stopping_height
+from ngf_spectral.analysis.incline import incline_problem
+from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
+from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
+from ngf_spectral.solvers.continuation import march
+from ngf_spectral.solvers.eigen import spectrum
+from ngf_spectral.solvers.fold import leading_eigenvalue
+
+RH = VelocityWeakeningRheology(GLASS_BEADS, 0.02)
+
+
+@pytest.fixture(scope="module")
+def point24() -> hy.HysteresisPoint:
+    return hy.hstop_fold(RH, 24.0, full_branch=True)
+
+
+def _shooting_hstop(rh: VelocityWeakeningRheology, theta: float, z_top: float) -> tuple[float, float]:
+    """Independent reference (paper BCs): shoot from the surface, g(0) = g0, g'(0) = 0, to the first
+    zero of g; H_stop = min over g0 of that depth (scipy DOP853 + bounded Brent)."""
+    lt = rh.local_term(theta)
+    assert lt is not None
+
+    def depth(g0: float) -> float:
+        def rhs(z: float, y: np.ndarray) -> list[float]:
+            return [y[1], -float(lt.value(np.array(y[0]), np.array(math.sqrt(z + z_top))))]
+
+        def hit(z: float, y: np.ndarray) -> float:
+            return y[0]
+        hit.terminal = True  # type: ignore[attr-defined]
+        sol = solve_ivp(rhs, (0.0, 500.0), [g0, 0.0], method="DOP853", rtol=1e-13, atol=1e-15, events=hit)
+        return float(sol.t_events[0][0])
+
+    res = minimize_scalar(depth, bounds=(1e-3, 0.3), method="bounded", options={"xatol": 1e-9})
+    return float(res.fun), float(res.x)
+
+
+def test_delta_mu_zero_gives_eq11_for_both() -> None:
+    jop = JopRheology(GLASS_BEADS)
+    rh0 = VelocityWeakeningRheology(GLASS_BEADS, 0.0)
+    for th in (22.0, 24.0, 27.0):
+        for bcs in (("neumann", "dirichlet"), ("robin:0.7", "robin:0.3")):
+            p = hy.hstop_fold(rh0, th, surface=bcs[0], base=bcs[1])
+            ref = stopping_height(jop, th, surface=bcs[0], base=bcs[1]).hstop_over_d
+            assert p.hstart_over_d == p.hstop_over_d == ref
+    assert hy.hstop_fold(rh0, 24.0).hstop_over_d == jop.hstop(24.0)
+    assert hy.hstop_fold(rh0, 20.0).hstop_over_d == math.inf
+
+
+def test_hstart_is_eq11_for_every_delta_mu() -> None:
+    for dm in (0.0, 0.01, 0.05):
+        rh = VelocityWeakeningRheology(GLASS_BEADS, dm)
+        assert hy.hstart(rh, 25.0)[0] == JopRheology(GLASS_BEADS).hstop(25.0)
+        assert hy.hstart(rh, 20.5)[0] == math.inf
+
+
+def test_fold_agrees_with_independent_shooting(point24: hy.HysteresisPoint) -> None:
+    assert point24.method == hy.METHOD_FOLD and point24.converged
+    ref, g0 = _shooting_hstop(RH, 24.0, 0.5)
+    assert abs(point24.hstop_over_d - ref) <= 1e-8 * ref
+    assert point24.hstop_error <= 1e-9 * ref
+    assert point24.fold is not None
+    assert abs(float(point24.fold.g[0]) - g0) <= 1e-3 * g0  # same state (g0 is flat at the minimum)
+    assert point24.hstop_over_d < point24.hstart_over_d
+
+
+def test_fold_agrees_with_the_turning_point_of_the_continuation(point24: hy.HysteresisPoint) -> None:
+    tr = point24.trace
+    assert tr is not None and len(tr.turning_points) == 1
+    F = point24.hstop_over_d
+    assert np.all(tr.H >= F * (1 - 1e-12))  # no point of the branch below the fold
+    # pseudo-arclength turning points converge to the fold as the step shrinks (like ds^2)
+    errs = []
+    for ds_max in (0.01, 0.004):
+        t = hy.flowing_branch(RH, 24.0, full=False, ds_max=ds_max)
+        i = t.turning_points[0]
+        H = t.H
+        g0 = np.array([p.g[0] for p in t.points[i - 1 : i + 2]])
+        c = np.polyfit(g0, H[i - 1 : i + 2], 2)  # parabola H(g(0)) through the turn: vertex
+        errs.append((float(H.min()) - F, abs(c[2] - c[1] ** 2 / (4 * c[0]) - F)))
+    assert 0 <= errs[0][0] <= 1e-3 * F and errs[0][1] <= 2e-4 * F
+    assert 0 <= errs[1][0] <= errs[0][0] / 4 and errs[1][1] <= errs[0][1] / 4
+
+
+def test_stability_along_both_parts_of_the_branch(point24: hy.HysteresisPoint) -> None:
+    tr, fold = point24.trace, point24.fold
+    assert tr is not None and fold is not None
+    i = tr.turning_points[0]
+    sig = tr.sigma
+    assert np.all(sig[: i] < 0)          # upper branch: stable
+    assert np.all(sig[i + 1 :] > 0)      # lower branch: unstable
+    # the leading eigenvalue crosses zero at the fold
+    lam = leading_eigenvalue(fold.mesh, fold.u)
+    assert abs(lam) <= 1e-9 * abs(fold.mesh.problem.a)
+    # resolved (two-mesh) spectra agree with the monitored ones
+    for j in (1, len(tr.points) - 2):
+        p = tr.points[j]
+        sp = spectrum(p.mesh.problem, lambda z, p=p: p.mesh.evaluate(p.g, z), modes=1)
+        assert abs(sp.leading - p.sigma) <= 1e-8 * abs(p.sigma)
+    # the lower branch ends at rest at H_start
+    assert tr.stop_reason.startswith("left the flowing branch")
+    assert abs(tr.points[-1].H - point24.hstart_over_d) <= 5e-2 * point24.hstart_over_d
+
+
+def test_normal_form_against_mpmath_and_the_branch(point24: hy.HysteresisPoint) -> None:
+    nf = hy.normal_form(RH, 24.0)
+    assert nf.subcritical and nf.c2_sign_closed_form == 1.0
+    # closed-form integrand: c2 = K2 int cos^3(pi z/2H)/sqrt(z + z_top) dz / (H/2)
+    lt = RH.local_term(24.0)
+    assert lt is not None
+    m = GLASS_BEADS
+    mu = math.tan(math.radians(24.0))
+    K2 = lt.K * lt.c_I * (mu - m.mu2 + RH.alpha * m.I0 / RH.I_w)
+    Hs = nf.hstart
+    mp.mp.dps = 30
+    ref = K2 * mp.quad(lambda z: mp.cos(mp.pi * z / (2 * Hs)) ** 3 / mp.sqrt(z + 0.5), [0, Hs]) / (Hs / 2)
+    assert abs(nf.c2 - float(ref)) <= 1e-11 * abs(float(ref))
+    assert abs(nf.lambda1_H - math.pi**2 / (2 * Hs**3)) <= 1e-8 * nf.lambda1_H  # lambda_1 = a - (pi/2H)^2
+    # the lower branch near H_start has the normal form's amplitude (phi = cos, max at the surface)
+    tr = point24.trace
+    assert tr is not None
+    near = [p for p in tr.points[tr.turning_points[0] + 1 :] if p.H > 0.97 * Hs]
+    assert near
+    for p in near:
+        ratio = float(p.g[0]) / nf.amplitude(p.H)
+        assert abs(ratio - 1) <= 8 * (Hs - p.H) / Hs
+    # Jop (delta_mu = 0): supercritical, and the amplitude matches the continuation's onset state
+    nf0 = hy.normal_form(VelocityWeakeningRheology(GLASS_BEADS, 0.0), 24.0)
+    assert not nf0.subcritical and nf0.c2 < 0 and nf0.c2_sign_closed_form == -1.0
+    p0 = incline_problem(JopRheology(GLASS_BEADS), 24.0, Hs)
+    H1 = Hs * (1 + 1e-3)
+    st0 = march(p0.with_H, Hs, [H1])[0]
+    assert abs(st0.g_surface / nf0.amplitude(H1) - 1) <= 5e-3
+
+
+@settings(max_examples=6, deadline=None)
+@given(st.floats(0.005, 0.05), st.floats(21.5, 28.0))
+def test_hstop_below_hstart_and_subcritical(delta_mu: float, theta: float) -> None:
+    rh = VelocityWeakeningRheology(GLASS_BEADS, delta_mu)
+    p = hy.hstop_fold(rh, theta)
+    assert p.converged and p.method == hy.METHOD_FOLD
+    assert 0 < p.hstop_over_d < p.hstart_over_d < math.inf
+    nf = hy.normal_form(rh, theta)
+    assert nf.subcritical and nf.c2_sign_closed_form == 1.0
+
+
+def test_gap_closes_as_delta_mu_goes_to_zero() -> None:
+    Hs = hy.hstart(RH, 24.0)[0]
+    gaps = [Hs - hy.hstop_fold(VelocityWeakeningRheology(GLASS_BEADS, dm), 24.0).hstop_over_d
+            for dm in (0.02, 0.01, 0.005)]
+    assert gaps[0] > gaps[1] > gaps[2] > 0
+
+
+def test_thick_layers_below_theta1_flow_but_never_start() -> None:
+    theta_M, err = hy.maxwell_angle(RH)
+    # independent: the Maxwell area by mpmath at 30 digits vanishes at theta_M
+    m = GLASS_BEADS
+    mu_M = math.tan(math.radians(theta_M))
+    Iu = RH.I_branches(mu_M)[1]
+    mp.mp.dps = 30
+
+    def integrand(i: mp.mpf) -> mp.mpf:
+        x = i / RH.I_w
+        mul = m.mu_s + m.delta_mu * i / (m.I0 + i) - RH.alpha * x / (1 + x) ** 2
+        return i * (m.I0 + i) * (mu_M - mul)
+
+    area = mp.quad(integrand, [0, RH.I_m, Iu])
+    scale = mp.quad(lambda i: i * (m.I0 + i) * abs(mu_M - m.mu_s), [0, Iu])
+    assert abs(float(area / scale)) <= 1e-10
+    assert RH.theta_stop_inf_deg < theta_M < RH.theta_start_inf_deg
+    # between theta_M and theta_1: H_start = inf, H_stop finite, growing towards theta_M
+    hs = [hy.hstop_fold(RH, th) for th in (20.6, 20.3)]
+    for p in hs:
+        assert p.hstart_over_d == math.inf and math.isfinite(p.hstop_over_d) and p.converged
+    assert hs[1].hstop_over_d > hs[0].hstop_over_d
+
+
+def test_no_thick_flowing_layer_between_theta_m_and_the_maxwell_angle() -> None:
+    theta_M, _ = hy.maxwell_angle(RH)
+    th = 0.5 * (RH.theta_stop_inf_deg + theta_M)
+    p = hy.hstop_fold(RH, th)
+    assert p.method == hy.METHOD_NO_FLOW and p.hstop_over_d == math.inf and p.hstart_over_d == math.inf
+    # just above theta_M thick layers flow, and H_stop grows without bound as theta -> theta_M
+    H = [hy.hstop_fold(RH, theta_M + d).hstop_over_d for d in (0.08, 0.03)]
+    assert 30 < H[0] < H[1] < math.inf
