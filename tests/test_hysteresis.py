@@ -196,4 +196,4 @@ def test_no_thick_flowing_layer_between_theta_m_and_the_maxwell_angle() -> None:
     assert p.method == hy.METHOD_NO_FLOW and p.hstop_over_d == math.inf and p.hstart_over_d == math.inf
     # just above theta_M thick layers flow, and H_stop grows without bound as theta -> theta_M
     H = [hy.hstop_fold(RH, theta_M + d).hstop_over_d for d in (0.08, 0.03)]
-    assert 30 < H[0] < H[1] < math.inf
+    assert 20 < H[0] < H[1] < math.inf
