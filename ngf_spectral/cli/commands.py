@@ -11,6 +11,7 @@ from ngf_spectral.cli import (
     froude_command,
     growth_command,
     hstop_command,
+    hysteresis_command,
     incline_command,
     reproduce_command,
     sweep_command,
@@ -27,4 +28,5 @@ COMMANDS = (
     sweep_command,
     figures_command,
     flowrule_command,
+    hysteresis_command,
 )

@@ -1,0 +1,117 @@
+"""``ngf-spectral hysteresis``: H_start and H_stop of a velocity-weakening layer (issue 13)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+from ngf_spectral.cli.common import (
+    GLASS_BEADS,
+    add_bc_arguments,
+    add_command,
+    add_output_arguments,
+    add_z_top_argument,
+    check_degrees,
+    check_outputs,
+    json_number,
+    material_from_args,
+    print_json,
+    print_table,
+    record,
+    rows_csv,
+    write_output,
+)
+from ngf_spectral.model.problem import parse_bc
+
+_UNITS = {"hstart_over_d": "d", "hstop_over_d": "d", "hstart_error": "d", "hstop_error": "d",
+          "theta_stop_inf_deg": "deg", "theta_start_inf_deg": "deg", "theta_maxwell_deg": "deg",
+          "delta_mu": "1", "width": "1 (I_w b/delta_mu)"}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = add_command(
+        sub, "hysteresis",
+        help="H_start and H_stop/d of a layer with a velocity-weakening local law (delta_mu > 0)",
+        description="Hysteresis from one nonlocal model: the Jop law with a dip of depth delta_mu below "
+        "mu_s (ngf_spectral.model.velocity_weakening). H_start is the thickness above which a layer at "
+        "rest is linearly unstable (the paper's eigenproblem, Eq. 11 for the default BCs; inf at or below "
+        "theta_1); H_stop is the thinnest layer with a flowing steady state, the fold of the flowing "
+        "branch, solved for directly (error bound from two resolutions; inf when no flowing state exists "
+        "up to 2000 d). --delta-mu 0 is the paper's model: H_start = H_stop = Eq. 11. Each record also "
+        "gives the thick-layer angles: theta_start_inf_deg = arctan mu_s and theta_maxwell_deg, below "
+        "which thick flowing layers stop (a Maxwell condition on the base boundary layer; above "
+        "theta_stop_inf_deg = arctan(mu_s - delta_mu)).",
+        examples=["ngf-spectral hysteresis --theta 22 24 26 --delta-mu 0.02 --json",
+                  "ngf-spectral hysteresis --theta 24 --delta-mu 0 --base robin:1"],
+        units="theta in degrees; hstart_over_d, hstop_over_d and their errors in grain diameters d",
+    )
+    p.add_argument("--theta", type=float, nargs="+", required=True, metavar="DEG",
+                   help="inclination angles in degrees, in (0, 90)")
+    p.add_argument("--delta-mu", type=float, default=0.02, dest="delta_mu", metavar="DMU",
+                   help="depth of the friction minimum below mu_s (default 0.02; 0 = the Jop law)")
+    p.add_argument("--width", type=float, default=1.0,
+                   help="weakening scale I_w b/delta_mu, in [0.05, 20] (default 1)")
+    p.add_argument("--mu-s", type=float, default=None, help=f"static friction (default {GLASS_BEADS.mu_s})")
+    p.add_argument("--mu2", type=float, default=None, help=f"limiting friction (default {GLASS_BEADS.mu2})")
+    p.add_argument("--b", type=float, default=None, help=f"rheology slope b (default {GLASS_BEADS.b})")
+    p.add_argument("--A", type=float, default=None, help=f"nonlocal amplitude (default {GLASS_BEADS.A})")
+    p.add_argument("--phi", type=float, default=None, help=f"packing fraction (default {GLASS_BEADS.phi})")
+    add_z_top_argument(p)
+    add_bc_arguments(p)
+    add_output_arguments(p, json_help="print a JSON array, one record per angle, instead of a table",
+                         csv_help="also write the rows (with all parameters) to FILE")
+    p.set_defaults(func=run)
+
+
+def _rheology(args: argparse.Namespace) -> Any:
+    from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
+
+    material = material_from_args(args)
+    dm, w = args.delta_mu, args.width
+    if not (isinstance(dm, float) and 0.0 <= dm < material.mu_s):
+        raise ValueError(f"--delta-mu = {dm!r} is outside the valid range [0, mu_s = {material.mu_s:g})")
+    if not (isinstance(w, float) and 0.05 <= w <= 20.0):
+        raise ValueError(f"--width = {w!r} is outside the valid range [0.05, 20]")
+    return VelocityWeakeningRheology(material, dm, w)
+
+
+def run(args: argparse.Namespace) -> int:
+    check_outputs(args, {"--csv": args.csv})
+    check_degrees("--theta", args.theta)
+    for t in args.theta:
+        if not (math.isfinite(t) and 0 < t < 90):
+            raise ValueError(f"--theta = {t!r} is outside the valid range (0, 90)")
+    if not (math.isfinite(args.z_top) and 0 <= args.z_top <= 1e3):
+        raise ValueError(f"--z-top = {args.z_top!r} is outside the valid range [0, 1000]")
+    rh = _rheology(args)
+    surface, base = parse_bc(args.surface), parse_bc(args.base)
+    from ngf_spectral.analysis.hysteresis import hstop_fold, maxwell_angle
+
+    theta_M = maxwell_angle(rh)[0] if surface.ell != 0 and base.ell == 0 else math.nan
+    mat = rh.material
+    params: dict[str, Any] = {"rheology": rh.name, "delta_mu": rh.delta_mu, "width": rh.width,
+                              "mu_s": mat.mu_s, "mu2": mat.mu2, "b": mat.b, "A": mat.A, "phi": mat.phi,
+                              "z_top": args.z_top, "surface": surface.name, "base": base.name}
+    rows: list[dict[str, Any]] = []
+    for theta in args.theta:
+        pt = hstop_fold(rh, theta, z_top=args.z_top, surface=surface, base=base)
+        row: dict[str, Any] = {
+            "theta_deg": theta, "hstart_over_d": json_number(pt.hstart_over_d),
+            "hstop_over_d": json_number(pt.hstop_over_d), "hstart_error": json_number(pt.hstart_error),
+            "hstop_error": json_number(pt.hstop_error), "method": pt.method, "converged": pt.converged,
+            "N": pt.N, "theta_start_inf_deg": rh.theta_start_inf_deg,
+            "theta_stop_inf_deg": rh.theta_stop_inf_deg,
+            "theta_maxwell_deg": json_number(theta_M) if math.isfinite(theta_M) else None,
+            **params,
+        }
+        rows.append(record("hysteresis", row, {"theta_deg": theta, **params}, _UNITS))
+    cols = ["theta_deg", "hstart_over_d", "hstop_over_d", "method"]
+    flat = [{k: v for k, v in r.items() if k not in ("kind", "parameters", "units")} for r in rows]
+    if args.csv:
+        write_output(args.csv, lambda fh: rows_csv(fh, flat))
+    if args.json:
+        print_json(rows)
+    elif args.csv != "-":
+        print_table(cols, [[r[c] for c in cols] for r in rows])
+    return 0
