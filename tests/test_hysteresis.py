@@ -197,3 +197,21 @@ def test_no_thick_flowing_layer_between_theta_m_and_the_maxwell_angle() -> None:
     # just above theta_M thick layers flow, and H_stop grows without bound as theta -> theta_M
     H = [hy.hstop_fold(RH, theta_M + d).hstop_over_d for d in (0.08, 0.03)]
     assert 20 < H[0] < H[1] < math.inf
+
+
+def test_figures_draw(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from ngf_spectral.plotting.hysteresis_figure import (
+        plot_hysteresis_branch,
+        plot_hysteresis_curves,
+    )
+    from ngf_spectral.plotting.reproduce import FIGURE_NAMES
+
+    assert {"hysteresis_curves", "hysteresis_branch"} <= set(FIGURE_NAMES)
+    data = hy.hysteresis_figure_data((0.02,), 3)
+    assert data.converged and np.all(data.curves[0].hstop_over_d < np.where(
+        np.isfinite(data.curves[0].hstart_over_d), data.curves[0].hstart_over_d, np.inf))
+    b = hy.branch_froude(RH, 24.0)
+    assert b.Fr[0] > 0 and np.any(b.sigma > 0) and np.any(b.sigma < 0)
+    for name, fig in (("c", plot_hysteresis_curves(data)), ("b", plot_hysteresis_branch(b))):
+        fig.savefig(tmp_path / f"{name}.png", dpi=40)
+        assert (tmp_path / f"{name}.png").stat().st_size > 1000

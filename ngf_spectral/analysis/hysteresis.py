@@ -267,8 +267,12 @@ def flowing_branch(rheology: VelocityWeakeningRheology, theta_deg: float, *, H_t
 
 def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: float = 0.5,
                surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet",
-               full_branch: bool = False) -> HysteresisPoint:
-    """H_start and H_stop at one angle (module notes); ``delta_mu = 0`` gives ``H_stop = H_start`` (Eq. 11)."""
+               full_branch: bool = False, ds_max: float = 0.04) -> HysteresisPoint:
+    """H_start and H_stop at one angle (module notes); ``delta_mu = 0`` gives ``H_stop = H_start`` (Eq. 11).
+
+    ``full_branch`` keeps tracing the unstable lower branch to rest; ``ds_max`` is the largest
+    arclength step of the trace (:func:`flowing_branch`), which only affects the trace, not the fold.
+    """
     rh = _check_rheology(rheology)
     theta = check.angle_deg("theta_deg", theta_deg)
     Hs, Hs_err = hstart(rh, theta, surface=surface, base=base)
@@ -277,15 +281,30 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
                                "delta_mu = 0: Jop law, supercritical onset" if rh.delta_mu == 0 else
                                "theta >= theta_2: every layer flows", Hs_err)
     try:
-        tr = flowing_branch(rh, theta, z_top=z_top, surface=surface, base=base, full=full_branch)
+        tr = flowing_branch(rh, theta, z_top=z_top, surface=surface, base=base, full=full_branch, ds_max=ds_max)
     except ConvergenceError as e:
         return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, 0, True, str(e), Hs_err)
     if not tr.turning_points:
         return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_FOLD, tr.N, False,
                                f"the branch did not turn: {tr.message}", math.inf, None, tr)
     i = tr.turning_points[0]
-    family = tr.points[i].mesh.problem.with_H
-    fold = locate_fold(family, tr.points[i].mesh, tr.points[i].u, tr.points[i].H)
+    pa, pb = tr.points[i], tr.points[i]
+    sig = tr.sigma
+    change = np.flatnonzero(np.sign(sig[1:]) != np.sign(sig[:-1]))
+    if change.size:
+        # start where the leading eigenvalue, interpolated between the two points around its sign
+        # change, vanishes: next to a fold that sits close to rest the turning point itself may lie
+        # on the lower branch, from which Newton can slide to the branch point at H_start
+        j = int(change[0])
+        pa, pb = tr.points[j], tr.points[j + 1]
+    t = pa.sigma / (pa.sigma - pb.sigma) if pa.sigma != pb.sigma else 0.0
+    u0, H0 = pa.u + t * (pb.u - pa.u), pa.H + t * (pb.H - pa.H)
+    family = pa.mesh.problem.with_H
+    try:
+        fold = locate_fold(family, pa.mesh, u0, H0)
+    except ConvergenceError as e:
+        return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_FOLD, tr.N, False, str(e),
+                               math.inf, None, tr)
     return HysteresisPoint(theta, Hs, fold.H, Hs_err, fold.error_estimate, METHOD_FOLD, fold.N, fold.converged,
                            fold.message, max(Hs_err, fold.error_estimate), fold, tr)
 
@@ -358,3 +377,75 @@ def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[
     mu_M, mu_M2 = root(1e-14 * scale), root(1e-11 * scale)
     theta = math.degrees(math.atan(mu_M))
     return theta, abs(theta - math.degrees(math.atan(mu_M2))) + 1e-13 * theta
+
+
+@dataclass(frozen=True)
+class BranchFroude(FrozenResult):
+    """Fr = mu int z g dz / H^(3/2) (Eq. 20) along a traced branch, with the leading growth rate."""
+
+    theta_deg: float
+    H: np.ndarray
+    Fr: np.ndarray
+    sigma: np.ndarray
+    hstart_over_d: float
+    hstop_over_d: float
+    jop_H: np.ndarray
+    jop_Fr: np.ndarray
+    N: int
+    converged: bool
+    message: str
+    error_estimate: float
+
+
+def branch_froude(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: float = 0.5,
+                  n_jop: int = 20) -> BranchFroude:
+    """The bifurcation diagram Fr(H) through the fold at one angle (paper BCs), and Jop's branch beside it."""
+    from ngf_spectral.analysis.incline import incline_curve
+
+    pt = hstop_fold(rheology, theta_deg, z_top=z_top, full_branch=True, ds_max=0.01)
+    tr = pt.trace
+    if tr is None:
+        raise ValueError(f"theta_deg = {theta_deg!r}: no flowing branch to draw ({pt.message})")
+    mu = math.tan(math.radians(theta_deg))
+    Fr = np.array([mu * float(p.mesh.quadrature_weights @ (p.mesh.z * p.g)) / p.H**1.5 for p in tr.points])
+    Hs = pt.hstart_over_d
+    H_top = float(np.max(tr.H))
+    jop_H = np.linspace(Hs, H_top, n_jop)[1:] if math.isfinite(Hs) else np.zeros(0)
+    jop = incline_curve(rheology.material, theta_deg, jop_H, z_top=z_top) if jop_H.size else []
+    jop_Fr = np.array([0.0, *[f.Fr for f in jop]]) if jop_H.size else np.zeros(0)
+    jop_H = np.concatenate([[Hs], jop_H]) if jop_H.size else jop_H
+    return BranchFroude(theta_deg, tr.H, Fr, tr.sigma, Hs, pt.hstop_over_d, jop_H, jop_Fr, tr.N, pt.converged,
+                        pt.message, pt.error_estimate)
+
+
+@dataclass(frozen=True)
+class HysteresisFigureData(FrozenResult):
+    """What the hysteresis-curves figure shows: one :class:`HysteresisCurves` per delta_mu, and the
+    thick-layer angles (theta_M, theta_m) of each."""
+
+    curves: list[HysteresisCurves]
+    theta_maxwell_deg: list[float]
+    theta_stop_inf_deg: list[float]
+    N: int
+    converged: bool
+    message: str
+    error_estimate: float
+
+
+def hysteresis_figure_data(delta_mus: tuple[float, ...] = (0.01, 0.02), n_theta: int = 30,
+                           theta_max: float = 31.0) -> HysteresisFigureData:
+    """Both curves for each ``delta_mu`` on angles from just above its Maxwell angle to ``theta_max``."""
+    from ngf_spectral.model.rheology import GLASS_BEADS
+
+    curves, tms, tis = [], [], []
+    for dm in delta_mus:
+        rh = VelocityWeakeningRheology(GLASS_BEADS, dm)
+        tM, _ = maxwell_angle(rh)
+        th = tM + (theta_max - tM) * np.linspace(0.0, 1.0, n_theta + 1)[1:] ** 2  # dense near theta_M
+        curves.append(hysteresis_curves(rh, th))
+        tms.append(tM)
+        tis.append(rh.theta_stop_inf_deg)
+    ok = all(c.converged for c in curves)
+    return HysteresisFigureData(curves, tms, tis, max(c.N for c in curves), ok,
+                                "all angles converged" if ok else "some angles did not converge",
+                                max(c.error_estimate for c in curves))

@@ -20,6 +20,8 @@ spectral_convergence   error vs N, z_top = 0 and 1/2                beyond
 transients             free-surface velocity vs time (dynamics)     beyond
 asymptotics            expansions vs numerics                       beyond
 flow_rule_error        the closed-form flow rule's error vs R      beyond
+hysteresis_curves      H_start, H_stop (fold) vs theta, delta_mu    beyond (issue 13)
+hysteresis_branch      Fr vs H through the fold at 24 deg           beyond (issue 13)
 =====================  ==========================================  ==================
 """
 
@@ -47,18 +49,21 @@ from ngf_spectral.analysis.collapse import (
 from ngf_spectral.analysis.convergence import convergence_study
 from ngf_spectral.analysis.flow_rule import comparison_grid, flow_rule_comparison
 from ngf_spectral.analysis.hstop_curves import hstop_curves
+from ngf_spectral.analysis.hysteresis import branch_froude, hysteresis_figure_data
 from ngf_spectral.analysis.incline import FroudeCurve, froude_curve
 from ngf_spectral.analysis.phase_map import phase_map
 from ngf_spectral.analysis.profiles import FIG4B_R, ProfileSet, profile_sets
 from ngf_spectral.analysis.stability import stability_exchange
 from ngf_spectral.analysis.transients import Transients, transient_checks
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
+from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
 from ngf_spectral.plotting.asymptotics_figure import asymptotics_figure
 from ngf_spectral.plotting.branch_stability import plot_branch_stability
 from ngf_spectral.plotting.fig2b_hstop import plot_hstop
 from ngf_spectral.plotting.fig4b_profiles import plot_profiles
 from ngf_spectral.plotting.fig5_froude import plot_froude
 from ngf_spectral.plotting.flow_rule_figure import flow_rule_figure
+from ngf_spectral.plotting.hysteresis_figure import plot_hysteresis_branch, plot_hysteresis_curves
 from ngf_spectral.plotting.phase_diagram import plot_phase
 from ngf_spectral.plotting.spectral_convergence import plot_convergence
 from ngf_spectral.plotting.style import save_figure
@@ -140,6 +145,12 @@ FIGURE_JOBS: tuple[FigureJob, ...] = (
               lambda small: compare_with_numerics(R_max=1e3 if small else 1e4), asymptotics_figure),
     FigureJob("flow_rule_error", "the closed-form flow rule against the continuation of Eq. 18",
               lambda small: flow_rule_comparison(comparison_grid(60) if small else None), flow_rule_figure),
+    FigureJob("hysteresis_curves", "H_start and H_stop (the fold) vs theta, velocity-weakening law",
+              lambda small: hysteresis_figure_data((0.02,) if small else (0.01, 0.02), 8 if small else 30),
+              plot_hysteresis_curves),
+    FigureJob("hysteresis_branch", "Fr vs H through the fold at 24 deg, delta_mu = 0.02",
+              lambda small: branch_froude(VelocityWeakeningRheology(GLASS_BEADS, 0.02), 24.0),
+              plot_hysteresis_branch),
 )
 
 #: The names ``make_all(only=...)`` (and ``ngf-spectral reproduce --only``) accept, in the order they are made.

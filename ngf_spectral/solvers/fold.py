@@ -189,6 +189,9 @@ def locate_fold(family: Family, mesh: Mesh, u0: np.ndarray, H0: float, v0: np.nd
     if not ok:
         raise ConvergenceError(f"fold Newton did not converge on N = {mesh.N} (last H = {H:.6g})",
                                H=H, N=mesh.N, suggestion="start closer to the turning point of the branch")
+    if float(np.max(np.abs(mesh.split(u)[0]))) < 1e-8 * float(np.max(np.abs(mesh.split(u0)[0]))):
+        raise ConvergenceError(f"fold Newton slid to the branch point g = 0 at H = {H:.6g}", H=H, N=mesh.N,
+                               suggestion="start on the branch nearer the fold")
     fine = mesh.refined(1.5)
     uf = mesh.transfer(u, fine)
     vf = mesh.transfer(v, fine)
@@ -345,7 +348,13 @@ def trace_branch(
             continue
         u_new, H_new, it = out
         left = check_flowing(mesh.with_problem(family(H_new)), u_new, 1e-9)
-        if left is not None:  # e.g. the lower branch reached g = 0 (at H_start) and crossed it
+        if left is not None:
+            if not turning and ds > 64 * ds_min:
+                # before any turn, a step that leaves the branch has jumped over a fold onto
+                # another branch: retry shorter
+                ds *= 0.25
+                continue
+            # e.g. the lower branch reached g = 0 (at H_start) and crossed it
             reason = f"left the flowing branch at H = {H_new:.6g}: {left}"
             break
         # secant tangent for the next predictor

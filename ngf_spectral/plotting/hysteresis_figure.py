@@ -1,0 +1,91 @@
+"""Hysteresis (issue 13): H_start and H_stop against theta, and Fr against H through the fold."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ngf_spectral.analysis.hysteresis import BranchFroude, HysteresisFigureData
+from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology, hstop_empirical
+from ngf_spectral.plotting.style import new_figure
+
+__all__ = ["plot_hysteresis_curves", "plot_hysteresis_branch"]
+
+
+def plot_hysteresis_curves(data: HysteresisFigureData) -> Figure:
+    """H_start (solid) and H_stop (dashed) per delta_mu, the paper's Eq. 11 and the fit Eq. 14."""
+    fig = new_figure(6.6, 4.8)
+    ax = fig.add_subplot()
+    th = np.linspace(20.95, 31.0, 200)
+    ax.plot(th, np.asarray(JopRheology(GLASS_BEADS).hstop(th)), "k-", lw=2.2,
+            label=r"paper, Eq. 11 ($\delta\mu$ = 0: $H_{\rm start} = H_{\rm stop}$)")
+    da = np.array([21.5, 22.0, 22.5, 23.0, 24.0, 25.0, 26.0, 27.0, 28.0, 29.0, 30.0])
+    ax.plot(da, np.asarray(hstop_empirical(da)), "o", mfc="none", mec="0.45", ms=6, label="Eq. 14 (empirical fit)")
+    for i, (c, tM) in enumerate(zip(data.curves, data.theta_maxwell_deg, strict=True)):
+        dm = c.parameters["delta_mu"]
+        col = f"C{i}"
+        fin = np.isfinite(c.hstart_over_d)
+        ax.plot(c.theta_deg[fin], c.hstart_over_d[fin], "-", color=col, lw=1.3,
+                label=fr"$H_{{\rm start}}$, $\delta\mu$ = {dm:g} (= Eq. 11)")
+        ax.plot(c.theta_deg, c.hstop_over_d, "--", color=col, lw=1.6,
+                label=fr"$H_{{\rm stop}}$ (fold), $\delta\mu$ = {dm:g}")
+        ax.axvline(tM, color=col, lw=0.8, ls=":")
+        ax.text(tM - 0.05, 0.3, fr"$\theta_M$ = {tM:.2f}°", color=col, fontsize=8, rotation=90,
+                ha="right", va="bottom")
+    t1 = GLASS_BEADS.theta1_deg
+    ax.axvline(t1, color="0.3", lw=0.8, ls="-.")
+    ax.text(t1 + 0.05, 0.3, fr"$\theta_1 = \arctan\mu_s$ = {t1:.2f}°", fontsize=8, rotation=90, va="bottom")
+    ax.set_xlim(19.5, 31.0)
+    ax.set_ylim(0.0, 18.0)
+    ax.set_xlabel(r"inclination $\theta$ (deg)")
+    ax.set_ylabel(r"$H/d$")
+    ax.set_title("Hysteresis from one nonlocal model: velocity-weakening Jop law, glass beads", fontsize=10)
+    ax.legend(fontsize=7.5, loc="upper right")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def _branch_panel(ax: object, b: BranchFroude, zoom: bool) -> None:
+    stable = b.sigma < 0
+    idx = np.flatnonzero(np.diff(stable.astype(int)) != 0)
+    cuts = [0, *(idx + 1).tolist(), b.H.size]
+    for k in range(len(cuts) - 1):
+        lo, hi = max(cuts[k] - 1, 0), cuts[k + 1]  # contiguous runs that meet at the fold
+        st = bool(stable[cuts[k]])
+        ax.plot(b.H[lo:hi], b.Fr[lo:hi], "-" if st else "--", color="C3", lw=1.8,  # type: ignore[attr-defined]
+                label=("flowing, stable" if st else "flowing, unstable") if k < 2 else None)
+    Hmax = float(np.max(b.H))
+    ax.plot([0, b.hstart_over_d], [0, 0], "k-", lw=2.5, label="rest, stable")  # type: ignore[attr-defined]
+    ax.plot([b.hstart_over_d, Hmax], [0, 0], "k--", lw=1.5, label="rest, unstable")  # type: ignore[attr-defined]
+    if b.jop_H.size:
+        ax.plot(b.jop_H, b.jop_Fr, "-", color="0.6", lw=1,  # type: ignore[attr-defined]
+                label=r"paper (Jop, $\delta\mu$ = 0)")
+    ax.axvline(b.hstop_over_d, color="C0", lw=0.8, ls=":")  # type: ignore[attr-defined]
+    ax.axvline(b.hstart_over_d, color="C2", lw=0.8, ls=":")  # type: ignore[attr-defined]
+    if zoom:
+        lo_H, hi_H = 0.97 * b.hstop_over_d, b.hstart_over_d + 0.15 * (b.hstart_over_d - b.hstop_over_d) + 0.05
+        sel = (b.H >= lo_H) & (b.H <= hi_H)
+        ax.set_xlim(lo_H, hi_H)  # type: ignore[attr-defined]
+        ax.set_ylim(-0.05 * float(np.max(b.Fr[sel])), 1.1 * float(np.max(b.Fr[sel])))  # type: ignore[attr-defined]
+        ax.set_title("zoom on the fold", fontsize=9)  # type: ignore[attr-defined]
+        ax.text(b.hstop_over_d, 0.5 * float(np.max(b.Fr[sel])), fr"$H_{{\rm stop}}$ = {b.hstop_over_d:.5f} ",  # type: ignore[attr-defined]
+                color="C0", fontsize=8, ha="right", rotation=90)
+        ax.text(b.hstart_over_d, 0.5 * float(np.max(b.Fr[sel])), fr" $H_{{\rm start}}$ = {b.hstart_over_d:.5f}",  # type: ignore[attr-defined]
+                color="C2", fontsize=8, rotation=90)
+    else:
+        ax.set_xlim(0.0, Hmax)  # type: ignore[attr-defined]
+        ax.legend(fontsize=8, loc="upper left")  # type: ignore[attr-defined]
+        ax.set_ylabel(r"Fr $= \langle v\rangle/\sqrt{G H}$")  # type: ignore[attr-defined]
+    ax.set_xlabel(r"$H/d$")  # type: ignore[attr-defined]
+    ax.grid(alpha=0.3)  # type: ignore[attr-defined]
+
+
+def plot_hysteresis_branch(b: BranchFroude) -> Figure:
+    """Fr against H/d through the fold: stable (sigma < 0) solid, unstable dashed; rest and Jop's branch beside."""
+    fig = new_figure(9.0, 4.2)
+    axs = fig.subplots(1, 2, width_ratios=[1.4, 1])
+    _branch_panel(axs[0], b, zoom=False)
+    _branch_panel(axs[1], b, zoom=True)
+    fig.suptitle(fr"Bifurcation diagram at $\theta$ = {b.theta_deg:g}°: the flowing branch leaves rest "
+                 r"at $H_{\rm start}$ backwards (unstable), turns at the fold $H_{\rm stop}$", fontsize=10)
+    return fig
