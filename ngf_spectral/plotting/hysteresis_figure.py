@@ -6,10 +6,11 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ngf_spectral.analysis.hysteresis import BranchFroude, HysteresisFigureData
+from ngf_spectral.analysis.hysteresis_loop import LoopConvergence
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology, hstop_empirical
 from ngf_spectral.plotting.style import new_figure
 
-__all__ = ["plot_hysteresis_curves", "plot_hysteresis_branch"]
+__all__ = ["plot_hysteresis_curves", "plot_hysteresis_branch", "plot_hysteresis_loop"]
 
 
 def plot_hysteresis_curves(data: HysteresisFigureData) -> Figure:
@@ -88,4 +89,42 @@ def plot_hysteresis_branch(b: BranchFroude) -> Figure:
     _branch_panel(axs[1], b, zoom=True)
     fig.suptitle(fr"Bifurcation diagram at $\theta$ = {b.theta_deg:g}°: the flowing branch leaves rest "
                  r"at $H_{\rm start}$ backwards (unstable), turns at the fold $H_{\rm stop}$", fontsize=10)
+    return fig
+
+
+def plot_hysteresis_loop(conv: LoopConvergence) -> Figure:
+    """max g against theta for ramps up (from rest) and down, at several rates, with the static angles."""
+    fig = new_figure(9.0, 4.2)
+    axs = fig.subplots(1, 2, width_ratios=[1.5, 1])
+    ax = axs[0]
+    thr = conv.thresholds
+    for i, lp in enumerate(conv.loops):
+        col = f"C{i}"
+        ax.semilogy(lp.theta_up, lp.amp_up, "-", color=col, lw=1.2, label=fr"ramp $r$ = {lp.rate:g}°/$t_0$")
+        ax.semilogy(lp.theta_down, lp.amp_down, "--", color=col, lw=1.2)
+    for t, name, c in ((thr.theta_start_deg, r"$\theta_{\rm start}(H)$", "C2"),
+                       (thr.theta_stop_deg, r"$\theta_{\rm stop}(H)$", "C0")):
+        ax.axvline(t, color=c, lw=1, ls=":")
+        ax.text(t, 2e-6, f" {name} = {t:.4f}°", color=c, fontsize=8, rotation=90, va="bottom")
+    ax.set_xlabel(r"inclination $\theta$ (deg)")
+    ax.set_ylabel(r"$\max_z g$ ($\sqrt{G/d}$)")
+    ax.set_title(fr"Hysteresis loop, $H$ = {thr.H_over_d:g} d (solid: tilting up from rest, dashed: down)",
+                 fontsize=9)
+    ax.legend(fontsize=8, loc="lower right")
+    ax.grid(alpha=0.3)
+    ax2 = axs[1]
+    r = np.array([lp.rate for lp in conv.loops])
+    ax2.loglog(r, conv.start_delay, "o-", color="C2", label=r"$\theta_{\rm start,dyn} - \theta_{\rm start}$")
+    ax2.loglog(r, conv.stop_delay, "s-", color="C0", label=r"$\theta_{\rm stop} - \theta_{\rm stop,dyn}$")
+    ax2.loglog(r, conv.start_delay[-1] * np.sqrt(r / r[-1]), "k:", lw=0.8, label=r"$\propto r^{1/2}$")
+    ax2.loglog(r, conv.stop_delay[-1] * (r / r[-1]) ** (2 / 3), "k--", lw=0.8, label=r"$\propto r^{2/3}$")
+    ax2.set_xlabel(r"ramp rate $r$ (deg/$t_0$)")
+    ax2.set_ylabel("delay (deg)")
+    ax2.set_title("dynamic angles converge to the static ones", fontsize=9)
+    ax2.legend(fontsize=7.5)
+    ax2.grid(alpha=0.3, which="both")
+    from matplotlib.ticker import NullFormatter
+
+    for axis in (ax2.xaxis, ax2.yaxis):
+        axis.set_minor_formatter(NullFormatter())  # the decade labels only: minor ones overlapped
     return fig

@@ -22,6 +22,7 @@ asymptotics            expansions vs numerics                       beyond
 flow_rule_error        the closed-form flow rule's error vs R      beyond
 hysteresis_curves      H_start, H_stop (fold) vs theta, delta_mu    beyond (issue 13)
 hysteresis_branch      Fr vs H through the fold at 24 deg           beyond (issue 13)
+hysteresis_loop        tilting up and down by the method of lines  beyond (issue 13)
 =====================  ==========================================  ==================
 """
 
@@ -50,6 +51,7 @@ from ngf_spectral.analysis.convergence import convergence_study
 from ngf_spectral.analysis.flow_rule import comparison_grid, flow_rule_comparison
 from ngf_spectral.analysis.hstop_curves import hstop_curves
 from ngf_spectral.analysis.hysteresis import branch_froude, hysteresis_figure_data
+from ngf_spectral.analysis.hysteresis_loop import loop_convergence
 from ngf_spectral.analysis.incline import FroudeCurve, froude_curve
 from ngf_spectral.analysis.phase_map import phase_map
 from ngf_spectral.analysis.profiles import FIG4B_R, ProfileSet, profile_sets
@@ -63,7 +65,11 @@ from ngf_spectral.plotting.fig2b_hstop import plot_hstop
 from ngf_spectral.plotting.fig4b_profiles import plot_profiles
 from ngf_spectral.plotting.fig5_froude import plot_froude
 from ngf_spectral.plotting.flow_rule_figure import flow_rule_figure
-from ngf_spectral.plotting.hysteresis_figure import plot_hysteresis_branch, plot_hysteresis_curves
+from ngf_spectral.plotting.hysteresis_figure import (
+    plot_hysteresis_branch,
+    plot_hysteresis_curves,
+    plot_hysteresis_loop,
+)
 from ngf_spectral.plotting.phase_diagram import plot_phase
 from ngf_spectral.plotting.spectral_convergence import plot_convergence
 from ngf_spectral.plotting.style import save_figure
@@ -151,6 +157,11 @@ FIGURE_JOBS: tuple[FigureJob, ...] = (
     FigureJob("hysteresis_branch", "Fr vs H through the fold at 24 deg, delta_mu = 0.02",
               lambda small: branch_froude(VelocityWeakeningRheology(GLASS_BEADS, 0.02), 24.0),
               plot_hysteresis_branch),
+    FigureJob("hysteresis_loop", "tilting a 3 d layer up from rest and down (method of lines), rates -> 0",
+              lambda small: loop_convergence(VelocityWeakeningRheology(GLASS_BEADS, 0.02), 3.0,
+                                             (4e-3, 1e-3) if small else (4e-3, 1e-3, 2.5e-4),
+                                             dtheta=0.01 if small else 0.004),
+              plot_hysteresis_loop),
 )
 
 #: The names ``make_all(only=...)`` (and ``ngf-spectral reproduce --only``) accept, in the order they are made.
