@@ -215,3 +215,15 @@ def test_figures_draw(tmp_path) -> None:  # type: ignore[no-untyped-def]
     for name, fig in (("c", plot_hysteresis_curves(data)), ("b", plot_hysteresis_branch(b))):
         fig.savefig(tmp_path / f"{name}.png", dpi=40)
         assert (tmp_path / f"{name}.png").stat().st_size > 1000
+
+
+def test_thick_layer_asymptote_h_stop_times_distance_to_maxwell() -> None:
+    mu_M, C = hy.thick_layer_constant(RH)
+    theta_M = math.degrees(math.atan(mu_M))
+    errs = []
+    for d in (0.03, 0.01):
+        p = hy.hstop_fold(RH, theta_M + d)
+        x = math.tan(math.radians(theta_M + d)) - mu_M
+        errs.append(p.hstop_over_d * x / C - 1)
+    # leading order only: the relative correction shrinks (measured 0.77 -> 0.30; 0.10 at d = 0.003)
+    assert 0 < errs[1] < 0.35 and errs[1] < 0.5 * errs[0]

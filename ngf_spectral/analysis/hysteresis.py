@@ -34,8 +34,10 @@ Thick layers: below ``theta_1`` rest never starts, while flowing layers
 persist down to the angle at which the base boundary layer -- a front from
 the upper branch to rest, ``g'' + f(g) = 0`` at the base pressure -- ceases
 to exist: ``int_0^{g_u} f dg = 0`` (a Maxwell condition,
-:func:`maxwell_angle`).  That angle lies *above* ``arctan mu_m`` (see the
-notebook derivations/05_hysteresis.py).
+:func:`maxwell_angle`).  That angle lies *above* ``arctan mu_m``, so
+``theta_stop(inf) = theta_M``, not ``arctan mu_m``; between them no thick layer
+flows.  Near it ``H_stop ~ C/(tan theta - mu_M)`` (:func:`thick_layer_constant`,
+an energy balance across the base front; notebook derivations/05_hysteresis.py).
 """
 
 from __future__ import annotations
@@ -59,6 +61,7 @@ from ngf_spectral.spectral.collocation import Mesh, build_mesh
 
 __all__ = ["NormalForm", "HysteresisPoint", "HysteresisCurves", "normal_form", "hstart", "hstop_fold",
            "hysteresis_point", "hysteresis_curves", "flowing_branch", "maxwell_angle",
+           "branch_froude", "hysteresis_figure_data", "thick_layer_constant", "BranchFroude", "HysteresisFigureData",
            "METHOD_FOLD", "METHOD_SUPERCRITICAL", "METHOD_NO_FLOW"]
 
 METHOD_FOLD = "fold of the flowing branch (extended system)"
@@ -449,3 +452,43 @@ def hysteresis_figure_data(delta_mus: tuple[float, ...] = (0.01, 0.02), n_theta:
     return HysteresisFigureData(curves, tms, tis, max(c.N for c in curves), ok,
                                 "all angles converged" if ok else "some angles did not converge",
                                 max(c.error_estimate for c in curves))
+
+
+def thick_layer_constant(rheology: VelocityWeakeningRheology) -> tuple[float, float]:
+    """``(mu_M, C)`` of the thick-layer asymptote ``H_stop/d ~ C/(tan theta - mu_M)`` as ``theta -> theta_M+``.
+
+    In ``I = c_I g/s`` the base boundary layer obeys ``I'' + I'/s^2 + K h(I) I = O(s^-4)``
+    (from ``g = s I/c_I``, ``s^2 = z + z_top ~ H`` there).  Multiplying by ``I'`` and
+    integrating from the upper state to the base (``I = 0``) gives
+    ``I'(H)^2/2 = K A(mu) - (1/H) int I'^2 dz`` with the Maxwell area
+    ``A(mu) = int_0^{I_u} I h dI``: flow needs the right side >= 0, so to leading order
+    ``H_stop = int I'^2 dz/(K A'(mu_M)(mu - mu_M))``, the integral over the Maxwell front
+    ``I'^2/2 = K int_I^{I_u} J h dJ``.  Quadratures by scipy ``quad``; ``A'`` by a central
+    difference (step 1e-5 in mu).  A leading-order result: its relative correction is
+    ``O(mu - mu_M)`` (measured in the tests and the notebook).
+    """
+    from scipy.integrate import quad
+
+    rh = _check_rheology(rheology)
+    if rh.delta_mu == 0:
+        raise ValueError("delta_mu = 0 has no thick-layer fold (the Jop law)")
+    m = rh.material
+    mu_M = math.tan(math.radians(maxwell_angle(rh)[0]))
+
+    def h(i: float, mu: float) -> float:
+        return (m.I0 + i) * (mu - float(rh.mu_loc(i)))
+
+    def area(mu: float) -> float:
+        Iu = rh.I_branches(mu)[1]
+        return float(quad(lambda i: i * h(i, mu), 0.0, Iu, points=[rh.I_m], epsabs=1e-17, limit=200)[0])
+
+    e = 1e-5
+    dA = (area(mu_M + e) - area(mu_M - e)) / (2 * e)
+    K = m.b / (m.A**2 * (m.mu2 - mu_M))
+    Iu = rh.I_branches(mu_M)[1]
+
+    def q(i: float) -> float:
+        return float(quad(lambda j: j * h(j, mu_M), i, Iu, epsabs=1e-17, limit=200)[0])
+
+    front = float(quad(lambda i: math.sqrt(max(2.0 * K * q(i), 0.0)), 0.0, Iu, limit=200)[0])
+    return mu_M, front / (K * dA)
