@@ -46,10 +46,15 @@ _LAZY = {
     "growth_rate": "ngf_spectral.solvers.eigen",
     "hstop_general": "ngf_spectral.solvers.eigen",
     "spectrum": "ngf_spectral.solvers.eigen",
+    "LocalTerm": "ngf_spectral.model.local_term",
+    "VelocityWeakeningRheology": "ngf_spectral.model.velocity_weakening",
+    "hstop_fold": "ngf_spectral.analysis.hysteresis",
+    "hysteresis_curves": "ngf_spectral.analysis.hysteresis",
 }
 
 if TYPE_CHECKING:
     from ngf_spectral.analysis.flow_rule import flow_rule, flow_rule_inverse
+    from ngf_spectral.analysis.hysteresis import hstop_fold, hysteresis_curves
     from ngf_spectral.analysis.incline import (
         FroudeCurve,
         InclineFlow,
@@ -58,6 +63,8 @@ if TYPE_CHECKING:
         incline_problem,
         solve_incline,
     )
+    from ngf_spectral.model.local_term import LocalTerm
+    from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
     from ngf_spectral.solvers.eigen import Spectrum, growth_rate, hstop_general, spectrum
 
 
@@ -77,6 +84,10 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "__version__",
+    "LocalTerm",
+    "VelocityWeakeningRheology",
+    "hstop_fold",
+    "hysteresis_curves",
     "Spectrum",
     "growth_rate",
     "hstop_general",

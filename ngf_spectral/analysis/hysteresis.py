@@ -211,7 +211,7 @@ def _upper_state(rh: VelocityWeakeningRheology, theta_deg: float, H: float, z_to
                  surface: str | RobinBC, base: str | RobinBC) -> tuple[Mesh, np.ndarray] | None:
     """A flowing state on the upper branch at H, by Newton from the local upper-branch profile; None if none."""
     p = _problem(rh, theta_deg, H, z_top, surface, base)
-    lt = p.local
+    lt = rh.local_term(theta_deg)
     assert lt is not None
     mu = math.tan(math.radians(theta_deg))
     Iu = rh.I_branches(mu)[1]
