@@ -177,6 +177,7 @@ def fast_argv(cmd: str, tmp_path: Path) -> list[str]:
         "reproduce": ["reproduce", *figs],
         "figures": ["figures", *figs],
         "flowrule": ["flowrule", "--R", "1.5", "3"],
+        "hysteresis": ["hysteresis", "--theta", "24"],
     }[cmd]
 
 
