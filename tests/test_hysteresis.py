@@ -29,9 +29,11 @@ def point24() -> hy.HysteresisPoint:
     return hy.hstop_fold(RH, 24.0, full_branch=True)
 
 
-def _shooting_hstop(rh: VelocityWeakeningRheology, theta: float, z_top: float) -> tuple[float, float]:
-    """Independent reference (paper BCs): shoot from the surface, g(0) = g0, g'(0) = 0, to the first
-    zero of g; H_stop = min over g0 of that depth (scipy DOP853 + bounded Brent)."""
+def _shooting_hstop(rh: VelocityWeakeningRheology, theta: float, z_top: float,
+                    ell_base: float = 0.0) -> tuple[float, float]:
+    """Independent reference (Neumann surface): shoot from the surface, g(0) = g0, g'(0) = 0, to the
+    first depth where the base condition g + ell g' = 0 holds; H_stop = min over g0 of that depth
+    (scipy DOP853 + bounded Brent)."""
     lt = rh.local_term(theta)
     assert lt is not None
 
@@ -40,7 +42,7 @@ def _shooting_hstop(rh: VelocityWeakeningRheology, theta: float, z_top: float) -
             return [y[1], -float(lt.value(np.array(y[0]), np.array(math.sqrt(z + z_top))))]
 
         def hit(z: float, y: np.ndarray) -> float:
-            return y[0]
+            return y[0] + ell_base * y[1]
         hit.terminal = True  # type: ignore[attr-defined]
         sol = solve_ivp(rhs, (0.0, 500.0), [g0, 0.0], method="DOP853", rtol=1e-13, atol=1e-15, events=hit)
         return float(sol.t_events[0][0])
@@ -76,6 +78,16 @@ def test_fold_agrees_with_independent_shooting(point24: hy.HysteresisPoint) -> N
     assert point24.fold is not None
     assert abs(float(point24.fold.g[0]) - g0) <= 1e-3 * g0  # same state (g0 is flat at the minimum)
     assert point24.hstop_over_d < point24.hstart_over_d
+
+
+def test_fold_with_a_robin_base_agrees_with_shooting() -> None:
+    p = hy.hstop_fold(RH, 24.0, base="robin:0.5")
+    ref, _ = _shooting_hstop(RH, 24.0, 0.5, ell_base=0.5)
+    assert p.converged and abs(p.hstop_over_d - ref) <= 1e-8 * ref
+    assert p.hstop_over_d < p.hstart_over_d == stopping_height(JopRheology(GLASS_BEADS), 24.0,
+                                                               base="robin:0.5").hstop_over_d
+    z0 = hy.hstop_fold(RH, 24.0, z_top=0.0)  # the exact problem (z^-1/2 coefficient): converges too
+    assert z0.converged and z0.hstop_error <= 1e-9 * z0.hstop_over_d < z0.hstop_over_d < z0.hstart_over_d
 
 
 def test_fold_agrees_with_the_turning_point_of_the_continuation(point24: hy.HysteresisPoint) -> None:
@@ -160,9 +172,12 @@ def test_hstop_below_hstart_and_subcritical(delta_mu: float, theta: float) -> No
 
 def test_gap_closes_as_delta_mu_goes_to_zero() -> None:
     Hs = hy.hstart(RH, 24.0)[0]
-    gaps = [Hs - hy.hstop_fold(VelocityWeakeningRheology(GLASS_BEADS, dm), 24.0).hstop_over_d
-            for dm in (0.02, 0.01, 0.005)]
-    assert gaps[0] > gaps[1] > gaps[2] > 0
+    dms = (0.02, 0.01, 0.005, 0.0025)
+    gaps = [Hs - hy.hstop_fold(VelocityWeakeningRheology(GLASS_BEADS, dm), 24.0).hstop_over_d for dm in dms]
+    assert gaps[0] > gaps[1] > gaps[2] > gaps[3] > 0
+    # linearly: the slope gap/delta_mu settles (measured 18.1, 19.7, 20.6, 21.1 d)
+    slopes = [g / dm for g, dm in zip(gaps, dms, strict=True)]
+    assert abs(slopes[3] / slopes[2] - 1) < abs(slopes[2] / slopes[1] - 1) < 0.1
 
 
 def test_thick_layers_below_theta1_flow_but_never_start() -> None:
