@@ -242,3 +242,13 @@ def test_thick_layer_asymptote_h_stop_times_distance_to_maxwell() -> None:
         errs.append(p.hstop_over_d * x / C - 1)
     # leading order only: the relative correction shrinks (measured 0.77 -> 0.30; 0.10 at d = 0.003)
     assert 0 < errs[1] < 0.35 and errs[1] < 0.5 * errs[0]
+
+
+def test_solve_incline_does_not_silently_mislabel_a_subcritical_branch() -> None:
+    """solve_incline starts at a supercritical onset; for delta_mu > 0 it must fail loudly above
+    H_start (the branch there is reached through the fold: flowing_branch), never return Fr = 0."""
+    from ngf_spectral.analysis.incline import solve_incline
+    from ngf_spectral.errors import ConvergenceError
+
+    with pytest.raises(ConvergenceError):
+        solve_incline(RH, 24.0, 5.0)
