@@ -37,6 +37,7 @@ from ngf_spectral.model.rheology import GLASS_BEADS
 if TYPE_CHECKING:  # the heavy layers are imported when the command runs, not when the CLI starts
     from ngf_spectral.analysis.collapse import HstopGap
     from ngf_spectral.analysis.flow_rule import FlowRuleComparison
+    from ngf_spectral.analysis.hysteresis import HysteresisFigureData
     from ngf_spectral.analysis.profiles import ProfileSet
     from ngf_spectral.analysis.transients import Transients
     from ngf_spectral.plotting.reproduce import FroudeFigureData
@@ -271,6 +272,22 @@ def flow_rule_tables(cmp: FlowRuleComparison) -> list[Table]:
           f"{cmp.worst_R:.6g}", f"{cmp.bound:.3g}", f"{float(cmp.continuation_error.max()):.2g}"]])]
 
 
+def hysteresis_tables(data: HysteresisFigureData) -> list[Table]:
+    """H_start and H_stop (the fold) at a few of the figure's angles, per delta_mu (issue 13)."""
+    import numpy as np
+
+    rows = []
+    for c, tM in zip(data.curves, data.theta_maxwell_deg, strict=True):
+        pick = sorted({int(i) for i in np.linspace(0, c.theta_deg.size - 1, 5).round()})
+        for i in pick:
+            p = c.points[i]
+            rows.append([c.parameters["delta_mu"], f"{p.theta_deg:.4f}", f"{p.hstart_over_d:.10g}",
+                         f"{p.hstop_over_d:.10g}", f"{p.hstop_error:.1e}"])
+        rows.append([c.parameters["delta_mu"], f"theta_M = {tM:.6f}", "inf below theta_1", "", ""])
+    return [Table("hysteresis", ["\nVelocity-weakening law: H_start (Eq. 11) and H_stop (fold of the flowing branch), in d"],
+                  ["delta_mu", "theta_deg", "H_start/d", "H_stop/d", "H_stop error"], rows)]
+
+
 #: The headline tables each figure's data give (the others give none).
 TABLES_OF_FIGURE = {"fig4b_profiles": profiles_tables, "fig5_froude": collapse_tables, "transients": dynamics_tables,
-                    "flow_rule_error": flow_rule_tables}
+                    "flow_rule_error": flow_rule_tables, "hysteresis_curves": hysteresis_tables}
