@@ -82,7 +82,8 @@ def incline_problem(
         a, b = min(float(rheology.source(mu)) / A2, 0.0), 0.0
     else:
         a, b = rheology.steady_coefficients(theta)
-    return FluidityProblem(a=a, b=b, H=H, z_top=zt, surface=surface_bc, base=base_bc, kappa=A2)
+    return FluidityProblem(a=a, b=b, H=H, z_top=zt, surface=surface_bc, base=base_bc, kappa=A2,
+                           local=rheology.local_term(theta))
 
 
 def _flow_masks(rheology: Rheology, theta: float) -> tuple[bool, bool]:
@@ -317,6 +318,8 @@ def unit_scaled(problem: FluidityProblem) -> FluidityProblem:
     materials (``b = 1e300``, ``phi = 1e-300``, ``beta = 1e-150``) inside the
     normal doubles, where the unscaled state would underflow to "g = 0".
     """
+    if problem.local is not None:  # a general local term carries its own scales
+        return problem
     return dataclasses.replace(problem, b=problem.a) if problem.a > 0 and problem.b > 0 else problem
 
 

@@ -166,6 +166,9 @@ def residual(mesh: Mesh, u: np.ndarray) -> np.ndarray:
     gt = mesh.P @ u[: mesh.S]
     F = mesh.system_template @ u
     R = gt.size
+    if p.local is not None:  # a general local term f(g, s), s = sqrt(z + z_top)
+        F[R : 2 * R] += mesh.flux_scale * mesh.zy_t * p.local.value(gt, np.sqrt(mesh.z_t + p.z_top))
+        return F
     F[R : 2 * R] += mesh.flux_scale * gt * (p.a * mesh.zy_t - p.b * mesh.zy_rsq_t * gt)
     return F
 
@@ -201,6 +204,8 @@ def jacobian(mesh: Mesh, u: np.ndarray) -> np.ndarray:
     """Fréchet derivative of :func:`residual` at ``u`` (exact, not differenced)."""
     p = mesh.problem
     gt = mesh.P @ mesh.split(u)[0]
+    if p.local is not None:
+        return mesh.system_matrix(np.asarray(p.local.dg(gt, np.sqrt(mesh.z_t + p.z_top)), dtype=float))
     return mesh.system_matrix(np.full(gt.size, p.a), -2.0 * p.b * mesh.zy_rsq_t * gt)
 
 
@@ -353,8 +358,11 @@ def rescaled_state(state: SteadyState, problem: FluidityProblem) -> SteadyState:
     Solvers use it to work at ``b = a`` (``g`` of order one) whatever the
     material's scales, and report the answer for the problem asked.
     """
-    if dataclasses.replace(state.problem, b=problem.b) != problem or not problem.b > 0:
-        raise ValueError("rescaled_state: the problems must differ only in b > 0")
+    if state.problem == problem:
+        return state
+    if (dataclasses.replace(state.problem, b=problem.b) != problem or not problem.b > 0
+            or problem.local is not None):
+        raise ValueError("rescaled_state: the problems must differ only in b > 0 (quadratic local term)")
     c = state.problem.b / problem.b
     return dataclasses.replace(state, problem=problem, mesh=state.mesh.with_problem(problem), u=state.u * c)
 
@@ -525,6 +533,10 @@ def chord_batch(
     """
     m0 = meshes[0]
     K = len(meshes)
+    if any(m.problem.local is not None for m in meshes):
+        # the batched residual below is the quadratic term's; a general local
+        # term goes through newton() point by point (each None means "solve alone")
+        return [None] * K
     tol_eff = max(newton_tolerance(tol), 200 * _EPS)
     if cache.lu is None or cache.layout != m0.layout:
         lu = lu_factor(jacobian(m0, U[:, 0]))
