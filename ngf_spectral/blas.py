@@ -36,19 +36,25 @@ _capped_depth = 0
 def blas_capped(fn: _F) -> _F:
     """Run ``fn`` with BLAS capped at :data:`BLAS_THREADS` threads (restored after).
 
-    Nested calls pay nothing: only the outermost call sets the limit (one
-    ``ThreadpoolController.limit`` costs ~30 us, a small Newton solve ~1 ms).
+    Nested calls pay almost nothing: the limit is set by the outermost call,
+    and set again by a nested one only if modules were imported since (an
+    import inside the capped region -- the CLI imports scipy lazily -- may load
+    another BLAS, which the outer limit does not know: scipy ships its own
+    OpenBLAS).  One ``ThreadpoolController.limit`` costs ~30 us, making a
+    controller ~0.4 ms, a small Newton solve ~1 ms.
     """
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         global _controller, _controller_modules, _capped_depth
-        if _capped_depth or BLAS_THREADS <= 0:
+        if BLAS_THREADS <= 0:
             return fn(*args, **kwargs)
-        if _controller is None or len(sys.modules) != _controller_modules:
-            # a controller knows the BLAS libraries loaded when it was made (~0.4 ms to make):
-            # remake it after imports, which may have loaded another (scipy ships its own OpenBLAS)
+        stale = _controller is None or len(sys.modules) != _controller_modules
+        if _capped_depth and not stale:
+            return fn(*args, **kwargs)
+        if stale:
             _controller, _controller_modules = ThreadpoolController(), len(sys.modules)
+        assert _controller is not None
         _capped_depth += 1
         try:
             with _controller.limit(limits=BLAS_THREADS, user_api="blas"):
