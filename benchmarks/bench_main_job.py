@@ -81,6 +81,21 @@ def main() -> int:
                 ["BLAS", "compute [s]", "draw+save [s]", "job wall [s]", "solve_bvp curve [s]",
                  "compute/bvp", "<= 1", "job/bvp", "<= 3"],
                 rows, ["s", ".2f", ".2f", ".2f", ".2f", ".2f", "s", ".2f", "s"])
+    # the same runs without the three issue-13 (hysteresis) figures, which came after the target was set
+    rows = []
+    for r in recs:
+        keep = [k for k in r["per_figure_compute_s"] if not k.startswith("hysteresis")]
+        comp = sum(r["per_figure_compute_s"][k] for k in keep)
+        draw = sum(r["per_figure_draw_s"][k] for k in keep)
+        r["without_hysteresis"] = dict(compute_s=comp, draw_s=draw, compute_ratio=comp / r["bvp_wall_s"],
+                                       job_ratio=(comp + draw) / r["bvp_wall_s"])
+        rows.append([r["blas_threads"], comp, draw, comp + draw, r["bvp_wall_s"], comp / r["bvp_wall_s"],
+                     "MET" if comp <= r["bvp_wall_s"] else "NOT MET", (comp + draw) / r["bvp_wall_s"],
+                     "MET" if comp + draw <= 3 * r["bvp_wall_s"] else "NOT MET"])
+    print_table("The same runs, without the three hysteresis figures (issue 13)",
+                ["BLAS", "compute [s]", "draw+save [s]", "figures [s]", "solve_bvp curve [s]",
+                 "compute/bvp", "<= 1", "figures/bvp", "<= 3"],
+                rows, ["s", ".2f", ".2f", ".2f", ".2f", ".2f", "s", ".2f", "s"])
     for r in recs:
         slow = sorted(r["per_figure_compute_s"].items(), key=lambda kv: -kv[1])[:4]
         print(f"   BLAS {r['blas_threads']}: largest compute shares " +

@@ -153,3 +153,10 @@ def test_main_job_smoke(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
 def test_figures_alias_and_bad_format(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["figures", "--out", str(tmp_path), "--formats", "gif"]) == 2
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_reproduce_help_lists_every_figure() -> None:
+    from ngf_spectral.cli.reproduce_command import FIGURE_NAMES_FOR_HELP
+    from ngf_spectral.plotting.reproduce import FIGURE_NAMES
+
+    assert FIGURE_NAMES_FOR_HELP == FIGURE_NAMES

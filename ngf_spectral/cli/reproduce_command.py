@@ -44,14 +44,20 @@ if TYPE_CHECKING:  # the heavy layers are imported when the command runs, not wh
     from ngf_spectral.plotting.reproduce import FroudeFigureData
 
 
+#: plotting.reproduce.FIGURE_NAMES, written out so that --help need not import matplotlib
+#: (tests/test_figures.py checks that the two agree)
+FIGURE_NAMES_FOR_HELP = ("fig2b_hstop", "fig4b_profiles", "fig5_froude", "phase_diagram", "branch_stability",
+                         "spectral_convergence", "transients", "asymptotics", "flow_rule_error",
+                         "hysteresis_curves", "hysteresis_branch", "hysteresis_loop")
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="figures", metavar="DIR",
                    help="directory for the figures (default figures/; created if its parent exists)")
     p.add_argument("--formats", nargs="+", default=["png", "pdf"], choices=["png", "pdf", "svg"],
                    help="file formats (default png pdf)")
     p.add_argument("--only", nargs="+", default=None, metavar="NAME",
-                   help="make only these figures (fig2b_hstop fig4b_profiles fig5_froude phase_diagram "
-                        "branch_stability spectral_convergence transients asymptotics flow_rule_error)")
+                   help=f"make only these figures ({' '.join(FIGURE_NAMES_FOR_HELP)})")
     p.add_argument("--small", action="store_true", help="coarse grids, for a quick smoke run")
     add_output_arguments(p, json_help="print the headline tables (and the files written) as one JSON "
                          "record instead of text", csv_help="also write the headline tables to FILE in long "
@@ -60,8 +66,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 DESCRIPTION = ("The main job: regenerate every figure of the paper that the toolkit reproduces (Fig. 2b, "
-                "4b, 5a-c) and six more (phase diagram, branch stability, spectral convergence, transients, "
-                "asymptotics, the flow rule's error) as PNG and PDF, then print the headline numbers: H_stop at the paper's "
+                "4b, 5a-c) and nine more (phase diagram, branch stability, spectral convergence, transients, "
+                "asymptotics, the flow rule's error, three of hysteresis) as PNG and PDF, then print the headline "
+                "numbers: H_stop at the paper's "
                 "angles (Eq. 11 against Eq. 14), theta_stop at given H, Fr at the Fig. 4b heights, the "
                 "Froude-collapse metrics of Fig. 5, the dynamics checks and the closed-form flow rule's error. "
                 "--small is a coarse smoke run.")
