@@ -262,13 +262,15 @@ def test_jop_above_hstop_flow(H: float, z_top: float) -> None:
     assert f.surface_velocity == vmax > 0
     assert abs(v[-1]) <= 1e-14 * vmax
     assert z[0] == pytest.approx(0.0, abs=1e-12) and z[-1] == pytest.approx(H, rel=1e-14)
-    assert np.all(np.diff(v) <= 1e-13 * vmax)  # interfaces repeat a node: diff 0 there
+    assert np.all(np.diff(v) <= 1e-13 * vmax)
+    assert np.all(np.diff(z) > 0)  # each interface node once: np.gradient and splines accept the profile
+    assert np.all(np.isfinite(np.gradient(v, z)))
     assert np.allclose(f.shear_rate, mu * g, rtol=1e-15, atol=0)
     assert np.all(g[:-1] > 0)
     st_ = f.state
     assert st_ is not None
     zf = np.linspace(0.0, H, 40001)
-    vf = st_.mesh.evaluate(v, zf)
+    vf = st_.mesh.evaluate(mu * st_.integral_to_base(), zf)  # the piecewise form, on every node
     gf = st_(zf)
     assert np.trapezoid(vf, zf) / H**1.5 == pytest.approx(f.Fr, rel=1e-6)
     assert mu * np.trapezoid(zf * gf, zf) / H**1.5 == pytest.approx(f.Fr, rel=1e-6)

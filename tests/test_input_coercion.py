@@ -99,3 +99,19 @@ def test_extreme_but_legal_scales_are_solved_in_scaled_form() -> None:
         assert f.flowing and f.Fr == pytest.approx(base.Fr * math.sqrt(phi / GLASS_BEADS.phi), rel=1e-12)
     huge_b = solve_incline(GLASS_BEADS.replace(b=1e300), 24.0, 10.0)
     assert huge_b.flowing and 0 < huge_b.Fr < 1e-290
+
+
+def test_targets_an_ulp_above_onset_are_answers() -> None:
+    # a point at (or an ulp from) onset is legal, with a known answer: the onset slope (Fresnel
+    # closed form); beside other points it must not spoil the march either
+    from ngf_spectral import JopRheology, incline_curve
+
+    s1 = onset_expansion().slope
+    R = [1 + 2**-52, 1 + 1e-9, 10.0]
+    fc = froude_curve(R)
+    assert fc.Fr[0] == pytest.approx(s1 * 2**-52, rel=1e-6)
+    assert fc.Fr[1] == pytest.approx(s1 * 1e-9, rel=1e-6)
+    assert fc.Fr[2] == pytest.approx(froude_curve([10.0]).Fr[0], rel=1e-10)
+    jop = JopRheology(GLASS_BEADS)
+    flows = incline_curve(GLASS_BEADS, 22.0, jop.hstop(22.0) * np.array([1.0, 2.0, 5.0]))
+    assert flows[0].Fr < 1e-12 and flows[1].Fr > 0.01 and flows[2].Fr > flows[1].Fr

@@ -114,7 +114,10 @@ class InclineFlow(FrozenResult):
         leading growth rate ``static_growth_rate``).
     hstop_over_d : float
     z : ndarray
-        Depth below the free surface, in d (0 at the surface, H at the base).
+        Depth below the free surface, in d (0 at the surface, H at the base),
+        strictly increasing: the node each pair of neighbouring Chebyshev pieces
+        shares appears once (so ``np.gradient`` and splines accept the profile;
+        the piecewise form is ``state.mesh``).
     g, shear_rate, velocity : ndarray
         Fluidity (sqrt(G/d)), shear rate ``mu g`` (sqrt(G/d)) and velocity
         (sqrt(G d), no slip at the base) at ``z``.
@@ -340,17 +343,25 @@ def _check_flowing_range(problem: FluidityProblem, hs: float, H: float) -> None:
 
 def _static_flow(static: Spectrum, common: dict[str, object]) -> InclineFlow:
     """The static layer (g = 0, Fr = 0), reported on the eigen-solve's grid and resolution."""
-    zeros = np.zeros_like(static.z)
-    return InclineFlow(flowing=False, z=static.z, g=zeros, shear_rate=zeros, velocity=zeros,
+    z = static.z[_distinct_nodes(static.z)]
+    zeros = np.zeros_like(z)
+    return InclineFlow(flowing=False, z=z, g=zeros, shear_rate=zeros, velocity=zeros,
                        surface_velocity=0.0, Fr=0.0, N=static.N,
                        error_estimate=float(static.error_estimate[0]), **common)  # type: ignore[arg-type]
 
 
+def _distinct_nodes(z: np.ndarray) -> np.ndarray:
+    """Mask dropping the repeated interface node of neighbouring pieces (z strictly increasing)."""
+    return np.concatenate([[True], np.diff(z) > 0])
+
+
 def _flow_from_state(st: SteadyState, mu: float, common: dict[str, object]) -> InclineFlow:
-    v = mu * st.integral_to_base()
+    keep = _distinct_nodes(st.z)
+    v = (mu * st.integral_to_base())[keep]
+    g = st.g[keep]
     H = st.problem.H
     Fr = mu * st.first_moment() / H**1.5
-    return InclineFlow(flowing=True, z=st.z, g=st.g, shear_rate=mu * st.g, velocity=v,
+    return InclineFlow(flowing=True, z=st.z[keep], g=g, shear_rate=mu * g, velocity=v,
                        surface_velocity=float(v[0]), Fr=float(Fr), N=st.N,
                        error_estimate=float(st.error_estimate), state=st, **common)  # type: ignore[arg-type]
 

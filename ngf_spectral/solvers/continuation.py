@@ -464,6 +464,13 @@ def march(
     ps = np.asarray(targets, dtype=float)
     if ps.ndim != 1 or ps.size == 0 or np.any(np.diff(ps) <= 0) or ps[0] <= p_onset:
         raise ValueError("targets must be increasing and above p_onset")
+    near = ps / p_onset - 1.0 <= _WNL_EPS
+    if np.any(near):
+        # within 1e-7 of onset (an ulp above it included) the weakly nonlinear state is the
+        # answer, and such a target must not set the march's start: from there the onset
+        # scaling of the first step divides by (p/p_onset - 1) ~ 1e-16
+        head = [onset_state(family, p_onset, eps=float(q / p_onset - 1.0), tol=tol) for q in ps[near]]
+        return head + (march(family, p_onset, ps[~near], tol=tol) if not np.all(near) else [])
     eps = min(1e-3, 0.5 * (ps[0] / p_onset - 1.0))
     first = onset_state(family, p_onset, eps=eps, tol=tol)
     hist: list[tuple[float, SteadyState]] = [(p_onset * (1 + eps), first)]
