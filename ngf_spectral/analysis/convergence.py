@@ -11,7 +11,7 @@ import numpy as np
 from ngf_spectral.analysis.incline import solve_incline
 from ngf_spectral.model.rheology import GLASS_BEADS, Material
 from ngf_spectral.results import FrozenResult
-from ngf_spectral.solvers.bvp import initial_state, newton
+from ngf_spectral.solvers.bvp import froude_number, initial_state, newton
 from ngf_spectral.spectral.collocation import Mesh
 
 __all__ = ["ConvergenceStudy", "convergence_study"]
@@ -66,7 +66,7 @@ def convergence_study(theta_deg: float = 24.0, H: float = 10.0, n: Sequence[int]
             u, rep = newton(mesh, initial_state(mesh, ref.state), tol=1e-14)
             if rep.converged:
                 g = mesh.split(u)[0]
-                fr = mu * float(mesh.quadrature_weights @ (mesh.z * g)) / H**1.5
+                fr = float(froude_number(mesh, g, mu))
                 e[i] = abs(fr - ref.Fr) / ref.Fr
         coord_name = r"$\sqrt{z + z_{\rm top}}$" if coord == "sqrt" else "plain z"
         label = f"Chebyshev in {coord_name}, $z_{{\\rm top}}$ = {zt:g} d"

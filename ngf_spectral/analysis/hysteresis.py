@@ -54,7 +54,7 @@ from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
 from ngf_spectral.results import FrozenResult
-from ngf_spectral.solvers.bvp import initial_state, solve_from
+from ngf_spectral.solvers.bvp import froude_number, initial_state, solve_from
 from ngf_spectral.solvers.eigen import leading_static_eigenvalue, spectrum
 from ngf_spectral.solvers.fold import BranchTrace, FoldPoint, locate_fold, trace_branch
 from ngf_spectral.spectral.collocation import Mesh, build_mesh
@@ -410,7 +410,7 @@ def branch_froude(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_to
     if tr is None:
         raise ValueError(f"theta_deg = {theta_deg!r}: no flowing branch to draw ({pt.message})")
     mu = math.tan(math.radians(theta_deg))
-    Fr = np.array([mu * float(p.mesh.quadrature_weights @ (p.mesh.z * p.g)) / p.H**1.5 for p in tr.points])
+    Fr = np.array([froude_number(p.mesh, p.g, mu) for p in tr.points])
     Hs = pt.hstart_over_d
     H_top = float(np.max(tr.H))
     jop_H = np.linspace(Hs, H_top, n_jop)[1:] if math.isfinite(Hs) else np.zeros(0)

@@ -359,8 +359,7 @@ def _flow_from_state(st: SteadyState, mu: float, common: dict[str, object]) -> I
     keep = _distinct_nodes(st.z)
     v = (mu * st.integral_to_base())[keep]
     g = st.g[keep]
-    H = st.problem.H
-    Fr = mu * st.first_moment() / H**1.5
+    Fr = st.froude_number(mu)
     return InclineFlow(flowing=True, z=st.z[keep], g=g, shear_rate=mu * g, velocity=v,
                        surface_velocity=float(v[0]), Fr=float(Fr), N=st.N,
                        error_estimate=float(st.error_estimate), state=st, **common)  # type: ignore[arg-type]
@@ -463,7 +462,7 @@ def froude_curve(
         solved = [rescaled_state(st, scaled_problem(float(r), beta)) for r, st in zip(uniq, found, strict=True)]
         for k, i in enumerate(order):
             st = solved[inverse[k]]
-            Fr[i] = Rv[i] * st.first_moment()
+            Fr[i] = st.froude_number(Rv[i])  # Eq. 20: lengths in H, mu -> R
             gs[i] = st.g_surface
             N[i] = st.N
             err[i] = abs(Fr[i]) * st.error_estimate

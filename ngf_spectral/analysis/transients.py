@@ -270,7 +270,7 @@ def relax_to_steady(
         t_stop = evo.t_final
     approach = log_slope(evo.t, dev, t_start, t_stop)
     sigma_f = spectrum(st.problem, st, modes=1).leading
-    Fr_cont = mu * st.first_moment() / problem.H**1.5
+    Fr_cont = st.froude_number(mu)
     return Relaxation(evo, st, evo.t_final, err, float(evo.Fr()[-1]), float(Fr_cont), approach, sigma_f)
 
 

@@ -45,7 +45,7 @@ from ngf_spectral.results import FrozenResult
 from ngf_spectral.spectral import chebyshev as cheb
 from ngf_spectral.spectral.collocation import Mesh, apriori_mesh, build_mesh, relayout
 
-__all__ = ["NewtonReport", "SteadyState", "FactorCache", "newton", "residual", "jacobian", "solve_steady", "solve_from", "resolution", "rescaled_state",
+__all__ = ["NewtonReport", "SteadyState", "FactorCache", "newton", "residual", "jacobian", "solve_steady", "solve_from", "resolution", "rescaled_state", "froude_number",
            "check_flowing", "BLAS_THREADS", "blas_capped", "lu_factor", "lu_solve", "newton_tolerance",
            "chord_batch"]
 
@@ -145,6 +145,10 @@ class SteadyState(FrozenResult):
     def first_moment(self) -> float:
         """``int_0^H z g dz``; the Froude number is proportional to it (Eq. 20)."""
         return self.integral(self.mesh.z * self.g)
+
+    def froude_number(self, mu: float) -> float:
+        """``Fr = <v>/sqrt(G H)`` of this state at ``mu = tan theta`` (:func:`froude_number`)."""
+        return float(froude_number(self.mesh, self.g, mu))
 
     def integral_to_base(self) -> np.ndarray:
         """Nodal values of ``int_z^H g dz'`` (the velocity up to the factor mu, Eq. 19)."""
@@ -346,6 +350,19 @@ def resolution(mesh: Mesh, u: np.ndarray, tol: float) -> tuple[list[bool], float
     """
     g = mesh.split(u)[0]
     return cheb.piecewise_resolution(mesh.coefficients(g), tol, max(float(np.max(np.abs(g))), _EPS))
+
+
+def froude_number(mesh: Mesh, g: np.ndarray, mu: float) -> float | np.ndarray:
+    """The one Froude integral: ``Fr = <v>/sqrt(G H) = mu int_0^H z g dz / H^(3/2)`` (Eqs. 19-20).
+
+    ``<v> = (1/H) int_0^H v dz`` with ``v(z) = mu int_z^H g`` (Eq. 19), by parts
+    ``= (mu/H) int_0^H z g dz``; lengths in d, g in sqrt(G/d).  For the scaled
+    problem Eq. 18 (lengths in H, ``H = 1``) pass ``mu = R``: Eq. 20.  ``g`` holds
+    nodal values on ``mesh`` (shape ``(S,)``, or ``(T, S)`` for T states at once).
+    """
+    w = mesh.quadrature_weights
+    out = mu * (np.asarray(g) @ (w * mesh.z)) / mesh.problem.H ** 1.5
+    return float(out) if np.ndim(out) == 0 else out
 
 
 def rescaled_state(state: SteadyState, problem: FluidityProblem) -> SteadyState:

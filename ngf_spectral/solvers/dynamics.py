@@ -64,7 +64,7 @@ from ngf_spectral.blas import blas_capped
 from ngf_spectral.model.bagnold import bagnold_fluidity, bagnold_velocity
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.results import FrozenResult
-from ngf_spectral.solvers.bvp import SteadyState
+from ngf_spectral.solvers.bvp import SteadyState, froude_number
 from ngf_spectral.spectral import chebyshev as cheb
 from ngf_spectral.spectral.collocation import Mesh, build_mesh
 
@@ -311,8 +311,7 @@ class Evolution(FrozenResult):
 
     def Fr(self) -> np.ndarray:
         """Froude number ``mu int z g dz / H^(3/2)`` at every time (Eq. 20; lengths in d)."""
-        w = self.mesh.quadrature_weights
-        return self.mu * (self.g @ (w * self.z)) / self.problem.H**1.5
+        return np.asarray(froude_number(self.mesh, self.g, self.mu))
 
     def log_slope(self, t_start: float | None = None, t_end: float | None = None) -> RateFit:
         """:func:`log_slope` of :attr:`amplitude` on ``[t_start, t_end]``."""

@@ -78,11 +78,11 @@ def compare_with_numerics(beta: float = BETA_GLASS_BEADS, *, R_max: float = 1e4,
     br = branch_reaching(R_max, beta, branch)
     R_on = 1.0 + np.geomspace(1e-4, 0.3, 12)
     R_tall = np.geomspace(5.0, R_max, 25)
-    fr_on = np.array([r * br.solve_at(float(r), 1e-12).first_moment() for r in R_on])
+    fr_on = np.array([br.solve_at(float(r), 1e-12).froude_number(r) for r in R_on])
     fr_t, err = np.empty_like(R_tall), np.empty_like(R_tall)
     for i, r in enumerate(R_tall):
         s = br.solve_at(float(r), 1e-12)
-        fr_t[i] = r * s.first_moment()
+        fr_t[i] = s.froude_number(r)
         err[i] = abs(fr_t[i]) * max(s.error_estimate, 1e-15)
     tall = tall_layer_expansion(beta)
     rem = np.array([fr_t - tall.fr(R_tall, j + 1) for j in range(len(tall.exponents))])

@@ -106,7 +106,7 @@ def universal_froude(rheology: Rheology, theta_deg: float, H_over_d: float | np.
     R = Hs / hs
     beta = BETA_GLASS_BEADS
     br = branch_reaching(float(np.max(R)), beta, branch)
-    fr18 = np.array([0.0 if r <= 1.0 else r * br.solve_at(float(r)).first_moment() for r in R])
+    fr18 = np.array([0.0 if r <= 1.0 else br.solve_at(float(r)).froude_number(r) for r in R])
     out = beta_eff(rheology, theta_deg) / beta * fr18
     return float(out[0]) if np.ndim(H_over_d) == 0 else out
 
