@@ -178,3 +178,20 @@ def test_calibrate_fits_the_rheologys_own_parameters(space: str) -> None:
         hstop_closed_form(M, res.parameters["c"], res.parameters["n"], 30.0), rel=1e-12)
     with pytest.raises(ValueError, match="k is not a parameter of the power_law rheology"):
         calibrate(hstop_data(theta, H), rheology=PL, fit=("k",))
+
+
+def test_figure_data_take_a_user_rheology() -> None:
+    from ngf_spectral.analysis.hstop_curves import hstop_curves
+    from ngf_spectral.analysis.phase_map import phase_map
+    from ngf_spectral.analysis.profiles import profile_sets
+
+    th = np.array([24.0, 27.0])
+    hc = hstop_curves(theta_deg=th, robin_ells=(1.0,), rheology=PL)
+    assert hc.eq11 == pytest.approx([hstop_closed_form(M, 0.9, 0.5, t) for t in th], rel=1e-14)
+    ps = profile_sets(27.0, R=(1.5, 3.0), z_tops=(0.0,), samples=11, rheology=PL)[0]
+    assert ps.Fr == pytest.approx([solve_incline(PL, 27.0, r * float(PL.hstop(27.0)), z_top=0.0).Fr
+                                   for r in (1.5, 3.0)], rel=1e-10)
+    pm = phase_map([24.0, 27.0], 4, H_max=60.0, rheology=PL)
+    assert np.all(pm.Fr[1:] > 0) and pm.hstop == pytest.approx([float(PL.hstop(t)) for t in (24.0, 27.0)])
+    with pytest.raises(ValueError, match="conflicts with rheology.material"):
+        profile_sets(27.0, R=(1.5,), material=M.replace(A=0.6), rheology=PL)

@@ -10,7 +10,14 @@ import numpy as np
 
 from ngf_spectral.analysis.hstop import stopping_height
 from ngf_spectral.model.problem import RobinBC
-from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology, Material, hstop_empirical
+from ngf_spectral.model.rheology import (
+    GLASS_BEADS,
+    JopRheology,
+    Material,
+    Rheology,
+    hstop_empirical,
+    resolve_rheology,
+)
 from ngf_spectral.results import FrozenResult
 
 __all__ = ["HstopCurves", "hstop_curves"]
@@ -47,9 +54,15 @@ class HstopCurves(FrozenResult):
 
 
 def hstop_curves(material: Material = GLASS_BEADS, *, theta_deg: Sequence[float] | np.ndarray | None = None,
-                 robin_ells: Sequence[float] = (0.5, 1.0, 2.0)) -> HstopCurves:
-    """The data of Fig. 2b (Eq. 11 and Eq. 14) plus Robin base conditions."""
-    jop = JopRheology(material)
+                 robin_ells: Sequence[float] = (0.5, 1.0, 2.0), rheology: Rheology | None = None) -> HstopCurves:
+    """The data of Fig. 2b (Eq. 11 and Eq. 14) plus Robin base conditions.
+
+    ``rheology`` (any :class:`Rheology`; default the Jop law of ``material``) gives
+    the theory's curves (``eq11`` is then its Eq. 11); Eq. 14 is the material's fit.
+    """
+    jop = JopRheology(material) if rheology is None else resolve_rheology(
+        rheology if material is GLASS_BEADS else material, rheology)  # material left at its default: the rheology's
+    material = jop.material
     t1, t2 = jop.theta_range_deg
     th = np.linspace(t1 + 0.05, t2 - 0.02, 120) if theta_deg is None else np.asarray(theta_deg, dtype=float)
     eq11 = np.asarray(jop.hstop(th), dtype=float)

@@ -8,7 +8,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ngf_spectral.analysis.incline import incline_curve
-from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology, Material
+from ngf_spectral.model.rheology import (
+    GLASS_BEADS,
+    JopRheology,
+    Material,
+    Rheology,
+    resolve_rheology,
+)
 from ngf_spectral.results import FrozenResult
 
 __all__ = ["PhaseMap", "phase_map"]
@@ -43,9 +49,14 @@ class PhaseMap(FrozenResult):
 
 
 def phase_map(theta_deg: Sequence[float] | np.ndarray | None = None, n_H: int = 24, *, H_max: float = 60.0,
-              material: Material = GLASS_BEADS, z_top: float = 0.5, tol: float = 1e-8) -> PhaseMap:
-    """The flow / no-flow map with Fr, one continuation per angle (``n_H`` thicknesses each)."""
-    jop = JopRheology(material)
+              material: Material = GLASS_BEADS, z_top: float = 0.5, tol: float = 1e-8,
+              rheology: Rheology | None = None) -> PhaseMap:
+    """The flow / no-flow map with Fr, one continuation per angle (``n_H`` thicknesses each).
+
+    ``rheology``: any :class:`Rheology` (default the Jop law of ``material``).
+    """
+    jop = JopRheology(material) if rheology is None else resolve_rheology(
+        rheology if material is GLASS_BEADS else material, rheology)  # material left at its default: the rheology's
     t1, t2 = jop.theta_range_deg
     th = np.linspace(t1 + 0.25, t2 - 0.45, 20) if theta_deg is None else np.asarray(theta_deg, dtype=float)
     hs = np.asarray(jop.hstop(th), dtype=float)
@@ -56,7 +67,7 @@ def phase_map(theta_deg: Sequence[float] | np.ndarray | None = None, n_H: int = 
     Fr = np.zeros_like(H)
     N, err = 0, 0.0
     for j, t in enumerate(th):
-        flows = incline_curve(material, float(t), H[1:, j], z_top=z_top, tol=tol)
+        flows = incline_curve(jop, float(t), H[1:, j], z_top=z_top, tol=tol)
         Fr[1:, j] = [f.Fr for f in flows]
         N = max(N, max(f.N for f in flows))
         err = max(err, max(f.error_estimate for f in flows))

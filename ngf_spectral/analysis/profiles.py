@@ -9,7 +9,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ngf_spectral.analysis.incline import incline_curve
-from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology, Material
+from ngf_spectral.model.rheology import (
+    GLASS_BEADS,
+    JopRheology,
+    Material,
+    Rheology,
+    resolve_rheology,
+)
 from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.bvp import SteadyState
 
@@ -54,16 +60,23 @@ def velocity_at(state: SteadyState, mu: float, z: np.ndarray) -> np.ndarray:
 
 
 def profile_sets(theta_deg: float = 24.0, R: Sequence[float] = FIG4B_R, z_tops: Sequence[float] = (0.5, 0.0),
-                 material: Material = GLASS_BEADS, tol: float = 1e-10, samples: int = 201) -> list[ProfileSet]:
-    """Fig. 4b data: one continuation per ``z_top`` through ``H = R H_stop(theta)``."""
-    hs = float(JopRheology(material).hstop(theta_deg))
+                 material: Material = GLASS_BEADS, tol: float = 1e-10, samples: int = 201,
+                 rheology: Rheology | None = None) -> list[ProfileSet]:
+    """Fig. 4b data: one continuation per ``z_top`` through ``H = R H_stop(theta)``.
+
+    ``rheology`` (any :class:`Rheology`; default the Jop law of ``material``) sets
+    H_stop (Eq. 11 for it) and the flows.
+    """
+    rh = JopRheology(material) if rheology is None else resolve_rheology(
+        rheology if material is GLASS_BEADS else material, rheology)  # material left at its default: the rheology's
+    hs = float(rh.hstop(theta_deg))
     Rv = np.asarray(R, dtype=float)
     H = Rv * hs
     s = np.linspace(0.0, 1.0, samples)
     mu = math.tan(math.radians(theta_deg))
     out = []
     for zt in z_tops:
-        flows = incline_curve(material, theta_deg, H, z_top=float(zt), tol=tol)
+        flows = incline_curve(rh, theta_deg, H, z_top=float(zt), tol=tol)
         V = []
         for f in flows:
             assert f.state is not None
