@@ -81,6 +81,7 @@ from ngf_spectral.model.rheology import (
     Material,
     Rheology,
     make_rheology,
+    rheology_or_jop,
 )
 from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.static_layer import HSTOP_RTOL, static_eigenvalues, static_hstop_values
@@ -513,10 +514,7 @@ def calibrate(
     """
     d = _as_data(data)
     if isinstance(rheology, Rheology):
-        if material is not GLASS_BEADS and material != rheology.material:
-            raise ValueError(f"material = {material!r} conflicts with rheology.material = {rheology.material!r}: "
-                             "give the rheology object alone (it carries its material)")
-        return _calibrate_rheology(d, rheology, fit, surface, base, space, sigma)
+        return _calibrate_rheology(d, rheology_or_jop(material, rheology), fit, surface, base, space, sigma)
     rheology = _rheology_name(rheology)
     if not isinstance(material, Material):
         raise ValueError(f"material must be a Material, got {material!r}")

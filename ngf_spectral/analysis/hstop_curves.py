@@ -12,11 +12,10 @@ from ngf_spectral.analysis.hstop import stopping_height
 from ngf_spectral.model.problem import RobinBC
 from ngf_spectral.model.rheology import (
     GLASS_BEADS,
-    JopRheology,
     Material,
     Rheology,
     hstop_empirical,
-    resolve_rheology,
+    rheology_or_jop,
 )
 from ngf_spectral.results import FrozenResult
 
@@ -60,8 +59,7 @@ def hstop_curves(material: Material = GLASS_BEADS, *, theta_deg: Sequence[float]
     ``rheology`` (any :class:`Rheology`; default the Jop law of ``material``) gives
     the theory's curves (``eq11`` is then its Eq. 11); Eq. 14 is the material's fit.
     """
-    jop = JopRheology(material) if rheology is None else resolve_rheology(
-        rheology if material is GLASS_BEADS else material, rheology)  # material left at its default: the rheology's
+    jop = rheology_or_jop(material, rheology)
     material = jop.material
     t1, t2 = jop.theta_range_deg
     th = np.linspace(t1 + 0.05, t2 - 0.02, 120) if theta_deg is None else np.asarray(theta_deg, dtype=float)

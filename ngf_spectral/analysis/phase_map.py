@@ -10,10 +10,9 @@ import numpy as np
 from ngf_spectral.analysis.incline import incline_curve
 from ngf_spectral.model.rheology import (
     GLASS_BEADS,
-    JopRheology,
     Material,
     Rheology,
-    resolve_rheology,
+    rheology_or_jop,
 )
 from ngf_spectral.results import FrozenResult
 
@@ -55,8 +54,7 @@ def phase_map(theta_deg: Sequence[float] | np.ndarray | None = None, n_H: int = 
 
     ``rheology``: any :class:`Rheology` (default the Jop law of ``material``).
     """
-    jop = JopRheology(material) if rheology is None else resolve_rheology(
-        rheology if material is GLASS_BEADS else material, rheology)  # material left at its default: the rheology's
+    jop = rheology_or_jop(material, rheology)
     t1, t2 = jop.theta_range_deg
     th = np.linspace(t1 + 0.25, t2 - 0.45, 20) if theta_deg is None else np.asarray(theta_deg, dtype=float)
     hs = np.asarray(jop.hstop(th), dtype=float)

@@ -11,10 +11,9 @@ import numpy as np
 from ngf_spectral.analysis.incline import incline_curve
 from ngf_spectral.model.rheology import (
     GLASS_BEADS,
-    JopRheology,
     Material,
     Rheology,
-    resolve_rheology,
+    rheology_or_jop,
 )
 from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.bvp import SteadyState
@@ -67,8 +66,7 @@ def profile_sets(theta_deg: float = 24.0, R: Sequence[float] = FIG4B_R, z_tops: 
     ``rheology`` (any :class:`Rheology`; default the Jop law of ``material``) sets
     H_stop (Eq. 11 for it) and the flows.
     """
-    rh = JopRheology(material) if rheology is None else resolve_rheology(
-        rheology if material is GLASS_BEADS else material, rheology)  # material left at its default: the rheology's
+    rh = rheology_or_jop(material, rheology)
     hs = float(rh.hstop(theta_deg))
     Rv = np.asarray(R, dtype=float)
     H = Rv * hs

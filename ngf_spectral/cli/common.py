@@ -234,6 +234,18 @@ def print_json(obj: Any) -> None:
     sys.stdout.write(json.dumps(jsonable(obj), indent=2, allow_nan=False) + "\n")
 
 
+def emit_records(args: argparse.Namespace, rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> None:
+    """Write per-item records the CLI's way: ``--csv`` gets the flat rows (without the JSON-only
+    keys kind/parameters/units), ``--json`` the records, otherwise a table of ``columns``."""
+    flat = [{k: v for k, v in r.items() if k not in ("kind", "parameters", "units")} for r in rows]
+    if args.csv:
+        write_output(args.csv, lambda fh: rows_csv(fh, flat))
+    if args.json:
+        print_json(list(rows))
+    elif args.csv != "-":
+        print_table(columns, [[r[c] for c in columns] for r in rows])
+
+
 def print_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> None:
     """An aligned plain-text table on stdout."""
     cells = [[str(h) for h in header]] + [[_fmt(c) for c in row] for row in rows]

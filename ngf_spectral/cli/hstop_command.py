@@ -14,14 +14,11 @@ from ngf_spectral.cli.common import (
     add_output_arguments,
     check_degrees,
     check_outputs,
+    emit_records,
     json_number,
     material_parameters,
-    print_json,
-    print_table,
     record,
     rheology_from_args,
-    rows_csv,
-    write_output,
 )
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, parse_bc
 
@@ -78,14 +75,8 @@ def run(args: argparse.Namespace) -> int:
                                           "base": base.name}))
     cols = ["theta_deg", "hstop_over_d"] + (["hstop_eigen_over_d"] if "hstop_eigen_over_d" in rows[0] else [])
     cols += ["rheology"]
-    # the CSV keeps its columns of before: the flat row, without the JSON-only keys
-    flat = [{k: v for k, v in r.items() if k not in ("kind", "parameters", "units")} for r in rows]
-    if args.csv:
-        write_output(args.csv, lambda fh: rows_csv(fh, flat))
-    if args.json:
-        print_json(rows)
-    elif args.csv != "-":
-        print_table(cols, [[r[c] for c in cols] for r in rows])
+    # the CSV keeps its columns of before (emit_records drops the JSON-only keys)
+    emit_records(args, rows, cols)
     return 0
 
 

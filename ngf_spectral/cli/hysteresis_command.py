@@ -14,13 +14,10 @@ from ngf_spectral.cli.common import (
     add_z_top_argument,
     check_degrees,
     check_outputs,
+    emit_records,
     json_number,
     material_from_args,
-    print_json,
-    print_table,
     record,
-    rows_csv,
-    write_output,
 )
 from ngf_spectral.model.problem import parse_bc
 
@@ -107,11 +104,5 @@ def run(args: argparse.Namespace) -> int:
         }
         rows.append(record("hysteresis", row, {"theta_deg": theta, **params}, _UNITS))
     cols = ["theta_deg", "hstart_over_d", "hstop_over_d", "method"]
-    flat = [{k: v for k, v in r.items() if k not in ("kind", "parameters", "units")} for r in rows]
-    if args.csv:
-        write_output(args.csv, lambda fh: rows_csv(fh, flat))
-    if args.json:
-        print_json(rows)
-    elif args.csv != "-":
-        print_table(cols, [[r[c] for c in cols] for r in rows])
+    emit_records(args, rows, cols)
     return 0

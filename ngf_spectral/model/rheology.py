@@ -41,6 +41,7 @@ __all__ = [
     "ConsistentRheology",
     "make_rheology",
     "resolve_rheology",
+    "rheology_or_jop",
     "rheology_class_path",
     "load_rheology_class",
     "RHEOLOGY_NAMES",
@@ -583,6 +584,16 @@ def make_rheology(
     if name == "consistent":
         return ConsistentRheology(material, beta=beta, B=B)
     raise ValueError(f"rheology = {name!r} is not one of {', '.join(RHEOLOGY_NAMES)} or 'module:Class'")
+
+
+def rheology_or_jop(material: Material, rheology: Rheology | None) -> Rheology:
+    """For functions whose ``material`` defaults to ``GLASS_BEADS``: the Jop law of
+    ``material``, or the ``rheology`` object given -- which carries its material, so a
+    ``material`` left at its default defers to it and any other one must equal it
+    (:func:`resolve_rheology`)."""
+    if rheology is None:
+        return JopRheology(material)
+    return resolve_rheology(rheology if material is GLASS_BEADS else material, rheology)
 
 
 def rheology_class_path(rheology: Rheology) -> str:
