@@ -282,7 +282,7 @@ def test_weakly_nonlinear_state_near_onset(eps: float) -> None:
     fc = froude_curve([1.0 + eps])
     expected = ex.slope * eps + ex.second * eps**2
     rel_err = abs(fc.Fr[0] - expected) / expected
-    rel_est = fc.error_estimate[0] / fc.Fr[0]
+    rel_est = fc.error_estimate[0]  # relative (the one meaning of error_estimate)
     assert fc.Fr[0] > 0 and rel_err <= rel_est
     assert rel_est < 3 * eps + 2e-14 / eps
 

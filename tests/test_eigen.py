@@ -401,7 +401,7 @@ def test_tolerance_relative_to_kappa_over_H2(H: float, modes: int) -> None:
     p = FluidityProblem(a=a, b=1.0, H=H, kappa=kappa)
     s = spectrum(p, modes=modes, n=4)
     exact = default_eigenvalues(a, H, kappa, modes)
-    assert np.all(s.error_estimate / np.maximum(np.abs(exact), kappa / H**2) < 1e-10)
+    assert np.all(s.growth_rate_errors / np.maximum(np.abs(exact), kappa / H**2) < 1e-10)
     assert np.all(scaled_error(s.growth_rates, exact, kappa, H) < 1e-9)
 
 

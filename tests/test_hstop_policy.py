@@ -160,9 +160,9 @@ def test_static_hstop_against_mpmath_roots(ell_s: float, ell_b: float) -> None:
             assert res.hstop == 0.0 and res.error_estimate == 0.0
             continue
         ref = ref_hstop(a, ell_s, ell_b)
-        err = float(abs(mp.mpf(res.hstop) - ref))
-        assert err <= res.error_estimate, (a, ell_s, ell_b, err / float(ref))
-        assert res.error_estimate == HSTOP_RTOL * res.hstop < 1e-15 * res.hstop
+        err = float(abs(mp.mpf(res.hstop) - ref) / ref)  # relative, the meaning of every error_estimate
+        assert err <= res.error_estimate, (a, ell_s, ell_b, err)
+        assert res.error_estimate == HSTOP_RTOL < 1e-15
         assert 0 <= res.omega <= math.pi
 
 
@@ -186,7 +186,8 @@ def test_issue_reproducer_large_robin_length() -> None:
 def test_static_hstop_hypothesis(ell_s: float, ell_b: float, a: float) -> None:
     p = FluidityProblem(a=a, b=0.0, H=1.0, surface=RobinBC(ell_s), base=RobinBC(ell_b))
     res = static_hstop(p)
-    assert float(abs(mp.mpf(res.hstop) - ref_hstop(a, ell_s, ell_b))) <= res.error_estimate
+    ref = ref_hstop(a, ell_s, ell_b)
+    assert float(abs(mp.mpf(res.hstop) - ref) / ref) <= res.error_estimate
     assert hstop_general(p) == res.hstop
 
 
@@ -201,7 +202,7 @@ def test_agrees_with_chebyshev_route(ell_s: float, ell_b: float) -> None:
         assert hs == pytest.approx(hstop_chebyshev(p), rel=1e-12)
         sp_ = spectrum(p.with_H(hs), modes=2)
         # the scale of sigma is kappa/H^2; the crossing is the *leading* mode (the right root)
-        assert abs(sp_.growth_rates[0]) <= 1e-11 / hs**2 + 10 * sp_.error_estimate[0]
+        assert abs(sp_.growth_rates[0]) <= 1e-11 / hs**2 + 10 * sp_.growth_rate_errors[0]
         assert sp_.growth_rates[1] < -1.0 / hs**2
         assert np.all(sp_.eigenfunctions[:, 0] >= -1e-10)  # the positive mode
 
@@ -302,7 +303,7 @@ def test_error_estimate_at_the_edges(theta: float, ell: float) -> None:
 @settings(max_examples=30, deadline=None, derandomize=True)
 @given(theta=st.floats(20.95, 32.7), ell=st.sampled_from([0.0, 0.3, 1.0, 1e3, 1e12]))
 def test_error_estimate_covers_the_angle_to_a_rounding(theta: float, ell: float) -> None:
-    """|H - H_exact(theta)| <= error_estimate, H_exact with a = k I_loc/A^2 from theta at 50 digits (Jop)."""
+    """|H - H_exact(theta)|/H_exact <= error_estimate, H_exact with a = k I_loc/A^2 from theta at 50 digits (Jop)."""
     rh = JopRheology(GLASS_BEADS)
     m = GLASS_BEADS
     h = stopping_height(rh, theta, base=RobinBC(ell))
@@ -314,10 +315,10 @@ def test_error_estimate_covers_the_angle_to_a_rounding(theta: float, ell: float)
         a = src / mp.mpf(m.A) ** 2
         k = mp.sqrt(a)
         exact = (mp.atan(1 / (mp.mpf(ell) * k)) if ell > 0 else mp.pi / 2) / k  # Neumann surface: phi_s = 0
-    assert float(abs(mp.mpf(h.hstop_over_d) - exact)) <= h.error_estimate, (theta, ell)
+    assert float(abs(mp.mpf(h.hstop_over_d) - exact) / exact) <= h.error_estimate, (theta, ell)
     # the bound is the formula's 4 eps plus the conditioning of a(theta) near the ends
     rel_cond = float(mu / (mu - m.mu_s) + mu / (m.mu2 - mu))
-    assert h.error_estimate <= 20 * EPS * (1 + rel_cond) * h.hstop_over_d
+    assert h.error_estimate <= 20 * EPS * (1 + rel_cond)
 
 
 def test_figure_curves_report_a_measured_bound() -> None:

@@ -86,7 +86,20 @@ def test_deep_readonly_leaves_the_caller_array_writable() -> None:
         frozen["y"] = 1  # type: ignore[index]
 
 
+def _all_subclasses(cls: type) -> list[type]:
+    out = []
+    for sub in cls.__subclasses__():
+        out.append(sub)
+        out.extend(_all_subclasses(sub))
+    return out
+
+
 def test_every_result_type_is_frozen() -> None:
-    for cls in FrozenResult.__subclasses__():
-        assert dataclasses.is_dataclass(cls)
+    import ngf_spectral.analysis.asymptotics  # noqa: F401  (load every result module)
+    from ngf_spectral.results import Result
+
+    classes = [c for c in _all_subclasses(FrozenResult) if c is not Result]
+    assert len(classes) > 40
+    for cls in classes:
+        assert dataclasses.is_dataclass(cls), cls.__name__
         assert cls.__dataclass_params__.frozen, cls.__name__  # type: ignore[attr-defined]

@@ -83,7 +83,7 @@ from ngf_spectral.model.rheology import (
     make_rheology,
     rheology_or_jop,
 )
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import FrozenResult, Result
 from ngf_spectral.solvers.static_layer import HSTOP_RTOL, static_eigenvalues, static_hstop_values
 
 __all__ = ["DataError", "HstopData", "hstop_data", "read_hstop_csv", "CalibrationResult", "calibrate",
@@ -320,7 +320,7 @@ def _rheology_name(rheology: str) -> str:
 
 # -- the result ---------------------------------------------------------------------
 @dataclass(frozen=True)
-class CalibrationResult(FrozenResult):
+class CalibrationResult(Result):
     """A least-squares fit of NGF parameters to H_stop(theta) data.
 
     Attributes
@@ -384,6 +384,11 @@ class CalibrationResult(FrozenResult):
     at_bound: tuple[str, ...] = ()
     N: int = 0
     error_estimate: float = 0.0
+
+    @property
+    def converged(self) -> bool:
+        """The report's name for :attr:`success` (the optimiser converged and the fit is sensible)."""
+        return self.success
     start: dict[str, float] = field(default_factory=dict)
     bcs: tuple[RobinBC, RobinBC] = (NEUMANN, DIRICHLET)
     fitted_rheology: Rheology | None = None
@@ -436,7 +441,7 @@ class CalibrationResult(FrozenResult):
         rows.append(f"  residual std = {self.residual_std:.3g} {unit}, dof = {self.dof}")
         return "\n".join(rows)
 
-    def to_record(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         """(parameters, scalars, columns) for :mod:`ngf_spectral.io.export`: one row per data point."""
         m = self.material
         params = {"fitted": list(self.fitted), "rheology": self.rheology, "surface": self.surface,

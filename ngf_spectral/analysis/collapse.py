@@ -37,7 +37,7 @@ from ngf_spectral.model.rheology import (
     hstop_empirical,
     make_rheology,
 )
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import Result
 
 __all__ = [
     "PAPER_ANGLES_DEG",
@@ -71,7 +71,7 @@ VARIANTS: dict[str, tuple[str, str, float, str]] = {
 
 
 @dataclass(frozen=True)
-class FroudeSeries(FrozenResult):
+class FroudeSeries(Result):
     """Fr against H at one angle, with the H_stop used to form R = H/H_stop.
 
     Attributes
@@ -96,13 +96,19 @@ class FroudeSeries(FrozenResult):
     N: int
     error_estimate: float
 
+    converged = True  # every flow is resolved (ConvergenceError otherwise)
+
+    @property
+    def message(self) -> str:
+        return f"Fr at {self.H.size} thicknesses, theta = {self.theta_deg:g} deg"
+
     @property
     def R(self) -> np.ndarray:
         return self.H / self.hstop
 
 
 @dataclass(frozen=True)
-class FroudeVariant(FrozenResult):
+class FroudeVariant(Result):
     """One panel of Fig. 5: the figure's points and the matched-R points, per angle."""
 
     key: str
@@ -122,9 +128,15 @@ class FroudeVariant(FrozenResult):
     def error_estimate(self) -> float:
         return max(s.error_estimate for s in self.figure + self.matched)
 
+    converged = True
+
+    @property
+    def message(self) -> str:
+        return f"{self.description}: {len(self.figure)} angles"
+
 
 @dataclass(frozen=True)
-class CollapseMetrics(FrozenResult):
+class CollapseMetrics(Result):
     """How well one variant collapses (see the module docstring).
 
     Attributes
@@ -155,6 +167,12 @@ class CollapseMetrics(FrozenResult):
     points: int
     N: int
     error_estimate: float
+
+    converged = True
+
+    @property
+    def message(self) -> str:
+        return f"{self.description}: spread_max = {self.spread_max:.3g}, beta_rms = {self.beta_rms:.3g}"
 
 
 def _hstop_of(source: str, material: Material) -> Callable[[float], float]:
@@ -251,7 +269,7 @@ def theta_stop(hstop: Callable[[float], float], H: float, material: Material = G
 
 
 @dataclass(frozen=True)
-class HstopGap(FrozenResult):
+class HstopGap(Result):
     """Eq. 11 against Eq. 14.
 
     Attributes
@@ -271,6 +289,17 @@ class HstopGap(FrozenResult):
     H: np.ndarray
     theta_stop_eq11: np.ndarray
     theta_stop_eq14: np.ndarray
+
+    N = 0  # closed forms and their roots
+    converged = True
+    message = "closed forms (Eqs. 11, 14); theta_stop by Brent's method (xtol 1e-13 deg, rtol 1e-15)"
+
+    @property
+    def error_estimate(self) -> float:
+        """Relative bound of the roots theta_stop (Brent's xtol and rtol; the H_stop are closed forms)."""
+        th = np.concatenate([np.ravel(self.theta_stop_eq11), np.ravel(self.theta_stop_eq14)])
+        th = th[np.isfinite(th) & (th > 0)]
+        return float(np.max((1e-13 + 4e-15 * th) / th)) if th.size else 0.0
 
     @property
     def hstop_ratio(self) -> np.ndarray:

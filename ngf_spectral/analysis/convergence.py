@@ -10,7 +10,7 @@ import numpy as np
 
 from ngf_spectral.analysis.incline import solve_incline
 from ngf_spectral.model.rheology import GLASS_BEADS, Material
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import Result
 from ngf_spectral.solvers.bvp import froude_number, initial_state, newton
 from ngf_spectral.spectral.collocation import Mesh
 
@@ -18,7 +18,7 @@ __all__ = ["ConvergenceStudy", "convergence_study"]
 
 
 @dataclass(frozen=True)
-class ConvergenceStudy(FrozenResult):
+class ConvergenceStudy(Result):
     """Relative error of Fr against the polynomial degree N, single Chebyshev piece.
 
     Attributes
@@ -32,7 +32,7 @@ class ConvergenceStudy(FrozenResult):
     N : int
         Largest degree used.
     error_estimate : float
-        Error estimate of the references.
+        Relative error estimate of the references ``Fr_ref``.
     """
 
     theta_deg: float
@@ -42,6 +42,12 @@ class ConvergenceStudy(FrozenResult):
     Fr_ref: dict[str, float]
     N: int
     error_estimate: float
+
+    converged = True  # the references are resolved (ConvergenceError otherwise)
+
+    @property
+    def message(self) -> str:
+        return f"Fr error against N for {len(self.errors)} discretisations, N <= {self.N}"
 
 
 def convergence_study(theta_deg: float = 24.0, H: float = 10.0, n: Sequence[int] | np.ndarray | None = None, *,

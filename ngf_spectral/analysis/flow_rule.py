@@ -89,6 +89,7 @@ from ngf_spectral._version import __version__
 from ngf_spectral.analysis.asymptotics import beta_eff
 from ngf_spectral.analysis.incline import froude_curve
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Rheology
+from ngf_spectral.results import Result
 
 __all__ = [
     "DENOMINATOR",
@@ -163,7 +164,7 @@ Z_TOP_HALF_CORRECTION: float = 0.086
 # The constants
 # =============================================================================
 @dataclass(frozen=True)
-class FlowRuleConstants:
+class FlowRuleConstants(Result):
     """Everything that defines the rule, per unit beta (``Fr = beta F``).
 
     Attributes
@@ -368,7 +369,7 @@ def flow_rule_derivative(R: float | np.ndarray | list[float],
 # Inverse: R from Fr
 # =============================================================================
 @dataclass(frozen=True)
-class FlowRuleInverse:
+class FlowRuleInverse(Result):
     """``R`` with ``Fr_rule(R) = Fr`` (the rule is strictly increasing, so R is unique).
 
     Attributes
@@ -466,7 +467,7 @@ def flow_rule_inverse(Fr: float | np.ndarray | list[float], beta: float = BETA_G
 # Dimensional rule and the experimentalist's inverse
 # =============================================================================
 @dataclass(frozen=True)
-class DimensionalFlowRule:
+class DimensionalFlowRule(Result):
     """``Fr(theta, H) = beta_eff(theta) F(H/H_stop(theta))`` for ``z_top = 0`` and the paper's BCs.
 
     Attributes
@@ -538,7 +539,7 @@ def flow_rule_dimensional(rheology: Rheology, theta_deg: float,
 
 
 @dataclass(frozen=True)
-class ImpliedLayer:
+class ImpliedLayer(Result):
     """What a measured ``(<v>, H, theta)`` implies through the flow rule.
 
     Attributes
@@ -701,7 +702,7 @@ def flow_rule_function(beta: float = BETA_GLASS_BEADS) -> Callable[[np.ndarray],
 # Checking against the continuation, and fitting
 # =============================================================================
 @dataclass(frozen=True)
-class FlowRuleComparison:
+class FlowRuleComparison(Result):
     """The rule against the continuation of Eq. 18 on a set of R.
 
     Attributes
@@ -767,7 +768,7 @@ def flow_rule_comparison(R: np.ndarray | list[float] | None = None, *, beta: flo
     curve = froude_curve(Rv, beta=beta, tol=tol)
     rule = np.asarray(flow_rule(Rv, beta), dtype=float)
     rel = np.abs(rule / curve.Fr - 1.0)
-    cerr = curve.error_estimate / np.abs(curve.Fr)
+    cerr = curve.error_estimate  # relative already (the one meaning)
     i = int(np.argmax(rel))
     ok = bool(np.all(rel <= REL_ERROR_BOUND))
     return FlowRuleComparison(R=Rv, Fr_continuation=curve.Fr, Fr_rule=rule, rel_error=rel, continuation_error=cerr,

@@ -35,6 +35,7 @@ import numpy as np
 from ngf_spectral import validation as check
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc
 from ngf_spectral.model.rheology import Rheology
+from ngf_spectral.results import Result
 from ngf_spectral.solvers.static_layer import HSTOP_RTOL, hstop_log_slope, static_hstop
 
 __all__ = ["Hstop", "stopping_height", "problem_hstop", "METHOD_EQ11", "METHOD_ROBIN", "METHOD_STATIC",
@@ -48,7 +49,7 @@ _EPS = float(np.finfo(float).eps)
 
 
 @dataclass(frozen=True)
-class Hstop:
+class Hstop(Result):
     """A stopping height with its report.
 
     Attributes
@@ -57,8 +58,8 @@ class Hstop:
         ``H_stop`` in the problem's length unit (grain diameters d for the
         incline); ``inf`` or ``0`` for the limits.
     error_estimate : float
-        Absolute error bound (rounding of the formula and of its coefficient;
-        0 for the exact limits).
+        Relative error bound of ``hstop_over_d`` (rounding of the formula and of its
+        coefficient; 0 for the exact limits).
     method : str
         One of ``METHOD_EQ11``, ``METHOD_ROBIN``, ``METHOD_STATIC``, ``METHOD_RUNAWAY``.
     N : int
@@ -121,13 +122,13 @@ def stopping_height(rheology: Rheology, theta_deg: float, *, surface: str | Robi
     if sb.ell == math.inf and bb.ell == 0.0:
         h = float(rheology.hstop(theta))
         # H ~ a^(-1/2): half the coefficient's relative error, plus the formula's rounding
-        return Hstop(h, h * (HSTOP_RTOL + 0.5 * rel_a), METHOD_EQ11, message="H_stop = (pi A/2)/sqrt(k I_loc)")
+        return Hstop(h, HSTOP_RTOL + 0.5 * rel_a, METHOD_EQ11, message="H_stop = (pi A/2)/sqrt(k I_loc)")
     a = float(rheology.source(mu)) / rheology.material.A ** 2  # as Rheology.steady_coefficients
     res = static_hstop(FluidityProblem(a=a, b=0.0, H=1.0, surface=sb, base=bb))
     if res.hstop == 0.0:  # Neumann at both ends
         return Hstop(0.0, 0.0, METHOD_ROBIN, message=res.message)
     slope = hstop_log_slope(a, sb, bb)
-    return Hstop(res.hstop, res.error_estimate + res.hstop * abs(slope) * rel_a, METHOD_ROBIN,
+    return Hstop(res.hstop, res.error_estimate + abs(slope) * rel_a, METHOD_ROBIN,
                  message=res.message)
 
 
@@ -144,6 +145,6 @@ def problem_hstop(problem: FluidityProblem) -> Hstop:
         return Hstop(math.inf, 0.0, METHOD_STATIC, message=f"a = {problem.a!r} <= 0: stable at every H")
     if problem.paper_bcs:
         h = problem.hstop_default
-        return Hstop(h, HSTOP_RTOL * h, METHOD_EQ11, message="H_stop = pi/(2 sqrt(a))")
+        return Hstop(h, HSTOP_RTOL, METHOD_EQ11, message="H_stop = pi/(2 sqrt(a))")
     res = static_hstop(problem)
     return Hstop(res.hstop, res.error_estimate, METHOD_ROBIN, message=res.message)

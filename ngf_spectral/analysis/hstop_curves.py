@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -17,13 +16,13 @@ from ngf_spectral.model.rheology import (
     hstop_empirical,
     rheology_or_jop,
 )
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import Result
 
 __all__ = ["HstopCurves", "hstop_curves"]
 
 
 @dataclass(frozen=True)
-class HstopCurves(FrozenResult):
+class HstopCurves(Result):
     """H_stop/d against theta: Eq. 11, Eq. 14 and Robin base conditions.
 
     Attributes
@@ -51,6 +50,9 @@ class HstopCurves(FrozenResult):
     N: int = 0
     error_estimate: float = 0.0
 
+    converged = True  # closed forms
+    message = "closed forms: Eq. 11, Eq. 14 and the Robin layer's root"
+
 
 def hstop_curves(material: Material = GLASS_BEADS, *, theta_deg: Sequence[float] | np.ndarray | None = None,
                  robin_ells: Sequence[float] = (0.5, 1.0, 2.0), rheology: Rheology | None = None) -> HstopCurves:
@@ -69,5 +71,5 @@ def hstop_curves(material: Material = GLASS_BEADS, *, theta_deg: Sequence[float]
     for ell in robin_ells:
         hs = [stopping_height(jop, float(t), base=RobinBC(float(ell))) for t in th]
         robin[float(ell)] = np.array([h.hstop_over_d for h in hs])
-        err = max([err] + [h.error_estimate / h.hstop_over_d for h in hs if 0 < h.hstop_over_d < math.inf])
+        err = max([err] + [h.error_estimate for h in hs])
     return HstopCurves(th, eq11, eq14, robin, t1, t2, N=0, error_estimate=err)

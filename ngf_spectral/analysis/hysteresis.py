@@ -53,7 +53,7 @@ from ngf_spectral.analysis.incline import incline_problem
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import Result, relative_error
 from ngf_spectral.solvers.bvp import froude_number, initial_state, solve_from
 from ngf_spectral.solvers.eigen import leading_static_eigenvalue, spectrum
 from ngf_spectral.solvers.fold import BranchTrace, FoldPoint, locate_fold, trace_branch
@@ -72,7 +72,7 @@ _H_MAX = 2000.0
 
 
 @dataclass(frozen=True)
-class NormalForm(FrozenResult):
+class NormalForm(Result):
     """Normal form ``d eps/dt = kappa (lambda1_H (H - H_start) eps + c2 eps^2)`` at H_start.
 
     ``eps`` is the amplitude of the critical mode ``phi`` (max |phi| = 1).
@@ -102,6 +102,11 @@ def _problem(rheology: VelocityWeakeningRheology, theta_deg: float, H: float, z_
     return incline_problem(rheology, theta_deg, H, z_top=z_top, surface=surface, base=base)
 
 
+def _relative(h1: float, e1: float, h2: float, e2: float) -> float:
+    """The larger relative error of two thicknesses with absolute bounds (the report's meaning)."""
+    return max(relative_error(e1, h1), relative_error(e2, h2))
+
+
 def _check_rheology(rheology: object) -> VelocityWeakeningRheology:
     if not isinstance(rheology, VelocityWeakeningRheology):
         raise ValueError(f"rheology must be a VelocityWeakeningRheology, got {rheology!r}")
@@ -112,7 +117,8 @@ def hstart(rheology: VelocityWeakeningRheology, theta_deg: float, *, surface: st
            base: str | RobinBC = "dirichlet") -> tuple[float, float]:
     """``(H_start/d, error bound)``: loss of stability of rest (Eqs. 10-11, any Robin BCs; inf below theta_1)."""
     res = stopping_height(_check_rheology(rheology), theta_deg, surface=surface, base=base)
-    return res.hstop_over_d, res.error_estimate
+    h = res.hstop_over_d
+    return h, res.error_estimate * h if 0.0 < h < math.inf else 0.0
 
 
 def _f2_coefficient(rheology: VelocityWeakeningRheology, theta_deg: float) -> float:
@@ -166,7 +172,7 @@ def normal_form(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top:
 
 
 @dataclass(frozen=True)
-class HysteresisPoint(FrozenResult):
+class HysteresisPoint(Result):
     """H_start and H_stop at one angle, with their reports.
 
     Attributes
@@ -174,7 +180,7 @@ class HysteresisPoint(FrozenResult):
     theta_deg, hstart_over_d, hstop_over_d : float
         Thicknesses in d (``inf`` when rest never starts / no flow up to H_max).
     hstart_error, hstop_error : float
-        Absolute error bounds.
+        Absolute error bounds (d).
     method : str
         How H_stop was found (METHOD_FOLD, METHOD_SUPERCRITICAL, METHOD_NO_FLOW).
     N : int
@@ -182,7 +188,7 @@ class HysteresisPoint(FrozenResult):
     converged : bool
     message : str
     error_estimate : float
-        ``max(hstart_error, hstop_error)``.
+        The larger relative error of the two thicknesses (inf when H_stop was not found).
     fold : FoldPoint or None
     trace : BranchTrace or None
     """
@@ -282,11 +288,12 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
     if rh.delta_mu == 0.0 or Hs == 0.0:
         return HysteresisPoint(theta, Hs, Hs, Hs_err, Hs_err, METHOD_SUPERCRITICAL, 0, True,
                                "delta_mu = 0: Jop law, supercritical onset" if rh.delta_mu == 0 else
-                               "theta >= theta_2: every layer flows", Hs_err)
+                               "theta >= theta_2: every layer flows", relative_error(Hs_err, Hs))
     try:
         tr = flowing_branch(rh, theta, z_top=z_top, surface=surface, base=base, full=full_branch, ds_max=ds_max)
     except ConvergenceError as e:
-        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, 0, True, str(e), Hs_err)
+        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, 0, True, str(e),
+                               relative_error(Hs_err, Hs))
     if not tr.turning_points:
         return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_FOLD, tr.N, False,
                                f"the branch did not turn: {tr.message}", math.inf, None, tr)
@@ -308,15 +315,15 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
     except ConvergenceError as e:
         return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_FOLD, tr.N, False, str(e),
                                math.inf, None, tr)
-    return HysteresisPoint(theta, Hs, fold.H, Hs_err, fold.error_estimate, METHOD_FOLD, fold.N, fold.converged,
-                           fold.message, max(Hs_err, fold.error_estimate), fold, tr)
+    return HysteresisPoint(theta, Hs, fold.H, Hs_err, fold.H_error, METHOD_FOLD, fold.N, fold.converged,
+                           fold.message, _relative(Hs, Hs_err, fold.H, fold.H_error), fold, tr)
 
 
 hysteresis_point = hstop_fold
 
 
 @dataclass(frozen=True)
-class HysteresisCurves(FrozenResult):
+class HysteresisCurves(Result):
     """H_start(theta) and H_stop(theta) with one report per angle (``points``)."""
 
     theta_deg: np.ndarray
@@ -383,7 +390,7 @@ def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[
 
 
 @dataclass(frozen=True)
-class BranchFroude(FrozenResult):
+class BranchFroude(Result):
     """Fr = mu int z g dz / H^(3/2) (Eq. 20) along a traced branch, with the leading growth rate."""
 
     theta_deg: float
@@ -422,7 +429,7 @@ def branch_froude(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_to
 
 
 @dataclass(frozen=True)
-class HysteresisFigureData(FrozenResult):
+class HysteresisFigureData(Result):
     """What the hysteresis-curves figure shows: one :class:`HysteresisCurves` per delta_mu, and the
     thick-layer angles (theta_M, theta_m) of each."""
 

@@ -37,7 +37,7 @@ from ngf_spectral import validation as check
 from ngf_spectral.analysis.hysteresis import hstop_fold
 from ngf_spectral.analysis.incline import incline_problem
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import Result, relative_error
 from ngf_spectral.solvers.dynamics import evolve
 from ngf_spectral.solvers.fold import locate_fold
 from ngf_spectral.spectral.collocation import Mesh
@@ -46,8 +46,11 @@ __all__ = ["Thresholds", "RampLoop", "LoopConvergence", "angle_thresholds", "ram
 
 
 @dataclass(frozen=True)
-class Thresholds(FrozenResult):
-    """``theta_start(H)`` and ``theta_stop(H)`` in degrees with absolute error bounds."""
+class Thresholds(Result):
+    """``theta_start(H)`` and ``theta_stop(H)`` in degrees with absolute error bounds (degrees).
+
+    ``error_estimate`` is the larger relative error of the two angles.
+    """
 
     H_over_d: float
     theta_start_deg: float
@@ -87,12 +90,13 @@ def angle_thresholds(rheology: VelocityWeakeningRheology, H_over_d: float, *, z_
     family = lambda t: incline_problem(rh, t, H, z_top=z_top)  # noqa: E731
     mesh = Mesh(family(t0), pt.fold.mesh.breakpoints, [p.n for p in pt.fold.mesh.pieces], pt.fold.mesh.coordinate)
     fold = locate_fold(family, mesh, pt.fold.u, t0, pt.fold.v)
-    return Thresholds(H, th_start, fold.H, 1e-13 * th_start, fold.error_estimate, fold.N, fold.converged,
-                      fold.message, max(1e-13 * th_start, fold.error_estimate))
+    # the start angle is a closed form (13 digits); the stop angle's bound is the fold's
+    return Thresholds(H, th_start, fold.H, 1e-13 * th_start, fold.H_error, fold.N, fold.converged,
+                      fold.message, max(1e-13, fold.error_estimate))
 
 
 @dataclass(frozen=True)
-class RampLoop(FrozenResult):
+class RampLoop(Result):
     """One up-and-down ramp: angles and ``max g`` along it, and where it started and stopped flowing."""
 
     H_over_d: float
@@ -115,7 +119,8 @@ def ramp_loop(rheology: VelocityWeakeningRheology, H_over_d: float, theta_lo: fl
     """Tilt from ``theta_lo`` up (at most to ``theta_hi``) until ``max g > g_c``, then down until ``max g < g_c``.
 
     ``rate`` in degrees per t0; ``dtheta`` the staircase step (the angles'
-    resolution).  ``error_estimate`` is ``dtheta`` (the staircase).
+    resolution).  ``error_estimate`` is the staircase's relative resolution of the two
+    dynamic angles, ``dtheta / theta_stop_dyn``.
     """
     rh = rheology
     H = check.positive("H_over_d", H_over_d)
@@ -153,11 +158,12 @@ def ramp_loop(rheology: VelocityWeakeningRheology, H_over_d: float, theta_lo: fl
     msg = "started and stopped" if ok else ("never started below theta_hi" if not math.isfinite(start)
                                             else "never stopped")
     return RampLoop(H, rate, np.array(th_up), np.array(a_up), np.array(th_dn), np.array(a_dn), start, stop, mesh.N,
-                    ok, msg, dtheta)
+                    ok, msg, relative_error(dtheta, min(start, stop)) if math.isfinite(start) and math.isfinite(stop)
+                    else math.inf)
 
 
 @dataclass(frozen=True)
-class LoopConvergence(FrozenResult):
+class LoopConvergence(Result):
     """Ramps at decreasing rates against the static thresholds."""
 
     thresholds: Thresholds
@@ -186,4 +192,4 @@ def loop_convergence(rheology: VelocityWeakeningRheology, H_over_d: float = 3.0,
     ok = thr.converged and all(lp.converged for lp in loops)
     return LoopConvergence(thr, loops, max(lp.N for lp in loops), ok,
                            "all ramps started and stopped" if ok else "some ramp did not start or stop",
-                           max(dtheta, thr.error_estimate))
+                           max([thr.error_estimate] + [lp.error_estimate for lp in loops]))

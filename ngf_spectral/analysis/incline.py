@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +22,7 @@ from ngf_spectral.analysis.hstop import problem_hstop
 from ngf_spectral.errors import NoSteadyStateError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc, scaled_problem
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, resolve_rheology
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import Result
 from ngf_spectral.solvers.bvp import SteadyState, rescaled_state
 from ngf_spectral.solvers.continuation import Branch, follow_branch, march, solve_direct
 from ngf_spectral.solvers.eigen import Spectrum, spectrum
@@ -101,8 +102,13 @@ def incline_hstop(problem: FluidityProblem) -> float:
 
 
 @dataclass(frozen=True)
-class InclineFlow(FrozenResult):
+class InclineFlow(Result):
     """A steady state of a layer on an incline (flowing or static), with its report.
+
+    Headline quantity: the fluidity profile ``g`` (and with it ``Fr``) when flowing; at
+    rest ``g = 0`` is exact and the decision rests on the sign of ``static_growth_rate``,
+    so the estimate is that growth rate's (below 1: the sign, and so rest, is certain).
+    A flow is returned only when resolved (``ConvergenceError`` otherwise).
 
     Attributes
     ----------
@@ -125,7 +131,8 @@ class InclineFlow(FrozenResult):
     N : int
         Polynomial degree of the solution (or of the eigen-solve when static).
     error_estimate : float
-        Estimated relative error of ``g`` (and of ``Fr``).
+        Estimated relative error of ``g`` (and of ``Fr``) when flowing; of
+        ``static_growth_rate`` at rest.
     static_growth_rate : float
         Leading growth rate of ``g = 0`` at this H, in 1/t0.
     version : str
@@ -151,6 +158,22 @@ class InclineFlow(FrozenResult):
     static_growth_rate: float
     state: SteadyState | None = field(default=None, repr=False)
     version: str = __version__
+
+    converged = True  # returned only when resolved
+
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        """Inputs, the scalar results and the profiles ``z, g, shear_rate, velocity`` (for export)."""
+        params = {k: getattr(self, k) for k in ("theta_deg", "H_over_d", "z_top", "rheology", "surface", "base")}
+        scalars = {k: getattr(self, k) for k in ("flowing", "hstop_over_d", "Fr", "surface_velocity", "N",
+                                                 "error_estimate", "static_growth_rate")}
+        profiles = {k: np.asarray(getattr(self, k)) for k in ("z", "g", "shear_rate", "velocity")}
+        return params, scalars, profiles
+
+    @property
+    def message(self) -> str:
+        if self.flowing:
+            return f"flowing: H = {self.H_over_d:.6g} d > H_stop = {self.hstop_over_d:.6g} d, resolved at N = {self.N}"
+        return f"at rest: H = {self.H_over_d:.6g} d <= H_stop = {self.hstop_over_d:.6g} d (growth rate of g = 0 <= 0)"
 
     def as_dict(self, profiles: bool = False) -> dict[str, object]:
         out: dict[str, object] = {
@@ -367,8 +390,11 @@ def _flow_from_state(st: SteadyState, mu: float, common: dict[str, object]) -> I
 
 # -- the scaled consistent problem, Eq. 18 -------------------------------------
 @dataclass(frozen=True)
-class FroudeCurve(FrozenResult):
+class FroudeCurve(Result):
     """``Fr(R)`` of the scaled problem (Eq. 18, Fr from Eq. 20), aligned with the input R.
+
+    Headline quantity: ``Fr`` at each R.  A curve is returned only when every point is
+    resolved (``ConvergenceError`` otherwise).
 
     Attributes
     ----------
@@ -377,7 +403,7 @@ class FroudeCurve(FrozenResult):
     N : ndarray of int
         Polynomial degree per point (0 at R = 1, where g = 0 exactly).
     error_estimate : ndarray
-        Estimated absolute error of each Fr.
+        Estimated relative error of each Fr (0 at R = 1, where Fr = 0 exactly).
     beta : float
     states : tuple of SteadyState or None, optional
         The profiles, when asked for (None at R = 1).
@@ -391,6 +417,20 @@ class FroudeCurve(FrozenResult):
     beta: float
     states: tuple[SteadyState | None, ...] | None = None
     version: str = __version__
+
+    converged = True  # returned only when every point is resolved
+
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        """``beta``, the largest N and error, and the columns ``R, Fr, g_surface, N, error_estimate``."""
+        profiles = {"R": self.R, "Fr": self.Fr, "g_surface": self.g_surface, "N": self.N,
+                    "error_estimate": self.error_estimate}
+        scalars = {"N_max": int(np.max(self.N)) if self.N.size else 0,
+                   "error_estimate_max": float(np.max(self.error_estimate)) if self.N.size else 0.0}
+        return {"beta": self.beta, "problem": "Eq. 18 (scaled consistent rheology)"}, scalars, profiles
+
+    @property
+    def message(self) -> str:
+        return f"{self.R.size} points resolved, N <= {int(np.max(self.N))}"
 
     def as_records(self) -> list[dict[str, float | int]]:
         return [
@@ -465,6 +505,6 @@ def froude_curve(
             Fr[i] = st.froude_number(Rv[i])  # Eq. 20: lengths in H, mu -> R
             gs[i] = st.g_surface
             N[i] = st.N
-            err[i] = abs(Fr[i]) * st.error_estimate
+            err[i] = st.error_estimate  # relative, for g and so for Fr (a linear functional of g)
             states[i] = st
     return FroudeCurve(Rv, Fr, gs, N, err, beta, tuple(states) if profiles else None)

@@ -14,13 +14,13 @@ from ngf_spectral.model.rheology import (
     Rheology,
     rheology_or_jop,
 )
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import Result
 
 __all__ = ["PhaseMap", "phase_map"]
 
 
 @dataclass(frozen=True)
-class PhaseMap(FrozenResult):
+class PhaseMap(Result):
     """Fr over the flowing region of (theta, H) for the Jop rheology.
 
     The grid is curvilinear: at each angle, ``H`` runs log-uniformly from
@@ -36,6 +36,7 @@ class PhaseMap(FrozenResult):
     z_top : float
     N : int
     error_estimate : float
+        Largest relative error of ``Fr``.
     """
 
     theta_deg: np.ndarray
@@ -45,6 +46,12 @@ class PhaseMap(FrozenResult):
     z_top: float
     N: int
     error_estimate: float
+
+    converged = True  # every flow is resolved (ConvergenceError otherwise)
+
+    @property
+    def message(self) -> str:
+        return f"Fr on {self.H.shape[0]} x {self.H.shape[1]} (H, theta) points"
 
 
 def phase_map(theta_deg: Sequence[float] | np.ndarray | None = None, n_H: int = 24, *, H_max: float = 60.0,

@@ -15,7 +15,7 @@ from ngf_spectral.model.rheology import (
     Rheology,
     rheology_or_jop,
 )
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import Result
 from ngf_spectral.solvers.bvp import SteadyState
 
 __all__ = ["FIG4B_R", "ProfileSet", "profile_sets", "velocity_at"]
@@ -25,7 +25,7 @@ FIG4B_R: tuple[float, ...] = (1.1, 1.9, 2.7, 4.1, 6.4, 20.0)
 
 
 @dataclass(frozen=True)
-class ProfileSet(FrozenResult):
+class ProfileSet(Result):
     """Velocity profiles at one angle for several H/H_stop (one ``z_top``).
 
     Attributes
@@ -39,6 +39,7 @@ class ProfileSet(FrozenResult):
         ``v/v_surface`` at ``s`` (spectral interpolation of Eq. 19).
     N : ndarray of int
     error_estimate : ndarray
+        Relative error of each profile (of ``g``, and so of the velocity).
     """
 
     theta_deg: float
@@ -52,6 +53,12 @@ class ProfileSet(FrozenResult):
     v_over_vs: np.ndarray
     N: np.ndarray
     error_estimate: np.ndarray
+
+    converged = True  # every state is resolved (ConvergenceError otherwise)
+
+    @property
+    def message(self) -> str:
+        return f"{self.R.size} profiles at theta = {self.theta_deg:g} deg"
 
 
 def velocity_at(state: SteadyState, mu: float, z: np.ndarray) -> np.ndarray:

@@ -18,7 +18,7 @@ from ngf_spectral._version import __version__
 from ngf_spectral.analysis.incline import incline_hstop, incline_problem
 from ngf_spectral.model.problem import RobinBC
 from ngf_spectral.model.rheology import Material, Rheology, resolve_rheology
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import Result
 from ngf_spectral.solvers.continuation import march
 from ngf_spectral.solvers.eigen import spectrum
 
@@ -26,7 +26,7 @@ __all__ = ["StabilityTable", "stability_exchange"]
 
 
 @dataclass(frozen=True)
-class StabilityTable(FrozenResult):
+class StabilityTable(Result):
     """Leading growth rates against thickness at one angle.
 
     Attributes
@@ -42,7 +42,7 @@ class StabilityTable(FrozenResult):
         "does not exist", and :attr:`flowing_exists` says so explicitly.
     flowing_exists : ndarray of bool
     error_estimate : ndarray
-        Largest of the two eigenvalue error estimates per row.
+        Larger relative error of the two growth rates per row.
     N : ndarray of int
         Resolution of the flowing-state eigen-solve (or the static one).
     hstop_over_d : float
@@ -58,6 +58,12 @@ class StabilityTable(FrozenResult):
     N: np.ndarray
     hstop_over_d: float
     version: str = __version__
+
+    converged = True  # every eigenvalue is resolved (ConvergenceError otherwise)
+
+    @property
+    def message(self) -> str:
+        return f"leading growth rates at {self.H_over_d.size} thicknesses, theta = {self.theta_deg:g} deg"
 
 
 def stability_exchange(

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +27,7 @@ from ngf_spectral import validation as check
 from ngf_spectral.analysis.incline import incline_branch, incline_problem, solve_incline
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology, Material
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import Result, relative_error
 from ngf_spectral.solvers.bvp import SteadyState
 from ngf_spectral.solvers.dynamics import (
     Evolution,
@@ -56,7 +57,7 @@ __all__ = [
 
 # -- checks against the eigen solver and the BVP ----------------------------------------
 @dataclass(frozen=True)
-class RateCheck(FrozenResult):
+class RateCheck(Result):
     """A measured growth/decay rate against the eigen solver's leading ``sigma``.
 
     Attributes
@@ -80,9 +81,22 @@ class RateCheck(FrozenResult):
     relative_error: float
     N: int
 
+    @property
+    def converged(self) -> bool:
+        return self.evolution.converged
+
+    @property
+    def message(self) -> str:
+        return f"measured rate {self.fit.rate:.10g} against sigma = {self.sigma:.10g}"
+
+    @property
+    def error_estimate(self) -> float:
+        """Relative error of the measured rate: its discrepancy with the (far more accurate) eigenvalue."""
+        return self.relative_error + relative_error(self.sigma_error_estimate, self.sigma)
+
 
 @dataclass(frozen=True)
-class OnsetCheck(FrozenResult):
+class OnsetCheck(Result):
     """Growth from a small perturbation of ``g = 0`` and saturation on the flowing branch.
 
     Attributes
@@ -106,9 +120,26 @@ class OnsetCheck(FrozenResult):
     def evolution(self) -> Evolution:
         return self.growth.evolution
 
+    @property
+    def N(self) -> int:
+        return max(self.growth.N, self.evolution.N, self.steady.N)
+
+    @property
+    def converged(self) -> bool:
+        return self.growth.converged
+
+    @property
+    def message(self) -> str:
+        return f"grew at {self.growth.fit.rate:.6g}, saturated within {self.g_error:.2g} of the steady state"
+
+    @property
+    def error_estimate(self) -> float:
+        """Relative error of the saturated state against the continuation (and of the growth rate)."""
+        return max(self.growth.error_estimate, self.g_error)
+
 
 @dataclass(frozen=True)
-class Relaxation(FrozenResult):
+class Relaxation(Result):
     """The paper's route to a steady state: evolve Eq. 7 from the Bagnold profile.
 
     Attributes
@@ -139,11 +170,28 @@ class Relaxation(FrozenResult):
     approach: RateFit
     sigma_flowing: float
 
+    @property
+    def N(self) -> int:
+        return max(self.evolution.N, self.steady.N)
+
+    @property
+    def converged(self) -> bool:
+        return self.evolution.converged
+
+    @property
+    def message(self) -> str:
+        return f"steady at t = {self.t_steady:.6g} t0, within {self.g_error:.2g} of the continuation"
+
+    @property
+    def error_estimate(self) -> float:
+        """Relative difference of the relaxed state from the continuation's (the measured error)."""
+        return self.g_error
+
 
 def _rate_check(evo: Evolution, fit: RateFit, problem: FluidityProblem) -> RateCheck:
     sp = spectrum(problem, modes=1)
     sigma = sp.leading
-    return RateCheck(evo, fit, sigma, float(sp.error_estimate[0]), abs(fit.rate - sigma) / abs(sigma), sp.N)
+    return RateCheck(evo, fit, sigma, float(sp.growth_rate_errors[0]), abs(fit.rate - sigma) / abs(sigma), sp.N)
 
 
 def decay_to_rest(
@@ -276,7 +324,7 @@ def relax_to_steady(
 
 # -- the paper's four transients at 24 deg (the transients figure and the main job) --------
 @dataclass(frozen=True)
-class Transients(FrozenResult):
+class Transients(Result):
     """The time-dependent checks of :mod:`ngf_spectral.solvers.dynamics` at theta = 24 deg (z_top = d/2).
 
     Attributes
@@ -297,6 +345,25 @@ class Transients(FrozenResult):
     onset: OnsetCheck
     relax: Relaxation
     labels: dict[str, str] = field(default_factory=dict)
+
+    def _parts(self) -> tuple[Any, ...]:
+        return (self.stop, self.tilt, self.onset, self.relax)
+
+    @property
+    def N(self) -> int:
+        return max(p.N for p in self._parts())
+
+    @property
+    def converged(self) -> bool:
+        return all(p.converged for p in self._parts())
+
+    @property
+    def message(self) -> str:
+        return "four transients: stop, tilt, onset, relaxation"
+
+    @property
+    def error_estimate(self) -> float:
+        return max(p.error_estimate for p in self._parts())
 
 
 def transient_checks(theta_deg: float = 24.0, *, H_stop_case: float = 2.0, H_tilt: float = 4.0,

@@ -72,7 +72,7 @@ def _tall(beta: float, scale: float = 1.0) -> dict[str, Any]:
         "surface_layer_order": t.surface_order,
         "g_surface_coefficient": scale * t.g_surface_coefficient,
         "tall_layer_closed_forms": dict(t.closed_forms),
-        "tall_layer_error_estimates": {k: scale * v for k, v in t.error_estimates.items()},
+        "tall_layer_error_estimates": dict(t.error_estimates),  # relative: the scale cancels
         "surface_layer": {"h0": t.surface.h0, "D": t.surface.D, "N": t.surface.N,
                           "error_estimate": t.surface.error_estimate},
         "base_layer": {"B": list(t.base.B), "N": t.base.N, "error_estimate": list(t.base.error_estimate)},

@@ -7,7 +7,6 @@ import json
 
 from ngf_spectral.cli.common import (
     RADIANS_SUSPECT_DEG,
-    UNITS,
     add_bc_arguments,
     add_command,
     add_material_arguments,
@@ -18,6 +17,7 @@ from ngf_spectral.cli.common import (
     warn,
     write_output,
 )
+from ngf_spectral.io.export import UNITS
 
 #: the parameters --fit accepts (ngf_spectral.analysis.calibrate.FITTABLE, without its import cost)
 FITTABLE = ("A", "mu_s", "mu2")

@@ -40,16 +40,6 @@ BETA_RANGE = (1e-10, 1e10)
 #: Below this angle (degrees) an input is almost certainly in radians by mistake.
 RADIANS_SUSPECT_DEG = 2.0
 
-#: Units of every key a command prints (``units`` of the JSON records).
-UNITS: dict[str, str] = {
-    "theta_deg": "deg", "H_over_d": "d", "z_top": "d", "hstop_over_d": "d", "hstop_eigen_over_d": "d",
-    "z": "d", "g": "sqrt(G/d)", "shear_rate": "sqrt(G/d)", "velocity": "sqrt(G d)",
-    "surface_velocity": "sqrt(G d)", "Fr": "1 (<v>/sqrt(G H))", "static_growth_rate": "1/t0",
-    "growth_rates": "1/t0", "sigma": "1/t0", "kx": "1/d", "R": "1 (H/H_stop)",
-    "g_surface": "1 (Eq. 18 scaling)", "rho_s": "kg/m^3", "d": "m", "ell": "d",
-    "onset_slope": "1 (dFr/dR at R = 1)", "onset_slope_H": "1/d (dFr/dH at H_stop)",
-    "tall_layer_offset": "1 (c0 in Fr = beta R - c0 + ...)", "beta": "1", "beta_eff": "1",
-}
 
 
 # -- parsers ------------------------------------------------------------------------
@@ -214,17 +204,13 @@ def json_number(x: float) -> float | str:
 
 
 def record(kind: str, results: Mapping[str, Any], parameters: Mapping[str, Any],
-           units: Mapping[str, str] | None = None) -> dict[str, Any]:
-    """One JSON record of the CLI convention: the results at the top level (where scripts read
-    them), then ``kind``, ``version``, ``parameters`` and ``units`` beside them."""
-    out: dict[str, Any] = {"kind": kind, **results}
-    out["version"] = __version__
-    out["parameters"] = dict(parameters)
-    keys = [*results, *parameters]
-    unit_map = {k: UNITS[k] for k in keys if k in UNITS}
-    unit_map.update(units or {})
-    out["units"] = unit_map
-    return out
+           units: Mapping[str, str] | None = None, result: Any = None) -> dict[str, Any]:
+    """One JSON record: :func:`ngf_spectral.io.export.make_record`, the layout every export uses
+    (with ``result``'s common report under ``report`` when a result object is given)."""
+    from ngf_spectral.io.export import make_record
+
+    return make_record(kind, results, parameters, units=units,
+                       report=result.report() if result is not None else None)
 
 
 def print_json(obj: Any) -> None:
@@ -318,24 +304,11 @@ def write_rows_csv(path: str, rows: Sequence[Mapping[str, Any]], metadata: Mappi
 
 
 def rows_csv(fh: IO[str], rows: Sequence[Mapping[str, Any]], metadata: Mapping[str, Any] | None = None) -> None:
-    import csv
+    """Rows of dicts (the union of their keys as the header) through the one CSV writer,
+    :func:`ngf_spectral.io.export.write_table`."""
+    from ngf_spectral.io.export import rows_to_columns, write_table
 
-    names: list[str] = []
-    for r in rows:
-        names.extend(k for k in r if k not in names)
-    w = csv.DictWriter(fh, fieldnames=names, lineterminator="\n")
-    w.writeheader()
-    for k, v in (metadata or {}).items():
-        fh.write(f"# {k}: {_csv_cell(v)}\n")
-    w.writerows([{k: _csv_cell(r.get(k)) for k in names} for r in rows])
-
-
-def _csv_cell(v: Any) -> Any:
-    if isinstance(v, float):
-        return repr(v)
-    if isinstance(v, list | dict):
-        return json.dumps(v)
-    return "" if v is None else v
+    write_table(fh, rows_to_columns(rows), metadata)
 
 
 def flat_scalars(d: Mapping[str, Any]) -> dict[str, Any]:

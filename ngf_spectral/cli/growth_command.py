@@ -90,18 +90,19 @@ def run(args: argparse.Namespace) -> int:
     inputs = {"state": args.state, "theta_deg": args.theta, "H_over_d": args.H, "kx": args.kx,
               "modes": args.modes, **{k: v for k, v in params.items() if k != "version"},
               "z_top": args.z_top, "surface": surface.name, "base": base.name}
-    rec = record("Spectrum", out, inputs, {"error_estimate": "1/t0", "error_estimates": "1/t0"})
+    rec = record("Spectrum", out, inputs, {"growth_rates": "1/t0", "growth_rate_errors": "1/t0"},
+                 result=spec)  # incline: t0
+    modes = list(zip(spec.growth_rates, spec.growth_rate_errors, spec.error_estimate, strict=True))
     if args.csv:
         scalars = {k: v for k, v in flat_scalars(rec).items() if k != "kind"}
-        rows = [{**scalars, "mode": i + 1, "sigma": float(s), "error_estimate": float(e)}
-                for i, (s, e) in enumerate(zip(spec.growth_rates, spec.error_estimate, strict=True))]
+        rows = [{**scalars, "mode": i + 1, "sigma": float(s), "sigma_error": float(a), "error_estimate": float(e)}
+                for i, (s, a, e) in enumerate(modes)]
         write_output(args.csv, lambda fh: rows_csv(fh, rows))
     if args.json:
         print_json(rec)
     elif args.csv != "-":
         print(f"growth rates (1/t0) of the {args.state} state, theta = {args.theta:g} deg, H = {args.H:g} d, "
               f"N = {spec.N}")
-        print_table(["mode", "sigma", "error_estimate"],
-                    [[i + 1, float(s), float(e)] for i, (s, e) in
-                     enumerate(zip(spec.growth_rates, spec.error_estimate, strict=True))])
+        print_table(["mode", "sigma", "sigma_error", "error_estimate"],
+                    [[i + 1, float(s), float(a), float(e)] for i, (s, a, e) in enumerate(modes)])
     return 0

@@ -33,13 +33,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         "the closed form Eq. 11; with any Robin condition it is the thickness at which the leading "
         "growth rate of the static state g = 0 crosses zero, the closed-form root of the static layer's "
         "transcendental equation. At or below theta_1 = arctan(mu_s) no layer flows (H_stop = inf); at "
-        "or above theta_2 = arctan(mu2) every layer flows (H_stop = 0). hstop_error_estimate is an "
-        "absolute bound (rounding of the formula and of the rheology's coefficient). --check adds the "
+        "or above theta_2 = arctan(mu2) every layer flows (H_stop = 0). hstop_error_estimate is a "
+        "relative bound (rounding of the formula and of the rheology's coefficient). --check adds the "
         "Chebyshev eigen solver's value (hstop_eigen_over_d), an independent check.",
         examples=["ngf-spectral hstop --theta 22.5 24 25.5 27 28.5 30",
                   "ngf-spectral hstop --theta 24 --base robin:1 --json"],
-        units="theta_deg in degrees, hstop_over_d, hstop_error_estimate (and hstop_eigen_over_d) in "
-              "grain diameters d",
+        units="theta_deg in degrees, hstop_over_d (and hstop_eigen_over_d) in grain diameters d; "
+              "hstop_error_estimate relative",
     )
     p.add_argument("--theta", type=float, nargs="+", required=True, metavar="DEG",
                    help="inclination angles in degrees, in (0, 90)")

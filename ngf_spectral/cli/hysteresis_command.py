@@ -21,10 +21,6 @@ from ngf_spectral.cli.common import (
 )
 from ngf_spectral.model.problem import parse_bc
 
-_UNITS = {"hstart_over_d": "d", "hstop_over_d": "d", "hstart_error": "d", "hstop_error": "d",
-          "theta_stop_inf_deg": "deg", "theta_start_inf_deg": "deg", "theta_maxwell_deg": "deg",
-          "delta_mu": "1", "width": "1 (I_w b/delta_mu)"}
-
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = add_command(
@@ -102,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
             "theta_maxwell_deg": json_number(theta_M) if math.isfinite(theta_M) else None,
             **params,
         }
-        rows.append(record("hysteresis", row, {"theta_deg": theta, **params}, _UNITS))
+        rows.append(record("hysteresis", row, {"theta_deg": theta, **params}))
     cols = ["theta_deg", "hstart_over_d", "hstop_over_d", "method"]
     emit_records(args, rows, cols)
     return 0

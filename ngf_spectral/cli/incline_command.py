@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     out.pop("version", None)  # record() puts it beside parameters, as in every command
     params = {**describe_material(rheology), "theta_deg": flow.theta_deg, "H_over_d": flow.H_over_d,
               "z_top": flow.z_top, "surface": flow.surface, "base": flow.base, "tol": args.tol}
-    rec = record("InclineFlow", out, params)
+    rec = record("InclineFlow", out, params, result=flow)
     if args.csv:
         write_output(args.csv, lambda fh: to_csv(flow, fh, parameters=params))
     if args.json:

@@ -43,9 +43,7 @@ velocity in sqrt(G d), growth rates in 1/t0).
 from __future__ import annotations
 
 import contextlib
-import csv
 import dataclasses
-import io
 import json
 import math
 import os
@@ -65,16 +63,28 @@ from ngf_spectral.model.rheology import (
     make_rheology,
     rheology_class_path,
 )
+from ngf_spectral.results import Report, dataclass_parts
 
-__all__ = ["to_dict", "to_json", "to_csv", "columns", "jsonable", "describe_material", "flat_row", "rows_to_columns",
+__all__ = ["to_record", "make_record", "to_dict", "to_json", "write_table", "to_csv", "columns", "jsonable", "describe_material", "flat_row", "rows_to_columns",
            "UNITS", "atomic_open", "check_path", "rheology_from_record"]
 
-#: Units of the quantities that appear in exported results.
+#: Units of every quantity that appears in a record (exports and the CLI's JSON): the one table.
 UNITS: dict[str, str] = {
-    "theta_deg": "degrees", "H_over_d": "d", "z_top": "d", "hstop_over_d": "d", "z": "d",
-    "g": "sqrt(G/d)", "shear_rate": "sqrt(G/d)", "velocity": "sqrt(G d)",
+    "theta_deg": "degrees", "H_over_d": "d", "z_top": "d", "hstop_over_d": "d", "hstop_eigen_over_d": "d",
+    "z": "d", "g": "sqrt(G/d)", "shear_rate": "sqrt(G/d)", "velocity": "sqrt(G d)",
     "surface_velocity": "sqrt(G d)", "Fr": "1 (<v>/sqrt(G H))", "static_growth_rate": "1/t0",
     "growth_rates": "kappa/length^2 (1/t0 for incline problems)", "dg_dz": "sqrt(G/d)/d",
+    "growth_rate_errors": "kappa/length^2 (1/t0 for incline problems)", "sigma": "1/t0",
+    "sigma_error": "1/t0", "kx": "1/d", "R": "1 (H/H_stop)", "g_surface": "1 (Eq. 18 scaling)",
+    "rho_s": "kg/m^3", "d": "m", "ell": "d",
+    "onset_slope": "1 (dFr/dR at R = 1)", "onset_slope_H": "1/d (dFr/dH at H_stop)",
+    "tall_layer_offset": "1 (c0 in Fr = beta R - c0 + ...)", "beta": "1", "beta_eff": "1",
+    "hstart_over_d": "d", "hstart_error": "d", "hstop_error": "d", "theta_stop_inf_deg": "degrees",
+    "theta_start_inf_deg": "degrees", "theta_maxwell_deg": "degrees", "delta_mu": "1",
+    "width": "1 (I_w b/delta_mu)",
+    "error_estimate": "1 (relative error of the headline quantity)",
+    "error_estimates": "1 (relative error of the headline quantity)",
+    "hstop_error_estimate": "1 (relative error of hstop_over_d)",
 }
 
 PathOrBuffer = str | os.PathLike[str] | IO[str]
@@ -161,7 +171,7 @@ def jsonable(obj: Any) -> Any:
     if isinstance(obj, Material | Rheology):
         return describe_material(obj)
     if _is_result(obj):
-        return to_dict(obj)
+        return to_record(obj)
     return str(obj)
 
 
@@ -222,100 +232,55 @@ def _extra_parameters(parameters: Material | Rheology | Mapping[str, Any] | None
 
 
 def _is_result(obj: Any) -> bool:
-    return dataclasses.is_dataclass(obj) and not isinstance(obj, type) or hasattr(obj, "to_record")
+    return hasattr(obj, "record_parts") or dataclasses.is_dataclass(obj) and not isinstance(obj, type)
 
 
-# -- per-type conversions: (parameters, scalars, profiles) -------------------------
-def _problem_parameters(problem: Any) -> dict[str, Any]:
-    return {"a": problem.a, "b": problem.b, "H": problem.H, "z_top": problem.z_top,
-            "surface": problem.surface.name, "base": problem.base.name, "kappa": problem.kappa}
+def _record_parts(result: Any) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+    """A result's own split, or the generic one of any (user's) dataclass."""
+    if hasattr(result, "record_parts"):
+        return result.record_parts()  # type: ignore[no-any-return]
+    return dataclass_parts(result)
 
 
-def _parts(result: Any) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
-    """Split a result into (parameters, scalar results, equal-length profile columns)."""
-    from ngf_spectral.analysis.incline import FroudeCurve, InclineFlow
-    from ngf_spectral.solvers.bvp import SteadyState
-    from ngf_spectral.solvers.eigen import Spectrum
+# -- the one record layout -------------------------------------------------------------
+def make_record(kind: str, results: Mapping[str, Any], parameters: Mapping[str, Any], *,
+                report: Report | None = None, units: Mapping[str, str] | None = None,
+                profiles: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """One record in the toolkit's one layout (every export, JSON and CSV, the CLI's too).
 
-    if hasattr(result, "to_record"):  # CalibrationResult, SweepResult
-        return result.to_record()
-    if isinstance(result, InclineFlow):
-        params = {k: getattr(result, k) for k in ("theta_deg", "H_over_d", "z_top", "rheology", "surface", "base")}
-        scalars = {k: getattr(result, k) for k in ("flowing", "hstop_over_d", "Fr", "surface_velocity", "N",
-                                                   "error_estimate", "static_growth_rate")}
-        profiles = {k: np.asarray(getattr(result, k)) for k in ("z", "g", "shear_rate", "velocity")}
-        return params, scalars, profiles
-    if isinstance(result, FroudeCurve):
-        profiles = {"R": result.R, "Fr": result.Fr, "g_surface": result.g_surface, "N": result.N,
-                    "error_estimate": result.error_estimate}
-        scalars = {"N_max": int(np.max(result.N)) if result.N.size else 0,
-                   "error_estimate_max": float(np.max(result.error_estimate)) if result.N.size else 0.0}
-        return {"beta": result.beta, "problem": "Eq. 18 (scaled consistent rheology)"}, scalars, profiles
-    if isinstance(result, Spectrum):
-        params = _problem_parameters(result.mesh.problem)
-        scalars = {"N": result.N, "growth_rates": [float(s) for s in result.growth_rates],
-                   "error_estimates": [float(e) for e in result.error_estimate],
-                   "error_estimate": float(np.max(result.error_estimate))}
-        modes: dict[str, np.ndarray] = {"z": np.asarray(result.z)}
-        for j in range(result.eigenfunctions.shape[1]):
-            modes[f"eigenfunction_{j + 1}"] = result.eigenfunctions[:, j]
-        return params, scalars, modes
-    if isinstance(result, SteadyState):
-        params = _problem_parameters(result.problem)
-        scalars = {"N": result.N, "error_estimate": result.error_estimate,
-                   "coefficient_tail": result.coefficient_tail, "g_surface": result.g_surface,
-                   "first_moment": result.first_moment(), "newton_converged": result.newton.converged,
-                   "newton_iterations": result.newton.iterations}
-        profiles = {"z": result.z, "g": result.g, "dg_dz": result.w,
-                    "integral_to_base": result.integral_to_base()}
-        return params, scalars, profiles
-    if dataclasses.is_dataclass(result) and not isinstance(result, type):
-        return _generic_parts(result)
-    raise ValueError(f"cannot export an object of type {type(result).__name__}")
+    Keys, in order: ``kind``; the results (at the top level, where scripts read
+    them); ``report`` (the common report, :class:`~ngf_spectral.results.Report`, when
+    given); ``version``; ``parameters`` (the inputs); ``units`` (from :data:`UNITS`,
+    for every key of the results, parameters and profiles that has one, then
+    ``units``); ``profiles`` (equal-length columns, when given).  Not yet JSON-safe:
+    :func:`jsonable` does that.
+    """
+    out: dict[str, Any] = {"kind": kind, **results}
+    if report is not None:
+        out["report"] = dataclasses.asdict(report)
+    out["version"] = __version__
+    out["parameters"] = dict(parameters)
+    keys = [*results, *parameters, *(profiles or {})]
+    unit_map = {k: UNITS[k] for k in keys if k in UNITS}
+    unit_map.update(units or {})
+    out["units"] = unit_map
+    if profiles:
+        out["profiles"] = {k: np.asarray(v) for k, v in profiles.items()}
+    return out
 
 
-def _generic_parts(result: Any) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
-    """Any frozen result dataclass: scalars as fields; the longest group of equal-length
-    1-D numeric arrays as the profile columns (other arrays as lists)."""
-    scalars: dict[str, Any] = {}
-    arrays: dict[str, np.ndarray] = {}
-    for f in dataclasses.fields(result):
-        v = getattr(result, f.name)
-        if f.name == "version":
-            continue
-        if isinstance(v, np.ndarray) and v.ndim == 1 and v.dtype.kind in "biuf":
-            arrays[f.name] = v
-        elif isinstance(v, bool | int | float | str | np.number | np.bool_) or v is None:
-            scalars[f.name] = v
-        elif isinstance(v, np.ndarray | list | tuple) and _plain(v):
-            scalars[f.name] = v
-    sizes = [a.size for a in arrays.values()]
-    size = max(set(sizes), key=lambda n: (sizes.count(n), n)) if sizes else 0
-    profiles = {k: a for k, a in arrays.items() if a.size == size}
-    scalars.update({k: a for k, a in arrays.items() if a.size != size})
-    return {}, scalars, profiles
-
-
-def _plain(v: Any) -> bool:
-    try:
-        json.dumps(jsonable(v))
-    except (TypeError, ValueError):
-        return False
-    return not any(_is_result(x) for x in (v if isinstance(v, list | tuple) else []))
-
-
-# -- the three public conversions --------------------------------------------------
-def to_dict(
+def to_record(
     result: Any,
     *,
     profiles: bool = True,
     parameters: Material | Rheology | Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """A plain, JSON-safe dict of ``result`` (see the module docstring for the layout).
+    """A plain, JSON-safe dict of ``result`` (the layout of :func:`make_record`).
 
     Parameters
     ----------
-    result : result object, or a list of InclineFlow
+    result : result object, or a list of them
+        Anything with ``record_parts()`` (every result of the toolkit).
     profiles : bool
         Include the profile columns (``profiles`` key); off gives the scalar summary.
     parameters : Material, Rheology or mapping, optional
@@ -330,18 +295,19 @@ def to_dict(
     extra = _extra_parameters(parameters)
     if isinstance(result, list | tuple):
         return {"kind": "list", "version": __version__,
-                "items": [to_dict(r, profiles=profiles, parameters=parameters) for r in result]}
-    params, scalars, cols = _parts(result)
-    params = {**params, **extra}
-    out: dict[str, Any] = {"kind": type(result).__name__,
-                           "version": str(getattr(result, "version", __version__)),
-                           "parameters": params, **scalars}
-    units = {k: UNITS[k] for k in (*params, *scalars, *cols) if k in UNITS}
-    if units:
-        out["units"] = units
-    if profiles and cols:
-        out["profiles"] = {k: np.asarray(v) for k, v in cols.items()}
+                "items": [to_record(r, profiles=profiles, parameters=parameters) for r in result]}
+    if not _is_result(result):
+        raise ValueError(f"cannot export an object of type {type(result).__name__}")
+    params, scalars, cols = _record_parts(result)
+    report = result.report() if hasattr(result, "report") and callable(result.report) else None
+    out = make_record(type(result).__name__, scalars, {**params, **extra}, report=report,
+                      profiles=cols if profiles and cols else None)
+    out["version"] = str(getattr(result, "version", __version__))
     return jsonable(out)
+
+
+#: The former name of :func:`to_record`.
+to_dict = to_record
 
 
 def to_json(
@@ -372,7 +338,9 @@ def columns(result: Any, *, parameters: Material | Rheology | Mapping[str, Any] 
     if isinstance(result, list | tuple):
         rows = [flat_row(to_dict(r, profiles=False, parameters=parameters)) for r in result]
         return rows_to_columns(rows)
-    _, _, cols = _parts(result)
+    if not _is_result(result):
+        raise ValueError(f"cannot export an object of type {type(result).__name__}")
+    _, _, cols = _record_parts(result)
     return {k: np.asarray(v) for k, v in cols.items()}
 
 
@@ -393,32 +361,47 @@ def to_csv(
     cols = columns(result, parameters=parameters)
     if not cols:
         raise ValueError(f"{type(result).__name__} has no columns to write")
-    lines: list[str] = []
+    meta: dict[str, Any] = {}
     if metadata:
-        summary = to_dict(result, profiles=False, parameters=parameters)
+        summary = to_record(result, profiles=False, parameters=parameters)
         if isinstance(result, list | tuple):
             summary = {"kind": f"list of {type(result[0]).__name__}" if result else "list",
                        "version": summary["version"]}
-        for key, value in flat_row(summary).items():
-            if key in cols:
-                continue
-            lines.append(f"# {key}: {_cell(value)}")
-    names = list(cols)
-    n = len(next(iter(cols.values())))
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(names)
-    for i in range(n):
-        w.writerow([_cell(cols[k][i]) for k in names])
-    header, _, body = buf.getvalue().partition("\n")
-    # the header comes first (numpy.genfromtxt(names=True) takes the names from line 1), then
-    # the metadata as comment lines (skipped by numpy and by pandas.read_csv(comment="#"))
-    text = header + "\n" + "".join(f"{ln}\n" for ln in lines) + body
+        meta = {k: v for k, v in flat_row(summary).items() if k not in cols}
     if hasattr(path_or_buffer, "write"):
-        path_or_buffer.write(text)  # type: ignore[union-attr]
+        write_table(path_or_buffer, cols, meta)  # type: ignore[arg-type]
     else:
         with atomic_open(path_or_buffer, name="path_or_buffer") as fh:  # type: ignore[arg-type]
-            fh.write(text)
+            write_table(fh, cols, meta)
+
+
+def write_table(fh: IO[str], columns: Mapping[str, Sequence[Any] | np.ndarray],
+                metadata: Mapping[str, Any] | None = None) -> None:
+    """The one CSV writer: the header row, then ``# key: value`` metadata lines, then the rows.
+
+    The header comes first (``numpy.genfromtxt(names=True)`` takes the names from line
+    1); the metadata are comment lines, skipped by numpy and by ``pandas.read_csv(...,
+    comment="#")``.  Cells are RFC 4180: quoted when they hold a comma, a quote, a line
+    break or surrounding blanks -- and also a ``#``, which pandas would otherwise take
+    for the start of a comment and cut the row there.  Floats are written with ``repr``
+    (full precision); a line break inside a metadata value becomes a blank, so that the
+    comment stays one line.
+    """
+    names = list(columns)
+    n = len(next(iter(columns.values()))) if names else 0
+    fh.write(",".join(_field(k) for k in names) + "\n")
+    for key, value in (metadata or {}).items():
+        text = _cell(value).replace("\r\n", " ").replace("\n", " ").replace("\r", " ")
+        fh.write(f"# {key}: {text}\n")
+    for i in range(n):
+        fh.write(",".join(_field(_cell(columns[k][i])) for k in names) + "\n")
+
+
+def _field(text: str) -> str:
+    """One CSV field: quoted (with doubled quotes) when plain text would be misread."""
+    if any(c in text for c in ',"\r\n#') or text != text.strip():
+        return '"' + text.replace('"', '""') + '"'
+    return text
 
 
 def _cell(v: Any) -> str:

@@ -78,7 +78,7 @@ from ngf_spectral.model.rheology import (
     make_rheology,
     resolve_rheology,
 )
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import FrozenResult, Report, Result, report_of
 
 __all__ = ["grid", "sweep", "SweepResult", "PointOutcome", "SerialExecutor", "incline_point", "hstop_point",
            "default_workers", "shutdown_now"]
@@ -142,7 +142,7 @@ class PointOutcome(FrozenResult):
 
 
 @dataclass(frozen=True)
-class SweepResult(FrozenResult):
+class SweepResult(Result):
     """All outcomes of a sweep, in input order, with how it was run.
 
     Attributes
@@ -188,7 +188,34 @@ class SweepResult(FrozenResult):
     def n_failed(self) -> int:
         return len(self.failures)
 
-    def to_record(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+    # -- the common report: the worst over the points that succeeded --------------------------
+    def _reports(self) -> list[Report]:
+        out = []
+        for o in self.outcomes:
+            r = o.result
+            try:
+                out.append(report_of(r))
+            except (AttributeError, KeyError, TypeError, ValueError):
+                continue  # a result without a report (a user's function returning a number)
+        return out
+
+    @property
+    def N(self) -> int:
+        return max((r.N for r in self._reports()), default=0)
+
+    @property
+    def converged(self) -> bool:
+        return self.n_failed == 0 and all(r.converged for r in self._reports())
+
+    @property
+    def message(self) -> str:
+        return f"{len(self.outcomes) - self.n_failed} of {len(self.outcomes)} points succeeded"
+
+    @property
+    def error_estimate(self) -> float:
+        return max((r.error_estimate for r in self._reports()), default=0.0)
+
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         """(parameters, scalars, columns) for :mod:`ngf_spectral.io.export`: one row per point."""
         from ngf_spectral.io.export import flat_row, rows_to_columns, to_dict
 

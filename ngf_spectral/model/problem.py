@@ -166,6 +166,11 @@ class FluidityProblem:
         """``H / H_stop`` for the paper's BCs (the natural measure of layer height)."""
         return 0.0 if self.a <= 0 else self.H / self.hstop_default
 
+    def describe(self) -> dict[str, float | str]:
+        """The problem's parameters as a plain mapping (what an exported record holds of it)."""
+        return {"a": self.a, "b": self.b, "H": self.H, "z_top": self.z_top,
+                "surface": self.surface.name, "base": self.base.name, "kappa": self.kappa}
+
     def with_H(self, H: float) -> FluidityProblem:
         return FluidityProblem(self.a, self.b, H, self.z_top, self.surface, self.base, self.kappa, self.local)
 

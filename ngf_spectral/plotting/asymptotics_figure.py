@@ -32,7 +32,7 @@ def asymptotics_figure(cmp: AsymptoticsComparison) -> Figure:
     a = ax[0, 1]
     labels = [r"$\beta R$", r"$-c_0$", r"$c_1/R$", r"$c_{3/2}/R^{3/2}$", r"$c_2/R^2$", r"$c_3/R^3$",
               r"$c_4/R^4$", r"$c_5/R^5$", r"$c_6/R^6$"]
-    floor = np.maximum(cmp.error_estimate, 1e-14)
+    floor = np.maximum(np.abs(cmp.Fr_tall) * cmp.error_estimate, 1e-14)  # absolute, as the remainders
     for j in range(len(tall.exponents)):
         r = np.abs(cmp.remainders[j])
         keep = r > 3 * floor

@@ -33,6 +33,7 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
@@ -41,7 +42,7 @@ from ngf_spectral import validation as check
 from ngf_spectral.blas import BLAS_THREADS, blas_capped
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import FrozenResult, Result
 from ngf_spectral.spectral import chebyshev as cheb
 from ngf_spectral.spectral.collocation import Mesh, apriori_mesh, build_mesh, relayout
 
@@ -81,8 +82,10 @@ class NewtonReport(FrozenResult):
 
 
 @dataclass(frozen=True)
-class SteadyState(FrozenResult):
+class SteadyState(Result):
     """A steady solution ``g(z)`` on a Chebyshev mesh, with its own error report.
+
+    Headline quantity: the profile ``g(z)``; ``error_estimate`` is relative to ``max |g|``.
 
     Attributes
     ----------
@@ -153,6 +156,26 @@ class SteadyState(FrozenResult):
     def integral_to_base(self) -> np.ndarray:
         """Nodal values of ``int_z^H g dz'`` (the velocity up to the factor mu, Eq. 19)."""
         return self.mesh.integral_to_base(self.g)
+
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        """The problem, the report and ``z, g, dg_dz, int_z^H g`` as columns (for export)."""
+        scalars = {"N": self.N, "error_estimate": self.error_estimate,
+                   "coefficient_tail": self.coefficient_tail, "g_surface": self.g_surface,
+                   "first_moment": self.first_moment(), "newton_converged": self.newton.converged,
+                   "newton_iterations": self.newton.iterations}
+        profiles = {"z": self.z, "g": self.g, "dg_dz": self.w, "integral_to_base": self.integral_to_base()}
+        return self.problem.describe(), scalars, profiles
+
+    @property
+    def converged(self) -> bool:
+        """Newton converged on the final mesh (a state is returned only when resolved too)."""
+        return bool(self.newton.converged)
+
+    @property
+    def message(self) -> str:
+        return (f"resolved at N = {self.N} (Chebyshev tail {self.coefficient_tail:.1e} of max |g|), "
+                f"Newton {'converged' if self.newton.converged else 'did not converge'} "
+                f"in {self.newton.iterations} iterations")
 
 
 # -- the discrete operator ----------------------------------------------------

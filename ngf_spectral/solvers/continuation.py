@@ -35,7 +35,7 @@ import scipy.linalg as sla
 
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import FrozenResult, Report, report_of
 from ngf_spectral.solvers.bvp import (
     FactorCache,
     NewtonReport,
@@ -112,6 +112,25 @@ class Branch:
     @property
     def parameters(self) -> np.ndarray:
         return np.array([pt.parameter for pt in self.points])
+
+    # -- the common result report (see ngf_spectral.results.Result) -------------------------
+    @property
+    def N(self) -> int:
+        return max((pt.state.N for pt in self.points), default=0)
+
+    converged = True  # a point is accepted only when its Newton converged and it is resolved
+
+    @property
+    def message(self) -> str:
+        return f"{len(self.points)} points from onset {self.onset:.6g}, {self.rejected} steps rejected"
+
+    @property
+    def error_estimate(self) -> float:
+        """Largest relative error of the accepted states' ``g``."""
+        return max((pt.state.error_estimate for pt in self.points), default=0.0)
+
+    def report(self) -> Report:
+        return report_of(self)
 
     def guess_at(self, p: float) -> tuple[Mesh, np.ndarray]:
         """Linear interpolation in ``log p`` between the two neighbouring points,

@@ -63,7 +63,7 @@ from ngf_spectral import validation as check
 from ngf_spectral.blas import blas_capped
 from ngf_spectral.model.bagnold import bagnold_fluidity, bagnold_velocity
 from ngf_spectral.model.problem import FluidityProblem
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import FrozenResult, Result
 from ngf_spectral.solvers.bvp import SteadyState, froude_number
 from ngf_spectral.spectral import chebyshev as cheb
 from ngf_spectral.spectral.collocation import Mesh, build_mesh
@@ -260,8 +260,12 @@ class RateFit(FrozenResult):
 
 
 @dataclass(frozen=True)
-class Evolution(FrozenResult):
+class Evolution(Result):
     """A solution ``g(z, t)`` of the dynamics, at every integrator step.
+
+    Headline quantity: the snapshots ``g``; ``error_estimate`` is relative to ``max |g|``.
+    ``converged`` says the integrator succeeded (a stop on ``max_steps`` is not a failure:
+    ``stop_reason`` says it); ``message`` is the integrator's and the stop reason.
 
     Attributes
     ----------
@@ -300,6 +304,14 @@ class Evolution(FrozenResult):
     stats: IntegratorStats
     stop_reason: str
     mesh: Mesh = field(repr=False, compare=False, default=None)  # type: ignore[assignment]
+
+    @property
+    def converged(self) -> bool:
+        return self.stats.success
+
+    @property
+    def message(self) -> str:
+        return f"stopped on {self.stop_reason} at t = {self.t_final:.6g} after {self.stats.steps} steps"
 
     @property
     def g_final(self) -> np.ndarray:

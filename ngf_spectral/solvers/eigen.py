@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
@@ -30,7 +31,7 @@ from ngf_spectral import validation as check
 from ngf_spectral.blas import blas_capped
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import Result, relative_error
 from ngf_spectral.solvers.static_layer import static_hstop
 from ngf_spectral.spectral.collocation import Mesh, build_mesh
 
@@ -41,8 +42,11 @@ BaseState = Callable[[np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True)
-class Spectrum(FrozenResult):
+class Spectrum(Result):
     """Leading eigenvalues of the linearised dynamics, all resolved.
+
+    Headline quantity: the growth rates ``sigma``.  A spectrum is returned only
+    when every asked-for eigenvalue is resolved (``ConvergenceError`` otherwise).
 
     Attributes
     ----------
@@ -57,8 +61,12 @@ class Spectrum(FrozenResult):
     N : int
         Total polynomial degree of the finer of the two resolutions compared.
     error_estimate : ndarray
-        Per eigenvalue, ``|sigma_N - sigma_N'|`` between the two resolutions.
+        Per eigenvalue, the relative error estimate ``|sigma_N - sigma_N'| / |sigma|``
+        between the two resolutions (a value >= 1 means the sign of that ``sigma`` is
+        not determined: a neutral mode).
     mesh : Mesh
+    growth_rate_errors : ndarray
+        The same estimates in absolute terms, ``|sigma_N - sigma_N'|`` (units of ``sigma``).
     """
 
     growth_rates: np.ndarray
@@ -67,6 +75,25 @@ class Spectrum(FrozenResult):
     N: int
     error_estimate: np.ndarray
     mesh: Mesh
+    growth_rate_errors: np.ndarray
+
+    converged = True  # returned only when resolved
+
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        """The problem, the growth rates with their errors, and the eigenfunctions as columns."""
+        params = self.mesh.problem.describe()
+        scalars = {"N": self.N, "growth_rates": [float(s) for s in self.growth_rates],
+                   "error_estimates": [float(e) for e in self.error_estimate],
+                   "growth_rate_errors": [float(e) for e in self.growth_rate_errors],
+                   "error_estimate": float(np.max(self.error_estimate))}
+        modes: dict[str, np.ndarray] = {"z": np.asarray(self.z)}
+        for j in range(self.eigenfunctions.shape[1]):
+            modes[f"eigenfunction_{j + 1}"] = self.eigenfunctions[:, j]
+        return params, scalars, modes
+
+    @property
+    def message(self) -> str:
+        return f"{self.growth_rates.size} eigenvalues resolved at N = {self.N}"
 
     @property
     def leading(self) -> float:
@@ -78,6 +105,7 @@ class Spectrum(FrozenResult):
             "N": self.N,
             "error_estimate": float(np.max(self.error_estimate)),
             "error_estimates": [float(e) for e in self.error_estimate],
+            "growth_rate_errors": [float(e) for e in self.growth_rate_errors],
         }
 
 
@@ -204,8 +232,9 @@ def spectrum(
         mean = float(w @ v)
         sign = np.sign(mean) if abs(mean) > 1e-8 * float(np.sum(np.abs(w))) else np.sign(v[i])
         vecs[:, j] = sign * v
+    abs_err = errs[:modes] * k
     return Spectrum(growth_rates=sig, eigenfunctions=vecs, z=fine.z, N=fine.N,
-                    error_estimate=errs[:modes] * k, mesh=fine)
+                    error_estimate=relative_error(abs_err, sig), mesh=fine, growth_rate_errors=abs_err)
 
 
 def growth_rate(problem: FluidityProblem, base_state: BaseState | None = None, **kwargs: object) -> float:
@@ -249,7 +278,7 @@ def hstop_general(problem: FluidityProblem, *, rtol: float = 1e-14, n: int = 16)
         check.integer("n", n, 4, 512)
     res = static_hstop(problem)
     # the bound is 4 eps < 1e-15 <= rtol: kept as a guard should the formula change
-    if res.error_estimate > rtol * res.hstop:
+    if res.error_estimate > rtol:
         raise ConvergenceError(f"H_stop error bound {res.error_estimate:.3g} exceeds rtol = {rtol:g} relative",
                                best=res.hstop, suggestion="use a looser rtol")
     return res.hstop

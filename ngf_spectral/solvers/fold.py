@@ -36,7 +36,7 @@ import scipy.linalg as sla
 
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import FrozenResult, Result, relative_error
 from ngf_spectral.solvers.bvp import check_flowing, jacobian, residual, resolution
 from ngf_spectral.solvers.eigen import mesh_eigenvalues
 from ngf_spectral.spectral.collocation import Mesh
@@ -48,7 +48,7 @@ Family = Callable[[float], FluidityProblem]
 
 
 @dataclass(frozen=True)
-class FoldPoint(FrozenResult):
+class FoldPoint(Result):
     """The fold of a branch, from the extended system.
 
     Attributes
@@ -67,9 +67,14 @@ class FoldPoint(FrozenResult):
     residual_norm : float
         Max-norm of the extended residual at the answer (relative to ``max |F_rows|`` scale 1).
     error_estimate : float
-        ``|H_n - H_1.5n| + Newton's last |dH|``: bound on the error of ``H``.
+        ``H_error / |H|``: the relative error bound of ``H``.
     H_coarse : float
         The fold on degree ``n`` (for the error estimate).
+    H_error : float
+        ``|H_n - H_1.5n| + tol H``: absolute bound on the error of ``H`` (units of ``H``).
+
+    ``H`` is the family's parameter at the fold: a thickness for :func:`locate_fold` on
+    a family in H, an angle for a family in theta.
     """
 
     H: float
@@ -83,6 +88,7 @@ class FoldPoint(FrozenResult):
     residual_norm: float
     error_estimate: float
     H_coarse: float
+    H_error: float
 
     @property
     def g(self) -> np.ndarray:
@@ -202,7 +208,8 @@ def locate_fold(family: Family, mesh: Mesh, u0: np.ndarray, H0: float, v0: np.nd
     happy, tail = resolution(fine.with_problem(family(H2)), u2, 1e-10)
     err = abs(H2 - H) + tol * H2
     msg = "fold located" if all(happy) else f"fold located, state under-resolved (tail {tail:.1e})"
-    return FoldPoint(H2, u2, v2, fine.with_problem(family(H2)), fine.N, True, msg, it2, res2, err, H)
+    return FoldPoint(H2, u2, v2, fine.with_problem(family(H2)), fine.N, True, msg, it2, res2,
+                     relative_error(err, H2), H, err)
 
 
 def _null_guess(mesh: Mesh, u: np.ndarray) -> np.ndarray:
@@ -238,11 +245,13 @@ class TracePoint(FrozenResult):
 
 
 @dataclass(frozen=True)
-class BranchTrace(FrozenResult):
+class BranchTrace(Result):
     """A branch followed by :func:`trace_branch`.
 
     ``turning_points`` are indices ``i`` with ``H`` turning between points
-    ``i - 1``, ``i``, ``i + 1``; ``stop_reason`` says why the trace ended.
+    ``i - 1``, ``i``, ``i + 1``; ``stop_reason`` says why the trace ended;
+    ``error_estimate`` is the largest relative error of the points' ``g`` (their
+    Chebyshev tails relative to max |g|, at least the corrector's ``tol``).
     """
 
     points: list[TracePoint]
@@ -251,6 +260,7 @@ class BranchTrace(FrozenResult):
     N: int
     converged: bool
     message: str
+    error_estimate: float = math.inf
 
     @property
     def H(self) -> np.ndarray:
@@ -337,7 +347,7 @@ def trace_branch(
     tu, tH = direction * du / nrm, direction * 1.0 / nrm
     u, H = u0, H0
     turning: list[int] = []
-    reason, happy_all = "max_steps", True
+    reason, happy_all, worst_tail = "max_steps", True, 0.0
     for _ in range(max_steps):
         out = _corrector(family, mesh, u + ds * tu, H + ds * tH, tu, tH, Wu, WH, tol)
         if out is None:
@@ -365,8 +375,9 @@ def trace_branch(
         tu, tH = du / nrm, dH / nrm
         u, H = u_new, H_new
         pts.append(point(u, H, it))
-        happy, _ = resolution(pts[-1].mesh, u, 1e-9)
+        happy, tail = resolution(pts[-1].mesh, u, 1e-9)
         happy_all = happy_all and all(happy)
+        worst_tail = max(worst_tail, tail)
         why = stop(H, mesh.split(u)[0])
         if why is not None:
             reason = why
@@ -374,4 +385,4 @@ def trace_branch(
         ds = min(ds_max, ds * (1.5 if it <= 3 else 1.0 if it <= 5 else 0.6))
     msg = reason if happy_all else f"{reason}; some points under-resolved at N = {mesh.N}"
     return BranchTrace(pts, turning, reason, mesh.N, reason != "max_steps" and not reason.startswith("step fell"),
-                       msg)
+                       msg, max(worst_tail, tol))

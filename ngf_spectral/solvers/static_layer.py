@@ -67,6 +67,7 @@ import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
+from ngf_spectral.results import Result
 
 __all__ = ["HSTOP_RTOL", "StaticHstop", "boundary_phase", "static_hstop", "static_hstop_values",
            "hstop_log_slope", "static_eigenvalues"]
@@ -146,7 +147,7 @@ def hstop_log_slope(a: float, surface: RobinBC, base: RobinBC) -> float:
 
 
 @dataclass(frozen=True)
-class StaticHstop:
+class StaticHstop(Result):
     """H_stop of a static layer with Robin ends, from the closed-form root of Eq. (*).
 
     Attributes
@@ -155,7 +156,7 @@ class StaticHstop:
         Stopping height (units of the problem's lengths); ``inf`` for ``a <= 0``,
         ``0`` for Neumann at both ends.
     error_estimate : float
-        Absolute bound on the rounding error of ``hstop`` (``HSTOP_RTOL hstop``;
+        Relative bound on the rounding error of ``hstop`` (``HSTOP_RTOL``;
         0 for the limits ``inf`` and ``0``, which are exact).
     omega : float
         ``sqrt(a) H_stop = phi_s + phi_b`` in ``[0, pi]`` (nan for ``a <= 0``).
@@ -206,7 +207,7 @@ def static_hstop(problem: FluidityProblem) -> StaticHstop:
         raise ValueError(f"H_stop ~ {(omega / k) if omega else 0.0:.3g} underflows for a = {a!r}, ell_s = "
                          f"{problem.surface.ell!r}, ell_b = {problem.base.ell!r} (valid range: ell sqrt(a) "
                          f"<= 1e300 at one end at least)")
-    return StaticHstop(h, HSTOP_RTOL * h, omega, message=_ROOT_MESSAGE)
+    return StaticHstop(h, HSTOP_RTOL, omega, message=_ROOT_MESSAGE)
 
 
 def _equation(t: np.ndarray, r_s: np.ndarray, r_b: np.ndarray, shift: float) -> tuple[np.ndarray, np.ndarray]:

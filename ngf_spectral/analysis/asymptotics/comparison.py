@@ -21,7 +21,7 @@ from ngf_spectral.analysis.asymptotics.tall_layer import TallLayerExpansion, tal
 from ngf_spectral.analysis.asymptotics.universal import branch_reaching
 from ngf_spectral.blas import blas_capped
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import Result
 from ngf_spectral.solvers.continuation import Branch
 
 __all__ = ["AsymptoticsComparison", "compare_with_numerics"]
@@ -30,7 +30,7 @@ log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class AsymptoticsComparison(FrozenResult):
+class AsymptoticsComparison(Result):
     """Continuation of Eq. 18 against the onset and tall-layer expansions.
 
     Attributes
@@ -50,7 +50,9 @@ class AsymptoticsComparison(FrozenResult):
     R_shape, shape : ndarray
         Samples of :func:`shape_measures` (columns chord, quadratic) against R.
     error_estimate : ndarray
-        Absolute error estimates of ``Fr_tall``.
+        Relative error estimates of ``Fr_tall`` (the headline quantity).
+    N : int
+        Largest degree of the branch states behind ``Fr_tall``.
     """
 
     beta: float
@@ -66,7 +68,14 @@ class AsymptoticsComparison(FrozenResult):
     R_shape: np.ndarray
     shape: np.ndarray
     error_estimate: np.ndarray
+    N: int = 0
     version: str = __version__
+
+    converged = True  # every state is resolved (ConvergenceError otherwise)
+
+    @property
+    def message(self) -> str:
+        return f"Eq. 18 continued to R = {float(self.R_tall[-1]):g} against both expansions"
 
 
 @blas_capped
@@ -80,10 +89,12 @@ def compare_with_numerics(beta: float = BETA_GLASS_BEADS, *, R_max: float = 1e4,
     R_tall = np.geomspace(5.0, R_max, 25)
     fr_on = np.array([br.solve_at(float(r), 1e-12).froude_number(r) for r in R_on])
     fr_t, err = np.empty_like(R_tall), np.empty_like(R_tall)
+    n_max = 0
     for i, r in enumerate(R_tall):
         s = br.solve_at(float(r), 1e-12)
         fr_t[i] = s.froude_number(r)
-        err[i] = abs(fr_t[i]) * max(s.error_estimate, 1e-15)
+        err[i] = max(s.error_estimate, 1e-15)  # relative, of g and so of Fr
+        n_max = max(n_max, s.N)
     tall = tall_layer_expansion(beta)
     rem = np.array([fr_t - tall.fr(R_tall, j + 1) for j in range(len(tall.exponents))])
     R_dev = np.array([1.01, 1.1, 1.5, 2, 3, 5, 10, 20, 50, 100, 300, 1000, 3000, 1e4])
@@ -93,4 +104,4 @@ def compare_with_numerics(beta: float = BETA_GLASS_BEADS, *, R_max: float = 1e4,
     return AsymptoticsComparison(beta=beta, R_onset=R_on, Fr_onset=fr_on, R_tall=R_tall, Fr_tall=fr_t,
                                  remainders=rem, onset=onset_expansion(beta), tall=tall, deviation=dev,
                                  curvature=curvature_sign_change_R(beta=beta, branch=br), R_shape=R_shape,
-                                 shape=shape, error_estimate=err)
+                                 shape=shape, error_estimate=err, N=n_max)

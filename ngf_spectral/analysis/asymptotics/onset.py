@@ -30,7 +30,7 @@ from ngf_spectral.analysis.asymptotics.constants import (
 from ngf_spectral.analysis.incline import incline_problem
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, resolve_rheology
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import Result
 
 __all__ = ["OnsetExpansion", "onset_expansion", "OnsetSlope", "onset_slope", "onset_slope_jop", "fr_onset"]
 
@@ -38,7 +38,7 @@ log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class OnsetExpansion(FrozenResult):
+class OnsetExpansion(Result):
     """Weakly nonlinear expansion of Eq. 18 at the bifurcation ``R = 1``.
 
     With ``eps = R - 1``: ``Fr = slope eps + second eps^2 + O(eps^3)`` and
@@ -79,6 +79,13 @@ class OnsetExpansion(FrozenResult):
     digits: int
     error_estimate: float
     version: str = __version__
+
+    N = 0  # closed forms (mpmath quadrature), no discretisation
+    converged = True
+
+    @property
+    def message(self) -> str:
+        return f"closed forms at {self.digits} digits"
 
     def fr(self, R: float | np.ndarray) -> float | np.ndarray:
         """Two-term onset approximation of Fr(R)."""
@@ -203,7 +210,7 @@ def fr_onset(R: float | np.ndarray, beta: float = BETA_GLASS_BEADS) -> float | n
 
 # -- the dimensional problem, any Robin BCs and z_top ------------------------------
 @dataclass(frozen=True)
-class OnsetSlope(FrozenResult):
+class OnsetSlope(Result):
     """Onset of a dimensional layer ``g'' + a g - b g^2/sqrt(z + z_top) = 0`` as H passes H_stop.
 
     The Robin lengths are fixed (in d) while H varies.  With ``x = z/H`` the
@@ -253,6 +260,13 @@ class OnsetSlope(FrozenResult):
     digits: int
     error_estimate: float
     version: str = __version__
+
+    N = 0  # closed forms (mpmath), no discretisation
+    converged = True
+
+    @property
+    def message(self) -> str:
+        return f"closed forms at {self.digits} digits"
 
 
 def _atan_ell(ell: float, sa: mp.mpf) -> mp.mpf:

@@ -27,7 +27,7 @@ from ngf_spectral.analysis.asymptotics.onset import onset_expansion
 from ngf_spectral.analysis.asymptotics.universal import branch_reaching
 from ngf_spectral.model.bagnold import bagnold_velocity
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import Result, relative_error
 from ngf_spectral.solvers.bvp import SteadyState
 from ngf_spectral.solvers.continuation import Branch
 
@@ -105,7 +105,7 @@ def bagnold_deviation_prediction(R: float) -> float:
 
 
 @dataclass(frozen=True)
-class ProfileDeviation(FrozenResult):
+class ProfileDeviation(Result):
     """How the normalised velocity ``v/v(0)`` of Eq. 18 departs from the two limits.
 
     Attributes
@@ -123,7 +123,8 @@ class ProfileDeviation(FrozenResult):
         :func:`bagnold_deviation_prediction` (nan for R < 2).
     N : ndarray of int
     error_estimate : ndarray
-        Relative error estimates of the underlying solutions.
+        Relative error estimates of the underlying solutions (of ``g``, and so of
+        the normalised profiles).
     """
 
     R: np.ndarray
@@ -135,6 +136,12 @@ class ProfileDeviation(FrozenResult):
     N: np.ndarray
     error_estimate: np.ndarray
     version: str = __version__
+
+    converged = True  # every state is resolved (ConvergenceError otherwise)
+
+    @property
+    def message(self) -> str:
+        return f"profile deviations at {self.R.size} values of R"
 
 
 def _sin_minus_bagnold_sup() -> float:
@@ -197,7 +204,7 @@ def shape_measures(state: SteadyState) -> tuple[float, float]:
 
 
 @dataclass(frozen=True)
-class CurvatureChange(FrozenResult):
+class CurvatureChange(Result):
     """Where the normalised Eq. 18 profile turns from concave up to concave down.
 
     Attributes
@@ -211,7 +218,8 @@ class CurvatureChange(FrozenResult):
     N : int
         Resolution of the solution at ``R_chord``.
     error_estimate : float
-        ``xtol`` plus the effect of the solutions' error on the roots.
+        Relative error of ``R_chord``: ``xtol`` plus the effect of the solutions'
+        error on the root, over ``R_chord``.
     """
 
     R_chord: float
@@ -220,6 +228,12 @@ class CurvatureChange(FrozenResult):
     N: int
     error_estimate: float
     version: str = __version__
+
+    converged = True  # brentq converged (it raises otherwise)
+
+    @property
+    def message(self) -> str:
+        return f"curvature changes sign at R = {self.R_chord:.10g} (chord), {self.R_quadratic:.10g} (quadratic)"
 
 
 def curvature_sign_change_R(*, beta: float = BETA_GLASS_BEADS, branch: Branch | None = None,
@@ -241,6 +255,6 @@ def curvature_sign_change_R(*, beta: float = BETA_GLASS_BEADS, branch: Branch | 
     # d(measure)/dR at the root converts the solution error into an error in R
     h = 1e-4
     slope = (shape_measures(br.solve_at(roots[0] + h, 1e-12))[0] - shape_measures(br.solve_at(roots[0] - h, 1e-12))[0]) / (2 * h)
-    err = xtol + s.error_estimate / max(abs(slope), 1e-300)
+    err = relative_error(xtol + s.error_estimate / max(abs(slope), 1e-300), roots[0])
     return CurvatureChange(R_chord=float(roots[0]), R_quadratic=float(roots[1]), xtol=xtol, N=s.N,
                            error_estimate=float(err))

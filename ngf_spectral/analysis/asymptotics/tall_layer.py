@@ -35,7 +35,7 @@ from ngf_spectral.analysis.asymptotics.constants import (
 from ngf_spectral.blas import blas_capped
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
-from ngf_spectral.results import FrozenResult
+from ngf_spectral.results import Result, relative_error
 from ngf_spectral.spectral import chebyshev as cheb
 
 __all__ = ["outer_coefficients", "SurfaceLayer", "surface_layer", "BaseLayer", "base_layer", "TallLayerExpansion", "tall_layer_expansion", "fr_tall"]
@@ -59,7 +59,7 @@ def outer_coefficients(n: int) -> list[float]:
 
 
 @dataclass(frozen=True)
-class SurfaceLayer(FrozenResult):
+class SurfaceLayer(Result):
     """The free-surface inner problem ``h'' + h - zeta^(-1/2) h^2 = 0``, ``h'(0) = 0``, ``h ~ sqrt(zeta)``.
 
     Eq. 18 is exactly this equation on ``[0, Lambda]`` (``zeta = Lambda z``,
@@ -79,9 +79,12 @@ class SurfaceLayer(FrozenResult):
     N : int
         Chebyshev degree (in ``s = sqrt(zeta)``).
     error_estimate : float
-        Largest change of h0, D against a solve with smaller L and N.
+        Larger relative change of h0 and D against a solve with smaller L and N (or
+        the relative Chebyshev tail of h, if larger).
     zeta, h : ndarray
         The solution at the collocation points.
+    absolute_error : float
+        The same comparison in absolute terms, ``max(|dh0|, |dD|, tail)``.
     """
 
     h0: float
@@ -91,7 +94,14 @@ class SurfaceLayer(FrozenResult):
     error_estimate: float
     zeta: np.ndarray = field(repr=False)
     h: np.ndarray = field(repr=False)
+    absolute_error: float = 0.0
     version: str = __version__
+
+    converged = True  # a Newton failure raises ConvergenceError
+
+    @property
+    def message(self) -> str:
+        return f"surface inner problem on zeta <= {self.L:g}, N = {self.N}"
 
 
 @blas_capped
@@ -146,11 +156,12 @@ def surface_layer(L: float = 42.0, n: int = 96) -> SurfaceLayer:
     h0b, Db, *_ = _solve_surface(L - 6.0, (3 * n) // 4)
     log.debug("surface layer: h0 = %.15g, D = %.15g (L = %g, N = %d)", h0, D, L, n)
     err = max(abs(h0 - h0b), abs(D - Db), tail)
-    return SurfaceLayer(h0=h0, D=D, L=L, N=n, error_estimate=err, zeta=zeta, h=h)
+    rel = max(relative_error(h0 - h0b, h0), relative_error(D - Db, D), relative_error(tail, float(np.max(h))))
+    return SurfaceLayer(h0=h0, D=D, L=L, N=n, error_estimate=rel, zeta=zeta, h=h, absolute_error=err)
 
 
 @dataclass(frozen=True)
-class BaseLayer(FrozenResult):
+class BaseLayer(Result):
     """The base boundary layer ``X = Lambda (1 - z)`` to order ``Lambda^(-order)``.
 
     ``Y = Y0 + Y1/Lambda + Y2/Lambda^2 + ...`` solves ``Y'' + Y - (1 - X/Lambda)^(-1/2) Y^2 = 0``,
@@ -170,9 +181,11 @@ class BaseLayer(FrozenResult):
     N : int
         Chebyshev degree on ``[0, X_max]``.
     error_estimate : tuple of float
-        Per ``B_n``: change against a solve on a longer domain with higher N.
+        Per ``B_n``: relative change against a solve on a longer domain with higher N.
     X, W : ndarray
         The grid and the corrections ``W_0 .. W_order`` (rows).
+    B_errors : tuple of float
+        The same changes in absolute terms.
     """
 
     B: tuple[float, ...]
@@ -181,7 +194,14 @@ class BaseLayer(FrozenResult):
     error_estimate: tuple[float, ...]
     X: np.ndarray = field(repr=False)
     W: np.ndarray = field(repr=False)
+    B_errors: tuple[float, ...] = ()
     version: str = __version__
+
+    converged = True  # linear problems: one solve each
+
+    @property
+    def message(self) -> str:
+        return f"base-layer problems to order {len(self.B) - 1} on X <= {self.X_max:g}, N = {self.N}"
 
 
 def _binom(alpha: float, k: int) -> float:
@@ -245,11 +265,12 @@ def base_layer(order: int = 6, X_max: float = 80.0, n: int = 300) -> BaseLayer:
     B2, *_ = _solve_base(order, X_max + 12.0, int(1.25 * n))
     log.debug("base layer: B = %s (X_max = %g, N = %d)", B, X_max, n)
     err = tuple(max(abs(x - y), 1e-15 * max(1.0, abs(x))) for x, y in zip(B, B2, strict=True))
-    return BaseLayer(B=tuple(B), X_max=X_max, N=n, error_estimate=err, X=X, W=W)
+    rel = tuple(relative_error(e, x) for e, x in zip(err, B, strict=True))
+    return BaseLayer(B=tuple(B), X_max=X_max, N=n, error_estimate=rel, X=X, W=W, B_errors=err)
 
 
 @dataclass(frozen=True)
-class TallLayerExpansion(FrozenResult):
+class TallLayerExpansion(Result):
     """``Fr = beta R - c0 + c1/R + c_{3/2}/R^(3/2) + c2/R^2 + ... + c6/R^6 + O(R^-7)`` (Eq. 18).
 
     In ``Lambda = pi R/2``::
@@ -283,9 +304,12 @@ class TallLayerExpansion(FrozenResult):
         ``g(0) sqrt(R) -> (5 beta/2) sqrt(2/pi) h0`` (exponentially accurate).
     closed_forms : mapping of str to str
     error_estimates : mapping of str to float
-        Absolute error of each coefficient.
+        Relative error of each coefficient.
     surface : SurfaceLayer
     base : BaseLayer
+
+    The report: ``N`` is the larger of the two inner problems' degrees, ``error_estimate``
+    the largest of ``error_estimates``.
     """
 
     beta: float
@@ -307,6 +331,20 @@ class TallLayerExpansion(FrozenResult):
     surface: SurfaceLayer = field(repr=False)
     base: BaseLayer = field(repr=False)
     version: str = __version__
+
+    converged = True  # the inner problems raise ConvergenceError on failure
+
+    @property
+    def N(self) -> int:
+        return max(self.surface.N, self.base.N)
+
+    @property
+    def error_estimate(self) -> float:
+        return max(self.error_estimates.values())
+
+    @property
+    def message(self) -> str:
+        return f"tall-layer coefficients from the surface ({self.surface.N}) and base ({self.base.N}) layers"
 
     def fr(self, R: float | np.ndarray, n_terms: int | None = None) -> float | np.ndarray:
         """Partial sum of the first ``n_terms`` terms (all nine by default)."""
@@ -347,7 +385,7 @@ def tall_layer_expansion(beta: float = BETA_GLASS_BEADS) -> TallLayerExpansion:
     beta = check.froude_slope("beta", beta)
     surf = surface_layer()
     base = base_layer()
-    B, Berr = base.B, base.error_estimate
+    B, Berr = base.B, base.B_errors
     a = outer_coefficients(4)
     pref = 5.0 * beta / math.pi
     lam = 2.0 / math.pi  # 1/Lambda = (2/pi)/R
@@ -358,7 +396,7 @@ def tall_layer_expansion(beta: float = BETA_GLASS_BEADS) -> TallLayerExpansion:
     coef: dict[str, float] = {"c0": c0, "c1": c1}
     errs: dict[str, float] = {"c0": 1e-16 * c0, "c1": 1e-16 * abs(c1)}
     coef["c3_2"] = pref * lam**1.5 * surf.D
-    errs["c3_2"] = pref * lam**1.5 * surf.error_estimate
+    errs["c3_2"] = pref * lam**1.5 * surf.absolute_error
     for n in (2, 3, 4, 5, 6):
         outer = -a[(n + 1) // 2] / (n + 1 - 2.5) if n % 2 else 0.0  # -a_j/(2j - 5/2), j = (n+1)/2
         coef[f"c{n}"] = pref * lam**n * (B[n] + outer)
@@ -371,7 +409,8 @@ def tall_layer_expansion(beta: float = BETA_GLASS_BEADS) -> TallLayerExpansion:
         coefficients=(beta, -c0) + tuple(coef[k] for k in names),
         remainder_order=-7.0, surface_order=-1.5,
         g_surface_coefficient=2.5 * beta * math.sqrt(2.0 / math.pi) * surf.h0,
-        closed_forms=frozen_forms(_TALL_FORMS), error_estimates=MappingProxyType(errs),
+        closed_forms=frozen_forms(_TALL_FORMS),
+        error_estimates=MappingProxyType({k: relative_error(e, coef[k]) for k, e in errs.items()}),
         surface=surf, base=base,
     )
 

@@ -1,0 +1,243 @@
+"""The one result contract (issue 10): every result carries N, converged, message and an
+``error_estimate`` that means the same everywhere -- the estimated *relative* error of
+the result's headline quantity -- and every export goes through one record layout.
+
+The meaning is checked against independent references: closed-form eigenvalues and
+stopping heights, the mpmath shooting reference of Eq. 18 (tests/reference.py), and a
+second, tighter solve.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import inspect
+import io
+import json
+import math
+import pkgutil
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+import ngf_spectral
+from ngf_spectral.results import ERROR_ESTIMATE_MEANING, Report, Result, relative_error, report_of
+
+REPORT_FIELDS = ("N", "converged", "message", "error_estimate")
+
+
+def _package_classes() -> list[type]:
+    out = []
+    for m in pkgutil.walk_packages(ngf_spectral.__path__, "ngf_spectral."):
+        if m.name.endswith("__main__"):
+            continue
+        mod = importlib.import_module(m.name)
+        out.extend(c for c in vars(mod).values() if inspect.isclass(c) and c.__module__ == m.name)
+    return out
+
+
+def _has(cls: type, name: str) -> bool:
+    fields = {f.name for f in dataclasses.fields(cls)} if dataclasses.is_dataclass(cls) else set()
+    return name in fields or hasattr(cls, name)
+
+
+RESULT_TYPES = [c for c in _package_classes() if issubclass(c, Result) and c is not Result]
+
+
+def test_the_meaning_is_written_down() -> None:
+    assert "relative" in ERROR_ESTIMATE_MEANING and "headline" in ERROR_ESTIMATE_MEANING
+    assert "relative" in (Result.__doc__ or "")
+
+
+@pytest.mark.parametrize("cls", RESULT_TYPES, ids=lambda c: c.__name__)
+def test_every_result_type_declares_the_report(cls: type) -> None:
+    missing = [n for n in REPORT_FIELDS if not _has(cls, n)]
+    assert not missing, f"{cls.__module__}.{cls.__name__} lacks {missing}"
+
+
+def test_every_class_with_an_error_estimate_is_a_result() -> None:
+    """No result type outside the contract: whatever reports an error estimate is a Result
+    (the Newton report is a part of a steady state, the continuation branch a mutable cache
+    with the same four properties)."""
+    from ngf_spectral.solvers.bvp import NewtonReport
+    from ngf_spectral.solvers.continuation import Branch
+
+    strays = [c.__name__ for c in _package_classes()
+              if _has(c, "error_estimate") and not issubclass(c, Result) and c not in (NewtonReport, Branch, Report)]
+    assert not strays
+    assert all(_has(Branch, n) for n in REPORT_FIELDS)
+    assert len(RESULT_TYPES) >= 45
+
+
+def _check_report(result: object) -> Report:
+    rep = result.report() if hasattr(result, "report") else report_of(result)  # type: ignore[attr-defined]
+    assert isinstance(rep, Report)
+    assert isinstance(rep.N, int) and rep.N >= 0
+    assert isinstance(rep.converged, bool)
+    assert isinstance(rep.message, str) and rep.message
+    assert isinstance(rep.error_estimate, float) and rep.error_estimate >= 0
+    return rep
+
+
+def test_relative_error_conversion() -> None:
+    assert relative_error(1e-3, 2.0) == 5e-4
+    assert relative_error(0.0, 0.0) == 0.0  # exact zero: exact
+    assert relative_error(1e-16, 0.0) == math.inf  # nothing known relatively
+    assert relative_error(0.0, math.inf) == 0.0  # H_stop = inf below theta_1 is exact
+    np.testing.assert_array_equal(relative_error([1.0, 0.0], [-4.0, 3.0]), [0.25, 0.0])
+
+
+# -- the meaning, against independent references ------------------------------------------
+def test_spectrum_estimate_is_relative_to_sigma() -> None:
+    """Closed-form static spectrum (Neumann/Dirichlet): sigma_k = kappa (a - ((2k+1) pi/2H)^2)."""
+    from ngf_spectral.model.problem import FluidityProblem
+    from ngf_spectral.solvers.eigen import spectrum
+
+    a, H = 3.0, 2.0
+    s = spectrum(FluidityProblem(a=a, b=1.0, H=H), modes=3)
+    exact = a - ((2 * np.arange(3) + 1) * math.pi / (2 * H)) ** 2
+    np.testing.assert_allclose(s.error_estimate, s.growth_rate_errors / np.abs(s.growth_rates), rtol=1e-15)
+    true_rel = np.abs(s.growth_rates - exact) / np.abs(exact)
+    assert np.all(true_rel <= 10 * s.error_estimate + 1e-13)
+    assert _check_report(s).error_estimate == float(np.max(s.error_estimate))
+
+
+def test_hstop_estimate_is_relative() -> None:
+    """Robin base: H_stop = arctan(1/(ell k))/k in closed form; the estimate bounds the relative error."""
+    import mpmath as mp
+
+    from ngf_spectral import GLASS_BEADS, JopRheology
+    from ngf_spectral.analysis.hstop import stopping_height
+
+    rh = JopRheology(GLASS_BEADS)
+    h = stopping_height(rh, 24.0, base="robin:1e12")  # the issue's reproducer: H_stop ~ 1e-12
+    with mp.workdps(40):
+        m = GLASS_BEADS
+        mu = mp.tan(mp.radians(24))
+        k = mp.sqrt((m.mu2 - m.mu_s) * (mu - m.mu_s) / (m.mu2 - mu)) / m.A
+        exact = mp.atan(1 / (mp.mpf(1e12) * k)) / k
+    assert float(abs(h.hstop_over_d - exact) / exact) <= h.error_estimate < 1e-13
+    assert _check_report(h).N == 0
+
+
+def test_froude_curve_estimate_is_relative_to_fr() -> None:
+    """Fr of Eq. 18 against the mpmath reference (R = 20 tabulated to 25 digits)."""
+    from reference import reference_fr
+
+    from ngf_spectral import froude_curve
+
+    c = froude_curve([1.0, 20.0])
+    assert c.error_estimate[0] == 0.0 and c.Fr[0] == 0.0  # Fr(1) = 0 exactly
+    ref = reference_fr(20.0)
+    true_rel = abs(c.Fr[1] - ref) / ref
+    assert c.error_estimate[1] < 1e-9  # relative, at the default tol 1e-10
+    assert true_rel <= 100 * c.error_estimate[1] + 1e-14
+    assert c.states is None
+    assert _check_report(c).N == int(c.N[1])
+
+
+def test_incline_estimate_against_a_tighter_solve() -> None:
+    from ngf_spectral import GLASS_BEADS, solve_incline
+
+    flow = solve_incline(GLASS_BEADS, 24.0, 10.0, tol=1e-8)
+    tight = solve_incline(GLASS_BEADS, 24.0, 10.0, tol=1e-13)
+    assert abs(flow.Fr - tight.Fr) / tight.Fr <= 10 * flow.error_estimate
+    assert flow.error_estimate < 1e-7
+    rest = solve_incline(GLASS_BEADS, 24.0, 2.0)
+    assert not rest.flowing and rest.Fr == 0.0
+    assert rest.error_estimate < 1.0  # the sign of the static growth rate is certain
+    for r in (flow, rest):
+        _check_report(r)
+
+
+def test_fold_and_hysteresis_estimates_are_relative() -> None:
+    from ngf_spectral import GLASS_BEADS
+    from ngf_spectral.analysis.hysteresis import hstop_fold
+    from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
+
+    p = hstop_fold(VelocityWeakeningRheology(GLASS_BEADS, 0.01), 24.0)
+    assert p.fold is not None and p.converged
+    assert p.fold.error_estimate == pytest.approx(p.fold.H_error / p.fold.H, rel=1e-15)
+    assert p.error_estimate == pytest.approx(max(p.hstart_error / p.hstart_over_d, p.hstop_error / p.hstop_over_d),
+                                             rel=1e-15)
+    assert p.error_estimate < 1e-9
+    _check_report(p)
+
+
+# -- reports on the composite results -------------------------------------------------------
+def test_reports_of_composite_results() -> None:
+    from ngf_spectral import GLASS_BEADS, JopRheology
+    from ngf_spectral.analysis.asymptotics import onset_expansion, tall_layer_expansion
+    from ngf_spectral.analysis.hstop_curves import hstop_curves
+    from ngf_spectral.analysis.incline import incline_branch, incline_problem
+    from ngf_spectral.io.sweep import incline_point, sweep
+
+    t = tall_layer_expansion()
+    rep = _check_report(t)
+    assert rep.N == max(t.surface.N, t.base.N) and rep.error_estimate == max(t.error_estimates.values())
+    # relative: the estimates do not scale with beta (the coefficients are proportional to it)
+    t2 = tall_layer_expansion(2 * 0.136)
+    assert t2.error_estimates["c2"] == pytest.approx(t.error_estimates["c2"], rel=1e-12)
+    _check_report(onset_expansion())
+    _check_report(hstop_curves(theta_deg=[22.0, 25.0], robin_ells=(1.0,)))
+    br = incline_branch(incline_problem(JopRheology(GLASS_BEADS), 24.0, 3.0), 8.0)
+    rep = _check_report(br)
+    assert rep.error_estimate == max(pt.state.error_estimate for pt in br.points)
+    with ThreadPoolExecutor(1) as ex:
+        sw = sweep(incline_point, {"theta_deg": [24.0], "H_over_d": [1.0, 10.0]}, executor=ex, quiet=True)
+        # above theta_2 there is no steady state: the point fails, and the report says so
+        bad = sweep(incline_point, {"theta_deg": [40.0], "H_over_d": [10.0]}, executor=ex, quiet=True)
+    rep = _check_report(sw)
+    assert rep.converged and rep.error_estimate == max(r["report"]["error_estimate"] for r in sw.results)
+    assert not _check_report(bad).converged and "0 of 1" in bad.message
+
+
+# -- the one record layout ------------------------------------------------------------------
+def test_records_carry_the_report_and_one_layout() -> None:
+    from ngf_spectral import GLASS_BEADS, froude_curve, solve_incline
+    from ngf_spectral.io.export import make_record, to_dict, to_record
+
+    flow = solve_incline(GLASS_BEADS, 24.0, 10.0)
+    rec = to_record(flow, profiles=False)
+    assert to_dict is to_record
+    assert list(rec)[:1] == ["kind"] and rec["kind"] == "InclineFlow"
+    assert rec["report"] == json.loads(json.dumps(dataclasses.asdict(flow.report())))
+    assert rec["units"]["error_estimate"].startswith("1 (relative")
+    keys = list(make_record("X", {"Fr": 1.0}, {"theta_deg": 24.0}))
+    assert keys == ["kind", "Fr", "version", "parameters", "units"]
+    assert list(rec).index("Fr") < list(rec).index("version") < list(rec).index("parameters")
+    c = to_record(froude_curve([2.0, 3.0]))
+    assert c["report"]["N"] == max(c["profiles"]["N"])
+
+
+def test_cli_json_uses_the_same_layout(capsys: pytest.CaptureFixture[str]) -> None:
+    from ngf_spectral.cli.main import main
+
+    assert main(["incline", "--theta", "24", "--H", "10", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert list(out)[0] == "kind" and list(out)[-2:] == ["parameters", "units"]
+    assert out["units"]["theta_deg"] == "degrees"  # the one unit table
+
+
+# -- CSV: a '#' inside a text cell is quoted ------------------------------------------------
+def test_hash_in_a_text_cell_is_quoted() -> None:
+    from ngf_spectral.io.export import write_table
+
+    buf = io.StringIO()
+    write_table(buf, {"name": ["run #1", "plain"], "x": [1.5, 2.0]}, {"source": "data#2.csv"})
+    lines = buf.getvalue().splitlines()
+    assert lines == ["name,x", "# source: data#2.csv", '"run #1",1.5', "plain,2.0"]
+
+
+def test_pandas_reads_hash_cells_back() -> None:
+    """The reader the issue names: pandas.read_csv(comment='#') keeps a quoted '#'."""
+    pd = pytest.importorskip("pandas")
+    from ngf_spectral.io.export import write_table
+
+    buf = io.StringIO()
+    write_table(buf, {"error": ["ValueError: theta #3, bad", 'say "x"'], "Fr": [0.25, 1e-300]},
+                {"message": "line one\nline two # with hash"})
+    df = pd.read_csv(io.StringIO(buf.getvalue()), comment="#")
+    assert list(df["error"]) == ["ValueError: theta #3, bad", 'say "x"']
+    assert list(df["Fr"]) == [0.25, 1e-300]
