@@ -274,17 +274,19 @@ def test_robin_base_branch() -> None:
 def test_weakly_nonlinear_state_near_onset(eps: float) -> None:
     """Within 1e-7 of onset the weakly nonlinear state is returned; its Fr/(R - 1) must
     match the closed-form onset slope (Fresnel integrals, asymptotics.onset_expansion)
-    within the error it reports, and the estimate must not be absurdly pessimistic."""
+    within the error it reports, and the estimate must not be absurdly pessimistic.
+    (froude_curve takes Fr from the expansion itself there; this checks the state.)"""
     from ngf_spectral.analysis.asymptotics import onset_expansion
-    from ngf_spectral.analysis.incline import froude_curve
+    from ngf_spectral.analysis.incline import scaled_problem
 
     ex = onset_expansion(0.136)
-    fc = froude_curve([1.0 + eps])
-    expected = ex.slope * eps + ex.second * eps**2
-    rel_err = abs(fc.Fr[0] - expected) / expected
-    rel_est = fc.error_estimate[0]  # relative (the one meaning of error_estimate)
-    assert fc.Fr[0] > 0 and rel_err <= rel_est
-    assert rel_est < 3 * eps + 2e-14 / eps
+    e = (1.0 + eps) - 1.0
+    st = onset_state(lambda R: scaled_problem(R, 0.136), 1.0, eps=e)
+    Fr = st.froude_number(1.0 + e)
+    expected = ex.slope * e + ex.second * e**2
+    rel_err = abs(Fr - expected) / expected
+    assert Fr > 0 and rel_err <= st.error_estimate
+    assert st.error_estimate < 3 * e + 2e-14 / e
 
 
 # ---------------------------------------------------------------------------

@@ -241,3 +241,84 @@ def test_pandas_reads_hash_cells_back() -> None:
     df = pd.read_csv(io.StringIO(buf.getvalue()), comment="#")
     assert list(df["error"]) == ["ValueError: theta #3, bad", 'say "x"']
     assert list(df["Fr"]) == [0.25, 1e-300]
+
+
+# -- near onset: the estimate meets tol, or the result says it does not --------------------
+@pytest.mark.parametrize("e", [2.0**-52, 1e-12, 1e-8, 1e-6, 1e-5, 1e-4, 3e-4, 1e-3])
+def test_froude_curve_near_onset_meets_tol(e: float) -> None:
+    """Eq. 18's onset is R = 1 exactly: near it Fr comes from the onset expansion (Fresnel
+    closed forms plus a measured third term) wherever that beats the discrete solve, whose
+    own onset is R = 1 only to round-off; every estimate is then below tol = 1e-10."""
+    from ngf_spectral import froude_curve
+    from ngf_spectral.analysis.asymptotics import onset_expansion
+
+    c = froude_curve([1.0 + e, 3.0])
+    assert c.converged and c.error_estimate[0] <= 1e-10, c.message
+    ex = onset_expansion()
+    e = (1.0 + e) - 1.0  # the e the input really carries (exact in floating point)
+    # the first two terms alone are within s3 e^2/s1 ~ 0.53 e^2 (relative) of Fr
+    assert abs(c.Fr[0] / (ex.slope * e + ex.second * e**2) - 1.0) <= 0.6 * e**2 + 1e-15
+
+
+@pytest.mark.parametrize("e", [1e-4, 2e-4, 1e-3])
+def test_froude_curve_near_onset_against_mpmath(e: float) -> None:
+    """Against the mpmath shooting reference; that reference takes a = pi^2 R^2/4 rounded to a
+    double, which moves its own onset by ~1e-16 and so its Fr by ~1.1e-16/(2e) relative."""
+    from reference import fr_eq18
+
+    from ngf_spectral import froude_curve
+
+    c = froude_curve([1.0 + e])
+    ref = fr_eq18(1.0 + e)
+    assert abs(c.Fr[0] - ref) / ref <= c.error_estimate[0] + 2 * 1.1e-16 / (2 * e)
+
+
+def test_incline_near_onset_is_flagged_not_returned_as_accurate(capsys: pytest.CaptureFixture[str]) -> None:
+    """The dimensional onset is H_stop, known to 4 eps: at H = H_stop (1 + 1e-9) Fr is determined
+    only to ~1e-6 relative by the input itself.  The flow says so (converged False, message),
+    and the CLI prints one warning line."""
+    from ngf_spectral import GLASS_BEADS, JopRheology, solve_incline
+    from ngf_spectral.cli.main import main
+
+    H = float(JopRheology(GLASS_BEADS).hstop(24.0)) * (1 + 1e-9)
+    f = solve_incline(GLASS_BEADS, 24.0, H)
+    assert f.flowing and not f.converged and f.error_estimate > 1e-10
+    assert "rounding of H_stop" in f.message and not f.report().converged
+    assert solve_incline(GLASS_BEADS, 24.0, 10.0).converged
+    assert main(["incline", "--theta", "24", "--H", repr(H)]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("ngf-spectral: warning: Fr is known only to")
+
+
+# -- the contract end to end, as a property ---------------------------------------------------
+from hypothesis import given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@given(theta=st.floats(21.0, 32.5), log_ratio=st.floats(-14.0, 1.5), log_tol=st.floats(-13.0, -4.0))
+def test_no_flow_is_returned_as_accurate_beyond_its_tol(theta: float, log_ratio: float, log_tol: float) -> None:
+    """Any angle, thickness from 1e-14 above H_stop to 30 H_stop, any tol: a returned flow either
+    meets tol (converged) or says it does not (converged False, with the reason)."""
+    from ngf_spectral import GLASS_BEADS, JopRheology, solve_incline
+    from ngf_spectral.errors import NoSteadyStateError
+
+    hs = float(JopRheology(GLASS_BEADS).hstop(theta))
+    H, tol = hs * (1.0 + 10.0**log_ratio), 10.0**log_tol
+    try:
+        f = solve_incline(GLASS_BEADS, theta, H, tol=tol)
+    except (NoSteadyStateError, ValueError):  # above theta_2, or outside the supported range: said so
+        return
+    rep = f.report()
+    assert rep.converged == (rep.error_estimate <= tol) or not f.flowing
+    if not rep.converged:
+        assert "known only to" in rep.message
+
+
+@given(log_e=st.floats(-15.5, 3.0), log_tol=st.floats(-12.0, -4.0))
+def test_no_froude_point_is_returned_as_accurate_beyond_its_tol(log_e: float, log_tol: float) -> None:
+    from ngf_spectral import froude_curve
+
+    tol = 10.0**log_tol
+    c = froude_curve([1.0 + 10.0**log_e], tol=tol)
+    assert c.converged == bool(np.all(c.error_estimate <= tol))
+    assert c.converged or "known only to" in c.message

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -128,6 +129,13 @@ class InclineFlow(Result):
         Fluidity (sqrt(G/d)), shear rate ``mu g`` (sqrt(G/d)) and velocity
         (sqrt(G d), no slip at the base) at ``z``.
     surface_velocity, Fr : float
+    converged : bool
+        False when ``error_estimate`` exceeds the requested ``tol``: within a few
+        ulps-over-tol of H_stop the rounding of H_stop itself (4 eps) limits how well the
+        input determines Fr (relative error ~ 4 eps / (H/H_stop - 1)); ``shortfall``
+        and ``message`` say so.  Such a flow is returned, flagged, not as if accurate.
+    shortfall : str
+        Why ``converged`` is False (empty otherwise).
     N : int
         Polynomial degree of the solution (or of the eigen-solve when static).
     error_estimate : float
@@ -158,8 +166,8 @@ class InclineFlow(Result):
     static_growth_rate: float
     state: SteadyState | None = field(default=None, repr=False)
     version: str = __version__
-
-    converged = True  # returned only when resolved
+    converged: bool = True
+    shortfall: str = ""
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         """Inputs, the scalar results and the profiles ``z, g, shear_rate, velocity`` (for export)."""
@@ -172,8 +180,10 @@ class InclineFlow(Result):
     @property
     def message(self) -> str:
         if self.flowing:
-            return f"flowing: H = {self.H_over_d:.6g} d > H_stop = {self.hstop_over_d:.6g} d, resolved at N = {self.N}"
-        return f"at rest: H = {self.H_over_d:.6g} d <= H_stop = {self.hstop_over_d:.6g} d (growth rate of g = 0 <= 0)"
+            text = f"flowing: H = {self.H_over_d:.6g} d > H_stop = {self.hstop_over_d:.6g} d, resolved at N = {self.N}"
+        else:
+            text = f"at rest: H = {self.H_over_d:.6g} d <= H_stop = {self.hstop_over_d:.6g} d (growth rate of g = 0 <= 0)"
+        return f"{text}; {self.shortfall}" if self.shortfall else text
 
     def as_dict(self, profiles: bool = False) -> dict[str, object]:
         out: dict[str, object] = {
@@ -274,7 +284,7 @@ def solve_incline(
         return _static_flow(static if static is not None else spectrum(problem, modes=1), common)
     _check_flowing_range(problem, hs, problem.H)
     st = rescaled_state(solve_direct(unit_scaled(problem).with_H, hs, problem.H, tol=tol), problem)
-    return _flow_from_state(st, mu, common)
+    return _flow_from_state(st, mu, common, tol)
 
 
 def incline_curve(
@@ -330,7 +340,7 @@ def incline_curve(
                 static = spectrum(p, modes=1)
             out[i] = _static_flow(static, common)
         else:
-            out[i] = _flow_from_state(solved[float(H)], mu, common)
+            out[i] = _flow_from_state(solved[float(H)], mu, common, tol)
     return out  # type: ignore[return-value]
 
 
@@ -378,14 +388,29 @@ def _distinct_nodes(z: np.ndarray) -> np.ndarray:
     return np.concatenate([[True], np.diff(z) > 0])
 
 
-def _flow_from_state(st: SteadyState, mu: float, common: dict[str, object]) -> InclineFlow:
+def _flow_from_state(st: SteadyState, mu: float, common: dict[str, object], tol: float) -> InclineFlow:
     keep = _distinct_nodes(st.z)
     v = (mu * st.integral_to_base())[keep]
     g = st.g[keep]
     Fr = st.froude_number(mu)
+    err = float(st.error_estimate)
     return InclineFlow(flowing=True, z=st.z[keep], g=g, shear_rate=mu * g, velocity=v,
-                       surface_velocity=float(v[0]), Fr=float(Fr), N=st.N,
-                       error_estimate=float(st.error_estimate), state=st, **common)  # type: ignore[arg-type]
+                       surface_velocity=float(v[0]), Fr=float(Fr), N=st.N, error_estimate=err, state=st,
+                       converged=err <= tol, shortfall=onset_shortfall(err, tol, float(common["H_over_d"]),  # type: ignore[arg-type]
+                                                                        float(common["hstop_over_d"])),  # type: ignore[arg-type]
+                       **common)  # type: ignore[arg-type]
+
+
+def onset_shortfall(error_estimate: float, tol: float, H: float, hstop: float) -> str:
+    """Why a flow near onset misses ``tol`` ('' when it does not): the one wording, for the
+    incline and the Froude curve (H, H_stop in any one unit; for Eq. 18 ``H = R``, ``hstop = 1``)."""
+    if error_estimate <= tol:
+        return ""
+    text = f"Fr is known only to {error_estimate:.1e} relative, above tol = {tol:g}"
+    if H / hstop - 1.0 < 1e-3:
+        text += (f": H/H_stop - 1 = {H / hstop - 1.0:.2e} is so close to onset that the rounding of H_stop "
+                 "(4 eps) limits it")
+    return text
 
 
 # -- the scaled consistent problem, Eq. 18 -------------------------------------
@@ -394,7 +419,8 @@ class FroudeCurve(Result):
     """``Fr(R)`` of the scaled problem (Eq. 18, Fr from Eq. 20), aligned with the input R.
 
     Headline quantity: ``Fr`` at each R.  A curve is returned only when every point is
-    resolved (``ConvergenceError`` otherwise).
+    resolved (``ConvergenceError`` otherwise); ``converged`` is False if some point's
+    estimate exceeds the requested ``tol`` (``message`` names them).
 
     Attributes
     ----------
@@ -418,7 +444,11 @@ class FroudeCurve(Result):
     states: tuple[SteadyState | None, ...] | None = None
     version: str = __version__
 
-    converged = True  # returned only when every point is resolved
+    tol: float = 1e-10
+
+    @property
+    def converged(self) -> bool:
+        return bool(np.all(self.error_estimate <= self.tol))
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         """``beta``, the largest N and error, and the columns ``R, Fr, g_surface, N, error_estimate``."""
@@ -430,7 +460,10 @@ class FroudeCurve(Result):
 
     @property
     def message(self) -> str:
-        return f"{self.R.size} points resolved, N <= {int(np.max(self.N))}"
+        text = f"{self.R.size} points resolved, N <= {int(np.max(self.N))}"
+        worst = int(np.argmax(self.error_estimate))
+        short = onset_shortfall(float(self.error_estimate[worst]), self.tol, float(self.R[worst]), 1.0)
+        return f"{text}; at R = {float(self.R[worst])!r}: {short}" if short else text
 
     def as_records(self) -> list[dict[str, float | int]]:
         return [
@@ -474,6 +507,13 @@ def froude_curve(
     branch), so the result does not depend on the order or spacing of the input.
     A single R > 1 is solved directly, by Newton from the leading-order
     predictor (:func:`ngf_spectral.solvers.continuation.solve_direct`).
+
+    Close to onset (``R - 1`` below about 3e-4) ``Fr`` is taken from the onset
+    expansion ``s1 e + s2 e^2 + s3 e^3`` (``e = R - 1``, exact in floating point)
+    wherever its estimate is below the solve's: the discrete problem's own onset is
+    R = 1 only to round-off, which costs the solve ``~4e-15/e`` relative, while the
+    expansion is exact to ``~1e-15`` there (``_onset_values``).  ``g_surface`` and
+    ``states`` stay those of the solve.
     """
     beta = check.froude_slope("beta", beta)
     tol = check.tolerance("tol", tol)
@@ -507,4 +547,64 @@ def froude_curve(
             N[i] = st.N
             err[i] = st.error_estimate  # relative, for g and so for Fr (a linear functional of g)
             states[i] = st
-    return FroudeCurve(Rv, Fr, gs, N, err, beta, tuple(states) if profiles else None)
+        _onset_values(Rv, beta, Fr, gs, err)
+    return FroudeCurve(Rv, Fr, gs, N, err, beta, tuple(states) if profiles else None, tol=tol)
+
+
+#: Points of the continuation that measure the onset expansion's third and fourth coefficients.
+_ONSET_FIT_EPS = (1e-2, 2e-2)
+_EPS = float(np.finfo(float).eps)
+
+
+@lru_cache(maxsize=1)
+def _onset_fit() -> tuple[float, float]:
+    """``(s3, |s4|)`` of ``Fr = s1 e + s2 e^2 + s3 e^3 + s4 e^4 + ...`` (e = R - 1) at beta = 0.136.
+
+    Measured from the continuation at ``e = 0.01, 0.02`` (Fr to ~1e-13 relative there):
+    ``r(e) = (Fr - s1 e - s2 e^2)/e^3 = s3 + s4 e + ...`` gives both by a secant.  Only
+    the estimate of the truncation rests on ``s4``.  Every coefficient is proportional
+    to beta (``g`` of Eq. 18 is).
+    """
+    from ngf_spectral.analysis.asymptotics import (
+        onset_expansion,  # the asymptotics sit above this module
+    )
+
+    ex = onset_expansion(BETA_GLASS_BEADS)
+    unit = lambda r: unit_scaled(scaled_problem(r, BETA_GLASS_BEADS))  # noqa: E731
+    r = []
+    for e in _ONSET_FIT_EPS:
+        st = rescaled_state(solve_direct(unit, 1.0, 1.0 + e, tol=1e-13), scaled_problem(1.0 + e, BETA_GLASS_BEADS))
+        r.append((float(st.froude_number(1.0 + e)) - ex.slope * e - ex.second * e**2) / e**3)
+    e0, e1 = _ONSET_FIT_EPS
+    s4 = (r[1] - r[0]) / (e1 - e0)
+    return r[0] - s4 * e0, abs(s4)
+
+
+def _onset_values(R: np.ndarray, beta: float, Fr: np.ndarray, gs: np.ndarray, err: np.ndarray) -> None:
+    """Near R = 1, Fr from the onset expansion where it is more accurate than the solve (in place).
+
+    Eq. 18's onset is R = 1 exactly and ``e = R - 1`` is exact in floating point, so
+    ``Fr = s1 e + s2 e^2 + s3 e^3`` (``s1, s2`` Fresnel closed forms at mpmath precision,
+    ``s3`` measured, :func:`_onset_fit`) is exact to its truncation ``~ 2 |s4| e^4``,
+    where the discrete state carries ``~ 4e-15/e`` (the discrete onset is R = 1 only to
+    round-off).  The expansion is taken where its estimate is the smaller (e below about
+    3e-4), and its estimate is reported.  ``g~(0)`` is left from the state, to its own
+    error (its onset expansion has no measured third term).
+    """
+    cand = (R > 1.0) & (R - 1.0 < 1e-3)
+    if not np.any(cand):
+        return
+    from ngf_spectral.analysis.asymptotics import (
+        onset_expansion,  # the asymptotics sit above this module
+    )
+
+    ex = onset_expansion(beta)
+    s3, s4 = _onset_fit()
+    scale = beta / BETA_GLASS_BEADS
+    e = R[cand] - 1.0
+    series = ex.slope * e + ex.second * e**2 + scale * s3 * e**3
+    est = 2.0 * scale * s4 * e**4 / (ex.slope * e) + ex.error_estimate + 4.0 * _EPS
+    better = est < err[cand]
+    idx = np.flatnonzero(cand)[better]
+    Fr[idx] = series[better]
+    err[idx] = est[better]

@@ -14,6 +14,7 @@ from ngf_spectral.cli.common import (
     print_table,
     record,
     rows_csv,
+    warn,
     write_output,
 )
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
@@ -60,6 +61,8 @@ def run(args: argparse.Namespace) -> int:
         pts = check.integer("--points", args.points, 2, 100000)
         R = np.linspace(lo, hi, pts)
     curve = froude_curve(R, beta=beta, tol=args.tol)
+    if not curve.converged:
+        warn(curve.message)
     params = {"beta": beta, "tol": args.tol, "problem": "Eq. 18 (scaled consistent rheology)"}
     records = [record("FroudePoint", r, params) for r in curve.as_records()]
     if args.csv:

@@ -14,6 +14,7 @@ from ngf_spectral.cli.common import (
     print_json,
     record,
     rheology_from_args,
+    warn,
     write_output,
 )
 from ngf_spectral.model.problem import parse_bc
@@ -52,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
     rheology = rheology_from_args(args)
     flow = solve_incline(rheology.material, args.theta, args.H, rheology=rheology, z_top=args.z_top,
                          surface=parse_bc(args.surface), base=parse_bc(args.base), tol=args.tol)
+    if not flow.converged:
+        warn(flow.shortfall)
     out = flow.as_dict()
     out.pop("version", None)  # record() puts it beside parameters, as in every command
     params = {**describe_material(rheology), "theta_deg": flow.theta_deg, "H_over_d": flow.H_over_d,
