@@ -8,14 +8,13 @@ solves ``F'(g) dg = -F(g)`` on the mesh of :mod:`ngf_spectral.spectral.collocati
 where the map ``x = sqrt(z + z_top)`` makes all coefficients polynomial so
 that the iteration converges spectrally also for ``z_top = 0``.
 
-Newton is damped by the natural monotonicity test (Deuflhard): a step
-``lambda dg`` is accepted when the simplified correction at the new point,
-computed with the *same* factorisation, is smaller than ``(1 - lambda/4)``
-times ``dg``.  Once a full step is below 1e-3 (the quadratic phase) it
-continues with chord steps on the same factors, refactoring only if they
-contract by less than 1/2.  It stops when the relative correction is below
-the Newton tolerance, or when it no longer contracts at round-off level; its
-error estimate is ``|dg| c/(1 - c)`` with ``c`` the observed contraction.
+Newton is the package's one damped Newton
+(:func:`ngf_spectral.solvers.newton.damped_newton`: natural monotonicity
+damping, the relative stop rule with its round-off exit, the
+contraction-based error estimate).  Here it runs with chord steps: once a
+full step is below 1e-3 (the quadratic phase) it continues on the same
+factors, refactoring only if they contract by less than 1/2, and a
+:class:`FactorCache` carries factors from one problem of a sweep to the next.
 
 Resolution: the solvers start on the a-priori mesh of
 :func:`ngf_spectral.spectral.collocation.apriori_mesh` (degrees per piece
@@ -33,15 +32,25 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
-import scipy.linalg as sla
 
 from ngf_spectral import validation as check
 from ngf_spectral.blas import BLAS_THREADS, blas_capped
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.results import FrozenResult
+from ngf_spectral.solvers.newton import (
+    NEWTON_TOL_FLOOR,
+    NewtonReport,
+    Solve,
+    contraction_estimate,
+    damped_newton,
+    lu_factor,
+    lu_solve,
+    max_abs_scale,
+)
 from ngf_spectral.spectral import chebyshev as cheb
 from ngf_spectral.spectral.collocation import Mesh, apriori_mesh, build_mesh, relayout
 
@@ -52,32 +61,6 @@ __all__ = ["NewtonReport", "SteadyState", "FactorCache", "newton", "residual", "
 _EPS = np.finfo(float).eps
 #: Relative size of the Chebyshev tail that round-off leaves in a converged
 #: solution; tolerances below it are met only up to it (and say so).
-
-
-@dataclass(frozen=True)
-class NewtonReport(FrozenResult):
-    """What one Newton solve did.
-
-    Attributes
-    ----------
-    converged : bool
-    iterations : int
-    step_history : list of float
-        Relative corrections ``|dg|_inf / |g|_inf``, one per iteration.
-    damping_history : list of float
-        Accepted damping factors.
-    contraction : float
-        Last observed ratio of successive corrections.
-    error_estimate : float
-        Contraction-based bound on the remaining relative error.
-    """
-
-    converged: bool
-    iterations: int
-    step_history: list[float] = field(default_factory=list)
-    damping_history: list[float] = field(default_factory=list)
-    contraction: float = 0.0
-    error_estimate: float = math.inf
 
 
 @dataclass(frozen=True)
@@ -183,27 +166,6 @@ def residual(mesh: Mesh, u: np.ndarray) -> np.ndarray:
 _CHORD_SWITCH = 1e-3
 
 
-# -- dense LU through LAPACK directly ----------------------------------------
-# scipy.linalg.lu_factor/lu_solve spend ~50 us per call in argument checks,
-# more than getrs itself on these ~100-400 unknowns (issue 11's profile).
-_GETRF, _GETRS = sla.lapack.get_lapack_funcs(("getrf", "getrs"), (np.zeros((2, 2)),))
-
-
-def lu_factor(J: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """LU factors ``(lu, piv)`` of ``J`` (LAPACK getrf), or None if ``J`` is
-    not finite or exactly singular (the Newton step is then undefined)."""
-    if not np.isfinite(J).all():
-        return None
-    lu, piv, info = _GETRF(J, overwrite_a=True)
-    return None if info != 0 else (lu, piv)
-
-
-def lu_solve(lu: tuple[np.ndarray, np.ndarray], b: np.ndarray) -> np.ndarray:
-    """Solve with factors from :func:`lu_factor` (LAPACK getrs)."""
-    x, _ = _GETRS(lu[0], lu[1], b)
-    return x
-
-
 def jacobian(mesh: Mesh, u: np.ndarray) -> np.ndarray:
     """Fréchet derivative of :func:`residual` at ``u`` (exact, not differenced)."""
     p = mesh.problem
@@ -229,36 +191,6 @@ class FactorCache:
     chord_solves: int = 0
 
 
-def _chord(
-    mesh: Mesh, u: np.ndarray, cache: FactorCache, tol_eff: float, steps: list[float], max_steps: int = 12,
-    prev: float | None = None,
-) -> tuple[np.ndarray, bool, float]:
-    """Chord iterations with the cached factors: (u, converged, contraction).
-
-    ``prev`` is the size of the step that preceded them (a Newton step with
-    the same factors), so that the first chord step already measures the
-    contraction."""
-    assert cache.lu is not None
-    c = 0.0
-    for _ in range(max_steps):
-        d = -lu_solve(cache.lu, residual(mesh, u))
-        cache.chord_solves += 1
-        if not np.all(np.isfinite(d)):
-            return u, False, c
-        scale = max(float(np.max(np.abs(u))), _EPS)
-        rel = float(np.max(np.abs(d))) / scale
-        if prev is not None:
-            c = rel / prev if prev > 0 else 0.0
-            if c > 0.5:
-                return u, False, c  # too slow (or diverging): refactor instead
-        u = u + d
-        steps.append(rel)
-        if rel <= tol_eff:
-            return u, True, c
-        prev = rel
-    return u, False, c
-
-
 def newton(
     mesh: Mesh,
     u0: np.ndarray,
@@ -269,75 +201,35 @@ def newton(
 ) -> tuple[np.ndarray, NewtonReport]:
     """Damped Newton for ``residual(mesh, u) = 0`` from ``u0 = [g; H w]``.
 
-    Stops when the relative correction is below ``tol`` (floored at a few
-    hundred ulps so that the test is always reachable), or when corrections
-    stop contracting below ``sqrt(tol)`` (round-off reached).  With a
-    ``cache`` holding factors for this mesh layout, chord steps come first.
+    The package's one Newton (:func:`ngf_spectral.solvers.newton.damped_newton`)
+    with chord steps below :data:`_CHORD_SWITCH`: stops when the relative
+    correction is below ``tol`` (floored at a few hundred ulps so that the
+    test is always reachable), or when corrections stop contracting below
+    ``sqrt(tol)`` (round-off reached).  With a ``cache`` holding factors for
+    this mesh layout, chord steps with them come first, and every new
+    factorisation is kept in it for the next problem.
     """
-    g = np.array(u0, dtype=float)
-    tol_eff = max(tol, 200 * _EPS)
-    steps: list[float] = []
-    damping: list[float] = []
-    c = 0.0
-    if cache is not None and cache.lu is not None and cache.layout == mesh.layout:
-        g, done, c = _chord(mesh, g, cache, tol_eff, steps)
-        damping.extend([1.0] * len(steps))
-        if done:
-            err = steps[-1] * c / (1.0 - c) if 0 < c < 1 else steps[-1]
-            return g, NewtonReport(True, len(steps), steps, damping, c, max(err, _EPS))
-    it = len(steps)
-    while it < max_iter:
-        it += 1
-        scale = max(float(np.max(np.abs(g))), _EPS)
-        lu = lu_factor(jacobian(mesh, g))
+
+    def factorize(u: np.ndarray) -> Solve | None:
+        lu = lu_factor(jacobian(mesh, u))
         if lu is None:
-            return g, NewtonReport(False, it, steps, damping, c, math.inf)
+            return None
         if cache is not None:
             cache.layout, cache.lu = mesh.layout, lu
             cache.refactorisations += 1
-        F = residual(mesh, g)
-        if not np.all(np.isfinite(F)):  # the iterate overflowed: diverged, not a crash
-            return g, NewtonReport(False, it, steps, damping, c, math.inf)
-        dg = -lu_solve(lu, F)
-        norm_dg = float(np.max(np.abs(dg)))
-        lam = 1.0
-        rel = norm_dg / scale
-        # natural monotonicity test with the same factorisation (skipped for
-        # small corrections, where the full step is always accepted)
-        while rel > 1e-6:
-            trial = g + lam * dg
-            F_trial = residual(mesh, trial)
-            dbar = -lu_solve(lu, F_trial) if np.all(np.isfinite(F_trial)) else F_trial
-            ok = bool(np.all(np.isfinite(dbar))) and float(np.max(np.abs(dbar))) <= (1.0 - 0.25 * lam) * norm_dg
-            if ok or lam < 1e-3:
-                break
-            lam *= 0.5
-        g = g + lam * dg
-        if steps:
-            c = rel / steps[-1] if steps[-1] > 0 else 0.0
-        steps.append(rel)
-        damping.append(lam)
-        if lam == 1.0 and rel <= tol_eff:
-            err = rel * c / (1.0 - c) if c < 1.0 else rel
-            return g, NewtonReport(True, it, steps, damping, c, max(err, _EPS))
-        if lam == 1.0 and len(steps) >= 3 and c > 0.5 and rel < math.sqrt(tol_eff):
-            # no longer contracting: round-off floor of this discretisation
-            return g, NewtonReport(True, it, steps, damping, c, rel)
-        if lam == 1.0 and rel < _CHORD_SWITCH:
-            # quadratic phase: these factors contract like ``rel`` itself, so
-            # chord steps with them are as good as new Newton steps and much
-            # cheaper than refactoring (one LU ~ 10-40 solves here)
-            local = cache if cache is not None else FactorCache(mesh.layout, lu)
-            n0 = len(steps)
-            g, done, c_chord = _chord(mesh, g, local, tol_eff, steps, max_steps=max_iter - it, prev=rel)
-            damping.extend([1.0] * (len(steps) - n0))
-            it = len(steps)
-            if len(steps) > n0:
-                c = c_chord
-            if done:
-                err = steps[-1] * c / (1.0 - c) if 0 < c < 1 else steps[-1]
-                return g, NewtonReport(True, it, steps, damping, c, max(err, _EPS))
-    return g, NewtonReport(False, max_iter, steps, damping, c, steps[-1] if steps else math.inf)
+        return partial(lu_solve, lu)
+
+    chord_factors = None
+    on_chord_step = None
+    if cache is not None:
+        if cache.lu is not None and cache.layout == mesh.layout:
+            chord_factors = partial(lu_solve, cache.lu)
+
+        def on_chord_step() -> None:
+            cache.chord_solves += 1
+
+    return damped_newton(partial(residual, mesh), factorize, u0, tol=tol, max_iter=max_iter, scale=max_abs_scale,
+                         chord_switch=_CHORD_SWITCH, chord_factors=chord_factors, on_chord_step=on_chord_step)
 
 
 def resolution(mesh: Mesh, u: np.ndarray, tol: float) -> tuple[list[bool], float]:
@@ -528,7 +420,7 @@ def solve_from(
 def newton_tolerance(tol: float) -> float:
     """Relative Newton tolerance used by :func:`solve_from` for accuracy ``tol``
     (``1e-2 tol``, at most 1e-12, floored at 200 ulps)."""
-    return max(min(1e-2 * tol, 1e-12), 200 * _EPS)
+    return max(min(1e-2 * tol, 1e-12), NEWTON_TOL_FLOOR)
 
 
 def chord_batch(
@@ -554,7 +446,7 @@ def chord_batch(
         # the batched residual below is the quadratic term's; a general local
         # term goes through newton() point by point (each None means "solve alone")
         return [None] * K
-    tol_eff = max(newton_tolerance(tol), 200 * _EPS)
+    tol_eff = max(newton_tolerance(tol), NEWTON_TOL_FLOOR)
     if cache.lu is None or cache.layout != m0.layout:
         lu = lu_factor(jacobian(m0, U[:, 0]))
         if lu is None:
@@ -601,6 +493,5 @@ def chord_batch(
             out.append(None)
             continue
         c, last = float(contraction[k]), steps[k][-1]
-        err = last * c / (1.0 - c) if 0 < c < 1 else last
-        out.append(NewtonReport(True, len(steps[k]), steps[k], [1.0] * len(steps[k]), c, max(err, _EPS)))
+        out.append(NewtonReport(True, len(steps[k]), steps[k], [1.0] * len(steps[k]), c, contraction_estimate(last, c)))
     return out
