@@ -20,7 +20,7 @@ import logging
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import lru_cache, partial
 from types import MappingProxyType
 
 import mpmath as mp
@@ -36,6 +36,7 @@ from ngf_spectral.blas import blas_capped
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
 from ngf_spectral.results import FrozenResult
+from ngf_spectral.solvers.newton import NEWTON_TOL_FLOOR, Solve, damped_newton
 from ngf_spectral.spectral import chebyshev as cheb
 
 __all__ = ["outer_coefficients", "SurfaceLayer", "surface_layer", "BaseLayer", "base_layer", "TallLayerExpansion", "tall_layer_expansion", "fr_tall"]
@@ -96,7 +97,15 @@ class SurfaceLayer(FrozenResult):
 
 @blas_capped
 def _solve_surface(L: float, n: int) -> tuple[float, float, np.ndarray, np.ndarray, float]:
-    """Newton on ``h_s = 2 s w``, ``w_s = 2 h^2 - 2 s h`` (``zeta = s^2``, ``w = dh/dzeta``)."""
+    """Newton on ``h_s = 2 s w``, ``w_s = 2 h^2 - 2 s h`` (``zeta = s^2``, ``w = dh/dzeta``).
+
+    Unknowns ``[h; w]`` at the ``n + 1`` points; the row of the h equation at
+    ``s = sqrt(L)`` holds the far condition (the optimally truncated outer
+    series) and the row of the w equation at ``s = 0`` holds ``h'(0) = 0``.
+    Solved by the package's damped Newton
+    (:func:`ngf_spectral.solvers.newton.damped_newton`) to round-off: from
+    ``sqrt(zeta + 0.45)`` it takes five full steps.
+    """
     S = math.sqrt(L)
     s = cheb.cheb_points(n, 0.0, S)
     Dm = cheb.diff_matrix(n, 0.0, S)
@@ -104,28 +113,39 @@ def _solve_surface(L: float, n: int) -> tuple[float, float, np.ndarray, np.ndarr
     terms = [a[m] * L ** (0.5 - 2 * m) for m in range(len(a))]
     m_opt = int(np.argmin(np.abs(terms)))
     hL = float(sum(terms[:m_opt]))
+    far_row, axis_row = n, n + 1  # h equation at s = S, w equation at s = 0
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        h, w = x[: n + 1], x[n + 1 :]
+        F = np.concatenate([Dm @ h - 2 * s * w, Dm @ w - 2 * h**2 + 2 * s * h])
+        F[far_row] = h[n] - hL
+        F[axis_row] = w[0]
+        return F
+
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        h = x[: n + 1]
+        J = np.block([[Dm, -2 * np.diag(s)], [np.diag(-4 * h + 2 * s), Dm]])
+        J[far_row, :] = 0.0
+        J[far_row, n] = 1.0
+        J[axis_row, :] = 0.0
+        J[axis_row, n + 1] = 1.0
+        return J
+
     h = np.sqrt(s**2 + 0.45)
     w = np.zeros_like(h)
     w[1:] = (Dm @ h)[1:] / (2 * s[1:])
-    last = math.inf
-    for _ in range(40):
-        F = np.concatenate([Dm @ h - 2 * s * w, Dm @ w - 2 * h**2 + 2 * s * h])
-        J = np.block([[Dm, -2 * np.diag(s)], [np.diag(-4 * h + 2 * s), Dm]])
-        J[n, :] = 0.0
-        J[n, n] = 1.0
-        F[n] = h[n] - hL
-        J[n + 1, :] = 0.0
-        J[n + 1, n + 1] = 1.0
-        F[n + 1] = w[0]
-        d = np.linalg.solve(J, -F)
-        h += d[: n + 1]
-        w += d[n + 1 :]
-        step = float(np.max(np.abs(d)))
-        if step < 1e-14 or (step > 0.5 * last and step < 1e-11):
-            break
-        last = step
-    if not (np.all(h > 0) and step < 1e-9):
-        raise ConvergenceError(f"surface inner problem: Newton did not converge at N = {n} (last step {step:.2e})",
+    def factorize(x: np.ndarray) -> Solve:
+        # numpy's LAPACK (gesv), not scipy's: D weights h by 2 s^3 (~540 at zeta = L), so
+        # the last bits of h matter: scipy's getrf/getrs moves D by 1.4e-13 (more than its
+        # error estimate, 8e-14), and flow_rule.GAMMA3_2 holds the digits of c_{3/2} from
+        # numpy's.  A factorisation per solve costs nothing at this size.
+        return partial(np.linalg.solve, jacobian(x))
+
+    x, report = damped_newton(residual, factorize, np.concatenate([h, w]), tol=NEWTON_TOL_FLOOR, max_iter=40)
+    h = x[: n + 1]
+    if not (report.converged and np.all(h > 0)):
+        last = report.step_history[-1] if report.step_history else math.inf
+        raise ConvergenceError(f"surface inner problem: Newton did not converge at N = {n} (last step {last:.2e})",
                                best_iterate=h, zeta=s**2, suggestion="change L or n")
     tail_coef = float(np.max(np.abs(cheb.vals2coeffs(h)[-4:])))
     wq = cheb.clenshaw_curtis_weights(n, 0.0, S)
