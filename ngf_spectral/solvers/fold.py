@@ -39,6 +39,7 @@ from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.results import FrozenResult
 from ngf_spectral.solvers.bvp import check_flowing, jacobian, residual, resolution
 from ngf_spectral.solvers.eigen import mesh_eigenvalues
+from ngf_spectral.solvers.newton import damped_newton, dense_lu, max_abs_scale
 from ngf_spectral.spectral.collocation import Mesh
 
 __all__ = ["FoldPoint", "BranchTrace", "TracePoint", "locate_fold", "trace_branch", "leading_eigenvalue"]
@@ -126,40 +127,54 @@ def _dJv_du(mesh: Mesh, u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def _extended_newton(family: Family, mesh: Mesh, u: np.ndarray, v: np.ndarray, H: float,
                      tol: float, max_iter: int) -> tuple[np.ndarray, np.ndarray, float, int, float, bool]:
+    """The extended system (module notes) by the package's damped Newton:
+    ``(u, v, H, iterations, residual_norm, converged)``.
+
+    The stop rule measures ``u`` relative to ``max |u|`` and ``H`` relative to
+    itself; the null vector ``v`` is left out of it: it is normalised, and it
+    converges with ``u``, whose Jacobian it spans.
+    """
     n = mesh.size
     W = _weights(mesh)
     v = v / math.sqrt(float(v @ (W * v)))
-    dH = math.inf
-    res = math.inf
-    for it in range(1, max_iter + 1):
+
+    def parts(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        return x[:n], x[n : 2 * n], float(x[2 * n])
+
+    def extended_residual(x: np.ndarray) -> np.ndarray:
+        u, v, H = parts(x)
+        if not H > 0:  # outside the family: the damping backs off
+            return np.full(2 * n + 1, math.nan)
         m = mesh.with_problem(family(H))
-        F = residual(m, u)
-        J = jacobian(m, u)
-        G = J @ v
-        N = 0.5 * (float(v @ (W * v)) - 1.0)
+        return np.concatenate([residual(m, u), jacobian(m, u) @ v, [0.5 * (float(v @ (W * v)) - 1.0)]])
+
+    def extended_jacobian(x: np.ndarray) -> np.ndarray:
+        u, v, H = parts(x)
         A = np.zeros((2 * n + 1, 2 * n + 1))
+        if not H > 0:
+            return A + math.nan
+        m = mesh.with_problem(family(H))
+        J = jacobian(m, u)
         A[:n, :n] = J
         A[:n, 2 * n] = _dF_dH(family, m, u, H)
         A[n : 2 * n, :n] = _dJv_du(m, u, v)
         A[n : 2 * n, n : 2 * n] = J
         A[n : 2 * n, 2 * n] = _dJv_dH(family, m, u, v, H)
         A[2 * n, n : 2 * n] = W * v
-        rhs = np.concatenate([F, G, [N]])
-        res = float(np.max(np.abs(rhs)))
-        try:
-            d = -sla.solve(A, rhs)
-        except (ValueError, np.linalg.LinAlgError):
-            return u, v, H, it, res, False
-        if not np.all(np.isfinite(d)):
-            return u, v, H, it, res, False
-        u, v, dH = u + d[:n], v + d[n : 2 * n], float(d[2 * n])
-        H = H + dH
-        rel_u = float(np.max(np.abs(d[:n]))) / max(float(np.max(np.abs(u))), _EPS)
-        if rel_u < tol and abs(dH) < tol * H:
-            m = mesh.with_problem(family(H))
-            res = float(np.max(np.abs(np.concatenate([residual(m, u), jacobian(m, u) @ v]))))
-            return u, v, H, it, res, True
-    return u, v, H, max_iter, res, False
+        return A
+
+    def scale(x: np.ndarray) -> np.ndarray:
+        u, _, H = parts(x)
+        return np.concatenate([np.full(n, max_abs_scale(u)), np.full(n, math.inf), [max(abs(H), _EPS)]])
+
+    x, report = damped_newton(extended_residual, dense_lu(extended_jacobian), np.concatenate([u, v, [H]]),
+                              tol=tol, max_iter=max_iter, scale=scale)
+    u, v, H = parts(x)
+    res = math.inf
+    if report.converged:
+        m = mesh.with_problem(family(H))
+        res = float(np.max(np.abs(np.concatenate([residual(m, u), jacobian(m, u) @ v]))))
+    return u, v, H, report.iterations, res, report.converged
 
 
 def locate_fold(family: Family, mesh: Mesh, u0: np.ndarray, H0: float, v0: np.ndarray | None = None, *,
@@ -263,28 +278,38 @@ class BranchTrace(FrozenResult):
 
 def _corrector(family: Family, mesh: Mesh, u_pred: np.ndarray, H_pred: float, tu: np.ndarray, tH: float,
                Wu: np.ndarray, WH: float, tol: float, max_iter: int = 12) -> tuple[np.ndarray, float, int] | None:
-    u, H = u_pred.copy(), H_pred
-    for it in range(1, max_iter + 1):
-        if not H > 0:
-            return None
-        m = mesh.with_problem(family(H))
-        F = residual(m, u)
+    """The pseudo-arclength corrector by the package's damped Newton: ``(u, H, iterations)``, None on failure.
+
+    Solves ``F(u, H) = 0`` bordered by ``<t, (u, H) - predictor>_W = 0``; ``u``
+    is measured relative to ``max |u|`` and ``H`` relative to itself; a
+    correction above 10 times the iterate it leads to gives up (the iterate is
+    collapsing: the caller retries with a shorter step).
+    """
+    n = mesh.size
+
+    def bordered_residual(x: np.ndarray) -> np.ndarray:
+        u, H = x[:n], float(x[n])
+        if not H > 0:  # outside the family: the damping backs off
+            return np.full(n + 1, math.nan)
         arc = float(tu @ (Wu * (u - u_pred)) + tH * WH * (H - H_pred))
-        A = np.block([[jacobian(m, u), _dF_dH(family, m, u, H)[:, None]],
-                      [(tu * Wu)[None, :], np.array([[tH * WH]])]])
-        try:
-            d = -sla.solve(A, np.concatenate([F, [arc]]))
-        except (ValueError, np.linalg.LinAlgError):
-            return None
-        if not np.all(np.isfinite(d)):
-            return None
-        u, H = u + d[:-1], H + float(d[-1])
-        rel = float(np.max(np.abs(d[:-1]))) / max(float(np.max(np.abs(u))), _EPS)
-        if rel > 10:
-            return None
-        if rel < tol and abs(d[-1]) < tol * abs(H):
-            return u, H, it
-    return None
+        return np.concatenate([residual(mesh.with_problem(family(H)), u), [arc]])
+
+    def bordered_jacobian(x: np.ndarray) -> np.ndarray:
+        u, H = x[:n], float(x[n])
+        if not H > 0:
+            return np.full((n + 1, n + 1), math.nan)
+        m = mesh.with_problem(family(H))
+        return np.block([[jacobian(m, u), _dF_dH(family, m, u, H)[:, None]],
+                         [(tu * Wu)[None, :], np.array([[tH * WH]])]])
+
+    def scale(x: np.ndarray) -> np.ndarray:
+        return np.concatenate([np.full(n, max_abs_scale(x[:n])), [max(abs(float(x[n])), _EPS)]])
+
+    x, report = damped_newton(bordered_residual, dense_lu(bordered_jacobian), np.concatenate([u_pred, [H_pred]]),
+                              tol=tol, max_iter=max_iter, scale=scale, give_up_above=10.0)
+    if not report.converged:
+        return None
+    return x[:n], float(x[n]), report.iterations
 
 
 def trace_branch(

@@ -23,7 +23,8 @@ Stop
     ``sqrt(tol)``: Newton converges quadratically there, so a correction that
     stops shrinking is round-off.  Not converged: the Jacobian is singular or
     not finite, the residual or the correction leaves the finite numbers, a
-    correction exceeds ``give_up_above``, or ``max_iter`` steps are used up.
+    correction exceeds ``give_up_above`` times the iterate it leads to, or
+    ``max_iter`` steps are used up.
 Error estimate
     From the observed contraction ``c`` of successive corrections: the
     error left after a last correction ``s`` is at most ``s c/(1 - c)``
@@ -224,8 +225,10 @@ def damped_newton(
     on_chord_step : callable, optional
         Called after every chord solve (bookkeeping of a factor cache).
     give_up_above : float
-        A relative correction above this ends the solve, not converged (a
-        predictor outside the basin: cheaper to retry closer than to wander).
+        A correction larger than this relative to the iterate it leads to ends
+        the solve, not converged: the iterate is collapsing (towards the
+        trivial state g = 0, say) and a predictor closer to the solution is
+        cheaper than wandering.
 
     Returns
     -------
@@ -262,7 +265,7 @@ def damped_newton(
             rel = size_dx / float(s)
         else:
             size_dx = rel = float(np.max(np.abs(dx) / s))
-        if rel > give_up_above:
+        if give_up_above < math.inf and _relative_size(dx, scale(x + dx)) > give_up_above:
             return x, NewtonReport(False, it, steps, damping, c, math.inf)
         lam = 1.0
         # natural monotonicity test with the same factorisation
