@@ -31,7 +31,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg as sla
 
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
@@ -50,6 +49,7 @@ from ngf_spectral.solvers.bvp import (
     solve_from,
 )
 from ngf_spectral.solvers.eigen import growth_rate, leading_static_eigenvalue, mesh_eigenvalues
+from ngf_spectral.solvers.newton import damped_newton, dense_lu, max_abs_scale
 from ngf_spectral.spectral.collocation import (
     Mesh,
     apriori_mesh,
@@ -262,26 +262,38 @@ def _corrector(
     family: Family, mesh: Mesh, p0: float, u_pred: np.ndarray, lam_pred: float,
     tau_u: np.ndarray, tau_lam: float, W: np.ndarray, tol: float, max_iter: int = 10,
 ) -> tuple[np.ndarray, float, Mesh, int] | None:
-    """Newton on [F(u; lam) = 0, tau . (u - u_pred, lam - lam_pred) = 0]; None on failure."""
-    u, lam = u_pred.copy(), lam_pred
-    for it in range(1, max_iter + 1):
-        m = mesh.with_problem(family(p0 * math.exp(lam)))
-        F = residual(m, u)
-        J = jacobian(m, u)
-        Fl = _dF_dlam(m, family, u, lam, p0)
+    """The package's damped Newton on [F(u; lam) = 0, tau . (u - u_pred, lam - lam_pred) = 0]; None on failure.
+
+    ``u`` is measured relative to ``max |u|``, ``lam`` relative to
+    ``max(1, |lam|)``, both to ``max(1e-2 tol, 1e-13)``; a correction above 10
+    times the iterate it leads to gives up (the iterate is collapsing: the
+    caller halves the step).
+    """
+    n = mesh.size
+
+    def on_family(lam: float) -> Mesh:
+        return mesh.with_problem(family(p0 * math.exp(lam)))
+
+    def bordered_residual(x: np.ndarray) -> np.ndarray:
+        u, lam = x[:n], float(x[n])
         arc = float(tau_u @ (W * (u - u_pred)) + tau_lam * (lam - lam_pred))
-        A = np.block([[J, Fl[:, None]], [(tau_u * W)[None, :], np.array([[tau_lam]])]])
-        try:
-            d = -sla.solve(A, np.concatenate([F, [arc]]), check_finite=True)
-        except (ValueError, np.linalg.LinAlgError):
-            return None
-        u, lam = u + d[:-1], lam + d[-1]
-        rel = float(np.max(np.abs(d[:-1]))) / max(float(np.max(np.abs(u))), _EPS)
-        if not np.all(np.isfinite(u)) or rel > 10:
-            return None
-        if rel < max(1e-2 * tol, 1e-13) and abs(d[-1]) < 1e-12 * max(1.0, abs(lam)):
-            return u, lam, mesh.with_problem(family(p0 * math.exp(lam))), it
-    return None
+        return np.concatenate([residual(on_family(lam), u), [arc]])
+
+    def bordered_jacobian(x: np.ndarray) -> np.ndarray:
+        u, lam = x[:n], float(x[n])
+        m = on_family(lam)
+        return np.block([[jacobian(m, u), _dF_dlam(m, family, u, lam, p0)[:, None]],
+                         [(tau_u * W)[None, :], np.array([[tau_lam]])]])
+
+    def scale(x: np.ndarray) -> np.ndarray:
+        return np.concatenate([np.full(n, max_abs_scale(x[:n])), [max(1.0, abs(float(x[n])))]])
+
+    x, report = damped_newton(bordered_residual, dense_lu(bordered_jacobian), np.concatenate([u_pred, [lam_pred]]),
+                              tol=max(1e-2 * tol, 1e-13), max_iter=max_iter, scale=scale, give_up_above=10.0)
+    if not report.converged:
+        return None
+    lam = float(x[n])
+    return x[:n], lam, on_family(lam), report.iterations
 
 
 @blas_capped
