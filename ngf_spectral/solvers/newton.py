@@ -1,12 +1,15 @@
 """The package's one damped Newton method.
 
-Every nonlinear solve of ngf_spectral goes through :func:`damped_newton`: the
-steady states (:func:`ngf_spectral.solvers.bvp.newton`), the pseudo-arclength
-correctors of :mod:`ngf_spectral.solvers.continuation` and
+Every nonlinear system ngf_spectral solves goes through :func:`damped_newton`:
+the steady states (:func:`ngf_spectral.solvers.bvp.newton`), the
+pseudo-arclength correctors of :mod:`ngf_spectral.solvers.continuation` and
 :mod:`ngf_spectral.solvers.fold`, the fold's extended system, and the
 free-surface inner problem of the tall-layer expansion
-(:mod:`ngf_spectral.analysis.asymptotics.tall_layer`).  So there is one rule
-for each of the three things a Newton method has to decide:
+(:mod:`ngf_spectral.analysis.asymptotics.tall_layer`).  (Scalar equations
+are another matter: the static layer's phase equation has a monotone Newton
+with a proven bound of its own, :mod:`ngf_spectral.solvers.static_layer`,
+and the others are bracketed by Brent's method.)  So there is one rule for
+each of the three things a Newton method has to decide:
 
 Damping
     The natural monotonicity test (P. Deuflhard, *Newton Methods for
@@ -67,7 +70,7 @@ NEWTON_TOL_FLOOR = 200 * _EPS
 _DAMPING_THRESHOLD = 1e-6
 #: Smallest damping factor tried (2^-10: the first halving below 1e-3).
 _LAMBDA_MIN = 1e-3
-#: A chord step that shrinks the correction by less than this factor is not worth its solve.
+#: Chord steps stop when a correction is more than this times the one before: refactoring is then cheaper.
 _CHORD_CONTRACTION = 0.5
 #: Chord steps tried with factors from a neighbouring problem before the first factorisation.
 _CHORD_START_STEPS = 12
