@@ -258,18 +258,24 @@ def _dF_dlam(mesh: Mesh, family: Family, u: np.ndarray, lam: float, p0: float) -
     return (fp - fm) / (2 * h)
 
 
+#: Relative accuracy of the corrector's ``lam = log(p/p_onset)`` (whatever the state's tolerance).
+_LAM_TOL = 1e-12
+
+
 def _corrector(
     family: Family, mesh: Mesh, p0: float, u_pred: np.ndarray, lam_pred: float,
     tau_u: np.ndarray, tau_lam: float, W: np.ndarray, tol: float, max_iter: int = 10,
 ) -> tuple[np.ndarray, float, Mesh, int] | None:
     """The package's damped Newton on [F(u; lam) = 0, tau . (u - u_pred, lam - lam_pred) = 0]; None on failure.
 
-    ``u`` is measured relative to ``max |u|``, ``lam`` relative to
-    ``max(1, |lam|)``, both to ``max(1e-2 tol, 1e-13)``; a correction above 10
-    times the iterate it leads to gives up (the iterate is collapsing: the
-    caller halves the step).
+    ``u`` is measured relative to ``max |u|`` to ``max(1e-2 tol, 1e-13)``, and
+    ``lam`` to ``1e-12 max(1, |lam|)`` (its scale carries the ratio of the two
+    tolerances); a correction above 10 times the iterate it leads to gives up
+    (the iterate is collapsing: the caller halves the step).
     """
     n = mesh.size
+    tol_u = max(1e-2 * tol, 1e-13)
+    lam_scale = _LAM_TOL / tol_u
 
     def on_family(lam: float) -> Mesh:
         return mesh.with_problem(family(p0 * math.exp(lam)))
@@ -286,10 +292,10 @@ def _corrector(
                          [(tau_u * W)[None, :], np.array([[tau_lam]])]])
 
     def scale(x: np.ndarray) -> np.ndarray:
-        return np.concatenate([np.full(n, max_abs_scale(x[:n])), [max(1.0, abs(float(x[n])))]])
+        return np.concatenate([np.full(n, max_abs_scale(x[:n])), [lam_scale * max(1.0, abs(float(x[n])))]])
 
     x, report = damped_newton(bordered_residual, dense_lu(bordered_jacobian), np.concatenate([u_pred, [lam_pred]]),
-                              tol=max(1e-2 * tol, 1e-13), max_iter=max_iter, scale=scale, give_up_above=10.0)
+                              tol=tol_u, max_iter=max_iter, scale=scale, give_up_above=10.0)
     if not report.converged:
         return None
     lam = float(x[n])
