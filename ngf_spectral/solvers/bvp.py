@@ -60,9 +60,6 @@ __all__ = ["NewtonReport", "SteadyState", "FactorCache", "newton", "residual", "
            "chord_batch"]
 
 _EPS = np.finfo(float).eps
-#: Relative size of the Chebyshev tail that round-off leaves in a converged
-#: solution; tolerances below it are met only up to it (and say so).
-
 
 @dataclass(frozen=True)
 class SteadyState(Result):
