@@ -56,7 +56,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ngf_spectral.analysis.calibrate import calibrate, plot_calibration, read_hstop_csv
-    from ngf_spectral.io.export import to_csv, to_dict
+    from ngf_spectral.io.export import to_csv, to_record
 
     check_outputs(args, {"--csv": args.csv, "--report": args.report, "--plot": args.plot}, inputs=[args.data])
     data = read_hstop_csv(args.data)
@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
              "the theta_deg column must be in degrees; if it is in radians, multiply it by 180/pi")
     result = calibrate(data, fit=args.fit, material=material_from_args(args), rheology=args.rheology,
                        surface=args.surface, base=args.base, space=args.space, sigma=args.sigma)
-    report = to_dict(result)
+    report = to_record(result)
     units = report.setdefault("units", {})
     for k in ("theta_deg", "hstop_over_d"):
         units.setdefault(k, UNITS[k])

@@ -121,7 +121,7 @@ def _executor(args: argparse.Namespace) -> cf.Executor:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ngf_spectral.io.export import to_csv, to_dict
+    from ngf_spectral.io.export import to_csv, to_record
     from ngf_spectral.io.sweep import incline_point, shutdown_now, sweep
 
     check_outputs(args, {"--csv": args.csv})
@@ -137,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
     if args.csv:
         write_output(args.csv, lambda fh: to_csv(result, fh))
     if args.json:
-        d = to_dict(result)
+        d = to_record(result)
         d.pop("kind", None)
         units = d.pop("units", {})
         print_json(record("SweepResult", d, d.pop("parameters", {}), units))

@@ -8,14 +8,17 @@ Three functions cover every result of the toolkit --
 :class:`~ngf_spectral.io.sweep.SweepResult`, and any other frozen result
 dataclass (generic rule: scalars as fields, equal-length 1-D arrays as columns):
 
-``to_dict(result)``
-    A plain, JSON-safe dict.  It always holds ``kind`` (the class name),
-    ``version`` (the toolkit version that produced the result) and
+``to_record(result)`` (also ``to_dict``, its former name)
+    A plain, JSON-safe dict in the one layout of :func:`make_record` (the CLI's
+    JSON records use it too): ``kind`` (the class name), the scalar results,
+    ``report`` (the common report: N, converged, message, relative error
+    estimate), ``version`` (the toolkit version that produced the result),
     ``parameters`` (everything needed to recompute it that the result knows;
     pass ``parameters=`` -- a :class:`~ngf_spectral.model.rheology.Material`, a
     :class:`~ngf_spectral.model.rheology.Rheology` or a mapping -- to add what it
-    does not, e.g. the material of an ``InclineFlow``), then the scalar
-    results, ``units``, and the profiles under ``profiles`` (lists).
+    does not, e.g. the material of an ``InclineFlow``), ``units``, and the
+    profiles under ``profiles`` (lists).  Each result type says what goes where
+    in its ``record_parts()``.
 ``to_json(result, path=None)``
     ``json.dumps`` of that dict (also written to ``path`` if given: a file
     path -- not a file descriptor, not a directory).
@@ -26,8 +29,9 @@ dataclass (generic rule: scalars as fields, equal-length 1-D arrays as columns):
     holding ``kind``, ``version``, the parameters and the scalar results,
     then the rows.  Read it back with ``pandas.read_csv(path, comment="#")``,
     or -- numeric columns only -- ``numpy.genfromtxt(path, delimiter=",",
-    names=True)``; text cells containing commas (sweep error messages) are
-    quoted, which the csv module and pandas understand and numpy does not.
+    names=True)``; text cells containing a comma, a quote or a ``#`` (sweep
+    error messages, file names) are quoted, which the csv module and pandas
+    understand and numpy does not.
     ``metadata=False`` omits the comment lines.
 
 Files are written atomically (:func:`atomic_open`): to a temporary file in
@@ -145,7 +149,7 @@ def jsonable(obj: Any) -> Any:
 
     ``inf`` -> ``"inf"``, ``-inf`` -> ``"-inf"``, NaN -> ``None``; numpy
     arrays -> (nested) lists; mappings -> dicts with string keys; results ->
-    :func:`to_dict`.
+    :func:`to_record`.
     """
     if isinstance(obj, bool | np.bool_):
         return bool(obj)
@@ -200,13 +204,13 @@ def describe_material(obj: Material | Rheology) -> dict[str, Any]:
 def rheology_from_record(record: Mapping[str, Any]) -> Rheology:
     """The rheology a record describes (the inverse of :func:`describe_material`).
 
-    Takes ``record["parameters"]`` if present (the layout of :func:`to_dict`),
+    Takes ``record["parameters"]`` if present (the layout of :func:`to_record`),
     else the record itself; a user's rheology is imported from its
     ``rheology_class`` and rebuilt with its own parameters.
     """
     params = record.get("parameters", record)
     if not isinstance(params, Mapping) or "rheology" not in params:
-        raise ValueError("the record has no rheology (pass parameters= to to_dict or export)")
+        raise ValueError("the record has no rheology (pass parameters= to to_record or export)")
     names = [f.name for f in dataclasses.fields(Material)]
     missing = [n for n in names if n not in params]
     if missing:
@@ -318,10 +322,10 @@ def to_json(
     parameters: Material | Rheology | Mapping[str, Any] | None = None,
     indent: int | None = 2,
 ) -> str:
-    """``to_dict(result)`` as strict JSON (no NaN/Infinity tokens); also written to ``path``."""
+    """``to_record(result)`` as strict JSON (no NaN/Infinity tokens); also written to ``path``."""
     if path is not None:
         check_path("path", path)  # before the work, and never an int taken as a file descriptor
-    text = json.dumps(to_dict(result, profiles=profiles, parameters=parameters), indent=indent,
+    text = json.dumps(to_record(result, profiles=profiles, parameters=parameters), indent=indent,
                       allow_nan=False)
     if path is not None:
         with atomic_open(path) as fh:
@@ -336,7 +340,7 @@ def columns(result: Any, *, parameters: Material | Rheology | Mapping[str, Any] 
     A list of results gives one row per result (its parameters and scalars).
     """
     if isinstance(result, list | tuple):
-        rows = [flat_row(to_dict(r, profiles=False, parameters=parameters)) for r in result]
+        rows = [flat_row(to_record(r, profiles=False, parameters=parameters)) for r in result]
         return rows_to_columns(rows)
     if not _is_result(result):
         raise ValueError(f"cannot export an object of type {type(result).__name__}")

@@ -217,7 +217,7 @@ class SweepResult(Result):
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         """(parameters, scalars, columns) for :mod:`ngf_spectral.io.export`: one row per point."""
-        from ngf_spectral.io.export import flat_row, rows_to_columns, to_dict
+        from ngf_spectral.io.export import flat_row, rows_to_columns, to_record
 
         rows = []
         for o in self.outcomes:
@@ -229,7 +229,7 @@ class SweepResult(Result):
                 row.update({k: v for k, v in flat_row(r).items() if k not in row and _scalar(v)})
             elif r is not None:
                 try:
-                    flat = flat_row(to_dict(r, profiles=False))
+                    flat = flat_row(to_record(r, profiles=False))
                 except ValueError:
                     flat = {"result": repr(r)}
                 row.update({k: v for k, v in flat.items() if k not in row and _scalar(v)})
@@ -552,16 +552,16 @@ def incline_point(
 
     ``rheology`` is a name (material parameters default to glass beads, ``GLASS_BEADS``)
     or any picklable :class:`Rheology` object (which carries its material); the record
-    is :func:`ngf_spectral.io.export.to_dict` of the :class:`InclineFlow` with
+    is :func:`ngf_spectral.io.export.to_record` of the :class:`InclineFlow` with
     every input in ``parameters`` -- small, picklable and reproducible.
     ``profiles=True`` keeps z, g, shear rate and velocity.
     """
     from ngf_spectral.analysis.incline import solve_incline
-    from ngf_spectral.io.export import to_dict
+    from ngf_spectral.io.export import to_record
 
     rh = _point_rheology(rheology, dict(mu_s=mu_s, mu2=mu2, b=b, A=A, phi=phi), beta, B)
     flow = solve_incline(rh, theta_deg, H_over_d, z_top=z_top, surface=surface, base=base, tol=tol)
-    return to_dict(flow, profiles=profiles, parameters={**_describe(rh), "tol": tol})
+    return to_record(flow, profiles=profiles, parameters={**_describe(rh), "tol": tol})
 
 
 def hstop_point(
