@@ -186,17 +186,12 @@ class InclineFlow(Result):
         return f"{text}; {self.shortfall}" if self.shortfall else text
 
     def as_dict(self, profiles: bool = False) -> dict[str, object]:
-        out: dict[str, object] = {
-            "theta_deg": self.theta_deg, "H_over_d": self.H_over_d, "z_top": self.z_top,
-            "rheology": self.rheology, "surface": self.surface, "base": self.base,
-            "flowing": self.flowing, "hstop_over_d": self.hstop_over_d, "Fr": self.Fr,
-            "surface_velocity": self.surface_velocity, "N": self.N,
-            "error_estimate": self.error_estimate, "static_growth_rate": self.static_growth_rate,
-            "version": self.version,
-        }
+        """Inputs and scalar results of :meth:`record_parts` (the one record path) in one flat
+        dict, with the version; ``profiles`` adds the profiles as lists."""
+        params, scalars, cols = self.record_parts()
+        out: dict[str, object] = {**params, **scalars, "version": self.version}
         if profiles:
-            out.update(z=self.z.tolist(), g=self.g.tolist(), shear_rate=self.shear_rate.tolist(),
-                       velocity=self.velocity.tolist())
+            out.update({k: v.tolist() for k, v in cols.items()})
         return out
 
 

@@ -82,10 +82,10 @@ class Spectrum(Result):
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         """The problem, the growth rates with their errors, and the eigenfunctions as columns."""
         params = self.mesh.problem.describe()
-        scalars = {"N": self.N, "growth_rates": [float(s) for s in self.growth_rates],
+        scalars = {"growth_rates": [float(s) for s in self.growth_rates], "N": self.N,
+                   "error_estimate": float(np.max(self.error_estimate)),
                    "error_estimates": [float(e) for e in self.error_estimate],
-                   "growth_rate_errors": [float(e) for e in self.growth_rate_errors],
-                   "error_estimate": float(np.max(self.error_estimate))}
+                   "growth_rate_errors": [float(e) for e in self.growth_rate_errors]}
         modes: dict[str, np.ndarray] = {"z": np.asarray(self.z)}
         for j in range(self.eigenfunctions.shape[1]):
             modes[f"eigenfunction_{j + 1}"] = self.eigenfunctions[:, j]
@@ -100,13 +100,8 @@ class Spectrum(Result):
         return float(self.growth_rates[0])
 
     def as_dict(self) -> dict[str, object]:
-        return {
-            "growth_rates": [float(s) for s in self.growth_rates],
-            "N": self.N,
-            "error_estimate": float(np.max(self.error_estimate)),
-            "error_estimates": [float(e) for e in self.error_estimate],
-            "growth_rate_errors": [float(e) for e in self.growth_rate_errors],
-        }
+        """The scalar results of :meth:`record_parts` (the one record path)."""
+        return dict(self.record_parts()[1])
 
 
 def mesh_eigenvalues(
