@@ -20,9 +20,10 @@ import numpy as np
 from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
 from ngf_spectral.analysis.hstop import problem_hstop
-from ngf_spectral.errors import NoSteadyStateError
+from ngf_spectral.errors import ConvergenceError, NoSteadyStateError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc, scaled_problem
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, resolve_rheology
+from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
 from ngf_spectral.results import Result
 from ngf_spectral.solvers.bvp import SteadyState, rescaled_state
 from ngf_spectral.solvers.continuation import Branch, follow_branch, march, solve_direct
@@ -136,6 +137,11 @@ class InclineFlow(Result):
         and ``message`` say so.  Such a flow is returned, flagged, not as if accurate.
     shortfall : str
         Why ``converged`` is False (empty otherwise).
+    coexisting_Fr : float or None
+        At rest with a velocity-weakening law: the Froude number of the stable
+        flowing state that coexists with rest (the layer is bistable, H_stop < H <=
+        H_start, and which state it is in depends on its history); None if none.
+        ``hstop_over_d`` is then rest's threshold, H_start.
     N : int
         Polynomial degree of the solution (or of the eigen-solve when static).
     error_estimate : float
@@ -168,6 +174,7 @@ class InclineFlow(Result):
     version: str = __version__
     converged: bool = True
     shortfall: str = ""
+    coexisting_Fr: float | None = None
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         """Inputs, the scalar results and the profiles ``z, g, shear_rate, velocity`` (for export)."""
@@ -183,6 +190,10 @@ class InclineFlow(Result):
             text = f"flowing: H = {self.H_over_d:.6g} d > H_stop = {self.hstop_over_d:.6g} d, resolved at N = {self.N}"
         else:
             text = f"at rest: H = {self.H_over_d:.6g} d <= H_stop = {self.hstop_over_d:.6g} d (growth rate of g = 0 <= 0)"
+        if self.coexisting_Fr is not None:
+            text = (f"at rest (stable): H = {self.H_over_d:.6g} d <= H_start = {self.hstop_over_d:.6g} d, and a stable "
+                    f"flowing state with Fr = {self.coexisting_Fr:.6g} coexists: the layer is bistable, which state it "
+                    "is in depends on its history (analysis.hysteresis.hstop_fold gives H_stop)")
         return f"{text}; {self.shortfall}" if self.shortfall else text
 
     def as_dict(self, profiles: bool = False) -> dict[str, object]:
@@ -276,10 +287,35 @@ def solve_incline(
                   surface=problem.surface.name, base=problem.base.name, hstop_over_d=hs,
                   static_growth_rate=rate)
     if rate <= 0 or not H_over_d > hs:
-        return _static_flow(static if static is not None else spectrum(problem, modes=1), common)
+        rest = _static_flow(static if static is not None else spectrum(problem, modes=1), common)
+        return _with_coexisting_flow(rest, rh, problem)
     _check_flowing_range(problem, hs, problem.H)
+    if _subcritical(rh):
+        return _flow_from_state(_upper_branch(rh, theta, problem, tol), mu, common, tol)
     st = rescaled_state(solve_direct(unit_scaled(problem).with_H, hs, problem.H, tol=tol), problem)
     return _flow_from_state(st, mu, common, tol)
+
+
+def _subcritical(rheology: Rheology) -> bool:
+    """A velocity-weakening law: rest loses stability at H_start to a branch that runs backwards."""
+    return isinstance(rheology, VelocityWeakeningRheology) and rheology.delta_mu > 0
+
+
+def _upper_branch(rheology: Rheology, theta: float, problem: FluidityProblem, tol: float) -> SteadyState:
+    """The flowing state of a subcritical law: Newton from the upper-branch profile (not a
+    continuation from H_start, whose weakly nonlinear start lies on the unstable branch)."""
+    from ngf_spectral.analysis.hysteresis import (
+        upper_branch_state,  # hysteresis builds on this module
+    )
+
+    assert isinstance(rheology, VelocityWeakeningRheology)
+    st = upper_branch_state(rheology, theta, problem.H, z_top=problem.z_top, surface=problem.surface,
+                            base=problem.base, tol=tol)
+    if st is None:
+        raise ConvergenceError(f"no flowing state found at H_over_d = {problem.H!r} (velocity-weakening law, "
+                               "Newton from the upper-branch profile)", H=problem.H,
+                               suggestion="analysis.hysteresis.flowing_branch traces the branch through its fold")
+    return st
 
 
 def incline_curve(
@@ -317,7 +353,10 @@ def incline_curve(
     if np.any(flowing):
         targets = np.unique(Hs[flowing])
         _check_flowing_range(problem, hs, float(targets[-1]))
-        states = march(unit_scaled(problem).with_H, hs, targets, tol=tol)
+        if _subcritical(rh):  # no continuation from a subcritical onset: each point on its own
+            states = [_upper_branch(rh, float(theta_deg), problem.with_H(float(H)), tol) for H in targets]
+        else:
+            states = march(unit_scaled(problem).with_H, hs, targets, tol=tol)
         solved = {float(H): rescaled_state(st, problem.with_H(float(H))) for H, st in zip(targets, states, strict=True)}
     for i, H in enumerate(Hs):
         p = problem.with_H(float(H))
@@ -333,7 +372,7 @@ def incline_curve(
         if not flowing[i] or rate <= 0:
             if flowing[i]:  # rate <= 0 by round-off just above H_stop: report it on a grid
                 static = spectrum(p, modes=1)
-            out[i] = _static_flow(static, common)
+            out[i] = _with_coexisting_flow(_static_flow(static, common), rh, p)
         else:
             out[i] = _flow_from_state(solved[float(H)], mu, common, tol)
     return out  # type: ignore[return-value]
@@ -376,6 +415,24 @@ def _static_flow(static: Spectrum, common: dict[str, object]) -> InclineFlow:
     return InclineFlow(flowing=False, z=z, g=zeros, shear_rate=zeros, velocity=zeros,
                        surface_velocity=0.0, Fr=0.0, N=static.N,
                        error_estimate=float(static.error_estimate[0]), **common)  # type: ignore[arg-type]
+
+
+def _with_coexisting_flow(rest: InclineFlow, rheology: Rheology, problem: FluidityProblem) -> InclineFlow:
+    """``rest``, told of a stable flowing state beside it (velocity-weakening laws only: bistability).
+
+    Without this a layer between the fold H_stop and H_start would be reported at rest
+    with no word of the flowing state it can equally be in -- the wrong branch, silently.
+    """
+    if not (isinstance(rheology, VelocityWeakeningRheology) and rheology.delta_mu > 0
+            and math.isfinite(rest.hstop_over_d)):
+        return rest
+    from ngf_spectral.analysis.hysteresis import coexisting_flow  # hysteresis builds on this module
+
+    st = coexisting_flow(rheology, rest.theta_deg, rest.H_over_d, z_top=problem.z_top, surface=problem.surface,
+                         base=problem.base)
+    if st is None:
+        return rest
+    return dataclasses.replace(rest, coexisting_Fr=float(st.froude_number(math.tan(math.radians(rest.theta_deg)))))
 
 
 def _distinct_nodes(z: np.ndarray) -> np.ndarray:
