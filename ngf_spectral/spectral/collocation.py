@@ -1,23 +1,31 @@
 """Piecewise Chebyshev rectangular collocation of the fluidity equation.
 
-The fluidity equation is written as a first-order system for ``g`` and the
-flux ``w = dg/dz`` in a reference coordinate ``y in [0, 1]``::
+The steady fluidity equation (the steady form of Eqs. 7 and 17 on the incline,
+Eq. 9; Eq. 18 scaled) and its linearisations are written as a first-order
+system for ``g`` and the flux ``w = dg/dz`` in a reference coordinate
+``y in [0, 1]``::
 
     g_y = z_y w,        w_y = -z_y (c(z) g - b g^2 / sqrt(z + z_top)),
 
-where ``z(y)`` is one of two maps:
+where ``z(y)`` is the ``"sqrt"`` map ``sqrt(z + z_top) = x0 + (x1 - x0) y``
+(then ``z_y`` and ``z_y / sqrt(z + z_top)`` are polynomials, so the
+``z^(-1/2)`` singularity of the exact problem, ``z_top = 0``, and the
+``z^(3/2)`` term it puts into ``g`` are gone: ``g`` and ``w`` are analytic in
+``y`` and collocation converges spectrally) or the ``"linear"`` map ``z = H y``
+(for the static state or ``z_top > 0``).  A second-order form in ``x`` would
+need a degenerate-point condition and lose digits like ``N^4``; this
+first-order form keeps round-off level accuracy (tests/test_collocation.py).
 
-``"sqrt"``
-    ``sqrt(z + z_top) = x0 + (x1 - x0) y``.  Then ``z_y = 2 x L`` and
-    ``z_y / sqrt(z + z_top) = 2 L`` are polynomials, so the ``z^(-1/2)``
-    singularity of the exact problem (``z_top = 0``) and the ``z^(3/2)`` term
-    it puts into ``g`` are gone: ``g`` and ``w`` are analytic in ``y`` and
-    collocation converges spectrally.  (A second-order form in ``x`` needs a
-    degenerate-point condition and loses digits like ``N^4``; this first-order
-    form keeps round-off level accuracy -- see tests/test_collocation.py.)
-``"linear"``
-    ``z = H y``, for the static state ``g = 0`` (no ``1/sqrt`` term) or
-    ``z_top > 0``.
+Three objects, one seam each:
+
+* :class:`~ngf_spectral.spectral.piecewise.PiecewiseChebyshev` -- the pieces in
+  ``y``: nodes, collocation points, resampling and differentiation blocks,
+  interpolation, quadrature, transfer between layouts;
+* :class:`~ngf_spectral.spectral.grid.LayerGrid` -- those pieces on the layer
+  through a :class:`~ngf_spectral.spectral.grid.DepthMap`: depths, the metric
+  ``z_y``, integrals and interpolation in ``z``;
+* :class:`Mesh` (here) -- the equation on a grid: the unknowns ``[g; H w]``,
+  the operator rows and the constraints.
 
 The unknowns are the values of ``g`` then of ``w`` at the Chebyshev--Lobatto
 points of every piece.  The boundary conditions and the continuity of ``g``
@@ -26,81 +34,25 @@ and ``w`` between pieces are constraints; each equation is collocated at
 (rectangular collocation, Driscoll & Hale, IMA J. Numer. Anal. 36, 108
 (2016)), so the discrete system is square and no boundary row is mixed into
 the operator -- which keeps spurious eigenvalues out of the spectrum.
+
+The module also holds the layout policy: layer-adapted breakpoints
+(:func:`layer_breakpoints`) and a-priori degrees (:func:`apriori_degrees`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
 from functools import cached_property, lru_cache
 
 import numpy as np
 import scipy.linalg as sla
 
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
-from ngf_spectral.spectral import chebyshev as cheb
+from ngf_spectral.spectral.grid import DepthMap, LayerGrid
+from ngf_spectral.spectral.piecewise import Layout, Piece, PiecewiseChebyshev
 
 __all__ = ["Piece", "Mesh", "build_mesh", "layer_breakpoints", "relayout", "apriori_degrees", "apriori_mesh"]
-
-
-@lru_cache(maxsize=256)
-def _reference_matrices(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(Lobatto points, first-kind points, P, P @ D) on [-1, 1]; every piece is an affine image."""
-    y = cheb.cheb_points(n)
-    t = cheb.cheb_points_first_kind(n)
-    P = cheb.interp_matrix(n, t)
-    PD = P @ cheb.diff_matrix(n)
-    for arr in (y, t, P, PD):
-        arr.setflags(write=False)
-    return y, t, P, PD
-
-
-def _piece_matrices(n: int, y0: float, y1: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(Lobatto points, collocation points, P, P @ D) of the piece ``[y0, y1]``.
-
-    Resampling does not depend on the interval and differentiation only
-    scales, so all pieces of degree ``n`` share one set of reference matrices.
-    """
-    y, t, P, PD = _reference_matrices(n)
-    half, mid = 0.5 * (y1 - y0), 0.5 * (y1 + y0)
-    yy = mid + half * y
-    yy[0], yy[-1] = y0, y1
-    return yy, mid + half * t, P, PD / half
-
-
-@lru_cache(maxsize=256)
-def _block_operators(layout: tuple[tuple[int, float, float], ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(P, PD, t) assembled over all pieces of a layout ``((n, y0, y1), ...)``.
-
-    A continuation rebuilds the mesh for every parameter value with the same
-    layout; only the metric (z_y, ...) changes, so these blocks are shared.
-    """
-    mats = [_piece_matrices(*key) for key in layout]
-    P = sla.block_diag(*[m[2] for m in mats])
-    PD = sla.block_diag(*[m[3] for m in mats])
-    t = np.concatenate([m[1] for m in mats])
-    for arr in (P, PD, t):
-        arr.setflags(write=False)
-    return P, PD, t
-
-
-@lru_cache(maxsize=64)  # a few MB at most for the largest layouts
-def _transfer_matrix(source: tuple[tuple[int, float, float], ...],
-                     target: tuple[tuple[int, float, float], ...]) -> np.ndarray:
-    """Interpolation from the nodes of layout ``source`` to those of ``target``
-    (the matrix of :meth:`Mesh.evaluate_y`, row for row): a sweep transfers
-    between the same two layouts many times."""
-    bp = np.array([y0 for _, y0, _ in source] + [source[-1][2]])
-    y = np.clip(np.concatenate([_piece_matrices(*key)[0] for key in target]), 0.0, 1.0)
-    offsets = np.concatenate([[0], np.cumsum([n + 1 for n, _, _ in source])]).astype(int)
-    T = np.zeros((y.size, int(offsets[-1])))
-    idx = np.clip(np.searchsorted(bp, y, side="right") - 1, 0, len(source) - 1)
-    for j, (n, y0, y1) in enumerate(source):
-        sel = np.flatnonzero(idx == j)
-        if sel.size:
-            T[sel, offsets[j] : offsets[j + 1]] = cheb.interp_matrix(n, y[sel], y0, y1)
-    T.setflags(write=False)
-    return T
 
 
 #: Templates of :meth:`Mesh.system_matrix` shared by the meshes of one
@@ -109,53 +61,15 @@ def _transfer_matrix(source: tuple[tuple[int, float, float], ...],
 _TEMPLATES: dict[tuple[object, ...], np.ndarray] = {}
 
 
-@lru_cache(maxsize=512)
-def _piece_operator(kind: str, n: int, y0: float, y1: float) -> np.ndarray:
-    """Cached ``diff_matrix`` / ``integration_matrix`` of one piece (read-only):
-    every solve of a sweep or of a single point builds the same few."""
-    M = (cheb.diff_matrix if kind == "diff" else cheb.integration_matrix)(n, y0, y1)
-    M.setflags(write=False)
-    return M
-
-
-@lru_cache(maxsize=256)
-def _quadrature_y(layout: tuple[tuple[int, float, float], ...]) -> np.ndarray:
-    """Clenshaw--Curtis weights in ``y`` over all pieces of a layout."""
-    w = np.concatenate([cheb.clenshaw_curtis_weights(n, y0, y1) for n, y0, y1 in layout])
-    w.setflags(write=False)
-    return w
-
-
-@dataclass(frozen=True)
-class Piece:
-    """One Chebyshev piece ``[y0, y1]`` with ``n + 1`` Lobatto points."""
-
-    y0: float
-    y1: float
-    n: int
-
-    @property
-    def y(self) -> np.ndarray:
-        return _piece_matrices(self.n, self.y0, self.y1)[0]
-
-    @property
-    def t(self) -> np.ndarray:
-        """The ``n`` first-kind collocation points."""
-        return _piece_matrices(self.n, self.y0, self.y1)[1]
-
-    @property
-    def P(self) -> np.ndarray:
-        """Lobatto values -> values at the collocation points."""
-        return _piece_matrices(self.n, self.y0, self.y1)[2]
-
-    @property
-    def PD(self) -> np.ndarray:
-        """Lobatto values -> derivative (in y) at the collocation points."""
-        return _piece_matrices(self.n, self.y0, self.y1)[3]
-
-
 class Mesh:
-    """A piecewise Chebyshev discretisation of ``[0, H]`` for one problem.
+    """The fluidity equation of one problem, collocated on a :class:`~ngf_spectral.spectral.grid.LayerGrid`.
+
+    The grid (pieces, map, quadrature, interpolation) is :attr:`grid`; the
+    mesh adds what belongs to the equation: the unknowns ``[g; H w]``, the
+    rows of the first-order system (operator template, coefficient rows, mass
+    matrix) and the constraints (boundary conditions and interface
+    continuity).  The grid's attributes are also the mesh's (``mesh.z``,
+    ``mesh.evaluate``, ...), under the names they always had.
 
     Parameters
     ----------
@@ -171,119 +85,41 @@ class Mesh:
     def __init__(
         self,
         problem: FluidityProblem,
-        breakpoints: np.ndarray | list[float],
-        n: int | list[int],
+        breakpoints: Sequence[float] | np.ndarray,
+        n: int | Sequence[int] | np.ndarray,
         coordinate: str = "sqrt",
     ) -> None:
-        bp = np.asarray(breakpoints, dtype=float)
-        if bp.ndim != 1 or bp.size < 2 or bp[0] != 0.0 or bp[-1] != 1.0 or np.any(np.diff(bp) <= 0):
-            raise ValueError(f"breakpoints must increase from 0 to 1, got {bp!r}")
-        if coordinate not in ("sqrt", "linear"):
-            raise ValueError(f"coordinate = {coordinate!r} is not one of sqrt, linear")
-        ns = [int(v) for v in n] if isinstance(n, list | tuple | np.ndarray) else [int(n)] * (bp.size - 1)
-        if len(ns) != bp.size - 1 or min(ns) < 4:
-            raise ValueError(f"n must give one degree >= 4 per piece, got {n!r}")
-        if coordinate == "linear" and problem.z_top == 0.0 and problem.b != 0.0:
-            # the g^2 coefficient is singular at z = 0 in this coordinate
-            pass
+        basis = PiecewiseChebyshev(breakpoints, n)
+        self._attach(problem, LayerGrid(basis, DepthMap(problem.H, problem.z_top, coordinate)))
+
+    @classmethod
+    def on_grid(cls, problem: FluidityProblem, grid: LayerGrid) -> Mesh:
+        """The mesh of ``problem`` on an existing grid, shared (its map must be the problem's H and z_top)."""
+        if (grid.map.H, grid.map.z_top) != (problem.H, problem.z_top):
+            raise ValueError(f"the grid maps H = {grid.map.H!r}, z_top = {grid.map.z_top!r}; the problem has "
+                             f"H = {problem.H!r}, z_top = {problem.z_top!r}")
+        mesh = cls.__new__(cls)
+        mesh._attach(problem, grid)
+        return mesh
+
+    def _attach(self, problem: FluidityProblem, grid: LayerGrid) -> None:
         self.problem = problem
-        self.coordinate = coordinate
-        self.breakpoints = bp
-        self.pieces = [Piece(float(bp[j]), float(bp[j + 1]), ns[j]) for j in range(len(ns))]
-        self.offsets = np.concatenate([[0], np.cumsum([p.n + 1 for p in self.pieces])]).astype(int)
-        self.row_offsets = np.concatenate([[0], np.cumsum([p.n for p in self.pieces])]).astype(int)
-        H, zt = problem.H, problem.z_top
-        self._x0 = math.sqrt(zt)
-        self._L = math.sqrt(H + zt) - self._x0
+        self.grid = grid
+        # plain attributes: read in every residual evaluation
+        #: number of Lobatto nodes (interfaces counted once per piece)
+        self.S: int = grid.S
+        #: total polynomial degree, the resolution reported in results
+        self.N: int = grid.N
+        self.layout: Layout = grid.layout
 
-    # -- sizes ---------------------------------------------------------------
-    @property
-    def S(self) -> int:
-        """Number of Lobatto nodes (interfaces counted once per piece)."""
-        return int(self.offsets[-1])
+    def __repr__(self) -> str:
+        return f"Mesh({self.problem!r}, {self.grid!r})"
 
+    # -- the unknowns -------------------------------------------------------------
     @property
     def size(self) -> int:
         """Number of unknowns: g and w at every node."""
         return 2 * self.S
-
-    @property
-    def N(self) -> int:
-        """Total polynomial degree, the resolution reported in results."""
-        return int(sum(p.n for p in self.pieces))
-
-    # -- geometry ------------------------------------------------------------
-    def z_of_y(self, y: np.ndarray) -> np.ndarray:
-        y = np.asarray(y, dtype=float)
-        if self.coordinate == "linear":
-            return self.problem.H * y
-        x = self._x0 + self._L * y
-        return np.maximum(x * x - self.problem.z_top, 0.0)
-
-    def y_of_z(self, z: np.ndarray) -> np.ndarray:
-        z = np.asarray(z, dtype=float)
-        if self.coordinate == "linear":
-            return z / self.problem.H
-        return (np.sqrt(z + self.problem.z_top) - self._x0) / self._L
-
-    def _zy(self, y: np.ndarray) -> np.ndarray:
-        """``dz/dy``."""
-        if self.coordinate == "linear":
-            return np.full_like(y, self.problem.H)
-        return 2.0 * (self._x0 + self._L * y) * self._L
-
-    def _zy_rsq(self, y: np.ndarray) -> np.ndarray:
-        """``z_y / sqrt(z + z_top)``, finite on the sqrt map even at z = 0."""
-        if self.coordinate == "linear":
-            with np.errstate(divide="ignore"):
-                return self.problem.H / np.sqrt(self.problem.H * y + self.problem.z_top)
-        return np.full_like(y, 2.0 * self._L)
-
-    @cached_property
-    def y(self) -> np.ndarray:
-        """All Lobatto nodes (interfaces appear twice, once per piece)."""
-        return np.concatenate([p.y for p in self.pieces])
-
-    @cached_property
-    def z(self) -> np.ndarray:
-        return self.z_of_y(self.y)
-
-    @cached_property
-    def layout(self) -> tuple[tuple[int, float, float], ...]:
-        return tuple((p.n, p.y0, p.y1) for p in self.pieces)
-
-    @property
-    def t(self) -> np.ndarray:
-        """All collocation points."""
-        return _block_operators(self.layout)[2]
-
-    @cached_property
-    def z_t(self) -> np.ndarray:
-        """Depths of the collocation points."""
-        return self.z_of_y(self.t)
-
-    @cached_property
-    def zy_t(self) -> np.ndarray:
-        return self._zy(self.t)
-
-    @cached_property
-    def zy_rsq_t(self) -> np.ndarray:
-        return self._zy_rsq(self.t)
-
-    @cached_property
-    def dz_dy(self) -> np.ndarray:
-        return self._zy(self.y)
-
-    # -- block operators -----------------------------------------------------
-    @property
-    def P(self) -> np.ndarray:
-        """Block-diagonal resampling: nodal values -> values at collocation points."""
-        return _block_operators(self.layout)[0]
-
-    @property
-    def PD(self) -> np.ndarray:
-        """Block-diagonal: nodal values -> y-derivative at collocation points."""
-        return _block_operators(self.layout)[1]
 
     @property
     def flux_scale(self) -> float:
@@ -300,6 +136,7 @@ class Mesh:
         """``(g, w)`` -> the unknown vector ``[g; H w]``."""
         return np.concatenate([g, self.flux_scale * w])
 
+    # -- the operator ----------------------------------------------------------------
     def system_matrix(self, c_t: np.ndarray, extra_g_t: np.ndarray | None = None) -> np.ndarray:
         """Rows of the linear system ``g_y - z_y w = 0``, ``w_y + z_y c g (+ extra g) = 0``
         followed by the constraints, for the unknowns ``[g; H w]`` (flux rows
@@ -395,63 +232,21 @@ class Mesh:
         E[elim, :] = -np.linalg.solve(C[:, elim], C[:, free])
         return E
 
-    # -- functions on the mesh ----------------------------------------------
-    def integrate_rsq(self, values: np.ndarray) -> float:
-        """``int_0^H f / sqrt(z + z_top) dz`` from nodal values (finite at z = 0 on the sqrt map)."""
-        return float(_quadrature_y(self.layout) @ (values * self._zy_rsq(self.y)))
-
-    def piece_values(self, values: np.ndarray) -> list[np.ndarray]:
-        return [values[self.offsets[j] : self.offsets[j + 1]] for j in range(len(self.pieces))]
-
-    def coefficients(self, values: np.ndarray) -> list[np.ndarray]:
-        """Chebyshev coefficients of each piece of nodal values (length S)."""
-        return [cheb.vals2coeffs(v) for v in self.piece_values(values)]
-
-    @cached_property
-    def quadrature_weights(self) -> np.ndarray:
-        """Weights for ``int_0^H f dz`` from the nodal values of ``f``."""
-        return _quadrature_y(self.layout) * self.dz_dy
-
-    def evaluate_y(self, values: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Interpolate nodal values (length S) to reference coordinates ``y``."""
-        y = np.clip(np.atleast_1d(np.asarray(y, dtype=float)), 0.0, 1.0)
-        out = np.empty_like(y)
-        idx = np.clip(np.searchsorted(self.breakpoints, y, side="right") - 1, 0, len(self.pieces) - 1)
-        for j, (p, v) in enumerate(zip(self.pieces, self.piece_values(values), strict=True)):
-            sel = idx == j
-            if np.any(sel):
-                out[sel] = cheb.bary_interp(v, y[sel], p.y0, p.y1)
-        return out
-
-    def evaluate(self, values: np.ndarray, z: np.ndarray) -> np.ndarray:
-        """Interpolate nodal values (length S) to depths ``z``."""
-        return self.evaluate_y(values, self.y_of_z(np.atleast_1d(np.asarray(z, dtype=float))))
-
-    def integral_to_base(self, values: np.ndarray) -> np.ndarray:
-        """Nodal values of ``int_z^H f dz'`` (the velocity, Eq. 19, up to mu)."""
-        f = values * self.dz_dy
-        cum = []
-        total = 0.0
-        for p, v in zip(self.pieces, self.piece_values(f), strict=True):
-            c = _piece_operator("int", p.n, p.y0, p.y1) @ v + total
-            cum.append(c)
-            total = float(c[-1])
-        return total - np.concatenate(cum)
-
-    def diff_y(self, values: np.ndarray) -> np.ndarray:
-        """``d/dy`` of nodal values (length S), piece by piece (spectral differentiation)."""
-        return np.concatenate([_piece_operator("diff", p.n, p.y0, p.y1) @ v
-                               for p, v in zip(self.pieces, self.piece_values(values), strict=True)])
-
+    # -- other meshes ---------------------------------------------------------------
     def with_problem(self, problem: FluidityProblem) -> Mesh:
-        """The same pieces for another problem (e.g. another H along a branch)."""
-        return Mesh(problem, self.breakpoints, [p.n for p in self.pieces], self.coordinate)
+        """The same pieces for another problem (e.g. another H along a branch).
 
-    def refined(self, factor: float = 1.5, which: list[bool] | None = None) -> Mesh:
+        With the same ``H`` and ``z_top`` the grid itself is shared (only the
+        coefficients or the BCs differ), else its basis on the new map.
+        """
+        grid = self.grid
+        if (problem.H, problem.z_top) != (grid.map.H, grid.map.z_top):
+            grid = grid.with_map(DepthMap(problem.H, problem.z_top, grid.map.coordinate))
+        return Mesh.on_grid(problem, grid)
+
+    def refined(self, factor: float = 1.5, which: Sequence[bool] | None = None) -> Mesh:
         """The same pieces with the degrees of ``which`` (default all) multiplied by ``factor``."""
-        sel = [True] * len(self.pieces) if which is None else which
-        ns = [int(math.ceil(p.n * factor)) if s else p.n for p, s in zip(self.pieces, sel, strict=True)]
-        return Mesh(self.problem, self.breakpoints, ns, self.coordinate)
+        return Mesh.on_grid(self.problem, self.grid.refined(factor, which))
 
     def transfer(self, u: np.ndarray, other: Mesh) -> np.ndarray:
         """A state ``[g; H w]`` on ``other``, identified through ``y``.
@@ -461,8 +256,114 @@ class Mesh:
         """
         if other.layout == self.layout:
             return np.array(u, dtype=float)
-        T = _transfer_matrix(self.layout, other.layout)
+        T = self.grid.basis.transfer_matrix(other.grid.basis)
         return np.concatenate([T @ u[: self.S], T @ u[self.S :]])
+
+    # -- the grid's, under the mesh's names (delegation, see LayerGrid) -----------------
+    @property
+    def coordinate(self) -> str:
+        return self.grid.map.coordinate
+
+    @property
+    def breakpoints(self) -> np.ndarray:
+        return self.grid.basis.breakpoints
+
+    @property
+    def pieces(self) -> list[Piece]:
+        return self.grid.basis.pieces
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """Start of each piece in a value vector (its last entry is S)."""
+        return self.grid.basis.offsets
+
+    @property
+    def row_offsets(self) -> np.ndarray:
+        """Start of each piece's collocation points."""
+        return self.grid.basis.row_offsets
+
+    @property
+    def y(self) -> np.ndarray:
+        """All Lobatto nodes (interfaces appear twice, once per piece)."""
+        return self.grid.y
+
+    @property
+    def t(self) -> np.ndarray:
+        """All collocation points."""
+        return self.grid.t
+
+    @property
+    def z(self) -> np.ndarray:
+        """Depths of the nodes."""
+        return self.grid.z
+
+    @property
+    def z_t(self) -> np.ndarray:
+        """Depths of the collocation points."""
+        return self.grid.z_t
+
+    @property
+    def zy_t(self) -> np.ndarray:
+        """``z_y`` at the collocation points."""
+        return self.grid.zy_t
+
+    @property
+    def zy_rsq_t(self) -> np.ndarray:
+        """``z_y / sqrt(z + z_top)`` at the collocation points."""
+        return self.grid.zy_rsq_t
+
+    @property
+    def dz_dy(self) -> np.ndarray:
+        """``z_y`` at the nodes."""
+        return self.grid.dz_dy
+
+    @property
+    def P(self) -> np.ndarray:
+        """Block-diagonal resampling: nodal values -> values at collocation points."""
+        return self.grid.basis.P
+
+    @property
+    def PD(self) -> np.ndarray:
+        """Block-diagonal: nodal values -> y-derivative at collocation points."""
+        return self.grid.basis.PD
+
+    @property
+    def quadrature_weights(self) -> np.ndarray:
+        """Weights for ``int_0^H f dz`` from the nodal values of ``f``."""
+        return self.grid.quadrature_weights
+
+    def z_of_y(self, y: np.ndarray | float) -> np.ndarray:
+        return self.grid.map.z_of_y(y)
+
+    def y_of_z(self, z: np.ndarray | float) -> np.ndarray:
+        return self.grid.map.y_of_z(z)
+
+    def integrate_rsq(self, values: np.ndarray) -> float:
+        """``int_0^H f / sqrt(z + z_top) dz`` from nodal values (finite at z = 0 on the sqrt map)."""
+        return self.grid.integrate_rsq(values)
+
+    def piece_values(self, values: np.ndarray) -> list[np.ndarray]:
+        return self.grid.basis.piece_values(values)
+
+    def coefficients(self, values: np.ndarray) -> list[np.ndarray]:
+        """Chebyshev coefficients of each piece of nodal values (length S)."""
+        return self.grid.basis.coefficients(values)
+
+    def evaluate_y(self, values: np.ndarray, y: np.ndarray | float) -> np.ndarray:
+        """Interpolate nodal values (length S) to reference coordinates ``y``."""
+        return self.grid.basis.evaluate(values, y)
+
+    def evaluate(self, values: np.ndarray, z: np.ndarray | float) -> np.ndarray:
+        """Interpolate nodal values (length S) to depths ``z``."""
+        return self.grid.evaluate(values, z)
+
+    def integral_to_base(self, values: np.ndarray) -> np.ndarray:
+        """Nodal values of ``int_z^H f dz'`` (the velocity, Eq. 19, up to mu)."""
+        return self.grid.integral_to_base(values)
+
+    def diff_y(self, values: np.ndarray) -> np.ndarray:
+        """``d/dy`` of nodal values (length S), piece by piece (spectral differentiation)."""
+        return self.grid.basis.diff(values)
 
 
 def layer_breakpoints(problem: FluidityProblem, coordinate: str = "sqrt") -> np.ndarray:
@@ -492,7 +393,7 @@ def layer_breakpoints(problem: FluidityProblem, coordinate: str = "sqrt") -> np.
 def _layer_breakpoints(R: float, H: float, z_top: float, coordinate: str) -> np.ndarray:
     """:func:`layer_breakpoints` for ``R`` already rounded (cached: a sweep asks
     for the same layout at every point of a quarter octave)."""
-    mesh = Mesh(FluidityProblem(a=1.0, b=0.0, H=H, z_top=z_top), [0.0, 1.0], 4, coordinate)
+    depth_map = DepthMap(H, z_top, coordinate)
     y_pts: list[float] = []
     width = 2.0 / math.sqrt(R)
     while width < 0.4:
@@ -500,7 +401,7 @@ def _layer_breakpoints(R: float, H: float, z_top: float, coordinate: str) -> np.
         width *= 3.0
     depth = 2.0 * H / R
     while depth < 0.4 * H:
-        y_pts.append(float(mesh.y_of_z(np.array([H - depth]))[0]))
+        y_pts.append(float(depth_map.y_of_z(np.array([H - depth]))[0]))
         depth *= 8.0
     y = np.unique(np.concatenate([[0.0, 1.0], y_pts]))
     # merge breakpoints closer than a fraction of the base layer's width in y
