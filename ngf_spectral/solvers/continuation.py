@@ -284,6 +284,121 @@ def _corrector(
     return None
 
 
+# -- following the branch by pseudo-arclength ----------------------------------------
+@dataclass(frozen=True, eq=False)
+class _ArcPoint:
+    """The last accepted point of :func:`follow_branch` and the one before it.
+
+    The secant through the two is the tangent (the previous point of the first
+    one is the bifurcation itself, ``g = 0`` at ``lambda = 0``); ``W`` is the
+    arclength norm's weights on ``mesh`` (:func:`_arc_weights`).
+    """
+
+    mesh: Mesh
+    u: np.ndarray
+    lam: float
+    u_prev: np.ndarray
+    lam_prev: float
+    W: np.ndarray
+
+    def secant(self) -> tuple[np.ndarray, float, float]:
+        """``(tau_u, tau_lam, d lambda)``: the unit secant in the weighted norm, and its raw step in lambda."""
+        du, dl = self.W * (self.u - self.u_prev), self.lam - self.lam_prev
+        norm = math.sqrt(float(du @ du) + dl * dl)
+        return du / norm, dl / norm, dl
+
+    def predict(self, h: float, tau_u: np.ndarray, tau_lam: float, dl: float) -> tuple[np.ndarray, float]:
+        """The predictor ``h`` along the secant: ``(u_pred, lam_pred)``.
+
+        W is zero on the flux, so the tangent says nothing about it: the flux
+        is predicted by the secant in lambda instead.
+        """
+        S = self.mesh.S
+        Winv = np.divide(1.0, self.W, out=np.zeros_like(self.W), where=self.W > 0)
+        u_pred = self.u + h * tau_u * Winv
+        if dl != 0:
+            u_pred[S:] = self.u[S:] + (h * tau_lam / dl) * (self.u[S:] - self.u_prev[S:])
+        return u_pred, self.lam + h * tau_lam
+
+
+class _Recorder:
+    """Appends accepted points to a branch (:func:`follow_branch`'s bookkeeping).
+
+    With ``monitor_stability`` it computes every point's leading growth rate
+    and bisects for a branch point where the rate changes sign; it returns
+    the callback's verdict (False: stop).
+    """
+
+    def __init__(self, branch: Branch, p_end: float, lam_end: float, tol: float, monitor_stability: bool,
+                 callback: Callable[[BranchPoint], bool | None] | None) -> None:
+        self.branch, self.p_end, self.lam_end, self.tol = branch, p_end, lam_end, tol
+        self.monitor_stability, self.callback = monitor_stability, callback
+
+    def __call__(self, state: SteadyState, lam: float, iters: int, step: float) -> bool:
+        branch = self.branch
+        sigma = growth_rate(state.problem, state) if self.monitor_stability else None
+        # the end is recorded exactly (p_onset * exp(log(p_end/p_onset)) is off by ulps)
+        p = self.p_end if lam == self.lam_end else branch.onset * math.exp(lam)
+        pt = BranchPoint(p, state, iters, step, sigma)
+        if self.monitor_stability and branch.points and branch.points[-1].growth_rate is not None:
+            prev = branch.points[-1]
+            if np.sign(prev.growth_rate) != np.sign(sigma):  # type: ignore[arg-type]
+                branch.branch_points.append(_bisect_branch_point(branch, prev, pt, self.tol))
+        branch.points.append(pt)
+        return self.callback(pt) is not False if self.callback is not None else True
+
+
+def _land_on_end(family: Family, arc: _ArcPoint, p_end: float, lam_end: float, dl: float,
+                 tol: float) -> SteadyState:
+    """The last step: a natural-parameter solve exactly at ``p_end`` from the secant predictor
+    (raises ConvergenceError like :func:`ngf_spectral.solvers.bvp.solve_from`)."""
+    t = (lam_end - arc.lam) / dl if dl != 0 else 0.0
+    end_mesh = _mesh_for(family(p_end), arc.mesh)
+    guess = arc.mesh.transfer(arc.u + t * (arc.u - arc.u_prev), end_mesh)
+    return solve_from(end_mesh, guess, tol=tol)
+
+
+def _corrected(family: Family, p_onset: float, arc: _ArcPoint, u_pred: np.ndarray, lam_pred: float,
+               tau_u: np.ndarray, tau_lam: float, h: float, tol: float,
+               ) -> tuple[np.ndarray, float, Mesh, int] | None:
+    """:func:`_corrector` from the predictor, accepted only on the flowing branch and not
+    thrown far backwards (``lambda_new > lambda - 10 |h|``); None: reject the step."""
+    out = _corrector(family, arc.mesh, p_onset, u_pred, lam_pred, tau_u, tau_lam, arc.W, tol)
+    if out is None:
+        return None
+    u_new, lam_new, mesh_new, _ = out
+    if check_flowing(mesh_new, u_new, tol) is not None or not lam_new > arc.lam - 10 * abs(h):
+        return None
+    return out
+
+
+def _resolved(family: Family, p_onset: float, arc: _ArcPoint, mesh_new: Mesh, u_new: np.ndarray,
+              lam_new: float, tol: float) -> tuple[SteadyState, np.ndarray]:
+    """The corrected point solved to ``tol`` -- on new layer-adapted pieces when the layer
+    structure changed or it is under-resolved -- and the previous point on the same mesh
+    (for the next secant)."""
+    problem_new = family(p_onset * math.exp(lam_new))
+    happy, _ = resolution(mesh_new, u_new, tol)
+    target = _mesh_for(problem_new, mesh_new)
+    if not all(happy) or not np.array_equal(target.breakpoints, mesh_new.breakpoints):
+        state = solve_from(target, mesh_new.transfer(u_new, target), tol=tol)
+        return state, arc.mesh.transfer(arc.u, state.mesh)
+    state = solve_from(mesh_new, u_new, tol=tol)
+    # the Newton refinement may have raised the degrees: the previous point follows
+    return state, (arc.u if state.mesh.N == mesh_new.N else mesh_new.transfer(arc.u, state.mesh))
+
+
+def _rejected(branch: Branch, ds: float) -> float:
+    """Count a rejected step and return the halved step size."""
+    branch.rejected += 1
+    return 0.5 * ds
+
+
+def _next_step(ds: float, iters: int, ds_max: float) -> float:
+    """Step control from the corrector's Newton count: grow when easy, shrink when hard."""
+    return min(ds_max, ds * (1.6 if iters <= 4 else 1.0 if iters <= 6 else 0.6))
+
+
 @blas_capped
 def follow_branch(
     family: Family,
@@ -325,100 +440,166 @@ def follow_branch(
     ------
     ConvergenceError
         The step fell below ``ds_min`` (diagnostics: the branch so far).
+
+    Notes
+    -----
+    Each step: the secant tangent (:meth:`_ArcPoint.secant`), then either the
+    last step onto ``p_end`` (:func:`_land_on_end`) or the predictor, the
+    bordered corrector and its acceptance test (:func:`_corrected`), a fold
+    check, and the solve to ``tol`` on a mesh fit for the new point
+    (:func:`_resolved`); a rejected step is halved.
     """
     if not p_end > p_onset > 0:
         raise ValueError(f"need 0 < p_onset < p_end, got p_onset = {p_onset!r}, p_end = {p_end!r}")
     branch = Branch(family, p_onset)
     lam_end = math.log(p_end / p_onset)
     st = start if start is not None else onset_state(family, p_onset, eps=min(ds, 0.5 * lam_end), tol=tol)
+    record = _Recorder(branch, p_end, lam_end, tol, monitor_stability, callback)
     lam = _infer_lambda(family, st, p_onset)
-    mesh, u = st.mesh, st.u
-
-    def accept(state: SteadyState, lam_v: float, iters: int, step: float) -> bool:
-        sigma = growth_rate(state.problem, state) if monitor_stability else None
-        # the end is recorded exactly (p_onset * exp(log(p_end/p_onset)) is off by ulps)
-        p_v = p_end if lam_v == lam_end else p_onset * math.exp(lam_v)
-        pt = BranchPoint(p_v, state, iters, step, sigma)
-        if monitor_stability and branch.points and branch.points[-1].growth_rate is not None:
-            prev = branch.points[-1]
-            if np.sign(prev.growth_rate) != np.sign(sigma):  # type: ignore[arg-type]
-                branch.branch_points.append(_bisect_branch_point(branch, prev, pt, tol))
-        branch.points.append(pt)
-        return callback(pt) is not False if callback is not None else True
-
-    accept(st, lam, st.newton.iterations, 0.0)
+    record(st, lam, st.newton.iterations, 0.0)
     # secant from the bifurcation (g = 0, lam = 0) gives the first tangent
-    W = _arc_weights(mesh)
-    u_prev, lam_prev = np.zeros_like(u), 0.0
+    arc = _ArcPoint(st.mesh, st.u, lam, np.zeros_like(st.u), 0.0, _arc_weights(st.mesh))
     steps = 0
-    while lam < lam_end - 1e-14:
+    while arc.lam < lam_end - 1e-14:
         steps += 1
         if steps > max_steps:
             raise ConvergenceError(f"more than {max_steps} continuation steps", branch=branch,
                                    suggestion="raise max_steps or ds_max")
-        du, dl = W * (u - u_prev), lam - lam_prev
-        norm = math.sqrt(float(du @ du) + dl * dl)
-        tau_u, tau_lam = du / norm, dl / norm
+        tau_u, tau_lam, dl = arc.secant()
         h = ds
-        if tau_lam > 0 and lam + h * tau_lam >= lam_end:
-            # last step: land exactly on p_end with a natural-parameter solve
-            # from the secant predictor
-            t = (lam_end - lam) / dl if dl != 0 else 0.0
-            end_problem = family(p_end)
-            end_mesh = _mesh_for(end_problem, mesh)
-            guess = mesh.transfer(u + t * (u - u_prev), end_mesh)
+        if tau_lam > 0 and arc.lam + h * tau_lam >= lam_end:
             try:
-                state = solve_from(end_mesh, guess, tol=tol)
+                state = _land_on_end(family, arc, p_end, lam_end, dl, tol)
             except ConvergenceError:
-                ds *= 0.5
-                branch.rejected += 1
+                ds = _rejected(branch, ds)
                 if ds < ds_min:
                     raise
                 continue
-            accept(state, lam_end, state.newton.iterations, lam_end - lam)
-            lam = lam_end
+            record(state, lam_end, state.newton.iterations, lam_end - arc.lam)
             break
-        # W is zero on the flux: predict it by the secant in lambda instead
-        Winv = np.divide(1.0, W, out=np.zeros_like(W), where=W > 0)
-        u_pred = u + h * tau_u * Winv
-        if dl != 0:
-            u_pred[mesh.S :] = u[mesh.S :] + (h * tau_lam / dl) * (u[mesh.S :] - u_prev[mesh.S :])
-        lam_pred = lam + h * tau_lam
-        out = _corrector(family, mesh, p_onset, u_pred, lam_pred, tau_u, tau_lam, W, tol)
-        ok = out is not None
-        if ok:
-            u_new, lam_new, mesh_new, iters = out  # type: ignore[misc]
-            ok = check_flowing(mesh_new, u_new, tol) is None and lam_new > lam - 10 * abs(h)
-        if not ok:
-            branch.rejected += 1
-            ds *= 0.5
+        u_pred, lam_pred = arc.predict(h, tau_u, tau_lam, dl)
+        out = _corrected(family, p_onset, arc, u_pred, lam_pred, tau_u, tau_lam, h, tol)
+        if out is None:
+            ds = _rejected(branch, ds)
             if ds < ds_min:
                 raise ConvergenceError(f"continuation step fell below ds_min = {ds_min:g} at "
-                                       f"p = {p_onset * math.exp(lam):.6g}", branch=branch,
+                                       f"p = {p_onset * math.exp(arc.lam):.6g}", branch=branch,
                                        suggestion="loosen tol or start closer to onset")
             continue
-        if (lam_new - lam) * tau_lam < 0 or (branch.points and (lam_new - lam) * dl < 0):
-            branch.folds.append(p_onset * math.exp(lam))
-        # re-mesh when the layer structure changes or the state is under-resolved
-        problem_new = family(p_onset * math.exp(lam_new))
-        happy, _ = resolution(mesh_new, u_new, tol)
-        target = _mesh_for(problem_new, mesh_new)
-        if not all(happy) or not np.array_equal(target.breakpoints, mesh_new.breakpoints):
-            state = solve_from(target, mesh_new.transfer(u_new, target), tol=tol)
-            u_prev = mesh.transfer(u, state.mesh)
-            mesh, u_new = state.mesh, state.u
-        else:
-            state = solve_from(mesh_new, u_new, tol=tol)
-            u_prev = u
-            mesh = state.mesh
-            if mesh.N != mesh_new.N:
-                u_prev = mesh_new.transfer(u, mesh)
-        lam_prev, lam, u = lam, lam_new, state.u
-        W = _arc_weights(mesh)
-        if not accept(state, lam, iters, h):
+        u_new, lam_new, mesh_new, iters = out
+        if (lam_new - arc.lam) * tau_lam < 0 or (branch.points and (lam_new - arc.lam) * dl < 0):
+            branch.folds.append(p_onset * math.exp(arc.lam))
+        state, u_prev = _resolved(family, p_onset, arc, mesh_new, u_new, lam_new, tol)
+        arc = _ArcPoint(state.mesh, state.u, lam_new, u_prev, arc.lam, _arc_weights(state.mesh))
+        if not record(state, lam_new, iters, h):
             break
-        ds = min(ds_max, ds * (1.6 if iters <= 4 else 1.0 if iters <= 6 else 0.6))
+        ds = _next_step(ds, iters, ds_max)
     return branch
+
+
+# -- sweeps by natural-parameter steps ------------------------------------------------
+def _extrapolate(xs: list[float], us: list[np.ndarray], p: float) -> np.ndarray:
+    """Lagrange extrapolation in ``log p`` through the states ``us`` at ``log p = xs``."""
+    x = math.log(p)
+    guess = np.zeros_like(us[-1])
+    for i, (xi, ui) in enumerate(zip(xs, us, strict=True)):
+        w = 1.0
+        for j, xj in enumerate(xs):
+            if j != i:
+                w *= (x - xj) / (xi - xj)
+        guess += w * ui
+    return guess
+
+
+class _March:
+    """The state of :func:`march`: the last few accepted states (the predictor's
+    history, oldest first), and one factorisation shared by all its solves."""
+
+    def __init__(self, family: Family, p_onset: float, tol: float, p_first: float, first: SteadyState) -> None:
+        self.family, self.p_onset, self.tol = family, p_onset, tol
+        self.hist: list[tuple[float, SteadyState]] = [(p_first, first)]
+        self.cache = FactorCache()
+
+    def push(self, p: float, st: SteadyState) -> SteadyState:
+        """Accept ``st`` at ``p`` (error estimate raised to the near-onset floor) into the history."""
+        st = _onset_conditioning(st, p / self.p_onset - 1.0)
+        self.hist.append((p, st))
+        del self.hist[:-_NPRED]
+        return st
+
+    def history_on(self, mesh: Mesh) -> tuple[list[float], list[np.ndarray]]:
+        """``(log p, u)`` of the history, the states transferred to ``mesh``."""
+        return ([math.log(q) for q, _ in self.hist],
+                [st.u if st.mesh.layout == mesh.layout else st.mesh.transfer(st.u, mesh) for _, st in self.hist])
+
+    def predict(self, p: float) -> tuple[Mesh, np.ndarray]:
+        """A mesh for ``family(p)`` and the predictor on it."""
+        p1, s1 = self.hist[-1]
+        mesh = relayout(s1.mesh, self.family(p), self.tol)
+        if len(self.hist) == 1:
+            # onset scaling: the amplitude grows like p/p_onset - 1
+            u1 = s1.mesh.transfer(s1.u, mesh) if mesh.layout != s1.mesh.layout else s1.u
+            return mesh, u1 * ((p / self.p_onset - 1.0) / (p1 / self.p_onset - 1.0))
+        # Lagrange extrapolation in log p through the last (up to) _NPRED states
+        return mesh, _extrapolate(*self.history_on(mesh), p)
+
+    def solve_one(self, target: float, max_bisections: int) -> SteadyState:
+        """The state at ``target``; a step that fails is halved in ``log p`` and retried."""
+        pending = [target]
+        tries = 0
+        while pending:
+            p = pending[-1]
+            mesh, guess = self.predict(p)
+            try:
+                st = solve_from(mesh, guess, tol=self.tol, cache=self.cache)
+            except ConvergenceError:
+                tries += 1
+                if tries > max_bisections:
+                    raise
+                pending.append(math.sqrt(self.hist[-1][0] * p))
+                continue
+            self.push(p, st)
+            pending.pop()
+        return self.hist[-1][1]
+
+    def batch_group(self, targets: np.ndarray) -> list[tuple[float, Mesh, np.ndarray]]:
+        """The leading targets that share the last state's geometry and the first target's
+        layout -- hence one system template -- with their meshes and predictors."""
+        if len(self.hist) < _NPRED or _BATCH <= 1:
+            return []
+        last = self.hist[-1][1]
+        ref = last.problem
+        # the layout of the first target (a new one when R crosses a quarter octave)
+        mesh0 = relayout(last.mesh, self.family(float(targets[0])), self.tol)
+        xs, us = self.history_on(mesh0)
+        group = []
+        for q in targets[:_BATCH]:
+            pq = self.family(float(q))
+            if ((pq.H, pq.z_top, pq.surface, pq.base) != (ref.H, ref.z_top, ref.surface, ref.base)
+                    or not np.array_equal(layer_breakpoints(pq, mesh0.coordinate), mesh0.breakpoints)):
+                break
+            mesh = mesh0.with_problem(pq)
+            group.append((float(q), mesh, _extrapolate(xs, us, float(q))))
+        return group
+
+    def solve_batch(self, targets: np.ndarray) -> list[SteadyState]:
+        """The leading targets solved together (:func:`chord_batch`), as far as they are
+        accepted in order; empty when fewer than two can be grouped."""
+        group = self.batch_group(targets)
+        if len(group) < 2:
+            return []
+        U = np.column_stack([guess for _, _, guess in group])
+        reports = chord_batch([m for _, m, _ in group], U, self.cache, self.tol)
+        done = []
+        for k, ((q, mesh, _), rep) in enumerate(zip(group, reports, strict=True)):
+            if rep is None:
+                break
+            try:
+                st = solve_from(mesh, U[:, k].copy(), tol=self.tol, cache=self.cache, converged=rep)
+            except ConvergenceError:
+                break
+            done.append(self.push(q, st))
+        return done
 
 
 @blas_capped
@@ -470,107 +651,15 @@ def march(
         # answer, and such a target must not set the march's start: from there the onset
         # scaling of the first step divides by (p/p_onset - 1) ~ 1e-16
         head = [onset_state(family, p_onset, eps=float(q / p_onset - 1.0), tol=tol) for q in ps[near]]
-        return head + (march(family, p_onset, ps[~near], tol=tol) if not np.all(near) else [])
+        rest = march(family, p_onset, ps[~near], tol=tol, max_bisections=max_bisections) if not np.all(near) else []
+        return head + rest
+    # from here on every target is beyond the weakly nonlinear range
     eps = min(1e-3, 0.5 * (ps[0] / p_onset - 1.0))
-    first = onset_state(family, p_onset, eps=eps, tol=tol)
-    hist: list[tuple[float, SteadyState]] = [(p_onset * (1 + eps), first)]
+    run = _March(family, p_onset, tol, p_onset * (1 + eps), onset_state(family, p_onset, eps=eps, tol=tol))
     out: list[SteadyState] = []
-    cache = FactorCache()
-
-    def extrapolate(mesh: Mesh, xs: list[float], us: list[np.ndarray], p: float) -> np.ndarray:
-        """Lagrange extrapolation in log p through the states ``us`` at ``log p = xs``."""
-        x = math.log(p)
-        guess = np.zeros_like(us[-1])
-        for i, (xi, ui) in enumerate(zip(xs, us, strict=True)):
-            w = 1.0
-            for j, xj in enumerate(xs):
-                if j != i:
-                    w *= (x - xj) / (xi - xj)
-            guess += w * ui
-        return guess
-
-    def history_on(mesh: Mesh) -> tuple[list[float], list[np.ndarray]]:
-        pts = hist[-_NPRED:]
-        return ([math.log(q) for q, _ in pts],
-                [st.u if st.mesh.layout == mesh.layout else st.mesh.transfer(st.u, mesh) for _, st in pts])
-
-    def predict(p: float) -> tuple[Mesh, np.ndarray]:
-        p1, s1 = hist[-1]
-        mesh = relayout(s1.mesh, family(p), tol)
-        if len(hist) == 1:
-            # onset scaling: the amplitude grows like p/p_onset - 1
-            u1 = s1.mesh.transfer(s1.u, mesh) if mesh.layout != s1.mesh.layout else s1.u
-            return mesh, u1 * ((p / p_onset - 1.0) / (p1 / p_onset - 1.0))
-        # Lagrange extrapolation in log p through the last (up to) _NPRED states
-        return mesh, extrapolate(mesh, *history_on(mesh), p)
-
-    def batch(start: int) -> int:
-        """Solve ps[start:start + k] together (:func:`chord_batch`) when they share
-        the last state's layout and template; returns how many were accepted."""
-        if len(hist) < _NPRED or _BATCH <= 1:
-            return 0
-        last = hist[-1][1]
-        ref, group = last.problem, []
-        # the layout of the first target (a new one when R crosses a quarter octave)
-        mesh0 = relayout(last.mesh, family(float(ps[start])), tol)
-        xs, us = history_on(mesh0)
-        for q in ps[start : start + _BATCH]:
-            pq = family(float(q))
-            if (q / p_onset - 1.0 <= _WNL_EPS or (pq.H, pq.z_top, pq.surface, pq.base) !=
-                    (ref.H, ref.z_top, ref.surface, ref.base)
-                    or not np.array_equal(layer_breakpoints(pq, mesh0.coordinate), mesh0.breakpoints)):
-                break
-            mesh = mesh0.with_problem(pq)
-            group.append((float(q), mesh, extrapolate(mesh, xs, us, float(q))))
-        if len(group) < 2:
-            return 0
-        U = np.column_stack([gss for _, _, gss in group])
-        reports = chord_batch([m for _, m, _ in group], U, cache, tol)
-        done = 0
-        for k, ((q, mesh, _), rep) in enumerate(zip(group, reports, strict=True)):
-            if rep is None:
-                break
-            try:
-                st = solve_from(mesh, U[:, k].copy(), tol=tol, cache=cache, converged=rep)
-            except ConvergenceError:
-                break
-            st = _onset_conditioning(st, q / p_onset - 1.0)
-            hist.append((q, st))
-            out.append(st)
-            del hist[:-_NPRED]
-            done += 1
-        return done
-
-    i = 0
-    while i < ps.size:
-        target = ps[i]
-        if target / p_onset - 1.0 <= _WNL_EPS:
-            out.append(_weakly_nonlinear_state(family, p_onset, target / p_onset - 1.0, tol))
-            i += 1
-            continue
-        done = batch(i)
-        if done:
-            i += done
-            continue
-        i += 1
-        pending = [float(target)]
-        tries = 0
-        while pending:
-            p = pending[-1]
-            mesh, guess = predict(p)
-            try:
-                st = solve_from(mesh, guess, tol=tol, cache=cache)
-            except ConvergenceError:
-                tries += 1
-                if tries > max_bisections:
-                    raise
-                pending.append(math.sqrt(hist[-1][0] * p))
-                continue
-            st = _onset_conditioning(st, p / p_onset - 1.0)
-            hist.append((p, st))
-            pending.pop()
-        out.append(hist[-1][1])
-        del hist[:-_NPRED]
+    while len(out) < ps.size:
+        done = run.solve_batch(ps[len(out):])
+        out.extend(done if done else [run.solve_one(float(ps[len(out)]), max_bisections)])
     return out
 
 
