@@ -151,3 +151,91 @@ def test_mu_validation_and_factory() -> None:
 def test_material_is_frozen() -> None:
     with pytest.raises(AttributeError):
         GLASS_BEADS.A = 1.0  # type: ignore[misc]
+
+
+# -- the source's inverse and derivatives (calibration) ------------------------------------
+def _builtins() -> list:
+    from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
+
+    m = GLASS_BEADS
+    return [LinearRheology(m), JopRheology(m), ConsistentRheology(m), ConsistentRheology(m, B=2.17),
+            VelocityWeakeningRheology(m, delta_mu=0.05)]
+
+
+@pytest.mark.parametrize("rh", _builtins(), ids=lambda r: r.name)
+def test_source_inverse_closed_forms_against_bisection(rh) -> None:
+    """The closed forms of the built-in rheologies against the base class's bisection
+    (an independent route through their own source), and source(inverse(s)) = s."""
+    from ngf_spectral.model.rheology import Rheology
+
+    s = np.array([0.0, 1e-9, 1e-3, 0.05, 0.7, 12.0, 3e4])
+    mu = np.asarray(rh.source_inverse(s))
+    np.testing.assert_allclose(mu, Rheology.source_inverse(rh, s), rtol=4e-16, atol=0)
+    # away from the ends of the range (where an ulp of mu is a large part of mu - mu_s or mu2 - mu)
+    inside = (s >= 1e-3) & (s <= 12.0)
+    np.testing.assert_allclose(np.asarray(rh.source(mu[inside])), s[inside], rtol=1e-13)
+    assert mu[0] == rh.mu_min and np.all(np.diff(mu) > 0) and np.all(mu < rh.mu_max)
+    with pytest.raises(ValueError, match="valid range"):
+        rh.source_inverse(-1.0)
+
+
+@pytest.mark.parametrize("rh", _builtins(), ids=lambda r: r.name)
+def test_source_gradients_closed_forms_against_differences(rh) -> None:
+    """d source/d p and (d mu/d s, d mu/d p) in closed form against the base class's
+    differences (central, of the rheology rebuilt with each parameter moved)."""
+    from ngf_spectral.model.rheology import Rheology
+
+    names = ["A", "mu_s", "mu2", "b", *rh.parameters()]
+    mu = np.array([0.40, 0.45, 0.55, 0.60])
+    # (the differences' truncation error grows as mu nears mu2: 2e-8 at mu = 0.6)
+    np.testing.assert_allclose(rh.source_gradient(mu, names), Rheology.source_gradient(rh, mu, names),
+                               rtol=1e-7, atol=1e-9)
+    s = np.array([0.01, 0.2, 3.0])
+    d_s, d_p = rh.source_inverse_gradient(s, names)
+    ref_s, ref_p = Rheology.source_inverse_gradient(rh, s, names)
+    np.testing.assert_allclose(d_s, ref_s, rtol=1e-7)
+    np.testing.assert_allclose(d_p, ref_p, rtol=1e-7, atol=1e-9)
+    with pytest.raises(ValueError, match="not a parameter"):
+        rh.source_gradient(mu, ["nope"])
+
+
+def test_generic_inverse_of_a_power_law() -> None:
+    """A user-style rheology (source c ((mu - mu_s)/c)^(1/n), no upper limit): the default
+    inverse and derivatives against the closed forms worked out by hand."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from user_rheology import PowerLawRheology
+
+    c, n = 0.7, 0.6
+    rh = PowerLawRheology(GLASS_BEADS, c=c, n=n)
+    s = np.array([1e-6, 0.03, 0.5, 40.0])
+    x = (s / c) ** n  # (mu - mu_s)/c
+    mu_ref = GLASS_BEADS.mu_s + c * x
+    np.testing.assert_allclose(rh.source_inverse(s), mu_ref, rtol=1e-15)
+    # the differences below step mu_s by 4e-6: keep mu - mu_s well above that
+    s, x, mu_ref = s[1:], x[1:], mu_ref[1:]
+    # source = c X^(1/n), X = (mu - mu_s)/c: d/dc = (1 - 1/n) X^(1/n), d/dn = -c X^(1/n) ln X / n^2
+    mu = mu_ref
+    X = (mu - GLASS_BEADS.mu_s) / c
+    ref = np.stack([(1 - 1 / n) * X ** (1 / n), -c * X ** (1 / n) * np.log(X) / n**2, -(X ** (1 / n - 1)) / n], axis=1)
+    np.testing.assert_allclose(rh.source_gradient(mu, ["c", "n", "mu_s"]), ref, rtol=1e-7, atol=1e-12)
+    d_s, d_p = rh.source_inverse_gradient(s, ["mu_s"])
+    np.testing.assert_allclose(d_s, n * c * x / s, rtol=1e-6)  # mu - mu_s = c (s/c)^n: d mu/ds = n (mu - mu_s)/s
+    np.testing.assert_allclose(d_p[:, 0], 1.0, rtol=1e-6)
+
+
+def test_a_subclass_with_its_own_source_gets_the_generic_inverse() -> None:
+    """Overriding ``source`` of a built-in switches its inverse and derivatives to the defaults
+    (the closed forms would invert the wrong function)."""
+
+    class Doubled(JopRheology):
+        def source(self, mu):  # type: ignore[no-untyped-def]
+            return 2.0 * np.asarray(super().source(mu))
+
+    rh = Doubled(GLASS_BEADS)
+    s = np.array([0.1, 1.0])
+    np.testing.assert_allclose(rh.source_inverse(s), JopRheology(GLASS_BEADS).source_inverse(s / 2), rtol=1e-15)
+    np.testing.assert_allclose(rh.source_gradient(np.array([0.5]), ["mu2"]),
+                               2 * JopRheology(GLASS_BEADS).source_gradient(np.array([0.5]), ["mu2"]), rtol=1e-8)

@@ -8,7 +8,8 @@ Every dynamical form in the paper -- Eqs. (6), (7) and (17) -- is one equation
 with ``I_loc`` the inverse local rheology and ``k > 0`` a rate.  A rheology is
 therefore a small object exposing ``I_loc``, ``k``, their product
 ``source = k * I_loc`` (the coefficient of ``g`` in the linearised dynamics), the
-validity range and the closed-form stopping height.
+validity range and the closed-form stopping height -- and, for calibration, the
+source's inverse and derivatives (closed forms for the built-in rheologies).
 
 Units used throughout the toolkit: lengths in grain diameters ``d``, fluidity
 ``g`` in ``sqrt(G/d)``, shear rate and velocity in ``sqrt(G/d)`` and
@@ -19,7 +20,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -171,6 +172,7 @@ _MU_LIMIT = 1e16
 # An angle given in degrees and converted by tan(radians(.)) lands a few ulps
 # off arctan(mu_s); such an angle *is* theta_1 and must give the limiting answer.
 _ANGLE_ROUNDOFF = 8 * np.finfo(float).eps
+_EPS = float(np.finfo(float).eps)
 
 
 def _outside_flowing_range(mu: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
@@ -203,6 +205,11 @@ class Rheology(ABC):
       them, so a result can be recomputed from its record alone).
     * :attr:`name` -- a short name for results and tables (default: the class
       name in lower case).
+    * :meth:`source_inverse`, :meth:`source_gradient`,
+      :meth:`source_inverse_gradient` -- the inverse of the source and the
+      derivatives in the parameters that calibration and ``theta_stop`` use;
+      the defaults (bisection, differences) need only an increasing source,
+      closed forms are faster and exact.
 
     A rheology must be picklable (parallel sweeps send it to worker
     processes): define it at module level, not inside a function.
@@ -372,6 +379,114 @@ class Rheology(ABC):
             out[inside] = 0.5 * math.pi * self.material.A / np.sqrt(src)
         return _scalar_or_array(out)
 
+    # -- the stability condition, inverted (calibration, theta_stop) ----------------
+    # The static layer of thickness H flows when k I_loc(tan theta)/A^2 exceeds the
+    # leading eigenvalue lambda_1(H) of -d^2/dz^2 (Eqs. 10-11): the calibration fits
+    # that condition, so it needs the source, its inverse and their derivatives in the
+    # parameters.  These defaults work for any rheology whose source increases through
+    # the flowing range; the built-in rheologies override them with closed forms.
+    def parameter_values(self) -> dict[str, float]:
+        """Every parameter by name: the material's fields, then the rheology's own (:meth:`parameters`)."""
+        return {**{f.name: float(getattr(self.material, f.name)) for f in fields(Material)}, **self.parameters()}
+
+    def _check_parameter_names(self, names: Sequence[str]) -> None:
+        values = self.parameter_values()
+        unknown = [k for k in names if k not in values]
+        if unknown:
+            raise ValueError(f"{unknown[0]} is not a parameter of the {self.name} rheology (material: "
+                             f"{', '.join(f.name for f in fields(Material))}; own: {', '.join(self.parameters()) or 'none'})")
+
+    def _check_source_value(self, s: ArrayLike) -> np.ndarray:
+        """``s`` where :meth:`source_inverse` is defined: finite and >= 0."""
+        v = check.real_array("s", s)
+        bad = ~np.isfinite(v) | (v < 0)
+        if np.any(bad):
+            raise ValueError(f"s = {float(v[bad].ravel()[0])!r} is outside the valid range [0, inf) of the "
+                             f"{self.name} source's inverse")
+        return v
+
+    def source_inverse(self, s: ArrayLike) -> float | np.ndarray:
+        """The friction ``mu`` in the flowing range where ``source(mu) = s``, for ``s >= 0``.
+
+        ``theta_stop(H) = arctan(source_inverse(A^2 lambda_1(H)))``: the angle at which a
+        layer of thickness H starts to flow (the inverse of Eq. 11, for any BCs through
+        ``lambda_1``).  ``s = 0`` gives ``mu_min``; an ``s`` the source does not reach
+        below ``mu_max`` gives (a few ulps below) ``mu_max``, or ``1e16`` without an
+        upper limit.
+
+        The default bisects ``source(mu) - s`` in ``(mu_min, mu_max)``, every value at
+        once, down to adjacent doubles (about 55 evaluations of :meth:`source`); it
+        assumes the source increases through the range.
+        """
+        sv = self._check_source_value(s)
+        flat = sv.ravel()
+        lo0 = self.mu_min + 4.0 * _EPS * max(abs(self.mu_min), 1.0)  # source raises at mu_min itself
+        lo = np.full(flat.shape, lo0)
+        if math.isfinite(self.mu_max):
+            hi = np.full(flat.shape, self.mu_max - 4.0 * _EPS * max(abs(self.mu_max), 1.0))
+        else:  # no upper limit: double the bracket until the source exceeds s
+            hi = np.full(flat.shape, lo0 + 1.0)
+            short = np.asarray(self.source(hi), dtype=float) < flat
+            while np.any(short) and np.max(hi) < _MU_LIMIT:
+                hi[short] = np.minimum(lo0 + 2.0 * (hi[short] - lo0), _MU_LIMIT)
+                short = np.asarray(self.source(hi), dtype=float) < flat
+        beyond = np.asarray(self.source(hi), dtype=float) < flat
+        for _ in range(200):  # 1e16 to an ulp of 1e-16 is ~110 halvings
+            mid = 0.5 * (lo + hi)
+            active = np.flatnonzero((mid > lo) & (mid < hi) & ~beyond & (flat > 0))
+            if active.size == 0:
+                break
+            up = np.asarray(self.source(mid[active]), dtype=float) >= flat[active]
+            hi[active[up]] = mid[active[up]]
+            lo[active[~up]] = mid[active[~up]]
+        out = np.where(beyond, hi, np.where(flat > 0, 0.5 * (lo + hi), self.mu_min))
+        return _scalar_or_array(out.reshape(sv.shape))
+
+    def source_gradient(self, mu: ArrayLike, names: Sequence[str]) -> np.ndarray:
+        """``d source / d p`` at fixed ``mu`` for each parameter in ``names`` (material
+        fields or the rheology's own): shape ``(mu.size, len(names))``.
+
+        The default differences :meth:`source` of :meth:`with_parameters` (central, step
+        1e-5 relative; one-sided where a neighbour is not a valid rheology).
+        """
+        self._check_parameter_names(names)
+        m = np.atleast_1d(np.asarray(mu, dtype=float)).ravel()
+        values = self.parameter_values()
+        out = np.empty((m.size, len(names)))
+        for j, k in enumerate(names):
+            v = values[k]
+            h = 1e-5 * abs(v) if v != 0.0 else 1e-8
+            side: dict[float, np.ndarray] = {}
+            for sgn in (1.0, -1.0):
+                try:
+                    side[sgn] = np.asarray(self.with_parameters(**{k: v + sgn * h}).source(m), dtype=float)
+                except ValueError:  # outside the material's or the rheology's valid range
+                    pass
+            if len(side) == 2:
+                out[:, j] = (side[1.0] - side[-1.0]) / (2.0 * h)
+            elif side:
+                sgn, f = next(iter(side.items()))
+                out[:, j] = sgn * (f - np.asarray(self.source(m), dtype=float)) / h
+            else:
+                raise ValueError(f"cannot vary {k} = {v!r} of the {self.name} rheology by {h:.3g} either way")
+        return out
+
+    def source_inverse_gradient(self, s: ArrayLike, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+        """Derivatives of :meth:`source_inverse`: ``(d mu/d s, d mu/d p at fixed s)``, shapes
+        ``(s.size,)`` and ``(s.size, len(names))``.
+
+        The default is the implicit function theorem at ``mu = source_inverse(s)``:
+        ``d mu/d s = 1/source'(mu)``, ``d mu/d p = -(d source/d p)/source'(mu)``, with
+        ``source'`` by central differences inside the flowing range.
+        """
+        mu = np.atleast_1d(np.asarray(self.source_inverse(s), dtype=float)).ravel()
+        h = 1e-6 * np.maximum(np.abs(mu), 1e-3)
+        h = np.minimum(h, 0.5 * (mu - self.mu_min))
+        if math.isfinite(self.mu_max):
+            h = np.minimum(h, 0.5 * (self.mu_max - mu))
+        slope = (np.asarray(self.source(mu + h), dtype=float) - np.asarray(self.source(mu - h), dtype=float)) / (2 * h)
+        return 1.0 / slope, -self.source_gradient(mu, names) / slope[:, None]
+
     def local_term(self, theta_deg: float) -> LocalTerm | None:
         """The steady nonlinearity ``f(g, s)`` at ``theta_deg`` when it is not ``a g - b g^2/s``.
 
@@ -427,8 +542,90 @@ class LinearRheology(Rheology):
         m = self._check_source_mu(mu)
         return self._finite("source", m, m - self.material.mu_s)
 
+    # closed forms of the source ``mu - mu_s`` (a subclass with another source gets the defaults)
+    def _own_source(self) -> bool:
+        return type(self).source is LinearRheology.source
 
-class JopRheology(Rheology):
+    def source_inverse(self, s: ArrayLike) -> float | np.ndarray:
+        """``mu = mu_s + s``."""
+        if not self._own_source():
+            return super().source_inverse(s)
+        return _scalar_or_array(self.material.mu_s + self._check_source_value(s))
+
+    def source_gradient(self, mu: ArrayLike, names: Sequence[str]) -> np.ndarray:
+        """``d source/d mu_s = -1``; no other parameter enters."""
+        if not self._own_source():
+            return super().source_gradient(mu, names)
+        m = np.atleast_1d(check.real_array("mu", mu)).ravel()
+        return _gradient_columns(self, names, m.size, {"mu_s": -np.ones_like(m)})
+
+    def source_inverse_gradient(self, s: ArrayLike, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+        """``d mu/d s = 1``, ``d mu/d mu_s = 1``."""
+        if not self._own_source():
+            return super().source_inverse_gradient(s, names)
+        sv = np.atleast_1d(self._check_source_value(s)).ravel()
+        return np.ones_like(sv), _gradient_columns(self, names, sv.size, {"mu_s": np.ones_like(sv)})
+
+
+def _gradient_columns(rheology: Rheology, names: Sequence[str], size: int, columns: Mapping[str, np.ndarray]
+                      ) -> np.ndarray:
+    """``(size, len(names))``: the given columns by name, zeros for the parameters that do not enter."""
+    rheology._check_parameter_names(names)
+    out = np.zeros((size, len(names)))
+    for j, k in enumerate(names):
+        if k in columns:
+            out[:, j] = columns[k]
+    return out
+
+
+class _JopSource(Rheology):
+    """The source ``k I_loc = Delta mu (mu - mu_s)/(mu2 - mu)`` of the Jop dynamics (Eq. 7),
+    which the consistent rheology shares (Eq. 17: ``(pi^2 A^2/4)/H_stop^2``, with H_stop
+    from Eq. 11), in closed form with its inverse and their derivatives.
+
+    For ``mu <= mu_s`` it is the same analytic continuation (negative: rest is stable;
+    the paper's footnote allows any monotone extension).
+    """
+
+    def source(self, mu: ArrayLike) -> float | np.ndarray:
+        m = self._check_source_mu(mu)
+        mat = self.material
+        return self._finite("source", m, mat.delta_mu * (m - mat.mu_s) / (mat.mu2 - m))
+
+    def _own_source(self) -> bool:
+        return type(self).source is _JopSource.source  # a subclass with another source gets the defaults
+
+    def source_inverse(self, s: ArrayLike) -> float | np.ndarray:
+        """``mu = (mu2 s + Delta mu mu_s)/(s + Delta mu)``, in ``[mu_s, mu2)``."""
+        if not self._own_source():
+            return super().source_inverse(s)
+        sv = self._check_source_value(s)
+        mat = self.material
+        dm = mat.delta_mu
+        return _scalar_or_array((mat.mu2 * sv + dm * mat.mu_s) / (sv + dm))
+
+    def source_gradient(self, mu: ArrayLike, names: Sequence[str]) -> np.ndarray:
+        """``d/d mu_s = -(mu + mu2 - 2 mu_s)/(mu2 - mu)``, ``d/d mu2 = -((mu - mu_s)/(mu2 - mu))^2``."""
+        if not self._own_source():
+            return super().source_gradient(mu, names)
+        m = np.atleast_1d(self._check_source_mu(mu)).ravel()
+        mu_s, mu2 = self.material.mu_s, self.material.mu2
+        return _gradient_columns(self, names, m.size, {"mu_s": -(m + mu2 - 2 * mu_s) / (mu2 - m),
+                                                       "mu2": -((m - mu_s) / (mu2 - m)) ** 2})
+
+    def source_inverse_gradient(self, s: ArrayLike, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+        """With ``D = s + Delta mu``: ``d mu/d s = Delta mu^2/D^2``, ``d mu/d mu_s = Delta mu (Delta mu + 2 s)/D^2``,
+        ``d mu/d mu2 = s^2/D^2``."""
+        if not self._own_source():
+            return super().source_inverse_gradient(s, names)
+        sv = np.atleast_1d(self._check_source_value(s)).ravel()
+        dm = self.material.delta_mu
+        D = sv + dm
+        return dm * dm / D**2, _gradient_columns(self, names, sv.size, {"mu_s": dm * (dm + 2 * sv) / D**2,
+                                                                        "mu2": sv * sv / D**2})
+
+
+class JopRheology(_JopSource):
     """Jop et al. rheology ``mu = mu_s + Delta mu/(I0/I + 1)`` (Eq. 3), dynamics Eq. 7.
 
     ``I_loc = I0 (mu - mu_s)/(mu2 - mu)``, ``k = b``; steady flow for
@@ -450,11 +647,6 @@ class JopRheology(Rheology):
         m = self._check_mu(mu)
         return self._finite("k", m, np.full_like(m, self.material.b))
 
-    def source(self, mu: ArrayLike) -> float | np.ndarray:
-        m = self._check_source_mu(mu)
-        mat = self.material
-        return self._finite("source", m, mat.delta_mu * (m - mat.mu_s) / (mat.mu2 - m))
-
 
 @dataclass(frozen=True)
 class _BChoice:
@@ -462,7 +654,7 @@ class _BChoice:
     B: float | None = None
 
 
-class ConsistentRheology(Rheology):
+class ConsistentRheology(_JopSource):
     """Local rheology consistent with the theory's own H_stop (Eqs. 15-17).
 
     ``I_loc(mu) = d / (B H_stop(arctan mu))`` with ``H_stop`` from Eq. 11, i.e.
@@ -540,13 +732,7 @@ class ConsistentRheology(Rheology):
         A = self.material.A
         return self._finite("k", m, 0.25 * math.pi**2 * A**2 * np.asarray(self.B(m)) / self._hstop_mu(m))
 
-    def source(self, mu: ArrayLike) -> float | np.ndarray:
-        # k I_loc = (pi^2 A^2/4)/H_stop^2, which equals the Jop source; for
-        # mu <= mu_s we take that same analytic continuation (the paper's
-        # footnote allows any monotone extension).
-        m = self._check_source_mu(mu)
-        mat = self.material
-        return self._finite("source", m, mat.delta_mu * (m - mat.mu_s) / (mat.mu2 - m))
+    # source: k I_loc = (pi^2 A^2/4)/H_stop^2, which equals the Jop source (_JopSource)
 
 
 RHEOLOGY_NAMES: tuple[str, ...] = ("jop", "linear", "consistent")
