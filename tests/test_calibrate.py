@@ -29,6 +29,7 @@ from scipy.optimize import brentq, curve_fit
 
 from ngf_spectral import GLASS_BEADS, hstop_empirical, parse_bc
 from ngf_spectral.analysis.calibrate import (
+    FITTABLE,
     MAX_RESIDUAL_STD,
     CalibrationResult,
     DataError,
@@ -43,6 +44,7 @@ from ngf_spectral.analysis.calibrate import (
 from ngf_spectral.cli.main import main
 from ngf_spectral.io.export import to_csv, to_dict
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, RobinBC
+from ngf_spectral.model.rheology import make_rheology
 
 M = GLASS_BEADS
 PAPER_ANGLES = np.array([22.5, 24.0, 25.5, 27.0, 28.5, 30.0])
@@ -113,9 +115,10 @@ def test_model_jacobian_matches_finite_differences(rheology: str, space: str) ->
     lam = (0.5 * math.pi / np.array([1.0, 4.0, 15.0])) ** 2
 
     def f(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        rh = make_rheology(rheology, M.replace(A=p[0], mu_s=p[1], mu2=p[2]))
         if space == "theta":
-            return _theta_model(lam, *p, rheology)
-        v, g, _ = _hstop_model(th, *p, rheology, NEUMANN, DIRICHLET)
+            return _theta_model(lam, rh, FITTABLE)
+        v, g, _ = _hstop_model(th, rh, FITTABLE, NEUMANN, DIRICHLET)
         return v, g
 
     _, J = f(p0)
@@ -391,13 +394,16 @@ def test_cli_calibrate_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]
 def test_robin_h_model_jacobian_matches_finite_differences(bcs) -> None:
     p0 = np.array([0.55, 0.39, 0.62])
     th = np.array([22.0, 25.0, 29.0])
-    _, J, N = _hstop_model(th, *p0, "jop", *bcs)
+    def model(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        return _hstop_model(th, make_rheology("jop", M.replace(A=p[0], mu_s=p[1], mu2=p[2])), FITTABLE, *bcs)
+
+    _, J, N = model(p0)
     assert N == 0
     for j in range(3):
         h = 1e-6 * p0[j]
         e = np.zeros(3)
         e[j] = h
-        fd = (_hstop_model(th, *(p0 + e), "jop", *bcs)[0] - _hstop_model(th, *(p0 - e), "jop", *bcs)[0]) / (2 * h)
+        fd = (model(p0 + e)[0] - model(p0 - e)[0]) / (2 * h)
         np.testing.assert_allclose(J[:, j], fd, rtol=1e-6, atol=1e-9)
 
 

@@ -12,6 +12,15 @@ Jop and consistent rheologies it is ``Delta mu (mu - mu_s)/(mu2 - mu)`` (``b``
 and ``B`` drop out), for the linear one ``mu - mu_s`` (``mu2`` drops out and
 cannot be fitted).
 
+Every rheology, built-in or a user's, is fitted the same way: the model asks the
+rheology object for its source ``k I_loc``, the source's inverse and their
+derivatives in the parameters (:meth:`Rheology.source_inverse
+<ngf_spectral.model.rheology.Rheology.source_inverse>`, ``source_gradient``,
+``source_inverse_gradient``) -- closed forms for the built-in rheologies, bisection
+and differences for others -- so no formula of a rheology is written out here.  The
+material's ``A``, ``mu_s``, ``mu2`` are fitted in the bounded variables below, any
+other parameter (a rheology's own, e.g. a power law's exponent) in log.
+
 Residuals: in theta at given H (default), or in log H at given theta
 ----------------------------------------------------------------------
 ``space="theta"`` (default) fits ``theta_stop(H_i) - theta_i`` in degrees,
@@ -63,7 +72,7 @@ import io
 import logging
 import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import IO, Any
 
@@ -248,28 +257,37 @@ def _lambda1(H: np.ndarray, surface: RobinBC, base: RobinBC) -> tuple[np.ndarray
     return lam[inverse].reshape(H.shape), 0, rel
 
 
-def _source(mu: np.ndarray, mu_s: float, mu2: float, rheology: str) -> np.ndarray:
-    """``k I_loc`` (the coefficient of g in the linearised dynamics)."""
-    if rheology == "linear":
-        return mu - mu_s
-    return (mu2 - mu_s) * (mu - mu_s) / (mu2 - mu)
+def _theta_model(lam: np.ndarray, rheology: Rheology, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """theta_stop(H) in degrees from lambda_1(H), and its gradient in the parameters ``names`` (rows: points).
 
-
-def _theta_model(lam: np.ndarray, A: float, mu_s: float, mu2: float, rheology: str
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """theta_stop(H) in degrees from lambda_1(H), and its gradient in (A, mu_s, mu2) (rows: points)."""
+    The layer starts to flow where ``k I_loc(tan theta) = s = A^2 lambda_1(H)`` (Eqs. 10-11),
+    so ``tan theta_stop = rheology.source_inverse(s)`` -- the rheology's own inverse (in closed
+    form for the built-in ones: ``mu_s + s`` linear, ``(mu2 s + Delta mu mu_s)/(s + Delta mu)``
+    Jop and consistent) and its own derivatives; ``A`` enters through ``s`` as well.
+    """
+    A = rheology.material.A
     s = A * A * lam
-    if rheology == "linear":
-        mu = mu_s + s
-        dmu = np.stack([2 * s / A, np.ones_like(s), np.zeros_like(s)], axis=1)
-    else:
-        dm = mu2 - mu_s
-        D = s + dm
-        mu = (mu2 * s + dm * mu_s) / D
-        dmu_ds = dm * dm / D**2
-        dmu = np.stack([dmu_ds * 2 * s / A, dm * (dm + 2 * s) / D**2, s * s / D**2], axis=1)
+    mu = np.asarray(rheology.source_inverse(s), dtype=float)
+    if not names:
+        return _DEG * np.arctan(mu), np.zeros((mu.size, 0))
+    dmu_ds, dmu = rheology.source_inverse_gradient(s, names)
+    if "A" in names:
+        dmu[:, list(names).index("A")] += dmu_ds * 2 * s / A  # ds/dA = 2 s/A
     dtheta = _DEG / (1.0 + mu * mu)
     return _DEG * np.arctan(mu), dtheta[:, None] * dmu
+
+
+def _theta_stop_values(rheology: Rheology, H: np.ndarray, surface: RobinBC, base: RobinBC) -> np.ndarray:
+    """theta_stop in degrees at the thicknesses ``H`` (flattened), for any rheology and BCs."""
+    lam, _, _ = _lambda1(np.atleast_1d(H).astype(float).ravel(), surface, base)
+    return _theta_model(lam, rheology, ())[0]
+
+
+def _positive_thicknesses(H_over_d: Any) -> np.ndarray:
+    H = check.real_array("H_over_d", H_over_d)
+    if np.any(H <= 0):
+        raise ValueError(f"H_over_d = {float(H[H <= 0].ravel()[0])!r} is outside the valid range (0, inf)")
+    return H
 
 
 def theta_stop(H_over_d: Any, material: Material = GLASS_BEADS, *, rheology: str = "jop",
@@ -277,29 +295,57 @@ def theta_stop(H_over_d: Any, material: Material = GLASS_BEADS, *, rheology: str
     """The angle at which a layer of thickness ``H_over_d`` starts to flow (inverse of Eq. 11).
 
     ``theta_1 < theta_stop(H) < theta_2``; ``theta_stop -> theta_1`` as H grows.
+    The built-in rheology ``rheology`` of ``material``; :func:`theta_stop_of` takes any
+    rheology object.
     """
-    H = check.real_array("H_over_d", H_over_d)
-    if np.any(H <= 0):
-        raise ValueError(f"H_over_d = {float(H[H <= 0].ravel()[0])!r} is outside the valid range (0, inf)")
-    rh = _rheology_name(rheology)
-    lam, _, _ = _lambda1(np.atleast_1d(H).astype(float).ravel(), parse_bc(surface), parse_bc(base))
-    th, _ = _theta_model(lam, material.A, material.mu_s, material.mu2, rh)
+    H = _positive_thicknesses(H_over_d)
+    rh = make_rheology(_rheology_name(rheology), material)
+    th = _theta_stop_values(rh, H, parse_bc(surface), parse_bc(base))
     return float(th[0]) if H.ndim == 0 else th.reshape(H.shape)
 
 
-def _hstop_model(theta: np.ndarray, A: float, mu_s: float, mu2: float, rheology: str, surface: RobinBC,
+def theta_stop_of(rheology: Rheology, H_over_d: Any, *, surface: str | RobinBC = "neumann",
+                  base: str | RobinBC = "dirichlet") -> np.ndarray:
+    """theta_stop(H) of any rheology object, as an array (at least 1-D) shaped like ``H_over_d``.
+
+    The same stability condition as :func:`theta_stop` -- ``k I_loc(tan theta)/A^2 =
+    lambda_1(H)``, which is where the H_stop policy
+    (:func:`ngf_spectral.analysis.hstop.stopping_height`) gives ``H`` -- solved by the
+    rheology's :meth:`~ngf_spectral.model.rheology.Rheology.source_inverse`.
+    """
+    if not isinstance(rheology, Rheology):
+        raise ValueError(f"rheology must be a Rheology, got {rheology!r}")
+    H = np.atleast_1d(_positive_thicknesses(H_over_d)).astype(float)
+    return _theta_stop_values(rheology, H, parse_bc(surface), parse_bc(base)).reshape(H.shape)
+
+
+#: ln H_stop reported where a trial rheology puts a data angle outside its flowing range
+#: (H_stop = inf below theta_1, 0 above theta_2), so that the residuals stay finite.
+_LN_HSTOP_LIMIT = math.log(1e300)
+
+
+def _hstop_model(theta: np.ndarray, rheology: Rheology, names: Sequence[str], surface: RobinBC,
                  base: RobinBC) -> tuple[np.ndarray, np.ndarray, int]:
-    """ln H_stop(theta_i) and its gradient in (A, mu_s, mu2); requires mu_s < tan theta < mu2."""
+    """ln H_stop(theta_i) and its gradient in the parameters ``names``; and the resolution N (0).
+
+    ``a = k I_loc(tan theta)/A^2`` from the rheology's own source and source gradient
+    (Eq. 10), then ``H_stop(a)``: Eq. 11 or the static layer's closed form for Robin BCs.
+    Angles outside the rheology's flowing range get ``+-ln 1e300`` and no gradient (H-space
+    fits keep the data inside by their bounds on mu_s and mu2).
+    """
+    A = rheology.material.A
     mu = np.tan(np.radians(theta))
-    src = _source(mu, mu_s, mu2, rheology)
-    a = src / (A * A)
-    if rheology == "linear":
-        dsrc = np.stack([np.zeros_like(mu), -np.ones_like(mu), np.zeros_like(mu)], axis=1)
-    else:
-        dsrc = np.stack([np.zeros_like(mu), -(mu + mu2 - 2 * mu_s) / (mu2 - mu), -((mu - mu_s) / (mu2 - mu)) ** 2],
-                        axis=1)
-    da = dsrc / (A * A)
-    da[:, 0] = -2 * a / A
+    static, runaway = rheology.flow_masks(mu)
+    inside = ~(static | runaway)
+    lnH = np.where(static, _LN_HSTOP_LIMIT, -_LN_HSTOP_LIMIT)
+    grad = np.zeros((mu.size, len(names)))
+    if not np.any(inside):
+        return lnH, grad, 0
+    m = mu[inside]
+    a = np.asarray(rheology.source(m), dtype=float) / (A * A)
+    da = rheology.source_gradient(m, names) / (A * A)
+    if "A" in names:
+        da[:, list(names).index("A")] -= 2 * a / A  # a = k I_loc / A^2
     if {surface.ell, base.ell} <= {0.0, math.inf}:
         lam_c = (0.5 * math.pi) ** 2 if NEUMANN in (surface, base) else math.pi**2
         H = np.sqrt(lam_c / a)
@@ -309,7 +355,9 @@ def _hstop_model(theta: np.ndarray, A: float, mu_s: float, mu2: float, rheology:
         # every digit once ell >> H_stop, which froze the fit at its start)
         H, dlnH_dlna = static_hstop_values(a, surface, base)
         dlnH_da = dlnH_dlna / a
-    return np.log(H), dlnH_da[:, None] * da, 0
+    lnH[inside] = np.log(H)
+    grad[inside] = dlnH_da[:, None] * da
+    return lnH, grad, 0
 
 
 def _rheology_name(rheology: str) -> str:
@@ -361,6 +409,8 @@ class CalibrationResult(FrozenResult):
         Starting values of the fitted parameters.
     bcs : (RobinBC, RobinBC)
         The surface and base conditions used.
+    fitted_rheology : Rheology
+        The rheology with the fitted values (``rheology`` names it, ``material`` is its material).
     version : str
     """
 
@@ -396,31 +446,26 @@ class CalibrationResult(FrozenResult):
             c = self.covariance / np.outer(se, se)
         return np.where(np.isfinite(c), c, 0.0)
 
+    def _model_rheology(self) -> Rheology:
+        """The fitted rheology (built again from ``rheology`` and ``material`` if not stored)."""
+        return self.fitted_rheology if self.fitted_rheology is not None else make_rheology(self.rheology, self.material)
+
     def theta_stop(self, H_over_d: Any) -> float | np.ndarray:
         """The fitted model's theta_stop(H) in degrees."""
-        if self.fitted_rheology is not None:
-            out = theta_stop_of(self.fitted_rheology, H_over_d, surface=self.bcs[0], base=self.bcs[1])
-            return float(out) if np.ndim(H_over_d) == 0 else out
-        return theta_stop(H_over_d, self.material, rheology=self.rheology, surface=self.bcs[0], base=self.bcs[1])
+        out = theta_stop_of(self._model_rheology(), H_over_d, surface=self.bcs[0], base=self.bcs[1])
+        return float(out[0]) if np.ndim(H_over_d) == 0 else out
 
     def hstop(self, theta_deg: Any) -> float | np.ndarray:
         """The fitted model's H_stop(theta)/d (inf at/below theta_1, 0 at/above theta_2)."""
         th = check.real_array("theta_deg", theta_deg)
-        if self.fitted_rheology is not None:
-            from ngf_spectral.analysis.hstop import stopping_height
-
-            vals = np.array([stopping_height(self.fitted_rheology, float(x), surface=self.bcs[0],
-                                             base=self.bcs[1]).hstop_over_d for x in np.atleast_1d(th).ravel()])
-            return float(vals[0]) if th.ndim == 0 else vals.reshape(th.shape)
         flat = np.atleast_1d(th).astype(float).ravel()
-        m = self.material
-        mu = np.tan(np.radians(flat))
+        rh = self._model_rheology()
         # the one angle rule (Rheology.flow_masks): a few ulps above theta_1 is theta_1
-        static, runaway = make_rheology(self.rheology, m).flow_masks(mu)
+        static, runaway = rh.flow_masks(np.tan(np.radians(flat)))
         out = np.where(static, np.inf, 0.0)
         inside = ~(static | runaway)
         if np.any(inside):
-            lnH, _, _ = _hstop_model(flat[inside], m.A, m.mu_s, m.mu2, self.rheology, *self.bcs)
+            lnH, _, _ = _hstop_model(flat[inside], rh, (), *self.bcs)
             out[inside] = np.exp(lnH)
         return float(out[0]) if th.ndim == 0 else out.reshape(th.shape)
 
@@ -485,9 +530,11 @@ def calibrate(
         A :class:`Rheology` object (any subclass, a user's too) carries its
         material (``material`` must then be left at its default or equal it)
         and can fit its own parameters by name (``fit=("c", "n")``, from
-        :meth:`Rheology.parameters`) as well as the material's; its H_stop
-        comes from the one policy (:func:`ngf_spectral.analysis.hstop.stopping_height`),
-        theta_stop by inverting it, the derivatives by differences.
+        :meth:`Rheology.parameters`) as well as the material's.  Every rheology
+        goes the same way: the model is its own source ``k I_loc``, the source's
+        inverse and their derivatives (:meth:`Rheology.source_inverse`,
+        :meth:`Rheology.source_gradient`, :meth:`Rheology.source_inverse_gradient`:
+        closed forms for the built-in rheologies, differences and bisection by default).
     surface, base : str or RobinBC
         Fluidity BCs (default the paper's); Robin BCs use the static layer's scalar equation.
     space : {"theta", "H"}
@@ -506,19 +553,67 @@ def calibrate(
     ValueError (DataError for the data)
         Bad data, unknown parameter names, fewer than ``p + 1`` points (``p``
         fitted parameters; ``p`` with a known ``sigma``), a parameter the data
-        cannot constrain (linear rheology and mu2; Neumann at both ends; all
-        points at one H), or -- in H-space -- a fixed mu_s or mu2 that puts a
-        data angle outside (theta_1, theta_2).
+        cannot constrain (one that does not enter the rheology's source, e.g.
+        mu2 of the linear rheology; Neumann at both ends; all points at one H),
+        or -- in H-space -- a fixed mu_s or mu2 that puts a data angle outside
+        (theta_1, theta_2).
     ConvergenceError
         The optimiser failed (diagnostics: best parameters, message, cost).
+
+    Notes
+    -----
+    The steps: the problem is validated (:func:`_fit_setup`), the model set up
+    (:class:`_Model`: ``lambda_1`` at the data once), the parameters mapped to
+    bounded internal variables (:func:`_parametrisation`), the least squares
+    solved with the analytic Jacobian, and the optimum judged and reported
+    (:func:`_fit_result`).
     """
+    fs = _fit_setup(data, fit, material, rheology, surface, base, space, sigma)
+    model = _Model(fs)
+    to_p, jac_q, q0, lb, ub = _parametrisation(fs.names, fs.start, fs.data, fs.space, fs.rheology)
+
+    def fun(q: np.ndarray) -> np.ndarray:
+        return model(to_p(q))[0]
+
+    def jac(q: np.ndarray) -> np.ndarray:
+        return jac_q(model(to_p(q))[1], q)
+
+    with np.errstate(all="ignore"):
+        res = least_squares(fun, _interior(q0, lb, ub), jac=jac, bounds=(lb, ub), method="trf", x_scale="jac",
+                            ftol=1e-15, xtol=1e-15, gtol=1e-15, max_nfev=500 * (len(fs.names) + 1))
+    return _fit_result(fs, model, to_p, fun, res, lb, ub)
+
+
+@dataclass(frozen=True)
+class _FitSetup:
+    """A validated calibration problem.
+
+    ``start`` holds every fitted parameter's starting value and, for the bounds of
+    :func:`_parametrisation`, ``A``, ``mu_s`` and ``mu2`` of the rheology's material.
+    """
+
+    data: HstopData
+    rheology: Rheology
+    names: list[str]
+    space: str
+    sigma: float | None
+    surface: RobinBC
+    base: RobinBC
+    start: dict[str, float]
+
+
+def _fit_setup(data: Any, fit: Any, material: Any, rheology: Any, surface: str | RobinBC, base: str | RobinBC,
+               space: str, sigma: float | None) -> _FitSetup:
+    """:func:`calibrate`'s arguments checked (the errors of its docstring) and resolved."""
     d = _as_data(data)
     if isinstance(rheology, Rheology):
-        return _calibrate_rheology(d, rheology_or_jop(material, rheology), fit, surface, base, space, sigma)
-    rheology = _rheology_name(rheology)
-    if not isinstance(material, Material):
-        raise ValueError(f"material must be a Material, got {material!r}")
-    names = _fit_names(fit, rheology)
+        rh = rheology_or_jop(material, rheology)
+    else:
+        name = _rheology_name(rheology)
+        if not isinstance(material, Material):
+            raise ValueError(f"material must be a Material, got {material!r}")
+        rh = make_rheology(name, material)
+    names = _fit_names(fit, rh)
     if space not in ("theta", "H"):
         raise ValueError(f"space = {space!r} is not one of theta, H")
     sig = None if sigma is None else check.positive("sigma", sigma)
@@ -533,167 +628,93 @@ def calibrate(
         raise DataError(f"{len(d)} data point(s){span}, need at least {need} to fit {p} parameter(s) "
                         f"({', '.join(names)}){'' if sig is not None else ' and estimate their standard errors'}",
                         source=d.source, line=int(d.lines[-1]) if d.lines[-1] > 0 else None)
-    start = {"A": material.A, "mu_s": material.mu_s, "mu2": material.mu2}
+    values = rh.parameter_values()
+    start = {**{k: values[k] for k in FITTABLE}, **{k: values[k] for k in names}}
+    logs = {k: start[k] for k in names if k not in FITTABLE}
+    if any(v <= 0 for v in logs.values()):
+        raise ValueError(f"every fitted parameter beyond {', '.join(FITTABLE)} must start positive "
+                         f"(they are fitted in log): {logs}")
     if space == "H":
-        _check_h_space(d, names, start, rheology)
-    robin = not {sb.ell, bb.ell} <= {0.0, math.inf}
-    lam, N, lam_err = _lambda1(d.hstop_over_d, sb, bb) if space == "theta" else (None, 0, HSTOP_RTOL * robin)
-    to_p, jac_q, q0, lb, ub = _parametrisation(names, start, d, space, rheology)
-    N_box = [N]
+        _check_h_space(d, names, rh)
+    return _FitSetup(d, rh, names, space, sig, sb, bb, start)
 
-    def model(pv: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
-        if space == "theta":
-            th, g = _theta_model(lam, pv["A"], pv["mu_s"], pv["mu2"], rheology)  # type: ignore[arg-type]
-            return th - d.theta_deg, g
-        lnH, g, n_used = _hstop_model(d.theta_deg, pv["A"], pv["mu_s"], pv["mu2"], rheology, sb, bb)
-        N_box[0] = max(N_box[0], n_used)
-        return lnH - np.log(d.hstop_over_d), g
 
-    cols = [FITTABLE.index(k) for k in names]
+class _Model:
+    """The residuals of a calibration and their gradient in the fitted parameters (not in q).
 
-    def fun(q: np.ndarray) -> np.ndarray:
-        return model(to_p(q))[0]
+    theta-space: ``theta_stop(H_i) - theta_i`` (:func:`_theta_model`, with ``lambda_1`` at
+    the data's thicknesses computed once, here); H-space: ``ln H_stop(theta_i) - ln H_i``
+    (:func:`_hstop_model`).  A parameter set that makes no valid rheology (outside the
+    material's or the rheology's range) gets large constant residuals.
+    """
 
-    def jac(q: np.ndarray) -> np.ndarray:
-        return jac_q(model(to_p(q))[1][:, cols])
+    def __init__(self, fs: _FitSetup) -> None:
+        self.fs = fs
+        robin = not {fs.surface.ell, fs.base.ell} <= {0.0, math.inf}
+        self.lam: np.ndarray | None = None
+        if fs.space == "theta":
+            self.lam, self.N, self.error_estimate = _lambda1(fs.data.hstop_over_d, fs.surface, fs.base)
+        else:
+            self.N, self.error_estimate = 0, HSTOP_RTOL * robin
 
-    with np.errstate(all="ignore"):
-        res = least_squares(fun, _interior(q0, lb, ub), jac=jac, bounds=(lb, ub), method="trf", x_scale="jac",
-                            ftol=1e-15, xtol=1e-15, gtol=1e-15, max_nfev=500 * (p + 1))
+    def rheology_at(self, pv: Mapping[str, float]) -> Rheology:
+        return self.fs.rheology.with_parameters(**{k: pv[k] for k in self.fs.names})
+
+    def __call__(self, pv: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray]:
+        fs, d = self.fs, self.fs.data
+        try:
+            rh = self.rheology_at(pv)
+        except ValueError:
+            return np.full(len(d), 1e3), np.zeros((len(d), len(fs.names)))
+        # the gradient goes out column-major: least_squares's column norms (x_scale="jac") and
+        # the covariance's SVD round differently in the other order, and the fits of the
+        # built-in rheologies are kept to the bit (they were column slices of one array)
+        if self.lam is not None:
+            th, g = _theta_model(self.lam, rh, fs.names)
+            return th - d.theta_deg, np.asfortranarray(g)
+        lnH, g, n_used = _hstop_model(d.theta_deg, rh, fs.names, fs.surface, fs.base)
+        self.N = max(self.N, n_used)
+        return lnH - np.log(d.hstop_over_d), np.asfortranarray(g)
+
+
+def _fit_result(fs: _FitSetup, model: _Model, to_p: Callable[[np.ndarray], dict[str, float]],
+                fun: Callable[[np.ndarray], np.ndarray], res: Any, lb: np.ndarray, ub: np.ndarray
+                ) -> CalibrationResult:
+    """The optimum judged (convergence, rank, bounds, the sensibility tests of the module
+    docstring) and reported."""
+    names, d, p = fs.names, fs.data, len(fs.names)
     pv = to_p(res.x)
-    r, grad = model(pv)
+    r, J = model(pv)
     if not (res.status > 0 and np.all(np.isfinite(r))):
         raise ConvergenceError(f"the least-squares fit did not converge: {res.message}",
                                best={k: pv[k] for k in names}, cost=float(res.cost), nfev=int(res.nfev),
                                suggestion="start closer (material=...), fit fewer parameters, or use space='theta'")
-    J = grad[:, cols]
-    cov, rank = _covariance(J, r, sig, len(d) - p)
+    cov, rank = _covariance(J, r, fs.sigma, len(d) - p)
     if rank < p:
         raise ValueError(f"the data cannot constrain all of {', '.join(names)} (J^T J has rank {rank} < {p}): "
                          "fit fewer parameters or add points at other thicknesses/angles")
     se = np.sqrt(np.diag(cov))
     at_bound = tuple(k for k, x, lo, hi in zip(names, res.x, lb, ub, strict=True)
-                     if (x - lo) <= 1e-9 * max(1.0, abs(lo))
+                     if (math.isfinite(lo) and (x - lo) <= 1e-9 * max(1.0, abs(lo)))
                      or (math.isfinite(hi) and (hi - x) <= 1e-9 * max(1.0, abs(hi))))
     if at_bound:
         log.warning("calibration: %s ended on a bound; their standard errors are not meaningful", at_bound)
-    fitted_material = material.replace(**{k: pv[k] for k in names})
+    fitted = model.rheology_at(pv)
     dof = len(d) - p
     s = math.sqrt(float(r @ r) / dof) if dof > 0 else 0.0
     free = [i for i, k in enumerate(names) if k not in at_bound]
-    problems = _fit_problems(_difference_jacobian(fun, res.x, lb, ub, free), r, s, sig, dof, space, at_bound)
+    problems = _fit_problems(_difference_jacobian(fun, res.x, lb, ub, free), r, s, fs.sigma, dof, fs.space,
+                             at_bound)
     message = str(res.message) if not problems else f"{res.message}; but the fit is not sensible: {'; '.join(problems)}"
     if problems:
         log.warning("calibration: %s", message)
-    out = CalibrationResult(
-        parameters={k: float(pv[k]) for k in names}, standard_errors={k: float(v) for k, v in zip(names, se, strict=True)},
-        covariance=cov, fitted=tuple(names), material=fitted_material, rheology=rheology, surface=sb.name,
-        base=bb.name, space=space, data=d, residuals=r, residual_std=s, dof=dof, sigma=sig,
-        success=bool(res.success) and not problems, message=message, nfev=int(res.nfev), at_bound=at_bound,
-        N=int(N_box[0]), error_estimate=float(lam_err), start={k: start[k] for k in names}, bcs=(sb, bb))
-    return out
-
-
-def theta_stop_of(rheology: Rheology, H_over_d: Any, *, surface: str | RobinBC = "neumann",
-                  base: str | RobinBC = "dirichlet") -> np.ndarray:
-    """theta_stop(H) of any rheology: the angle where the one H_stop policy gives ``H_over_d``.
-
-    Brent's root of ``ln H_stop(theta) - ln H`` on ``(theta_1, theta_2)`` (H_stop
-    falls monotonically from inf at theta_1 to 0 at theta_2); thicknesses beyond
-    the range the rheology reaches are clamped to its ends.
-    """
-    from scipy.optimize import brentq
-
-    from ngf_spectral.analysis.hstop import stopping_height
-
-    H = np.atleast_1d(check.real_array("H_over_d", H_over_d)).astype(float)
-    lo, hi = rheology.theta_range_deg
-    hi = min(hi, 89.9)
-    span = hi - lo
-    t_lo, t_hi = lo + 1e-9 * span, hi - 1e-9 * span
-
-    def ln_hstop(t: float) -> float:
-        return math.log(max(stopping_height(rheology, t, surface=surface, base=base).hstop_over_d, 1e-300))
-
-    f_lo, f_hi = ln_hstop(t_lo), ln_hstop(t_hi)
-    out = np.empty(H.size)
-    for i, h in enumerate(H.ravel()):
-        target = math.log(h)
-        if target >= f_lo:
-            out[i] = t_lo
-        elif target <= f_hi:
-            out[i] = t_hi
-        else:
-            out[i] = brentq(lambda t, y=target: ln_hstop(t) - y, t_lo, t_hi, xtol=1e-13, rtol=1e-14)
-    return out.reshape(H.shape)
-
-
-def _calibrate_rheology(d: HstopData, rheology: Rheology, fit: Sequence[str], surface: str | RobinBC,
-                        base: str | RobinBC, space: str, sigma: float | None) -> CalibrationResult:
-    """:func:`calibrate` for a rheology object: its own parameters and the material's, by name."""
-    from ngf_spectral.analysis.hstop import stopping_height
-
-    own = rheology.parameters()
-    material_names = [f.name for f in dataclasses.fields(Material)]
-    names = list(dict.fromkeys(fit))
-    unknown = [k for k in names if k not in own and k not in material_names]
-    if not names or unknown:
-        raise ValueError(f"fit = {list(fit)!r}: {unknown[0] if unknown else 'nothing'} is not a parameter of the "
-                         f"{rheology.name} rheology (own: {', '.join(own) or 'none'}; material: "
-                         f"{', '.join(material_names)})")
-    if space not in ("theta", "H"):
-        raise ValueError(f"space = {space!r} is not one of theta, H")
-    sig = None if sigma is None else check.positive("sigma", sigma)
-    sb, bb = parse_bc(surface), parse_bc(base)
-    p = len(names)
-    need = p if sig is not None else p + 1
-    if len(d) < need:
-        raise DataError(f"{len(d)} data point(s), need at least {need} to fit {p} parameter(s) ({', '.join(names)})",
-                        source=d.source)
-    start = {k: float(own[k]) if k in own else float(getattr(rheology.material, k)) for k in names}
-    if any(v <= 0 for v in start.values()):
-        raise ValueError(f"every fitted parameter must start positive (they are fitted in log): {start}")
-
-    def rheology_at(q: np.ndarray) -> Rheology:
-        return rheology.with_parameters(**{k: float(math.exp(x)) for k, x in zip(names, q, strict=True)})
-
-    def fun(q: np.ndarray) -> np.ndarray:
-        try:
-            rh = rheology_at(q)
-        except ValueError:  # outside the rheology's or the material's valid range
-            return np.full(len(d), 1e3)
-        if space == "theta":
-            return theta_stop_of(rh, d.hstop_over_d, surface=sb, base=bb) - d.theta_deg
-        hs = np.array([stopping_height(rh, float(t), surface=sb, base=bb).hstop_over_d for t in d.theta_deg])
-        return np.log(np.clip(hs, 1e-300, 1e300)) - np.log(d.hstop_over_d)
-
-    q0 = np.log(np.array([start[k] for k in names]))
-    with np.errstate(all="ignore"):
-        res = least_squares(fun, q0, method="trf", x_scale="jac", ftol=1e-14, xtol=1e-14, gtol=1e-14,
-                            max_nfev=200 * (p + 1))
-    r = fun(res.x)
-    if not (res.status > 0 and np.all(np.isfinite(r))):
-        raise ConvergenceError(f"the least-squares fit did not converge: {res.message}",
-                               best=dict(zip(names, np.exp(res.x).tolist(), strict=True)), cost=float(res.cost))
-    Jq = _difference_jacobian(fun, res.x, np.full(p, -np.inf), np.full(p, np.inf), list(range(p)))
-    values = np.exp(res.x)
-    Jp = Jq / values[None, :]                        # d r / d p = d r / d q / p
-    dof = len(d) - p
-    cov, rank = _covariance(Jp, r, sig, dof)
-    if rank < p:
-        raise ValueError(f"the data cannot constrain all of {', '.join(names)} (J^T J has rank {rank} < {p}): "
-                         "fit fewer parameters or add points at other thicknesses/angles")
-    s = math.sqrt(float(r @ r) / dof) if dof > 0 else 0.0
-    problems = _fit_problems(Jq, r, s, sig, dof, space, ())
-    message = str(res.message) if not problems else f"{res.message}; but the fit is not sensible: {'; '.join(problems)}"
-    fitted = rheology_at(res.x)
     return CalibrationResult(
-        parameters=dict(zip(names, values.tolist(), strict=True)),
-        standard_errors=dict(zip(names, np.sqrt(np.diag(cov)).tolist(), strict=True)), covariance=cov,
-        fitted=tuple(names), material=fitted.material, rheology=fitted.name, surface=sb.name, base=bb.name,
-        space=space, data=d, residuals=r, residual_std=s, dof=dof, sigma=sig,
-        success=bool(res.success) and not problems, message=message, nfev=int(res.nfev), N=0,
-        error_estimate=float(HSTOP_RTOL), start=start, bcs=(sb, bb), fitted_rheology=fitted)
+        parameters={k: float(pv[k]) for k in names}, standard_errors={k: float(v) for k, v in zip(names, se, strict=True)},
+        covariance=cov, fitted=tuple(names), material=fitted.material, rheology=fitted.name, surface=fs.surface.name,
+        base=fs.base.name, space=fs.space, data=d, residuals=r, residual_std=s, dof=dof, sigma=fs.sigma,
+        success=bool(res.success) and not problems, message=message, nfev=int(res.nfev), at_bound=at_bound,
+        N=int(model.N), error_estimate=float(model.error_estimate), start={k: fs.start[k] for k in names},
+        bcs=(fs.surface, fs.base), fitted_rheology=fitted)
 
 
 def _difference_jacobian(fun: Any, q: np.ndarray, lb: np.ndarray, ub: np.ndarray, free: list[int]) -> np.ndarray:
@@ -762,7 +783,9 @@ def _as_data(data: Any) -> HstopData:
     raise ValueError(f"data must be HstopData, a mapping with {', '.join(CSV_COLUMNS)}, or a CSV path; got {data!r}")
 
 
-def _fit_names(fit: Any, rheology: str) -> list[str]:
+def _fit_names(fit: Any, rheology: Rheology) -> list[str]:
+    """The parameters to fit, checked: known to the rheology, each once, each entering its
+    H_stop; ``A, mu_s, mu2`` first (in that order), then the others as given."""
     if isinstance(fit, str):
         fit = [fit]
     try:
@@ -771,41 +794,53 @@ def _fit_names(fit: Any, rheology: str) -> list[str]:
         raise ValueError(f"fit must be a sequence of parameter names from {', '.join(FITTABLE)}, got {fit!r}") from None
     if not names:
         raise ValueError(f"fit is empty: name at least one of {', '.join(FITTABLE)}")
-    bad = [n for n in names if n not in FITTABLE]
+    known = rheology.parameter_values()
+    bad = [n for n in names if not isinstance(n, str) or n not in known]
     if bad:
-        raise ValueError(f"fit = {bad[0]!r} is not one of {', '.join(FITTABLE)}")
+        raise ValueError(f"fit = {bad[0]!r}: {bad[0]} is not a parameter of the {rheology.name} rheology (own: "
+                         f"{', '.join(rheology.parameters()) or 'none'}; material: "
+                         f"{', '.join(f.name for f in dataclasses.fields(Material))})")
     if len(set(names)) != len(names):
         raise ValueError(f"fit = {names!r} names a parameter twice")
-    if rheology == "linear" and "mu2" in names:
-        raise ValueError("mu2 does not enter H_stop of the linear rheology and cannot be fitted")
-    return [n for n in FITTABLE if n in names]
+    # A enters through the diffusion (A^2 lambda_1) whatever the source; any other parameter
+    # must move the source itself, probed inside the flowing range
+    lo = rheology.mu_min
+    hi = rheology.mu_max if math.isfinite(rheology.mu_max) else lo + 1.0
+    probe = np.array([lo + 0.5 * (hi - lo)])
+    for k in names:
+        if k != "A" and not np.any(rheology.source_gradient(probe, [k])):
+            raise ValueError(f"{k} does not enter H_stop of the {rheology.name} rheology and cannot be fitted")
+    return [n for n in FITTABLE if n in names] + [n for n in names if n not in FITTABLE]
 
 
-def _check_h_space(d: HstopData, names: list[str], start: dict[str, float], rheology: str) -> None:
+def _check_h_space(d: HstopData, names: list[str], rheology: Rheology) -> None:
     """In H-space every data angle must lie in (theta_1, theta_2) of the fixed parameters."""
     mu = np.tan(np.radians(d.theta_deg))
+    mu_min, mu_max = rheology.mu_min, rheology.mu_max
     if "mu_s" not in names:
         i = int(np.argmin(mu))
-        if mu[i] <= start["mu_s"]:
+        if mu[i] <= mu_min:
             raise DataError(f"theta_deg = {float(d.theta_deg[i])!r} is at or below theta_1 = "
-                            f"{math.degrees(math.atan(start['mu_s'])):.6g} of the fixed mu_s: H_stop is infinite "
+                            f"{math.degrees(math.atan(mu_min)):.6g} of the fixed mu_s: H_stop is infinite "
                             "there; fit mu_s or use space='theta'", source=d.source,
                             line=int(d.lines[i]) if d.lines[i] else None)
-    if "mu2" not in names and rheology != "linear":
+    if "mu2" not in names and math.isfinite(mu_max):
         i = int(np.argmax(mu))
-        if mu[i] >= start["mu2"]:
+        if mu[i] >= mu_max:
             raise DataError(f"theta_deg = {float(d.theta_deg[i])!r} is at or above theta_2 = "
-                            f"{math.degrees(math.atan(start['mu2'])):.6g} of the fixed mu2: H_stop is 0 there; "
+                            f"{math.degrees(math.atan(mu_max)):.6g} of the fixed mu2: H_stop is 0 there; "
                             "fit mu2 or use space='theta'", source=d.source,
                             line=int(d.lines[i]) if d.lines[i] else None)
 
 
-def _parametrisation(names: list[str], start: dict[str, float], d: HstopData, space: str, rheology: str):
-    """Internal variables q with box bounds, their map to (A, mu_s, mu2), and the Jacobian chain rule.
+def _parametrisation(names: list[str], start: dict[str, float], d: HstopData, space: str, rheology: Rheology):
+    """Internal variables q with box bounds, their map to the parameters, and the Jacobian chain rule.
 
     theta-space: ``(A, mu_s, dmu = mu2 - mu_s)`` (when mu2 is fitted), all > 0,
     which keeps mu_s < mu2 with box bounds only.  H-space: ``(A, mu_s, mu2)``
-    with ``mu_s < tan theta_min`` and ``mu2 > tan theta_max``.
+    with ``mu_s < tan theta_min`` and (with an upper friction limit) ``mu2 > tan theta_max``.
+    Any other parameter (a rheology's own, or another material field) is fitted
+    in log, unbounded: ``q = ln p``.
     """
     tiny = 1e-12
     mu = np.tan(np.radians(d.theta_deg))
@@ -826,30 +861,37 @@ def _parametrisation(names: list[str], start: dict[str, float], d: HstopData, sp
             if space == "H":
                 hi = min(hi, float(mu.min()) * (1 - 1e-12))
             add(tiny, hi * (1 - 1e-12) if math.isfinite(hi) else hi, start["mu_s"])
-        else:  # mu2
+        elif k == "mu2":
             if space == "theta":
                 add(tiny, np.inf, max(start["mu2"] - start["mu_s"], 1e-3))
             else:
-                lo = float(mu.max()) * (1 + 1e-12) if rheology != "linear" else tiny
+                lo = float(mu.max()) * (1 + 1e-12) if math.isfinite(rheology.mu_max) else tiny
                 lo = max(lo, start["mu_s"] * (1 + 1e-12)) if "mu_s" not in names else lo
                 add(lo, np.inf, start["mu2"])
+        else:
+            add(-np.inf, np.inf, math.log(start[k]))
     dmu_form = space == "theta" and "mu2" in names
     idx = {k: i for i, k in enumerate(names)}
+    logs = [(k, i) for k, i in idx.items() if k not in FITTABLE]
 
     def to_p(q: np.ndarray) -> dict[str, float]:
         pv = dict(start)
         for k, i in idx.items():
             pv[k] = float(q[i])
+        for k, i in logs:
+            pv[k] = math.exp(float(q[i]))
         if dmu_form:
             pv["mu2"] = pv["mu_s"] + float(q[idx["mu2"]])
         return pv
 
-    def jac_q(Jp: np.ndarray) -> np.ndarray:
-        if not dmu_form:
+    def jac_q(Jp: np.ndarray, q: np.ndarray) -> np.ndarray:
+        if not dmu_form and not logs:
             return Jp
         Jq = Jp.copy()
-        if "mu_s" in idx:  # d/dmu_s at fixed dmu = d/dmu_s + d/dmu2
+        if dmu_form and "mu_s" in idx:  # d/dmu_s at fixed dmu = d/dmu_s + d/dmu2
             Jq[:, idx["mu_s"]] = Jp[:, idx["mu_s"]] + Jp[:, idx["mu2"]]
+        for _, i in logs:  # d/d ln p = p d/dp
+            Jq[:, i] = Jp[:, i] * math.exp(float(q[i]))
         return Jq
 
     return to_p, jac_q, np.array(q0, dtype=float), np.array(lb, dtype=float), np.array(ub, dtype=float)
