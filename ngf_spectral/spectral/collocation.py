@@ -260,6 +260,8 @@ class Mesh:
         return np.concatenate([T @ u[: self.S], T @ u[self.S :]])
 
     # -- the grid's, under the mesh's names (delegation, see LayerGrid) -----------------
+    # (the arrays the residual and the Jacobian read at every Newton step are cached on the
+    # mesh itself, so that reading them costs no more than before the grid was split out)
     @property
     def coordinate(self) -> str:
         return self.grid.map.coordinate
@@ -287,47 +289,47 @@ class Mesh:
         """All Lobatto nodes (interfaces appear twice, once per piece)."""
         return self.grid.y
 
-    @property
+    @cached_property
     def t(self) -> np.ndarray:
         """All collocation points."""
         return self.grid.t
 
-    @property
+    @cached_property
     def z(self) -> np.ndarray:
         """Depths of the nodes."""
         return self.grid.z
 
-    @property
+    @cached_property
     def z_t(self) -> np.ndarray:
         """Depths of the collocation points."""
         return self.grid.z_t
 
-    @property
+    @cached_property
     def zy_t(self) -> np.ndarray:
         """``z_y`` at the collocation points."""
         return self.grid.zy_t
 
-    @property
+    @cached_property
     def zy_rsq_t(self) -> np.ndarray:
         """``z_y / sqrt(z + z_top)`` at the collocation points."""
         return self.grid.zy_rsq_t
 
-    @property
+    @cached_property
     def dz_dy(self) -> np.ndarray:
         """``z_y`` at the nodes."""
         return self.grid.dz_dy
 
-    @property
+    @cached_property
     def P(self) -> np.ndarray:
         """Block-diagonal resampling: nodal values -> values at collocation points."""
         return self.grid.basis.P
 
-    @property
+    @cached_property
     def PD(self) -> np.ndarray:
         """Block-diagonal: nodal values -> y-derivative at collocation points."""
         return self.grid.basis.PD
 
-    @property
+    @cached_property
     def quadrature_weights(self) -> np.ndarray:
         """Weights for ``int_0^H f dz`` from the nodal values of ``f``."""
         return self.grid.quadrature_weights
