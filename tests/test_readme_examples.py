@@ -80,14 +80,33 @@ def test_files_named_in_the_readme_exist() -> None:
 
 
 # -- README command-line examples that show output print that output ----------------------------
+def _plain_fenced_blocks(text: str) -> list[list[str]]:
+    """The lines of every fenced block opened by a bare ``` (console blocks; ```python and
+    other languages are skipped), fences paired in order."""
+    blocks: list[list[str]] = []
+    inside: list[str] | None = None
+    plain = False
+    for line in text.splitlines():
+        if line.startswith("```"):
+            if inside is None:
+                inside, plain = [], line.strip() == "```"
+            else:
+                if plain:
+                    blocks.append(inside)
+                inside = None
+        elif inside is not None:
+            inside.append(line)
+    return blocks
+
+
 def _console_examples() -> list[tuple[str, list[str]]]:
     """(command, expected output lines) for every ``$ ngf-spectral ...`` line of the README that is
     followed by output; a line ``  ...`` ends the expected part (the rest is elided)."""
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     examples = []
-    for block in re.findall(r"```\n(.*?)```", readme, re.S):
+    for block in _plain_fenced_blocks(readme):
         current: tuple[str, list[str]] | None = None
-        for line in block.splitlines():
+        for line in block:
             if line.startswith("$ "):
                 current = (line[2:].split("  #")[0].strip(), [])
                 examples.append(current)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import Any
 
 from ngf_spectral.cli.common import (
     RADIANS_SUSPECT_DEG,
@@ -14,6 +15,7 @@ from ngf_spectral.cli.common import (
     check_outputs,
     material_from_args,
     print_json,
+    rheology_from_args,
     warn,
     write_output,
 )
@@ -39,8 +41,9 @@ def register(sub: argparse._SubParsersAction) -> None:
               "residuals in degrees (or in ln H with --space H)",
     )
     p.add_argument("data", metavar="DATA.csv", help="CSV file with columns theta_deg, hstop_over_d")
-    p.add_argument("--fit", nargs="+", choices=FITTABLE, default=["A"], metavar="PARAM",
-                   help="parameters to fit: any of A, mu_s, mu2 (default: A)")
+    p.add_argument("--fit", nargs="+", default=["A"], metavar="PARAM",
+                   help="parameters to fit: any of A, mu_s, mu2 (default: A); with your own --rheology "
+                        "package.module:Class also its own parameters (e.g. c n)")
     p.add_argument("--space", choices=("theta", "H"), default="theta",
                    help="residuals in theta at given H (default) or in ln H at given theta")
     p.add_argument("--sigma", type=float, default=None,
@@ -64,7 +67,17 @@ def run(args: argparse.Namespace) -> int:
     if theta and max(theta) < RADIANS_SUSPECT_DEG:
         warn(f"every angle in {args.data!r} is below {RADIANS_SUSPECT_DEG:g} deg (largest {max(theta):g}): "
              "the theta_deg column must be in degrees; if it is in radians, multiply it by 180/pi")
-    result = calibrate(data, fit=args.fit, material=material_from_args(args), rheology=args.rheology,
+    rheology: Any = args.rheology
+    if ":" in args.rheology:  # a user's class: built (and its parameters checked) as everywhere on the CLI
+        rheology = rheology_from_args(args)
+        allowed = (*FITTABLE, *rheology.parameters())
+    else:
+        allowed = FITTABLE
+    bad = [f for f in args.fit if f not in allowed]
+    if bad:
+        raise ValueError(f"--fit {bad[0]!r} is not one of {', '.join(allowed)}")
+    material = rheology.material if ":" in args.rheology else material_from_args(args)
+    result = calibrate(data, fit=args.fit, material=material, rheology=rheology,
                        surface=args.surface, base=args.base, space=args.space, sigma=args.sigma)
     report = to_record(result)
     units = report.setdefault("units", {})
