@@ -109,7 +109,7 @@ def _plain(v: Any) -> bool:
 ERROR_ESTIMATE_MEANING = (
     "estimated relative error |dq|/|q| of the result's headline quantity q (each class names q); "
     "for an array of q, one estimate per element; for a profile q(z), relative to max |q|; "
-    "0 where q is exact (Fr = 0 at rest, H_stop = inf below theta_1)"
+    "0 where q is exact (Fr(R = 1) = 0 of Eq. 18, H_stop = inf below theta_1)"
 )
 
 
@@ -124,7 +124,7 @@ def relative_error(absolute: Any, value: Any) -> Any:
     v = np.abs(np.asarray(value, dtype=float))
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = np.where(a == 0.0, 0.0, np.where(v == 0.0, np.inf, a / np.where(v == 0.0, 1.0, v)))
-    rel = np.where(np.isinf(v) & (a != 0.0) & np.isinf(a), np.inf, rel)
+    rel = np.where(np.isnan(rel), np.inf, rel)  # inf/inf: an infinite error says nothing either
     return float(rel) if rel.ndim == 0 else rel
 
 
