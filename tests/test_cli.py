@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 
 from ngf_spectral import GLASS_BEADS, JopRheology
@@ -115,6 +116,48 @@ def test_growth_json(capsys: pytest.CaptureFixture[str]) -> None:
 def test_growth_flowing_state_is_stable(capsys: pytest.CaptureFixture[str]) -> None:
     out = run_json(capsys, ["growth", "--theta", "24", "--H", "5", "--state", "flowing", "--json"])
     assert out["growth_rates"][0] < 0
+
+
+def base_layer_mode_limit() -> float:
+    """sigma_1/(kappa a) of the flowing state as H/H_stop -> infinity: the base boundary layer's bound mode.
+
+    Across the base layer (width ~H_stop << H) sqrt(z + z_top) = sqrt(H) to O(1/R), so the steady
+    state is g = (a sqrt(H)/b) f(y) with f'' + a (f - f^2) = 0, f(0) = 0, f(inf) = 1, i.e.
+    f = 1 - (3/2) sech^2(s), s = sqrt(a) y/2 + c, sech^2 c = 2/3.  The linearisation
+    phi'' + a (1 - 2 f) phi = (sigma/kappa) phi is, in s, the Poeschl-Teller operator
+    (a/4)(phi_ss + 12 sech^2(s) phi - 4 phi); its solution decaying like exp(-k s) is
+    (-d/ds + 3 tanh)(-d/ds + 2 tanh)(-d/ds + tanh) exp(-k s), and Dirichlet at s = c gives
+    3 k^3 + 6 sqrt(3) k^2 + 3 k - 4 sqrt(3) = 0 (one positive root), sigma/(kappa a) = (k^2 - 4)/4.
+    """
+    roots = np.roots([3.0, 6.0 * math.sqrt(3.0), 3.0, -4.0 * math.sqrt(3.0)])
+    k = float(next(r.real for r in roots if abs(r.imag) < 1e-12 and r.real > 0))
+    return (k * k - 4.0) / 4.0
+
+
+def test_growth_flowing_state_over_the_whole_range(capsys: pytest.CaptureFixture[str]) -> None:
+    """--state flowing answers up to the steady solver's H/H_stop <= 1e5 (it refused above 500, issue 12),
+    and its leading rate there is the tall-layer limit: the base layer's bound mode, approached
+    as 1/R; the Richardson extrapolation of R = 1e4 and ~1e5 removes the 1/R term and agrees with
+    the closed form to 5.4e-10 (measured), asserted to 5e-9 (the O(1/R^2) remainder)."""
+    from ngf_spectral.analysis.incline import solve_incline
+    from ngf_spectral.solvers.eigen import spectrum
+
+    hs = JopRheology(GLASS_BEADS).hstop(24.0)
+    t0 = time.perf_counter()
+    out = run_json(capsys, ["growth", "--theta", "24", "--H", "261000", "--state", "flowing", "--modes", "1",
+                            "--json"])
+    assert time.perf_counter() - t0 < 20  # ~2 s on 2 cores
+    flow = solve_incline(GLASS_BEADS, 24.0, 1e4 * hs)
+    assert flow.state is not None
+    p = flow.state.problem
+    scale = p.kappa * p.a
+    s1 = spectrum(p, flow.state, modes=1).leading / scale
+    R1, R2 = 1e4, 261000.0 / hs
+    s2 = out["growth_rates"][0] / scale
+    assert out["error_estimate"] < 1e-10 * abs(out["growth_rates"][0])
+    limit = base_layer_mode_limit()
+    assert abs((R2 * s2 - R1 * s1) / (R2 - R1) - limit) < 5e-9
+    assert 0 < s2 - limit < 0.3 / R2  # approached from above, as 1/R (0.236/R measured)
 
 
 @pytest.mark.parametrize("argv, fragment", [
@@ -410,7 +453,7 @@ def test_help_and_hstop_import_no_solver_stack() -> None:
     (["incline", "--theta", "24", "--H", "10", "--beta", "-5"], "--beta applies only to --rheology consistent"),
     (["hstop", "--theta", "24", "--B-const", "2"], "--B-const applies only"),
     (["sweep", "--theta", "24", "--H", "5", "--beta", "0.1", "--executor", "serial"], "--beta applies only"),
-    (["growth", "--theta", "24", "--H", "1e5", "--state", "flowing"], "H/H_stop <= 500"),
+    (["growth", "--theta", "24", "--H", "3e5", "--state", "flowing"], "H_over_d <= 100000 H_stop = 261014.98"),
 ])
 def test_flags_that_do_not_apply_or_are_out_of_range(argv: list[str], fragment: str,
                                                      capsys: pytest.CaptureFixture[str]) -> None:

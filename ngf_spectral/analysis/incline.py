@@ -335,9 +335,10 @@ def _check_flowing_range(problem: FluidityProblem, hs: float, H: float) -> None:
             "branch has no onset to continue from; use a Dirichlet or Robin condition at one end"
         )
     if H / hs > check.R_MAX:
+        # the bound on H itself, to enough digits to tell it from an H an ulp above it
         raise ValueError(
-            f"H_over_d = {H!r} is {H / hs:.4g} H_stop (H_stop = {hs:.6g} d): outside the supported range "
-            f"H/H_stop <= {check.R_MAX:g} of the steady solver"
+            f"H_over_d = {H!r} is outside the supported range H_over_d <= {check.R_MAX:g} H_stop = "
+            f"{check.R_MAX * hs:.10g} of the steady solver (H_stop = {hs:.6g} d here)"
         )
 
 

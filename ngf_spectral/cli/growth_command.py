@@ -23,11 +23,6 @@ from ngf_spectral.cli.common import (
 )
 from ngf_spectral.model.problem import parse_bc
 
-#: --state flowing: the flowing state's spectrum is a dense eigenproblem of size ~N, and N grows
-#: with H/H_stop (N ~ 410 at H/H_stop = 383, 7 s on this 2-core machine; minutes at 1e4): the CLI
-#: answers within seconds up to this ratio and refuses larger ones at once.
-FLOWING_R_MAX = 500.0
-
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = add_command(
@@ -72,12 +67,8 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--H {args.H:g} is not above H_stop = {flow.hstop_over_d:.6g} d: "
                              "there is no flowing state (use --state static)")
         assert flow.state is not None
-        ratio = args.H / flow.hstop_over_d
-        if ratio > FLOWING_R_MAX:
-            raise ValueError(f"--H {args.H:g} is {ratio:.3g} H_stop (H_stop = {flow.hstop_over_d:.4g} d): "
-                             f"growth --state flowing supports H/H_stop <= {FLOWING_R_MAX:g}, "
-                             f"i.e. --H <= {FLOWING_R_MAX * flow.hstop_over_d:.4g} here (the eigen solve's cost "
-                             "grows like (H/H_stop)^1.5)")
+        # The range is the steady solver's, H/H_stop <= 1e5 (solve_incline refuses beyond it): the
+        # spectrum reuses the state's a-priori mesh, N = 357 at 1e5, about 2 s (measured, 2 cores).
         spec = spectrum(flow.state.problem, flow.state, modes=args.modes, kx=args.kx)
         flowing = True
     out: dict[str, Any] = spec.as_dict()
