@@ -116,6 +116,15 @@ def mesh_eigenvalues(
     return vals[order], E @ vecs[:, finite][:, order]
 
 
+#: Most eigenvalues :func:`spectrum` returns.  The static state needs degree ~3 modes (two
+#: resolutions of ~2 modes); 200 modes took 10 s (static) and minutes (flowing) on 2 cores.
+MODES_MAX = 100
+
+#: Growth rates are kept below this magnitude, so that sums and differences of them and their
+#: error estimates stay finite (``-kappa kx^2`` overflowed for kx = 1e55 with A = 1e100).
+SIGMA_MAX = 1e300
+
+
 @blas_capped
 def spectrum(
     problem: FluidityProblem,
@@ -136,31 +145,50 @@ def spectrum(
     base_state : callable z -> g0(z), optional
         The state linearised about; ``None`` is the static layer ``g = 0``.
     modes : int
-        How many eigenvalues to return (>= 1).
+        How many eigenvalues to return, in ``[1, MODES_MAX = 100]``.
     kx : float
-        Wavenumber along the slope (>= 0), in inverse units of length.
+        Wavenumber along the slope (>= 0), in inverse units of length.  It
+        shifts every eigenvalue by exactly ``-kappa kx^2`` (the operator is
+        ``kappa (d^2/dz^2 - kx^2 + q)``, and so is its discretisation), so the
+        spectrum is solved at ``kx = 0`` and shifted: the matrices never carry
+        ``kx^2``.  ``kappa kx^2 <= 1e300``.
     n : int, optional
         Starting degree per piece (default: from the layer height).
     tol : float
         Eigenvalues are accepted when they agree to ``tol`` (relative to
-        ``max(|sigma|, kappa/H^2)``) between degree ``n`` and ``1.5 n``.
+        ``max(|sigma|, kappa/H^2)`` at ``kx = 0``) between two resolutions,
+        degree ``N`` and ``1.5 N``.
+    max_n : int
+        Largest total degree ``N`` of a refinement, in ``[4, 4096]``.  The
+        eigen-solve is dense, its cost grows like ``N^3`` (about 2 s at
+        N = 357, 10 s at 618 on 2 cores): the first comparison always runs
+        (its start is the base state's own mesh), a refinement beyond
+        ``max_n`` is refused at once instead of run.
     coordinate : {"sqrt", "linear"}, optional
         Default ``"linear"`` for the static state, ``"sqrt"`` otherwise.
 
     Raises
     ------
     ValueError
-        Bad ``modes``, ``kx``, ``tol`` or ``n``.
+        Bad ``modes``, ``kx``, ``tol``, ``n`` or ``max_n``.
     ConvergenceError
-        If ``modes`` eigenvalues are not resolved by degree ``max_n``.
+        If ``modes`` eigenvalues are not resolved within degree ``max_n``
+        (the message says how many leading ones were).
     """
     if not isinstance(problem, FluidityProblem):
         raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
     # 1/H^2 sets the eigenvalue scale: keep it representable
     check.in_range("problem.H", problem.H, 1e-100, 1e100)
-    modes = check.integer("modes", modes, 1, 200)
+    modes = check.integer("modes", modes, 1, MODES_MAX)
     kx = check.nonnegative("kx", kx)
     tol = check.tolerance("tol", tol)
+    max_n = check.integer("max_n", max_n, 4, 4096)
+    k = problem.kappa
+    shift = k * kx * kx
+    if not shift <= SIGMA_MAX:
+        raise ValueError(f"kx = {check.show(kx)} is outside the valid range [0, {math.sqrt(SIGMA_MAX / k):.4g}] "
+                         f"here: the growth rates -kappa kx^2 (kappa = {k:.4g}, A^2 for an incline) would "
+                         "overflow")
     if coordinate is None:
         coordinate = "linear" if base_state is None else "sqrt"
     if base_state is None:
@@ -172,13 +200,16 @@ def spectrum(
     else:
         mesh = build_mesh(problem, n=32 if n is None else check.integer("n", n, 4, max_n),
                           coordinate=coordinate)
-    history = []
+    history: list[tuple[int, list[float]]] = []
+    # the coarse solve is only compared with: its eigenvectors would double its cost
+    # (QZ without them gives the same eigenvalues, bit for bit, measured on 114 pencils)
+    s1, _ = mesh_eigenvalues(mesh, base_state, 0.0, vectors=False)
+    lead, ok = np.zeros(0, dtype=complex), np.zeros(0, dtype=bool)
     while True:
         fine = mesh.refined(1.5)
-        # the coarse solve is only compared with: its eigenvectors would double its cost
-        # (QZ without them gives the same eigenvalues, bit for bit, measured on 114 pencils)
-        s1, _ = mesh_eigenvalues(mesh, base_state, kx, vectors=False)
-        s2, v2 = mesh_eigenvalues(fine, base_state, kx)
+        if history and fine.N > max_n:
+            raise _unresolved(modes, tol, max_n, mesh.N, history, lead, ok)
+        s2, v2 = mesh_eigenvalues(fine, base_state, 0.0)
         lead = s2[: max(modes, 1) + 4]
         errs = np.array([np.min(np.abs(s1 - s)) if s1.size else np.inf for s in lead])
         rel = errs / np.maximum(np.abs(lead), 1.0 / problem.H**2)
@@ -186,15 +217,13 @@ def spectrum(
         history.append((fine.N, rel[:modes].tolist()))
         if ok.size >= modes and np.all(ok[:modes]):
             break
-        if max(p.n for p in fine.pieces) >= max_n:
-            raise ConvergenceError(
-                f"{modes} eigenvalues not resolved to {tol:g} by degree {max_n}",
-                N=fine.N, history=history, best=lead[:modes].real.tolist(),
-                suggestion="ask for fewer modes or a looser tol",
-            )
-        mesh = fine
-    k = problem.kappa
-    sig = lead[:modes].real * k
+        mesh, s1 = fine, s2  # the fine mesh's eigenvalues are the next comparison's coarse ones
+    sig = lead[:modes].real * k - shift
+    err = errs[:modes] * k
+    if not (np.all(np.isfinite(sig)) and np.all(np.isfinite(err)) and np.max(np.abs(sig)) <= SIGMA_MAX):
+        # kappa/H^2 or kappa a beyond the doubles (a raw problem with kappa = 1e300, say)
+        raise ValueError(f"the growth rates of this problem overflow (kappa = {k:.4g}, a = {problem.a:.4g}, "
+                         f"H = {problem.H:.4g}): rescale it, e.g. kappa = 1 (sigma scales with kappa)")
     assert v2 is not None  # asked for with vectors
     vecs = v2[: fine.S, :modes].real
     w = fine.quadrature_weights
@@ -207,7 +236,20 @@ def spectrum(
         sign = np.sign(mean) if abs(mean) > 1e-8 * float(np.sum(np.abs(w))) else np.sign(v[i])
         vecs[:, j] = sign * v
     return Spectrum(growth_rates=sig, eigenfunctions=vecs, z=fine.z, N=fine.N,
-                    error_estimate=errs[:modes] * k, mesh=fine)
+                    error_estimate=err, mesh=fine)
+
+
+def _unresolved(modes: int, tol: float, max_n: int, N: int, history: list[tuple[int, list[float]]],
+                lead: np.ndarray, ok: np.ndarray) -> ConvergenceError:
+    """The ConvergenceError of :func:`spectrum`: how many leading eigenvalues were resolved."""
+    flags = [bool(f) for f in ok[:modes]] + [False] * (modes - min(modes, ok.size))
+    good = flags.index(False) if False in flags else modes
+    return ConvergenceError(
+        f"modes = {modes}: only the {good} leading eigenvalues are resolved to tol = {tol:g} at degree "
+        f"N = {N}, and a finer mesh would exceed max_n = {max_n} (the dense eigen-solve's cost grows like N^3)",
+        N=N, history=history, best=lead[:modes].real.tolist(), resolved=good,
+        suggestion=f"ask for at most {max(good, 1)} modes, a looser tol, or a larger max_n",
+    )
 
 
 def growth_rate(problem: FluidityProblem, base_state: BaseState | None = None, **kwargs: object) -> float:
