@@ -69,51 +69,92 @@ def _scalar_or_array(x: np.ndarray) -> float | np.ndarray:
 
 def _mu_parts(I: np.ndarray, mu_s: float, dmu: float, I0: float, alpha: float, Iw: float
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(mu_loc, mu_loc', mu_loc'')`` at ``I >= 0``."""
-    jop = dmu * I / (I0 + I)
-    jop1 = dmu * I0 / (I0 + I) ** 2
-    jop2 = -2.0 * dmu * I0 / (I0 + I) ** 3
-    if alpha == 0.0:
-        return mu_s + jop, jop1, jop2
-    x = I / Iw
-    bump = x / (1.0 + x) ** 2
-    bump1 = (1.0 - x) / (1.0 + x) ** 3 / Iw
-    bump2 = (2.0 * x - 4.0) / (1.0 + x) ** 4 / Iw**2
-    return mu_s + jop - alpha * bump, jop1 - alpha * bump1, jop2 - alpha * bump2
+    """``(mu_loc, mu_loc', mu_loc'')`` at ``I >= 0``.
+
+    Written in the ratios ``I0/(I0 + I)`` and ``1/(1 + I/I_w)``: powers of ``I0 + I`` or ``I_w``
+    overflowed (``Iw**2`` at b = 1e-300, where I0 ~ 1e299) or vanished (b = 1e300) for legal b.
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        # the derivatives are ~1/I0 and ~1/I0^2 and may leave the doubles for extreme b (the
+        # solvers work at canonical b, analysis.hysteresis.canonical_scale); mu_loc refuses them
+        s = I0 + I
+        t = I0 / s
+        jop = dmu * I / s
+        jop1 = dmu * t / s
+        jop2 = -2.0 * dmu * t / s / s
+        if alpha == 0.0:
+            return mu_s + jop, jop1, jop2
+        x = I / Iw
+        q = 1.0 / (1.0 + x)
+        bump = x * q * q
+        bump1 = (1.0 - x) * q**3 / Iw
+        bump2 = (2.0 * x - 4.0) * q**4 / Iw / Iw
+        return mu_s + jop - alpha * bump, jop1 - alpha * bump1, jop2 - alpha * bump2
 
 
 def _minimum(mu_s: float, dmu: float, I0: float, alpha: float, Iw: float) -> tuple[float, float]:
-    """``(I_m, mu_m)``: the minimum of mu_loc, a root of mu_loc' in (0, I_w)."""
+    """``(I_m, mu_m)``: the global minimum of mu_loc, which lies in ``[0, I_w]``.
+
+    Beyond ``I_w`` both parts of the law rise.  Usually mu_loc' < 0 < mu_loc'(I_w) at ``I = 0+``
+    and the minimum is the one root of mu_loc' in ``(0, I_w)``; a wide bump (``width delta_mu``
+    large against ``Delta mu``) can instead start with a positive slope and dip later, where
+    that bracket fails (brentq's "f(a) and f(b) must have different signs" for legal
+    ``delta_mu = 0.2, width = 20``): the minimum is then bracketed on a grid first.
+    """
     from scipy.optimize import brentq
 
     def d1(i: float) -> float:
         return float(_mu_parts(np.array(i), mu_s, dmu, I0, alpha, Iw)[1])
 
-    Im = brentq(d1, 0.0, Iw, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500)
-    return Im, float(_mu_parts(np.array(Im), mu_s, dmu, I0, alpha, Iw)[0])
+    def value(i: float) -> float:
+        return float(_mu_parts(np.array(i), mu_s, dmu, I0, alpha, Iw)[0])
+
+    grid = Iw * np.linspace(0.0, 1.0, 257)
+    vals = _mu_parts(grid, mu_s, dmu, I0, alpha, Iw)[0]
+    k = int(np.argmin(vals))
+    if d1(0.0) < 0.0 < d1(Iw):
+        Im = brentq(d1, 0.0, Iw, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500)
+        if value(Im) <= vals[k]:  # the one interior minimum (the usual case)
+            return Im, value(Im)
+    if k == 0:  # no dip: the minimum is mu_s at rest
+        return 0.0, float(vals[0])
+    lo, hi = grid[k - 1], grid[min(k + 1, grid.size - 1)]
+    if d1(lo) < 0.0 < d1(hi):
+        Im = brentq(d1, lo, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500)
+        return Im, value(Im)
+    return float(grid[k]), float(vals[k])
 
 
 def bump_amplitude(material: Material, delta_mu: float, width: float) -> tuple[float, float, float]:
     """``(alpha, I_w, I_m)`` with ``min mu_loc = mu_s - delta_mu`` (all 0 for ``delta_mu = 0``).
 
-    ``alpha`` lies in ``(b I_w, 4 (Delta mu + delta_mu)]``: at ``alpha = b I_w``
-    the slope at ``I = 0`` vanishes and the minimum is ``mu_s`` itself; at the
-    upper end ``mu_loc(I_w) <= mu_s - delta_mu``.  Brent's root of
-    ``min mu_loc(alpha) - (mu_s - delta_mu)``, to a few ulps.
+    ``alpha`` lies in ``(0, 4 (Delta mu + delta_mu)]``: near 0 the minimum is
+    ``mu_s`` itself (at rest, or just above for a narrow bump, which dips once
+    ``alpha > b I_w``); at the upper end ``mu_loc(I_w) <= mu_s - delta_mu``.
+    Brent's root of ``min mu_loc(alpha) - (mu_s - delta_mu)``, to a few ulps,
+    bracketed by ``(b I_w, hi]`` when that holds (a narrow bump) and by
+    ``(0, hi]`` otherwise: a wide bump (``width delta_mu`` large against
+    ``Delta mu``) has ``b I_w > hi``, and dips with a positive slope at rest.
     """
     from scipy.optimize import brentq
 
     if delta_mu == 0.0:
         return 0.0, 0.0, 0.0
     m = material
-    Iw = width * delta_mu / m.b
+    # The law depends on I only through I/I0 (I_w/I0 = width delta_mu/Delta mu): solved in units
+    # of I0 = Delta mu/b, so that any legal b (1e-300 overflowed (I0 + I)^3, 1e300 put I_w below
+    # brentq's xtol) gives the same alpha, and I_w, I_m scale with I0.
+    I0 = m.I0
+    Iw = width * delta_mu / m.delta_mu  # in units of I0
 
     def excess(alpha: float) -> float:
-        return _minimum(m.mu_s, m.delta_mu, m.I0, alpha, Iw)[1] - (m.mu_s - delta_mu)
+        return _minimum(m.mu_s, m.delta_mu, 1.0, alpha, Iw)[1] - (m.mu_s - delta_mu)
 
-    lo, hi = m.b * Iw * (1.0 + 1e-9), 4.0 * (m.delta_mu + delta_mu)
+    lo, hi = m.delta_mu * Iw * (1.0 + 1e-9), 4.0 * (m.delta_mu + delta_mu)
+    if not (lo < hi and excess(lo) > 0.0):
+        lo = 0.0
     alpha = brentq(excess, lo, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500)
-    return alpha, Iw, _minimum(m.mu_s, m.delta_mu, m.I0, alpha, Iw)[0]
+    return alpha, Iw * I0, _minimum(m.mu_s, m.delta_mu, 1.0, alpha, Iw)[0] * I0
 
 
 @dataclass(frozen=True)
@@ -203,8 +244,13 @@ class VelocityWeakeningRheology(JopRheology):
         i = check.real_array("I", I)
         if np.any(~np.isfinite(i) | (i < 0)):
             raise ValueError(f"I = {float(i[~np.isfinite(i) | (i < 0)].ravel()[0])!r} is outside the valid range [0, inf)")
+        derivative = check.integer("derivative", derivative, 0, 2)
         m = self.material
-        return _scalar_or_array(np.asarray(_mu_parts(i, m.mu_s, m.delta_mu, m.I0, self.alpha, self.I_w)[derivative]))
+        out = np.asarray(_mu_parts(i, m.mu_s, m.delta_mu, m.I0, self.alpha, self.I_w)[derivative])
+        if not np.all(np.isfinite(out)):
+            raise ValueError(f"derivative {derivative} of mu_loc is beyond the doubles for b = {m.b!r} "
+                             f"(it scales like b^{derivative}): evaluate it in I/I0 at moderate b")
+        return _scalar_or_array(out)
 
     def _branch(self, mu: float, upper: bool) -> float:
         from scipy.optimize import brentq
@@ -220,7 +266,8 @@ class VelocityWeakeningRheology(JopRheology):
                 hi *= 4.0
         else:
             lo, hi = 0.0, self.I_m
-        return brentq(r, lo, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500)
+        # xtol relative to the bracket: I itself is ~1e-301 for b = 1e300
+        return brentq(r, lo, hi, xtol=max(1e-300 * hi, np.finfo(float).tiny), rtol=4 * np.finfo(float).eps, maxiter=500)
 
     def I_branches(self, mu: float) -> tuple[float, float]:
         """``(I_lower, I_upper)``: the homogeneous fixed points ``mu_loc(I) = mu``.
