@@ -42,25 +42,28 @@ an energy balance across the base front; notebook derivations/05_hysteresis.py).
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral.analysis.hstop import stopping_height
-from ngf_spectral.analysis.incline import incline_problem
-from ngf_spectral.errors import ConvergenceError
+from ngf_spectral.analysis.incline import incline_problem, solve_incline
+from ngf_spectral.errors import ConvergenceError, NgfError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
+from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
 from ngf_spectral.results import FrozenResult
-from ngf_spectral.solvers.bvp import froude_number, initial_state, solve_from
+from ngf_spectral.solvers.bvp import SteadyState, froude_number, initial_state, solve_from
 from ngf_spectral.solvers.eigen import leading_static_eigenvalue, spectrum
 from ngf_spectral.solvers.fold import BranchTrace, FoldPoint, locate_fold, trace_branch
 from ngf_spectral.spectral.collocation import Mesh, build_mesh
 
 __all__ = ["NormalForm", "HysteresisPoint", "HysteresisCurves", "normal_form", "hstart", "hstop_fold",
-           "hysteresis_point", "hysteresis_curves", "flowing_branch", "maxwell_angle",
+           "hysteresis_point", "hysteresis_curves", "flowing_branch", "canonical_scale", "maxwell_angle",
            "branch_froude", "hysteresis_figure_data", "thick_layer_constant", "BranchFroude", "HysteresisFigureData",
            "METHOD_FOLD", "METHOD_SUPERCRITICAL", "METHOD_NO_FLOW"]
 
@@ -222,8 +225,32 @@ def _upper_state(rh: VelocityWeakeningRheology, theta_deg: float, H: float, z_to
     try:
         st = solve_from(mesh, u, tol=1e-10, max_n=256)
     except ConvergenceError:
-        return None
+        # Near theta_2 the base layer is far thinner than the guess's 2 d and Newton lands on a
+        # sign-changing state (32.5 deg reported "no flowing state" although rest is unstable
+        # there).  At large I the bump decays like I_w/I, so Jop's flowing state -- solved
+        # robustly from its own predictor -- is close to the upper branch: start from it.
+        fallback = _from_jop_state(rh, theta_deg, H, z_top, surface, base, mesh)
+        if fallback is None:
+            return None
+        st = fallback
     return st.mesh, st.u
+
+
+def _from_jop_state(rh: VelocityWeakeningRheology, theta_deg: float, H: float, z_top: float,
+                    surface: str | RobinBC, base: str | RobinBC, mesh: Mesh) -> SteadyState | None:
+    """The upper-branch state at H by Newton from Jop's flowing state of the same layer; None if none."""
+    try:
+        jop = solve_incline(JopRheology(rh.material), theta_deg, H, z_top=z_top, surface=surface, base=base)
+    except (ValueError, NgfError):
+        return None
+    if not jop.flowing or jop.state is None:
+        return None
+    state = jop.state
+    guess_mesh = state.mesh.with_problem(mesh.problem)
+    try:
+        return solve_from(guess_mesh, initial_state(guess_mesh, state), tol=1e-10, max_n=256)
+    except ConvergenceError:
+        return None
 
 
 def flowing_branch(rheology: VelocityWeakeningRheology, theta_deg: float, *, H_top: float | None = None,
@@ -234,9 +261,54 @@ def flowing_branch(rheology: VelocityWeakeningRheology, theta_deg: float, *, H_t
 
     ``H_top`` defaults to ``3 H_start`` (or, below theta_1, to the first of
     20, 40, 80, ... d with a flowing state).  Raises ConvergenceError if no
-    flowing state is found up to 2000 d.
+    flowing state is found up to 2000 d.  Traced in the scaled form
+    (:func:`canonical_scale`) and returned in the units of ``rheology``.
     """
     rh = _check_rheology(rheology)
+    canon, c = canonical_scale(rh)
+    tr = _flowing_branch(canon, theta_deg, H_top=H_top, z_top=z_top, surface=surface, base=base, full=full,
+                         ds_max=ds_max)
+    return _rescaled_trace(tr, c, _problem(rh, theta_deg, 1.0, z_top, surface, base).with_H)
+
+
+def canonical_scale(rheology: VelocityWeakeningRheology) -> tuple[VelocityWeakeningRheology, float]:
+    """``(same law with glass beads' b and phi, c)``: a flowing state of ``rheology`` is ``c`` times its.
+
+    ``b`` and ``phi`` enter the steady problem only through ``I = c_I g/s`` measured in units of
+    ``I0 = Delta mu/b``, i.e. through ``g b/sqrt(phi)`` (the law depends on ``I/I0`` only, and
+    ``K (I0 + I) = Delta mu (1 + I/I0)/(A^2 (mu2 - mu))``): H_start, H_stop, the growth rates and
+    the fold's null vector are independent of them exactly, and ``g`` scales with
+    ``sqrt(phi)/b``.  The branch and the fold are therefore solved at glass beads' ``b, phi``
+    (g of order one): at ``phi = 1e-100`` (g ~ 1e-50) the extended systems had condition
+    numbers ~1e100 and at ``1e-300`` the trivial-state test failed.
+    """
+    m = rheology.material
+    if m.b == GLASS_BEADS.b and m.phi == GLASS_BEADS.phi:
+        return rheology, 1.0
+    canon = VelocityWeakeningRheology(m.replace(b=GLASS_BEADS.b, phi=GLASS_BEADS.phi), rheology.delta_mu,
+                                      rheology.width)
+    c = (GLASS_BEADS.b / math.sqrt(GLASS_BEADS.phi)) * (math.sqrt(m.phi) / m.b)
+    return canon, c
+
+
+def _rescaled_trace(tr: BranchTrace, c: float, family: Callable[[float], FluidityProblem]) -> BranchTrace:
+    """A trace of the scaled problem in the user's units: states times ``c``, the user's meshes."""
+    if c == 1.0:
+        return tr
+    points = [dataclasses.replace(p, u=p.u * c, mesh=p.mesh.with_problem(family(p.H))) for p in tr.points]
+    return dataclasses.replace(tr, points=points)
+
+
+def _rescaled_fold(fold: FoldPoint, c: float, family: Callable[[float], FluidityProblem]) -> FoldPoint:
+    """The fold of the scaled problem in the user's units (the null vector is unchanged: J is)."""
+    if c == 1.0:
+        return fold
+    return dataclasses.replace(fold, u=fold.u * c, mesh=fold.mesh.with_problem(family(fold.H)))
+
+
+def _flowing_branch(rh: VelocityWeakeningRheology, theta_deg: float, *, H_top: float | None, z_top: float,
+                    surface: str | RobinBC, base: str | RobinBC, full: bool, ds_max: float) -> BranchTrace:
+    """:func:`flowing_branch` without the scaling."""
     if rh.delta_mu == 0:
         raise ValueError("delta_mu = 0 has no fold (the Jop law, supercritical): use ngf_spectral.analysis.incline")
     Hs, _ = hstart(rh, theta_deg, surface=surface, base=base)
@@ -283,13 +355,29 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
         return HysteresisPoint(theta, Hs, Hs, Hs_err, Hs_err, METHOD_SUPERCRITICAL, 0, True,
                                "delta_mu = 0: Jop law, supercritical onset" if rh.delta_mu == 0 else
                                "theta >= theta_2: every layer flows", Hs_err)
+    if math.tan(math.radians(theta)) <= rh.mu_m:
+        # mu <= min mu_loc: f = K g h(I) < 0 for every g > 0, so g'' > 0 and no positive g meets
+        # the Robin conditions -- rest at every H, an answer (it raised "mu = ... is outside")
+        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, 0, True,
+                               f"tan theta <= mu_m = mu_s - delta_mu = {rh.mu_m:.6g}: no flowing state at any H",
+                               Hs_err)
+    canon, c = canonical_scale(rh)  # thresholds are independent of b and phi: solve where g ~ 1
     try:
-        tr = flowing_branch(rh, theta, z_top=z_top, surface=surface, base=base, full=full_branch, ds_max=ds_max)
+        tr = _flowing_branch(canon, theta, H_top=None, z_top=z_top, surface=surface, base=base,
+                             full=full_branch, ds_max=ds_max)
     except ConvergenceError as e:
+        if math.isfinite(Hs):
+            # rest is unstable above H_start and mu_loc -> mu2 > mu has a stable upper branch: the
+            # layer flows, so "no flowing state" would be a wrong answer -- the search failed
+            return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_NO_FLOW, 0, False,
+                                   f"no flowing state found although rest is unstable above H_start: {e}",
+                                   math.inf)
         return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, 0, True, str(e), Hs_err)
+    user_family = _problem(rh, theta, 1.0, z_top, surface, base).with_H
     if not tr.turning_points:
         return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_FOLD, tr.N, False,
-                               f"the branch did not turn: {tr.message}", math.inf, None, tr)
+                               f"the branch did not turn: {tr.message}", math.inf, None,
+                               _rescaled_trace(tr, c, user_family))
     i = tr.turning_points[0]
     pa, pb = tr.points[i], tr.points[i]
     sig = tr.sigma
@@ -307,9 +395,10 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
         fold = locate_fold(family, pa.mesh, u0, H0)
     except ConvergenceError as e:
         return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_FOLD, tr.N, False, str(e),
-                               math.inf, None, tr)
+                               math.inf, None, _rescaled_trace(tr, c, user_family))
     return HysteresisPoint(theta, Hs, fold.H, Hs_err, fold.error_estimate, METHOD_FOLD, fold.N, fold.converged,
-                           fold.message, max(Hs_err, fold.error_estimate), fold, tr)
+                           fold.message, max(Hs_err, fold.error_estimate), _rescaled_fold(fold, c, user_family),
+                           _rescaled_trace(tr, c, user_family))
 
 
 hysteresis_point = hstop_fold
@@ -362,7 +451,7 @@ def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[
     from scipy.integrate import quad
     from scipy.optimize import brentq
 
-    rh = _check_rheology(rheology)
+    rh = canonical_scale(_check_rheology(rheology))[0]  # theta_M is independent of b and phi
     if rh.delta_mu == 0:
         return rh.theta_range_deg[0], 0.0
     m = rh.material
@@ -469,7 +558,9 @@ def thick_layer_constant(rheology: VelocityWeakeningRheology) -> tuple[float, fl
     """
     from scipy.integrate import quad
 
-    rh = _check_rheology(rheology)
+    # mu_M and C are independent of b and phi (canonical_scale); the quadratures' absolute
+    # tolerances assume I of order one
+    rh = canonical_scale(_check_rheology(rheology))[0]
     if rh.delta_mu == 0:
         raise ValueError("delta_mu = 0 has no thick-layer fold (the Jop law)")
     m = rh.material

@@ -19,6 +19,7 @@ from ngf_spectral.cli.common import (
     material_from_args,
     record,
 )
+from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import parse_bc
 
 _UNITS = {"hstart_over_d": "d", "hstop_over_d": "d", "hstart_error": "d", "hstop_error": "d",
@@ -93,6 +94,12 @@ def run(args: argparse.Namespace) -> int:
     rows: list[dict[str, Any]] = []
     for theta in args.theta:
         pt = hstop_fold(rh, theta, z_top=args.z_top, surface=surface, base=base)
+        if not pt.converged:
+            # a failed search is not an answer: never a NaN (or a confident inf) in the table
+            raise ConvergenceError(f"--theta {theta:g}: H_stop not determined ({pt.message})",
+                                   suggestion="small --delta-mu puts the fold within ~8 delta_mu H_start of "
+                                   "H_start, angles near theta_2 make the layer stiff; try another angle or "
+                                   "--delta-mu")
         row: dict[str, Any] = {
             "theta_deg": theta, "hstart_over_d": json_number(pt.hstart_over_d),
             "hstop_over_d": json_number(pt.hstop_over_d), "hstart_error": json_number(pt.hstart_error),

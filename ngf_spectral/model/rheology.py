@@ -396,8 +396,12 @@ class Rheology(ABC):
         a = float(self.source(mu)) / A2
         b = float(self.k(mu)) * mu / (A2 * math.sqrt(self.material.phi * math.cos(math.radians(theta))))
         if not (math.isfinite(a) and math.isfinite(b)):
-            raise ValueError(f"the steady coefficients (a, b) = ({a!r}, {b!r}) overflow at theta_deg = {theta!r} "
-                             f"for {self.material!r}")
+            # in the user's parameters: a and b are internal names (issue 12, "Messages")
+            m = self.material
+            raise ValueError(f"theta_deg = {theta!r} with b = {m.b!r}, A = {m.A!r}, phi = {m.phi!r}: the "
+                             f"fluidity scale sqrt(phi)/b (or the rate k/A^2) leaves the doubles here "
+                             f"(source {a:.3g}, g^2 coefficient {b:.3g}); valid range: b/sqrt(phi) and 1/A^2 "
+                             "up to about 1e300")
         return a, b
 
 

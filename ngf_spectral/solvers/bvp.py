@@ -394,8 +394,10 @@ def check_flowing(mesh: Mesh, u: np.ndarray, tol: float) -> str | None:
     g = mesh.split(u)[0]
     gmax = float(np.max(np.abs(g)))
     p = mesh.problem
+    # relative to the natural magnitude a sqrt(z)/b of the state: an absolute floor would call
+    # a legal tiny-scale state (phi = 1e-100: g ~ 1e-50) trivial
     local = abs(p.a) / p.b * math.sqrt(p.H + p.z_top) if p.b > 0 else 1.0
-    if gmax < 1e-8 * max(local, _EPS):
+    if gmax < 1e-8 * (local if local > 0 else 1.0):
         return f"converged to the trivial state g = 0 (max |g| = {gmax:.3g})"
     inner = np.ones(mesh.S, dtype=bool)
     inner[0] = p.surface.ell != 0      # a Dirichlet end is zero to round-off
