@@ -71,6 +71,7 @@ from ngf_spectral.io.export import to_csv, to_json
 from ngf_spectral.io.sweep import SerialExecutor, incline_point, sweep
 from ngf_spectral.solvers.bvp import SteadyState, solve_steady
 from ngf_spectral.solvers.eigen import Spectrum, growth_rate, hstop_general, spectrum
+from ngf_spectral.spectral.collocation import Mesh
 
 CENSUS = os.environ.get("NGF_FUZZ_CENSUS", "") not in ("", "0")
 DOCUMENTED = (ValueError, NgfError)
@@ -801,3 +802,185 @@ def test_z_top_edges(z_top) -> None:
 def test_tempdir_usable() -> None:  # the CSV fuzzers below write into temporary directories
     with tempfile.TemporaryDirectory() as d:
         (Path(d) / "x").write_text("ok")
+
+
+# -- causes found by the second adversarial pass (issue 12) -----------------------------
+# Each test covers a cause, not only the input that showed it; the reproducer is in the docstring.
+
+@budget(4)
+@given(a=st.floats(1e-3, 1e3), H=st.floats(1e-2, 1e3), log_kappa=st.floats(-200.0, 200.0),
+       kx=st.one_of(st.floats(0.0, 1e3), st.sampled_from([1e10, 1e50, 1e100, 1e149, 1e150, 1e154, 1e200, 1e300])),
+       modes=st.integers(1, 4))
+def test_kx_is_an_exact_shift_and_never_overflows(a, H, log_kappa, kx, modes) -> None:
+    """``growth --kx 1e154`` leaked scipy's "array must not contain infs or NaNs", and with
+    ``--A 1e100 --kx 1e55`` printed sigma = -inf: kx^2 was put into the matrices.  The operator is
+    kappa (d^2/dz^2 - kx^2 + q), so sigma(kx) = sigma(0) - kappa kx^2 exactly; against the closed
+    form kappa (a - ((2j+1) pi/(2H))^2 - kx^2) of the paper's BCs, relative to the scale
+    max(|sigma|, kappa/H^2): 1e-9, or a ValueError naming kx when kappa kx^2 > 1e300."""
+    kappa = 10.0 ** log_kappa
+    p = FluidityProblem(a=a, b=1.0, H=H, kappa=kappa)
+    out, exc = attempt("spectrum (kx shift)", [None], spectrum, p, modes=modes, kx=kx)
+    if kappa * kx * kx > 1e300:
+        assert isinstance(exc, ValueError) and str(exc).startswith("kx = "), exc
+        return
+    assert exc is None, exc
+    exact = np.array([kappa * (a - ((2 * j + 1) * math.pi / (2 * H)) ** 2 - kx * kx) for j in range(modes)])
+    scale = np.maximum(np.abs(exact), kappa / H**2)
+    assert np.all(np.isfinite(out.growth_rates)) and np.all(np.abs(out.growth_rates - exact) <= 1e-9 * scale)
+
+
+@budget(2)
+@given(a=st.floats(0.1, 100.0), H=st.floats(0.5, 50.0), modes=st.integers(1, 100), n=st.integers(4, 40),
+       max_n=st.integers(8, 160))
+def test_spectrum_refinement_stays_within_max_n(a, H, modes, n, max_n) -> None:
+    """``growth --theta 24 --H 261000 --state flowing --modes 20`` ran for minutes: the degree grew
+    by 1.5x per piece until each piece reached max_n = 512 (a dense eigen-solve of ~10^4 unknowns).
+    Now max_n bounds the total degree: beyond the first comparison no mesh finer than max_n is
+    built, and the error says how many leading eigenvalues were resolved."""
+    p = FluidityProblem(a=a, b=1.0, H=H)
+    first = Mesh(p, [0.0, 1.0], n, "linear").refined(1.5).N
+    if n > max_n:
+        return
+    out, exc = attempt("spectrum (max_n)", [True], spectrum, p, modes=modes, n=n, max_n=max_n)
+    if exc is None:
+        assert out.N <= max(max_n, first)
+        exact = np.array([a - ((2 * j + 1) * math.pi / (2 * H)) ** 2 for j in range(modes)])
+        assert np.all(np.abs(out.growth_rates - exact) <= 1e-8 * np.maximum(np.abs(exact), 1 / H**2))
+    else:
+        assert isinstance(exc, ConvergenceError), exc
+        d = exc.diagnostics
+        assert d["N"] <= max(max_n, first) and 0 <= d["resolved"] < modes
+        assert f"only the {d['resolved']} leading" in str(exc)
+
+
+def test_flowing_spectrum_gives_up_fast_on_unresolvable_modes() -> None:
+    """The flowing state of a tall layer (R = 1e4): 40 modes reach into the bulk continuum, which
+    the state's mesh (graded to the boundary layers) does not resolve; with max_n = 300 the second
+    refinement is refused before it is run, not after minutes."""
+    import time
+
+    hs = float(make_rheology("jop", M).hstop(24.0))
+    flow = inc.solve_incline(M, 24.0, 1e4 * hs)
+    assert flow.state is not None
+    t0 = time.perf_counter()
+    with pytest.raises(ConvergenceError) as exc:
+        spectrum(flow.state.problem, flow.state, modes=40, max_n=300)
+    assert time.perf_counter() - t0 < 10
+    d = exc.value.diagnostics
+    assert 3 <= d["resolved"] < 40 and d["N"] <= 300
+    assert "ask for at most" in str(exc.value)
+
+
+@st.composite
+def weakening_laws(draw: st.DrawFn) -> Any:
+    from ngf_spectral import VelocityWeakeningRheology
+
+    m = draw(MATERIALS).replace(b=10.0 ** draw(st.floats(-300.0, 300.0)))
+    return VelocityWeakeningRheology(m, draw(st.floats(1e-4, 0.99)) * m.mu_s, draw(st.floats(0.05, 20.0)))
+
+
+@budget(6)
+@given(rh=weakening_laws())
+def test_weakening_law_has_the_requested_dip_for_every_legal_input(rh) -> None:
+    """``hysteresis --delta-mu 0.2 --width 20`` (legal) leaked brentq's "f(a) and f(b) must have
+    different signs": a wide bump dips with a positive slope at rest, outside the bracket
+    (b I_w, ...]; and ``--b 1e-300`` overflowed (I0 + I)^3.  The law is now solved in units of I0
+    and its minimum bracketed on a grid: against a dense sample of mu_loc, the minimum is
+    mu_s - delta_mu, at I_m (1e-9 absolute; the sample's own resolution ~1e-6)."""
+    m = rh.material
+    x = np.linspace(0.0, 1.0, 4001) * rh.I_w
+    sample = np.asarray(rh.mu_loc(x), dtype=float)
+    target = m.mu_s - rh.delta_mu
+    assert abs(float(rh.mu_loc(rh.I_m)) - target) <= 1e-9
+    assert 0 <= float(np.min(sample)) - target <= 1e-5
+    assert np.all(np.asarray(rh.mu_loc(rh.I_w * np.array([1.0, 10.0, 1e3]))) >= target)  # rises beyond I_w
+
+
+@budget(1)
+@given(log_b=st.floats(-300.0, 300.0), log_phi=st.floats(-300.0, 0.0), theta=st.sampled_from([22.0, 24.0, 27.0]))
+def test_hysteresis_thresholds_do_not_depend_on_b_and_phi(log_b, log_phi, theta) -> None:
+    """``hysteresis --phi 1e-100`` answered H_stop = inf ("no flowing state"), ``--b 1e300`` and
+    ``--b 1e-300`` raised: g scales like sqrt(phi)/b and the fold solver worked in absolute g.
+    H_start and H_stop depend on neither (the law sees I/I0 = b c_I g/(Delta mu s)), so they are
+    solved at glass beads' b, phi and the states handed back in the user's units: H_stop equals the
+    glass-beads fold (checked against shooting in tests/test_hysteresis.py) to 1e-9, and the fold's
+    state solves the user's own problem."""
+    from ngf_spectral import VelocityWeakeningRheology
+    from ngf_spectral.analysis.hysteresis import hstop_fold
+    from ngf_spectral.solvers.bvp import residual
+
+    ref = _GB_FOLDS.get(theta)
+    if ref is None:
+        ref = _GB_FOLDS[theta] = hstop_fold(VelocityWeakeningRheology(GLASS_BEADS, 0.02), theta).hstop_over_d
+    rh = VelocityWeakeningRheology(GLASS_BEADS.replace(b=10.0**log_b, phi=10.0**log_phi), 0.02)
+    pt, exc = attempt("hstop_fold (b, phi)", [None], hstop_fold, rh, theta)
+    if log_b - 0.5 * log_phi > 300:  # the user's g^2 coefficient ~ b/sqrt(phi) overflows: refused
+        assert exc is None or (isinstance(exc, ValueError) and "sqrt(phi)/b" in str(exc)), exc
+        if exc is not None:
+            return
+    assert exc is None, exc
+    assert pt.converged and abs(pt.hstop_over_d - ref) <= 1e-9 * ref, (pt.hstop_over_d, ref)
+    assert pt.fold is not None
+    scale = float(np.max(np.abs(pt.fold.u)))
+    assert scale > 0 and float(np.max(np.abs(residual(pt.fold.mesh, pt.fold.u)))) <= 1e-8 * scale
+
+
+_GB_FOLDS: dict[float, float] = {}
+
+
+@budget(4)
+@given(rh=weakening_laws(), u=st.floats(0.0, 1.0))
+def test_no_flow_at_or_below_the_minimum_friction_is_an_answer(rh, u) -> None:
+    """``hysteresis --theta 19`` (glass beads, delta_mu = 0.02: tan 19 < mu_m) raised
+    "mu = 0.344 is outside the valid range": below min mu_loc no layer flows (g'' = -f > 0 for
+    every g > 0), which is an answer: H_start = H_stop = inf."""
+    from ngf_spectral.analysis.hysteresis import METHOD_NO_FLOW, hstop_fold
+
+    theta = math.degrees(math.atan(u * rh.mu_m))
+    if not 0.0 < theta < 90.0:
+        return
+    pt = hstop_fold(rh, theta)
+    assert pt.converged and pt.method == METHOD_NO_FLOW
+    assert pt.hstart_over_d == pt.hstop_over_d == math.inf
+
+
+def test_fold_near_theta_2_is_found_not_denied() -> None:
+    """``hysteresis --theta 31.5`` (and 32.5, 32.7) answered H_stop = inf "no flowing state up to
+    H_max" although rest is unstable above H_start: near theta_2 Newton from the local profile
+    landed on sign-changing states.  The upper branch now starts from Jop's state; against an
+    independent shooting computation (DOP853 from the surface, minimum depth over g(0)) at 32.5
+    deg: 1e-10 (8e-15 measured).  A search that still fails reports converged=False, never inf."""
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import minimize_scalar
+
+    from ngf_spectral import VelocityWeakeningRheology
+    from ngf_spectral.analysis.hysteresis import hstop_fold
+
+    rh = VelocityWeakeningRheology(GLASS_BEADS, 0.02)
+    pt = hstop_fold(rh, 32.5)
+    assert pt.converged and pt.fold is not None and pt.hstop_over_d < pt.hstart_over_d
+    lt = rh.local_term(32.5)
+    assert lt is not None
+
+    def depth(g0: float) -> float:
+        def rhs(z: float, y: np.ndarray) -> list[float]:
+            return [y[1], -float(lt.value(np.array(y[0]), np.array(math.sqrt(z + 0.5))))]
+
+        def hit(z: float, y: np.ndarray) -> float:
+            return float(y[0])
+        hit.terminal = True  # type: ignore[attr-defined]
+        sol = solve_ivp(rhs, (0.0, 50.0), [g0, 0.0], method="DOP853", rtol=1e-13, atol=1e-15, events=hit)
+        return float(sol.t_events[0][0])
+
+    g0 = float(pt.fold.g[0])
+    ref = minimize_scalar(depth, bounds=(0.5 * g0, 2.0 * g0), method="bounded", options={"xatol": 1e-9}).fun
+    assert abs(pt.hstop_over_d - ref) <= 1e-10 * ref
+
+
+@pytest.mark.parametrize("argv", [["hysteresis", "--theta", "32.74"],
+                                  ["hysteresis", "--theta", "24", "--delta-mu", "0.2", "--width", "20"]])
+def test_hysteresis_cli_never_prints_an_undetermined_hstop(argv) -> None:
+    """``hysteresis --delta-mu 1e-6`` printed "nan" in the table (the fold was not located):
+    a point that did not converge is a one-line error with exit status 2, not a number."""
+    rc, out, err = run_cli(argv)
+    assert rc == 2 and out == "" and err.count("\n") == 1 and "H_stop not determined" in err
