@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from ngf_spectral import (
@@ -984,3 +984,36 @@ def test_hysteresis_cli_never_prints_an_undetermined_hstop(argv) -> None:
     a point that did not converge is a one-line error with exit status 2, not a number."""
     rc, out, err = run_cli(argv)
     assert rc == 2 and out == "" and err.count("\n") == 1 and "H_stop not determined" in err
+
+
+ELL = st.one_of(st.sampled_from([0.0, math.inf]), st.floats(-300.0, 308.0).map(lambda e: 10.0**e))
+
+
+@budget(4)
+@given(ell_s=ELL, ell_b=ELL, theta=st.floats(21.5, 32.0))
+@example(ell_s=1e308, ell_b=1e308, theta=24.0)
+@example(ell_s=math.inf, ell_b=1e300, theta=24.0)
+def test_onset_expansion_has_no_cancellation_at_long_robin_lengths(ell_s, ell_b, theta) -> None:
+    """``asymptotics --theta 24 --base robin:1e300``: ZeroDivisionError (the CLI's "computation
+    failed"): omega = pi - arctan(ell_s sqrt a) - arctan(ell_b sqrt a) cancels every mpmath digit
+    once ell sqrt a > 10^25 (the sibling of issue 12's H_stop at large Robin lengths).  Written as
+    arccot + arccot: its H_stop equals the static layer's double-precision formula to 1e-13 for
+    every ell in [1e-300, 1e300], or the expansion is refused when H_stop underflows."""
+    from ngf_spectral.analysis.asymptotics import onset_slope_jop
+    from ngf_spectral.solvers.static_layer import static_hstop
+
+    if math.isinf(ell_s) and math.isinf(ell_b):
+        return
+    p = inc.incline_problem(make_rheology("jop", M), theta, 1.0, surface=RobinBC(ell_s), base=RobinBC(ell_b))
+    out, exc = attempt("onset_slope_jop (ell)", [None], onset_slope_jop, M, theta, 0.5,
+                       surface=RobinBC(ell_s), base=RobinBC(ell_b))
+    try:
+        ref = static_hstop(p).hstop
+    except ValueError:  # H_stop underflows: the expansion must be refused too
+        assert isinstance(exc, ValueError), exc
+        return
+    if exc is not None:
+        assert isinstance(exc, ValueError) and "leaves the doubles" in str(exc) and ref < 1e-290, exc
+        return
+    assert abs(out.hstop_over_d - ref) <= 1e-13 * ref
+    assert all(math.isfinite(v) and v > 0 for v in (out.slope_R, out.slope_H, out.amplitude))

@@ -31,6 +31,7 @@ from ngf_spectral.analysis.incline import incline_problem
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, resolve_rheology
 from ngf_spectral.results import FrozenResult
+from ngf_spectral.solvers.static_layer import static_hstop
 
 __all__ = ["OnsetExpansion", "onset_expansion", "OnsetSlope", "onset_slope", "onset_slope_jop", "fr_onset"]
 
@@ -255,8 +256,17 @@ class OnsetSlope(FrozenResult):
     version: str = __version__
 
 
-def _atan_ell(ell: float, sa: mp.mpf) -> mp.mpf:
-    return mp.pi / 2 if math.isinf(ell) else mp.atan(mp.mpf(ell) * sa)
+def _boundary_phase(ell: float, sa: mp.mpf) -> mp.mpf:
+    """``arccot(ell sqrt a) = arctan(1/(ell sqrt a))``: 0 for Neumann, pi/2 for Dirichlet.
+
+    Written without ``pi/2 - arctan(ell sqrt a)``, which cancels every digit once
+    ``ell sqrt a`` exceeds 10^digits (``asymptotics --base robin:1e300`` divided by zero).
+    """
+    if math.isinf(ell):
+        return mp.mpf(0)
+    if ell == 0:
+        return mp.pi / 2
+    return mp.atan(1 / (mp.mpf(ell) * sa))
 
 
 def _onset_dimensional(a: float, b: float, z_top: float, ell_s: float, ell_b: float,
@@ -269,9 +279,9 @@ def _onset_dimensional(a: float, b: float, z_top: float, ell_s: float, ell_b: fl
     """
     with mp.workdps(dps):
         sa = mp.sqrt(mp.mpf(a))
-        at_s, at_b = _atan_ell(ell_s, sa), _atan_ell(ell_b, sa)
-        om = mp.pi - at_s - at_b
-        dl = mp.pi / 2 - at_s
+        ph_s, ph_b = _boundary_phase(ell_s, sa), _boundary_phase(ell_b, sa)
+        om = ph_s + ph_b
+        dl = ph_s
         Hc = om / sa
 
         def phi(x: mp.mpf) -> mp.mpf:
@@ -322,11 +332,17 @@ def onset_slope(problem: FluidityProblem, mu: float = 1.0, *, digits: int = 25) 
     ls, lb = problem.surface.ell, problem.base.ell
     if math.isinf(ls) and math.isinf(lb):
         raise ValueError("surface = base = neumann: H_stop = 0 (every layer flows); no onset to expand")
+    static_hstop(problem)  # the one underflow policy for H_stop (Robin lengths ~1e300 at both ends)
     lo = _onset_dimensional(problem.a, problem.b, problem.z_top, ls, lb, digits)
     hi = _onset_dimensional(problem.a, problem.b, problem.z_top, ls, lb, digits + 10)
     Hc, om, dl, A, M = hi
     slope = float(mu * mp.sqrt(Hc) * A * M)
     slope_lo = float(mu * mp.sqrt(lo[0]) * lo[3] * lo[4])
+    values = (float(Hc), slope, slope / float(Hc) if float(Hc) > 0 else math.inf, float(A))
+    if not all(math.isfinite(v) and v != 0 for v in values):
+        # e.g. Robin lengths ell sqrt(a) ~ 1e300 at both ends: H_stop ~ 1/(ell a) underflows
+        raise ValueError(f"the onset expansion leaves the doubles for this layer (H_stop = {float(Hc):.3g}, "
+                         f"ell_s = {ls!r}, ell_b = {lb!r}): valid range ell sqrt(a) <= 1e300 at one end at least")
     err = float(max(abs(slope - slope_lo) / abs(slope), 2.0 * np.finfo(float).eps))
     second = beff = None
     if problem.paper_bcs and problem.z_top == 0.0:
@@ -360,4 +376,7 @@ def onset_slope_jop(
     """
     rh = resolve_rheology(material, rheology, beta=beta, B=B)
     problem = incline_problem(rh, theta_deg, 1.0, z_top=z_top, surface=parse_bc(surface), base=parse_bc(base))
+    if not problem.a > 0:  # named in the user's terms, not by the problem's coefficient a
+        raise ValueError(f"theta_deg = {float(theta_deg)!r} is at or below theta_1 = {rh.theta_range_deg[0]:.6g} "
+                         "deg: g = 0 is stable at every H, there is no onset to expand")
     return onset_slope(problem, math.tan(math.radians(float(theta_deg))))
