@@ -35,6 +35,7 @@ import io
 import json
 import math
 import os
+import re
 import shutil
 import signal
 import tempfile
@@ -637,7 +638,14 @@ OPTIONS: dict[str, dict[str, tuple[st.SearchStrategy[str], int]]] = {
     "froude": {"--R": (NUM_TEXT, 3), "--beta": (NUM_TEXT, 1), "--tol": (NUM_TEXT, 1),
                "--R-range": (NUM_TEXT, 2), "--points": (st.sampled_from(["2", "3", "0", "-5", "x", "10**9"]), 1),
                "--json": (st.just(""), 0)},
-    # (reproduce is left out: it takes no input and regenerates every figure, ~15 s)
+    "asymptotics": {"--theta": (NUM_TEXT, 1), "--beta": (NUM_TEXT, 1), "--z-top": (NUM_TEXT, 1),
+                    "--rheology": (st.sampled_from(["jop", "linear", "consistent"]), 1), "--A": (NUM_TEXT, 1),
+                    "--surface": (BC_TEXT, 1), "--base": (BC_TEXT, 1), "--json": (st.just(""), 0)},
+    "flowrule": {"--R": (NUM_TEXT, 2), "--Fr": (NUM_TEXT, 2), "--theta": (NUM_TEXT, 1), "--H": (NUM_TEXT, 2),
+                 "--v-mean": (NUM_TEXT, 1), "--rheology": (st.sampled_from(["jop", "linear", "consistent"]), 1),
+                 "--A": (NUM_TEXT, 1), "--json": (st.just(""), 0)},
+    # (reproduce is left out: it takes no input and regenerates every figure, ~15 s; hysteresis
+    # solves a fold per angle, ~0.5 s: test_hysteresis_cli_fuzz below has its own small budget)
     "sweep": {"--theta": (NUM_TEXT, 2), "--H": (NUM_TEXT, 2), "--A": (NUM_TEXT, 2), "--mu2": (NUM_TEXT, 1),
               "--rheology": (st.sampled_from(["jop", "linear", "consistent", "x"]), 2),
               "--surface": (BC_TEXT, 1), "--z-top": (NUM_TEXT, 1), "--tol": (NUM_TEXT, 1),
@@ -651,7 +659,7 @@ OPTIONS: dict[str, dict[str, tuple[st.SearchStrategy[str], int]]] = {
                   "--json": (st.just(""), 0)},
 }
 #: the required flags of each command, with sane values
-REQUIRED = {"hstop": ["--theta", "24"], "growth": ["--theta", "24", "--H", "10"],
+REQUIRED = {"hstop": ["--theta", "24"], "growth": ["--theta", "24", "--H", "10"], "flowrule": ["--R", "2"],
             "incline": ["--theta", "24", "--H", "10"], "froude": ["--R", "2"],
             "sweep": ["--theta", "24", "--H", "10", "--executor", "serial", "--quiet"]}
 #: realistic values, so that some CLI calls get past validation
@@ -726,6 +734,9 @@ def check_cli(target: str, argv: list[str]) -> None:
         lines = [ln for ln in err.splitlines() if ln.strip()]
         if len(lines) != 1:
             violation(target, f"{len(lines)} stderr lines for {argv!r}: {err[:200]!r}")
+        leaked = LIBRARY_NAME.match(err)
+        if leaked and leaked.group(1) in LIBRARY_NAMES:
+            violation(target, f"the error names {leaked.group(1)!r}, not its flag: {err.strip()!r}")
     if rc == 0 and "--json" in argv:
         try:
             json.loads(out, parse_constant=_no_constants)
@@ -733,6 +744,14 @@ def check_cli(target: str, argv: list[str]) -> None:
             violation(target, f"invalid JSON for {argv!r}: {exc}")
     if rc == 0 and re_nan(out):
         violation(target, f"nan in the output of {argv!r}")
+
+
+#: Library parameter names a CLI error must not lead with: the user typed a flag (issue 12, "Messages":
+#: sweep said "H = -1.0", flowrule "v_mean = 1e+300", asymptotics "a = -0.0006" for --theta 20.9).
+LIBRARY_NAMES = {"H", "theta", "H_over_d", "theta_deg", "v_mean", "delta_mu", "width", "a", "b", "mu", "I",
+                 "kappa", "modes", "kx", "tol", "z_top", "sigma", "mu_s", "mu2", "A", "phi", "B", "workers",
+                 "problem", "R", "R_max", "H_max", "beta", "max_n", "n"}
+LIBRARY_NAME = re.compile(r"^ngf-spectral: error: ([A-Za-z_][\w.]*)(?: = | must )")
 
 
 def re_nan(text: str) -> bool:
@@ -1017,3 +1036,49 @@ def test_onset_expansion_has_no_cancellation_at_long_robin_lengths(ell_s, ell_b,
         return
     assert abs(out.hstop_over_d - ref) <= 1e-13 * ref
     assert all(math.isfinite(v) and v > 0 for v in (out.slope_R, out.slope_H, out.amplitude))
+
+
+HYSTERESIS_OPTIONS = {"--theta": (NUM_TEXT, 2), "--delta-mu": (st.sampled_from(["0", "0.02", "1e-300", "0.2", "0.38",
+                                                                                "-0.1", "nan", "x"]), 1),
+                      "--width": (st.sampled_from(["0.05", "1", "20", "21", "0"]), 1),
+                      "--b": (st.sampled_from(["1e-300", "1e300", "0.938", "0"]), 1),
+                      "--phi": (st.sampled_from(["1e-300", "1", "2"]), 1), "--z-top": (NUM_TEXT, 1),
+                      "--surface": (BC_TEXT, 1), "--base": (BC_TEXT, 1), "--json": (st.just(""), 0)}
+
+
+@budget(0.5)
+@given(flags=st.lists(st.sampled_from(sorted(HYSTERESIS_OPTIONS)), max_size=3, unique=True), data=st.data())
+def test_hysteresis_cli_fuzz(flags, data) -> None:
+    """``hysteresis`` under the CLI contract (exit 0 or 2, one stderr line, no NaN, flags named)."""
+    argv = ["hysteresis", "--theta", data.draw(st.sampled_from(["19", "21", "24", "30", "32.5"]))]
+    for flag in flags:
+        strat, nmax = HYSTERESIS_OPTIONS[flag]
+        argv.append(flag)
+        if nmax:
+            argv.extend(data.draw(st.lists(strat, min_size=1, max_size=nmax)))
+    check_cli("cli hysteresis", argv)
+
+
+@budget(4)
+@given(log_v=st.floats(-300.0, math.log10(0.2)), theta=st.floats(22.0, 30.0), H=st.floats(3.0, 100.0))
+def test_implied_layer_from_any_small_velocity(log_v, theta, H) -> None:
+    """``flowrule --theta 24 --H 10 --v-mean 1e-300`` leaked brentq's "f(a) and f(b) must have
+    different signs": ln Fr was clamped at 1e-300 and the bracket stopped at R - 1 ~ 1e-15
+    (Fr ~ 1e-17).  For every v_mean up to the Bagnold limit: the implied A reproduces Fr through
+    the forward rule to 1e-9 where R - 1 is resolvable (> 1e-6), and it tends to the onset value
+    A(H_stop = H) = A0 H/H_stop(A0) below (H_stop proportional to A)."""
+    from ngf_spectral.analysis.flow_rule import flow_rule_dimensional, flow_rule_implied
+
+    jop = make_rheology("jop", M)
+    v = 10.0**log_v
+    out, exc = attempt("flow_rule_implied", [None], flow_rule_implied, v, H, theta, jop)
+    if exc is not None:
+        assert isinstance(exc, ValueError) and "Bagnold" in str(exc), exc
+        return
+    A_onset = M.A * H / float(jop.hstop(theta))
+    assert 0 < out.A <= A_onset * (1 + 1e-14) and out.R >= 1.0
+    if out.R - 1 > 1e-6:
+        Fr = float(flow_rule_dimensional(make_rheology("jop", M.replace(A=out.A)), theta, H).Fr)
+        assert abs(Fr / (v / math.sqrt(H)) - 1) <= 1e-9
+    else:
+        assert abs(out.A / A_onset - 1) <= 1e-5

@@ -95,6 +95,10 @@ log = logging.getLogger(__name__)
 FITTABLE: tuple[str, ...] = ("A", "mu_s", "mu2")
 #: Required CSV columns.
 CSV_COLUMNS: tuple[str, str] = ("theta_deg", "hstop_over_d")
+#: Known measurement errors accepted: the covariance sigma^2 (J^T J)^-1 and chi^2 = (s/sigma)^2 must be
+#: doubles (sigma = 1e300 and 1e-300 overflowed them: "the computation failed (OverflowError)").
+SIGMA_RANGE: tuple[float, float] = (1e-100, 1e100)
+
 #: Largest residual std of a sensible fit without a known sigma: degrees (space "theta"), ln H (space "H").
 MAX_RESIDUAL_STD: dict[str, float] = {"theta": 2.0, "H": math.log(2.0)}
 #: First-order optimality: largest |cos| between the residual and a Jacobian column at a success.
@@ -494,8 +498,8 @@ def calibrate(
         Residuals ``theta_stop(H_i) - theta_i`` (default; see the module
         docstring for why) or ``ln H_stop(theta_i) - ln H_i``.
     sigma : float, optional
-        Known measurement error (degrees, or relative for ``space="H"``);
-        default: estimated from the residuals.
+        Known measurement error (degrees, or relative for ``space="H"``), in
+        ``SIGMA_RANGE = [1e-100, 1e100]``; default: estimated from the residuals.
 
     Returns
     -------
@@ -521,7 +525,7 @@ def calibrate(
     names = _fit_names(fit, rheology)
     if space not in ("theta", "H"):
         raise ValueError(f"space = {space!r} is not one of theta, H")
-    sig = None if sigma is None else check.positive("sigma", sigma)
+    sig = None if sigma is None else check.in_range("sigma", sigma, *SIGMA_RANGE)
     sb, bb = parse_bc(surface), parse_bc(base)
     if sb == NEUMANN and bb == NEUMANN:
         raise ValueError("surface = base = neumann: the static layer is neutral at every H (H_stop = 0 above "
@@ -643,7 +647,7 @@ def _calibrate_rheology(d: HstopData, rheology: Rheology, fit: Sequence[str], su
                          f"{', '.join(material_names)})")
     if space not in ("theta", "H"):
         raise ValueError(f"space = {space!r} is not one of theta, H")
-    sig = None if sigma is None else check.positive("sigma", sigma)
+    sig = None if sigma is None else check.in_range("sigma", sigma, *SIGMA_RANGE)
     sb, bb = parse_bc(surface), parse_bc(base)
     p = len(names)
     need = p if sig is not None else p + 1

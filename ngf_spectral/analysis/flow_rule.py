@@ -628,7 +628,10 @@ def flow_rule_implied(v_mean: float, H_over_d: float, theta_deg: float, rheology
         return float(flow_rule_dimensional(rh, theta, H).Fr)
 
     def f(logA: float) -> float:
-        return math.log(max(fr_of(logA), 1e-300)) - math.log(Fr)
+        fr = fr_of(logA)
+        # Fr = 0 at and below onset: any negative value keeps the sign (a clamp at 1e-300 lay above
+        # v_mean = 1e-300's Fr, and the bracket below stopped at R - 1 ~ 1e-15, where Fr ~ 1e-17)
+        return math.log(fr) - math.log(Fr) if fr > 0 else -1e3
 
     # small A: H_stop -> 0, Fr -> the Bagnold value (largest); A at H_stop = H: Fr = 0
     hi = math.log(H / float(rheology.hstop(theta)))  # H_stop(A0 e^hi) = H (H_stop is prop. to A)
@@ -638,7 +641,13 @@ def flow_rule_implied(v_mean: float, H_over_d: float, theta_deg: float, rheology
         if A0 * math.exp(lo) < 1e-80:  # F(R)/R -> 1: Fr has reached its Bagnold limit long before
             raise ValueError(f"v_mean = {v!r} is outside the valid range: Fr = {Fr:.6g} exceeds the Bagnold "
                              f"limit of the {rheology.name} rheology at theta_deg = {theta!r}, H_over_d = {H!r}")
-    x, res = brentq(f, lo, hi - 1e-15, xtol=1e-15, rtol=4 * np.finfo(float).eps, full_output=True)
+    # up to onset itself (R = 1, Fr = 0): a target Fr below ~1e-17 lies within 1e-15 of it in ln A;
+    # hi is H_stop = H up to rounding, so step past it until the layer is static (Fr = 0)
+    for _ in range(8):
+        if f(hi) < 0:
+            break
+        hi += 4e-16 * max(1.0, abs(hi))
+    x, res = brentq(f, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, full_output=True)
     A = A0 * math.exp(x)
     rh = _with_A(rheology, A)
     hs = float(rh.hstop(theta))

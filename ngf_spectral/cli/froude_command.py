@@ -18,6 +18,10 @@ from ngf_spectral.cli.common import (
 )
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
 
+#: Most R of one run: each is a steady solve of about 1 ms (5000 from 1 to 1e5 took 5 s, 10^4 9 s
+#: on 2 shared cores); 10^5, the former limit, ran for over a minute without a word.
+POINTS_MAX = 5000
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = add_command(
@@ -35,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--R", type=float, nargs="+", help="values of R >= 1")
     g.add_argument("--R-range", type=float, nargs=2, metavar=("RMIN", "RMAX"), dest="R_range",
                    help="equally spaced R from RMIN to RMAX (with --points)")
-    p.add_argument("--points", type=int, default=50, help="number of points in --R-range (default 50)")
+    p.add_argument("--points", type=int, default=50, help=f"number of points in --R-range, at most {POINTS_MAX} (default 50)")
     p.add_argument("--beta", type=float, default=BETA_GLASS_BEADS,
                    help=f"Froude slope beta (default 0.136), in [{BETA_RANGE[0]:g}, {BETA_RANGE[1]:g}]")
     p.add_argument("--tol", type=float, default=1e-10, help="relative tolerance (default 1e-10)")
@@ -52,12 +56,15 @@ def run(args: argparse.Namespace) -> int:
     check_outputs(args, {"--csv": args.csv})
     beta = check.in_range("--beta", args.beta, *BETA_RANGE)
     if args.R is not None:
+        if len(args.R) > POINTS_MAX:
+            raise ValueError(f"--R has {len(args.R)} values, more than {POINTS_MAX} (each is a steady solve, "
+                             "about 1 ms: split the curve into several runs)")
         R = np.array([check.in_range("--R", r, 1.0, check.R_MAX) for r in args.R], dtype=float)
     else:
         lo, hi = args.R_range
         check.in_range("--R-range RMIN", lo, 1.0, check.R_MAX)
         check.in_range("--R-range RMAX", hi, lo, check.R_MAX, lo_open=True)
-        pts = check.integer("--points", args.points, 2, 100000)
+        pts = check.integer("--points", args.points, 2, POINTS_MAX)
         R = np.linspace(lo, hi, pts)
     curve = froude_curve(R, beta=beta, tol=args.tol)
     params = {"beta": beta, "tol": args.tol, "problem": "Eq. 18 (scaled consistent rheology)"}

@@ -55,9 +55,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 #: The library's parameter names and the CLI flags that set them: an error about ``theta_deg``
 #: names ``--theta (theta_deg)`` on the command line.
-FLAGS = {"theta_deg": "--theta", "H_over_d": "--H", "z_top": "--z-top", "mu_s": "--mu-s", "mu2": "--mu2",
+FLAGS = {"theta_deg": "--theta", "theta": "--theta", "H_over_d": "--H", "H": "--H", "z_top": "--z-top", "mu_s": "--mu-s", "mu2": "--mu2",
          "b": "--b", "A": "--A", "phi": "--phi", "B": "--B-const", "tol": "--tol", "kx": "--kx",
-         "modes": "--modes", "workers": "--workers", "sigma": "--sigma"}
+         "modes": "--modes", "workers": "--workers", "sigma": "--sigma", "v_mean": "--v-mean",
+         "delta_mu": "--delta-mu", "width": "--width", "beta": "--beta"}
 _NAMED = re.compile(r"^(ngf-spectral: error: )([A-Za-z_]\w*)( = | must )")
 
 

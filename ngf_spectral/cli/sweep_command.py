@@ -77,8 +77,9 @@ def _points(args: argparse.Namespace) -> list[dict[str, Any]]:
     from ngf_spectral.io.sweep import grid
 
     axes: dict[str, Any] = {
-        "theta_deg": [check.angle_deg("theta", t) for t in args.theta],
-        "H_over_d": [check.in_range("H", h, *check.H_OVER_D_RANGE) for h in args.H],
+        # named by their flags: "H = -1.0" and "theta = 95.0" named neither flag nor parameter
+        "theta_deg": [check.angle_deg("--theta", t) for t in args.theta],
+        "H_over_d": [check.in_range("--H", h, *check.H_OVER_D_RANGE) for h in args.H],
         "rheology": args.rheology,
     }
     for dest, key in _MATERIAL:
@@ -91,7 +92,7 @@ def _points(args: argparse.Namespace) -> list[dict[str, Any]]:
         axes["beta"] = args.beta
     if args.B_const is not None:
         axes["B"] = args.B_const
-    axes["z_top"] = [check.in_range("z_top", z, 0.0, check.Z_TOP_MAX) for z in args.z_top]
+    axes["z_top"] = [check.in_range("--z-top", z, 0.0, check.Z_TOP_MAX) for z in args.z_top]
     axes["surface"] = [parse_bc(s).name for s in args.surface]
     axes["base"] = [parse_bc(b).name for b in args.base]
     pts = grid(**axes)
