@@ -33,7 +33,7 @@ def show(value: Any) -> str:
         value = value.item()
     if isinstance(value, float):
         return repr(value)
-    text = repr(value)
+    text = " ".join(repr(value).split())  # one line: an array's repr spans several
     return text if len(text) <= 60 else text[:57] + "..."
 
 

@@ -1082,3 +1082,105 @@ def test_implied_layer_from_any_small_velocity(log_v, theta, H) -> None:
         assert abs(Fr / (v / math.sqrt(H)) - 1) <= 1e-9
     else:
         assert abs(out.A / A_onset - 1) <= 1e-5
+
+
+REINTERPRETABLE = {"bytearray": bytearray(b"24"), "string": "24", "bytes": b"24", "huge int": [10**400],
+                   "masked": np.ma.masked_array([24.0, 25.0], mask=[False, True]), "complex": [24 + 1j],
+                   "duration": np.array([24], dtype="timedelta64[s]")}
+
+
+def _array_entry_points() -> dict[str, tuple[Callable[[Any], Any], str]]:
+    from ngf_spectral.analysis.asymptotics import (
+        beta_eff,
+        onset_expansion,
+        tall_layer_expansion,
+        universal_froude,
+    )
+    from ngf_spectral.analysis.asymptotics.profile_shape import cosine_profile_deviation
+    from ngf_spectral.analysis.collapse import hstop_gap
+    from ngf_spectral.analysis.flow_rule import flow_rule_inverse
+    from ngf_spectral.analysis.profiles import profile_sets
+    from ngf_spectral.analysis.stability import stability_exchange
+
+    jop = make_rheology("jop", M)
+    return {
+        "beta_eff": (lambda x: beta_eff(jop, x), "theta_deg"),
+        "universal_froude (theta)": (lambda x: universal_froude(jop, x, 10.0), "theta_deg"),
+        "universal_froude (H)": (lambda x: universal_froude(jop, 24.0, x), "H_over_d"),
+        "cosine_profile_deviation": (cosine_profile_deviation, "R"),
+        "OnsetExpansion.fr": (onset_expansion().fr, "R"),
+        "TallLayerExpansion.fr": (tall_layer_expansion().fr, "R"),
+        "stability_exchange": (lambda x: stability_exchange(M, 24.0, x), "H_over_d"),
+        "hstop_gap": (lambda x: hstop_gap(angles=x), "angles"),
+        "profile_sets": (lambda x: profile_sets(R=x), "R"),
+        "flow_rule_inverse": (flow_rule_inverse, "Fr"),
+    }
+
+
+@pytest.mark.parametrize("kind", sorted(REINTERPRETABLE))
+def test_array_entry_points_validate_like_the_rest(kind) -> None:
+    """beta_eff(jop, "24") returned beta_eff at 24 deg, and 10**400 raised OverflowError in
+    beta_eff, universal_froude and cosine_profile_deviation: these took np.asarray(x, float), not
+    the shared validation (the buffer/mask/huge-int cause of issue 12, in the analysis layer).
+    Every public array parameter goes through validation.real_array: a ValueError naming it."""
+    for target, (fn, name) in _array_entry_points().items():
+        out, exc = attempt(target, [False], fn, REINTERPRETABLE[kind])
+        assert isinstance(exc, ValueError) and str(exc).startswith(name), (target, kind, out, exc)
+        assert "np.float64" not in str(exc)
+
+
+@budget(6)
+@given(log_H=st.floats(-323.0, 308.0), rheology=st.sampled_from(["jop", "linear", "consistent"]))
+def test_theta_stop_is_finite_and_bounded_for_every_thickness(log_H, rheology) -> None:
+    """calibrate.theta_stop(1e-300) returned NaN ((mu2 s + dm mu_s)/(s + dm) with s = inf), and every
+    extreme H warned (overflow, divide by zero) -- lines on the CLI's stderr.  theta_stop(H) lies in
+    [theta_1, theta_2] ([theta_1, 90] for the linear law), tends to them at the ends, decreases in H,
+    and warns about nothing."""
+    import warnings
+
+    from ngf_spectral.analysis.calibrate import theta_stop
+
+    H = 10.0**log_H
+    if H == 0:
+        return
+    hi = 90.0 if rheology == "linear" else M.theta2_deg
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        th = theta_stop(np.array([H, 2 * H if 2 * H < math.inf else H]), M, rheology=rheology)
+    assert np.all(np.isfinite(th)) and np.all((M.theta1_deg <= th) & (th <= hi)), th
+    assert th[1] <= th[0]
+
+
+@budget(4)
+@given(Fr=st.one_of(st.floats(0.0, 1e6), st.floats(0.0, 1e-300), st.sampled_from([1e299, 1e300, 1.7e308])),
+       shape=st.sampled_from([(), (1,), (2, 2)]))
+def test_flow_rule_inverse_any_shape_and_magnitude(Fr, shape) -> None:
+    """flow_rule_inverse(1.7e308) returned R = inf (Fr/beta overflowed), and a 2-D input raised an
+    IndexError.  Any shape comes back in that shape; Fr/beta beyond 1e300 is refused; otherwise the
+    forward rule reproduces Fr (1e-12 relative, plus the last bit of R)."""
+    from ngf_spectral.analysis.flow_rule import flow_rule, flow_rule_inverse
+
+    x = np.full(shape, Fr) if shape else Fr
+    out, exc = attempt("flow_rule_inverse (shape)", [None], flow_rule_inverse, x)
+    if Fr / 0.136 > 1e300:
+        assert isinstance(exc, ValueError) and str(exc).startswith("Fr = "), exc
+        return
+    assert exc is None, exc
+    R = np.asarray(out.R)
+    assert R.shape == np.shape(x) and np.all(np.isfinite(R)) and np.all(R >= 1.0)
+    back = np.asarray(flow_rule(R))
+    # R is a double: near onset its last bit alone moves Fr by up to beta eps R (F' <= beta)
+    assert np.all(np.abs(back - Fr) <= 1e-12 * Fr + 0.136 * 4 * np.finfo(float).eps * R)
+
+
+@pytest.mark.parametrize("delta_mu", [1e-300, 1e-13, 1e-11])
+def test_maxwell_angle_of_a_vanishing_dip(delta_mu) -> None:
+    """``hysteresis --delta-mu 1e-300`` raised "mu = 0.3819... is outside the valid range": the Maxwell
+    bracket (mu_m (1 + 1e-12), mu_s (1 - 1e-12)) was empty.  theta_M lies in (arctan mu_m, theta_1);
+    below the bracket's resolution that interval is the answer, with its half-width as the bound."""
+    from ngf_spectral import VelocityWeakeningRheology
+    from ngf_spectral.analysis.hysteresis import maxwell_angle
+
+    rh = VelocityWeakeningRheology(GLASS_BEADS, delta_mu)
+    th, err = maxwell_angle(rh)
+    assert rh.theta_stop_inf_deg - err <= th <= T1 + err and err <= 1e-9

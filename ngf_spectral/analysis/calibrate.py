@@ -245,7 +245,9 @@ def _lambda1(H: np.ndarray, surface: RobinBC, base: RobinBC) -> tuple[np.ndarray
         if surface == NEUMANN and base == NEUMANN:
             return np.zeros_like(H), 0, 0.0
         c = (0.5 * math.pi) ** 2 if NEUMANN in (surface, base) else math.pi**2
-        return c / H**2, 0, 0.0
+        with np.errstate(over="ignore", divide="ignore", under="ignore"):
+            # inf for H -> 0 and 0 for huge H are the limits theta_stop -> theta_2, theta_1
+            return c / H**2, 0, 0.0
     uniq, inverse = np.unique(H, return_inverse=True)
     lam, err = static_eigenvalues(uniq, surface, base)
     rel = float(np.max(err / lam)) if lam.size else 0.0
@@ -269,11 +271,17 @@ def _theta_model(lam: np.ndarray, A: float, mu_s: float, mu2: float, rheology: s
     else:
         dm = mu2 - mu_s
         D = s + dm
-        mu = (mu2 * s + dm * mu_s) / D
-        dmu_ds = dm * dm / D**2
-        dmu = np.stack([dmu_ds * 2 * s / A, dm * (dm + 2 * s) / D**2, s * s / D**2], axis=1)
-    dtheta = _DEG / (1.0 + mu * mu)
-    return _DEG * np.arctan(mu), dtheta[:, None] * dmu
+        # (mu2 s + dm mu_s)/D written as mu2 - dm^2/D: finite (mu2) for s = inf (H -> 0), where the
+        # quotient was inf/inf and theta_stop(1e-300) returned NaN
+        q = dm / D  # 0 at s = inf
+        r = 1.0 - q  # s/D
+        mu = mu2 - dm * q
+        dmu = np.stack([2 * q * r * dm / A, q * (q + 2 * r), r * r], axis=1)
+    with np.errstate(over="ignore", invalid="ignore"):
+        dtheta = _DEG / (1.0 + mu * mu)
+        grad = dtheta[:, None] * dmu
+    # the linear law at s = inf: theta = 90 deg exactly, where every derivative vanishes (0 * inf)
+    return _DEG * np.arctan(mu), np.where(np.isfinite(grad), grad, 0.0)
 
 
 def theta_stop(H_over_d: Any, material: Material = GLASS_BEADS, *, rheology: str = "jop",

@@ -289,8 +289,8 @@ def hstop_gap(
     material: Material = GLASS_BEADS,
 ) -> HstopGap:
     """The gap between the theory's stopping curve (Eq. 11) and the empirical fit (Eq. 14)."""
-    th = np.asarray(angles, dtype=float)
-    Hs = np.asarray(H, dtype=float)
+    th = check.real_array("angles", angles)
+    Hs = check.real_array("H", H)
     h11, h14 = _hstop_of("eq11", material), _hstop_of("eq14", material)
     return HstopGap(
         th, np.array([h11(t) for t in th]), np.array([h14(t) for t in th]), Hs,

@@ -451,13 +451,19 @@ def flow_rule_inverse(Fr: float | np.ndarray | list[float], beta: float = BETA_G
     if np.any(Fv < 0):
         bad = float(Fv[Fv < 0].ravel()[0])
         raise ValueError(f"Fr = {bad!r} is outside the valid range [0, inf)")
-    t = np.atleast_1d(Fv / beta).astype(float)
+    with np.errstate(over="ignore"):
+        t = np.atleast_1d(Fv / beta).astype(float).ravel()  # any shape (a 2-D input gave an IndexError)
+    if not np.all(t <= 1e300):  # R ~ Fr/beta must stay a double (it returned R = inf)
+        bad = float(Fv.ravel()[~(t <= 1e300)][0])
+        raise ValueError(f"Fr = {bad!r} is outside the valid range [0, {1e300 * beta:.3g}] (Fr/beta <= 1e300)")
     R, n, ok = _invert_universal(t)
     dF = _universal_derivative(R)
     bound = REL_ERROR_BOUND * t / dF / (1.0 - REL_ERROR_BOUND)
     with np.errstate(invalid="ignore", divide="ignore"):
         resid = np.where(t > 0, np.abs(_universal(R) - t) / t, 0.0)
     msg = "converged" if ok else "Newton did not reach round-off for some Fr"
+    shape = np.shape(Fv)
+    R, bound, resid = R.reshape(shape), bound.reshape(shape), resid.reshape(shape)
     return FlowRuleInverse(Fr=_out(Fv, Fr), R=_out(R, Fr), error_bound=_out(bound, Fr),
                            beta=beta, N=n, converged=ok, message=msg, error_estimate=_out(resid, Fr))
 

@@ -455,6 +455,11 @@ def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[
     if rh.delta_mu == 0:
         return rh.theta_range_deg[0], 0.0
     m = rh.material
+    if rh.mu_m * (1 + 1e-12) >= m.mu_s * (1 - 1e-12):
+        # a dip of ~1e-12 relative (delta_mu = 1e-300 raised "mu = 0.3819... is outside the valid
+        # range"): theta_M lies in (arctan mu_m, theta_1), an interval below the bracket's resolution
+        t1, tm = rh.theta_range_deg[0], rh.theta_stop_inf_deg
+        return 0.5 * (t1 + tm), 0.5 * (t1 - tm) + 1e-13 * t1
 
     def root(epsabs: float) -> float:
         def area(mu: float) -> float:

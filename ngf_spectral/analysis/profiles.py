@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ngf_spectral import validation as check
 from ngf_spectral.analysis.incline import incline_curve
 from ngf_spectral.model.rheology import (
     GLASS_BEADS,
@@ -68,7 +69,7 @@ def profile_sets(theta_deg: float = 24.0, R: Sequence[float] = FIG4B_R, z_tops: 
     """
     rh = rheology_or_jop(material, rheology)
     hs = float(rh.hstop(theta_deg))
-    Rv = np.asarray(R, dtype=float)
+    Rv = check.real_array("R", R)
     H = Rv * hs
     s = np.linspace(0.0, 1.0, samples)
     mu = math.tan(math.radians(theta_deg))

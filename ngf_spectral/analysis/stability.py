@@ -80,7 +80,7 @@ def stability_exchange(
     (a name with a material, or any :class:`Rheology` object).
     """
     tol = check.tolerance("tol", tol)
-    Hs = np.atleast_1d(np.asarray(H_over_d, dtype=float))
+    Hs = np.atleast_1d(check.real_array("H_over_d", H_over_d))  # strings, buffers, masks refused
     if Hs.ndim != 1 or Hs.size == 0:
         raise ValueError(f"H_over_d must be a non-empty 1-D array, got shape {Hs.shape}")
     for h in Hs:

@@ -83,7 +83,7 @@ class OnsetExpansion(FrozenResult):
 
     def fr(self, R: float | np.ndarray) -> float | np.ndarray:
         """Two-term onset approximation of Fr(R)."""
-        eps = np.asarray(R, dtype=float) - 1.0
+        eps = check.real_array("R", R) - 1.0
         out = self.slope * eps + self.second * eps**2
         return float(out) if out.ndim == 0 else out
 

@@ -156,9 +156,9 @@ def cosine_profile_deviation(R: float | np.ndarray | list[float], *, beta: float
     branch : Branch, optional
         A branch of Eq. 18 reaching ``max(R)`` (default: the cached :func:`eq18_branch`).
     """
-    Rv = np.atleast_1d(np.asarray(R, dtype=float))
-    if Rv.ndim != 1 or Rv.size == 0 or not np.all(np.isfinite(Rv)) or np.any(Rv <= 1.0):
-        raise ValueError(f"R = {R!r} is outside the valid range (1, 1e5]")
+    Rv = np.atleast_1d(check.real_array("R", R))
+    if Rv.ndim != 1 or Rv.size == 0 or np.any(Rv <= 1.0) or np.any(Rv > check.R_MAX):
+        raise ValueError(f"R = {check.show(R)} is outside the valid range (1, {check.R_MAX:g}] (a number or a 1-D array)")
     br = branch_reaching(float(np.max(Rv)), beta, branch)
     cos_dev, bag_dev, pred = np.empty_like(Rv), np.empty_like(Rv), np.full_like(Rv, np.nan)
     N = np.zeros(Rv.size, dtype=int)

@@ -310,7 +310,9 @@ class TallLayerExpansion(FrozenResult):
 
     def fr(self, R: float | np.ndarray, n_terms: int | None = None) -> float | np.ndarray:
         """Partial sum of the first ``n_terms`` terms (all nine by default)."""
-        Rv = np.asarray(R, dtype=float)
+        Rv = check.real_array("R", R)
+        if np.any(Rv <= 0):  # the expansion is in powers of 1/R
+            raise ValueError(f"R = {float(Rv[Rv <= 0].ravel()[0])!r} is outside the valid range (0, inf)")
         n = len(self.exponents) if n_terms is None else check.integer("n_terms", n_terms, 1, len(self.exponents))
         out = sum(c * Rv**e for c, e in zip(self.coefficients[:n], self.exponents[:n], strict=True))
         out = np.asarray(out, dtype=float)

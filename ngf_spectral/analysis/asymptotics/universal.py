@@ -49,15 +49,16 @@ def beta_eff(rheology: Rheology, theta_deg: float | np.ndarray) -> float | np.nd
     """
     if not isinstance(rheology, Rheology):
         raise ValueError(f"rheology must be a Rheology, got {rheology!r}")
-    th = np.atleast_1d(np.asarray(theta_deg, dtype=float))
+    # validated as every public number is: "24" was read as 24.0, 10**400 overflowed
+    th = np.atleast_1d(check.real_array("theta_deg", theta_deg))
     lo, hi = rheology.theta_range_deg
-    out = np.empty_like(th)
-    for i, t in enumerate(th):
+    out = np.empty(th.shape)
+    for i, t in enumerate(th.ravel()):
         if not lo < t < hi:
-            raise ValueError(f"theta_deg = {t!r} is outside the valid range ({lo:.6g}, {hi:.6g}) "
+            raise ValueError(f"theta_deg = {check.show(t)} is outside the valid range ({lo:.6g}, {hi:.6g}) "
                              f"of the {rheology.name} rheology")
         a, b = rheology.steady_coefficients(float(t))
-        out[i] = beta_eff_from_coefficients(a, b, math.tan(math.radians(float(t))))
+        out.flat[i] = beta_eff_from_coefficients(a, b, math.tan(math.radians(float(t))))
     return float(out[0]) if np.ndim(theta_deg) == 0 else out
 
 
@@ -101,13 +102,19 @@ def branch_reaching(R_max: float, beta: float, branch: Branch | None) -> Branch:
 def universal_froude(rheology: Rheology, theta_deg: float, H_over_d: float | np.ndarray,
                      *, branch: Branch | None = None) -> float | np.ndarray:
     """``(beta_eff/beta) Fr_Eq18(H/H_stop)``: the incline's Fr at ``z_top = 0`` from the universal curve."""
-    Hs = np.atleast_1d(np.asarray(H_over_d, dtype=float))
-    hs = float(rheology.hstop(theta_deg))
+    if not isinstance(rheology, Rheology):
+        raise ValueError(f"rheology must be a Rheology, got {rheology!r}")
+    theta = check.angle_deg("theta_deg", theta_deg)  # one angle (an array gave numpy's TypeError)
+    Hs = np.atleast_1d(check.real_array("H_over_d", H_over_d))
+    if Hs.ndim != 1 or Hs.size == 0 or np.any(Hs <= 0):
+        raise ValueError(f"H_over_d must be positive thicknesses (a number or a 1-D array), got {check.show(H_over_d)}")
+    beta_eff(rheology, theta)  # theta inside the flowing range, before any solve
+    hs = float(rheology.hstop(theta))
     R = Hs / hs
     beta = BETA_GLASS_BEADS
     br = branch_reaching(float(np.max(R)), beta, branch)
     fr18 = np.array([0.0 if r <= 1.0 else br.solve_at(float(r)).froude_number(r) for r in R])
-    out = beta_eff(rheology, theta_deg) / beta * fr18
+    out = beta_eff(rheology, theta) / beta * fr18
     return float(out[0]) if np.ndim(H_over_d) == 0 else out
 
 
