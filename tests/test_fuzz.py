@@ -59,6 +59,7 @@ from ngf_spectral import (
     Material,
     NgfError,
     NoSteadyStateError,
+    Rheology,
     RobinBC,
     hstop_empirical,
     make_rheology,
@@ -1184,3 +1185,63 @@ def test_maxwell_angle_of_a_vanishing_dip(delta_mu) -> None:
     rh = VelocityWeakeningRheology(GLASS_BEADS, delta_mu)
     th, err = maxwell_angle(rh)
     assert rh.theta_stop_inf_deg - err <= th <= T1 + err and err <= 1e-9
+
+
+class _HostileRheology(Rheology):
+    """A user rheology (subclass of Rheology) whose I_loc or k returns what the fuzzer chose."""
+
+    name = "hostile"
+
+    def __init__(self, material: Material, which: str, value: Any) -> None:
+        super().__init__(material)
+        self.which, self.value = which, value
+
+    def parameters(self) -> dict[str, float]:
+        return {}
+
+    @property
+    def mu_max(self) -> float:
+        return self.material.mu2
+
+    def _out(self, what: str, m: np.ndarray, good: np.ndarray) -> Any:
+        if self.which != what:
+            return good
+        return self.value(m) if callable(self.value) else self.value
+
+    def I_loc(self, mu: Any) -> Any:
+        m = self._check_mu(mu)
+        return self._out("I_loc", m, (m - self.material.mu_s) / (self.material.mu2 - m))
+
+    def k(self, mu: Any) -> Any:
+        m = self._check_mu(mu)
+        return self._out("k", m, np.ones_like(m))
+
+
+USER_OUTPUTS = st.sampled_from([
+    ("nan", lambda m: np.full_like(m, np.nan)), ("negative", lambda m: -np.ones_like(m)),
+    ("inf", lambda m: np.full_like(m, np.inf)), ("zero", lambda m: np.zeros_like(m)), ("string", "x"),
+    ("None", None), ("wrong shape", lambda m: np.ones(np.size(m) + 2)), ("complex", lambda m: m + 1j),
+])
+
+
+@budget(3)
+@given(which=st.sampled_from(["I_loc", "k"]), output=USER_OUTPUTS, theta=st.floats(21.5, 32.0),
+       entry=st.sampled_from(["hstop", "solve_incline", "spectrum", "froude via incline_curve"]))
+def test_user_rheology_outputs_are_checked_at_the_boundary(which, output, theta, entry) -> None:
+    """A user rheology whose I_loc or k breaks the contract (README, "Your own rheology"): a negative
+    I_loc gave NaN from hstop (sqrt of a negative source), k < 0 "b = -2.6 is outside the valid
+    range", a list numpy's TypeError.  Rheology checks what the user's methods return -- real,
+    finite, mu's shape, k > 0, I_loc >= 0 in the flowing range -- and names the method; I_loc = 0
+    (no source) is legal: H_stop = inf, rest at every H."""
+    label, value = output
+    rh = _HostileRheology(GLASS_BEADS, which, value)
+    calls = {"hstop": lambda: rh.hstop(theta), "solve_incline": lambda: inc.solve_incline(rh, theta, 10.0),
+             "spectrum": lambda: spectrum(inc.incline_problem(rh, theta, 10.0)),
+             "froude via incline_curve": lambda: inc.incline_curve(rh, theta, [5.0, 10.0])}
+    out, exc = attempt(f"user rheology ({entry})", [None], calls[entry])
+    if label == "zero" and which == "I_loc":
+        assert exc is None, exc
+        if entry == "hstop":
+            assert out == math.inf
+        return
+    assert isinstance(exc, ValueError) and str(exc).startswith(f"hostile.{which}(mu"), (label, entry, out, exc)

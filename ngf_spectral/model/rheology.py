@@ -342,7 +342,32 @@ class Rheology(ABC):
                 "defines no source k I_loc (override Rheology.source to analyse layers below theta_1)"
             )
         m = self._check_mu(m)
-        return self._finite("source", m, np.asarray(self.k(m), dtype=float) * np.asarray(self.I_loc(m), dtype=float))
+        k = self._user_output("k", m, self.k(m), strict=True)
+        return self._finite("source", m, k * self._user_output("I_loc", m, self.I_loc(m), strict=False))
+
+    def _user_output(self, what: str, m: np.ndarray, out: Any, *, strict: bool) -> np.ndarray:
+        """``out = self.<what>(m)`` checked against the contract: real, finite, ``m``'s shape, and
+        ``> 0`` (k) or ``>= 0`` (I_loc) in the flowing range.  A user rheology breaking it gave
+        NaN from hstop (sqrt of a negative source), numpy's TypeError (a list) or "b = -2.6 is
+        outside the valid range" (k < 0) -- now one message naming the method."""
+        try:
+            raw = np.asarray(out)
+            if raw.dtype.kind not in "fiu":  # complex (its imaginary part would be dropped), str, object
+                raise TypeError
+            o = raw.astype(float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{self.name}.{what}(mu) must return real numbers, got {check.show(out)}") from None
+        if o.shape != m.shape:
+            if o.size != 1:
+                raise ValueError(f"{self.name}.{what}(mu) returned shape {o.shape} for mu of shape {m.shape}")
+            o = np.full(m.shape, float(o.ravel()[0]))
+        bad = ~np.isfinite(o) | ((o <= 0) if strict else (o < 0))
+        if np.any(bad):
+            i = np.flatnonzero(bad.ravel())[0]
+            need = "> 0" if strict else ">= 0"
+            raise ValueError(f"{self.name}.{what}(mu = {float(m.ravel()[i])!r}) = {float(o.ravel()[i])!r}: it must "
+                             f"be finite and {need} inside the flowing range ({self.mu_min:g}, {self.mu_max:g})")
+        return o
 
     def xi(self, mu: ArrayLike) -> float | np.ndarray:
         """Cooperativity length ``xi(mu)/d = A / sqrt(|k I_loc|)`` (Eqs. 5 and 8)."""
@@ -369,7 +394,8 @@ class Rheology(ABC):
         out[runaway] = 0.0
         if np.any(inside):
             src = np.asarray(self.source(mu[inside]), dtype=float)
-            out[inside] = 0.5 * math.pi * self.material.A / np.sqrt(src)
+            with np.errstate(divide="ignore"):  # a user law with I_loc = 0 there: no growth, H_stop = inf
+                out[inside] = 0.5 * math.pi * self.material.A / np.sqrt(src)
         return _scalar_or_array(out)
 
     def local_term(self, theta_deg: float) -> LocalTerm | None:
@@ -394,7 +420,8 @@ class Rheology(ABC):
         self._check_mu(mu)
         A2 = self.material.A**2
         a = float(self.source(mu)) / A2
-        b = float(self.k(mu)) * mu / (A2 * math.sqrt(self.material.phi * math.cos(math.radians(theta))))
+        k = float(self._user_output("k", np.asarray(mu), self.k(mu), strict=True))
+        b = k * mu / (A2 * math.sqrt(self.material.phi * math.cos(math.radians(theta))))
         if not (math.isfinite(a) and math.isfinite(b)):
             # in the user's parameters: a and b are internal names (issue 12, "Messages")
             m = self.material
