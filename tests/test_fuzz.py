@@ -1245,3 +1245,27 @@ def test_user_rheology_outputs_are_checked_at_the_boundary(which, output, theta,
             assert out == math.inf
         return
     assert isinstance(exc, ValueError) and str(exc).startswith(f"hostile.{which}(mu"), (label, entry, out, exc)
+
+
+@budget(2)
+@given(log_amp=st.floats(-300.0, 300.0), H=st.sampled_from([2.0, 4.0]))
+def test_evolve_reports_what_happened_at_any_amplitude(log_amp, H) -> None:
+    """``evolve(problem, lambda z: 1e300 + 0 z, 10)`` leaked scipy's "array must not contain infs or
+    NaNs" (the g^2 term overflowed inside Radau), and at 1e100 the integrator failed at t = 1.5e-4
+    while the result said stop_reason = "t_end".  An initial state whose right-hand side overflows
+    is refused; every returned evolution is finite, and "t_end" means it got there."""
+    from ngf_spectral.solvers.dynamics import evolve
+
+    p = inc.incline_problem(make_rheology("jop", M), 24.0, H)
+    amp = 10.0**log_amp
+    out, exc = attempt("evolve (amplitude)", [None], evolve, p, lambda z: amp * np.ones_like(z), 1.0, n=8,
+                       max_steps=400)
+    if exc is not None:
+        assert isinstance(exc, ValueError) and "overflows at t = 0" in str(exc), exc
+        return
+    assert out.stop_reason in ("t_end", "amplitude", "steady", "max_steps", "failed")
+    assert np.all(np.isfinite(out.g)) and np.all(np.isfinite(out.t))
+    if out.stop_reason == "t_end":
+        assert out.t[-1] == 1.0 and out.stats.status == 0
+    if out.stop_reason == "failed":
+        assert out.stats.status < 0 and out.t[-1] < 1.0

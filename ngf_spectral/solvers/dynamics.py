@@ -285,7 +285,8 @@ class Evolution(FrozenResult):
     stats : IntegratorStats
     stop_reason : str
         ``"t_end"``, ``"amplitude"`` (fell below / rose above a threshold),
-        ``"steady"`` or ``"max_steps"``.
+        ``"steady"``, ``"max_steps"`` or ``"failed"`` (the integrator gave up before t_end;
+        ``stats.message`` says why).
     """
 
     problem: FluidityProblem
@@ -427,6 +428,14 @@ def evolve(
     if sd.problem != problem:
         raise ValueError("discretisation was built for a different problem")
     y = sd.collocation_values(initial)
+    with np.errstate(all="ignore"):
+        rhs0 = sd.rhs(0.0, y)
+    if not np.all(np.isfinite(rhs0)):
+        # finite values whose g^2 term overflows (initial = 1e300 leaked scipy's "array must not
+        # contain infs or NaNs" from inside Radau)
+        raise ValueError(f"initial condition: the right-hand side overflows at t = 0 (max |g| = "
+                         f"{float(np.max(np.abs(y))):.3g}); valid range: b max|g|^2/sqrt(z_top or the "
+                         "first node) below about 1e300 -- scale the initial condition down")
     stops = _StopRules(
         atol=None if atol is None else check.positive("atol", atol),
         below=None if stop_below is None else check.positive("stop_below", stop_below),
@@ -550,13 +559,25 @@ def _integrate(sd: SemiDiscretisation, y: np.ndarray, t_end: float, method: str,
         chunk_atol = stops.atol if stops.atol is not None else atol_factor * rtol * amp
         run.used_atol = min(run.used_atol, chunk_atol)
         events, kinds = _chunk_events(amp, stops, steady, budget)
-        sol = solve_ivp(sd.rhs, (t, t_end), y, method=method, jac=sd.jac, rtol=rtol, atol=chunk_atol,
-                        events=events)
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                sol = solve_ivp(sd.rhs, (t, t_end), y, method=method, jac=sd.jac, rtol=rtol, atol=chunk_atol,
+                                events=events)
+        except ValueError as exc:
+            if "inf" not in str(exc) and "NaN" not in str(exc):
+                raise
+            # a trial step overflowed (g^2 of a huge state): scipy's "array must not contain infs or
+            # NaNs" would escape; the run ends here, reported as failed, with what it had
+            run.status, run.reason = -1, "failed"
+            run.message = f"the state left the doubles in a step from t = {t:g} (max |g| = {amp:.3g})"
+            log.warning("evolve: %s", run.message)
+            break
         run.counts += (sol.nfev, sol.njev, sol.nlu)
         run.ts.extend(sol.t[1:])
         run.ys.extend(sol.y[:, 1:].T)
         if sol.status < 0:
-            run.status, run.message = int(sol.status), str(sol.message)
+            # not "t_end": the run ended early (it said "t_end" after failing at t = 1.5e-4)
+            run.status, run.message, run.reason = int(sol.status), str(sol.message), "failed"
             log.warning("solve_ivp failed at t = %g: %s", sol.t[-1], sol.message)
             break
         if sol.status == 0:
