@@ -1269,3 +1269,26 @@ def test_evolve_reports_what_happened_at_any_amplitude(log_amp, H) -> None:
         assert out.t[-1] == 1.0 and out.stats.status == 0
     if out.stop_reason == "failed":
         assert out.stats.status < 0 and out.t[-1] < 1.0
+
+
+@budget(4)
+@given(log_ell=st.floats(-3.0, 14.0), end=st.sampled_from(["surface", "base", "both"]), a=st.floats(0.05, 40.0),
+       rtol=st.sampled_from([1e-14, 1e-12, 1e-10, 1e-6, 1e-2]))
+def test_chebyshev_hstop_is_within_its_bound_or_refused(log_ell, end, a, rtol) -> None:
+    """``hstop --theta 24 --base robin:1e12 --check`` printed the eigen route's 7.8e-8 beside the
+    exact 2.8e-12, with no estimate (the issue's first cause, in the second method): hstop_chebyshev
+    now returns a value only when a tenth of its round-off bound n^2 eps/(a H_stop^2) is within rtol,
+    and the value then agrees with the closed form to that bound."""
+    from ngf_spectral.solvers.eigen import hstop_chebyshev
+
+    ell = 10.0**log_ell
+    s, b = (ell, math.inf) if end == "surface" else (math.inf, ell) if end == "base" else (ell, ell)
+    p = FluidityProblem(a=a, b=1.0, H=1.0, surface=RobinBC(s), base=RobinBC(b))
+    ref = hstop_general(p)
+    out, exc = attempt("hstop_chebyshev (bound)", [None], hstop_chebyshev, p, rtol=rtol)
+    bound = 16 * 16 * np.finfo(float).eps / (a * ref * ref)
+    if exc is not None:
+        assert isinstance(exc, ConvergenceError) and "cannot resolve" in str(exc), exc
+        assert bound / 10 > rtol / 100  # refused only where the bound is near or above rtol
+        return
+    assert abs(out - ref) <= max(bound, 8 * np.finfo(float).eps) * ref + rtol * ref

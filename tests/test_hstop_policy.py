@@ -33,6 +33,7 @@ from ngf_spectral.analysis.incline import incline_hstop, incline_problem
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC
 from ngf_spectral.model.rheology import GLASS_BEADS, ConsistentRheology, JopRheology, LinearRheology
 from ngf_spectral.plotting.figures import hstop_curves
+from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.solvers.eigen import hstop_chebyshev, hstop_general, spectrum
 from ngf_spectral.solvers.static_layer import (
     HSTOP_RTOL,
@@ -198,7 +199,8 @@ def test_agrees_with_chebyshev_route(ell_s: float, ell_b: float) -> None:
     for a in (0.05, 2.0, 40.0):
         p = FluidityProblem(a=a, b=1.0, H=1.0, surface=RobinBC(ell_s), base=RobinBC(ell_b))
         hs = hstop_general(p)
-        assert hs == pytest.approx(hstop_chebyshev(p), rel=1e-12)
+        # rtol: the accuracy asserted (the default 1e-14 is beyond its round-off bound at a = 40, ell = 1)
+        assert hs == pytest.approx(hstop_chebyshev(p, rtol=1e-12), rel=1e-12)
         sp_ = spectrum(p.with_H(hs), modes=2)
         # the scale of sigma is kappa/H^2; the crossing is the *leading* mode (the right root)
         assert abs(sp_.growth_rates[0]) <= 1e-11 / hs**2 + 10 * sp_.error_estimate[0]
@@ -207,9 +209,12 @@ def test_agrees_with_chebyshev_route(ell_s: float, ell_b: float) -> None:
 
 
 def test_chebyshev_route_loses_large_robin_lengths() -> None:
-    """Why the scalar equation replaced it: at ell = 1e12 the eigen route is wrong by orders of magnitude."""
+    """Why the scalar equation replaced it: at ell = 1e12 the eigen route is wrong by orders of magnitude
+    (7.8e-8 for 2.8e-12) -- and says so: its round-off bound n^2 eps/omega^2 refuses the value."""
     p = incline_problem(JopRheology(GLASS_BEADS), 24.0, 5.0, base="robin:1e12")
-    assert abs(hstop_chebyshev(p) / hstop_general(p) - 1) > 1.0
+    with pytest.raises(ConvergenceError, match="cannot resolve H_stop") as exc:
+        hstop_chebyshev(p, rtol=1e-2)
+    assert abs(exc.value.diagnostics["best"] / hstop_general(p) - 1) > 1.0
 
 
 # -- the eigenvalues lambda_n(H) -----------------------------------------------------------

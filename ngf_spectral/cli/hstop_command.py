@@ -85,6 +85,12 @@ def _eigen_hstop(rheology: Any, theta: float, surface: Any, base: Any, closed: f
     if math.isinf(closed) or closed == 0.0:
         return closed  # at/below theta_1 or at/above theta_2: no finite root exists
     from ngf_spectral.analysis.incline import incline_problem
+    from ngf_spectral.errors import ConvergenceError
     from ngf_spectral.solvers.eigen import hstop_chebyshev
 
-    return hstop_chebyshev(incline_problem(rheology, theta, 1.0, z_top=0.0, surface=surface, base=base))
+    try:
+        # to the 10 digits the table prints (--base robin:1e12 printed 7.8e-8 beside the exact 2.8e-12)
+        return hstop_chebyshev(incline_problem(rheology, theta, 1.0, z_top=0.0, surface=surface, base=base),
+                               rtol=1e-10)
+    except ConvergenceError as exc:
+        raise ValueError(f"--check at --theta {theta:g}: {exc}; hstop_over_d (the closed form) is exact") from None

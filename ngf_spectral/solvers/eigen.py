@@ -313,8 +313,11 @@ def hstop_chebyshev(problem: FluidityProblem, *, rtol: float = 1e-14, n: int = 1
     ``s`` the function is exactly linear for Dirichlet/Neumann ends and nearly
     so for Robin ends, which Brent's method exploits (5-7 eigen-solves).
     The static modes are trigonometric, resolved to round-off by ``n = 16``.
-    Loses accuracy when ``lambda_1 H^2`` is small (large Robin lengths ``ell >>
-    H_stop``): the eigenvalue's absolute error ~ eps/H^2 is then comparable to it.
+    Loses accuracy when ``lambda_1 H^2 = omega^2 = a H_stop^2`` is small (large Robin
+    lengths ``ell >> H_stop``): the eigenvalue's round-off ~ n^2 eps/H^2 is then comparable
+    to it.  ``n^2 eps/omega^2`` bounds the relative error of the result (measured 2-1000x
+    above it for ell = 1 ... 1e12); when a tenth of it exceeds ``rtol`` a ConvergenceError
+    is raised instead of a value (ell = 1e12 returned 7.8e-8 for H_stop = 2.8e-12).
     """
     if not isinstance(problem, FluidityProblem):
         raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
@@ -343,4 +346,12 @@ def hstop_chebyshev(problem: FluidityProblem, *, rtol: float = 1e-14, n: int = 1
     # the eigenvalue is known to ~1e-15 relative, so asking Brent for more than
     # a few ulps in s only bisects round-off
     s_root = brentq(f, s_lo, s_hi, xtol=1e-300, rtol=max(rtol, 8 * np.finfo(float).eps), maxiter=200)
-    return 1.0 / math.sqrt(s_root)
+    H = 1.0 / math.sqrt(s_root)
+    omega = math.sqrt(a) * H
+    bound = n * n * np.finfo(float).eps / omega**2
+    if bound / 10 > rtol:
+        raise ConvergenceError(
+            f"the Chebyshev eigen solver cannot resolve H_stop here: sqrt(a) H_stop = {omega:.3g} (Robin lengths "
+            f">> H_stop), so its round-off bound n^2 eps/omega^2 = {bound:.3g} exceeds rtol = {rtol:g}",
+            best=H, N=n, suggestion="use hstop_general (the closed form, exact to 4 eps)")
+    return H
