@@ -30,10 +30,10 @@ from hypothesis import strategies as st
 from ngf_spectral.analysis import asymptotics
 from ngf_spectral.analysis.hstop import METHOD_EQ11, METHOD_ROBIN, problem_hstop, stopping_height
 from ngf_spectral.analysis.incline import incline_hstop, incline_problem
+from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC
 from ngf_spectral.model.rheology import GLASS_BEADS, ConsistentRheology, JopRheology, LinearRheology
 from ngf_spectral.plotting.figures import hstop_curves
-from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.solvers.eigen import hstop_chebyshev, hstop_general, spectrum
 from ngf_spectral.solvers.static_layer import (
     HSTOP_RTOL,
