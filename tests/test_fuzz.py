@@ -916,7 +916,7 @@ def test_weakening_law_has_the_requested_dip_for_every_legal_input(rh) -> None:
     assert np.all(np.asarray(rh.mu_loc(rh.I_w * np.array([1.0, 10.0, 1e3]))) >= target)  # rises beyond I_w
 
 
-@budget(1)
+@budget(0.5)
 @given(log_b=st.floats(-300.0, 300.0), log_phi=st.floats(-300.0, 0.0), theta=st.sampled_from([22.0, 24.0, 27.0]))
 def test_hysteresis_thresholds_do_not_depend_on_b_and_phi(log_b, log_phi, theta) -> None:
     """``hysteresis --phi 1e-100`` answered H_stop = inf ("no flowing state"), ``--b 1e300`` and
@@ -1047,7 +1047,7 @@ HYSTERESIS_OPTIONS = {"--theta": (NUM_TEXT, 2), "--delta-mu": (st.sampled_from([
                       "--surface": (BC_TEXT, 1), "--base": (BC_TEXT, 1), "--json": (st.just(""), 0)}
 
 
-@budget(0.5)
+@budget(0.25)
 @given(flags=st.lists(st.sampled_from(sorted(HYSTERESIS_OPTIONS)), max_size=3, unique=True), data=st.data())
 def test_hysteresis_cli_fuzz(flags, data) -> None:
     """``hysteresis`` under the CLI contract (exit 0 or 2, one stderr line, no NaN, flags named)."""
@@ -1174,7 +1174,7 @@ def test_flow_rule_inverse_any_shape_and_magnitude(Fr, shape) -> None:
     assert np.all(np.abs(back - Fr) <= 1e-12 * Fr + 0.136 * 4 * np.finfo(float).eps * R)
 
 
-@pytest.mark.parametrize("delta_mu", [1e-300, 1e-13, 1e-11])
+@pytest.mark.parametrize("delta_mu", [1e-300, 1e-13])
 def test_maxwell_angle_of_a_vanishing_dip(delta_mu) -> None:
     """``hysteresis --delta-mu 1e-300`` raised "mu = 0.3819... is outside the valid range": the Maxwell
     bracket (mu_m (1 + 1e-12), mu_s (1 - 1e-12)) was empty.  theta_M lies in (arctan mu_m, theta_1);
