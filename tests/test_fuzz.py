@@ -912,7 +912,7 @@ def test_weakening_law_has_the_requested_dip_for_every_legal_input(rh) -> None:
     sample = np.asarray(rh.mu_loc(x), dtype=float)
     target = m.mu_s - rh.delta_mu
     assert abs(float(rh.mu_loc(rh.I_m)) - target) <= 1e-9
-    assert 0 <= float(np.min(sample)) - target <= 1e-5
+    assert -4 * np.finfo(float).eps <= float(np.min(sample)) - target <= 1e-5  # (a sample may hit it to an ulp)
     assert np.all(np.asarray(rh.mu_loc(rh.I_w * np.array([1.0, 10.0, 1e3]))) >= target)  # rises beyond I_w
 
 

@@ -345,8 +345,15 @@ def hstop_chebyshev(problem: FluidityProblem, *, rtol: float = 1e-14, n: int = 1
         s_lo, s_hi = s_hi, 4.0 * s_hi
     # the eigenvalue is known to ~1e-15 relative, so asking Brent for more than
     # a few ulps in s only bisects round-off
-    s_root = brentq(f, s_lo, s_hi, xtol=1e-300, rtol=max(rtol, 8 * np.finfo(float).eps), maxiter=200)
-    H = 1.0 / math.sqrt(s_root)
+    bracketed = f(s_lo) < 0 < f(s_hi)
+    if bracketed:
+        s_root = brentq(f, s_lo, s_hi, xtol=1e-300, rtol=max(rtol, 8 * np.finfo(float).eps), maxiter=200)
+        H = 1.0 / math.sqrt(s_root)
+    else:  # round-off has flipped the sign at an end (ell = 1e11 leaked brentq's "different signs")
+        raise ConvergenceError(
+            "the Chebyshev eigen solver cannot resolve H_stop here: the round-off of its leading eigenvalue "
+            "exceeds sigma_max itself at the ends of the bracket (Robin lengths >> H_stop)",
+            best=math.nan, N=n, suggestion="use hstop_general (the closed form, exact to 4 eps)")
     omega = math.sqrt(a) * H
     bound = n * n * np.finfo(float).eps / omega**2
     if bound / 10 > rtol:
