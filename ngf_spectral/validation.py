@@ -16,9 +16,11 @@ import numpy as np
 H_OVER_D_RANGE: tuple[float, float] = (1e-6, 1e9)
 #: Largest surface pressure regularisation z_top/d (the paper's is 1/2).
 Z_TOP_MAX: float = 1e3
-#: Largest H/H_stop of a steady solve.  The base boundary layer has width
-#: ~H_stop, so the resolution grows with R: at R = 1e5 a solve takes ~5 s
-#: (N ~ 1000); at R = 1e6 the solver runs out of resolution after minutes.
+#: Largest H/H_stop of a steady solve, the range the solvers are tested over.  The
+#: base boundary layer has width ~H_stop and the a-priori mesh is graded to it from
+#: R: at R = 1e5 a solve takes well under a second (N = 238) and the flowing-state
+#: spectrum ~2 s (N = 357), measured on 2 shared cores.  (Eq. 18 at R = 1e7 also
+#: solved in 0.05 s, within 1e-9 of the tall-layer expansion; the limit is kept.)
 R_MAX: float = 1e5
 #: Froude slopes beta accepted (Eqs. 13, 15, 18).  Fr is proportional to beta
 #: exactly (the solvers work at unit scale and rescale), so only the results
