@@ -16,9 +16,11 @@ import numpy as np
 H_OVER_D_RANGE: tuple[float, float] = (1e-6, 1e9)
 #: Largest surface pressure regularisation z_top/d (the paper's is 1/2).
 Z_TOP_MAX: float = 1e3
-#: Largest H/H_stop of a steady solve.  The base boundary layer has width
-#: ~H_stop, so the resolution grows with R: at R = 1e5 a solve takes ~5 s
-#: (N ~ 1000); at R = 1e6 the solver runs out of resolution after minutes.
+#: Largest H/H_stop of a steady solve, the range the solvers are tested over.  The
+#: base boundary layer has width ~H_stop and the a-priori mesh is graded to it from
+#: R: at R = 1e5 a solve takes well under a second (N = 238) and the flowing-state
+#: spectrum ~2 s (N = 357), measured on 2 shared cores.  (Eq. 18 at R = 1e7 also
+#: solved in 0.05 s, within 1e-9 of the tall-layer expansion; the limit is kept.)
 R_MAX: float = 1e5
 #: Froude slopes beta accepted (Eqs. 13, 15, 18).  Fr is proportional to beta
 #: exactly (the solvers work at unit scale and rescale), so only the results
@@ -33,7 +35,7 @@ def show(value: Any) -> str:
         value = value.item()
     if isinstance(value, float):
         return repr(value)
-    text = repr(value)
+    text = " ".join(repr(value).split())  # one line: an array's repr spans several
     return text if len(text) <= 60 else text[:57] + "..."
 
 
@@ -60,8 +62,8 @@ def real_number(name: str, value: Any) -> float:
     return out
 
 
-def real_array(name: str, value: Any) -> np.ndarray:
-    """``value`` as a float array of finite reals, or a ValueError naming ``name``.
+def real_array(name: str, value: Any, *, allow_inf: bool = False) -> np.ndarray:
+    """``value`` as a float array of finite reals (``allow_inf``: or +-inf), or a ValueError naming ``name``.
 
     Strings, bytes and byte buffers (numpy would read ``bytearray(b"24")`` as
     the numbers 50 and 52), None, bools, complex numbers, durations, masked
@@ -85,7 +87,7 @@ def real_array(name: str, value: Any) -> np.ndarray:
     if arr.dtype.kind not in "iuf":
         raise _refused(name, value, "a real number or an array of them")
     arr = arr.astype(float)
-    if not np.all(np.isfinite(arr)):
+    if not np.all(np.isfinite(arr)) and not (allow_inf and not np.any(np.isnan(arr))):
         bad = float(arr[~np.isfinite(arr)].ravel()[0])
         raise ValueError(f"{name} must be finite, got {bad!r}")
     return arr

@@ -35,6 +35,7 @@ import io
 import json
 import math
 import os
+import re
 import shutil
 import signal
 import tempfile
@@ -46,7 +47,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from ngf_spectral import (
@@ -58,6 +59,7 @@ from ngf_spectral import (
     Material,
     NgfError,
     NoSteadyStateError,
+    Rheology,
     RobinBC,
     hstop_empirical,
     make_rheology,
@@ -71,6 +73,7 @@ from ngf_spectral.io.export import to_csv, to_json
 from ngf_spectral.io.sweep import SerialExecutor, incline_point, sweep
 from ngf_spectral.solvers.bvp import SteadyState, solve_steady
 from ngf_spectral.solvers.eigen import Spectrum, growth_rate, hstop_general, spectrum
+from ngf_spectral.spectral.collocation import Mesh
 
 CENSUS = os.environ.get("NGF_FUZZ_CENSUS", "") not in ("", "0")
 DOCUMENTED = (ValueError, NgfError)
@@ -636,7 +639,14 @@ OPTIONS: dict[str, dict[str, tuple[st.SearchStrategy[str], int]]] = {
     "froude": {"--R": (NUM_TEXT, 3), "--beta": (NUM_TEXT, 1), "--tol": (NUM_TEXT, 1),
                "--R-range": (NUM_TEXT, 2), "--points": (st.sampled_from(["2", "3", "0", "-5", "x", "10**9"]), 1),
                "--json": (st.just(""), 0)},
-    # (reproduce is left out: it takes no input and regenerates every figure, ~15 s)
+    "asymptotics": {"--theta": (NUM_TEXT, 1), "--beta": (NUM_TEXT, 1), "--z-top": (NUM_TEXT, 1),
+                    "--rheology": (st.sampled_from(["jop", "linear", "consistent"]), 1), "--A": (NUM_TEXT, 1),
+                    "--surface": (BC_TEXT, 1), "--base": (BC_TEXT, 1), "--json": (st.just(""), 0)},
+    "flowrule": {"--R": (NUM_TEXT, 2), "--Fr": (NUM_TEXT, 2), "--theta": (NUM_TEXT, 1), "--H": (NUM_TEXT, 2),
+                 "--v-mean": (NUM_TEXT, 1), "--rheology": (st.sampled_from(["jop", "linear", "consistent"]), 1),
+                 "--A": (NUM_TEXT, 1), "--json": (st.just(""), 0)},
+    # (reproduce is left out: it takes no input and regenerates every figure, ~15 s; hysteresis
+    # solves a fold per angle, ~0.5 s: test_hysteresis_cli_fuzz below has its own small budget)
     "sweep": {"--theta": (NUM_TEXT, 2), "--H": (NUM_TEXT, 2), "--A": (NUM_TEXT, 2), "--mu2": (NUM_TEXT, 1),
               "--rheology": (st.sampled_from(["jop", "linear", "consistent", "x"]), 2),
               "--surface": (BC_TEXT, 1), "--z-top": (NUM_TEXT, 1), "--tol": (NUM_TEXT, 1),
@@ -650,7 +660,7 @@ OPTIONS: dict[str, dict[str, tuple[st.SearchStrategy[str], int]]] = {
                   "--json": (st.just(""), 0)},
 }
 #: the required flags of each command, with sane values
-REQUIRED = {"hstop": ["--theta", "24"], "growth": ["--theta", "24", "--H", "10"],
+REQUIRED = {"hstop": ["--theta", "24"], "growth": ["--theta", "24", "--H", "10"], "flowrule": ["--R", "2"],
             "incline": ["--theta", "24", "--H", "10"], "froude": ["--R", "2"],
             "sweep": ["--theta", "24", "--H", "10", "--executor", "serial", "--quiet"]}
 #: realistic values, so that some CLI calls get past validation
@@ -725,6 +735,9 @@ def check_cli(target: str, argv: list[str]) -> None:
         lines = [ln for ln in err.splitlines() if ln.strip()]
         if len(lines) != 1:
             violation(target, f"{len(lines)} stderr lines for {argv!r}: {err[:200]!r}")
+        leaked = LIBRARY_NAME.match(err)
+        if leaked and leaked.group(1) in LIBRARY_NAMES:
+            violation(target, f"the error names {leaked.group(1)!r}, not its flag: {err.strip()!r}")
     if rc == 0 and "--json" in argv:
         try:
             json.loads(out, parse_constant=_no_constants)
@@ -732,6 +745,14 @@ def check_cli(target: str, argv: list[str]) -> None:
             violation(target, f"invalid JSON for {argv!r}: {exc}")
     if rc == 0 and re_nan(out):
         violation(target, f"nan in the output of {argv!r}")
+
+
+#: Library parameter names a CLI error must not lead with: the user typed a flag (issue 12, "Messages":
+#: sweep said "H = -1.0", flowrule "v_mean = 1e+300", asymptotics "a = -0.0006" for --theta 20.9).
+LIBRARY_NAMES = {"H", "theta", "H_over_d", "theta_deg", "v_mean", "delta_mu", "width", "a", "b", "mu", "I",
+                 "kappa", "modes", "kx", "tol", "z_top", "sigma", "mu_s", "mu2", "A", "phi", "B", "workers",
+                 "problem", "R", "R_max", "H_max", "beta", "max_n", "n"}
+LIBRARY_NAME = re.compile(r"^ngf-spectral: error: ([A-Za-z_][\w.]*)(?: = | must )")
 
 
 def re_nan(text: str) -> bool:
@@ -801,3 +822,473 @@ def test_z_top_edges(z_top) -> None:
 def test_tempdir_usable() -> None:  # the CSV fuzzers below write into temporary directories
     with tempfile.TemporaryDirectory() as d:
         (Path(d) / "x").write_text("ok")
+
+
+# -- causes found by the second adversarial pass (issue 12) -----------------------------
+# Each test covers a cause, not only the input that showed it; the reproducer is in the docstring.
+
+@budget(4)
+@given(a=st.floats(1e-3, 1e3), H=st.floats(1e-2, 1e3), log_kappa=st.floats(-200.0, 200.0),
+       kx=st.one_of(st.floats(0.0, 1e3), st.sampled_from([1e10, 1e50, 1e100, 1e149, 1e150, 1e154, 1e200, 1e300])),
+       modes=st.integers(1, 4))
+def test_kx_is_an_exact_shift_and_never_overflows(a, H, log_kappa, kx, modes) -> None:
+    """``growth --kx 1e154`` leaked scipy's "array must not contain infs or NaNs", and with
+    ``--A 1e100 --kx 1e55`` printed sigma = -inf: kx^2 was put into the matrices.  The operator is
+    kappa (d^2/dz^2 - kx^2 + q), so sigma(kx) = sigma(0) - kappa kx^2 exactly; against the closed
+    form kappa (a - ((2j+1) pi/(2H))^2 - kx^2) of the paper's BCs, relative to the scale
+    max(|sigma|, kappa/H^2): 1e-9, or a ValueError naming kx when kappa kx^2 > 1e300."""
+    kappa = 10.0 ** log_kappa
+    p = FluidityProblem(a=a, b=1.0, H=H, kappa=kappa)
+    out, exc = attempt("spectrum (kx shift)", [None], spectrum, p, modes=modes, kx=kx)
+    if kappa * kx * kx > 1e300:
+        assert isinstance(exc, ValueError) and str(exc).startswith("kx = "), exc
+        return
+    assert exc is None, exc
+    exact = np.array([kappa * (a - ((2 * j + 1) * math.pi / (2 * H)) ** 2 - kx * kx) for j in range(modes)])
+    scale = np.maximum(np.abs(exact), kappa / H**2)
+    assert np.all(np.isfinite(out.growth_rates)) and np.all(np.abs(out.growth_rates - exact) <= 1e-9 * scale)
+
+
+@budget(2)
+@given(a=st.floats(0.1, 100.0), H=st.floats(0.5, 50.0), modes=st.integers(1, 100), n=st.integers(4, 40),
+       max_n=st.integers(8, 160))
+def test_spectrum_refinement_stays_within_max_n(a, H, modes, n, max_n) -> None:
+    """``growth --theta 24 --H 261000 --state flowing --modes 20`` ran for minutes: the degree grew
+    by 1.5x per piece until each piece reached max_n = 512 (a dense eigen-solve of ~10^4 unknowns).
+    Now max_n bounds the total degree: beyond the first comparison no mesh finer than max_n is
+    built, and the error says how many leading eigenvalues were resolved."""
+    p = FluidityProblem(a=a, b=1.0, H=H)
+    first = Mesh(p, [0.0, 1.0], n, "linear").refined(1.5).N
+    if n > max_n:
+        return
+    out, exc = attempt("spectrum (max_n)", [True], spectrum, p, modes=modes, n=n, max_n=max_n)
+    if exc is None:
+        assert out.N <= max(max_n, first)
+        exact = np.array([a - ((2 * j + 1) * math.pi / (2 * H)) ** 2 for j in range(modes)])
+        assert np.all(np.abs(out.growth_rates - exact) <= 1e-8 * np.maximum(np.abs(exact), 1 / H**2))
+    else:
+        assert isinstance(exc, ConvergenceError), exc
+        d = exc.diagnostics
+        assert d["N"] <= max(max_n, first) and 0 <= d["resolved"] < modes
+        assert f"only the {d['resolved']} leading" in str(exc)
+
+
+def test_flowing_spectrum_gives_up_fast_on_unresolvable_modes() -> None:
+    """The flowing state of a tall layer (R = 1e4): 40 modes reach into the bulk continuum, which
+    the state's mesh (graded to the boundary layers) does not resolve; with max_n = 300 the second
+    refinement is refused before it is run, not after minutes."""
+    import time
+
+    hs = float(make_rheology("jop", M).hstop(24.0))
+    flow = inc.solve_incline(M, 24.0, 1e4 * hs)
+    assert flow.state is not None
+    t0 = time.perf_counter()
+    with pytest.raises(ConvergenceError) as exc:
+        spectrum(flow.state.problem, flow.state, modes=40, max_n=300)
+    assert time.perf_counter() - t0 < 10
+    d = exc.value.diagnostics
+    assert 3 <= d["resolved"] < 40 and d["N"] <= 300
+    assert "ask for at most" in str(exc.value)
+
+
+@st.composite
+def weakening_laws(draw: st.DrawFn) -> Any:
+    from ngf_spectral import VelocityWeakeningRheology
+
+    m = draw(MATERIALS).replace(b=10.0 ** draw(st.floats(-300.0, 300.0)))
+    return VelocityWeakeningRheology(m, draw(st.floats(1e-4, 0.99)) * m.mu_s, draw(st.floats(0.05, 20.0)))
+
+
+@budget(6)
+@given(rh=weakening_laws())
+def test_weakening_law_has_the_requested_dip_for_every_legal_input(rh) -> None:
+    """``hysteresis --delta-mu 0.2 --width 20`` (legal) leaked brentq's "f(a) and f(b) must have
+    different signs": a wide bump dips with a positive slope at rest, outside the bracket
+    (b I_w, ...]; and ``--b 1e-300`` overflowed (I0 + I)^3.  The law is now solved in units of I0
+    and its minimum bracketed on a grid: against a dense sample of mu_loc, the minimum is
+    mu_s - delta_mu, at I_m (1e-9 absolute; the sample's own resolution ~1e-6)."""
+    m = rh.material
+    x = np.linspace(0.0, 1.0, 4001) * rh.I_w
+    sample = np.asarray(rh.mu_loc(x), dtype=float)
+    target = m.mu_s - rh.delta_mu
+    assert abs(float(rh.mu_loc(rh.I_m)) - target) <= 1e-9
+    assert -4 * np.finfo(float).eps <= float(np.min(sample)) - target <= 1e-5  # (a sample may hit it to an ulp)
+    assert np.all(np.asarray(rh.mu_loc(rh.I_w * np.array([1.0, 10.0, 1e3]))) >= target)  # rises beyond I_w
+
+
+@budget(0.5)
+@given(log_b=st.floats(-300.0, 300.0), log_phi=st.floats(-300.0, 0.0), theta=st.sampled_from([22.0, 24.0, 27.0]))
+def test_hysteresis_thresholds_do_not_depend_on_b_and_phi(log_b, log_phi, theta) -> None:
+    """``hysteresis --phi 1e-100`` answered H_stop = inf ("no flowing state"), ``--b 1e300`` and
+    ``--b 1e-300`` raised: g scales like sqrt(phi)/b and the fold solver worked in absolute g.
+    H_start and H_stop depend on neither (the law sees I/I0 = b c_I g/(Delta mu s)), so they are
+    solved at glass beads' b, phi and the states handed back in the user's units: H_stop equals the
+    glass-beads fold (checked against shooting in tests/test_hysteresis.py) to 1e-9, and the fold's
+    state solves the user's own problem."""
+    from ngf_spectral import VelocityWeakeningRheology
+    from ngf_spectral.analysis.hysteresis import hstop_fold
+    from ngf_spectral.solvers.bvp import residual
+
+    ref = _GB_FOLDS.get(theta)
+    if ref is None:
+        ref = _GB_FOLDS[theta] = hstop_fold(VelocityWeakeningRheology(GLASS_BEADS, 0.02), theta).hstop_over_d
+    rh = VelocityWeakeningRheology(GLASS_BEADS.replace(b=10.0**log_b, phi=10.0**log_phi), 0.02)
+    pt, exc = attempt("hstop_fold (b, phi)", [None], hstop_fold, rh, theta)
+    if log_b - 0.5 * log_phi > 300:  # the user's g^2 coefficient ~ b/sqrt(phi) overflows: refused
+        assert exc is None or (isinstance(exc, ValueError) and "sqrt(phi)/b" in str(exc)), exc
+        if exc is not None:
+            return
+    assert exc is None, exc
+    assert pt.converged and abs(pt.hstop_over_d - ref) <= 1e-9 * ref, (pt.hstop_over_d, ref)
+    assert pt.fold is not None
+    scale = float(np.max(np.abs(pt.fold.u)))
+    assert scale > 0 and float(np.max(np.abs(residual(pt.fold.mesh, pt.fold.u)))) <= 1e-8 * scale
+
+
+_GB_FOLDS: dict[float, float] = {}
+
+
+@budget(4)
+@given(rh=weakening_laws(), u=st.floats(0.0, 1.0))
+def test_no_flow_at_or_below_the_minimum_friction_is_an_answer(rh, u) -> None:
+    """``hysteresis --theta 19`` (glass beads, delta_mu = 0.02: tan 19 < mu_m) raised
+    "mu = 0.344 is outside the valid range": below min mu_loc no layer flows (g'' = -f > 0 for
+    every g > 0), which is an answer: H_start = H_stop = inf."""
+    from ngf_spectral.analysis.hysteresis import METHOD_NO_FLOW, hstop_fold
+
+    theta = math.degrees(math.atan(u * rh.mu_m))
+    if not 0.0 < theta < 90.0:
+        return
+    pt = hstop_fold(rh, theta)
+    assert pt.converged and pt.method == METHOD_NO_FLOW
+    assert pt.hstart_over_d == pt.hstop_over_d == math.inf
+
+
+def test_fold_near_theta_2_is_found_not_denied() -> None:
+    """``hysteresis --theta 31.5`` (and 32.5, 32.7) answered H_stop = inf "no flowing state up to
+    H_max" although rest is unstable above H_start: near theta_2 Newton from the local profile
+    landed on sign-changing states.  The upper branch now starts from Jop's state; against an
+    independent shooting computation (DOP853 from the surface, minimum depth over g(0)) at 32.5
+    deg: 1e-10 (8e-15 measured).  A search that still fails reports converged=False, never inf."""
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import minimize_scalar
+
+    from ngf_spectral import VelocityWeakeningRheology
+    from ngf_spectral.analysis.hysteresis import hstop_fold
+
+    rh = VelocityWeakeningRheology(GLASS_BEADS, 0.02)
+    pt = hstop_fold(rh, 32.5)
+    assert pt.converged and pt.fold is not None and pt.hstop_over_d < pt.hstart_over_d
+    lt = rh.local_term(32.5)
+    assert lt is not None
+
+    def depth(g0: float) -> float:
+        def rhs(z: float, y: np.ndarray) -> list[float]:
+            return [y[1], -float(lt.value(np.array(y[0]), np.array(math.sqrt(z + 0.5))))]
+
+        def hit(z: float, y: np.ndarray) -> float:
+            return float(y[0])
+        hit.terminal = True  # type: ignore[attr-defined]
+        sol = solve_ivp(rhs, (0.0, 50.0), [g0, 0.0], method="DOP853", rtol=1e-13, atol=1e-15, events=hit)
+        return float(sol.t_events[0][0])
+
+    g0 = float(pt.fold.g[0])
+    ref = minimize_scalar(depth, bounds=(0.5 * g0, 2.0 * g0), method="bounded", options={"xatol": 1e-9}).fun
+    assert abs(pt.hstop_over_d - ref) <= 1e-10 * ref
+
+
+@pytest.mark.parametrize("argv", [["hysteresis", "--theta", "32.74"],
+                                  ["hysteresis", "--theta", "24", "--delta-mu", "0.2", "--width", "20"]])
+def test_hysteresis_cli_never_prints_an_undetermined_hstop(argv) -> None:
+    """``hysteresis --delta-mu 1e-6`` printed "nan" in the table (the fold was not located):
+    a point that did not converge is a one-line error with exit status 2, not a number."""
+    rc, out, err = run_cli(argv)
+    assert rc == 2 and out == "" and err.count("\n") == 1 and "H_stop not determined" in err
+
+
+ELL = st.one_of(st.sampled_from([0.0, math.inf]), st.floats(-300.0, 308.0).map(lambda e: 10.0**e))
+
+
+@budget(4)
+@given(ell_s=ELL, ell_b=ELL, theta=st.floats(21.5, 32.0))
+@example(ell_s=1e308, ell_b=1e308, theta=24.0)
+@example(ell_s=math.inf, ell_b=1e300, theta=24.0)
+def test_onset_expansion_has_no_cancellation_at_long_robin_lengths(ell_s, ell_b, theta) -> None:
+    """``asymptotics --theta 24 --base robin:1e300``: ZeroDivisionError (the CLI's "computation
+    failed"): omega = pi - arctan(ell_s sqrt a) - arctan(ell_b sqrt a) cancels every mpmath digit
+    once ell sqrt a > 10^25 (the sibling of issue 12's H_stop at large Robin lengths).  Written as
+    arccot + arccot: its H_stop equals the static layer's double-precision formula to 1e-13 for
+    every ell in [1e-300, 1e300], or the expansion is refused when H_stop underflows."""
+    from ngf_spectral.analysis.asymptotics import onset_slope_jop
+    from ngf_spectral.solvers.static_layer import static_hstop
+
+    if math.isinf(ell_s) and math.isinf(ell_b):
+        return
+    p = inc.incline_problem(make_rheology("jop", M), theta, 1.0, surface=RobinBC(ell_s), base=RobinBC(ell_b))
+    out, exc = attempt("onset_slope_jop (ell)", [None], onset_slope_jop, M, theta, 0.5,
+                       surface=RobinBC(ell_s), base=RobinBC(ell_b))
+    try:
+        ref = static_hstop(p).hstop
+    except ValueError:  # H_stop underflows: the expansion must be refused too
+        assert isinstance(exc, ValueError), exc
+        return
+    if exc is not None:
+        assert isinstance(exc, ValueError) and "leaves the doubles" in str(exc) and ref < 1e-290, exc
+        return
+    assert abs(out.hstop_over_d - ref) <= 1e-13 * ref
+    assert all(math.isfinite(v) and v > 0 for v in (out.slope_R, out.slope_H, out.amplitude))
+
+
+HYSTERESIS_OPTIONS = {"--theta": (NUM_TEXT, 2), "--delta-mu": (st.sampled_from(["0", "0.02", "1e-300", "0.2", "0.38",
+                                                                                "-0.1", "nan", "x"]), 1),
+                      "--width": (st.sampled_from(["0.05", "1", "20", "21", "0"]), 1),
+                      "--b": (st.sampled_from(["1e-300", "1e300", "0.938", "0"]), 1),
+                      "--phi": (st.sampled_from(["1e-300", "1", "2"]), 1), "--z-top": (NUM_TEXT, 1),
+                      "--surface": (BC_TEXT, 1), "--base": (BC_TEXT, 1), "--json": (st.just(""), 0)}
+
+
+@budget(0.25)
+@given(flags=st.lists(st.sampled_from(sorted(HYSTERESIS_OPTIONS)), max_size=3, unique=True), data=st.data())
+def test_hysteresis_cli_fuzz(flags, data) -> None:
+    """``hysteresis`` under the CLI contract (exit 0 or 2, one stderr line, no NaN, flags named)."""
+    argv = ["hysteresis", "--theta", data.draw(st.sampled_from(["19", "21", "24", "30", "32.5"]))]
+    for flag in flags:
+        strat, nmax = HYSTERESIS_OPTIONS[flag]
+        argv.append(flag)
+        if nmax:
+            argv.extend(data.draw(st.lists(strat, min_size=1, max_size=nmax)))
+    check_cli("cli hysteresis", argv)
+
+
+@budget(4)
+@given(log_v=st.floats(-300.0, math.log10(0.2)), theta=st.floats(22.0, 30.0), H=st.floats(3.0, 100.0))
+def test_implied_layer_from_any_small_velocity(log_v, theta, H) -> None:
+    """``flowrule --theta 24 --H 10 --v-mean 1e-300`` leaked brentq's "f(a) and f(b) must have
+    different signs": ln Fr was clamped at 1e-300 and the bracket stopped at R - 1 ~ 1e-15
+    (Fr ~ 1e-17).  For every v_mean up to the Bagnold limit: the implied A reproduces Fr through
+    the forward rule to 1e-9 where R - 1 is resolvable (> 1e-6), and it tends to the onset value
+    A(H_stop = H) = A0 H/H_stop(A0) below (H_stop proportional to A)."""
+    from ngf_spectral.analysis.flow_rule import flow_rule_dimensional, flow_rule_implied
+
+    jop = make_rheology("jop", M)
+    v = 10.0**log_v
+    out, exc = attempt("flow_rule_implied", [None], flow_rule_implied, v, H, theta, jop)
+    if exc is not None:
+        assert isinstance(exc, ValueError) and "Bagnold" in str(exc), exc
+        return
+    A_onset = M.A * H / float(jop.hstop(theta))
+    assert 0 < out.A <= A_onset * (1 + 1e-14) and out.R >= 1.0
+    if out.R - 1 > 1e-6:
+        Fr = float(flow_rule_dimensional(make_rheology("jop", M.replace(A=out.A)), theta, H).Fr)
+        assert abs(Fr / (v / math.sqrt(H)) - 1) <= 1e-9
+    else:
+        assert abs(out.A / A_onset - 1) <= 1e-5
+
+
+REINTERPRETABLE = {"bytearray": bytearray(b"24"), "string": "24", "bytes": b"24", "huge int": [10**400],
+                   "masked": np.ma.masked_array([24.0, 25.0], mask=[False, True]), "complex": [24 + 1j],
+                   "duration": np.array([24], dtype="timedelta64[s]")}
+
+
+def _array_entry_points() -> dict[str, tuple[Callable[[Any], Any], str]]:
+    from ngf_spectral.analysis.asymptotics import (
+        beta_eff,
+        onset_expansion,
+        tall_layer_expansion,
+        universal_froude,
+    )
+    from ngf_spectral.analysis.asymptotics.profile_shape import cosine_profile_deviation
+    from ngf_spectral.analysis.collapse import hstop_gap
+    from ngf_spectral.analysis.flow_rule import flow_rule_inverse
+    from ngf_spectral.analysis.profiles import profile_sets
+    from ngf_spectral.analysis.stability import stability_exchange
+
+    jop = make_rheology("jop", M)
+    return {
+        "beta_eff": (lambda x: beta_eff(jop, x), "theta_deg"),
+        "universal_froude (theta)": (lambda x: universal_froude(jop, x, 10.0), "theta_deg"),
+        "universal_froude (H)": (lambda x: universal_froude(jop, 24.0, x), "H_over_d"),
+        "cosine_profile_deviation": (cosine_profile_deviation, "R"),
+        "OnsetExpansion.fr": (onset_expansion().fr, "R"),
+        "TallLayerExpansion.fr": (tall_layer_expansion().fr, "R"),
+        "stability_exchange": (lambda x: stability_exchange(M, 24.0, x), "H_over_d"),
+        "hstop_gap": (lambda x: hstop_gap(angles=x), "angles"),
+        "profile_sets": (lambda x: profile_sets(R=x), "R"),
+        "flow_rule_inverse": (flow_rule_inverse, "Fr"),
+    }
+
+
+@pytest.mark.parametrize("kind", sorted(REINTERPRETABLE))
+def test_array_entry_points_validate_like_the_rest(kind) -> None:
+    """beta_eff(jop, "24") returned beta_eff at 24 deg, and 10**400 raised OverflowError in
+    beta_eff, universal_froude and cosine_profile_deviation: these took np.asarray(x, float), not
+    the shared validation (the buffer/mask/huge-int cause of issue 12, in the analysis layer).
+    Every public array parameter goes through validation.real_array: a ValueError naming it."""
+    for target, (fn, name) in _array_entry_points().items():
+        out, exc = attempt(target, [False], fn, REINTERPRETABLE[kind])
+        assert isinstance(exc, ValueError) and str(exc).startswith(name), (target, kind, out, exc)
+        assert "np.float64" not in str(exc)
+
+
+@budget(6)
+@given(log_H=st.floats(-323.0, 308.0), rheology=st.sampled_from(["jop", "linear", "consistent"]))
+def test_theta_stop_is_finite_and_bounded_for_every_thickness(log_H, rheology) -> None:
+    """calibrate.theta_stop(1e-300) returned NaN ((mu2 s + dm mu_s)/(s + dm) with s = inf), and every
+    extreme H warned (overflow, divide by zero) -- lines on the CLI's stderr.  theta_stop(H) lies in
+    [theta_1, theta_2] ([theta_1, 90] for the linear law), tends to them at the ends, decreases in H,
+    and warns about nothing."""
+    import warnings
+
+    from ngf_spectral.analysis.calibrate import theta_stop
+
+    H = 10.0**log_H
+    if H == 0:
+        return
+    hi = 90.0 if rheology == "linear" else M.theta2_deg
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        th = theta_stop(np.array([H, 2 * H if 2 * H < math.inf else H]), M, rheology=rheology)
+    assert np.all(np.isfinite(th)) and np.all((M.theta1_deg <= th) & (th <= hi)), th
+    assert th[1] <= th[0]
+
+
+@budget(4)
+@given(Fr=st.one_of(st.floats(0.0, 1e6), st.floats(0.0, 1e-300), st.sampled_from([1e299, 1e300, 1.7e308])),
+       shape=st.sampled_from([(), (1,), (2, 2)]))
+def test_flow_rule_inverse_any_shape_and_magnitude(Fr, shape) -> None:
+    """flow_rule_inverse(1.7e308) returned R = inf (Fr/beta overflowed), and a 2-D input raised an
+    IndexError.  Any shape comes back in that shape; Fr/beta beyond 1e300 is refused; otherwise the
+    forward rule reproduces Fr (1e-12 relative, plus the last bit of R)."""
+    from ngf_spectral.analysis.flow_rule import flow_rule, flow_rule_inverse
+
+    x = np.full(shape, Fr) if shape else Fr
+    out, exc = attempt("flow_rule_inverse (shape)", [None], flow_rule_inverse, x)
+    if Fr / 0.136 > 1e300:
+        assert isinstance(exc, ValueError) and str(exc).startswith("Fr = "), exc
+        return
+    assert exc is None, exc
+    R = np.asarray(out.R)
+    assert R.shape == np.shape(x) and np.all(np.isfinite(R)) and np.all(R >= 1.0)
+    back = np.asarray(flow_rule(R))
+    # R is a double: near onset its last bit alone moves Fr by up to beta eps R (F' <= beta)
+    assert np.all(np.abs(back - Fr) <= 1e-12 * Fr + 0.136 * 4 * np.finfo(float).eps * R)
+
+
+@pytest.mark.parametrize("delta_mu", [1e-300, 1e-13])
+def test_maxwell_angle_of_a_vanishing_dip(delta_mu) -> None:
+    """``hysteresis --delta-mu 1e-300`` raised "mu = 0.3819... is outside the valid range": the Maxwell
+    bracket (mu_m (1 + 1e-12), mu_s (1 - 1e-12)) was empty.  theta_M lies in (arctan mu_m, theta_1);
+    below the bracket's resolution that interval is the answer, with its half-width as the bound."""
+    from ngf_spectral import VelocityWeakeningRheology
+    from ngf_spectral.analysis.hysteresis import maxwell_angle
+
+    rh = VelocityWeakeningRheology(GLASS_BEADS, delta_mu)
+    th, err = maxwell_angle(rh)
+    assert rh.theta_stop_inf_deg - err <= th <= T1 + err and err <= 1e-9
+
+
+class _HostileRheology(Rheology):
+    """A user rheology (subclass of Rheology) whose I_loc or k returns what the fuzzer chose."""
+
+    name = "hostile"
+
+    def __init__(self, material: Material, which: str, value: Any) -> None:
+        super().__init__(material)
+        self.which, self.value = which, value
+
+    def parameters(self) -> dict[str, float]:
+        return {}
+
+    @property
+    def mu_max(self) -> float:
+        return self.material.mu2
+
+    def _out(self, what: str, m: np.ndarray, good: np.ndarray) -> Any:
+        if self.which != what:
+            return good
+        return self.value(m) if callable(self.value) else self.value
+
+    def I_loc(self, mu: Any) -> Any:
+        m = self._check_mu(mu)
+        return self._out("I_loc", m, (m - self.material.mu_s) / (self.material.mu2 - m))
+
+    def k(self, mu: Any) -> Any:
+        m = self._check_mu(mu)
+        return self._out("k", m, np.ones_like(m))
+
+
+USER_OUTPUTS = st.sampled_from([
+    ("nan", lambda m: np.full_like(m, np.nan)), ("negative", lambda m: -np.ones_like(m)),
+    ("inf", lambda m: np.full_like(m, np.inf)), ("zero", lambda m: np.zeros_like(m)), ("string", "x"),
+    ("None", None), ("wrong shape", lambda m: np.ones(np.size(m) + 2)), ("complex", lambda m: m + 1j),
+])
+
+
+@budget(3)
+@given(which=st.sampled_from(["I_loc", "k"]), output=USER_OUTPUTS, theta=st.floats(21.5, 32.0),
+       entry=st.sampled_from(["hstop", "solve_incline", "spectrum", "froude via incline_curve"]))
+def test_user_rheology_outputs_are_checked_at_the_boundary(which, output, theta, entry) -> None:
+    """A user rheology whose I_loc or k breaks the contract (README, "Your own rheology"): a negative
+    I_loc gave NaN from hstop (sqrt of a negative source), k < 0 "b = -2.6 is outside the valid
+    range", a list numpy's TypeError.  Rheology checks what the user's methods return -- real,
+    finite, mu's shape, k > 0, I_loc >= 0 in the flowing range -- and names the method; I_loc = 0
+    (no source) is legal: H_stop = inf, rest at every H."""
+    label, value = output
+    rh = _HostileRheology(GLASS_BEADS, which, value)
+    calls = {"hstop": lambda: rh.hstop(theta), "solve_incline": lambda: inc.solve_incline(rh, theta, 10.0),
+             "spectrum": lambda: spectrum(inc.incline_problem(rh, theta, 10.0)),
+             "froude via incline_curve": lambda: inc.incline_curve(rh, theta, [5.0, 10.0])}
+    out, exc = attempt(f"user rheology ({entry})", [None], calls[entry])
+    if label == "zero" and which == "I_loc":
+        assert exc is None, exc
+        if entry == "hstop":
+            assert out == math.inf
+        return
+    assert isinstance(exc, ValueError) and str(exc).startswith(f"hostile.{which}(mu"), (label, entry, out, exc)
+
+
+@budget(2)
+@given(log_amp=st.floats(-300.0, 300.0), H=st.sampled_from([2.0, 4.0]))
+def test_evolve_reports_what_happened_at_any_amplitude(log_amp, H) -> None:
+    """``evolve(problem, lambda z: 1e300 + 0 z, 10)`` leaked scipy's "array must not contain infs or
+    NaNs" (the g^2 term overflowed inside Radau), and at 1e100 the integrator failed at t = 1.5e-4
+    while the result said stop_reason = "t_end".  An initial state whose right-hand side overflows
+    is refused; every returned evolution is finite, and "t_end" means it got there."""
+    from ngf_spectral.solvers.dynamics import evolve
+
+    p = inc.incline_problem(make_rheology("jop", M), 24.0, H)
+    amp = 10.0**log_amp
+    out, exc = attempt("evolve (amplitude)", [None], evolve, p, lambda z: amp * np.ones_like(z), 1.0, n=8,
+                       max_steps=400)
+    if exc is not None:
+        assert isinstance(exc, ValueError) and "overflows at t = 0" in str(exc), exc
+        return
+    assert out.stop_reason in ("t_end", "amplitude", "steady", "max_steps", "failed")
+    assert np.all(np.isfinite(out.g)) and np.all(np.isfinite(out.t))
+    if out.stop_reason == "t_end":
+        assert out.t[-1] == 1.0 and out.stats.status == 0
+    if out.stop_reason == "failed":
+        assert out.stats.status < 0 and out.t[-1] < 1.0
+
+
+@budget(4)
+@given(log_ell=st.floats(-3.0, 14.0), end=st.sampled_from(["surface", "base", "both"]), a=st.floats(0.05, 40.0),
+       rtol=st.sampled_from([1e-14, 1e-12, 1e-10, 1e-6, 1e-2]))
+def test_chebyshev_hstop_is_within_its_bound_or_refused(log_ell, end, a, rtol) -> None:
+    """``hstop --theta 24 --base robin:1e12 --check`` printed the eigen route's 7.8e-8 beside the
+    exact 2.8e-12, with no estimate (the issue's first cause, in the second method): hstop_chebyshev
+    now returns a value only when a tenth of its round-off bound n^2 eps/(a H_stop^2) is within rtol,
+    and the value then agrees with the closed form to that bound."""
+    from ngf_spectral.solvers.eigen import hstop_chebyshev
+
+    ell = 10.0**log_ell
+    s, b = (ell, math.inf) if end == "surface" else (math.inf, ell) if end == "base" else (ell, ell)
+    p = FluidityProblem(a=a, b=1.0, H=1.0, surface=RobinBC(s), base=RobinBC(b))
+    ref = hstop_general(p)
+    out, exc = attempt("hstop_chebyshev (bound)", [None], hstop_chebyshev, p, rtol=rtol)
+    bound = 16 * 16 * np.finfo(float).eps / (a * ref * ref)
+    if exc is not None:
+        assert isinstance(exc, ConvergenceError) and "cannot resolve" in str(exc), exc
+        assert bound / 10 > rtol / 100  # refused only where the bound is near or above rtol
+        return
+    assert abs(out - ref) <= max(bound, 8 * np.finfo(float).eps) * ref + rtol * ref

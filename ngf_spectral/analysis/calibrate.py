@@ -104,6 +104,10 @@ log = logging.getLogger(__name__)
 FITTABLE: tuple[str, ...] = ("A", "mu_s", "mu2")
 #: Required CSV columns.
 CSV_COLUMNS: tuple[str, str] = ("theta_deg", "hstop_over_d")
+#: Known measurement errors accepted: the covariance sigma^2 (J^T J)^-1 and chi^2 = (s/sigma)^2 must be
+#: doubles (sigma = 1e300 and 1e-300 overflowed them: "the computation failed (OverflowError)").
+SIGMA_RANGE: tuple[float, float] = (1e-100, 1e100)
+
 #: Largest residual std of a sensible fit without a known sigma: degrees (space "theta"), ln H (space "H").
 MAX_RESIDUAL_STD: dict[str, float] = {"theta": 2.0, "H": math.log(2.0)}
 #: First-order optimality: largest |cos| between the residual and a Jacobian column at a success.
@@ -250,7 +254,9 @@ def _lambda1(H: np.ndarray, surface: RobinBC, base: RobinBC) -> tuple[np.ndarray
         if surface == NEUMANN and base == NEUMANN:
             return np.zeros_like(H), 0, 0.0
         c = (0.5 * math.pi) ** 2 if NEUMANN in (surface, base) else math.pi**2
-        return c / H**2, 0, 0.0
+        with np.errstate(over="ignore", divide="ignore", under="ignore"):
+            # inf for H -> 0 and 0 for huge H are the limits theta_stop -> theta_2, theta_1
+            return c / H**2, 0, 0.0
     uniq, inverse = np.unique(H, return_inverse=True)
     lam, err = static_eigenvalues(uniq, surface, base)
     rel = float(np.max(err / lam)) if lam.size else 0.0
@@ -272,9 +278,13 @@ def _theta_model(lam: np.ndarray, rheology: Rheology, names: Sequence[str]) -> t
         return _DEG * np.arctan(mu), np.zeros((mu.size, 0))
     dmu_ds, dmu = rheology.source_inverse_gradient(s, names)
     if "A" in names:
-        dmu[:, list(names).index("A")] += dmu_ds * 2 * s / A  # ds/dA = 2 s/A
-    dtheta = _DEG / (1.0 + mu * mu)
-    return _DEG * np.arctan(mu), dtheta[:, None] * dmu
+        with np.errstate(invalid="ignore"):  # s = inf (H -> 0): dmu/ds = 0 there, 0 * inf below
+            dmu[:, list(names).index("A")] += np.where(np.isfinite(s), dmu_ds * 2 * s / A, 0.0)  # ds/dA = 2 s/A
+    with np.errstate(over="ignore", invalid="ignore"):
+        dtheta = _DEG / (1.0 + mu * mu)
+        grad = dtheta[:, None] * dmu
+    # the linear law at s = inf: theta = 90 deg exactly, where every derivative vanishes (0 * inf)
+    return _DEG * np.arctan(mu), np.where(np.isfinite(grad), grad, 0.0)
 
 
 def _theta_stop_values(rheology: Rheology, H: np.ndarray, surface: RobinBC, base: RobinBC) -> np.ndarray:
@@ -546,8 +556,8 @@ def calibrate(
         Residuals ``theta_stop(H_i) - theta_i`` (default; see the module
         docstring for why) or ``ln H_stop(theta_i) - ln H_i``.
     sigma : float, optional
-        Known measurement error (degrees, or relative for ``space="H"``);
-        default: estimated from the residuals.
+        Known measurement error (degrees, or relative for ``space="H"``), in
+        ``SIGMA_RANGE = [1e-100, 1e100]``; default: estimated from the residuals.
 
     Returns
     -------
@@ -621,7 +631,7 @@ def _fit_setup(data: Any, fit: Any, material: Any, rheology: Any, surface: str |
     names = _fit_names(fit, rh)
     if space not in ("theta", "H"):
         raise ValueError(f"space = {space!r} is not one of theta, H")
-    sig = None if sigma is None else check.positive("sigma", sigma)
+    sig = None if sigma is None else check.in_range("sigma", sigma, *SIGMA_RANGE)
     sb, bb = parse_bc(surface), parse_bc(base)
     if sb == NEUMANN and bb == NEUMANN:
         raise ValueError("surface = base = neumann: the static layer is neutral at every H (H_stop = 0 above "

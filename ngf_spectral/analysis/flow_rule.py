@@ -452,13 +452,19 @@ def flow_rule_inverse(Fr: float | np.ndarray | list[float], beta: float = BETA_G
     if np.any(Fv < 0):
         bad = float(Fv[Fv < 0].ravel()[0])
         raise ValueError(f"Fr = {bad!r} is outside the valid range [0, inf)")
-    t = np.atleast_1d(Fv / beta).astype(float)
+    with np.errstate(over="ignore"):
+        t = np.atleast_1d(Fv / beta).astype(float).ravel()  # any shape (a 2-D input gave an IndexError)
+    if not np.all(t <= 1e300):  # R ~ Fr/beta must stay a double (it returned R = inf)
+        bad = float(Fv.ravel()[~(t <= 1e300)][0])
+        raise ValueError(f"Fr = {bad!r} is outside the valid range [0, {1e300 * beta:.3g}] (Fr/beta <= 1e300)")
     R, n, ok = _invert_universal(t)
     dF = _universal_derivative(R)
     bound = REL_ERROR_BOUND * t / dF / (1.0 - REL_ERROR_BOUND)
     with np.errstate(invalid="ignore", divide="ignore"):
         resid = np.where(t > 0, np.abs(_universal(R) - t) / t, 0.0)
     msg = "converged" if ok else "Newton did not reach round-off for some Fr"
+    shape = np.shape(Fv)
+    R, bound, resid = R.reshape(shape), bound.reshape(shape), resid.reshape(shape)
     return FlowRuleInverse(Fr=_out(Fv, Fr), R=_out(R, Fr), error_bound=_out(bound, Fr),
                            beta=beta, N=n, converged=ok, message=msg, error_estimate=_out(resid, Fr))
 
@@ -629,7 +635,10 @@ def flow_rule_implied(v_mean: float, H_over_d: float, theta_deg: float, rheology
         return float(flow_rule_dimensional(rh, theta, H).Fr)
 
     def f(logA: float) -> float:
-        return math.log(max(fr_of(logA), 1e-300)) - math.log(Fr)
+        fr = fr_of(logA)
+        # Fr = 0 at and below onset: any negative value keeps the sign (a clamp at 1e-300 lay above
+        # v_mean = 1e-300's Fr, and the bracket below stopped at R - 1 ~ 1e-15, where Fr ~ 1e-17)
+        return math.log(fr) - math.log(Fr) if fr > 0 else -1e3
 
     # small A: H_stop -> 0, Fr -> the Bagnold value (largest); A at H_stop = H: Fr = 0
     hi = math.log(H / float(rheology.hstop(theta)))  # H_stop(A0 e^hi) = H (H_stop is prop. to A)
@@ -639,7 +648,13 @@ def flow_rule_implied(v_mean: float, H_over_d: float, theta_deg: float, rheology
         if A0 * math.exp(lo) < 1e-80:  # F(R)/R -> 1: Fr has reached its Bagnold limit long before
             raise ValueError(f"v_mean = {v!r} is outside the valid range: Fr = {Fr:.6g} exceeds the Bagnold "
                              f"limit of the {rheology.name} rheology at theta_deg = {theta!r}, H_over_d = {H!r}")
-    x, res = brentq(f, lo, hi - 1e-15, xtol=1e-15, rtol=4 * np.finfo(float).eps, full_output=True)
+    # up to onset itself (R = 1, Fr = 0): a target Fr below ~1e-17 lies within 1e-15 of it in ln A;
+    # hi is H_stop = H up to rounding, so step past it until the layer is static (Fr = 0)
+    for _ in range(8):
+        if f(hi) < 0:
+            break
+        hi += 4e-16 * max(1.0, abs(hi))
+    x, res = brentq(f, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, full_output=True)
     A = A0 * math.exp(x)
     rh = _with_A(rheology, A)
     hs = float(rh.hstop(theta))

@@ -349,7 +349,32 @@ class Rheology(ABC):
                 "defines no source k I_loc (override Rheology.source to analyse layers below theta_1)"
             )
         m = self._check_mu(m)
-        return self._finite("source", m, np.asarray(self.k(m), dtype=float) * np.asarray(self.I_loc(m), dtype=float))
+        k = self._user_output("k", m, self.k(m), strict=True)
+        return self._finite("source", m, k * self._user_output("I_loc", m, self.I_loc(m), strict=False))
+
+    def _user_output(self, what: str, m: np.ndarray, out: Any, *, strict: bool) -> np.ndarray:
+        """``out = self.<what>(m)`` checked against the contract: real, finite, ``m``'s shape, and
+        ``> 0`` (k) or ``>= 0`` (I_loc) in the flowing range.  A user rheology breaking it gave
+        NaN from hstop (sqrt of a negative source), numpy's TypeError (a list) or "b = -2.6 is
+        outside the valid range" (k < 0) -- now one message naming the method."""
+        try:
+            raw = np.asarray(out)
+            if raw.dtype.kind not in "fiu":  # complex (its imaginary part would be dropped), str, object
+                raise TypeError
+            o = raw.astype(float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{self.name}.{what}(mu) must return real numbers, got {check.show(out)}") from None
+        if o.shape != m.shape:
+            if o.size != 1:
+                raise ValueError(f"{self.name}.{what}(mu) returned shape {o.shape} for mu of shape {m.shape}")
+            o = np.full(m.shape, float(o.ravel()[0]))
+        bad = ~np.isfinite(o) | ((o <= 0) if strict else (o < 0))
+        if np.any(bad):
+            i = np.flatnonzero(bad.ravel())[0]
+            need = "> 0" if strict else ">= 0"
+            raise ValueError(f"{self.name}.{what}(mu = {float(m.ravel()[i])!r}) = {float(o.ravel()[i])!r}: it must "
+                             f"be finite and {need} inside the flowing range ({self.mu_min:g}, {self.mu_max:g})")
+        return o
 
     def xi(self, mu: ArrayLike) -> float | np.ndarray:
         """Cooperativity length ``xi(mu)/d = A / sqrt(|k I_loc|)`` (Eqs. 5 and 8)."""
@@ -376,7 +401,8 @@ class Rheology(ABC):
         out[runaway] = 0.0
         if np.any(inside):
             src = np.asarray(self.source(mu[inside]), dtype=float)
-            out[inside] = 0.5 * math.pi * self.material.A / np.sqrt(src)
+            with np.errstate(divide="ignore"):  # a user law with I_loc = 0 there: no growth, H_stop = inf
+                out[inside] = 0.5 * math.pi * self.material.A / np.sqrt(src)
         return _scalar_or_array(out)
 
     # -- the stability condition, inverted (calibration, theta_stop) ----------------
@@ -397,9 +423,10 @@ class Rheology(ABC):
                              f"{', '.join(f.name for f in fields(Material))}; own: {', '.join(self.parameters()) or 'none'})")
 
     def _check_source_value(self, s: ArrayLike) -> np.ndarray:
-        """``s`` where :meth:`source_inverse` is defined: finite and >= 0."""
-        v = check.real_array("s", s)
-        bad = ~np.isfinite(v) | (v < 0)
+        """``s`` where :meth:`source_inverse` is defined: >= 0, ``+inf`` included (H -> 0, the
+        limit theta_stop -> theta_2)."""
+        v = check.real_array("s", s, allow_inf=True)
+        bad = v < 0
         if np.any(bad):
             raise ValueError(f"s = {float(v[bad].ravel()[0])!r} is outside the valid range [0, inf) of the "
                              f"{self.name} source's inverse")
@@ -509,10 +536,15 @@ class Rheology(ABC):
         self._check_mu(mu)
         A2 = self.material.A**2
         a = float(self.source(mu)) / A2
-        b = float(self.k(mu)) * mu / (A2 * math.sqrt(self.material.phi * math.cos(math.radians(theta))))
+        k = float(self._user_output("k", np.asarray(mu), self.k(mu), strict=True))
+        b = k * mu / (A2 * math.sqrt(self.material.phi * math.cos(math.radians(theta))))
         if not (math.isfinite(a) and math.isfinite(b)):
-            raise ValueError(f"the steady coefficients (a, b) = ({a!r}, {b!r}) overflow at theta_deg = {theta!r} "
-                             f"for {self.material!r}")
+            # in the user's parameters: a and b are internal names (issue 12, "Messages")
+            m = self.material
+            raise ValueError(f"theta_deg = {theta!r} with b = {m.b!r}, A = {m.A!r}, phi = {m.phi!r}: the "
+                             f"fluidity scale sqrt(phi)/b (or the rate k/A^2) leaves the doubles here "
+                             f"(source {a:.3g}, g^2 coefficient {b:.3g}); valid range: b/sqrt(phi) and 1/A^2 "
+                             "up to about 1e300")
         return a, b
 
 
@@ -602,7 +634,8 @@ class _JopSource(Rheology):
         sv = self._check_source_value(s)
         mat = self.material
         dm = mat.delta_mu
-        return _scalar_or_array((mat.mu2 * sv + dm * mat.mu_s) / (sv + dm))
+        # written as mu2 - dm q, q = dm/(s + dm): finite (mu2) at s = inf, where the quotient is inf/inf
+        return _scalar_or_array(mat.mu2 - dm * (dm / (sv + dm)))
 
     def source_gradient(self, mu: ArrayLike, names: Sequence[str]) -> np.ndarray:
         """``d/d mu_s = -(mu + mu2 - 2 mu_s)/(mu2 - mu)``, ``d/d mu2 = -((mu - mu_s)/(mu2 - mu))^2``."""
@@ -620,9 +653,9 @@ class _JopSource(Rheology):
             return super().source_inverse_gradient(s, names)
         sv = np.atleast_1d(self._check_source_value(s)).ravel()
         dm = self.material.delta_mu
-        D = sv + dm
-        return dm * dm / D**2, _gradient_columns(self, names, sv.size, {"mu_s": dm * (dm + 2 * sv) / D**2,
-                                                                        "mu2": sv * sv / D**2})
+        q = dm / (sv + dm)  # 0 at s = inf
+        r = 1.0 - q  # s/D
+        return q * q, _gradient_columns(self, names, sv.size, {"mu_s": q * (q + 2 * r), "mu2": r * r})
 
 
 class JopRheology(_JopSource):

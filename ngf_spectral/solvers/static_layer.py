@@ -286,6 +286,7 @@ def static_eigenvalues(H: float | np.ndarray, surface: RobinBC, base: RobinBC, m
         F, dF = _equation(t, r_s, r_b, shift)
         rounding = 2.0 * _EPS * (t + boundary_phase(r_s, t) + boundary_phase(r_b, t) + shift)
         err_t = (np.abs(F) + rounding) / dF + np.where(np.isfinite(step), step, 0.0)
-    lam = (t / Hf) ** 2
-    err = 2.0 * t * err_t / Hf**2 + 2.0 * _EPS * lam
+    with np.errstate(over="ignore", divide="ignore"):  # H -> 0: lambda -> inf, the limit theta -> theta_2
+        lam = (t / Hf) ** 2
+        err = 2.0 * (t / Hf) * (err_t / Hf) + 2.0 * _EPS * lam
     return lam.reshape(Hs.shape), err.reshape(Hs.shape)
