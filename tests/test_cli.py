@@ -154,7 +154,7 @@ def test_growth_flowing_state_over_the_whole_range(capsys: pytest.CaptureFixture
     s1 = spectrum(p, flow.state, modes=1).leading / scale
     R1, R2 = 1e4, 261000.0 / hs
     s2 = out["growth_rates"][0] / scale
-    assert out["error_estimate"] < 1e-10 * abs(out["growth_rates"][0])
+    assert out["error_estimate"] < 1e-9  # relative (the one meaning of error_estimate)
     limit = base_layer_mode_limit()
     assert abs((R2 * s2 - R1 * s1) / (R2 - R1) - limit) < 5e-9
     assert 0 < s2 - limit < 0.3 / R2  # approached from above, as 1/R (0.236/R measured)

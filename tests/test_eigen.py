@@ -366,7 +366,7 @@ def test_no_spurious_eigenvalues(a: float, H: float, ell_s: float, ell_b: float,
     assert np.all(np.diff(s.growth_rates) < 0)
     true = scaled_error(s.growth_rates, exact, kappa, H)
     assert np.all(true < 1e-10), true
-    est = s.error_estimate / np.maximum(np.abs(exact), kappa / H**2)
+    est = s.growth_rate_errors / np.maximum(np.abs(exact), kappa / H**2)  # the absolute estimate, on the test scale
     assert np.all(est < 1e-9), est
     assert np.all((est >= true / 100) | ((est < 1e-13) & (true < 1e-13))), (est, true)
     # and in the raw discrete spectrum (finer mesh, all finite eigenvalues) the
@@ -386,7 +386,7 @@ def test_error_estimate_is_genuine_when_underresolved(n: int) -> None:
     lam = robin_eigenvalues(H, 0.3, 1.7, 3)
     exact = np.array([float(kappa * (a - x)) for x in lam])
     true = scaled_error(s.growth_rates, exact, kappa, H)
-    est = s.error_estimate / np.maximum(np.abs(exact), kappa / H**2)
+    est = s.growth_rate_errors / np.maximum(np.abs(exact), kappa / H**2)  # the absolute estimate, on the test scale
     assert np.all(est < 1e-2)
     assert np.all((est >= true / 100) | ((est < 1e-13) & (true < 1e-13))), (est, true)
 
