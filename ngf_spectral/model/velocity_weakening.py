@@ -266,6 +266,10 @@ class VelocityWeakeningRheology(JopRheology):
                 hi *= 4.0
         else:
             lo, hi = 0.0, self.I_m
+        if r(self.I_m) >= 0.0:
+            # mu within rounding of mu_m: both branches meet at I_m (theta = arctan(mu_m), whose tan
+            # rounds an ulp above mu_m, leaked brentq's "f(a) and f(b) must have different signs")
+            return float(self.I_m)
         # xtol relative to the bracket: I itself is ~1e-301 for b = 1e300
         return brentq(r, lo, hi, xtol=max(1e-300 * hi, np.finfo(float).tiny), rtol=4 * np.finfo(float).eps, maxiter=500)
 
