@@ -49,10 +49,12 @@ a neighbouring problem (``chord_factors``) may come first.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
+from typing import ParamSpec, TypeVar
 
 import numpy as np
 import scipy.linalg as sla
@@ -190,6 +192,24 @@ def _relative_size(d: np.ndarray, s: float | np.ndarray) -> float:
     return float(np.max(np.abs(d) / s))
 
 
+_P = ParamSpec("_P")
+_T = TypeVar("_T")
+
+
+def _overflow_is_divergence(fn: Callable[_P, _T]) -> Callable[_P, _T]:
+    """Floating-point overflow silenced inside ``fn``: an iterate that overflows is a diverged
+    solve, which the iteration detects (non-finite residual or step) and reports as not
+    converged -- not a RuntimeWarning on the user's stderr."""
+
+    @functools.wraps(fn)
+    def quiet(*args: _P.args, **kwargs: _P.kwargs) -> _T:
+        with np.errstate(over="ignore", invalid="ignore"):
+            return fn(*args, **kwargs)
+
+    return quiet
+
+
+@_overflow_is_divergence
 def damped_newton(
     residual: Callable[[np.ndarray], np.ndarray],
     factorize: Factorize,
