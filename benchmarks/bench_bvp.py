@@ -179,11 +179,11 @@ def curve_section(record: dict) -> dict:
     for tol in OURS_TOLS:
         t, c = timed(lambda tol=tol: froude_curve(R, tol=tol), budget_s=5.0)
         e_fr, e_g = rel_err(c.Fr, ref.Fr), rel_err(c.g_surface, ref.g_surface)
-        est = float(np.max(c.error_estimate / c.Fr))
+        est = float(np.max(c.error_estimate))  # relative (the one meaning of error_estimate)
         ours[tol] = dict(tol=tol, cpu_s=t.cpu, wall_s=t.wall, runs=t.runs, warm=t.warm, err_Fr=e_fr, err_g0=e_g,
                          err_estimate=est, N_max=int(c.N.max()), N_median=float(np.median(c.N)))
         rows.append(ours_row("ours froude_curve", tol, t, e_fr, e_g, est, int(c.N.max())))
-    rows.append(ours_row("ours (reference)", 1e-12, t_ref, 0.0, 0.0, float(np.max(ref.error_estimate / ref.Fr)),
+    rows.append(ours_row("ours (reference)", 1e-12, t_ref, 0.0, 0.0, float(np.max(ref.error_estimate)),
                          int(ref.N.max())))
 
     # where ours' time goes, and the floor: a few dense LU solves per point

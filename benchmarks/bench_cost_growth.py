@@ -74,7 +74,7 @@ def child() -> dict:
                          factorisations=lu.factorisations, lu_solves=lu.solves, N=st.N,
                          pieces=len(st.mesh.pieces), degrees=[p.n for p in st.mesh.pieces],
                          newton_steps=st.newton.iterations, Fr=float(fc.Fr[0]),
-                         estimate=float(fc.error_estimate[0] / fc.Fr[0])))
+                         estimate=float(fc.error_estimate[0])))
     return dict(rows=recs, machine=machine_info())
 
 

@@ -76,7 +76,7 @@ def child() -> dict:
                 bvp_max_nodes=cur.max_nodes_used, ratio_wall=bvp_wall / t_ours.wall,
                 ratio_cpu=bvp_cpu / t_ours.cpu, floor_s=floor, factorisations=lu.factorisations,
                 lu_solves=lu.solves, sizes=sorted(lu.factor), N_max=int(fc.N.max()), N_median=float(np.median(fc.N)),
-                Fr=fc.Fr.tolist(), Fr_bvp=Fr_bvp, est_rel=(fc.error_estimate / fc.Fr).tolist(),
+                Fr=fc.Fr.tolist(), Fr_bvp=Fr_bvp, est_rel=fc.error_estimate.tolist(),
                 machine=machine_info())
 
 
