@@ -13,7 +13,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 
@@ -296,7 +296,7 @@ def solve_incline(
     return _flow_from_state(st, mu, common, tol)
 
 
-def _subcritical(rheology: Rheology) -> bool:
+def _subcritical(rheology: Rheology) -> TypeGuard[VelocityWeakeningRheology]:
     """A velocity-weakening law: rest loses stability at H_start to a branch that runs backwards."""
     return isinstance(rheology, VelocityWeakeningRheology) and rheology.delta_mu > 0
 
@@ -424,8 +424,7 @@ def _with_coexisting_flow(rest: InclineFlow, rheology: Rheology, problem: Fluidi
     Without this a layer between the fold H_stop and H_start would be reported at rest
     with no word of the flowing state it can equally be in -- the wrong branch, silently.
     """
-    if not (isinstance(rheology, VelocityWeakeningRheology) and rheology.delta_mu > 0
-            and math.isfinite(rest.hstop_over_d)):
+    if not (_subcritical(rheology) and math.isfinite(rest.hstop_over_d)):
         return rest
     from ngf_spectral.analysis.hysteresis import coexisting_flow  # hysteresis builds on this module
 

@@ -76,8 +76,7 @@ def run(args: argparse.Namespace) -> int:
     bad = [f for f in args.fit if f not in allowed]
     if bad:
         raise ValueError(f"--fit {bad[0]!r} is not one of {', '.join(allowed)}")
-    material = rheology.material if ":" in args.rheology else material_from_args(args)
-    result = calibrate(data, fit=args.fit, material=material, rheology=rheology,
+    result = calibrate(data, fit=args.fit, material=material_from_args(args), rheology=rheology,
                        surface=args.surface, base=args.base, space=args.space, sigma=args.sigma)
     report = to_record(result)
     units = report.setdefault("units", {})
