@@ -57,6 +57,21 @@ def test_onset_J3_and_slope_closed_form() -> None:
     assert on.digits >= 20 and on.error_estimate < 1e-14
 
 
+def test_stored_onset_constants_are_the_mpmath_values() -> None:
+    """The stored onset constants (ONSET_UNIVERSAL, evaluated once at 40 digits) against a fresh
+    mpmath evaluation at 30 digits: equal to 2 ulps (the 30- and 40-digit values agree to
+    ~1e-30, so only the double rounding can differ)."""
+    from ngf_spectral.analysis.asymptotics.onset import ONSET_UNIVERSAL, onset_universal_constants
+
+    fresh = onset_universal_constants(30)
+    assert set(fresh) == set(ONSET_UNIVERSAL)
+    for key, value in fresh.items():
+        assert ONSET_UNIVERSAL[key] == pytest.approx(value, rel=4.5e-16, abs=0.0), key
+    # onset_expansion uses them for every digits <= 40, and recomputes above
+    on = asy.onset_expansion(BETA)
+    assert on.slope == 2.5 * BETA * ONSET_UNIVERSAL["s1"] and on.digits == 40
+
+
 def test_onset_against_continuation(branch) -> None:
     """Fr/(R-1) = s1 + s2 (R-1) + O((R-1)^2), g(0)/(R-1) = A1 + A2 (R-1) + O((R-1)^2)."""
     on = asy.onset_expansion(BETA)

@@ -149,6 +149,22 @@ def test_froude_onset_exactly_zero(curve) -> None:
     assert one.Fr.tolist() == [0.0]
 
 
+def test_stored_onset_fit_is_remeasured() -> None:
+    """The stored third and fourth onset coefficients (used below R - 1 = 1e-3) against a fresh
+    measurement by the continuation: s3 to 1e-6 (its Fr inputs carry ~1e-13/e^3 = 1e-7), |s4|
+    to 1e-3 (it only sizes the truncation estimate); and the series through s3 against the
+    mpmath reference at R = 1.002 within that estimate."""
+    from ngf_spectral.analysis.asymptotics import onset_expansion
+    from ngf_spectral.analysis.incline import ONSET_FIT_S3_S4, onset_fit_coefficients
+
+    s3, s4 = onset_fit_coefficients()
+    assert ONSET_FIT_S3_S4[0] == pytest.approx(s3, rel=1e-6)
+    assert ONSET_FIT_S3_S4[1] == pytest.approx(s4, rel=1e-3)
+    ex, e = onset_expansion(0.136), 2e-3
+    series = ex.slope * e + ex.second * e**2 + ONSET_FIT_S3_S4[0] * e**3
+    assert abs(series / fr_eq18(1.0 + e) - 1.0) <= 2.0 * ONSET_FIT_S3_S4[1] * e**4 / (ex.slope * e) + 1e-14
+
+
 def test_froude_increasing_and_positive(curve) -> None:
     """Fr strictly increasing on the dense grid, g(0) > 0 wherever R > 1, N >= 4 there."""
     order = np.argsort(curve.R)

@@ -81,7 +81,6 @@ from functools import lru_cache
 from types import MappingProxyType
 from typing import Any
 
-import mpmath as mp
 import numpy as np
 
 from ngf_spectral import validation as check
@@ -229,6 +228,8 @@ WORST_R: float = 1.685
 
 def _closed_form_constants() -> tuple[float, float, float]:
     """``sigma1, gamma0, gamma1`` from their closed forms (mpmath, 30 digits)."""
+    import mpmath as mp  # here, not at import (0.1 s)
+
     with mp.workdps(30):
         J3 = mp.mpf(3) / 2 * mp.fresnelc(1) + mp.fresnelc(mp.sqrt(3)) / (2 * mp.sqrt(3))
         sigma1 = mp.mpf(5) / 2 * (2 / mp.pi - 4 / mp.pi**2) / J3

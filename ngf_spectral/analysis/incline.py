@@ -12,7 +12,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Any, TypeGuard
 
 import numpy as np
@@ -40,6 +39,8 @@ __all__ = [
     "froude_curve",
     "scaled_branch",
     "unit_scaled",
+    "ONSET_FIT_S3_S4",
+    "onset_fit_coefficients",
 ]
 
 
@@ -607,15 +608,19 @@ def froude_curve(
 _ONSET_FIT_EPS = (1e-2, 2e-2)
 _EPS = float(np.finfo(float).eps)
 
+#: ``(s3, |s4|)`` of :func:`onset_fit_coefficients`, stored: measuring them costs two solves at
+#: tol 1e-13 (and the onset closed forms), which a first ``froude_curve`` near R = 1 would pay
+#: (issue 23).  tests/test_incline.py measures them again.
+ONSET_FIT_S3_S4 = (0.032911118460906545, 0.025150604828085704)
 
-@lru_cache(maxsize=1)
-def _onset_fit() -> tuple[float, float]:
-    """``(s3, |s4|)`` of ``Fr = s1 e + s2 e^2 + s3 e^3 + s4 e^4 + ...`` (e = R - 1) at beta = 0.136.
+
+def onset_fit_coefficients() -> tuple[float, float]:
+    """``(s3, |s4|)`` of ``Fr = s1 e + s2 e^2 + s3 e^3 + s4 e^4 + ...`` (e = R - 1) at beta = 0.136, measured now.
 
     Measured from the continuation at ``e = 0.01, 0.02`` (Fr to ~1e-13 relative there):
     ``r(e) = (Fr - s1 e - s2 e^2)/e^3 = s3 + s4 e + ...`` gives both by a secant.  Only
     the estimate of the truncation rests on ``s4``.  Every coefficient is proportional
-    to beta (``g`` of Eq. 18 is).
+    to beta (``g`` of Eq. 18 is).  :data:`ONSET_FIT_S3_S4` holds the result.
     """
     from ngf_spectral.analysis.asymptotics import (
         onset_expansion,  # the asymptotics sit above this module
@@ -637,7 +642,7 @@ def _onset_values(R: np.ndarray, beta: float, Fr: np.ndarray, gs: np.ndarray, er
 
     Eq. 18's onset is R = 1 exactly and ``e = R - 1`` is exact in floating point, so
     ``Fr = s1 e + s2 e^2 + s3 e^3`` (``s1, s2`` Fresnel closed forms at mpmath precision,
-    ``s3`` measured, :func:`_onset_fit`) is exact to its truncation ``~ 2 |s4| e^4``,
+    ``s3`` measured, :data:`ONSET_FIT_S3_S4`) is exact to its truncation ``~ 2 |s4| e^4``,
     where the discrete state carries ``~ 4e-15/e`` (the discrete onset is R = 1 only to
     round-off).  The expansion is taken where its estimate is the smaller (e below about
     3e-4), and its estimate is reported.  ``g~(0)`` is left from the state, to its own
@@ -651,7 +656,7 @@ def _onset_values(R: np.ndarray, beta: float, Fr: np.ndarray, gs: np.ndarray, er
     )
 
     ex = onset_expansion(beta)
-    s3, s4 = _onset_fit()
+    s3, s4 = ONSET_FIT_S3_S4
     scale = beta / BETA_GLASS_BEADS
     e = R[cand] - 1.0
     series = ex.slope * e + ex.second * e**2 + scale * s3 * e**3

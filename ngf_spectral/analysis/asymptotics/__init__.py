@@ -42,41 +42,91 @@ the outer series.
 Units: as in the rest of the toolkit (lengths in d, g in sqrt(G/d)).
 """
 
-from ngf_spectral.analysis.asymptotics.comparison import (
-    AsymptoticsComparison,
-    compare_with_numerics,
-)
-from ngf_spectral.analysis.asymptotics.onset import (
-    OnsetExpansion,
-    OnsetSlope,
-    fr_onset,
-    onset_expansion,
-    onset_slope,
-    onset_slope_jop,
-)
-from ngf_spectral.analysis.asymptotics.profile_shape import (
-    CurvatureChange,
-    ProfileDeviation,
-    bagnold_deviation_prediction,
-    cosine_profile_deviation,
-    curvature_sign_change_R,
-    profile_deviation,
-    shape_measures,
-)
-from ngf_spectral.analysis.asymptotics.tall_layer import (
-    BaseLayer,
-    SurfaceLayer,
-    TallLayerExpansion,
-    base_layer,
-    fr_tall,
-    surface_layer,
-    tall_layer_expansion,
-)
-from ngf_spectral.analysis.asymptotics.universal import (
-    beta_eff,
-    eq18_branch,
-    surface_shear_rate_limit,
-    universal_froude,
-)
+from typing import TYPE_CHECKING, Any
+
+# Submodules load on first use: froude_curve needs only the onset constants, and the whole
+# package (the comparison with the numerics, the tall-layer problems) cost ~0.1 s to import.
+_LAZY = {
+    "AsymptoticsComparison": "ngf_spectral.analysis.asymptotics.comparison",
+    "compare_with_numerics": "ngf_spectral.analysis.asymptotics.comparison",
+    "OnsetExpansion": "ngf_spectral.analysis.asymptotics.onset",
+    "OnsetSlope": "ngf_spectral.analysis.asymptotics.onset",
+    "fr_onset": "ngf_spectral.analysis.asymptotics.onset",
+    "onset_expansion": "ngf_spectral.analysis.asymptotics.onset",
+    "onset_slope": "ngf_spectral.analysis.asymptotics.onset",
+    "onset_slope_jop": "ngf_spectral.analysis.asymptotics.onset",
+    "CurvatureChange": "ngf_spectral.analysis.asymptotics.profile_shape",
+    "ProfileDeviation": "ngf_spectral.analysis.asymptotics.profile_shape",
+    "bagnold_deviation_prediction": "ngf_spectral.analysis.asymptotics.profile_shape",
+    "cosine_profile_deviation": "ngf_spectral.analysis.asymptotics.profile_shape",
+    "curvature_sign_change_R": "ngf_spectral.analysis.asymptotics.profile_shape",
+    "profile_deviation": "ngf_spectral.analysis.asymptotics.profile_shape",
+    "shape_measures": "ngf_spectral.analysis.asymptotics.profile_shape",
+    "BaseLayer": "ngf_spectral.analysis.asymptotics.tall_layer",
+    "SurfaceLayer": "ngf_spectral.analysis.asymptotics.tall_layer",
+    "TallLayerExpansion": "ngf_spectral.analysis.asymptotics.tall_layer",
+    "base_layer": "ngf_spectral.analysis.asymptotics.tall_layer",
+    "fr_tall": "ngf_spectral.analysis.asymptotics.tall_layer",
+    "surface_layer": "ngf_spectral.analysis.asymptotics.tall_layer",
+    "tall_layer_expansion": "ngf_spectral.analysis.asymptotics.tall_layer",
+    "beta_eff": "ngf_spectral.analysis.asymptotics.universal",
+    "eq18_branch": "ngf_spectral.analysis.asymptotics.universal",
+    "surface_shear_rate_limit": "ngf_spectral.analysis.asymptotics.universal",
+    "universal_froude": "ngf_spectral.analysis.asymptotics.universal",
+}
+
+if TYPE_CHECKING:
+    from ngf_spectral.analysis.asymptotics.comparison import (
+        AsymptoticsComparison,
+        compare_with_numerics,
+    )
+    from ngf_spectral.analysis.asymptotics.onset import (
+        OnsetExpansion,
+        OnsetSlope,
+        fr_onset,
+        onset_expansion,
+        onset_slope,
+        onset_slope_jop,
+    )
+    from ngf_spectral.analysis.asymptotics.profile_shape import (
+        CurvatureChange,
+        ProfileDeviation,
+        bagnold_deviation_prediction,
+        cosine_profile_deviation,
+        curvature_sign_change_R,
+        profile_deviation,
+        shape_measures,
+    )
+    from ngf_spectral.analysis.asymptotics.tall_layer import (
+        BaseLayer,
+        SurfaceLayer,
+        TallLayerExpansion,
+        base_layer,
+        fr_tall,
+        surface_layer,
+        tall_layer_expansion,
+    )
+    from ngf_spectral.analysis.asymptotics.universal import (
+        beta_eff,
+        eq18_branch,
+        surface_shear_rate_limit,
+        universal_froude,
+    )
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = ["OnsetExpansion", "onset_expansion", "OnsetSlope", "onset_slope", "onset_slope_jop", "SurfaceLayer", "surface_layer", "BaseLayer", "base_layer", "TallLayerExpansion", "tall_layer_expansion", "fr_onset", "fr_tall", "eq18_branch", "beta_eff", "universal_froude", "surface_shear_rate_limit", "bagnold_deviation_prediction", "profile_deviation", "ProfileDeviation", "cosine_profile_deviation", "shape_measures", "CurvatureChange", "curvature_sign_change_R", "AsymptoticsComparison", "compare_with_numerics"]

@@ -17,8 +17,9 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
+from types import MappingProxyType
+from typing import TYPE_CHECKING
 
-import mpmath as mp
 import numpy as np
 
 from ngf_spectral import validation as check
@@ -33,7 +34,11 @@ from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, re
 from ngf_spectral.results import Result
 from ngf_spectral.solvers.static_layer import static_hstop
 
-__all__ = ["OnsetExpansion", "onset_expansion", "OnsetSlope", "onset_slope", "onset_slope_jop", "fr_onset"]
+if TYPE_CHECKING:  # mpmath is imported where a closed form is evaluated (0.1 s at import otherwise)
+    import mpmath as mp
+
+__all__ = ["OnsetExpansion", "onset_expansion", "OnsetSlope", "onset_slope", "onset_slope_jop", "fr_onset",
+           "ONSET_UNIVERSAL", "ONSET_UNIVERSAL_DIGITS", "onset_universal_constants"]
 
 log = logging.getLogger(__name__)
 
@@ -97,11 +102,15 @@ class OnsetExpansion(Result):
 
 def _fresnel_cos_integral(n: int, x: mp.mpf) -> mp.mpf:
     """``int_0^x s^(-1/2) cos(n omega s) ds = (2/sqrt n) C(sqrt(n x))`` (omega = pi/2)."""
+    import mpmath as mp
+
     return 2 / mp.sqrt(n) * mp.fresnelc(mp.sqrt(n * x))
 
 
 def _fresnel_sin_integral(n: int, x: mp.mpf) -> mp.mpf:
     """``int_0^x s^(-1/2) sin(n omega s) ds = (2/sqrt n) S(sqrt(n x))``."""
+    import mpmath as mp
+
     return 2 / mp.sqrt(n) * mp.fresnels(mp.sqrt(n * x))
 
 
@@ -113,6 +122,8 @@ def _onset_universal(dps: int) -> dict[str, mp.mpf]:
     ``u_p`` the particular solution of ``L u = -2 w^2 A1 phi + w^2 A1^2 z^(-1/2) phi^2``
     with ``u(0) = u'(0) = 0`` (variation of parameters; Fresnel integrals).
     """
+    import mpmath as mp
+
     with mp.workdps(dps):
         w = mp.pi / 2
         J3 = mp.mpf(3) / 2 * mp.fresnelc(1) + mp.fresnelc(mp.sqrt(3)) / (2 * mp.sqrt(3))
@@ -151,6 +162,37 @@ def _onset_universal(dps: int) -> dict[str, mp.mpf]:
                 "zstar": zstar}
 
 
+def onset_universal_constants(digits: int) -> dict[str, float]:
+    """The onset constants of Eq. 18 (k = 1 units) evaluated now in mpmath at ``digits``, as doubles.
+
+    ``J3, M1, A1, A2, s1, s2, rate, zstar`` (see :func:`onset_expansion`): what
+    :data:`ONSET_UNIVERSAL` stores.  About 0.8 s at 30 digits.
+    """
+    digits = check.integer("digits", digits, 15, 80)
+    return {k: float(v) for k, v in _onset_universal(digits).items()}
+
+
+#: Working precision at which :data:`ONSET_UNIVERSAL` was evaluated.
+ONSET_UNIVERSAL_DIGITS = 40
+
+#: ``onset_universal_constants(40)``, stored: universal numbers (no parameter enters them), so a
+#: first call need not pay the ~1.6 s of mpmath quadrature (issue 23).  Their relative change
+#: from 40 to 50 digits is below 5e-31 (so every double here is the correctly rounded value,
+#: up to the rare double rounding); tests/test_asymptotics.py recomputes them in mpmath.
+ONSET_UNIVERSAL: Mapping[str, float] = MappingProxyType({
+    "J3": 1.262521038389834,
+    "M1": 0.23133503779823025,
+    "A1": 0.7920660088764602,
+    "A2": -1.1938711303582863,
+    "s1": 0.1832326201021293,
+    "s2": -0.027620150130857318,
+    "rate": 0.07020951173910281,
+    "zstar": 0.3400915309429635,
+})
+#: Largest relative change of the stored coefficients between 40 and 50 digits (measured).
+_ONSET_UNIVERSAL_CHANGE = 5e-31
+
+
 _ONSET_FORMS = {
     "slope": "dFr/dR(1) = (5 beta/2) (2/pi - 4/pi^2) / J3,  "
              "J3 = int_0^1 z^(-1/2) cos^3(pi z/2) dz = (3/2) C(1) + C(sqrt(3))/(2 sqrt(3))  "
@@ -171,7 +213,10 @@ def onset_expansion(beta: float = BETA_GLASS_BEADS, *, digits: int = 30) -> Onse
     beta : float
         Froude slope of Eq. 18 (> 0).  Every coefficient is proportional to it.
     digits : int
-        mpmath working precision (20 to 60).
+        mpmath working precision (20 to 60).  Up to :data:`ONSET_UNIVERSAL_DIGITS`
+        (40) the stored values are used (evaluated at 40 digits, so at least as
+        precise as asked; ``digits`` of the result then says 40); above it the
+        closed forms are evaluated at ``digits`` and ``digits + 10``.
 
     Returns
     -------
@@ -184,14 +229,19 @@ def onset_expansion(beta: float = BETA_GLASS_BEADS, *, digits: int = 30) -> Onse
     """
     beta = check.froude_slope("beta", beta)
     digits = check.integer("digits", digits, 20, 60)
-    lo, hi = _onset_universal(digits), _onset_universal(digits + 10)
-    keys = ("A1", "A2", "s1", "s2", "rate")
-    err = max(float(abs(lo[q] - hi[q]) / abs(hi[q])) for q in keys)
+    if digits <= ONSET_UNIVERSAL_DIGITS:
+        hi: Mapping[str, float] = ONSET_UNIVERSAL
+        digits, err = ONSET_UNIVERSAL_DIGITS, _ONSET_UNIVERSAL_CHANGE
+    else:
+        lo_mp, hi_mp = _onset_universal(digits), _onset_universal(digits + 10)
+        keys = ("A1", "A2", "s1", "s2", "rate")
+        err = max(float(abs(lo_mp[q] - hi_mp[q]) / abs(hi_mp[q])) for q in keys)
+        hi = {k: float(v) for k, v in hi_mp.items()}
     K = 2.5 * beta
     return OnsetExpansion(
-        beta=beta, slope=K * float(hi["s1"]), second=K * float(hi["s2"]), amplitude=K * float(hi["A1"]),
-        amplitude_second=K * float(hi["A2"]), J3=float(hi["J3"]), M1=float(hi["M1"]),
-        profile_rate=float(hi["rate"]), closed_forms=frozen_forms(_ONSET_FORMS), digits=digits,
+        beta=beta, slope=K * hi["s1"], second=K * hi["s2"], amplitude=K * hi["A1"],
+        amplitude_second=K * hi["A2"], J3=hi["J3"], M1=hi["M1"],
+        profile_rate=hi["rate"], closed_forms=frozen_forms(_ONSET_FORMS), digits=digits,
         error_estimate=float(max(err, 2.0 * np.finfo(float).eps)),
     )
 
@@ -276,6 +326,8 @@ def _boundary_phase(ell: float, sa: mp.mpf) -> mp.mpf:
     Written without ``pi/2 - arctan(ell sqrt a)``, which cancels every digit once
     ``ell sqrt a`` exceeds 10^digits (``asymptotics --base robin:1e300`` divided by zero).
     """
+    import mpmath as mp
+
     if math.isinf(ell):
         return mp.mpf(0)
     if ell == 0:
@@ -291,6 +343,8 @@ def _onset_dimensional(a: float, b: float, z_top: float, ell_s: float, ell_b: fl
     ``A = [2 q int phi^2 + phi(1) phi'(1) - phi(0) phi'(0)] / (b H_c^2 int phi^3 (H_c x + z_top)^(-1/2))``,
     ``q = a H_c^2 = omega^2``.
     """
+    import mpmath as mp
+
     with mp.workdps(dps):
         sa = mp.sqrt(mp.mpf(a))
         ph_s, ph_b = _boundary_phase(ell_s, sa), _boundary_phase(ell_b, sa)
@@ -335,6 +389,8 @@ def onset_slope(problem: FluidityProblem, mu: float = 1.0, *, digits: int = 25) 
         ``a <= 0`` or ``b <= 0`` (no flowing branch), or Neumann at both ends
         (``H_stop = 0``: every layer flows).
     """
+    import mpmath as mp
+
     if not isinstance(problem, FluidityProblem):
         raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
     mu = check.positive("mu", mu)

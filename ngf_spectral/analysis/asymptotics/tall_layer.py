@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 from functools import lru_cache, partial
 from types import MappingProxyType
 
-import mpmath as mp
 import numpy as np
 
 from ngf_spectral import validation as check
@@ -411,6 +410,8 @@ def tall_layer_expansion(beta: float = BETA_GLASS_BEADS) -> TallLayerExpansion:
     a = outer_coefficients(4)
     pref = 5.0 * beta / math.pi
     lam = 2.0 / math.pi  # 1/Lambda = (2/pi)/R
+    import mpmath as mp  # here, not at import (0.1 s)
+
     with mp.workdps(30):
         r3 = 3 - mp.sqrt(3)
         c0 = float(5 * mp.mpf(beta) * r3 / mp.pi)
