@@ -39,7 +39,36 @@ def test_dynamic_angles_bracket_and_converge() -> None:
     assert abs(sd[0] / sd[1] - 2.0) <= 0.15
     # the stop delay shrinks at least like rate^(1/2) (saddle-node passage: r^(2/3) asymptotically)
     assert pd[0] / pd[1] >= 2.0 - 0.15
-    # every ramp ends at rest and starts from the seed floor
+    # every ramp starts from the seed floor and ends where it falls through g_c (an event)
     for lp in conv.loops:
-        assert lp.amp_down[-1] < 1e-2 < float(np.max(lp.amp_down))
-        assert math.isclose(float(np.min(lp.amp_up)), 1e-6, rel_tol=0.5)
+        assert math.isclose(lp.amp_down[-1], 1e-2, rel_tol=1e-6) and float(np.max(lp.amp_down)) > 0.1
+        assert math.isclose(lp.amp_up[-1], 1e-2, rel_tol=1e-6)
+        assert math.isclose(float(np.min(lp.amp_up)), 1e-6, rel_tol=1e-9)
+        assert lp.error_estimate < 1e-8
+
+
+def test_continuous_ramp_agrees_with_a_staircase_of_evolve_calls() -> None:
+    """The event-located start angle against the method of lines run as a staircase (the
+    angle held for dtheta/r at each step, :func:`evolve`, the implementation before issue 23):
+    they agree to the staircase's own resolution, dtheta (0.04 deg up, 0.1 deg down: the delays
+    at this rate are 1.4 and 0.6 deg)."""
+    from ngf_spectral.analysis.incline import incline_problem
+    from ngf_spectral.solvers.dynamics import evolve
+    from ngf_spectral.spectral.collocation import Mesh
+
+    H, rate, dtheta, g_c = 3.0, 4e-3, 0.04, 1e-2
+    thr_start = 23.405727024989453  # Eq. 11 inverted (test_static_angles_invert_the_two_curves)
+    lp = hl.ramp_loop(RH, H, thr_start - 0.1, thr_start + 3.0, rate, dtheta=0.01)
+    p = incline_problem(RH, thr_start, H)
+    mesh = Mesh(p, [0.0, 1.0], 20, "sqrt")
+    g = 1e-6 * np.cos(0.5 * math.pi * mesh.z / H)
+    theta = thr_start  # the first staircase step starts where rest turns unstable
+    while float(np.max(g)) <= g_c:
+        theta += dtheta
+        g = evolve(incline_problem(RH, theta, H), g, dtheta / rate, mesh=mesh).g_final
+    assert abs(theta - lp.theta_start_dyn) <= dtheta
+    dtheta = 0.1
+    while float(np.max(g)) >= g_c:
+        theta -= dtheta
+        g = evolve(incline_problem(RH, theta, H), g, dtheta / rate, mesh=mesh).g_final
+    assert abs(theta - lp.theta_stop_dyn) <= 2 * dtheta

@@ -159,8 +159,8 @@ FIGURE_JOBS: tuple[FigureJob, ...] = (
               lambda small: branch_froude(VelocityWeakeningRheology(GLASS_BEADS, 0.02), 24.0),
               plot_hysteresis_branch),
     FigureJob("hysteresis_loop", "tilting a 3 d layer up from rest and down (method of lines), rates -> 0",
-              # three rates a factor 4 apart at a 0.01 deg staircase: the delays' convergence is visible
-              # in 12 s here (the notebook and the tests go to slower ramps and finer steps)
+              # three rates a factor 2 apart, the curves sampled every 0.01 deg (the crossings are
+              # events of one integration per leg, issue 23)
               lambda small: loop_convergence(VelocityWeakeningRheology(GLASS_BEADS, 0.02), 3.0,
                                              (4e-3, 1e-3) if small else (4e-3, 2e-3, 1e-3), dtheta=0.01),
               plot_hysteresis_loop),
