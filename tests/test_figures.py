@@ -160,3 +160,22 @@ def test_reproduce_help_lists_every_figure() -> None:
     from ngf_spectral.plotting.reproduce import FIGURE_NAMES
 
     assert FIGURE_NAMES_FOR_HELP == FIGURE_NAMES
+
+
+def test_drawing_in_worker_processes_writes_the_same_files(tmp_path: Path) -> None:
+    """make_all with a drawing process (fork) against drawing in line: the same PNG bytes, the
+    files in the same order; a failure inside the worker is raised here."""
+    from ngf_spectral.plotting import reproduce as rp
+
+    if rp.draw_workers(1) == 0:
+        pytest.skip("no fork start method on this platform: drawing is always in line")
+    names = ["fig2b_hstop", "fig4b_profiles"]
+    serial = rp.make_all(tmp_path / "a", formats=("png",), small=True, only=names, workers=0)
+    forked = rp.make_all(tmp_path / "b", formats=("png",), small=True, only=names, workers=1)
+    assert [p.name for p in serial.files] == [p.name for p in forked.files] == [f"{n}.png" for n in names]
+    for a, b in zip(serial.files, forked.files, strict=True):
+        assert a.read_bytes() == b.read_bytes()
+    assert list(forked.draw_seconds) == names and all(s > 0 for s in forked.draw_seconds.values())
+    broken = rp.FigureJob("fig2b_hstop", "x", lambda small: None, lambda result: 1 / 0)  # type: ignore[arg-type,return-value]
+    with pytest.raises(RuntimeError, match="ZeroDivisionError"):
+        rp._Drawing(broken, None, tmp_path, ("png",), forked=True).wait()

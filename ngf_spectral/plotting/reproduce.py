@@ -29,7 +29,10 @@ hysteresis_loop        tilting up and down by the method of lines  beyond (issue
 from __future__ import annotations
 
 import logging
+import os
+import sys
 import time
+import traceback
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -77,7 +80,8 @@ from ngf_spectral.plotting.style import save_figure
 from ngf_spectral.plotting.transients_figure import plot_transients
 from ngf_spectral.results import FrozenResult
 
-__all__ = ["FroudeFigureData", "FigureJob", "FIGURE_JOBS", "FIGURE_NAMES", "Reproduction", "make_all"]
+__all__ = ["FroudeFigureData", "FigureJob", "FIGURE_JOBS", "FIGURE_NAMES", "Reproduction", "make_all",
+           "draw_workers"]
 
 log = logging.getLogger(__name__)
 
@@ -216,6 +220,78 @@ def _check_request(formats: Sequence[str], only: Sequence[str] | None) -> None:
             raise ValueError(f"figure {name!r} is not one of {', '.join(FIGURE_NAMES)}")
 
 
+def draw_workers(requested: int | None = None) -> int:
+    """How many processes draw figures while the main process computes (0: draw in line).
+
+    ``requested`` (or the environment variable ``NGF_SPECTRAL_DRAW_WORKERS``) wins; by default
+    one per core beyond the first, at most 4.  Drawing in workers needs the ``fork`` start
+    method (the child inherits the computed result: results holding mapping proxies do not
+    pickle), so on other platforms it is always 0.
+    """
+    import multiprocessing
+
+    if "fork" not in multiprocessing.get_all_start_methods() or not sys.platform.startswith("linux"):
+        return 0
+    if requested is None:
+        env = os.environ.get("NGF_SPECTRAL_DRAW_WORKERS")
+        if env is not None:
+            requested = int(env)
+    if requested is not None:
+        return max(int(requested), 0)
+    cores = len(os.sched_getaffinity(0))
+    return min(max(cores - 1, 0), 4)
+
+
+def _draw_job(job: FigureJob, result: Any, out: Path, formats: Sequence[str]) -> tuple[list[Path], float]:
+    t0 = time.perf_counter()
+    written = save_figure(job.draw(result), out, job.name, formats)
+    return written, time.perf_counter() - t0
+
+
+def _draw_in_child(conn: Any, job: FigureJob, result: Any, out: Path, formats: Sequence[str]) -> None:
+    """Body of a drawing process (fork): one BLAS thread, the files and the time sent back."""
+    try:
+        from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
+
+        with threadpool_limits(limits=1):
+            written, seconds = _draw_job(job, result, out, formats)
+        conn.send(("ok", [str(p) for p in written], seconds))
+    except BaseException:  # reported to the parent, which raises
+        conn.send(("error", traceback.format_exc(), 0.0))
+    finally:
+        conn.close()
+
+
+class _Drawing:
+    """A figure being drawn: in a forked process, or already drawn in line."""
+
+    def __init__(self, job: FigureJob, result: Any, out: Path, formats: Sequence[str], forked: bool) -> None:
+        self.job = job
+        self.process: Any = None
+        if not forked:
+            self.files, self.seconds = _draw_job(job, result, out, formats)
+            return
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("fork")
+        self.conn, child = ctx.Pipe(duplex=False)
+        self.process = ctx.Process(target=_draw_in_child, args=(child, job, result, out, formats), daemon=True)
+        self.process.start()
+        child.close()
+
+    def wait(self) -> tuple[list[Path], float]:
+        if self.process is None:
+            return self.files, self.seconds
+        try:
+            status, payload, seconds = self.conn.recv()
+        except EOFError:
+            status, payload, seconds = "error", f"the drawing process died (exit code {self.process.exitcode})", 0.0
+        self.process.join()
+        if status != "ok":
+            raise RuntimeError(f"drawing {self.job.name} failed:\n{payload}")
+        return [Path(p) for p in payload], seconds
+
+
 @blas_capped
 def make_all(
     out_dir: str | Path = "figures",
@@ -225,6 +301,7 @@ def make_all(
     small: bool = False,
     only: Sequence[str] | None = None,
     on_result: Callable[[str, Any], None] | None = None,
+    workers: int | None = None,
 ) -> Reproduction:
     """Compute the figures' data and write ``out_dir/<name>.png`` (and ``.pdf``).
 
@@ -243,6 +320,11 @@ def make_all(
         anything is computed.
     on_result : callable ``(name, result)``, optional
         Called as soon as a figure's data exist (before it is drawn).
+    workers : int, optional
+        Processes that draw and save figures while this one computes the next
+        (:func:`draw_workers`: by default one per spare core; 0 draws in line).  The
+        figures, the results and the order of ``progress`` lines are the same either
+        way; ``draw_seconds`` is then each figure's time in its worker.
     """
     _check_request(formats, only)
     out = Path(out_dir)
@@ -254,23 +336,39 @@ def make_all(
     compute_s: dict[str, float] = {}
     draw_s: dict[str, float] = {}
     skipped: dict[str, str] = {}
-    for job in FIGURE_JOBS:
-        if job.name not in wanted:
-            continue
-        if small and not job.in_small_run:
-            skipped[job.name] = "not in --small mode"
-            continue
-        t0 = time.perf_counter()
-        results[job.name] = job.compute(small)
-        t1 = time.perf_counter()
-        if on_result is not None:
-            on_result(job.name, results[job.name])
-        t2 = time.perf_counter()
-        written = save_figure(job.draw(results[job.name]), out, job.name, formats)
-        t3 = time.perf_counter()
+    jobs = [job for job in FIGURE_JOBS if job.name in wanted]
+    n_workers = draw_workers(workers) if len(jobs) > 1 else 0
+    pending: list[_Drawing] = []
+
+    def collect(d: _Drawing) -> None:
+        written, seconds = d.wait()
         files.extend(written)
-        compute_s[job.name], draw_s[job.name] = t1 - t0, t3 - t2
-        say(f"[{len(compute_s)}] {job.name}: {job.what} -> {', '.join(str(p) for p in written)} "
-            f"(compute {compute_s[job.name]:.1f} s, draw {draw_s[job.name]:.1f} s)")
+        name = d.job.name
+        draw_s[name] = seconds
+        say(f"[{len(draw_s)}] {name}: {d.job.what} -> {', '.join(str(p) for p in written)} "
+            f"(compute {compute_s[name]:.1f} s, draw {seconds:.1f} s)")
+
+    try:
+        for job in jobs:
+            if small and not job.in_small_run:
+                skipped[job.name] = "not in --small mode"
+                continue
+            t0 = time.perf_counter()
+            results[job.name] = job.compute(small)
+            compute_s[job.name] = time.perf_counter() - t0
+            if on_result is not None:
+                on_result(job.name, results[job.name])
+            while len(pending) >= max(n_workers, 1):
+                collect(pending.pop(0))  # in order: the progress lines and files keep the figures' order
+            pending.append(_Drawing(job, results[job.name], out, formats, forked=n_workers > 0))
+            if n_workers == 0:
+                collect(pending.pop())
+        while pending:
+            collect(pending.pop(0))
+    finally:
+        for d in pending:  # an error above: do not leave drawing processes behind
+            if d.process is not None and d.process.is_alive():
+                d.process.terminate()
+                d.process.join()
     return Reproduction(MappingProxyType(results), tuple(files), MappingProxyType(compute_s),
                         MappingProxyType(draw_s), MappingProxyType(skipped))
