@@ -7,8 +7,9 @@ same load).
 
 * **Problem**: Fr(R) of Eq. 18 (beta = 0.136) at the issue's 200 values
   R = linspace(1.001, 200, 200).
-* **Ours**: ``froude_curve(R, tol=1e-10)``, minimum wall time over repeated
-  calls after a warm-up call.
+* **Ours**: ``froude_curve(R, tol=1e-10)``: the first call of the process
+  (what a user meets: every cache cold, the package's import timed apart) and
+  the minimum wall time over repeated calls after it (warm).
 * **Baseline**: ``scipy.integrate.solve_bvp`` with continuation in the smooth
   ``s = sqrt z`` form, analytic Jacobians and the amplitude predictor
   (``_baselines.bvp_continuation``), at tol 1e-8: the tightest tolerance at
@@ -22,7 +23,8 @@ same load).
   second ``froude_curve`` call on the same sweep plus them); all 200 points
   against solve_bvp (agreement to its own ~1e-8 level).
 
-Target: ratio >= 30 (aim 80) at <= 1e-10.
+Target (issue 23): ratio >= 30 (aim 80) at <= 1e-10 for the first call of a
+process, and the first call within 1.2x of a warm one.
 """
 
 from __future__ import annotations
@@ -32,7 +34,8 @@ import os
 import sys
 import time
 
-import numpy as np
+T_IMPORT = time.perf_counter()
+import numpy as np  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
@@ -50,6 +53,8 @@ from _baselines import (  # noqa: E402
 
 from ngf_spectral.analysis.incline import froude_curve  # noqa: E402
 
+T_IMPORT = time.perf_counter() - T_IMPORT  # numpy, scipy, the solvers (the baselines' imports included)
+
 R_CURVE = np.linspace(1.001, 200.0, 200)
 TOL = 1e-10
 BVP_TOL = 1e-8
@@ -62,7 +67,9 @@ def family(r: float) -> tuple[float, float, float, float]:
 
 
 def child() -> dict:
-    froude_curve(R_CURVE[:8], tol=TOL)  # imports, caches
+    c0, w0 = time.process_time(), time.perf_counter()
+    froude_curve(R_CURVE, tol=TOL)  # the first curve of this process: nothing cached
+    first_cpu, first_wall = time.process_time() - c0, time.perf_counter() - w0
     t_ours, fc = timed(lambda: froude_curve(R_CURVE, tol=TOL), budget_s=3.0, max_runs=6)
     with LUCounter() as lu:
         froude_curve(R_CURVE, tol=TOL)
@@ -71,7 +78,9 @@ def child() -> dict:
     cur = bvp_continuation(family, 1.0, R_CURVE, tol=BVP_TOL, form="s")
     bvp_cpu, bvp_wall = time.process_time() - c0, time.perf_counter() - w0
     Fr_bvp = [float(R * p.moment) for R, p in zip(R_CURVE, cur.points, strict=False)]
-    return dict(ours_wall_s=t_ours.wall, ours_cpu_s=t_ours.cpu, ours_runs=t_ours.runs,
+    return dict(import_s=T_IMPORT, first_wall_s=first_wall, first_cpu_s=first_cpu,
+                ratio_first_wall=bvp_wall / first_wall, first_over_warm=first_wall / t_ours.wall,
+                ours_wall_s=t_ours.wall, ours_cpu_s=t_ours.cpu, ours_runs=t_ours.runs,
                 bvp_wall_s=bvp_wall, bvp_cpu_s=bvp_cpu, bvp_failure=cur.failure, bvp_points=len(cur.points),
                 bvp_max_nodes=cur.max_nodes_used, ratio_wall=bvp_wall / t_ours.wall,
                 ratio_cpu=bvp_cpu / t_ours.cpu, floor_s=floor, factorisations=lu.factorisations,
@@ -110,13 +119,16 @@ def main() -> int:
         bvp = np.array(r["Fr_bvp"])
         agree = float(np.max(np.abs(bvp / Fr[: bvp.size] - 1.0))) if bvp.size else float("nan")
         r["agreement_with_solve_bvp"] = agree
-        rows.append([r["blas_threads"], r["ours_wall_s"], r["ours_cpu_s"], r["floor_s"], r["factorisations"],
-                     r["lu_solves"], r["N_max"], r["bvp_wall_s"], r["ratio_wall"], r["ratio_cpu"],
-                     "MET" if r["ratio_wall"] >= TARGET else "NOT MET", agree])
-    print_table(f"Target 1: Fr curve, 200 R in [1.001, 200], tol {TOL:g} (solve_bvp at {BVP_TOL:g})",
-                ["BLAS", "ours wall [s]", "ours cpu [s]", "floor [s]", "LU", "solves", "N max",
-                 "solve_bvp wall [s]", "ratio wall", "ratio cpu", f">= {TARGET:g}x", "|ours/bvp - 1|"],
-                rows, ["s", ".3f", ".3f", ".3f", "d", "d", "d", ".2f", ".1f", ".1f", "s", ".1e"])
+        met = r["ratio_first_wall"] >= TARGET and r["first_over_warm"] <= 1.2
+        rows.append([r["blas_threads"], r["import_s"], r["first_wall_s"], r["ours_wall_s"], r["first_over_warm"],
+                     r["floor_s"], r["factorisations"], r["lu_solves"], r["N_max"], r["bvp_wall_s"],
+                     r["ratio_first_wall"], r["ratio_wall"], "MET" if met else "NOT MET", agree])
+    print_table(f"Fr curve, 200 R in [1.001, 200], tol {TOL:g} (solve_bvp at {BVP_TOL:g}); first = first call "
+                "of the process",
+                ["BLAS", "import [s]", "first [s]", "warm [s]", "first/warm", "floor [s]", "LU", "solves",
+                 "N max", "solve_bvp wall [s]", "ratio first", "ratio warm", f">= {TARGET:g}x, <= 1.2",
+                 "|ours/bvp - 1|"],
+                rows, ["s", ".2f", ".3f", ".3f", ".2f", ".3f", "d", "d", "d", ".2f", ".1f", ".1f", "s", ".1e"])
     print_table("Accuracy against the independent mpmath reference (tests/reference.py)",
                 ["R", "source", "rel err Fr"], [[p["R"], p["source"], p["err"]] for p in acc["points"]],
                 [".6g", "s", ".1e"])

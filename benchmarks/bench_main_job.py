@@ -1,4 +1,4 @@
-"""Benchmark, issue 11 target 4: the main job against the solve_bvp Froude curve.
+"""Benchmark, issues 11 (target 4) and 23: the main job against the solve_bvp Froude curve.
 
 Run as ``python benchmarks/bench_main_job.py`` (about two minutes).  Twice, in
 child processes, with BLAS at its default thread count and at one thread; the
@@ -7,15 +7,19 @@ ratios are taken within one child (same run, same load).
 * **Ours**: ``make_all`` of ``ngf-spectral reproduce`` (every figure, PNG and
   PDF, into a temporary directory), with the time spent computing the
   figures' data and the time spent drawing and saving them reported apart
-  (``Reproduction.compute_seconds`` / ``draw_seconds``); the headline H_stop
-  table (``hstop_gap``) is computed too, as the command does.
+  (``Reproduction.compute_seconds`` / ``draw_seconds``; drawing runs in forked
+  worker processes when there are spare cores, ``plotting.reproduce.draw_workers``,
+  so the job's wall time is less than their sum); the headline H_stop table
+  (``hstop_gap``) is computed too, as the command does.  Also timed: the same
+  job with drawing in line (``workers=0``).
 * **Baseline**: scipy's ``solve_bvp`` Froude curve of target 1 (200 values of
   R in [1.001, 200], the s = sqrt(z) form, analytic Jacobians, amplitude
   predictor, tol 1e-8: ``_baselines.bvp_continuation``), timed once, cold.
 * **Floor**: none is meaningful for a whole job; the compute column *is* the
   part the solvers own, drawing is matplotlib's.
 
-Targets: compute <= baseline, whole job <= 3 x baseline, at both BLAS settings.
+Targets: whole job <= 6 x baseline (issue 23; issue 11 asked compute <= 1 x and
+job <= 3 x before the three hysteresis figures existed), at both BLAS settings.
 """
 
 from __future__ import annotations
@@ -47,7 +51,7 @@ def child() -> dict:
 
     matplotlib.use("Agg")
     from ngf_spectral.analysis.collapse import hstop_gap
-    from ngf_spectral.plotting.reproduce import make_all
+    from ngf_spectral.plotting.reproduce import draw_workers, make_all
 
     with tempfile.TemporaryDirectory() as out:
         w0, c0 = time.perf_counter(), time.process_time()
@@ -56,12 +60,18 @@ def child() -> dict:
         t_gap = time.perf_counter() - t_gap
         rep = make_all(out, progress=lambda line: None)
         job_wall, job_cpu = time.perf_counter() - w0, time.process_time() - c0
+    with tempfile.TemporaryDirectory() as out:
+        w0 = time.perf_counter()
+        hstop_gap()
+        make_all(out, progress=lambda line: None, workers=0)
+        inline_wall = time.perf_counter() - w0
     compute = t_gap + sum(rep.compute_seconds.values())
     draw = sum(rep.draw_seconds.values())
     c0, w0 = time.process_time(), time.perf_counter()
     cur = bvp_continuation(family, 1.0, R_CURVE, tol=BVP_TOL, form="s")
     bvp_cpu, bvp_wall = time.process_time() - c0, time.perf_counter() - w0
     return dict(job_wall_s=job_wall, job_cpu_s=job_cpu, compute_s=compute, draw_s=draw,
+                draw_workers=draw_workers(), inline_job_wall_s=inline_wall,
                 per_figure_compute_s=dict(rep.compute_seconds), per_figure_draw_s=dict(rep.draw_seconds),
                 files=len(rep.files), bvp_wall_s=bvp_wall, bvp_cpu_s=bvp_cpu, bvp_points=len(cur.points),
                 bvp_failure=cur.failure, compute_ratio=compute / bvp_wall, job_ratio=job_wall / bvp_wall,
@@ -74,13 +84,13 @@ def main() -> int:
         return 0
     t0 = time.perf_counter()
     recs = thread_modes(os.path.abspath(__file__), [])
-    rows = [[r["blas_threads"], r["compute_s"], r["draw_s"], r["job_wall_s"], r["bvp_wall_s"], r["compute_ratio"],
-             "MET" if r["compute_ratio"] <= 1.0 else "NOT MET", r["job_ratio"],
-             "MET" if r["job_ratio"] <= 3.0 else "NOT MET"] for r in recs]
-    print_table("Target 4: the main job (make_all, every figure) against the solve_bvp Fr curve, same run",
-                ["BLAS", "compute [s]", "draw+save [s]", "job wall [s]", "solve_bvp curve [s]",
-                 "compute/bvp", "<= 1", "job/bvp", "<= 3"],
-                rows, ["s", ".2f", ".2f", ".2f", ".2f", ".2f", "s", ".2f", "s"])
+    rows = [[r["blas_threads"], r["compute_s"], r["draw_s"], r["draw_workers"], r["job_wall_s"],
+             r["inline_job_wall_s"], r["bvp_wall_s"], r["compute_ratio"], r["job_ratio"],
+             "MET" if r["job_ratio"] <= 6.0 else "NOT MET"] for r in recs]
+    print_table("The main job (make_all, every figure) against the solve_bvp Fr curve, same run",
+                ["BLAS", "compute [s]", "draw+save [s]", "draw workers", "job wall [s]", "in line [s]",
+                 "solve_bvp curve [s]", "compute/bvp", "job/bvp", "<= 6"],
+                rows, ["s", ".2f", ".2f", "d", ".2f", ".2f", ".2f", ".2f", ".2f", "s"])
     # the same runs without the three issue-13 (hysteresis) figures, which came after the target was set
     rows = []
     for r in recs:
@@ -100,7 +110,7 @@ def main() -> int:
         slow = sorted(r["per_figure_compute_s"].items(), key=lambda kv: -kv[1])[:4]
         print(f"   BLAS {r['blas_threads']}: largest compute shares " +
               ", ".join(f"{k} {v:.2f} s" for k, v in slow))
-    path = save_json("bench_main_job", dict(target_compute_ratio=1.0, target_job_ratio=3.0, modes=recs,
+    path = save_json("bench_main_job", dict(target_job_ratio=6.0, modes=recs,
                                             elapsed_s=time.perf_counter() - t0))
     print(f"\nwrote {os.path.relpath(path)}; total {time.perf_counter() - t0:.1f} s")
     return 0

@@ -8,7 +8,9 @@ default thread count and at one thread; ratios are within one child.
   paper BCs) for H = 4, 20, 64, 300 d, and ``froude_curve([R])`` for R = 1.5,
   10, 100, 1000: a single call each, which solves by Newton from the
   leading-order predictor (no march from H_stop); minimum wall time over
-  repeated warm calls.
+  repeated warm calls, and the first call (``first``: the very first call of
+  the process for the first case, the first of its case after the others for
+  the rest).
 * **Baseline**: ``scipy.integrate.solve_bvp`` on the same a, b, H, z_top from
   the Bagnold profile (``_baselines.bvp_single``: smooth s form, analytic
   Jacobians, unknown scaled by the Bagnold amplitude) at tol 1e-10, or at
@@ -74,7 +76,9 @@ def cases() -> list[dict]:
 def child() -> dict:
     rows = []
     for c in cases():
-        c["call"]()  # warm
+        w0 = time.perf_counter()
+        c["call"]()  # the first call of this case (of the process, for the first case)
+        first = time.perf_counter() - w0
         t, Fr = timed(c["call"], budget_s=1.0, max_runs=8)
         with LUCounter() as lu:
             c["call"]()
@@ -87,12 +91,13 @@ def child() -> dict:
                 tol_b = tol
                 break
         rows.append(dict(label=c["label"], R=c["R"], a=c["a"], b=c["b"], H=c["H"], z_top=c["z_top"],
-                         ours_wall_s=t.wall, ours_cpu_s=t.cpu, Fr=Fr, floor_s=floor,
+                         ours_wall_s=t.wall, ours_cpu_s=t.cpu, first_wall_s=first, Fr=Fr, floor_s=floor,
                          factorisations=lu.factorisations, lu_solves=lu.solves, sizes=sorted(lu.factor),
                          bvp_ok=bool(bvp.ok), bvp_tol=tol_b, bvp_wall_s=t_b.wall, bvp_cpu_s=t_b.cpu,
                          bvp_nodes=bvp.nodes, bvp_message=bvp.message,
                          Fr_bvp=c["scale"] * bvp.moment if bvp.ok else None,
-                         ratio_wall=t_b.wall / t.wall if bvp.ok else None))
+                         ratio_wall=t_b.wall / t.wall if bvp.ok else None,
+                         ratio_first_wall=t_b.wall / first if bvp.ok else None))
     return dict(rows=rows, machine=machine_info())
 
 
@@ -123,13 +128,13 @@ def main() -> int:
             r["err_bvp_vs_ours"] = abs(r["Fr_bvp"] / r["Fr"] - 1.0) if r["Fr_bvp"] else None
             r["err_bvp_ref"] = abs(r["Fr_bvp"] / ref - 1.0) if ref and r["Fr_bvp"] else None
             met = r["ratio_wall"] is not None and r["ratio_wall"] >= TARGET
-            table.append([rec["blas_threads"], r["label"], r["R"], r["ours_wall_s"] * 1e3, r["floor_s"] * 1e3,
-                          r["factorisations"], r["bvp_wall_s"] * 1e3, r["bvp_tol"], r["ratio_wall"],
-                          "MET" if met else "NOT MET", r["err_ref"], src, r["err_bvp_vs_ours"]])
-    print_table(f"Target 2: one point, tol {TOL:g}, against solve_bvp from the Bagnold profile",
-                ["BLAS", "call", "R", "ours [ms]", "floor [ms]", "LU", "solve_bvp [ms]", "bvp tol", "ratio",
-                 f">= {TARGET:g}x", "err vs ref", "reference", "|bvp/ours - 1|"],
-                table, ["s", "s", ".4g", ".2f", ".2f", "d", ".1f", ".0e", ".1f", "s", ".1e", "s", ".1e"])
+            table.append([rec["blas_threads"], r["label"], r["R"], r["first_wall_s"] * 1e3, r["ours_wall_s"] * 1e3,
+                          r["floor_s"] * 1e3, r["factorisations"], r["bvp_wall_s"] * 1e3, r["bvp_tol"],
+                          r["ratio_wall"], "MET" if met else "NOT MET", r["err_ref"], src, r["err_bvp_vs_ours"]])
+    print_table(f"One point, tol {TOL:g}, against solve_bvp from the Bagnold profile (ratio: warm)",
+                ["BLAS", "call", "R", "first [ms]", "warm [ms]", "floor [ms]", "LU", "solve_bvp [ms]", "bvp tol",
+                 "ratio", f">= {TARGET:g}x", "err vs ref", "reference", "|bvp/ours - 1|"],
+                table, ["s", "s", ".4g", ".2f", ".2f", ".2f", "d", ".1f", ".0e", ".1f", "s", ".1e", "s", ".1e"])
     path = save_json("bench_single_point", dict(target=TARGET, tol=TOL, modes=recs,
                                                 elapsed_s=time.perf_counter() - t0))
     print(f"\nwrote {os.path.relpath(path)}; total {time.perf_counter() - t0:.1f} s")
