@@ -50,6 +50,8 @@ def real_number(name: str, value: Any) -> float:
     durations (``np.timedelta64``), complex numbers and integers too large for
     a float (``10**400``) with a one-line message instead of a numpy error.
     """
+    if type(value) is float and math.isfinite(value):
+        return value  # the common case in one step: a sweep builds ~5 problems per point (issue 23)
     if isinstance(value, bool | np.bool_ | np.timedelta64 | np.datetime64) or not isinstance(
             value, numbers.Real | np.floating | np.integer):
         raise _refused(name, value)
