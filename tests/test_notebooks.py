@@ -1,5 +1,9 @@
 """Every derivation notebook (``derivations/*.py``, percent format) runs as a script, and opens as a
-notebook: jupytext (``derivations/jupytext.toml``) pairs each with an ``.ipynb`` without rewriting it."""
+notebook: jupytext (``derivations/jupytext.toml``) pairs each with an ``.ipynb`` without rewriting it.
+
+The scripts run in this interpreter (``runpy``, as ``__main__``, from the repository root): a fresh
+interpreter apiece spent ~1.5 s each importing numpy, scipy, sympy, matplotlib and the package
+(issue 23); the first script runs in a subprocess instead, from a clean interpreter."""
 
 from __future__ import annotations
 
@@ -15,8 +19,33 @@ ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "derivations").glob("*.py"))
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
-def test_notebook_runs(path: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("path", NOTEBOOKS[1:], ids=[p.name for p in NOTEBOOKS[1:]])
+def test_notebook_runs(path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    """As a script, here; what a notebook may change globally (warnings filters, numpy's error
+    state, matplotlib's rc parameters, open figures) is restored afterwards."""
+    import runpy
+    import warnings
+
+    import matplotlib
+    import numpy as np
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    monkeypatch.chdir(ROOT)
+    monkeypatch.setattr(sys, "argv", [str(path)])
+    try:
+        with warnings.catch_warnings(), np.errstate(), matplotlib.rc_context():
+            runpy.run_path(str(path), run_name="__main__")
+    finally:
+        plt.close("all")
+    assert capsys.readouterr().out  # every notebook prints its results
+
+
+def test_a_notebook_runs_in_a_fresh_interpreter(tmp_path: Path) -> None:
+    """The first notebook (one of the quickest) as a subprocess: nothing the test session imported
+    or cached is needed."""
+    path = NOTEBOOKS[0]
     env = dict(os.environ, MPLBACKEND="Agg", MPLCONFIGDIR=str(tmp_path / "mpl"))
     proc = subprocess.run(
         [sys.executable, str(path)],
