@@ -9,23 +9,40 @@ mappings), lists become tuples, dicts become read-only mappings.  Nothing is
 copied, so building a result stays free; the solver that made the arrays
 never writes them again after handing them out.
 
-Every top-level result also derives from :class:`Result`, which states the one
+Every top-level result also derives from :class:`Result`, which declares the one
 report all results carry (see :data:`ERROR_ESTIMATE_MEANING`): ``N``,
-``converged``, ``message`` and ``error_estimate``, summarised by
-:meth:`Result.report`.
+``converged``, ``message`` and ``error_estimate`` (keyword-only fields, declared
+there and nowhere else), summarised by :meth:`Result.report`.  The base also gives
+every result
+
+- a short repr (the report, the scalars, the shapes of the arrays, the names of the
+  parts: a few lines, not kilobytes of numbers);
+- value equality (:func:`values_equal`): same type, every field equal by value, arrays
+  by shape and element with NaN equal to NaN (a quantity that does not exist, such as
+  Fr below H_stop, is the same answer twice); results are therefore unhashable;
+- pickling and deep copies that keep the result read-only (``__getstate__`` /
+  ``__setstate__``; NumPy unpickles arrays writeable, and a read-only mapping cannot be
+  pickled at all), so a result can come back from a process pool or a dask worker.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
-__all__ = ["FrozenResult", "Result", "Report", "ERROR_ESTIMATE_MEANING", "report_of", "dataclass_parts", "readonly", "deep_readonly", "relative_error"]
+__all__ = ["FrozenResult", "Result", "Report", "REPORT_FIELDS", "ERROR_ESTIMATE_MEANING", "report_of",
+           "dataclass_parts", "readonly", "deep_readonly", "thawed", "values_equal", "summary", "relative_error",
+           "UNSET"]
+
+#: The report every :class:`Result` carries, in this order.
+REPORT_FIELDS = ("N", "converged", "message", "error_estimate")
 
 
 def readonly(array: np.ndarray) -> np.ndarray:
@@ -50,8 +67,19 @@ def deep_readonly(value: Any) -> Any:
     return value
 
 
+def thawed(value: Any) -> Any:
+    """``value`` with the read-only mappings of :func:`deep_readonly` as dicts again (the
+    picklable form; :func:`deep_readonly` undoes it).  Arrays and tuples stay as they are."""
+    if isinstance(value, MappingProxyType):
+        return {k: thawed(v) for k, v in value.items()}
+    if isinstance(value, tuple) and not hasattr(value, "_fields"):
+        return tuple(thawed(v) for v in value)
+    return value
+
+
 class FrozenResult:
-    """Mixin for frozen result dataclasses: every field deeply read-only (see the module docstring).
+    """Mixin for frozen result dataclasses: every field deeply read-only (see the module docstring),
+    also after pickling and deep copying.
 
     A subclass with a ``__post_init__`` of its own calls ``super().__post_init__()`` last.
     """
@@ -62,6 +90,16 @@ class FrozenResult:
             frozen = deep_readonly(value)
             if frozen is not value:
                 object.__setattr__(self, f.name, frozen)
+
+    # pickle and copy.deepcopy go through these two: a read-only mapping cannot be pickled, and
+    # NumPy unpickles (and deep-copies) every array writeable, so the state is thawed on the way
+    # out and frozen again on the way in.
+    def __getstate__(self) -> dict[str, Any]:
+        return {f.name: thawed(getattr(self, f.name)) for f in dataclasses.fields(self)}  # type: ignore[arg-type]
+
+    def __setstate__(self, state: Mapping[str, Any]) -> None:
+        for name, value in state.items():
+            object.__setattr__(self, name, deep_readonly(value))
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         """``(parameters, scalars, profile columns)``: what :func:`ngf_spectral.io.export.to_record`
@@ -76,19 +114,33 @@ def dataclass_parts(obj: Any) -> tuple[dict[str, Any], dict[str, Any], dict[str,
     columns (other arrays go with the scalars); nested results, meshes and mappings are left out."""
     scalars: dict[str, Any] = {}
     arrays: dict[str, np.ndarray] = {}
-    for f in dataclasses.fields(obj):
-        v = getattr(obj, f.name)
-        if f.name == "version":
+    for name in _record_field_names(obj):
+        v = getattr(obj, name)
+        if name == "version":
             continue
         if isinstance(v, np.ndarray) and v.ndim == 1 and v.dtype.kind in "biuf":
-            arrays[f.name] = v
+            arrays[name] = v
         elif not isinstance(v, Mapping) and _plain(v):  # mappings (tables of curves) stay out
-            scalars[f.name] = v
+            scalars[name] = v
     sizes = [a.size for a in arrays.values()]
     size = max(set(sizes), key=lambda n: (sizes.count(n), n)) if sizes else 0
     profiles = {k: a for k, a in arrays.items() if a.size == size}
     scalars.update({k: a for k, a in arrays.items() if a.size != size})
     return {}, scalars, profiles
+
+
+def _record_field_names(obj: Any) -> list[str]:
+    """The fields a record lists, in order: a :class:`Result`'s own fields, with the report
+    fields its type names in ``record_report`` inserted where that says (the records keep the
+    layout they had when the report fields were declared class by class); other dataclasses:
+    all fields."""
+    names = [f.name for f in dataclasses.fields(obj)]
+    if not isinstance(obj, Result):
+        return names
+    own = [n for n in names if n not in REPORT_FIELDS and n != "status"]
+    for name, after in type(obj).record_report.items():
+        own.insert(own.index(after) + 1 if after else 0, name)
+    return own
 
 
 def _plain(v: Any) -> bool:
@@ -152,23 +204,219 @@ class Report:
     error_estimate: float
 
 
+class _Unset:
+    """The default of a report field: "not given" (a result type derives it, or it is missing)."""
+
+    def __repr__(self) -> str:
+        return "<unset>"
+
+    def __reduce__(self) -> str:
+        return "UNSET"
+
+
+#: Marks a report field the constructor was not given.
+UNSET: Any = _Unset()
+
+
+@dataclass(frozen=True, kw_only=True, repr=False, eq=False)
 class Result(FrozenResult):
-    """Mixin for top-level results: deeply read-only, and carrying the one report.
+    """Base of every top-level result: deeply read-only, and carrying the one report.
 
-    Every subclass has the attributes (fields or properties)
+    The report fields are declared here, once, as keyword-only fields:
 
-    - ``N`` : int, or an int array aligned with an array result -- the resolution used;
+    - ``N`` : int, or an int array aligned with an array result -- the resolution used
+      (0 for a closed form);
     - ``converged`` : bool -- every solve behind the result met its tolerance;
     - ``message`` : str -- what was done, or what failed;
     - ``error_estimate`` : float, or an array aligned with an array result -- the
-      estimated *relative* error of the headline quantity (:data:`ERROR_ESTIMATE_MEANING`).
+      estimated *relative* error of the headline quantity (:data:`ERROR_ESTIMATE_MEANING`);
+    - ``status`` : str or None -- optional short outcome tag (e.g. ``"at_rest"``) for code
+      that branches on the outcome; None when ``converged`` and ``message`` say it all.
 
-    ``tests/test_result_contract.py`` checks that every result type has them.
+    A result type whose report follows from its other fields (a message written from them, the
+    worst error of its parts) computes those in :meth:`_derive_report`; they are recomputed on
+    every construction, ``dataclasses.replace`` included, so they cannot go stale.  A report
+    field neither given nor derived is an error (``TypeError``).
+
+    A subclass is declared ``@dataclass(frozen=True, repr=False, eq=False)`` so that it keeps
+    the base's repr and value equality; ``tests/test_result_contract.py`` checks that every
+    result type does, pickles, deep-copies and stays read-only.
     """
+
+    N: Any = UNSET
+    converged: bool = UNSET
+    message: str = UNSET
+    error_estimate: Any = UNSET
+    status: str | None = None
+
+    #: The report fields a type's record lists among its scalars, each after the named field
+    #: (None: first): the layout the records had before the report was declared here.
+    record_report: ClassVar[Mapping[str, str | None]] = MappingProxyType({})
+    #: Values of report fields a type lets its constructor leave out (e.g. ``N = 0`` for a closed form).
+    report_defaults: ClassVar[Mapping[str, Any]] = MappingProxyType({})
+
+    def __post_init__(self) -> None:
+        for name, value in self.report_defaults.items():
+            if getattr(self, name) is UNSET:
+                object.__setattr__(self, name, value)
+        derived = self._derive_report()
+        for name, value in derived.items():
+            object.__setattr__(self, name, value)
+        missing = [n for n in REPORT_FIELDS if getattr(self, n) is UNSET]
+        if missing:
+            raise TypeError(f"{type(self).__name__} needs the report field(s) {', '.join(missing)}")
+        super().__post_init__()
+
+    def _derive_report(self) -> dict[str, Any]:
+        """The report fields this type computes from its other fields (none by default)."""
+        return {}
 
     def report(self) -> Report:
         """The four report fields reduced to scalars (largest N, largest error)."""
         return report_of(self)
+
+    # -- value semantics -------------------------------------------------------------------
+    def __eq__(self, other: object) -> bool:
+        if type(other) is not type(self):
+            return NotImplemented
+        return values_equal(self, other)
+
+    __hash__ = None  # type: ignore[assignment]  # value equality over arrays: not hashable
+
+    def __repr__(self) -> str:
+        return summary(self)
+
+
+_WIDTH = 100  # characters per line of a repr
+_REPR_CHARS = 1000  # the most a repr prints
+
+
+def _short(value: Any, width: int = 40) -> str:
+    """One scalar, briefly: floats to 6 significant digits, long strings cut."""
+    if isinstance(value, bool | np.bool_):
+        return str(bool(value))
+    if isinstance(value, float | np.floating):
+        return f"{float(value):.6g}"
+    text = repr(value)
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
+def _described(value: Any) -> tuple[str, str]:
+    """``(kind, text)`` of one field for the repr: a scalar's value, an array's shape, a part's type."""
+    if value is None or isinstance(value, bool | int | float | complex | str | np.number | np.bool_):
+        return "scalar", _short(value)
+    if isinstance(value, np.ndarray):
+        if value.size == 1 and value.ndim == 0:
+            return "scalar", _short(value.item())
+        return "array", f"{value.dtype}{list(value.shape)}"
+    if isinstance(value, tuple | list) and len(value) <= 4 and all(
+            isinstance(v, bool | int | float | str | np.number) for v in value):
+        return "scalar", "(" + ", ".join(_short(v, 20) for v in value) + ("," if len(value) == 1 else "") + ")"
+    if isinstance(value, tuple | list):
+        kinds = sorted({type(v).__name__ for v in value})
+        return "part", f"{type(value).__name__} of {len(value)} {'/'.join(kinds[:2])}"
+    if isinstance(value, Mapping):
+        return "part", f"mapping of {len(value)}"
+    return "part", type(value).__name__
+
+
+def _wrapped(label: str, items: list[str], lines: int) -> list[str]:
+    """``items`` after ``label`` on at most ``lines`` lines of the repr width ("..." when cut)."""
+    out: list[str] = []
+    line = f"  {label}: "
+    for i, item in enumerate(items):
+        piece = item + (", " if i < len(items) - 1 else "")
+        if len(line) + len(piece) > _WIDTH and line.strip() != f"{label}:":
+            if len(out) == lines - 1:
+                out.append(line + f"... ({len(items) - i} more)")
+                return out
+            out.append(line.rstrip())
+            line = "    "
+        line += piece
+    out.append(line.rstrip(", "))
+    return out
+
+
+def _report_text(value: Any, name: str) -> str:
+    """A report field for the first line of a repr: an array one by its worst entry."""
+    if isinstance(value, np.ndarray) and value.size != 1:
+        if value.size == 0:
+            return f"{name}=[]"
+        worst = np.nanmax(value) if np.issubdtype(value.dtype, np.number) and not np.all(np.isnan(value)) else value.flat[0]
+        return f"{name}={_short(worst)} (max of {list(value.shape)})"
+    if isinstance(value, tuple) and value and all(isinstance(v, float | int) for v in value):
+        return f"{name}={_short(max(value))} (max of {len(value)})"
+    return f"{name}={_short(value)}"
+
+
+def summary(result: Result) -> str:
+    """The repr of every result: the report on the first lines, then the scalars, the array
+    shapes and the names of the parts; at most 10 lines and 1000 characters."""
+    head = ", ".join(_report_text(getattr(result, n), n) for n in ("converged", "N", "error_estimate"))
+    lines = [f"{type(result).__name__}({head}"]
+    if result.status is not None:
+        lines[0] += f", status={result.status!r}"
+    message = str(result.message)
+    lines.append("  message: " + (message if len(message) <= 2 * _WIDTH else message[: 2 * _WIDTH - 3] + "..."))
+    groups: dict[str, list[str]] = {"scalar": [], "array": [], "part": []}
+    for f in dataclasses.fields(result):
+        if f.name in REPORT_FIELDS or f.name in ("status", "version"):
+            continue
+        kind, text = _described(getattr(result, f.name))
+        groups[kind].append(f"{f.name}={text}" if kind == "scalar" else f"{f.name} {text}")
+    for kind, label, n in (("scalar", "scalars", 3), ("array", "arrays", 2), ("part", "parts", 2)):
+        if groups[kind]:
+            lines += _wrapped(label, groups[kind], n)
+    text = "\n".join(lines) + ")"
+    return text if len(text) <= _REPR_CHARS else text[: _REPR_CHARS - 4] + "...)"
+
+
+def _cached_names(cls: type) -> frozenset[str]:
+    """Names of the cached properties of ``cls`` (caches, not state: left out of equality)."""
+    return frozenset(n for c in cls.__mro__ for n, v in vars(c).items() if isinstance(v, functools.cached_property))
+
+
+def values_equal(a: Any, b: Any) -> bool:
+    """Value equality of results and what they hold (the ``==`` of every :class:`Result`).
+
+    Dataclasses (results, their parts, problems) are equal when of the same type with equal
+    fields; arrays when of the same shape with equal elements, NaN equal to NaN; floats the
+    same way (NaN marks a quantity that does not exist, e.g. Fr below H_stop); sequences and
+    mappings element by element; an object without an ``==`` of its own (a mesh) by its
+    attributes, cached properties left out; anything else by its ``==``.
+    """
+    if a is b:
+        return True
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        if not (isinstance(a, np.ndarray) and isinstance(b, np.ndarray)) or a.shape != b.shape:
+            return False
+        if a.dtype.kind in "fc" and b.dtype.kind in "fc":
+            return bool(np.array_equal(a, b, equal_nan=True))
+        if a.dtype.kind == "O" or b.dtype.kind == "O":
+            return all(values_equal(x, y) for x, y in zip(a.flat, b.flat, strict=True))
+        return bool(np.array_equal(a, b))
+    if isinstance(a, float | np.floating) and isinstance(b, float | np.floating):
+        return bool(a == b) or (math.isnan(a) and math.isnan(b))
+    if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        return type(a) is type(b) and all(values_equal(getattr(a, f.name), getattr(b, f.name))
+                                          for f in dataclasses.fields(a))
+    if isinstance(a, Mapping):
+        return (isinstance(b, Mapping) and set(a.keys()) == set(b.keys())
+                and all(values_equal(a[k], b[k]) for k in a))
+    if isinstance(a, tuple | list):
+        return (isinstance(b, tuple | list) and len(a) == len(b)
+                and all(values_equal(x, y) for x, y in zip(a, b, strict=True)))
+    if type(a).__eq__ is object.__eq__ and hasattr(a, "__dict__"):
+        if type(a) is not type(b):
+            return False
+        skip = _cached_names(type(a))
+        mine = {k: v for k, v in vars(a).items() if k not in skip}
+        theirs = {k: v for k, v in vars(b).items() if k not in skip}
+        return values_equal(mine, theirs)
+    try:
+        return bool(a == b)
+    except (TypeError, ValueError):  # an == that returns an array, or refuses
+        return False
 
 
 def report_of(result: Any) -> Report:

@@ -322,3 +322,171 @@ def test_no_froude_point_is_returned_as_accurate_beyond_its_tol(log_e: float, lo
     c = froude_curve([1.0 + 10.0**log_e], tol=tol)
     assert c.converged == bool(np.all(c.error_estimate <= tol))
     assert c.converged or "known only to" in c.message
+
+
+# -- the base's value semantics: every result type pickles, copies, compares and prints --------
+import copy  # noqa: E402
+import pickle  # noqa: E402
+
+from test_results_immutable import reachable  # noqa: E402
+
+from ngf_spectral.results import REPORT_FIELDS as BASE_REPORT_FIELDS  # noqa: E402
+
+
+def test_report_fields_are_declared_once_in_the_base() -> None:
+    """The four report fields are the base's keyword-only fields; no result type declares them
+    again (as a field, a class attribute or a property), and every one keeps the base's repr
+    and equality (declared ``@dataclass(frozen=True, repr=False, eq=False)``)."""
+    assert BASE_REPORT_FIELDS == REPORT_FIELDS
+    base = {f.name: f for f in dataclasses.fields(Result)}
+    assert all(base[n].kw_only for n in (*REPORT_FIELDS, "status"))
+    for cls in RESULT_TYPES:
+        own = [n for c in cls.__mro__[: cls.__mro__.index(Result)]
+               for n in (*vars(c), *vars(c).get("__annotations__", {})) if n in REPORT_FIELDS]
+        assert not own, f"{cls.__name__} declares {own} again"
+        assert cls.__repr__ is Result.__repr__ and cls.__eq__ is Result.__eq__, cls.__name__
+        assert cls.__hash__ is None, cls.__name__  # value equality over arrays: unhashable
+        assert {f.name for f in dataclasses.fields(cls)} >= {*REPORT_FIELDS, "status"}
+
+
+def test_a_report_field_neither_given_nor_derived_is_an_error() -> None:
+    from ngf_spectral.analysis.hysteresis_loop import LoopConvergence
+
+    with pytest.raises(TypeError, match="error_estimate"):
+        LoopConvergence(thresholds=None, loops=[], N=3, converged=True, message="x")  # type: ignore[arg-type]
+
+
+def _synthetic_value(annotation: str, name: str) -> object:
+    """A stand-in field value by the field's annotation: arrays with a NaN (NaN-aware equality),
+    mappings of arrays (read-only mappings must survive pickling), nested parts as None."""
+    a = annotation.replace(" ", "")
+    if "ndarray" in a.split("|")[0] or a.startswith("np.ndarray"):
+        return np.array([0.5, np.nan, 2.0, -1.0])
+    first = a.split("|")[0]
+    for prefix, value in (("float", 0.25), ("int", 7), ("bool", True), ("str", f"{name} text")):
+        if first == prefix:
+            return value
+    if first.startswith(("dict", "Mapping")):
+        return {"a": np.arange(3.0), "b": [1.0, np.nan]}
+    if first.startswith(("tuple", "list", "Sequence")) and ("float" in first or "int" in first):
+        return [1.0, 2.0, np.nan]
+    if first.startswith(("tuple", "list", "Sequence")):
+        return ()
+    return None
+
+
+def _synthetic(cls: type) -> Result:
+    """An instance of ``cls`` with stand-in fields, built the way unpickling builds one (no
+    __post_init__: the values need not be consistent, only of the declared kinds)."""
+    hints = {}
+    for c in reversed(cls.__mro__):
+        hints.update(vars(c).get("__annotations__", {}))
+    state = {f.name: _synthetic_value(str(hints.get(f.name, "")), f.name) for f in dataclasses.fields(cls)}
+    state.update(N=24, converged=True, message="resolved at N = 24", error_estimate=np.array([1e-12, np.nan]),
+                 status=None)
+    obj = cls.__new__(cls)
+    obj.__setstate__(state)
+    return obj
+
+
+def _check_value_semantics(result: object) -> None:
+    """Pickles and deep-copies to an equal, still read-only result; prints in a few lines."""
+    for twin in (pickle.loads(pickle.dumps(result)), copy.deepcopy(result)):
+        assert type(twin) is type(result)
+        assert twin == result and not (twin != result)
+        parts = list(reachable(twin))
+        for p in parts:
+            assert not isinstance(p, dict | list), f"a writable {type(p).__name__} in {type(result).__name__}"
+            if isinstance(p, np.ndarray):
+                assert not p.flags.writeable, f"a writable array in {type(result).__name__}"
+    text = repr(result)
+    assert len(text) <= 1000 and len(text.splitlines()) <= 10, text
+    assert text.startswith(type(result).__name__ + "(") and "message" in text
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        result.N = 3  # type: ignore[attr-defined]
+    with pytest.raises(TypeError):
+        hash(result)
+
+
+@pytest.mark.parametrize("cls", RESULT_TYPES, ids=lambda c: c.__name__)
+def test_every_result_type_pickles_copies_compares_and_prints(cls: type) -> None:
+    result = _synthetic(cls)
+    _check_value_semantics(result)
+    assert any(isinstance(p, np.ndarray) for p in reachable(result))  # the check saw arrays
+
+
+@pytest.fixture(scope="module")
+def real_results() -> dict[str, object]:
+    """A few real results, the kinds the issue names among them (all cheap: ~0.5 s together)."""
+    from ngf_spectral import GLASS_BEADS, JopRheology, froude_curve, solve_incline
+    from ngf_spectral.analysis.calibrate import calibrate, hstop_data
+    from ngf_spectral.analysis.hstop import stopping_height
+    from ngf_spectral.io.sweep import SerialExecutor, incline_point, sweep
+    from ngf_spectral.solvers.eigen import spectrum
+
+    rh = JopRheology(GLASS_BEADS)
+    th = np.array([22.0, 24.0, 26.0, 28.0])
+    flow = solve_incline(GLASS_BEADS, 24.0, 10.0)
+    return {
+        "flow": flow,
+        "state": flow.state,
+        "rest": solve_incline(GLASS_BEADS, 24.0, 2.0),
+        "froude": froude_curve([1.0, 3.0]),
+        "spectrum": spectrum(flow.state.problem, flow.state, modes=2),
+        "hstop": stopping_height(rh, 24.0),
+        "calibration": calibrate(hstop_data(th, rh.hstop(th) * (1 + 0.01 * np.array([1, -1, 1, -1]))), fit=["A"]),
+        "sweep": sweep(incline_point, {"theta_deg": [24.0], "H_over_d": [1.0, 10.0]},
+                       executor=SerialExecutor(), quiet=True),
+    }
+
+
+@pytest.mark.parametrize("name", ["flow", "state", "rest", "froude", "spectrum", "hstop", "calibration", "sweep"])
+def test_real_results_pickle_copy_compare_and_print(real_results: dict[str, object], name: str) -> None:
+    _check_value_semantics(real_results[name])
+
+
+def test_equality_is_by_value(real_results: dict[str, object]) -> None:
+    from ngf_spectral import GLASS_BEADS, solve_incline
+
+    flow = real_results["flow"]
+    again = solve_incline(GLASS_BEADS, 24.0, 10.0)
+    assert again == flow  # deterministic: the same answer twice
+    assert solve_incline(GLASS_BEADS, 24.0, 10.5) != flow
+    assert dataclasses.replace(flow, version="other") != flow  # type: ignore[type-var]
+    assert flow != real_results["rest"] and flow != "flow"
+
+
+def test_derived_report_fields_follow_replace(real_results: dict[str, object]) -> None:
+    """A type that writes its message from its fields writes it again on dataclasses.replace."""
+    rest = real_results["rest"]
+    bistable = dataclasses.replace(rest, coexisting_Fr=0.5)  # type: ignore[type-var]
+    assert "bistable" in bistable.message and "bistable" not in rest.message  # type: ignore[attr-defined]
+
+
+def test_a_fit_and_a_sweep_come_back_from_a_process_pool(real_results: dict[str, object]) -> None:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ngf_spectral.analysis.calibrate import calibrate
+
+    fit = real_results["calibration"]
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork")) as ex:
+        back = ex.submit(calibrate, fit.data, fit=["A"]).result()  # type: ignore[attr-defined]
+        echoed = ex.submit(copy.copy, real_results["sweep"]).result()
+    assert back == fit and not back.covariance.flags.writeable
+    assert echoed == real_results["sweep"]
+
+
+def test_nested_mesh_is_not_assignable(real_results: dict[str, object]) -> None:
+    state = real_results["state"]
+    with pytest.raises(AttributeError, match="read-only"):
+        state.mesh.N = 3  # type: ignore[attr-defined]
+    assert state.mesh.N == state.N  # type: ignore[attr-defined]
+
+
+def test_repr_is_short_and_names_the_report(real_results: dict[str, object]) -> None:
+    text = repr(real_results["flow"])
+    first = text.splitlines()[0]
+    assert first.startswith("InclineFlow(converged=True, N=") and "error_estimate=" in first
+    assert "g float64[" in text and "Fr=" in text  # arrays by shape, scalars by value
+    assert len(repr(real_results["froude"]).splitlines()) <= 10

@@ -7,6 +7,7 @@ silently corrupting the state that ``spectrum(problem, flow.state)`` linearises 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 
 import numpy as np
 import pytest
@@ -22,21 +23,26 @@ from ngf_spectral import (
 from ngf_spectral.results import FrozenResult, deep_readonly
 
 
-def _arrays(obj: object, depth: int = 0):
-    """Every ndarray reachable through dataclass fields, tuples and mappings."""
-    if depth > 4:
+def reachable(obj: object, depth: int = 0):
+    """Every ndarray, mapping and list reachable through dataclass fields, tuples and mappings
+    (also used by tests/test_result_contract.py)."""
+    if depth > 5:
         return
-    if isinstance(obj, np.ndarray):
+    if isinstance(obj, np.ndarray | Mapping | list):
         yield obj
-    elif dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         for f in dataclasses.fields(obj):
-            yield from _arrays(getattr(obj, f.name), depth + 1)
+            yield from reachable(getattr(obj, f.name), depth + 1)
     elif isinstance(obj, tuple | list):
         for v in obj:
-            yield from _arrays(v, depth + 1)
-    elif hasattr(obj, "items"):
-        for v in obj.values():  # type: ignore[attr-defined]
-            yield from _arrays(v, depth + 1)
+            yield from reachable(v, depth + 1)
+    elif isinstance(obj, Mapping):
+        for v in obj.values():
+            yield from reachable(v, depth + 1)
+
+
+def _arrays(obj: object):
+    return (p for p in reachable(obj) if isinstance(p, np.ndarray))
 
 
 @pytest.fixture(scope="module")

@@ -377,7 +377,7 @@ def _rheology_name(rheology: str) -> str:
 
 
 # -- the result ---------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class CalibrationResult(Result):
     """A least-squares fit of NGF parameters to H_stop(theta) data.
 
@@ -424,6 +424,8 @@ class CalibrationResult(Result):
     version : str
     """
 
+    report_defaults = {"N": 0, "error_estimate": 0.0}
+
     parameters: dict[str, float]
     standard_errors: dict[str, float]
     covariance: np.ndarray
@@ -439,20 +441,16 @@ class CalibrationResult(Result):
     dof: int
     sigma: float | None
     success: bool
-    message: str
     nfev: int
     at_bound: tuple[str, ...] = ()
-    N: int = 0
-    error_estimate: float = 0.0
 
-    @property
-    def converged(self) -> bool:
-        """The report's name for :attr:`success` (the optimiser converged and the fit is sensible)."""
-        return self.success
     start: dict[str, float] = field(default_factory=dict)
     bcs: tuple[RobinBC, RobinBC] = (NEUMANN, DIRICHLET)
     fitted_rheology: Rheology | None = None
     version: str = __version__
+
+    def _derive_report(self) -> dict[str, Any]:
+        return {"converged": self.success}  # the optimiser converged and the fit is sensible
 
     @property
     def correlation(self) -> np.ndarray:

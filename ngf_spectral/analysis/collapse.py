@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq
@@ -70,7 +71,7 @@ VARIANTS: dict[str, tuple[str, str, float, str]] = {
 }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class FroudeSeries(Result):
     """Fr against H at one angle, with the H_stop used to form R = H/H_stop.
 
@@ -89,25 +90,24 @@ class FroudeSeries(Result):
         Largest estimated relative error of Fr.
     """
 
+    record_report = {"N": "hstop", "error_estimate": "N"}
+
     theta_deg: float
     H: np.ndarray
     Fr: np.ndarray
     hstop: float
-    N: int
-    error_estimate: float
 
-    converged = True  # every flow is resolved (ConvergenceError otherwise)
-
-    @property
-    def message(self) -> str:
-        return f"Fr at {self.H.size} thicknesses, theta = {self.theta_deg:g} deg"
+    def _derive_report(self) -> dict[str, Any]:
+        # converged: every flow is resolved (ConvergenceError otherwise)
+        return {"converged": True,
+                "message": f"Fr at {self.H.size} thicknesses, theta = {self.theta_deg:g} deg"}
 
     @property
     def R(self) -> np.ndarray:
         return self.H / self.hstop
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class FroudeVariant(Result):
     """One panel of Fig. 5: the figure's points and the matched-R points, per angle."""
 
@@ -120,22 +120,14 @@ class FroudeVariant(Result):
     matched: tuple[FroudeSeries, ...]
     R_matched: np.ndarray
 
-    @property
-    def N(self) -> int:
-        return max(s.N for s in self.figure + self.matched)
-
-    @property
-    def error_estimate(self) -> float:
-        return max(s.error_estimate for s in self.figure + self.matched)
-
-    converged = True
-
-    @property
-    def message(self) -> str:
-        return f"{self.description}: {len(self.figure)} angles"
+    def _derive_report(self) -> dict[str, Any]:
+        return {"N": max(s.N for s in self.figure + self.matched),
+                "converged": True,
+                "message": f"{self.description}: {len(self.figure)} angles",
+                "error_estimate": max(s.error_estimate for s in self.figure + self.matched)}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class CollapseMetrics(Result):
     """How well one variant collapses (see the module docstring).
 
@@ -156,6 +148,8 @@ class CollapseMetrics(Result):
         Largest estimated relative error of the Fr values used.
     """
 
+    record_report = {"N": "points", "error_estimate": "N"}
+
     key: str
     description: str
     R: np.ndarray
@@ -165,14 +159,10 @@ class CollapseMetrics(Result):
     beta_rms: float
     beta_max: float
     points: int
-    N: int
-    error_estimate: float
 
-    converged = True
-
-    @property
-    def message(self) -> str:
-        return f"{self.description}: spread_max = {self.spread_max:.3g}, beta_rms = {self.beta_rms:.3g}"
+    def _derive_report(self) -> dict[str, Any]:
+        return {"converged": True,
+                "message": f"{self.description}: spread_max = {self.spread_max:.3g}, beta_rms = {self.beta_rms:.3g}"}
 
 
 def _hstop_of(source: str, material: Material) -> Callable[[float], float]:
@@ -222,7 +212,7 @@ def froude_variants(
             def pick(hv: np.ndarray, hstop: float, table: dict = table, th: float = th) -> FroudeSeries:
                 fs = [table[float(h)] for h in hv]
                 return FroudeSeries(float(th), hv.copy(), np.array([f.Fr for f in fs]), hstop,
-                                    max(f.N for f in fs), max(f.error_estimate for f in fs))
+                                    N=max(f.N for f in fs), error_estimate=max(f.error_estimate for f in fs))
 
             for k in members:
                 series[k][0].append(pick(H_all, hs[k]))
@@ -268,7 +258,7 @@ def theta_stop(hstop: Callable[[float], float], H: float, material: Material = G
     return float(brentq(lambda th: hstop(th) - H, t1 + 1e-12 * span, t2 - 1e-12 * span, xtol=1e-13, rtol=1e-15))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class HstopGap(Result):
     """Eq. 11 against Eq. 14.
 
@@ -290,12 +280,14 @@ class HstopGap(Result):
     theta_stop_eq11: np.ndarray
     theta_stop_eq14: np.ndarray
 
-    N = 0  # closed forms and their roots
-    converged = True
-    message = "closed forms (Eqs. 11, 14); theta_stop by Brent's method (xtol 1e-13 deg, rtol 1e-15)"
+    def _derive_report(self) -> dict[str, Any]:
+        # N: closed forms and their roots
+        return {"N": 0,
+                "converged": True,
+                "message": "closed forms (Eqs. 11, 14); theta_stop by Brent's method (xtol 1e-13 deg, rtol 1e-15)",
+                "error_estimate": self._error_estimate_of_fields()}
 
-    @property
-    def error_estimate(self) -> float:
+    def _error_estimate_of_fields(self) -> float:
         """Relative bound of the roots theta_stop (Brent's xtol and rtol; the H_stop are closed forms)."""
         th = np.concatenate([np.ravel(self.theta_stop_eq11), np.ravel(self.theta_stop_eq14)])
         th = th[np.isfinite(th) & (th > 0)]

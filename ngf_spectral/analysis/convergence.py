@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -17,7 +18,7 @@ from ngf_spectral.spectral.collocation import Mesh
 __all__ = ["ConvergenceStudy", "convergence_study"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class ConvergenceStudy(Result):
     """Relative error of Fr against the polynomial degree N, single Chebyshev piece.
 
@@ -35,19 +36,18 @@ class ConvergenceStudy(Result):
         Relative error estimate of the references ``Fr_ref``.
     """
 
+    record_report = {"N": "Fr_ref", "error_estimate": "N"}
+
     theta_deg: float
     H: float
     n: np.ndarray
     errors: dict[str, np.ndarray]
     Fr_ref: dict[str, float]
-    N: int
-    error_estimate: float
 
-    converged = True  # the references are resolved (ConvergenceError otherwise)
-
-    @property
-    def message(self) -> str:
-        return f"Fr error against N for {len(self.errors)} discretisations, N <= {self.N}"
+    def _derive_report(self) -> dict[str, Any]:
+        # converged: the references are resolved (ConvergenceError otherwise)
+        return {"converged": True,
+                "message": f"Fr error against N for {len(self.errors)} discretisations, N <= {self.N}"}
 
 
 def convergence_study(theta_deg: float = 24.0, H: float = 10.0, n: Sequence[int] | np.ndarray | None = None, *,
@@ -77,4 +77,4 @@ def convergence_study(theta_deg: float = 24.0, H: float = 10.0, n: Sequence[int]
         coord_name = r"$\sqrt{z + z_{\rm top}}$" if coord == "sqrt" else "plain z"
         label = f"Chebyshev in {coord_name}, $z_{{\\rm top}}$ = {zt:g} d"
         errors[label], refs[label] = e, ref.Fr
-    return ConvergenceStudy(float(theta_deg), float(H), ns, errors, refs, int(ns.max()), est)
+    return ConvergenceStudy(float(theta_deg), float(H), ns, errors, refs, N=int(ns.max()), error_estimate=est)

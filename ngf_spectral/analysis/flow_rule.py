@@ -163,7 +163,7 @@ Z_TOP_HALF_CORRECTION: float = 0.086
 # =============================================================================
 # The constants
 # =============================================================================
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class FlowRuleConstants(Result):
     """Everything that defines the rule, per unit beta (``Fr = beta F``).
 
@@ -194,6 +194,8 @@ class FlowRuleConstants(Result):
         Equal to ``rel_error_bound`` (relative).
     """
 
+    record_report = {"N": "denominator", "converged": "closed_forms", "message": "converged", "error_estimate": "message"}
+
     sigma1: float
     sigma2: float
     gamma0: float
@@ -201,13 +203,9 @@ class FlowRuleConstants(Result):
     gamma3_2: float
     numerator: tuple[float, ...]
     denominator: tuple[float, ...]
-    N: int
     rel_error_bound: float
     worst_R: float
     closed_forms: Mapping[str, str]
-    converged: bool
-    message: str
-    error_estimate: float
     version: str = __version__
 
 
@@ -368,7 +366,7 @@ def flow_rule_derivative(R: float | np.ndarray | list[float],
 # =============================================================================
 # Inverse: R from Fr
 # =============================================================================
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class FlowRuleInverse(Result):
     """``R`` with ``Fr_rule(R) = Fr`` (the rule is strictly increasing, so R is unique).
 
@@ -388,14 +386,12 @@ class FlowRuleInverse(Result):
         ``|Fr_rule(R) - Fr|/Fr`` at the answer (round-off level).
     """
 
+    record_report = {"N": "beta", "converged": "N", "message": "converged", "error_estimate": "message"}
+
     Fr: float | np.ndarray
     R: float | np.ndarray
     error_bound: float | np.ndarray
     beta: float
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float | np.ndarray
     version: str = __version__
 
 
@@ -472,7 +468,7 @@ def flow_rule_inverse(Fr: float | np.ndarray | list[float], beta: float = BETA_G
 # =============================================================================
 # Dimensional rule and the experimentalist's inverse
 # =============================================================================
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class DimensionalFlowRule(Result):
     """``Fr(theta, H) = beta_eff(theta) F(H/H_stop(theta))`` for ``z_top = 0`` and the paper's BCs.
 
@@ -492,6 +488,8 @@ class DimensionalFlowRule(Result):
         The relative bound :data:`REL_ERROR_BOUND`.
     """
 
+    record_report = {"N": "rheology", "converged": "N", "message": "converged", "error_estimate": "message"}
+
     theta_deg: float
     H_over_d: float | np.ndarray
     R: float | np.ndarray
@@ -500,10 +498,6 @@ class DimensionalFlowRule(Result):
     hstop_over_d: float
     beta_eff: float
     rheology: str
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
     version: str = __version__
 
 
@@ -544,7 +538,7 @@ def flow_rule_dimensional(rheology: Rheology, theta_deg: float,
                                message="closed form (z_top = 0, paper BCs)", error_estimate=REL_ERROR_BOUND)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class ImpliedLayer(Result):
     """What a measured ``(<v>, H, theta)`` implies through the flow rule.
 
@@ -571,6 +565,8 @@ class ImpliedLayer(Result):
         Relative residual ``|Fr_rule/Fr - 1|`` at the answer.
     """
 
+    record_report = {"N": "A_error_bound", "converged": "N", "message": "converged", "error_estimate": "message"}
+
     v_mean: float
     H_over_d: float
     theta_deg: float
@@ -581,10 +577,6 @@ class ImpliedLayer(Result):
     R_error_bound: float
     hstop_error_bound: float
     A_error_bound: float
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
     version: str = __version__
 
 
@@ -716,7 +708,7 @@ def flow_rule_function(beta: float = BETA_GLASS_BEADS) -> Callable[[np.ndarray],
 # =============================================================================
 # Checking against the continuation, and fitting
 # =============================================================================
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class FlowRuleComparison(Result):
     """The rule against the continuation of Eq. 18 on a set of R.
 
@@ -740,6 +732,8 @@ class FlowRuleComparison(Result):
         Largest relative error estimate of the continuation.
     """
 
+    record_report = {"N": "beta", "converged": "N", "message": "converged", "error_estimate": "message"}
+
     R: np.ndarray
     Fr_continuation: np.ndarray
     Fr_rule: np.ndarray
@@ -749,10 +743,6 @@ class FlowRuleComparison(Result):
     worst_error: float
     bound: float
     beta: float
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
     version: str = __version__
 
 

@@ -48,7 +48,7 @@ METHOD_RUNAWAY = "theta >= theta_2 (every layer flows)"
 _EPS = float(np.finfo(float).eps)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class Hstop(Result):
     """A stopping height with its report.
 
@@ -69,12 +69,12 @@ class Hstop(Result):
     message : str
     """
 
+    record_report = {"error_estimate": "hstop_over_d", "N": "method", "converged": "N", "message": "converged"}
+
+    report_defaults = {"N": 0, "converged": True, "message": ""}
+
     hstop_over_d: float
-    error_estimate: float
     method: str
-    N: int = 0
-    converged: bool = True
-    message: str = ""
 
     def as_dict(self) -> dict[str, object]:
         return {"hstop_over_d": self.hstop_over_d, "error_estimate": self.error_estimate, "method": self.method,
@@ -113,22 +113,22 @@ def stopping_height(rheology: Rheology, theta_deg: float, *, surface: str | Robi
     mu = math.tan(math.radians(theta))
     static, runaway = rheology.flow_masks(mu)
     if static:
-        return Hstop(math.inf, 0.0, METHOD_STATIC, message=f"theta = {theta:g} deg is at or below theta_1 = "
+        return Hstop(math.inf, error_estimate=0.0, method=METHOD_STATIC, message=f"theta = {theta:g} deg is at or below theta_1 = "
                      f"{rheology.theta_range_deg[0]:.6g} deg: no flow at any thickness")
     if runaway:
-        return Hstop(0.0, 0.0, METHOD_RUNAWAY, message=f"theta = {theta:g} deg is at or above theta_2 = "
+        return Hstop(0.0, error_estimate=0.0, method=METHOD_RUNAWAY, message=f"theta = {theta:g} deg is at or above theta_2 = "
                      f"{rheology.theta_range_deg[1]:.6g} deg: every layer flows (no steady state)")
     rel_a = _input_rounding(mu, rheology)
     if sb.ell == math.inf and bb.ell == 0.0:
         h = float(rheology.hstop(theta))
         # H ~ a^(-1/2): half the coefficient's relative error, plus the formula's rounding
-        return Hstop(h, HSTOP_RTOL + 0.5 * rel_a, METHOD_EQ11, message="H_stop = (pi A/2)/sqrt(k I_loc)")
+        return Hstop(h, error_estimate=HSTOP_RTOL + 0.5 * rel_a, method=METHOD_EQ11, message="H_stop = (pi A/2)/sqrt(k I_loc)")
     a = float(rheology.source(mu)) / rheology.material.A ** 2  # as Rheology.steady_coefficients
     res = static_hstop(FluidityProblem(a=a, b=0.0, H=1.0, surface=sb, base=bb))
     if res.hstop == 0.0:  # Neumann at both ends
-        return Hstop(0.0, 0.0, METHOD_ROBIN, message=res.message)
+        return Hstop(0.0, error_estimate=0.0, method=METHOD_ROBIN, message=res.message)
     slope = hstop_log_slope(a, sb, bb)
-    return Hstop(res.hstop, res.error_estimate + abs(slope) * rel_a, METHOD_ROBIN,
+    return Hstop(res.hstop, error_estimate=res.error_estimate + abs(slope) * rel_a, method=METHOD_ROBIN,
                  message=res.message)
 
 
@@ -142,9 +142,9 @@ def problem_hstop(problem: FluidityProblem) -> Hstop:
     if not isinstance(problem, FluidityProblem):
         raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
     if problem.a <= 0:
-        return Hstop(math.inf, 0.0, METHOD_STATIC, message=f"a = {problem.a!r} <= 0: stable at every H")
+        return Hstop(math.inf, error_estimate=0.0, method=METHOD_STATIC, message=f"a = {problem.a!r} <= 0: stable at every H")
     if problem.paper_bcs:
         h = problem.hstop_default
-        return Hstop(h, HSTOP_RTOL, METHOD_EQ11, message="H_stop = pi/(2 sqrt(a))")
+        return Hstop(h, error_estimate=HSTOP_RTOL, method=METHOD_EQ11, message="H_stop = pi/(2 sqrt(a))")
     res = static_hstop(problem)
-    return Hstop(res.hstop, res.error_estimate, METHOD_ROBIN, message=res.message)
+    return Hstop(res.hstop, error_estimate=res.error_estimate, method=METHOD_ROBIN, message=res.message)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +22,7 @@ from ngf_spectral.results import Result
 __all__ = ["HstopCurves", "hstop_curves"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class HstopCurves(Result):
     """H_stop/d against theta: Eq. 11, Eq. 14 and Robin base conditions.
 
@@ -41,17 +42,21 @@ class HstopCurves(Result):
         :func:`~ngf_spectral.analysis.hstop.stopping_height`).
     """
 
+    record_report = {"N": "theta2_deg", "error_estimate": "N"}
+
+    report_defaults = {"N": 0, "error_estimate": 0.0}
+
     theta_deg: np.ndarray
     eq11: np.ndarray
     eq14: np.ndarray
     robin: dict[float, np.ndarray]
     theta1_deg: float
     theta2_deg: float
-    N: int = 0
-    error_estimate: float = 0.0
 
-    converged = True  # closed forms
-    message = "closed forms: Eq. 11, Eq. 14 and the Robin layer's root"
+    def _derive_report(self) -> dict[str, Any]:
+        # converged: closed forms
+        return {"converged": True,
+                "message": "closed forms: Eq. 11, Eq. 14 and the Robin layer's root"}
 
 
 def hstop_curves(material: Material = GLASS_BEADS, *, theta_deg: Sequence[float] | np.ndarray | None = None,

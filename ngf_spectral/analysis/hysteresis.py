@@ -75,7 +75,7 @@ METHOD_NO_FLOW = "no flowing state up to H_max"
 _H_MAX = 2000.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class NormalForm(Result):
     """Normal form ``d eps/dt = kappa (lambda1_H (H - H_start) eps + c2 eps^2)`` at H_start.
 
@@ -86,15 +86,13 @@ class NormalForm(Result):
     from two resolutions), ``converged``, ``message``.
     """
 
+    record_report = {"N": "subcritical", "error_estimate": "N", "converged": "error_estimate", "message": "converged"}
+
     hstart: float
     lambda1_H: float
     c2: float
     c2_sign_closed_form: float
     subcritical: bool
-    N: int
-    error_estimate: float
-    converged: bool
-    message: str
 
     def amplitude(self, H: float) -> float:
         """Steady amplitude ``eps = -lambda1_H (H - H_start)/c2`` of the bifurcating branch."""
@@ -171,11 +169,11 @@ def normal_form(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top:
     c2 = values[-1]
     err = abs(values[-1] - values[0]) + 1e-13 * abs(c2)
     sign = float(np.sign(K2))
-    return NormalForm(Hs, lam_H, c2, sign, bool(c2 > 0), N, err, True,
-                      f"normal form at H_start = {Hs:.6g} d: {'sub' if c2 > 0 else 'super'}critical")
+    return NormalForm(Hs, lam_H, c2, sign, bool(c2 > 0), N=N, error_estimate=err, converged=True,
+                      message=f"normal form at H_start = {Hs:.6g} d: {'sub' if c2 > 0 else 'super'}critical")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class HysteresisPoint(Result):
     """H_start and H_stop at one angle, with their reports.
 
@@ -197,16 +195,14 @@ class HysteresisPoint(Result):
     trace : BranchTrace or None
     """
 
+    record_report = {"N": "method", "converged": "N", "message": "converged", "error_estimate": "message"}
+
     theta_deg: float
     hstart_over_d: float
     hstop_over_d: float
     hstart_error: float
     hstop_error: float
     method: str
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
     fold: FoldPoint | None = field(default=None, repr=False)
     trace: BranchTrace | None = field(default=None, repr=False)
 
@@ -391,15 +387,15 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
     theta = check.angle_deg("theta_deg", theta_deg)
     Hs, Hs_err = hstart(rh, theta, surface=surface, base=base)
     if rh.delta_mu == 0.0 or Hs == 0.0:
-        return HysteresisPoint(theta, Hs, Hs, Hs_err, Hs_err, METHOD_SUPERCRITICAL, 0, True,
-                               "delta_mu = 0: Jop law, supercritical onset" if rh.delta_mu == 0 else
-                               "theta >= theta_2: every layer flows", relative_error(Hs_err, Hs))
+        return HysteresisPoint(theta, Hs, Hs, Hs_err, Hs_err, METHOD_SUPERCRITICAL, N=0, converged=True,
+                               message="delta_mu = 0: Jop law, supercritical onset" if rh.delta_mu == 0 else
+                               "theta >= theta_2: every layer flows", error_estimate=relative_error(Hs_err, Hs))
     if math.tan(math.radians(theta)) <= rh.mu_m:
         # mu <= min mu_loc: f = K g h(I) < 0 for every g > 0, so g'' > 0 and no positive g meets
         # the Robin conditions -- rest at every H, an answer (it raised "mu = ... is outside")
-        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, 0, True,
-                               f"tan theta <= mu_m = mu_s - delta_mu = {rh.mu_m:.6g}: no flowing state at any H",
-                               relative_error(Hs_err, Hs))
+        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, N=0, converged=True,
+                               message=f"tan theta <= mu_m = mu_s - delta_mu = {rh.mu_m:.6g}: no flowing state at any H",
+                               error_estimate=relative_error(Hs_err, Hs))
     canon, c = canonical_scale(rh)  # thresholds are independent of b and phi: solve where g ~ 1
     try:
         tr = _flowing_branch(canon, theta, H_top=None, z_top=z_top, surface=surface, base=base,
@@ -408,16 +404,16 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
         if math.isfinite(Hs):
             # rest is unstable above H_start and mu_loc -> mu2 > mu has a stable upper branch: the
             # layer flows, so "no flowing state" would be a wrong answer -- the search failed
-            return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_NO_FLOW, 0, False,
-                                   f"no flowing state found although rest is unstable above H_start: {e}",
-                                   math.inf)
-        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, 0, True, str(e),
-                               relative_error(Hs_err, Hs))
+            return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_NO_FLOW, N=0, converged=False,
+                                   message=f"no flowing state found although rest is unstable above H_start: {e}",
+                                   error_estimate=math.inf)
+        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, N=0, converged=True, message=str(e),
+                               error_estimate=relative_error(Hs_err, Hs))
     user_family = _problem(rh, theta, 1.0, z_top, surface, base).with_H
     if not tr.turning_points:
-        return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_FOLD, tr.N, False,
-                               f"the branch did not turn: {tr.message}", math.inf, None,
-                               _rescaled_trace(tr, c, user_family))
+        return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_FOLD, N=tr.N, converged=False,
+                               message=f"the branch did not turn: {tr.message}", error_estimate=math.inf, fold=None,
+                               trace=_rescaled_trace(tr, c, user_family))
     i = tr.turning_points[0]
     pa, pb = tr.points[i], tr.points[i]
     sig = tr.sigma
@@ -434,29 +430,27 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
     try:
         fold = locate_fold(family, pa.mesh, u0, H0)
     except ConvergenceError as e:
-        return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_FOLD, tr.N, False, str(e),
-                               math.inf, None, _rescaled_trace(tr, c, user_family))
-    return HysteresisPoint(theta, Hs, fold.H, Hs_err, fold.H_error, METHOD_FOLD, fold.N, fold.converged,
-                           fold.message, _relative(Hs, Hs_err, fold.H, fold.H_error),
-                           _rescaled_fold(fold, c, user_family), _rescaled_trace(tr, c, user_family))
+        return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_FOLD, N=tr.N, converged=False, message=str(e),
+                               error_estimate=math.inf, fold=None, trace=_rescaled_trace(tr, c, user_family))
+    return HysteresisPoint(theta, Hs, fold.H, Hs_err, fold.H_error, METHOD_FOLD, N=fold.N, converged=fold.converged,
+                           message=fold.message, error_estimate=_relative(Hs, Hs_err, fold.H, fold.H_error),
+                           fold=_rescaled_fold(fold, c, user_family), trace=_rescaled_trace(tr, c, user_family))
 
 
 hysteresis_point = hstop_fold
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class HysteresisCurves(Result):
     """H_start(theta) and H_stop(theta) with one report per angle (``points``)."""
+
+    record_report = {"N": "parameters", "converged": "N", "message": "converged", "error_estimate": "message"}
 
     theta_deg: np.ndarray
     hstart_over_d: np.ndarray
     hstop_over_d: np.ndarray
     points: list[HysteresisPoint]
     parameters: dict[str, float]
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
 
 
 def hysteresis_curves(rheology: VelocityWeakeningRheology, theta_deg: np.ndarray | list[float], *,
@@ -471,9 +465,9 @@ def hysteresis_curves(rheology: VelocityWeakeningRheology, theta_deg: np.ndarray
     return HysteresisCurves(th, np.array([p.hstart_over_d for p in pts]), np.array([p.hstop_over_d for p in pts]),
                             pts, {"delta_mu": rh.delta_mu, "width": rh.width, **{
                                 k: getattr(rh.material, k) for k in ("mu_s", "mu2", "b", "A", "phi")}},
-                            max((p.N for p in pts), default=0), ok,
-                            "all angles converged" if ok else "some angles did not converge (see points)",
-                            max(errs, default=0.0))
+                            N=max((p.N for p in pts), default=0), converged=ok,
+                            message="all angles converged" if ok else "some angles did not converge (see points)",
+                            error_estimate=max(errs, default=0.0))
 
 
 def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[float, float] | None = None
@@ -516,9 +510,11 @@ def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[
     return theta, abs(theta - math.degrees(math.atan(mu_M2))) + 1e-13 * theta
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class BranchFroude(Result):
     """Fr = mu int z g dz / H^(3/2) (Eq. 20) along a traced branch, with the leading growth rate."""
+
+    record_report = {"N": "jop_Fr", "converged": "N", "message": "converged", "error_estimate": "message"}
 
     theta_deg: float
     H: np.ndarray
@@ -528,10 +524,6 @@ class BranchFroude(Result):
     hstop_over_d: float
     jop_H: np.ndarray
     jop_Fr: np.ndarray
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
 
 
 def branch_froude(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: float = 0.5,
@@ -551,22 +543,20 @@ def branch_froude(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_to
     jop = incline_curve(rheology.material, theta_deg, jop_H, z_top=z_top) if jop_H.size else []
     jop_Fr = np.array([0.0, *[f.Fr for f in jop]]) if jop_H.size else np.zeros(0)
     jop_H = np.concatenate([[Hs], jop_H]) if jop_H.size else jop_H
-    return BranchFroude(theta_deg, tr.H, Fr, tr.sigma, Hs, pt.hstop_over_d, jop_H, jop_Fr, tr.N, pt.converged,
-                        pt.message, pt.error_estimate)
+    return BranchFroude(theta_deg, tr.H, Fr, tr.sigma, Hs, pt.hstop_over_d, jop_H, jop_Fr, N=tr.N, converged=pt.converged,
+                        message=pt.message, error_estimate=pt.error_estimate)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class HysteresisFigureData(Result):
     """What the hysteresis-curves figure shows: one :class:`HysteresisCurves` per delta_mu, and the
     thick-layer angles (theta_M, theta_m) of each."""
 
+    record_report = {"N": "theta_stop_inf_deg", "converged": "N", "message": "converged", "error_estimate": "message"}
+
     curves: list[HysteresisCurves]
     theta_maxwell_deg: list[float]
     theta_stop_inf_deg: list[float]
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
 
 
 def hysteresis_figure_data(delta_mus: tuple[float, ...] = (0.01, 0.02), n_theta: int = 30,
@@ -583,9 +573,9 @@ def hysteresis_figure_data(delta_mus: tuple[float, ...] = (0.01, 0.02), n_theta:
         tms.append(tM)
         tis.append(rh.theta_stop_inf_deg)
     ok = all(c.converged for c in curves)
-    return HysteresisFigureData(curves, tms, tis, max(c.N for c in curves), ok,
-                                "all angles converged" if ok else "some angles did not converge",
-                                max(c.error_estimate for c in curves))
+    return HysteresisFigureData(curves, tms, tis, N=max(c.N for c in curves), converged=ok,
+                                message="all angles converged" if ok else "some angles did not converge",
+                                error_estimate=max(c.error_estimate for c in curves))
 
 
 def thick_layer_constant(rheology: VelocityWeakeningRheology) -> tuple[float, float]:

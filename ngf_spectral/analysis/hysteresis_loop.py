@@ -45,22 +45,20 @@ from ngf_spectral.spectral.collocation import Mesh
 __all__ = ["Thresholds", "RampLoop", "LoopConvergence", "angle_thresholds", "ramp_loop", "loop_convergence"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class Thresholds(Result):
     """``theta_start(H)`` and ``theta_stop(H)`` in degrees with absolute error bounds (degrees).
 
     ``error_estimate`` is the larger relative error of the two angles.
     """
 
+    record_report = {"N": "stop_error", "converged": "N", "message": "converged", "error_estimate": "message"}
+
     H_over_d: float
     theta_start_deg: float
     theta_stop_deg: float
     start_error: float
     stop_error: float
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
 
 
 def angle_thresholds(rheology: VelocityWeakeningRheology, H_over_d: float, *, z_top: float = 0.5) -> Thresholds:
@@ -91,13 +89,15 @@ def angle_thresholds(rheology: VelocityWeakeningRheology, H_over_d: float, *, z_
     mesh = Mesh(family(t0), pt.fold.mesh.breakpoints, [p.n for p in pt.fold.mesh.pieces], pt.fold.mesh.coordinate)
     fold = locate_fold(family, mesh, pt.fold.u, t0, pt.fold.v)
     # the start angle is a closed form (13 digits); the stop angle's bound is the fold's
-    return Thresholds(H, th_start, fold.H, 1e-13 * th_start, fold.H_error, fold.N, fold.converged,
-                      fold.message, max(1e-13, fold.error_estimate))
+    return Thresholds(H, th_start, fold.H, 1e-13 * th_start, fold.H_error, N=fold.N, converged=fold.converged,
+                      message=fold.message, error_estimate=max(1e-13, fold.error_estimate))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class RampLoop(Result):
     """One up-and-down ramp: angles and ``max g`` along it, and where it started and stopped flowing."""
+
+    record_report = {"N": "theta_stop_dyn", "converged": "N", "message": "converged", "error_estimate": "message"}
 
     H_over_d: float
     rate: float
@@ -107,10 +107,6 @@ class RampLoop(Result):
     amp_down: np.ndarray
     theta_start_dyn: float
     theta_stop_dyn: float
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
 
 
 def ramp_loop(rheology: VelocityWeakeningRheology, H_over_d: float, theta_lo: float, theta_hi: float, rate: float,
@@ -157,21 +153,19 @@ def ramp_loop(rheology: VelocityWeakeningRheology, H_over_d: float, theta_lo: fl
     ok = math.isfinite(start) and math.isfinite(stop)
     msg = "started and stopped" if ok else ("never started below theta_hi" if not math.isfinite(start)
                                             else "never stopped")
-    return RampLoop(H, rate, np.array(th_up), np.array(a_up), np.array(th_dn), np.array(a_dn), start, stop, mesh.N,
-                    ok, msg, relative_error(dtheta, min(start, stop)) if math.isfinite(start) and math.isfinite(stop)
+    return RampLoop(H, rate, np.array(th_up), np.array(a_up), np.array(th_dn), np.array(a_dn), start, stop, N=mesh.N,
+                    converged=ok, message=msg, error_estimate=relative_error(dtheta, min(start, stop)) if math.isfinite(start) and math.isfinite(stop)
                     else math.inf)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class LoopConvergence(Result):
     """Ramps at decreasing rates against the static thresholds."""
 
+    record_report = {"N": "loops", "converged": "N", "message": "converged", "error_estimate": "message"}
+
     thresholds: Thresholds
     loops: list[RampLoop]
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
 
     @property
     def start_delay(self) -> np.ndarray:
@@ -190,6 +184,6 @@ def loop_convergence(rheology: VelocityWeakeningRheology, H_over_d: float = 3.0,
     loops = [ramp_loop(rheology, H_over_d, thr.theta_stop_deg - margin, thr.theta_start_deg + 3.0, r,
                        dtheta=dtheta, z_top=z_top) for r in rates]
     ok = thr.converged and all(lp.converged for lp in loops)
-    return LoopConvergence(thr, loops, max(lp.N for lp in loops), ok,
-                           "all ramps started and stopped" if ok else "some ramp did not start or stop",
-                           max([thr.error_estimate] + [lp.error_estimate for lp in loops]))
+    return LoopConvergence(thr, loops, N=max(lp.N for lp in loops), converged=ok,
+                           message="all ramps started and stopped" if ok else "some ramp did not start or stop",
+                           error_estimate=max([thr.error_estimate] + [lp.error_estimate for lp in loops]))

@@ -103,7 +103,7 @@ def incline_hstop(problem: FluidityProblem) -> float:
     return problem_hstop(problem).hstop_over_d
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class InclineFlow(Result):
     """A steady state of a layer on an incline (flowing or static), with its report.
 
@@ -153,6 +153,8 @@ class InclineFlow(Result):
         Toolkit version that produced it.
     """
 
+    report_defaults = {"converged": True}
+
     theta_deg: float
     H_over_d: float
     z_top: float
@@ -167,12 +169,9 @@ class InclineFlow(Result):
     velocity: np.ndarray
     surface_velocity: float
     Fr: float
-    N: int
-    error_estimate: float
     static_growth_rate: float
     state: SteadyState | None = field(default=None, repr=False)
     version: str = __version__
-    converged: bool = True
     shortfall: str = ""
     coexisting_Fr: float | None = None
 
@@ -184,8 +183,10 @@ class InclineFlow(Result):
         profiles = {k: np.asarray(getattr(self, k)) for k in ("z", "g", "shear_rate", "velocity")}
         return params, scalars, profiles
 
-    @property
-    def message(self) -> str:
+    def _derive_report(self) -> dict[str, Any]:
+        return {"message": self._message_of_fields()}
+
+    def _message_of_fields(self) -> str:
         if self.flowing:
             text = f"flowing: H = {self.H_over_d:.6g} d > H_stop = {self.hstop_over_d:.6g} d, resolved at N = {self.N}"
         else:
@@ -466,7 +467,7 @@ def onset_shortfall(error_estimate: float, tol: float, H: float, hstop: float) -
 
 
 # -- the scaled consistent problem, Eq. 18 -------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class FroudeCurve(Result):
     """``Fr(R)`` of the scaled problem (Eq. 18, Fr from Eq. 20), aligned with the input R.
 
@@ -490,17 +491,21 @@ class FroudeCurve(Result):
     R: np.ndarray
     Fr: np.ndarray
     g_surface: np.ndarray
-    N: np.ndarray
-    error_estimate: np.ndarray
     beta: float
     states: tuple[SteadyState | None, ...] | None = None
     version: str = __version__
 
     tol: float = 1e-10
 
-    @property
-    def converged(self) -> bool:
-        return bool(np.all(self.error_estimate <= self.tol))
+    def _derive_report(self) -> dict[str, Any]:
+        return {"converged": bool(np.all(self.error_estimate <= self.tol)),
+                "message": self._message_of_fields()}
+
+    def _message_of_fields(self) -> str:
+        text = f"{self.R.size} points resolved, N <= {int(np.max(self.N))}"
+        worst = int(np.argmax(self.error_estimate))
+        short = onset_shortfall(float(self.error_estimate[worst]), self.tol, float(self.R[worst]), 1.0)
+        return f"{text}; at R = {float(self.R[worst])!r}: {short}" if short else text
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         """``beta``, the largest N and error, and the columns ``R, Fr, g_surface, N, error_estimate``."""
@@ -509,13 +514,6 @@ class FroudeCurve(Result):
         scalars = {"N_max": int(np.max(self.N)) if self.N.size else 0,
                    "error_estimate_max": float(np.max(self.error_estimate)) if self.N.size else 0.0}
         return {"beta": self.beta, "problem": "Eq. 18 (scaled consistent rheology)"}, scalars, profiles
-
-    @property
-    def message(self) -> str:
-        text = f"{self.R.size} points resolved, N <= {int(np.max(self.N))}"
-        worst = int(np.argmax(self.error_estimate))
-        short = onset_shortfall(float(self.error_estimate[worst]), self.tol, float(self.R[worst]), 1.0)
-        return f"{text}; at R = {float(self.R[worst])!r}: {short}" if short else text
 
     def as_records(self) -> list[dict[str, float | int]]:
         return [
@@ -600,7 +598,7 @@ def froude_curve(
             err[i] = st.error_estimate  # relative, for g and so for Fr (a linear functional of g)
             states[i] = st
         _onset_values(Rv, beta, Fr, gs, err)
-    return FroudeCurve(Rv, Fr, gs, N, err, beta, tuple(states) if profiles else None, tol=tol)
+    return FroudeCurve(Rv, Fr, gs, N=N, error_estimate=err, beta=beta, states=tuple(states) if profiles else None, tol=tol)
 
 
 #: Points of the continuation that measure the onset expansion's third and fourth coefficients.

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -19,7 +20,7 @@ from ngf_spectral.results import Result
 __all__ = ["PhaseMap", "phase_map"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class PhaseMap(Result):
     """Fr over the flowing region of (theta, H) for the Jop rheology.
 
@@ -39,19 +40,18 @@ class PhaseMap(Result):
         Largest relative error of ``Fr``.
     """
 
+    record_report = {"N": "z_top", "error_estimate": "N"}
+
     theta_deg: np.ndarray
     H: np.ndarray
     Fr: np.ndarray
     hstop: np.ndarray
     z_top: float
-    N: int
-    error_estimate: float
 
-    converged = True  # every flow is resolved (ConvergenceError otherwise)
-
-    @property
-    def message(self) -> str:
-        return f"Fr on {self.H.shape[0]} x {self.H.shape[1]} (H, theta) points"
+    def _derive_report(self) -> dict[str, Any]:
+        # converged: every flow is resolved (ConvergenceError otherwise)
+        return {"converged": True,
+                "message": f"Fr on {self.H.shape[0]} x {self.H.shape[1]} (H, theta) points"}
 
 
 def phase_map(theta_deg: Sequence[float] | np.ndarray | None = None, n_H: int = 24, *, H_max: float = 60.0,
@@ -76,4 +76,4 @@ def phase_map(theta_deg: Sequence[float] | np.ndarray | None = None, n_H: int = 
         Fr[1:, j] = [f.Fr for f in flows]
         N = max(N, max(f.N for f in flows))
         err = max(err, max(f.error_estimate for f in flows))
-    return PhaseMap(th, H, Fr, hs, z_top, N, err)
+    return PhaseMap(th, H, Fr, hs, z_top, N=N, error_estimate=err)

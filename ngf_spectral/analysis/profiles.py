@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -25,7 +26,7 @@ __all__ = ["FIG4B_R", "ProfileSet", "profile_sets", "velocity_at"]
 FIG4B_R: tuple[float, ...] = (1.1, 1.9, 2.7, 4.1, 6.4, 20.0)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class ProfileSet(Result):
     """Velocity profiles at one angle for several H/H_stop (one ``z_top``).
 
@@ -43,6 +44,8 @@ class ProfileSet(Result):
         Relative error of each profile (of ``g``, and so of the velocity).
     """
 
+    record_report = {"N": "v_over_vs", "error_estimate": "N"}
+
     theta_deg: float
     z_top: float
     hstop_over_d: float
@@ -52,14 +55,11 @@ class ProfileSet(Result):
     surface_velocity: np.ndarray
     s: np.ndarray
     v_over_vs: np.ndarray
-    N: np.ndarray
-    error_estimate: np.ndarray
 
-    converged = True  # every state is resolved (ConvergenceError otherwise)
-
-    @property
-    def message(self) -> str:
-        return f"{self.R.size} profiles at theta = {self.theta_deg:g} deg"
+    def _derive_report(self) -> dict[str, Any]:
+        # converged: every state is resolved (ConvergenceError otherwise)
+        return {"converged": True,
+                "message": f"{self.R.size} profiles at theta = {self.theta_deg:g} deg"}
 
 
 def velocity_at(state: SteadyState, mu: float, z: np.ndarray) -> np.ndarray:
@@ -89,5 +89,5 @@ def profile_sets(theta_deg: float = 24.0, R: Sequence[float] = FIG4B_R, z_tops: 
             V.append(velocity_at(f.state, mu, s * f.H_over_d) / f.surface_velocity)
         out.append(ProfileSet(float(theta_deg), float(zt), hs, Rv.copy(), H, np.array([f.Fr for f in flows]),
                               np.array([f.surface_velocity for f in flows]), s, np.array(V),
-                              np.array([f.N for f in flows]), np.array([f.error_estimate for f in flows])))
+                              N=np.array([f.N for f in flows]), error_estimate=np.array([f.error_estimate for f in flows])))
     return out

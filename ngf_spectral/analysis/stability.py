@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -25,7 +26,7 @@ from ngf_spectral.solvers.eigen import spectrum
 __all__ = ["StabilityTable", "stability_exchange"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class StabilityTable(Result):
     """Leading growth rates against thickness at one angle.
 
@@ -48,22 +49,21 @@ class StabilityTable(Result):
     hstop_over_d : float
     """
 
+    record_report = {"error_estimate": "flowing_exists", "N": "error_estimate"}
+
     theta_deg: float
     H_over_d: np.ndarray
     R: np.ndarray
     static_growth_rate: np.ndarray
     flowing_growth_rate: np.ndarray
     flowing_exists: np.ndarray
-    error_estimate: np.ndarray
-    N: np.ndarray
     hstop_over_d: float
     version: str = __version__
 
-    converged = True  # every eigenvalue is resolved (ConvergenceError otherwise)
-
-    @property
-    def message(self) -> str:
-        return f"leading growth rates at {self.H_over_d.size} thicknesses, theta = {self.theta_deg:g} deg"
+    def _derive_report(self) -> dict[str, Any]:
+        # converged: every eigenvalue is resolved (ConvergenceError otherwise)
+        return {"converged": True,
+                "message": f"leading growth rates at {self.H_over_d.size} thicknesses, theta = {self.theta_deg:g} deg"}
 
 
 def stability_exchange(
@@ -112,4 +112,4 @@ def stability_exchange(
             flow[i], N[i] = s1.leading, s1.N
             err[i] = max(err[i], float(s1.error_estimate[0]))
     R = Hs / hs if math.isfinite(hs) and hs > 0 else np.full(Hs.size, np.inf)
-    return StabilityTable(float(theta_deg), Hs, R, static, flow, flowing, err, N, hs)
+    return StabilityTable(float(theta_deg), Hs, R, static, flow, flowing, error_estimate=err, N=N, hstop_over_d=hs)

@@ -56,7 +56,7 @@ __all__ = [
 
 
 # -- checks against the eigen solver and the BVP ----------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class RateCheck(Result):
     """A measured growth/decay rate against the eigen solver's leading ``sigma``.
 
@@ -74,28 +74,22 @@ class RateCheck(Result):
         Degree of the eigen solve.
     """
 
+    record_report = {"N": "relative_error"}
+
     evolution: Evolution
     fit: RateFit
     sigma: float
     sigma_error_estimate: float
     relative_error: float
-    N: int
 
-    @property
-    def converged(self) -> bool:
-        return self.evolution.converged
-
-    @property
-    def message(self) -> str:
-        return f"measured rate {self.fit.rate:.10g} against sigma = {self.sigma:.10g}"
-
-    @property
-    def error_estimate(self) -> float:
-        """Relative error of the measured rate: its discrepancy with the (far more accurate) eigenvalue."""
-        return self.relative_error + relative_error(self.sigma_error_estimate, self.sigma)
+    def _derive_report(self) -> dict[str, Any]:
+        # error_estimate: Relative error of the measured rate: its discrepancy with the (far more accurate) eigenvalue.
+        return {"converged": self.evolution.converged,
+                "message": f"measured rate {self.fit.rate:.10g} against sigma = {self.sigma:.10g}",
+                "error_estimate": self.relative_error + relative_error(self.sigma_error_estimate, self.sigma)}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class OnsetCheck(Result):
     """Growth from a small perturbation of ``g = 0`` and saturation on the flowing branch.
 
@@ -120,25 +114,15 @@ class OnsetCheck(Result):
     def evolution(self) -> Evolution:
         return self.growth.evolution
 
-    @property
-    def N(self) -> int:
-        return max(self.growth.N, self.evolution.N, self.steady.N)
-
-    @property
-    def converged(self) -> bool:
-        return self.growth.converged
-
-    @property
-    def message(self) -> str:
-        return f"grew at {self.growth.fit.rate:.6g}, saturated within {self.g_error:.2g} of the steady state"
-
-    @property
-    def error_estimate(self) -> float:
-        """Relative error of the saturated state against the continuation (and of the growth rate)."""
-        return max(self.growth.error_estimate, self.g_error)
+    def _derive_report(self) -> dict[str, Any]:
+        # error_estimate: Relative error of the saturated state against the continuation (and of the growth rate).
+        return {"N": max(self.growth.N, self.evolution.N, self.steady.N),
+                "converged": self.growth.converged,
+                "message": f"grew at {self.growth.fit.rate:.6g}, saturated within {self.g_error:.2g} of the steady state",
+                "error_estimate": max(self.growth.error_estimate, self.g_error)}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class Relaxation(Result):
     """The paper's route to a steady state: evolve Eq. 7 from the Bagnold profile.
 
@@ -170,28 +154,18 @@ class Relaxation(Result):
     approach: RateFit
     sigma_flowing: float
 
-    @property
-    def N(self) -> int:
-        return max(self.evolution.N, self.steady.N)
-
-    @property
-    def converged(self) -> bool:
-        return self.evolution.converged
-
-    @property
-    def message(self) -> str:
-        return f"steady at t = {self.t_steady:.6g} t0, within {self.g_error:.2g} of the continuation"
-
-    @property
-    def error_estimate(self) -> float:
-        """Relative difference of the relaxed state from the continuation's (the measured error)."""
-        return self.g_error
+    def _derive_report(self) -> dict[str, Any]:
+        # error_estimate: Relative difference of the relaxed state from the continuation's (the measured error).
+        return {"N": max(self.evolution.N, self.steady.N),
+                "converged": self.evolution.converged,
+                "message": f"steady at t = {self.t_steady:.6g} t0, within {self.g_error:.2g} of the continuation",
+                "error_estimate": self.g_error}
 
 
 def _rate_check(evo: Evolution, fit: RateFit, problem: FluidityProblem) -> RateCheck:
     sp = spectrum(problem, modes=1)
     sigma = sp.leading
-    return RateCheck(evo, fit, sigma, float(sp.growth_rate_errors[0]), abs(fit.rate - sigma) / abs(sigma), sp.N)
+    return RateCheck(evo, fit, sigma, float(sp.growth_rate_errors[0]), abs(fit.rate - sigma) / abs(sigma), N=sp.N)
 
 
 def decay_to_rest(
@@ -323,7 +297,7 @@ def relax_to_steady(
 
 
 # -- the paper's four transients at 24 deg (the transients figure and the main job) --------
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class Transients(Result):
     """The time-dependent checks of :mod:`ngf_spectral.solvers.dynamics` at theta = 24 deg (z_top = d/2).
 
@@ -349,21 +323,11 @@ class Transients(Result):
     def _parts(self) -> tuple[Any, ...]:
         return (self.stop, self.tilt, self.onset, self.relax)
 
-    @property
-    def N(self) -> int:
-        return max(p.N for p in self._parts())
-
-    @property
-    def converged(self) -> bool:
-        return all(p.converged for p in self._parts())
-
-    @property
-    def message(self) -> str:
-        return "four transients: stop, tilt, onset, relaxation"
-
-    @property
-    def error_estimate(self) -> float:
-        return max(p.error_estimate for p in self._parts())
+    def _derive_report(self) -> dict[str, Any]:
+        return {"N": max(p.N for p in self._parts()),
+                "converged": all(p.converged for p in self._parts()),
+                "message": "four transients: stop, tilt, onset, relaxation",
+                "error_estimate": max(p.error_estimate for p in self._parts())}
 
 
 def transient_checks(theta_deg: float = 24.0, *, H_stop_case: float = 2.0, H_tilt: float = 4.0,

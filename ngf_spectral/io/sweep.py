@@ -141,7 +141,7 @@ class PointOutcome(FrozenResult):
         return self.status == "ok"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class SweepResult(Result):
     """All outcomes of a sweep, in input order, with how it was run.
 
@@ -199,21 +199,11 @@ class SweepResult(Result):
                 continue  # a result without a report (a user's function returning a number)
         return out
 
-    @property
-    def N(self) -> int:
-        return max((r.N for r in self._reports()), default=0)
-
-    @property
-    def converged(self) -> bool:
-        return self.n_failed == 0 and all(r.converged for r in self._reports())
-
-    @property
-    def message(self) -> str:
-        return f"{len(self.outcomes) - self.n_failed} of {len(self.outcomes)} points succeeded"
-
-    @property
-    def error_estimate(self) -> float:
-        return max((r.error_estimate for r in self._reports()), default=0.0)
+    def _derive_report(self) -> dict[str, Any]:
+        return {"N": max((r.N for r in self._reports()), default=0),
+                "converged": self.n_failed == 0 and all(r.converged for r in self._reports()),
+                "message": f"{len(self.outcomes) - self.n_failed} of {len(self.outcomes)} points succeeded",
+                "error_estimate": max((r.error_estimate for r in self._reports()), default=0.0)}
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         """(parameters, scalars, columns) for :mod:`ngf_spectral.io.export`: one row per point."""

@@ -61,7 +61,7 @@ __all__ = ["NewtonReport", "SteadyState", "FactorCache", "newton", "residual", "
 
 _EPS = np.finfo(float).eps
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class SteadyState(Result):
     """A steady solution ``g(z)`` on a Chebyshev mesh, with its own error report.
 
@@ -89,9 +89,7 @@ class SteadyState(Result):
     problem: FluidityProblem
     mesh: Mesh
     u: np.ndarray
-    N: int
     coefficient_tail: float
-    error_estimate: float
     newton: NewtonReport
     resolution_history: list[tuple[int, bool, float]] = field(default_factory=list)
 
@@ -146,16 +144,12 @@ class SteadyState(Result):
         profiles = {"z": self.z, "g": self.g, "dg_dz": self.w, "integral_to_base": self.integral_to_base()}
         return self.problem.describe(), scalars, profiles
 
-    @property
-    def converged(self) -> bool:
-        """Newton converged on the final mesh (a state is returned only when resolved too)."""
-        return bool(self.newton.converged)
-
-    @property
-    def message(self) -> str:
-        return (f"resolved at N = {self.N} (Chebyshev tail {self.coefficient_tail:.1e} of max |g|), "
+    def _derive_report(self) -> dict[str, Any]:
+        # converged: Newton converged on the final mesh (a state is returned only when resolved too).
+        return {"converged": bool(self.newton.converged),
+                "message": f"resolved at N = {self.N} (Chebyshev tail {self.coefficient_tail:.1e} of max |g|), "
                 f"Newton {'converged' if self.newton.converged else 'did not converge'} "
-                f"in {self.newton.iterations} iterations")
+                f"in {self.newton.iterations} iterations"}
 
 
 # -- the discrete operator ----------------------------------------------------
@@ -436,7 +430,7 @@ def solve_from(
         u = mesh.transfer(u, finer)
         mesh = finer
     err = max(tail, report.error_estimate)
-    return SteadyState(mesh.problem, mesh, u, mesh.N, tail, err, report, history)
+    return SteadyState(mesh.problem, mesh, u, N=mesh.N, coefficient_tail=tail, error_estimate=err, newton=report, resolution_history=history)
 
 
 def newton_tolerance(tol: float) -> float:

@@ -256,7 +256,7 @@ def _weakly_nonlinear_state(family: Family, p_onset: float, eps: float, tol: flo
     _, tail = resolution(mesh, u, tol)
     err = max(2.0 * eps + 1e-14 / eps, tail)
     report = NewtonReport(True, 0, [], [], 0.0, err)
-    return SteadyState(problem, mesh, u, mesh.N, tail, err, report, [(mesh.N, True, tail)])
+    return SteadyState(problem, mesh, u, N=mesh.N, coefficient_tail=tail, error_estimate=err, newton=report, resolution_history=[(mesh.N, True, tail)])
 
 
 def _arc_weights(mesh: Mesh) -> np.ndarray:

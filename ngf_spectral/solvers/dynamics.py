@@ -259,7 +259,7 @@ class RateFit(FrozenResult):
     rms_residual: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class Evolution(Result):
     """A solution ``g(z, t)`` of the dynamics, at every integrator step.
 
@@ -293,6 +293,8 @@ class Evolution(Result):
         ``stats.message`` says why).
     """
 
+    record_report = {"N": "amplitude", "error_estimate": "N"}
+
     problem: FluidityProblem
     mu: float
     t: np.ndarray
@@ -300,19 +302,13 @@ class Evolution(Result):
     z: np.ndarray
     surface_velocity: np.ndarray
     amplitude: np.ndarray
-    N: int
-    error_estimate: float
     stats: IntegratorStats
     stop_reason: str
     mesh: Mesh = field(repr=False, compare=False, default=None)  # type: ignore[assignment]
 
-    @property
-    def converged(self) -> bool:
-        return self.stats.success
-
-    @property
-    def message(self) -> str:
-        return f"stopped on {self.stop_reason} at t = {self.t_final:.6g} after {self.stats.steps} steps"
+    def _derive_report(self) -> dict[str, Any]:
+        return {"converged": self.stats.success,
+                "message": f"stopped on {self.stop_reason} at t = {self.t_final:.6g} after {self.stats.steps} steps"}
 
     @property
     def g_final(self) -> np.ndarray:
@@ -621,5 +617,5 @@ def _evolution(sd: SemiDiscretisation, mu: float, rtol: float, method: str, run:
                             int(T.size - 1), int(c[0]), int(c[1]), int(c[2]), run.status, run.message)
     g_end = G[-1]
     _, spatial = cheb.piecewise_resolution(m.coefficients(g_end), rtol, max(float(np.max(np.abs(g_end))), _EPS))
-    return Evolution(sd.problem, mu, T, G, m.z.copy(), vs, amp_nodal, m.N, max(rtol, spatial), stats,
-                     run.reason, m)
+    return Evolution(sd.problem, mu, T, G, m.z.copy(), vs, amp_nodal, N=m.N, error_estimate=max(rtol, spatial), stats=stats,
+                     stop_reason=run.reason, mesh=m)

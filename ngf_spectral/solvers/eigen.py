@@ -41,7 +41,7 @@ __all__ = ["Spectrum", "spectrum", "growth_rate", "hstop_general", "hstop_chebys
 BaseState = Callable[[np.ndarray], np.ndarray]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class Spectrum(Result):
     """Leading eigenvalues of the linearised dynamics, all resolved.
 
@@ -72,12 +72,13 @@ class Spectrum(Result):
     growth_rates: np.ndarray
     eigenfunctions: np.ndarray
     z: np.ndarray
-    N: int
-    error_estimate: np.ndarray
     mesh: Mesh
     growth_rate_errors: np.ndarray
 
-    converged = True  # returned only when resolved
+    def _derive_report(self) -> dict[str, Any]:
+        # converged: returned only when resolved
+        return {"converged": True,
+                "message": f"{self.growth_rates.size} eigenvalues resolved at N = {self.N}"}
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         """The problem, the growth rates with their errors, and the eigenfunctions as columns."""
@@ -90,10 +91,6 @@ class Spectrum(Result):
         for j in range(self.eigenfunctions.shape[1]):
             modes[f"eigenfunction_{j + 1}"] = self.eigenfunctions[:, j]
         return params, scalars, modes
-
-    @property
-    def message(self) -> str:
-        return f"{self.growth_rates.size} eigenvalues resolved at N = {self.N}"
 
     @property
     def leading(self) -> float:

@@ -48,7 +48,7 @@ _EPS = float(np.finfo(float).eps)
 Family = Callable[[float], FluidityProblem]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class FoldPoint(Result):
     """The fold of a branch, from the extended system.
 
@@ -78,16 +78,14 @@ class FoldPoint(Result):
     a family in H, an angle for a family in theta.
     """
 
+    record_report = {"N": "mesh", "converged": "N", "message": "converged", "error_estimate": "residual_norm"}
+
     H: float
     u: np.ndarray = field(repr=False)
     v: np.ndarray = field(repr=False)
     mesh: Mesh = field(repr=False)
-    N: int
-    converged: bool
-    message: str
     iterations: int
     residual_norm: float
-    error_estimate: float
     H_coarse: float
     H_error: float
 
@@ -223,8 +221,8 @@ def locate_fold(family: Family, mesh: Mesh, u0: np.ndarray, H0: float, v0: np.nd
     happy, tail = resolution(fine.with_problem(family(H2)), u2, 1e-10)
     err = abs(H2 - H) + tol * H2
     msg = "fold located" if all(happy) else f"fold located, state under-resolved (tail {tail:.1e})"
-    return FoldPoint(H2, u2, v2, fine.with_problem(family(H2)), fine.N, True, msg, it2, res2,
-                     relative_error(err, H2), H, err)
+    return FoldPoint(H2, u2, v2, fine.with_problem(family(H2)), N=fine.N, converged=True, message=msg, iterations=it2, residual_norm=res2,
+                     error_estimate=relative_error(err, H2), H_coarse=H, H_error=err)
 
 
 def _null_guess(mesh: Mesh, u: np.ndarray) -> np.ndarray:
@@ -259,7 +257,7 @@ class TracePoint(FrozenResult):
         return self.mesh.split(self.u)[0]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class BranchTrace(Result):
     """A branch followed by :func:`trace_branch`.
 
@@ -269,13 +267,13 @@ class BranchTrace(Result):
     Chebyshev tails relative to max |g|, at least the corrector's ``tol``).
     """
 
+    record_report = {"N": "stop_reason", "converged": "N", "message": "converged", "error_estimate": "message"}
+
+    report_defaults = {"error_estimate": math.inf}
+
     points: list[TracePoint]
     turning_points: list[int]
     stop_reason: str
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float = math.inf
 
     @property
     def H(self) -> np.ndarray:
@@ -409,5 +407,5 @@ def trace_branch(
             break
         ds = min(ds_max, ds * (1.5 if it <= 3 else 1.0 if it <= 5 else 0.6))
     msg = reason if happy_all else f"{reason}; some points under-resolved at N = {mesh.N}"
-    return BranchTrace(pts, turning, reason, mesh.N, reason != "max_steps" and not reason.startswith("step fell"),
-                       msg, max(worst_tail, tol))
+    return BranchTrace(pts, turning, reason, N=mesh.N, converged=reason != "max_steps" and not reason.startswith("step fell"),
+                       message=msg, error_estimate=max(worst_tail, tol))

@@ -146,7 +146,7 @@ def hstop_log_slope(a: float, surface: RobinBC, base: RobinBC) -> float:
     return -0.5 * (1.0 + (_slope(surface.ell, k) + _slope(base.ell, k)) / t)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class StaticHstop(Result):
     """H_stop of a static layer with Robin ends, from the closed-form root of Eq. (*).
 
@@ -167,12 +167,12 @@ class StaticHstop(Result):
     message : str
     """
 
+    record_report = {"error_estimate": "hstop", "N": "omega", "converged": "N", "message": "converged"}
+
+    report_defaults = {"N": 0, "converged": True, "message": ""}
+
     hstop: float
-    error_estimate: float
     omega: float
-    N: int = 0
-    converged: bool = True
-    message: str = ""
 
 
 def static_hstop(problem: FluidityProblem) -> StaticHstop:
@@ -190,10 +190,10 @@ def static_hstop(problem: FluidityProblem) -> StaticHstop:
         raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
     a = problem.a
     if a <= 0:
-        return StaticHstop(math.inf, 0.0, math.nan,
+        return StaticHstop(math.inf, error_estimate=0.0, omega=math.nan,
                            message=f"a = {a!r} <= 0: the static layer is stable at every H (H_stop = inf)")
     if math.isinf(problem.surface.ell) and math.isinf(problem.base.ell):
-        return StaticHstop(0.0, 0.0, 0.0, message="Neumann at both ends: the uniform mode grows at kappa a "
+        return StaticHstop(0.0, error_estimate=0.0, omega=0.0, message="Neumann at both ends: the uniform mode grows at kappa a "
                            "for every H (H_stop = 0)")
     if not A_RANGE[0] <= a <= A_RANGE[1]:
         check.in_range("problem.a", a, *A_RANGE)  # raises, with the standard message
@@ -207,7 +207,7 @@ def static_hstop(problem: FluidityProblem) -> StaticHstop:
         raise ValueError(f"H_stop ~ {(omega / k) if omega else 0.0:.3g} underflows for a = {a!r}, ell_s = "
                          f"{problem.surface.ell!r}, ell_b = {problem.base.ell!r} (valid range: ell sqrt(a) "
                          f"<= 1e300 at one end at least)")
-    return StaticHstop(h, HSTOP_RTOL, omega, message=_ROOT_MESSAGE)
+    return StaticHstop(h, error_estimate=HSTOP_RTOL, omega=omega, message=_ROOT_MESSAGE)
 
 
 def _equation(t: np.ndarray, r_s: np.ndarray, r_b: np.ndarray, shift: float) -> tuple[np.ndarray, np.ndarray]:

@@ -102,15 +102,26 @@ class Mesh:
         mesh._attach(problem, grid)
         return mesh
 
+    # annotations of the attributes _attach sets (it bypasses the read-only guard below)
+    problem: FluidityProblem
+    grid: LayerGrid
+    #: number of Lobatto nodes (interfaces counted once per piece)
+    S: int
+    #: total polynomial degree, the resolution reported in results
+    N: int
+    layout: Layout
+
     def _attach(self, problem: FluidityProblem, grid: LayerGrid) -> None:
-        self.problem = problem
-        self.grid = grid
         # plain attributes: read in every residual evaluation
-        #: number of Lobatto nodes (interfaces counted once per piece)
-        self.S: int = grid.S
-        #: total polynomial degree, the resolution reported in results
-        self.N: int = grid.N
-        self.layout: Layout = grid.layout
+        for name, value in (("problem", problem), ("grid", grid), ("S", grid.S), ("N", grid.N),
+                            ("layout", grid.layout)):
+            object.__setattr__(self, name, value)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        # a mesh is part of the results built on it (``flow.state.mesh``): ``mesh.N = 3`` would
+        # silently contradict the state's own N and its nodal values.  (Cached properties write
+        # to __dict__ directly and are unaffected.)
+        raise AttributeError(f"a Mesh is read-only: cannot set {name!r} (build another mesh)")
 
     def __repr__(self) -> str:
         return f"Mesh({self.problem!r}, {self.grid!r})"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -29,7 +30,7 @@ __all__ = ["AsymptoticsComparison", "compare_with_numerics"]
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class AsymptoticsComparison(Result):
     """Continuation of Eq. 18 against the onset and tall-layer expansions.
 
@@ -55,6 +56,10 @@ class AsymptoticsComparison(Result):
         Largest degree of the branch states behind ``Fr_tall``.
     """
 
+    record_report = {"error_estimate": "shape", "N": "error_estimate"}
+
+    report_defaults = {"N": 0}
+
     beta: float
     R_onset: np.ndarray
     Fr_onset: np.ndarray
@@ -67,15 +72,12 @@ class AsymptoticsComparison(Result):
     curvature: CurvatureChange
     R_shape: np.ndarray
     shape: np.ndarray
-    error_estimate: np.ndarray
-    N: int = 0
     version: str = __version__
 
-    converged = True  # every state is resolved (ConvergenceError otherwise)
-
-    @property
-    def message(self) -> str:
-        return f"Eq. 18 continued to R = {float(self.R_tall[-1]):g} against both expansions"
+    def _derive_report(self) -> dict[str, Any]:
+        # converged: every state is resolved (ConvergenceError otherwise)
+        return {"converged": True,
+                "message": f"Eq. 18 continued to R = {float(self.R_tall[-1]):g} against both expansions"}
 
 
 @blas_capped

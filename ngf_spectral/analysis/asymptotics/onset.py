@@ -17,6 +17,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import mpmath as mp
 import numpy as np
@@ -38,7 +39,7 @@ __all__ = ["OnsetExpansion", "onset_expansion", "OnsetSlope", "onset_slope", "on
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class OnsetExpansion(Result):
     """Weakly nonlinear expansion of Eq. 18 at the bifurcation ``R = 1``.
 
@@ -68,6 +69,8 @@ class OnsetExpansion(Result):
         ``digits + 10`` (bounded below by double-precision rounding).
     """
 
+    record_report = {"error_estimate": "digits"}
+
     beta: float
     slope: float
     second: float
@@ -78,15 +81,13 @@ class OnsetExpansion(Result):
     profile_rate: float
     closed_forms: Mapping[str, str]
     digits: int
-    error_estimate: float
     version: str = __version__
 
-    N = 0  # closed forms (mpmath quadrature), no discretisation
-    converged = True
-
-    @property
-    def message(self) -> str:
-        return f"closed forms at {self.digits} digits"
+    def _derive_report(self) -> dict[str, Any]:
+        # N: closed forms (mpmath quadrature), no discretisation
+        return {"N": 0,
+                "converged": True,
+                "message": f"closed forms at {self.digits} digits"}
 
     def fr(self, R: float | np.ndarray) -> float | np.ndarray:
         """Two-term onset approximation of Fr(R)."""
@@ -210,7 +211,7 @@ def fr_onset(R: float | np.ndarray, beta: float = BETA_GLASS_BEADS) -> float | n
 
 
 # -- the dimensional problem, any Robin BCs and z_top ------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class OnsetSlope(Result):
     """Onset of a dimensional layer ``g'' + a g - b g^2/sqrt(z + z_top) = 0`` as H passes H_stop.
 
@@ -245,6 +246,8 @@ class OnsetSlope(Result):
         Relative change between ``digits`` and ``digits + 10``.
     """
 
+    record_report = {"error_estimate": "digits"}
+
     hstop_over_d: float
     omega: float
     delta: float
@@ -259,15 +262,13 @@ class OnsetSlope(Result):
     beta_eff: float | None
     closed_form: str
     digits: int
-    error_estimate: float
     version: str = __version__
 
-    N = 0  # closed forms (mpmath), no discretisation
-    converged = True
-
-    @property
-    def message(self) -> str:
-        return f"closed forms at {self.digits} digits"
+    def _derive_report(self) -> dict[str, Any]:
+        # N: closed forms (mpmath), no discretisation
+        return {"N": 0,
+                "converged": True,
+                "message": f"closed forms at {self.digits} digits"}
 
 
 def _boundary_phase(ell: float, sa: mp.mpf) -> mp.mpf:

@@ -12,6 +12,7 @@ import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
@@ -104,7 +105,7 @@ def bagnold_deviation_prediction(R: float) -> float:
     return max(float(vals[i]), float(-res.fun))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class ProfileDeviation(Result):
     """How the normalised velocity ``v/v(0)`` of Eq. 18 departs from the two limits.
 
@@ -127,21 +128,20 @@ class ProfileDeviation(Result):
         the normalised profiles).
     """
 
+    record_report = {"N": "bagnold_prediction", "error_estimate": "N"}
+
     R: np.ndarray
     cosine: np.ndarray
     bagnold: np.ndarray
     cosine_onset_rate: float
     cosine_tall_limit: float
     bagnold_prediction: np.ndarray
-    N: np.ndarray
-    error_estimate: np.ndarray
     version: str = __version__
 
-    converged = True  # every state is resolved (ConvergenceError otherwise)
-
-    @property
-    def message(self) -> str:
-        return f"profile deviations at {self.R.size} values of R"
+    def _derive_report(self) -> dict[str, Any]:
+        # converged: every state is resolved (ConvergenceError otherwise)
+        return {"converged": True,
+                "message": f"profile deviations at {self.R.size} values of R"}
 
 
 def _sin_minus_bagnold_sup() -> float:
@@ -203,7 +203,7 @@ def shape_measures(state: SteadyState) -> tuple[float, float]:
     return float(chord), float(quad)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class CurvatureChange(Result):
     """Where the normalised Eq. 18 profile turns from concave up to concave down.
 
@@ -222,18 +222,17 @@ class CurvatureChange(Result):
         error on the root, over ``R_chord``.
     """
 
+    record_report = {"N": "xtol", "error_estimate": "N"}
+
     R_chord: float
     R_quadratic: float
     xtol: float
-    N: int
-    error_estimate: float
     version: str = __version__
 
-    converged = True  # brentq converged (it raises otherwise)
-
-    @property
-    def message(self) -> str:
-        return f"curvature changes sign at R = {self.R_chord:.10g} (chord), {self.R_quadratic:.10g} (quadratic)"
+    def _derive_report(self) -> dict[str, Any]:
+        # converged: brentq converged (it raises otherwise)
+        return {"converged": True,
+                "message": f"curvature changes sign at R = {self.R_chord:.10g} (chord), {self.R_quadratic:.10g} (quadratic)"}
 
 
 def curvature_sign_change_R(*, beta: float = BETA_GLASS_BEADS, branch: Branch | None = None,

@@ -22,6 +22,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache, partial
 from types import MappingProxyType
+from typing import Any
 
 import mpmath as mp
 import numpy as np
@@ -59,7 +60,7 @@ def outer_coefficients(n: int) -> list[float]:
     return a
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class SurfaceLayer(Result):
     """The free-surface inner problem ``h'' + h - zeta^(-1/2) h^2 = 0``, ``h'(0) = 0``, ``h ~ sqrt(zeta)``.
 
@@ -88,21 +89,20 @@ class SurfaceLayer(Result):
         The same comparison in absolute terms, ``max(|dh0|, |dD|, tail)``.
     """
 
+    record_report = {"N": "L", "error_estimate": "N"}
+
     h0: float
     D: float
     L: float
-    N: int
-    error_estimate: float
     zeta: np.ndarray = field(repr=False)
     h: np.ndarray = field(repr=False)
     absolute_error: float = 0.0
     version: str = __version__
 
-    converged = True  # a Newton failure raises ConvergenceError
-
-    @property
-    def message(self) -> str:
-        return f"surface inner problem on zeta <= {self.L:g}, N = {self.N}"
+    def _derive_report(self) -> dict[str, Any]:
+        # converged: a Newton failure raises ConvergenceError
+        return {"converged": True,
+                "message": f"surface inner problem on zeta <= {self.L:g}, N = {self.N}"}
 
 
 @blas_capped
@@ -180,7 +180,7 @@ def surface_layer(L: float = 42.0, n: int = 96) -> SurfaceLayer:
     return SurfaceLayer(h0=h0, D=D, L=L, N=n, error_estimate=rel, zeta=zeta, h=h, absolute_error=err)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class BaseLayer(Result):
     """The base boundary layer ``X = Lambda (1 - z)`` to order ``Lambda^(-order)``.
 
@@ -208,20 +208,19 @@ class BaseLayer(Result):
         The same changes in absolute terms.
     """
 
+    record_report = {"N": "X_max", "error_estimate": "N"}
+
     B: tuple[float, ...]
     X_max: float
-    N: int
-    error_estimate: tuple[float, ...]
     X: np.ndarray = field(repr=False)
     W: np.ndarray = field(repr=False)
     B_errors: tuple[float, ...] = ()
     version: str = __version__
 
-    converged = True  # linear problems: one solve each
-
-    @property
-    def message(self) -> str:
-        return f"base-layer problems to order {len(self.B) - 1} on X <= {self.X_max:g}, N = {self.N}"
+    def _derive_report(self) -> dict[str, Any]:
+        # converged: linear problems: one solve each
+        return {"converged": True,
+                "message": f"base-layer problems to order {len(self.B) - 1} on X <= {self.X_max:g}, N = {self.N}"}
 
 
 def _binom(alpha: float, k: int) -> float:
@@ -289,7 +288,7 @@ def base_layer(order: int = 6, X_max: float = 80.0, n: int = 300) -> BaseLayer:
     return BaseLayer(B=tuple(B), X_max=X_max, N=n, error_estimate=rel, X=X, W=W, B_errors=err)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class TallLayerExpansion(Result):
     """``Fr = beta R - c0 + c1/R + c_{3/2}/R^(3/2) + c2/R^2 + ... + c6/R^6 + O(R^-7)`` (Eq. 18).
 
@@ -352,19 +351,12 @@ class TallLayerExpansion(Result):
     base: BaseLayer = field(repr=False)
     version: str = __version__
 
-    converged = True  # the inner problems raise ConvergenceError on failure
-
-    @property
-    def N(self) -> int:
-        return max(self.surface.N, self.base.N)
-
-    @property
-    def error_estimate(self) -> float:
-        return max(self.error_estimates.values())
-
-    @property
-    def message(self) -> str:
-        return f"tall-layer coefficients from the surface ({self.surface.N}) and base ({self.base.N}) layers"
+    def _derive_report(self) -> dict[str, Any]:
+        # converged: the inner problems raise ConvergenceError on failure
+        return {"N": max(self.surface.N, self.base.N),
+                "converged": True,
+                "message": f"tall-layer coefficients from the surface ({self.surface.N}) and base ({self.base.N}) layers",
+                "error_estimate": max(self.error_estimates.values())}
 
     def fr(self, R: float | np.ndarray, n_terms: int | None = None) -> float | np.ndarray:
         """Partial sum of the first ``n_terms`` terms (all nine by default)."""
