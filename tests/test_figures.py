@@ -15,6 +15,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
@@ -29,9 +30,11 @@ M = GLASS_BEADS
 
 
 def save(fig: Figure, path: Path) -> None:
-    assert isinstance(fig, Figure)
+    """Save ``fig`` (a pyplot figure, so that plt.show() and notebooks display it) and release it."""
+    assert isinstance(fig, Figure) and fig.number in plt.get_fignums()
     fig.savefig(path)
     assert path.stat().st_size > 5000
+    plt.close(fig)
 
 
 def test_hstop_curves_and_plot(tmp_path: Path) -> None:
@@ -44,6 +47,14 @@ def test_hstop_curves_and_plot(tmp_path: Path) -> None:
     assert c.robin[1.0] == pytest.approx(np.arctan(1 / k) / k, rel=1e-11)
     assert c.theta1_deg == pytest.approx(math.degrees(math.atan(M.mu_s)), rel=1e-15)
     save(fg.plot_hstop(c), tmp_path / "h.png")
+    # into the caller's axes: beside a panel of their own, nothing else created
+    fig, (mine, ax) = plt.subplots(1, 2)
+    before = plt.get_fignums()
+    assert fg.plot_hstop(c, ax=ax) is fig and plt.get_fignums() == before
+    assert len(ax.lines) >= 4 and not mine.lines  # Eq. 11, Eq. 14 (2), one Robin curve
+    with pytest.raises(ValueError, match="needs 1 matplotlib Axes"):
+        fg.plot_hstop(c, ax=[mine, ax])
+    save(fig, tmp_path / "h2.png")
 
 
 def test_profiles_normalised_and_plot(tmp_path: Path) -> None:
@@ -57,6 +68,14 @@ def test_profiles_normalised_and_plot(tmp_path: Path) -> None:
     slow = 1 - np.sin(0.5 * np.pi * ps.s)
     assert np.max(np.abs(ps.v_over_vs[0] - slow)) < 0.05
     save(fg.plot_profiles(sets), tmp_path / "p.png")
+    fig, axes = plt.subplots(2, 2)
+    assert fg.plot_profiles(sets, ax=axes[1, 1]) is fig and axes[1, 1].lines and not axes[0, 0].lines
+    with pytest.raises(ValueError, match=r"needs 1 matplotlib Axes.*None for a new figure"):
+        fg.plot_profiles(sets, ax=axes)
+    with pytest.raises(ValueError, match="needs 1 matplotlib Axes"):
+        fg.plot_profiles(sets, ax="left")
+    assert fig._suptitle is None  # the caller's figure keeps its own title
+    plt.close(fig)
 
 
 @pytest.fixture(scope="module")
@@ -135,8 +154,10 @@ def test_transients_plot(tmp_path: Path) -> None:
 
 def test_main_job_smoke(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "figs"
+    before = plt.get_fignums()
     assert main(["reproduce", "--small", "--out", str(out), "--formats", "png",
                  "--only", "fig2b_hstop", "fig4b_profiles"]) == 0
+    assert plt.get_fignums() == before  # the main job releases every figure it saved
     cap = capsys.readouterr()
     assert sorted(p.name for p in out.iterdir()) == ["fig2b_hstop.png", "fig4b_profiles.png"]
     progress = [line for line in cap.err.splitlines() if line.startswith("[")]

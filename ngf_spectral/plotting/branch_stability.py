@@ -3,21 +3,22 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ngf_spectral.analysis.stability import StabilityTable
-from ngf_spectral.plotting.style import new_figure
+from ngf_spectral.plotting.style import panels
 
 __all__ = ["plot_branch_stability"]
 
 
-def plot_branch_stability(table: StabilityTable) -> Figure:
+def plot_branch_stability(table: StabilityTable, *, ax: Axes | None = None) -> Figure:
     """Leading growth rates of ``g = 0`` and of the flowing state against H/H_stop.
 
-    ``table`` is a :class:`ngf_spectral.analysis.stability.StabilityTable`.
+    ``table`` is a :class:`ngf_spectral.analysis.stability.StabilityTable`.  Drawn into ``ax``
+    if given, else into a new pyplot figure; returns the figure.
     """
-    fig = new_figure(6.4, 4.4)
-    ax = fig.add_subplot()
+    fig, (ax,), _ = panels(ax, (1, 1), (6.4, 4.4))
     R = np.asarray(table.R)
     s0 = np.asarray(table.static_growth_rate)
     ax.plot(R[R <= 1], s0[R <= 1], "k-", lw=1.8, label="static state g = 0 (stable)")

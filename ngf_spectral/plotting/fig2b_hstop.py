@@ -5,20 +5,24 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ngf_spectral.analysis.hstop_curves import HstopCurves
 from ngf_spectral.model.rheology import hstop_empirical
-from ngf_spectral.plotting.style import new_figure
+from ngf_spectral.plotting.style import panels
 
 __all__ = ["plot_hstop"]
 
 
 def plot_hstop(curves: HstopCurves, *, data_angles: Sequence[float] = (21.5, 22.0, 22.5, 23.0, 24.0, 25.0,
-                                                                      26.0, 27.0, 28.0, 29.0, 30.0)) -> Figure:
-    """Fig. 2b: H_stop/d against theta, Eq. 11 (dashed) against the fit Eq. 14 (circles)."""
-    fig = new_figure(6.4, 4.6)
-    ax = fig.add_subplot()
+                                                                      26.0, 27.0, 28.0, 29.0, 30.0),
+              ax: Axes | None = None) -> Figure:
+    """Fig. 2b: H_stop/d against theta, Eq. 11 (dashed) against the fit Eq. 14 (circles).
+
+    Drawn into ``ax`` if given, else into a new pyplot figure; returns the figure.
+    """
+    fig, (ax,), _ = panels(ax, (1, 1), (6.4, 4.6))
     th = curves.theta_deg
     ax.plot(th, curves.eq11, "k--", lw=2, label="Eq. 11 (theory; Neumann surface, Dirichlet base)")
     da = np.asarray(data_angles, dtype=float)

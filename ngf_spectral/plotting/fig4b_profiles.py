@@ -4,19 +4,23 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ngf_spectral.analysis.profiles import ProfileSet
 from ngf_spectral.model.bagnold import bagnold_velocity
-from ngf_spectral.plotting.style import new_figure, sequence_colors
+from ngf_spectral.plotting.style import panels, sequence_colors
 
 __all__ = ["plot_profiles"]
 
 
-def plot_profiles(sets: Sequence[ProfileSet]) -> Figure:
-    """Fig. 4b: ``v/v_surface`` against depth ``z/H`` (free surface at the top), Bagnold dashed."""
-    fig = new_figure(4.0 * len(sets) + 1.2, 4.8)
-    axes = fig.subplots(1, len(sets), sharey=True, squeeze=False)[0]
+def plot_profiles(sets: Sequence[ProfileSet], *, ax: Sequence[Axes] | Axes | None = None) -> Figure:
+    """Fig. 4b: ``v/v_surface`` against depth ``z/H`` (free surface at the top), Bagnold dashed.
+
+    One panel per profile set: drawn into ``ax`` (as many Axes as sets) if given, else into a
+    new pyplot figure; returns the figure.
+    """
+    fig, axes, new = panels(ax, (1, len(sets)), (4.0 * len(sets) + 1.2, 4.8), sharey=True)
     for ax, ps in zip(axes, sets, strict=True):
         colors = sequence_colors(list(ps.R))
         for i, r in enumerate(ps.R):
@@ -31,5 +35,6 @@ def plot_profiles(sets: Sequence[ProfileSet]) -> Figure:
         ax.grid(alpha=0.3)
     axes[0].set_ylabel(r"depth below the free surface $z/H$")
     axes[-1].legend(fontsize=7.5, loc="lower right")
-    fig.suptitle(f"Fig. 4b: velocity profiles, $H_{{\\rm stop}}$ = {sets[0].hstop_over_d:.3g} d", fontsize=11)
+    if new:
+        fig.suptitle(f"Fig. 4b: velocity profiles, $H_{{\\rm stop}}$ = {sets[0].hstop_over_d:.3g} d", fontsize=11)
     return fig

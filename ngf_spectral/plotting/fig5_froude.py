@@ -2,32 +2,36 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ngf_spectral.analysis.collapse import CollapseMetrics, FroudeVariant
 from ngf_spectral.analysis.incline import FroudeCurve
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
-from ngf_spectral.plotting.style import angle_colors, marker_kwargs, new_figure
+from ngf_spectral.plotting.style import angle_colors, marker_kwargs, panels
 
 __all__ = ["plot_froude"]
 
 
 def plot_froude(variants: dict[str, FroudeVariant], *, exact: FroudeCurve | None = None,
-                beta: float = BETA_GLASS_BEADS, metrics: dict[str, CollapseMetrics] | None = None) -> Figure:
+                beta: float = BETA_GLASS_BEADS, metrics: dict[str, CollapseMetrics] | None = None,
+                ax: Sequence[Axes] | Axes | None = None) -> Figure:
     """Fig. 5a-c: Fr against H/H_stop for the six angles, with ``Fr = beta H/H_stop`` dashed.
 
     Panels: (a) Jop, H_stop from Eq. 11; (b) Jop, H_stop from Eq. 14; (c) the
     consistent rheology with exact B, z_top = d/2 (markers) and the exact
-    collapse Eq. 18 (z_top = 0, solid line, if ``exact`` is given).
+    collapse Eq. 18 (z_top = 0, solid line, if ``exact`` is given).  Drawn into ``ax`` (one
+    Axes per panel present) if given, else into a new pyplot figure; returns the figure.
     """
-    panels = [k for k in ("a", "b", "c") if k in variants]
-    fig = new_figure(4.3 * len(panels), 4.4)
-    axes = fig.subplots(1, len(panels), squeeze=False)[0]
+    present = [k for k in ("a", "b", "c") if k in variants]
+    fig, axes, _ = panels(ax, (1, len(present)), (4.3 * len(present), 4.4))
     titles = {"a": "(a) Jop rheology, $H_{\\rm stop}$ from Eq. 11",
               "b": "(b) Jop rheology, $H_{\\rm stop}$ from Eq. 14",
               "c": "(c) consistent rheology (Eq. 17), exact $B$"}
-    for ax, k in zip(axes, panels, strict=True):
+    for ax, k in zip(axes, present, strict=True):
         var = variants[k]
         colors = angle_colors([s.theta_deg for s in var.figure])
         rmax = 0.0

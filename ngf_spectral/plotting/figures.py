@@ -8,9 +8,10 @@ interactive use::
     from ngf_spectral.plotting import figures as fg
     fig = fg.plot_hstop(fg.hstop_curves())
 
-Every drawing function takes results and returns a
-:class:`matplotlib.figure.Figure` (no pyplot state; the caller chooses the
-backend).  Units: depths in d, velocities in sqrt(G d), growth rates in 1/t0,
+Every drawing function takes results and draws them into the caller's axes
+(``ax=``: one Axes, or one per panel) or, by default, into a new pyplot figure
+(``plt.show()`` and notebooks display it; ``plt.close(fig)`` releases it); it
+returns the :class:`matplotlib.figure.Figure` drawn into.  Units: depths in d, velocities in sqrt(G d), growth rates in 1/t0,
 time in t0.
 """
 

@@ -10,19 +10,22 @@ Data: :func:`ngf_spectral.analysis.flow_rule.flow_rule_comparison` (a
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ngf_spectral.analysis.flow_rule import FlowRuleComparison
+from ngf_spectral.plotting.style import panels
 
 if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
 __all__ = ["flow_rule_figure"]
 
 
-def flow_rule_figure(cmp: FlowRuleComparison) -> Figure:
+def flow_rule_figure(cmp: FlowRuleComparison, *, ax: Sequence[Axes] | np.ndarray | None = None) -> Figure:
     """Two panels: Fr(R) (rule and continuation) and ``|Fr_rule/Fr - 1|`` against R.
 
     Both panels use a log axis in ``R - 1`` (a log R axis squeezes the onset,
@@ -33,16 +36,15 @@ def flow_rule_figure(cmp: FlowRuleComparison) -> Figure:
     Parameters
     ----------
     cmp : FlowRuleComparison
+    ax : two matplotlib Axes, optional
+        Where to draw the two panels (default: a new pyplot figure).
 
     Returns
     -------
     matplotlib.figure.Figure
-        Agg-compatible (no pyplot state); nothing is written to disk.
+        The figure drawn into; nothing is written to disk.
     """
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(11, 4.6), layout="constrained")
-    ax0, ax1 = fig.subplots(1, 2)
+    fig, (ax0, ax1), _ = panels(ax, (1, 2), (11.0, 4.6))
     R = cmp.R
     ax0.loglog(R - 1.0, cmp.Fr_continuation, "o", ms=2.5, color="C0", label="continuation (Eq. 18)")
     ax0.loglog(R - 1.0, cmp.Fr_rule, "-", color="C3", lw=1.0, label="closed-form rule")

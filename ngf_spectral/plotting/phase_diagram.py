@@ -3,21 +3,25 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ngf_spectral.analysis.phase_map import PhaseMap
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
-from ngf_spectral.plotting.style import new_figure
+from ngf_spectral.plotting.style import panels
 
 __all__ = ["plot_phase"]
 
 
-def plot_phase(pm: PhaseMap) -> Figure:
-    """Flow / no-flow diagram in (theta, H/d) with filled contours of Fr (log levels)."""
+def plot_phase(pm: PhaseMap, *, ax: Axes | None = None) -> Figure:
+    """Flow / no-flow diagram in (theta, H/d) with filled contours of Fr (log levels).
+
+    Drawn into ``ax`` if given (its colour bar beside it), else into a new pyplot figure;
+    returns the figure.
+    """
     from matplotlib.colors import LogNorm
 
-    fig = new_figure(6.8, 4.8)
-    ax = fig.add_subplot()
+    fig, (ax,), _ = panels(ax, (1, 1), (6.8, 4.8))
     levels = np.array([0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0])
     T = np.broadcast_to(pm.theta_deg[None, :], pm.H.shape)
     Y = np.log10(pm.H)

@@ -73,7 +73,7 @@ from ngf_spectral.plotting.hysteresis_figure import (
 )
 from ngf_spectral.plotting.phase_diagram import plot_phase
 from ngf_spectral.plotting.spectral_convergence import plot_convergence
-from ngf_spectral.plotting.style import save_figure
+from ngf_spectral.plotting.style import close_figure, save_figure
 from ngf_spectral.plotting.transients_figure import plot_transients
 from ngf_spectral.results import FrozenResult
 
@@ -266,7 +266,9 @@ def make_all(
         if on_result is not None:
             on_result(job.name, results[job.name])
         t2 = time.perf_counter()
-        written = save_figure(job.draw(results[job.name]), out, job.name, formats)
+        fig = job.draw(results[job.name])
+        written = save_figure(fig, out, job.name, formats)
+        close_figure(fig)  # pyplot holds every figure it made until closed
         t3 = time.perf_counter()
         files.extend(written)
         compute_s[job.name], draw_s[job.name] = t1 - t0, t3 - t2

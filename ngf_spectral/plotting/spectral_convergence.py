@@ -3,18 +3,21 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ngf_spectral.analysis.convergence import ConvergenceStudy
-from ngf_spectral.plotting.style import new_figure
+from ngf_spectral.plotting.style import panels
 
 __all__ = ["plot_convergence"]
 
 
-def plot_convergence(cs: ConvergenceStudy) -> Figure:
-    """Error against N on a log-linear scale: a straight line is spectral (exponential) convergence."""
-    fig = new_figure(6.0, 4.4)
-    ax = fig.add_subplot()
+def plot_convergence(cs: ConvergenceStudy, *, ax: Axes | None = None) -> Figure:
+    """Error against N on a log-linear scale: a straight line is spectral (exponential) convergence.
+
+    Drawn into ``ax`` if given, else into a new pyplot figure; returns the figure.
+    """
+    fig, (ax,), _ = panels(ax, (1, 1), (6.0, 4.4))
     styles = ["C0o-", "C1s-", "C2^--"]
     for st, (label, e) in zip(styles, cs.errors.items(), strict=False):
         ok = np.isfinite(e) & (e > 0)

@@ -1,4 +1,11 @@
-"""Shared look of the figures: sizes, colours, the paper's Fig. 5 markers, saving."""
+"""Shared look of the figures: sizes, colours, the paper's Fig. 5 markers, saving; and where a
+figure function draws (:func:`panels`).
+
+Every figure function draws into the caller's axes when given ``ax=`` (one Axes, or as many as
+the figure has panels) and otherwise into a new pyplot figure (:func:`new_figure`), which
+``plt.show()`` and notebooks display; either way it returns the figure drawn into.  Pyplot
+keeps a figure until ``plt.close(fig)``: the main job closes each one once saved.
+"""
 
 from __future__ import annotations
 
@@ -6,9 +13,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-__all__ = ["MARKERS", "new_figure", "angle_colors", "sequence_colors", "marker_kwargs", "save_figure"]
+__all__ = ["MARKERS", "new_figure", "panels", "close_figure", "angle_colors", "sequence_colors",
+           "marker_kwargs", "save_figure"]
 
 #: Fig. 5 markers, as in the paper: 22.5 (+), 24 (square), 25.5 (circle),
 #: 27 (triangle up), 28.5 (triangle down), 30 (*).
@@ -16,7 +26,40 @@ MARKERS: dict[float, str] = {22.5: "+", 24.0: "s", 25.5: "o", 27.0: "^", 28.5: "
 
 
 def new_figure(width: float, height: float) -> Figure:
-    return Figure(figsize=(width, height), layout="constrained")
+    """A new pyplot figure (constrained layout), ``width`` x ``height`` inches."""
+    import matplotlib.pyplot as plt  # here, not at import: loading pyplot chooses a backend
+
+    return plt.figure(figsize=(width, height), layout="constrained")
+
+
+def panels(ax: Any, shape: tuple[int, int], size: tuple[float, float],
+           **subplots: Any) -> tuple[Figure, list[Axes], bool]:
+    """Where a figure function draws: ``(figure, axes, new)``.
+
+    ``ax`` is the caller's: None (a new pyplot figure of ``size`` inches with ``shape`` =
+    (rows, columns) panels, ``subplots`` passed on to ``Figure.subplots``), one Axes, or a
+    sequence or array of ``rows * columns`` Axes (the panels in reading order).  ``new`` says
+    whether the figure is this call's own (figure-wide decoration, a suptitle, goes only
+    there).  Any other ``ax`` is a ``ValueError`` naming what the figure needs.
+    """
+    count = shape[0] * shape[1]
+    if ax is None:
+        fig = new_figure(*size)
+        return fig, list(np.ravel(fig.subplots(*shape, squeeze=False, **subplots))), True
+    axes = [ax] if isinstance(ax, Axes) else list(np.ravel(np.asarray(ax, dtype=object)))
+    if len(axes) != count or not all(isinstance(a, Axes) for a in axes):
+        raise ValueError(f"ax = {ax!r} does not fit this figure: it needs {count} matplotlib Axes"
+                         f"{' (one per panel, in reading order)' if count > 1 else ''}, or None for a new figure")
+    root = axes[0].get_figure(root=True)
+    assert isinstance(root, Figure)  # an Axes always belongs to a figure
+    return root, axes, False
+
+
+def close_figure(fig: Figure) -> None:
+    """Release a figure from pyplot (nothing happens to one pyplot does not hold)."""
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
 
 
 def angle_colors(angles: Sequence[float]) -> dict[float, Any]:

@@ -2,19 +2,25 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ngf_spectral.analysis.transients import Transients
-from ngf_spectral.plotting.style import new_figure
+from ngf_spectral.plotting.style import panels
 
 __all__ = ["plot_transients"]
 
 
-def plot_transients(tr: Transients) -> Figure:
-    """Free-surface velocity against time: stopping, onset and saturation, relaxation from Bagnold."""
-    fig = new_figure(13.5, 4.4)
-    ax1, ax2, ax3 = fig.subplots(1, 3)
+def plot_transients(tr: Transients, *, ax: Sequence[Axes] | np.ndarray | None = None) -> Figure:
+    """Free-surface velocity against time: stopping, onset and saturation, relaxation from Bagnold.
+
+    Three panels: drawn into ``ax`` (three Axes) if given, else into a new pyplot figure;
+    returns the figure.
+    """
+    fig, (ax1, ax2, ax3), _ = panels(ax, (1, 3), (13.5, 4.4))
     for key, color in (("stop", "C0"), ("tilt", "C1")):
         rc = getattr(tr, key)
         ev = rc.evolution
