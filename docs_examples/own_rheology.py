@@ -34,7 +34,7 @@ mu = math.tan(math.radians(26.0))
 assert math.isclose(hs, 0.5 * math.pi * 0.48 / math.sqrt(0.9 * ((mu - 0.382) / 0.9) ** 2), rel_tol=1e-14)
 flow = solve_incline(rh, 26.0, 4 * hs)            # the rheology object carries its material
 print(f"power law: H_stop = {hs:.6g} d, Fr(4 H_stop) = {flow.Fr:.6g}, N = {flow.N}")
-sigma = spectrum(flow.state.problem, flow.state, modes=1).leading
+sigma = spectrum(flow, modes=1).leading
 assert flow.flowing and sigma < 0                 # the flowing state is stable
 print(rh.with_parameters(n=0.7, A=0.6))           # a changed copy: PowerLaw(Material(..., A=0.6, ...), c=0.9, n=0.7)
 try:

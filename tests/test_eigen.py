@@ -529,3 +529,33 @@ def test_exponential_convergence_sqrt_map() -> None:
     slope = np.polyfit(ns[pre], np.log(errs[pre]), 1)[0]
     assert slope < -1.2, (slope, errs)
     assert errs[-1] < 1e-13
+
+
+# -- spectrum(flow): the flowing state's own spectrum ----------------------------------------
+def test_spectrum_of_a_flow_is_that_of_its_state() -> None:
+    """spectrum(flow) linearises about flow.state on its problem.  Reference: the exchange of
+    stability at H_stop is transcritical, so just above onset the flowing state's leading rate
+    is minus the static state's (Eq. 10, closed form) up to O(H/H_stop - 1): measured 6.4e-2 e."""
+    from ngf_spectral import GLASS_BEADS, solve_incline
+
+    hs = JopRheology(GLASS_BEADS).hstop(24.0)
+    for e in (1e-2, 1e-3):
+        flow = solve_incline(GLASS_BEADS, 24.0, hs * (1 + e))
+        sp = spectrum(flow, modes=1)
+        assert sp == spectrum(flow.state.problem, flow.state, modes=1) == spectrum(flow.state, modes=1)
+        assert abs(sp.leading / -flow.static_growth_rate - 1) < 0.2 * e
+
+
+def test_spectrum_of_a_flow_refuses_what_it_cannot_answer() -> None:
+    from ngf_spectral import GLASS_BEADS, solve_incline
+
+    rest = solve_incline(GLASS_BEADS, 24.0, 2.0)
+    with pytest.raises(ValueError, match=r"at rest .* static_growth_rate = -0\.058") as info:
+        spectrum(rest)
+    assert "\n" not in str(info.value)
+    flow = solve_incline(GLASS_BEADS, 24.0, 10.0)
+    with pytest.raises(ValueError, match="base_state = .* conflicts") as info:
+        spectrum(flow, flow.state)
+    assert "\n" not in str(info.value)
+    with pytest.raises(ValueError, match="a FluidityProblem, a SteadyState or a flow"):
+        spectrum(3.0)  # type: ignore[arg-type]

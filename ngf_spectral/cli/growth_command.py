@@ -66,10 +66,9 @@ def run(args: argparse.Namespace) -> int:
         if not flow.flowing:
             raise ValueError(f"--H {args.H:g} is not above H_stop = {flow.hstop_over_d:.6g} d: "
                              "there is no flowing state (use --state static)")
-        assert flow.state is not None
         # The range is the steady solver's, H/H_stop <= 1e5 (solve_incline refuses beyond it): the
         # spectrum reuses the state's a-priori mesh, N = 357 at 1e5, about 2 s (measured, 2 cores).
-        spec = spectrum(flow.state.problem, flow.state, modes=args.modes, kx=args.kx)
+        spec = spectrum(flow, modes=args.modes, kx=args.kx)
         flowing = True
     out: dict[str, Any] = spec.as_dict()
     out.update(state=args.state, theta_deg=args.theta, H_over_d=args.H, kx=args.kx,

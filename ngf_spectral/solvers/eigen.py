@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import scipy.linalg as sla
@@ -32,6 +32,7 @@ from ngf_spectral.blas import blas_capped
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.results import Result, relative_error
+from ngf_spectral.solvers.bvp import SteadyState
 from ngf_spectral.solvers.static_layer import static_hstop
 from ngf_spectral.spectral.collocation import Mesh, build_mesh
 
@@ -101,6 +102,24 @@ class Spectrum(Result):
         return dict(self.record_parts()[1])
 
 
+def _problem_and_state(problem: Any, base_state: BaseState | None) -> tuple[FluidityProblem, BaseState | None]:
+    """The problem and base state :func:`spectrum` linearises about, from what it was given."""
+    if isinstance(problem, FluidityProblem):
+        return problem, base_state
+    state = problem if isinstance(problem, SteadyState) else getattr(problem, "state", problem)
+    if isinstance(state, SteadyState):
+        if base_state is not None:
+            raise ValueError(f"base_state = {check.show(base_state)} conflicts with the state {type(problem).__name__} carries: "
+                             "spectrum(flow) linearises about the flow's own state (leave base_state out)")
+        return state.problem, state
+    if state is None and hasattr(problem, "static_growth_rate"):
+        raise ValueError(f"problem = {type(problem).__name__} at rest (H_over_d = {problem.H_over_d!r} <= H_stop = "
+                         f"{problem.hstop_over_d!r}) carries no flowing state: the state at rest is g = 0, whose "
+                         f"leading growth rate is static_growth_rate = {problem.static_growth_rate!r}; its "
+                         "spectrum is spectrum(incline_problem(rheology, theta_deg, H_over_d))")
+    raise ValueError(f"problem must be a FluidityProblem, a SteadyState or a flow carrying one, got {check.show(problem)}")
+
+
 def mesh_eigenvalues(
     mesh: Mesh, g0: BaseState | None, kx: float, vectors: bool = True
 ) -> tuple[np.ndarray, np.ndarray | None]:
@@ -145,9 +164,17 @@ MODES_MAX = 100
 SIGMA_MAX = 1e300
 
 
+class FlowLike(Protocol):
+    """What :func:`spectrum` takes for a flow: anything carrying its steady state (an
+    :class:`~ngf_spectral.analysis.incline.InclineFlow`; ``state`` is None at rest)."""
+
+    @property
+    def state(self) -> SteadyState | None: ...
+
+
 @blas_capped
 def spectrum(
-    problem: FluidityProblem,
+    problem: FluidityProblem | SteadyState | FlowLike,
     base_state: BaseState | None = None,
     *,
     modes: int = 3,
@@ -161,7 +188,11 @@ def spectrum(
 
     Parameters
     ----------
-    problem : FluidityProblem
+    problem : FluidityProblem, SteadyState or a flow (InclineFlow)
+        The problem; or a steady state, or a flowing layer (``solve_incline``'s result), whose
+        own spectrum is wanted: ``spectrum(flow)`` linearises about ``flow.state`` on its problem
+        (then ``base_state`` is left out).  A layer at rest carries no state: a ``ValueError``
+        says so (its leading growth rate is ``flow.static_growth_rate``).
     base_state : callable z -> g0(z), optional
         The state linearised about; ``None`` is the static layer ``g = 0``.
     modes : int
@@ -195,8 +226,7 @@ def spectrum(
         If ``modes`` eigenvalues are not resolved within degree ``max_n``
         (the message says how many leading ones were).
     """
-    if not isinstance(problem, FluidityProblem):
-        raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
+    problem, base_state = _problem_and_state(problem, base_state)
     # 1/H^2 sets the eigenvalue scale: keep it representable
     check.in_range("problem.H", problem.H, 1e-100, 1e100)
     modes = check.integer("modes", modes, 1, MODES_MAX)
