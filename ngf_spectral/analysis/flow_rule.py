@@ -162,7 +162,7 @@ Z_TOP_HALF_CORRECTION: float = 0.086
 # =============================================================================
 # The constants
 # =============================================================================
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class FlowRuleConstants(Result):
     """Everything that defines the rule, per unit beta (``Fr = beta F``).
 
@@ -193,6 +193,8 @@ class FlowRuleConstants(Result):
         Equal to ``rel_error_bound`` (relative).
     """
 
+    record_report = {"N": "denominator", "converged": "closed_forms", "message": "converged", "error_estimate": "message"}
+
     sigma1: float
     sigma2: float
     gamma0: float
@@ -200,13 +202,9 @@ class FlowRuleConstants(Result):
     gamma3_2: float
     numerator: tuple[float, ...]
     denominator: tuple[float, ...]
-    N: int
     rel_error_bound: float
     worst_R: float
     closed_forms: Mapping[str, str]
-    converged: bool
-    message: str
-    error_estimate: float
     version: str = __version__
 
 
@@ -369,7 +367,7 @@ def flow_rule_derivative(R: float | np.ndarray | list[float],
 # =============================================================================
 # Inverse: R from Fr
 # =============================================================================
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class FlowRuleInverse(Result):
     """``R`` with ``Fr_rule(R) = Fr`` (the rule is strictly increasing, so R is unique).
 
@@ -389,14 +387,12 @@ class FlowRuleInverse(Result):
         ``|Fr_rule(R) - Fr|/Fr`` at the answer (round-off level).
     """
 
+    record_report = {"N": "beta", "converged": "N", "message": "converged", "error_estimate": "message"}
+
     Fr: float | np.ndarray
     R: float | np.ndarray
     error_bound: float | np.ndarray
     beta: float
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float | np.ndarray
     version: str = __version__
 
 
@@ -473,7 +469,7 @@ def flow_rule_inverse(Fr: float | np.ndarray | list[float], beta: float = BETA_G
 # =============================================================================
 # Dimensional rule and the experimentalist's inverse
 # =============================================================================
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class DimensionalFlowRule(Result):
     """``Fr(theta, H) = beta_eff(theta) F(H/H_stop(theta))`` for ``z_top = 0`` and the paper's BCs.
 
@@ -493,6 +489,8 @@ class DimensionalFlowRule(Result):
         The relative bound :data:`REL_ERROR_BOUND`.
     """
 
+    record_report = {"N": "rheology", "converged": "N", "message": "converged", "error_estimate": "message"}
+
     theta_deg: float
     H_over_d: float | np.ndarray
     R: float | np.ndarray
@@ -501,10 +499,6 @@ class DimensionalFlowRule(Result):
     hstop_over_d: float
     beta_eff: float
     rheology: str
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
     version: str = __version__
 
 
@@ -545,7 +539,7 @@ def flow_rule_dimensional(rheology: Rheology, theta_deg: float,
                                message="closed form (z_top = 0, paper BCs)", error_estimate=REL_ERROR_BOUND)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class ImpliedLayer(Result):
     """What a measured ``(<v>, H, theta)`` implies through the flow rule.
 
@@ -572,6 +566,8 @@ class ImpliedLayer(Result):
         Relative residual ``|Fr_rule/Fr - 1|`` at the answer.
     """
 
+    record_report = {"N": "A_error_bound", "converged": "N", "message": "converged", "error_estimate": "message"}
+
     v_mean: float
     H_over_d: float
     theta_deg: float
@@ -582,10 +578,6 @@ class ImpliedLayer(Result):
     R_error_bound: float
     hstop_error_bound: float
     A_error_bound: float
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
     version: str = __version__
 
 
@@ -717,7 +709,7 @@ def flow_rule_function(beta: float = BETA_GLASS_BEADS) -> Callable[[np.ndarray],
 # =============================================================================
 # Checking against the continuation, and fitting
 # =============================================================================
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class FlowRuleComparison(Result):
     """The rule against the continuation of Eq. 18 on a set of R.
 
@@ -741,6 +733,8 @@ class FlowRuleComparison(Result):
         Largest relative error estimate of the continuation.
     """
 
+    record_report = {"N": "beta", "converged": "N", "message": "converged", "error_estimate": "message"}
+
     R: np.ndarray
     Fr_continuation: np.ndarray
     Fr_rule: np.ndarray
@@ -750,10 +744,6 @@ class FlowRuleComparison(Result):
     worst_error: float
     bound: float
     beta: float
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
     version: str = __version__
 
 

@@ -76,7 +76,7 @@ from ngf_spectral.plotting.hysteresis_figure import (
 )
 from ngf_spectral.plotting.phase_diagram import plot_phase
 from ngf_spectral.plotting.spectral_convergence import plot_convergence
-from ngf_spectral.plotting.style import save_figure
+from ngf_spectral.plotting.style import close_figure, save_figure
 from ngf_spectral.plotting.transients_figure import plot_transients
 from ngf_spectral.results import FrozenResult
 
@@ -244,7 +244,9 @@ def draw_workers(requested: int | None = None) -> int:
 
 def _draw_job(job: FigureJob, result: Any, out: Path, formats: Sequence[str]) -> tuple[list[Path], float]:
     t0 = time.perf_counter()
-    written = save_figure(job.draw(result), out, job.name, formats)
+    fig = job.draw(result)
+    written = save_figure(fig, out, job.name, formats)
+    close_figure(fig)  # pyplot holds every figure it made until closed
     return written, time.perf_counter() - t0
 
 
