@@ -223,10 +223,11 @@ def _check_request(formats: Sequence[str], only: Sequence[str] | None) -> None:
 def draw_workers(requested: int | None = None) -> int:
     """How many processes draw figures while the main process computes (0: draw in line).
 
-    ``requested`` (or the environment variable ``NGF_SPECTRAL_DRAW_WORKERS``) wins; by default
-    one per core beyond the first, at most 4.  Drawing in workers needs the ``fork`` start
-    method (the child inherits the computed result: results holding mapping proxies do not
-    pickle), so on other platforms it is always 0.
+    ``requested`` (or the environment variable ``NGF_SPECTRAL_DRAW_WORKERS``) wins.  By default
+    one per *spare* core, at most 4: the cores less the load average (at least 1, this process),
+    so that a busy machine draws in line -- measured on a 2-core machine at load 7-10, a drawing
+    worker made the main job slower, not faster.  Drawing in workers needs the ``fork`` start
+    method (the child inherits the computed result), so on other platforms it is always 0.
     """
     import multiprocessing
 
@@ -239,7 +240,8 @@ def draw_workers(requested: int | None = None) -> int:
     if requested is not None:
         return max(int(requested), 0)
     cores = len(os.sched_getaffinity(0))
-    return min(max(cores - 1, 0), 4)
+    busy = max(round(os.getloadavg()[0]), 1)
+    return min(max(cores - busy, 0), 4)
 
 
 def _draw_job(job: FigureJob, result: Any, out: Path, formats: Sequence[str]) -> tuple[list[Path], float]:
