@@ -170,6 +170,24 @@ def test_hstop_below_hstart_and_subcritical(delta_mu: float, theta: float) -> No
     assert nf.subcritical and nf.c2_sign_closed_form == 1.0
 
 
+def test_curves_continue_the_fold_to_the_traced_values(point24: hy.HysteresisPoint) -> None:
+    """hysteresis_curves traces the first angle and continues the fold from it: each angle's
+    H_stop equals hstop_fold's (a full branch trace, then the fold Newton) to 1e-13 relative
+    (measured 2e-15), the continued points carry no trace; b and phi other than glass beads'
+    go through the canonical scale (thresholds independent of them, module notes)."""
+    th = [23.0, 24.0, 26.0]
+    c = hy.hysteresis_curves(RH, th)
+    assert c.converged and c.points[0].trace is not None
+    assert all(p.trace is None and p.fold is not None for p in c.points[1:])
+    assert c.hstop_over_d[1] == pytest.approx(point24.hstop_over_d, rel=1e-13)
+    for p in (c.points[0], c.points[2]):
+        assert p.hstop_over_d == pytest.approx(hy.hstop_fold(RH, p.theta_deg).hstop_over_d, rel=1e-13)
+    other = VelocityWeakeningRheology(GLASS_BEADS.replace(b=0.5, phi=0.4), 0.02)
+    c2 = hy.hysteresis_curves(other, th[:2])
+    assert c2.points[1].trace is None
+    assert np.allclose(c2.hstop_over_d, c.hstop_over_d[:2], rtol=1e-10, atol=0.0)
+
+
 def test_gap_closes_as_delta_mu_goes_to_zero() -> None:
     Hs = hy.hstart(RH, 24.0)[0]
     dms = (0.02, 0.01, 0.005, 0.0025)

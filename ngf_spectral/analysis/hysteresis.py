@@ -341,11 +341,10 @@ def _rescaled_fold(fold: FoldPoint, c: float, family: Callable[[float], Fluidity
     return dataclasses.replace(fold, u=fold.u * c, mesh=fold.mesh.with_problem(family(fold.H)))
 
 
-def _flowing_branch(rh: VelocityWeakeningRheology, theta_deg: float, *, H_top: float | None, z_top: float,
-                    surface: str | RobinBC, base: str | RobinBC, full: bool, ds_max: float) -> BranchTrace:
-    """:func:`flowing_branch` without the scaling."""
-    if rh.delta_mu == 0:
-        raise ValueError("delta_mu = 0 has no fold (the Jop law, supercritical): use ngf_spectral.analysis.incline")
+def _branch_start(rh: VelocityWeakeningRheology, theta_deg: float, H_top: float | None, z_top: float,
+                  surface: str | RobinBC, base: str | RobinBC) -> tuple[Mesh, np.ndarray, float]:
+    """``(mesh, u, H0)``: where a trace of the flowing branch starts (``3 H_start`` by default,
+    doubled until a flowing state is found); its mesh is kept along the trace and for the fold."""
     Hs, _ = hstart(rh, theta_deg, surface=surface, base=base)
     H0 = H_top if H_top is not None else (3.0 * Hs if math.isfinite(Hs) else 20.0)
     start = _upper_state(rh, theta_deg, H0, z_top, surface, base)
@@ -355,7 +354,15 @@ def _flowing_branch(rh: VelocityWeakeningRheology, theta_deg: float, *, H_top: f
     if start is None:
         raise ConvergenceError(f"no flowing state found at theta = {theta_deg:g} deg up to H = {H0:g} d",
                                suggestion="the angle may be below the thick-layer stopping angle (maxwell_angle)")
-    mesh, u = start
+    return start[0], start[1], H0
+
+
+def _flowing_branch(rh: VelocityWeakeningRheology, theta_deg: float, *, H_top: float | None, z_top: float,
+                    surface: str | RobinBC, base: str | RobinBC, full: bool, ds_max: float) -> BranchTrace:
+    """:func:`flowing_branch` without the scaling."""
+    if rh.delta_mu == 0:
+        raise ValueError("delta_mu = 0 has no fold (the Jop law, supercritical): use ngf_spectral.analysis.incline")
+    mesh, u, H0 = _branch_start(rh, theta_deg, H_top, z_top, surface, base)
     family = _problem(rh, theta_deg, H0, z_top, surface, base).with_H
     turned: list[int] = []
 
@@ -453,13 +460,53 @@ class HysteresisCurves(Result):
     parameters: dict[str, float]
 
 
+def _continued_fold(rh: VelocityWeakeningRheology, theta: float, prev: HysteresisPoint, z_top: float,
+                    surface: str | RobinBC, base: str | RobinBC) -> HysteresisPoint | None:
+    """:func:`hstop_fold` at ``theta`` without its branch trace, or None (then trace).
+
+    The fold Newton runs on the mesh the trace would keep (:func:`_branch_start`), started
+    from the fold ``prev`` found at a neighbouring angle instead of from the trace's turning
+    point: the same regular point of the same discrete extended system, so the same H_stop
+    to the Newton tolerance (measured on the main job's 40 angles: 2e-15 relative), without
+    the ~25 corrector steps and eigen-solves of a trace (issue 23).  None when Newton fails,
+    or lands on no fold of a flowing state below H_start.
+    """
+    Hs, Hs_err = hstart(rh, theta, surface=surface, base=base)
+    if prev.fold is None or rh.delta_mu == 0.0 or Hs == 0.0 or math.tan(math.radians(theta)) <= rh.mu_m:
+        return None
+    canon, c = canonical_scale(rh)
+    try:
+        mesh, _, H0 = _branch_start(canon, theta, None, z_top, surface, base)
+        family = _problem(canon, theta, H0, z_top, surface, base).with_H
+        H = prev.fold.H
+        m = mesh.with_problem(family(H))
+        fold = locate_fold(family, m, prev.fold.mesh.transfer(prev.fold.u / c, m), H,
+                           prev.fold.mesh.transfer(prev.fold.v, m))
+    except (ConvergenceError, ValueError):
+        return None
+    if not (fold.converged and 0.0 < fold.H < Hs):
+        return None
+    return HysteresisPoint(theta, Hs, fold.H, Hs_err, fold.H_error, METHOD_FOLD, N=fold.N, converged=fold.converged,
+                           message=fold.message, error_estimate=_relative(Hs, Hs_err, fold.H, fold.H_error),
+                           fold=_rescaled_fold(fold, c, _problem(rh, theta, 1.0, z_top, surface, base).with_H))
+
+
 def hysteresis_curves(rheology: VelocityWeakeningRheology, theta_deg: np.ndarray | list[float], *,
                       z_top: float = 0.5, surface: str | RobinBC = "neumann",
                       base: str | RobinBC = "dirichlet") -> HysteresisCurves:
-    """Both curves: :func:`hstop_fold` at every angle."""
+    """Both curves: :func:`hstop_fold` at every angle.
+
+    From the second angle on, the fold is continued from the previous angle's
+    (:func:`_continued_fold`: the same H_stop, ~8x faster, and no ``trace`` in the point);
+    where that fails the angle is traced like the first.
+    """
     rh = _check_rheology(rheology)
     th = np.atleast_1d(check.real_array("theta_deg", theta_deg)).astype(float)
-    pts = [hstop_fold(rh, float(t), z_top=z_top, surface=surface, base=base) for t in th]
+    pts: list[HysteresisPoint] = []
+    for t in th:
+        prev = next((p for p in reversed(pts) if p.fold is not None), None)
+        pt = _continued_fold(rh, float(t), prev, z_top, surface, base) if prev is not None else None
+        pts.append(pt if pt is not None else hstop_fold(rh, float(t), z_top=z_top, surface=surface, base=base))
     ok = all(p.converged for p in pts)
     errs = [p.error_estimate for p in pts if math.isfinite(p.error_estimate)]
     return HysteresisCurves(th, np.array([p.hstart_over_d for p in pts]), np.array([p.hstop_over_d for p in pts]),
