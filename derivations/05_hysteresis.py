@@ -127,8 +127,8 @@ tM, tM_err = hy.maxwell_angle(RH)
 mu_M, C = hy.thick_layer_constant(RH)
 print(f"theta_1 = {RH.theta_start_inf_deg:.4f} deg, theta_M = {tM:.6f} deg (+-{tM_err:.0e}), "
       f"arctan mu_m = {RH.theta_stop_inf_deg:.4f} deg;  C = {C:.6g}")
-for d in (0.3, 0.1, 0.03):
-    p = hy.hstop_fold(RH, tM + d)
+near = hy.hysteresis_curves(RH, [tM + d for d in (0.3, 0.1, 0.03)])  # the fold continued from angle to angle
+for d, p in zip((0.3, 0.1, 0.03), near.points, strict=True):
     x = math.tan(math.radians(tM + d)) - mu_M
     print(f"theta_M + {d:5.3f}: H_stop = {p.hstop_over_d:9.4f} d, H_stop (mu - mu_M)/C = "
           f"{p.hstop_over_d * x / C:.4f}, H_start = {p.hstart_over_d}")
@@ -143,8 +143,8 @@ print("between arctan mu_m and theta_M:", hy.hstop_fold(RH, 0.5 * (tM + RH.theta
 print(" delta_mu  theta  H_start/d  H_stop/d  H_stop/H_start")
 for dm in (0.01, 0.02):
     r = VelocityWeakeningRheology(GLASS_BEADS, dm)
-    for th in (22.0, 24.0, 26.0, 28.0):
-        p = hy.hstop_fold(r, th)
+    for p in hy.hysteresis_curves(r, [22.0, 24.0, 26.0, 28.0]).points:
+        th = p.theta_deg
         print(f"  {dm:5.3f}  {th:5.1f}  {p.hstart_over_d:9.5f}  {p.hstop_over_d:8.5f}  "
               f"{p.hstop_over_d / p.hstart_over_d:8.4f}")
     print(f"  {dm:5.3f}  thick layers: theta_start(inf) - theta_stop(inf) = "
