@@ -120,26 +120,37 @@ def material_from_args(args: argparse.Namespace) -> Material:
 
 def rheology_from_args(args: argparse.Namespace) -> Rheology:
     check_consistent_only(args.rheology, args.beta, args.B_const)
-    own = _rheology_params(getattr(args, "rheology_param", None))
-    if own and ":" not in args.rheology:
+    own = rheology_params(getattr(args, "rheology_param", None))
+    check_rheology_name(args.rheology, own)
+    return build_rheology(args.rheology, material_from_args(args), beta=args.beta, B=args.B_const, parameters=own)
+
+
+def check_rheology_name(name: str, own: Mapping[str, Any]) -> None:
+    """``--rheology NAME``: a built-in name, or ``package.module:ClassName`` (then a module in the
+    working directory is importable by name); ``--rheology-param`` (``own``) only with a class."""
+    if own and ":" not in name:
         raise ValueError(f"--rheology-param applies to your own rheology class (--rheology package.module:Class), "
-                         f"not to --rheology {args.rheology}")
-    if ":" not in args.rheology and args.rheology not in RHEOLOGY_NAMES:
-        raise ValueError(f"--rheology {args.rheology!r} is not one of {', '.join(RHEOLOGY_NAMES)} "
+                         f"not to --rheology {name}")
+    if ":" not in name and name not in RHEOLOGY_NAMES:
+        raise ValueError(f"--rheology {name!r} is not one of {', '.join(RHEOLOGY_NAMES)} "
                          "or package.module:ClassName")
-    if ":" in args.rheology and os.getcwd() not in sys.path:
+    if ":" in name and os.getcwd() not in sys.path:
         # as uvicorn and gunicorn do: a module in the working directory is importable by name
         sys.path.insert(0, os.getcwd())
-    material = material_from_args(args)
+
+
+def build_rheology(name: str, material: Material, *, beta: float | None, B: float | None,
+                   parameters: Mapping[str, float] | None) -> Rheology:
+    """:func:`make_rheology`, with an error about the user's class naming the ``--rheology`` flag."""
     try:
-        return make_rheology(args.rheology, material, beta=args.beta, B=args.B_const, parameters=own or None)
+        return make_rheology(name, material, beta=beta, B=B, parameters=parameters or None)
     except ValueError as exc:
         if str(exc).startswith("rheology = "):  # about the user's class: name the flag
             raise ValueError(f"--rheology: {exc}") from None
         raise
 
 
-def _rheology_params(items: list[str] | None) -> dict[str, float]:
+def rheology_params(items: list[str] | None) -> dict[str, float]:
     """``--rheology-param NAME=VALUE`` (repeatable) as a mapping of floats."""
     out: dict[str, float] = {}
     for item in items or []:

@@ -12,17 +12,20 @@ from ngf_spectral.cli.common import (
     Z_TOP_DEFAULT,
     add_command,
     add_output_arguments,
+    build_rheology,
     check_consistent_only,
     check_degrees,
     check_outputs,
+    check_rheology_name,
     print_json,
     print_table,
     progress_enabled,
     record,
+    rheology_params,
     write_output,
 )
 from ngf_spectral.model.problem import parse_bc
-from ngf_spectral.model.rheology import GLASS_BEADS, RHEOLOGY_NAMES, make_rheology
+from ngf_spectral.model.rheology import GLASS_BEADS
 
 #: material flags: (dest, keyword of incline_point)
 _MATERIAL = (("mu_s", "mu_s"), ("mu2", "mu2"), ("b", "b"), ("A", "A"), ("phi", "phi"))
@@ -40,13 +43,20 @@ def register(sub: argparse._SubParsersAction) -> None:
         "a single angle are faster with one continuation (Python: incline_curve). A progress bar "
         "shows on a terminal (with the optional tqdm: pip install \".[progress]\").",
         examples=["ngf-spectral sweep --theta 22.5 25.5 28.5 --H 10 20 40 --A 0.4 0.48 --csv sweep.csv",
-                  "ngf-spectral sweep --theta 24 --H 10 --rheology consistent --beta 0.12 0.136 --json"],
+                  "ngf-spectral sweep --theta 24 --H 10 --rheology consistent --beta 0.12 0.136 --json",
+                  "ngf-spectral sweep --theta 26 --H 10 20 --rheology mymodule:PowerLaw --rheology-param n=0.5,0.7"],
         units="as 'incline': lengths in grain diameters d, velocities in sqrt(G d), Fr dimensionless, "
               "seconds of wall time per point",
     )
     p.add_argument("--theta", type=float, nargs="+", required=True, metavar="DEG", help="angles in degrees")
     p.add_argument("--H", type=float, nargs="+", required=True, metavar="H_OVER_D", help="thicknesses in d")
-    p.add_argument("--rheology", nargs="+", choices=RHEOLOGY_NAMES, default=["jop"], help="rheologies")
+    p.add_argument("--rheology", nargs="+", default=["jop"], metavar="NAME",
+                   help="rheologies: jop (default), linear, consistent, or your own Rheology subclass as "
+                        "package.module:ClassName (importable; see README, 'Your own rheology')")
+    p.add_argument("--rheology-param", action="append", default=None, metavar="NAME=VALUE[,VALUE...]",
+                   dest="rheology_param",
+                   help="a parameter of your own rheology class (repeat for several); several values, comma "
+                        "separated, span a grid axis, e.g. --rheology-param n=0.5,0.7")
     for dest, _ in _MATERIAL:
         flag = "--mu-s" if dest == "mu_s" else f"--{dest}"
         p.add_argument(flag, type=float, nargs="+", default=None, dest=dest,
@@ -86,8 +96,16 @@ def _points(args: argparse.Namespace) -> list[dict[str, Any]]:
         values = getattr(args, dest)
         if values is not None:
             axes[key] = values
+    own = _own_parameter_axes(args.rheology_param)
     for rh in args.rheology:
         check_consistent_only(rh, args.beta, args.B_const)
+        check_rheology_name(rh, own)
+    clash = sorted(set(own) & ({k for _, k in _MATERIAL} | {"theta_deg", "H_over_d", "rheology", "beta", "B",
+                                                               "z_top", "surface", "base", "tol", "profiles"}))
+    if clash:
+        raise ValueError(f"--rheology-param {clash[0]}: the sweep has an input of that name already (a material "
+                         "parameter has its own flag, e.g. --A; a rheology parameter needs a name of its own)")
+    axes.update(own)
     if args.beta is not None:
         axes["beta"] = args.beta
     if args.B_const is not None:
@@ -99,15 +117,31 @@ def _points(args: argparse.Namespace) -> list[dict[str, Any]]:
     tol = check.tolerance("tol", args.tol)
     seen: set[tuple[Any, ...]] = set()
     for pt in pts:  # every material combination must be valid
-        combo = tuple(pt.get(k) for _, k in _MATERIAL) + (pt["rheology"], pt.get("beta"), pt.get("B"))
+        combo = (tuple(pt.get(k) for _, k in _MATERIAL) + (pt["rheology"], pt.get("beta"), pt.get("B"))
+                 + tuple(pt[k] for k in own))
         if combo not in seen:
             seen.add(combo)
             changes = {k: pt[k] for _, k in _MATERIAL if k in pt}
-            make_rheology(pt["rheology"], GLASS_BEADS.replace(**changes), beta=pt.get("beta"), B=pt.get("B"))
+            build_rheology(pt["rheology"], GLASS_BEADS.replace(**changes), beta=pt.get("beta"), B=pt.get("B"),
+                           parameters={k: pt[k] for k in own})
         pt["tol"] = tol
         if args.profiles:
             pt["profiles"] = True
     return pts
+
+
+def _own_parameter_axes(items: list[str] | None) -> dict[str, list[float]]:
+    """``--rheology-param NAME=VALUE[,VALUE...]`` (repeatable, one name once) as grid axes."""
+    axes: dict[str, list[float]] = {}
+    for item in items or []:
+        name, _, values = item.partition("=")
+        parsed = [rheology_params([f"{name}={v}"]) for v in values.split(",")] if values else [rheology_params([item])]
+        key = next(iter(parsed[0]))
+        if key in axes:
+            raise ValueError(f"--rheology-param {key} is given twice: give its values once, comma separated "
+                             f"(--rheology-param {key}=V1,V2)")
+        axes[key] = [p[key] for p in parsed]
+    return axes
 
 
 def _executor(args: argparse.Namespace) -> cf.Executor:

@@ -505,19 +505,22 @@ def _material(mu_s: float | None, mu2: float | None, b: float | None, A: float |
 
 
 def _point_rheology(rheology: str | Rheology, material_changes: dict[str, float | None],
-                    beta: float | None = None, B: float | None = None) -> Rheology:
-    """A sweep point's rheology: a name with material overrides, or a (picklable) Rheology object.
+                    beta: float | None = None, B: float | None = None,
+                    parameters: Mapping[str, float] | None = None) -> Rheology:
+    """A sweep point's rheology: a name (``"jop"``, or a user's ``"package.module:Class"`` with
+    its own ``parameters``) with material overrides, or a (picklable) Rheology object.
 
     An object carries its material and parameters: overrides given with it would be
     ignored, so they are an error (use ``rheology.with_parameters(...)`` per point).
     """
     if isinstance(rheology, Rheology):
-        given = sorted(k for k, v in material_changes.items() if v is not None)
+        given = sorted(k for k, v in {**material_changes, **(parameters or {})}.items() if v is not None)
         if given:
             raise ValueError(f"{', '.join(given)} given with the rheology object {rheology!r}: it carries its "
                              "material; pass rheology.with_parameters(...) instead")
         return resolve_rheology(rheology, None, beta=beta, B=B)
-    return make_rheology(rheology, _material(**material_changes), beta=beta, B=B)  # type: ignore[arg-type]
+    return make_rheology(rheology, _material(**material_changes), beta=beta, B=B,  # type: ignore[arg-type]
+                         parameters=parameters or None)
 
 
 def incline_point(
@@ -537,11 +540,15 @@ def incline_point(
     beta: float | None = None,
     B: float | None = None,
     profiles: bool = False,
+    **rheology_parameters: float,
 ) -> dict[str, Any]:
     """One steady incline state as a plain record (for sweeps).
 
-    ``rheology`` is a name (material parameters default to glass beads, ``GLASS_BEADS``)
-    or any picklable :class:`Rheology` object (which carries its material); the record
+    ``rheology`` is a name (material parameters default to glass beads, ``GLASS_BEADS``) --
+    ``"jop"``, ``"linear"``, ``"consistent"``, or a user's ``"package.module:ClassName"``, whose
+    own parameters are the remaining keywords (``c=0.9, n=0.5``, by
+    :meth:`Rheology.parameters`' names) -- or any picklable :class:`Rheology` object (which
+    carries its material and parameters); the record
     is :func:`ngf_spectral.io.export.to_record` of the :class:`InclineFlow` with
     every input in ``parameters`` -- small, picklable and reproducible.
     ``profiles=True`` keeps z, g, shear rate and velocity.
@@ -549,7 +556,7 @@ def incline_point(
     from ngf_spectral.analysis.incline import solve_incline
     from ngf_spectral.io.export import to_record
 
-    rh = _point_rheology(rheology, dict(mu_s=mu_s, mu2=mu2, b=b, A=A, phi=phi), beta, B)
+    rh = _point_rheology(rheology, dict(mu_s=mu_s, mu2=mu2, b=b, A=A, phi=phi), beta, B, rheology_parameters)
     flow = solve_incline(rh, theta_deg, H_over_d, z_top=z_top, surface=surface, base=base, tol=tol)
     return to_record(flow, profiles=profiles, parameters={**_describe(rh), "tol": tol})
 
