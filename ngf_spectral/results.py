@@ -37,7 +37,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-__all__ = ["FrozenResult", "Result", "Report", "REPORT_FIELDS", "ERROR_ESTIMATE_MEANING", "report_of",
+__all__ = ["FrozenResult", "Result", "ReadOnlyAttributes", "Report", "REPORT_FIELDS", "ERROR_ESTIMATE_MEANING", "report_of",
            "dataclass_parts", "readonly", "deep_readonly", "thawed", "values_equal", "summary", "relative_error",
            "UNSET"]
 
@@ -78,8 +78,9 @@ def thawed(value: Any) -> Any:
 
 
 class FrozenResult:
-    """Mixin for frozen result dataclasses: every field deeply read-only (see the module docstring),
-    also after pickling and deep copying.
+    """Mixin for frozen result dataclasses (declared ``@dataclass(frozen=True, eq=False)``): every
+    field deeply read-only (see the module docstring), also after pickling and deep copying, and
+    ``==`` by value (:func:`values_equal`).
 
     A subclass with a ``__post_init__`` of its own calls ``super().__post_init__()`` last.
     """
@@ -101,11 +102,41 @@ class FrozenResult:
         for name, value in state.items():
             object.__setattr__(self, name, deep_readonly(value))
 
+    # value equality (:func:`values_equal`); a subclass is declared with eq=False to keep it
+    def __eq__(self, other: object) -> bool:
+        if type(other) is not type(self):
+            return NotImplemented
+        return values_equal(self, other)
+
+    __hash__ = None  # type: ignore[assignment]  # value equality over arrays: not hashable
+
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         """``(parameters, scalars, profile columns)``: what :func:`ngf_spectral.io.export.to_record`
         writes of this result (:func:`dataclass_parts`; a result type with a layout of its
         own overrides it)."""
         return dataclass_parts(self)
+
+
+class ReadOnlyAttributes:
+    """Mixin for the plain (non-dataclass) objects a result holds -- a mesh, its grid, its basis:
+    the constructor sets the attributes through :meth:`_set_attributes`, and assignment is refused
+    afterwards, so that ``flow.state.mesh.N = 3`` cannot contradict the state built on it.
+    Cached properties (caches, written to ``__dict__`` directly) are unaffected; a pickled or
+    copied one keeps its arrays read-only."""
+
+    def _set_attributes(self, **values: Any) -> None:
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"a {type(self).__name__} is read-only: cannot set {name!r} (build another one)")
+
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(f"a {type(self).__name__} is read-only: cannot delete {name!r}")
+
+    def __setstate__(self, state: Mapping[str, Any]) -> None:
+        # pickle and deepcopy restore the attributes here; NumPy hands the arrays back writable
+        self._set_attributes(**{k: readonly(v) if isinstance(v, np.ndarray) else v for k, v in state.items()})
 
 
 def dataclass_parts(obj: Any) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
@@ -274,14 +305,6 @@ class Result(FrozenResult):
     def report(self) -> Report:
         """The four report fields reduced to scalars (largest N, largest error)."""
         return report_of(self)
-
-    # -- value semantics -------------------------------------------------------------------
-    def __eq__(self, other: object) -> bool:
-        if type(other) is not type(self):
-            return NotImplemented
-        return values_equal(self, other)
-
-    __hash__ = None  # type: ignore[assignment]  # value equality over arrays: not hashable
 
     def __repr__(self) -> str:
         return summary(self)

@@ -331,6 +331,10 @@ import pickle  # noqa: E402
 from test_results_immutable import reachable  # noqa: E402
 
 from ngf_spectral.results import REPORT_FIELDS as BASE_REPORT_FIELDS  # noqa: E402
+from ngf_spectral.results import FrozenResult  # noqa: E402
+
+PART_TYPES = [c for c in _package_classes() if issubclass(c, FrozenResult) and not issubclass(c, Result)
+              and c is not FrozenResult]
 
 
 def test_report_fields_are_declared_once_in_the_base() -> None:
@@ -375,15 +379,16 @@ def _synthetic_value(annotation: str, name: str) -> object:
     return None
 
 
-def _synthetic(cls: type) -> Result:
+def _synthetic(cls: type) -> FrozenResult:
     """An instance of ``cls`` with stand-in fields, built the way unpickling builds one (no
     __post_init__: the values need not be consistent, only of the declared kinds)."""
     hints = {}
     for c in reversed(cls.__mro__):
         hints.update(vars(c).get("__annotations__", {}))
     state = {f.name: _synthetic_value(str(hints.get(f.name, "")), f.name) for f in dataclasses.fields(cls)}
-    state.update(N=24, converged=True, message="resolved at N = 24", error_estimate=np.array([1e-12, np.nan]),
-                 status=None)
+    if issubclass(cls, Result):
+        state.update(N=24, converged=True, message="resolved at N = 24", error_estimate=np.array([1e-12, np.nan]),
+                     status=None)
     obj = cls.__new__(cls)
     obj.__setstate__(state)
     return obj
@@ -413,6 +418,18 @@ def test_every_result_type_pickles_copies_compares_and_prints(cls: type) -> None
     result = _synthetic(cls)
     _check_value_semantics(result)
     assert any(isinstance(p, np.ndarray) for p in reachable(result))  # the check saw arrays
+
+
+@pytest.mark.parametrize("cls", PART_TYPES, ids=lambda c: c.__name__)
+def test_every_part_of_a_result_pickles_copies_and_compares(cls: type) -> None:
+    """The frozen parts of results (Newton reports, sweep outcomes, H_stop data, ...) compare by
+    value too (a dataclass's own == fails on arrays) and stay read-only through pickling."""
+    assert cls.__eq__ is FrozenResult.__eq__ and cls.__hash__ is None, cls.__name__
+    part = _synthetic(cls)
+    for twin in (pickle.loads(pickle.dumps(part)), copy.deepcopy(part)):
+        assert twin == part
+        assert not any(isinstance(p, dict | list) or isinstance(p, np.ndarray) and p.flags.writeable
+                       for p in reachable(twin))
 
 
 @pytest.fixture(scope="module")
@@ -478,10 +495,17 @@ def test_a_fit_and_a_sweep_come_back_from_a_process_pool(real_results: dict[str,
 
 
 def test_nested_mesh_is_not_assignable(real_results: dict[str, object]) -> None:
+    """The plain objects inside a result (mesh, grid, basis) refuse assignment, also after a copy."""
     state = real_results["state"]
-    with pytest.raises(AttributeError, match="read-only"):
-        state.mesh.N = 3  # type: ignore[attr-defined]
-    assert state.mesh.N == state.N  # type: ignore[attr-defined]
+    for mesh in (state.mesh, copy.deepcopy(state).mesh, pickle.loads(pickle.dumps(state)).mesh):  # type: ignore[attr-defined]
+        for part in (mesh, mesh.grid, mesh.grid.basis):
+            with pytest.raises(AttributeError, match="read-only: cannot set 'N'"):
+                part.N = 3
+            with pytest.raises(AttributeError, match="read-only"):
+                del part.N
+            assert part.N == state.N  # type: ignore[attr-defined]
+        with pytest.raises(ValueError, match="read-only"):
+            mesh.grid.basis.breakpoints[0] = 0.5
 
 
 def test_repr_is_short_and_names_the_report(real_results: dict[str, object]) -> None:

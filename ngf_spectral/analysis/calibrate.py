@@ -125,7 +125,7 @@ class DataError(ValueError):
 
 
 # -- data ---------------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class HstopData(FrozenResult):
     """Validated H_stop(theta) measurements.
 

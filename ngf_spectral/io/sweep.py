@@ -108,7 +108,7 @@ def grid(**axes: Any) -> list[dict[str, Any]]:
 
 
 # -- results ----------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PointOutcome(FrozenResult):
     """What happened at one point of a sweep.
 

@@ -84,7 +84,7 @@ log = logging.getLogger(__name__)
 FORMATS = ("png", "pdf", "svg")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FroudeFigureData(FrozenResult):
     """What Fig. 5 shows: the three variants, their collapse metrics and Eq. 18's exact curve."""
 
@@ -170,7 +170,7 @@ FIGURE_JOBS: tuple[FigureJob, ...] = (
 FIGURE_NAMES: tuple[str, ...] = tuple(job.name for job in FIGURE_JOBS)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Reproduction(FrozenResult):
     """What :func:`make_all` computed and wrote.
 

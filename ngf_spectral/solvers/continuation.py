@@ -73,7 +73,7 @@ _NPRED = 4
 _BATCH = 16
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BranchPoint(FrozenResult):
     """One accepted point of a branch."""
 

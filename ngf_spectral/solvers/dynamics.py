@@ -217,7 +217,7 @@ def semi_discretise(problem: FluidityProblem, mesh: Mesh | None = None, *, n: in
 
 # -- initial conditions ---------------------------------------------------------
 # -- results ----------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class IntegratorStats(FrozenResult):
     """What the stiff integrator did (from ``scipy.integrate.solve_ivp``)."""
 
@@ -236,7 +236,7 @@ class IntegratorStats(FrozenResult):
         return self.status >= 0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RateFit(FrozenResult):
     """Least-squares slope of ``log amplitude`` against ``t`` over a window.
 

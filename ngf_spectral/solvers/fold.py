@@ -242,7 +242,7 @@ def leading_eigenvalue(mesh: Mesh, u: np.ndarray) -> float:
     return float(vals[0].real)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TracePoint(FrozenResult):
     """One point of :func:`trace_branch`: thickness, state, leading eigenvalue (times kappa: 1/t0)."""
 

@@ -83,7 +83,7 @@ Solve = Callable[[np.ndarray], np.ndarray]
 Factorize = Callable[[np.ndarray], Solve | None]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class NewtonReport(FrozenResult):
     """What one Newton solve did.
 

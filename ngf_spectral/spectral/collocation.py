@@ -49,6 +49,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
+from ngf_spectral.results import ReadOnlyAttributes
 from ngf_spectral.spectral.grid import DepthMap, LayerGrid
 from ngf_spectral.spectral.piecewise import Layout, Piece, PiecewiseChebyshev
 
@@ -61,7 +62,7 @@ __all__ = ["Piece", "Mesh", "build_mesh", "layer_breakpoints", "relayout", "apri
 _TEMPLATES: dict[tuple[object, ...], np.ndarray] = {}
 
 
-class Mesh:
+class Mesh(ReadOnlyAttributes):
     """The fluidity equation of one problem, collocated on a :class:`~ngf_spectral.spectral.grid.LayerGrid`.
 
     The grid (pieces, map, quadrature, interpolation) is :attr:`grid`; the
@@ -102,7 +103,7 @@ class Mesh:
         mesh._attach(problem, grid)
         return mesh
 
-    # annotations of the attributes _attach sets (it bypasses the read-only guard below)
+    # the attributes _attach sets
     problem: FluidityProblem
     grid: LayerGrid
     #: number of Lobatto nodes (interfaces counted once per piece)
@@ -112,16 +113,9 @@ class Mesh:
     layout: Layout
 
     def _attach(self, problem: FluidityProblem, grid: LayerGrid) -> None:
-        # plain attributes: read in every residual evaluation
-        for name, value in (("problem", problem), ("grid", grid), ("S", grid.S), ("N", grid.N),
-                            ("layout", grid.layout)):
-            object.__setattr__(self, name, value)
-
-    def __setattr__(self, name: str, value: object) -> None:
-        # a mesh is part of the results built on it (``flow.state.mesh``): ``mesh.N = 3`` would
-        # silently contradict the state's own N and its nodal values.  (Cached properties write
-        # to __dict__ directly and are unaffected.)
-        raise AttributeError(f"a Mesh is read-only: cannot set {name!r} (build another mesh)")
+        # plain attributes: read in every residual evaluation; read-only, as a mesh is part of
+        # the results built on it (``flow.state.mesh.N = 3`` would contradict the state's N)
+        self._set_attributes(problem=problem, grid=grid, S=grid.S, N=grid.N, layout=grid.layout)
 
     def __repr__(self) -> str:
         return f"Mesh({self.problem!r}, {self.grid!r})"

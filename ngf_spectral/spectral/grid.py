@@ -31,6 +31,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ngf_spectral.results import ReadOnlyAttributes
 from ngf_spectral.spectral.piecewise import Layout, Piece, PiecewiseChebyshev
 
 __all__ = ["COORDINATES", "DepthMap", "LayerGrid"]
@@ -106,7 +107,7 @@ class DepthMap:
         return np.full_like(y, 2.0 * self.L)
 
 
-class LayerGrid:
+class LayerGrid(ReadOnlyAttributes):
     """A piecewise Chebyshev basis in ``y`` mapped onto the layer by a :class:`DepthMap`.
 
     Value vectors are those of the basis (length :attr:`S`, the values at
@@ -119,13 +120,15 @@ class LayerGrid:
     map : DepthMap
     """
 
+    basis: PiecewiseChebyshev
+    map: DepthMap
+    S: int
+    N: int
+    layout: Layout
+
     def __init__(self, basis: PiecewiseChebyshev, map: DepthMap) -> None:
-        self.basis = basis
-        self.map = map
-        # plain attributes: read in every residual evaluation
-        self.S = basis.S
-        self.N = basis.N
-        self.layout: Layout = basis.layout
+        # plain attributes, read in every residual evaluation; read-only (results hold grids)
+        self._set_attributes(basis=basis, map=map, S=basis.S, N=basis.N, layout=basis.layout)
 
     @classmethod
     def build(cls, breakpoints: Sequence[float] | np.ndarray, n: int | Sequence[int] | np.ndarray, H: float,

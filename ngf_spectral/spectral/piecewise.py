@@ -27,6 +27,7 @@ from functools import cached_property, lru_cache
 import numpy as np
 import scipy.linalg as sla
 
+from ngf_spectral.results import ReadOnlyAttributes, readonly
 from ngf_spectral.spectral import chebyshev as cheb
 
 __all__ = ["Layout", "Piece", "PiecewiseChebyshev"]
@@ -136,7 +137,7 @@ class Piece:
         return _piece_matrices(self.n, self.y0, self.y1)[3]
 
 
-class PiecewiseChebyshev:
+class PiecewiseChebyshev(ReadOnlyAttributes):
     """Chebyshev pieces covering ``[0, 1]``, and what one does with values on them.
 
     A *value vector* (length :attr:`S`) holds a function's values at the
@@ -157,6 +158,19 @@ class PiecewiseChebyshev:
         one per piece and >= 4.
     """
 
+    #: Chebyshev pieces, in order
+    pieces: list[Piece]
+    breakpoints: np.ndarray
+    #: start of each piece in a value vector (and the total, S, last)
+    offsets: np.ndarray
+    #: start of each piece's collocation points
+    row_offsets: np.ndarray
+    #: number of Lobatto nodes, the length of a value vector (interfaces counted once per piece)
+    S: int
+    #: total polynomial degree, the resolution reported in results
+    N: int
+    layout: Layout
+
     def __init__(self, breakpoints: Sequence[float] | np.ndarray, n: int | Sequence[int] | np.ndarray) -> None:
         bp = np.asarray(breakpoints, dtype=float)
         if bp.ndim != 1 or bp.size < 2 or bp[0] != 0.0 or bp[-1] != 1.0 or np.any(np.diff(bp) <= 0):
@@ -164,17 +178,13 @@ class PiecewiseChebyshev:
         ns = [int(v) for v in n] if isinstance(n, Sequence | np.ndarray) else [int(n)] * (bp.size - 1)
         if len(ns) != bp.size - 1 or min(ns) < 4:
             raise ValueError(f"n must give one degree >= 4 per piece, got {n!r}")
-        self.breakpoints = bp
-        self.pieces = [Piece(float(bp[j]), float(bp[j + 1]), ns[j]) for j in range(len(ns))]
-        #: start of each piece in a value vector (and the total, S, last)
-        self.offsets = np.concatenate([[0], np.cumsum([p.n + 1 for p in self.pieces])]).astype(int)
-        #: start of each piece's collocation points
-        self.row_offsets = np.concatenate([[0], np.cumsum([p.n for p in self.pieces])]).astype(int)
-        #: number of Lobatto nodes, the length of a value vector (interfaces counted once per piece)
-        self.S = int(self.offsets[-1])
-        #: total polynomial degree, the resolution reported in results
-        self.N = int(sum(p.n for p in self.pieces))
-        self.layout: Layout = tuple((p.n, p.y0, p.y1) for p in self.pieces)
+        pieces = [Piece(float(bp[j]), float(bp[j + 1]), ns[j]) for j in range(len(ns))]
+        offsets = np.concatenate([[0], np.cumsum([p.n + 1 for p in pieces])]).astype(int)
+        # read-only, as results hold bases (through their meshes)
+        self._set_attributes(
+            breakpoints=readonly(bp), pieces=pieces, offsets=readonly(offsets),
+            row_offsets=readonly(np.concatenate([[0], np.cumsum([p.n for p in pieces])]).astype(int)),
+            S=int(offsets[-1]), N=int(sum(p.n for p in pieces)), layout=tuple((p.n, p.y0, p.y1) for p in pieces))
 
     def __repr__(self) -> str:
         return f"PiecewiseChebyshev(breakpoints={self.breakpoints.tolist()!r}, n={[p.n for p in self.pieces]!r})"
