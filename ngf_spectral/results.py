@@ -320,6 +320,8 @@ def _short(value: Any, width: int = 40) -> str:
         return str(bool(value))
     if isinstance(value, float | np.floating):
         return f"{float(value):.6g}"
+    if isinstance(value, np.integer):
+        return str(int(value))
     text = repr(value)
     return text if len(text) <= width else text[: width - 3] + "..."
 

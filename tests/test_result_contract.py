@@ -407,6 +407,7 @@ def _check_value_semantics(result: object) -> None:
     text = repr(result)
     assert len(text) <= 1000 and len(text.splitlines()) <= 10, text
     assert text.startswith(type(result).__name__ + "(") and "message" in text
+    assert "np." not in text and "array(" not in text  # numbers as written, arrays by shape
     with pytest.raises(dataclasses.FrozenInstanceError):
         result.N = 3  # type: ignore[attr-defined]
     with pytest.raises(TypeError):

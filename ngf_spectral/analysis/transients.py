@@ -83,7 +83,7 @@ class RateCheck(Result):
     relative_error: float
 
     def _derive_report(self) -> dict[str, Any]:
-        # error_estimate: Relative error of the measured rate: its discrepancy with the (far more accurate) eigenvalue.
+        # error_estimate: relative error of the measured rate: its discrepancy with the (far more accurate) eigenvalue.
         return {"converged": self.evolution.converged,
                 "message": f"measured rate {self.fit.rate:.10g} against sigma = {self.sigma:.10g}",
                 "error_estimate": self.relative_error + relative_error(self.sigma_error_estimate, self.sigma)}
@@ -115,7 +115,7 @@ class OnsetCheck(Result):
         return self.growth.evolution
 
     def _derive_report(self) -> dict[str, Any]:
-        # error_estimate: Relative error of the saturated state against the continuation (and of the growth rate).
+        # error_estimate: relative error of the saturated state against the continuation (and of the growth rate).
         return {"N": max(self.growth.N, self.evolution.N, self.steady.N),
                 "converged": self.growth.converged,
                 "message": f"grew at {self.growth.fit.rate:.6g}, saturated within {self.g_error:.2g} of the steady state",
@@ -155,7 +155,7 @@ class Relaxation(Result):
     sigma_flowing: float
 
     def _derive_report(self) -> dict[str, Any]:
-        # error_estimate: Relative difference of the relaxed state from the continuation's (the measured error).
+        # error_estimate: relative difference of the relaxed state from the continuation's (the measured error).
         return {"N": max(self.evolution.N, self.steady.N),
                 "converged": self.evolution.converged,
                 "message": f"steady at t = {self.t_steady:.6g} t0, within {self.g_error:.2g} of the continuation",
