@@ -515,3 +515,20 @@ def test_repr_is_short_and_names_the_report(real_results: dict[str, object]) -> 
     assert first.startswith("InclineFlow(converged=True, N=") and "error_estimate=" in first
     assert "g float64[" in text and "Fr=" in text  # arrays by shape, scalars by value
     assert len(repr(real_results["froude"]).splitlines()) <= 10
+
+
+def test_value_equality_rules() -> None:
+    """values_equal, the == of every result: arrays by shape and element with NaN equal to NaN,
+    floats the same way, containers element by element, a mapping whatever its key order."""
+    from ngf_spectral.results import values_equal
+
+    nan = float("nan")
+    assert values_equal(np.array([1.0, nan]), np.array([1.0, nan]))
+    assert not values_equal(np.array([1.0, nan]), np.array([1.0, 2.0]))
+    assert not values_equal(np.zeros(2), np.zeros((2, 1)))  # shape matters
+    assert not values_equal(np.zeros(2), [0.0, 0.0])  # an array is not a list
+    assert values_equal(nan, np.float64(nan)) and values_equal(0.0, -0.0) and not values_equal(1.0, 1.0 + 1e-16 * 4)
+    assert values_equal({"a": np.arange(2.0), "b": 1}, {"b": 1, "a": np.arange(2.0)})
+    assert not values_equal({"a": 1}, {"a": 1, "b": 2})
+    assert values_equal((1, [np.ones(1)]), (1, (np.ones(1),)))  # a frozen list is a tuple
+    assert not values_equal((1, 2), (1, 2, 3))
