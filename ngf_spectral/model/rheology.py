@@ -117,6 +117,23 @@ class Material:
         for name in ("mu_s", "mu2", "b", "A", "phi", "rho_s", "d"):
             object.__setattr__(self, name, float(getattr(self, name)))
 
+    @classmethod
+    def from_I0(cls, mu_s: float, mu2: float, I0: float, A: float, phi: float = 0.6,
+                rho_s: float = 2450.0, d: float = 0.5e-3) -> Material:
+        """A material given Jop's ``I0`` (Eq. 3) instead of the slope ``b = (mu2 - mu_s)/I0``.
+
+        Jop et al. (2005) quote ``mu_s``, ``mu2`` and ``I0``; the toolkit stores ``b`` (the slope
+        of ``mu_loc`` at ``I = 0``, Eq. 2), so ``b = (mu2 - mu_s)/I0`` here, validated like
+        every other field (``I0 > 0``; ``mu2 > mu_s`` first, so that the message names them).
+        """
+        i0 = check.positive("I0", I0)
+        mu_s_value = check.positive("mu_s", mu_s)
+        mu2_value = check.positive("mu2", mu2)
+        if mu2_value <= mu_s_value * (1.0 + _MIN_FRICTION_GAP):
+            raise ValueError(f"mu2 = {mu2_value!r} must exceed mu_s = {mu_s_value!r} by more than "
+                             f"{_MIN_FRICTION_GAP:g} relative (valid range: mu2 > mu_s (1 + 1e-9))")
+        return cls(mu_s=mu_s_value, mu2=mu2_value, b=(mu2_value - mu_s_value) / i0, A=A, phi=phi, rho_s=rho_s, d=d)
+
     @property
     def delta_mu(self) -> float:
         """``mu2 - mu_s`` (the paper's Delta mu)."""
@@ -332,6 +349,56 @@ class Rheology(ABC):
     @abstractmethod
     def k(self, mu: ArrayLike) -> float | np.ndarray:
         """Rate ``k(mu) > 0`` multiplying ``g (I_loc - I_g)`` in the dynamics."""
+
+    def I_loc_derivative(self, mu: ArrayLike) -> float | np.ndarray:
+        """``d I_loc/d mu = 1/mu_loc'(I)``, which the well-posedness criterion needs.
+
+        Optional: the local criterion (:mod:`ngf_spectral.model.wellposedness`) uses
+        ``nu = I mu_loc'(I)/mu = I_loc/(mu dI_loc/dmu)``.  The built-in rheologies give it in
+        closed form; this default refuses (a difference quotient would make the roots of the
+        criterion, where ``nu`` is a small difference of large terms, only as good as the step).
+        """
+        raise ValueError(f"the {self.name} rheology defines no derivative I_loc_derivative(mu) = 1/mu_loc'(I), "
+                         "which the well-posedness criterion needs: define it in the class")
+
+    def mu_loc(self, I: ArrayLike) -> float | np.ndarray:
+        """The local rheology ``mu_loc(I)``, the inverse of :meth:`I_loc`, for ``I > 0``.
+
+        The default bisects ``I_loc(mu) - I`` in ``(mu_min, mu_max)`` (every value at once, to
+        adjacent doubles); it assumes ``I_loc`` increases.  An ``I`` beyond what ``I_loc``
+        reaches below ``mu_max`` is refused.  The built-in rheologies have closed forms.
+        """
+        i = self._check_inertial_number(I)
+        flat = i.ravel()
+        lo = np.full(flat.shape, self.mu_min + 4.0 * _EPS * max(abs(self.mu_min), 1.0))
+        if math.isfinite(self.mu_max):
+            top = self.mu_max - 4.0 * _EPS * max(abs(self.mu_max), 1.0)
+        else:
+            top = lo[0] + 1.0
+            while float(self.I_loc(top)) < float(np.max(flat)) and top < _MU_LIMIT:
+                top = min(lo[0] + 2.0 * (top - lo[0]), _MU_LIMIT)
+        hi = np.full(flat.shape, top)
+        beyond = np.asarray(self.I_loc(hi), dtype=float) < flat
+        if np.any(beyond):
+            raise ValueError(f"I = {float(flat[beyond][0])!r} is beyond the largest inertial number "
+                             f"{float(self.I_loc(top)):.6g} of the {self.name} rheology (reached as mu -> {self.mu_max:g})")
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            active = np.flatnonzero((mid > lo) & (mid < hi))
+            if active.size == 0:
+                break
+            up = np.asarray(self.I_loc(mid[active]), dtype=float) >= flat[active]
+            hi[active[up]] = mid[active[up]]
+            lo[active[~up]] = mid[active[~up]]
+        return _scalar_or_array((0.5 * (lo + hi)).reshape(i.shape))
+
+    def _check_inertial_number(self, I: ArrayLike) -> np.ndarray:
+        i = check.real_array("I", I)
+        bad = ~np.isfinite(i) | (i <= 0)
+        if np.any(bad):
+            raise ValueError(f"I = {float(i[bad].ravel()[0])!r} is outside the valid range (0, inf) of the "
+                             f"inertial number")
+        return i
 
     def source(self, mu: ArrayLike) -> float | np.ndarray:
         """``k(mu) I_loc(mu)``, the coefficient of ``g`` in the linearised dynamics (Eq. 10).
@@ -574,6 +641,16 @@ class LinearRheology(Rheology):
         m = self._check_source_mu(mu)
         return self._finite("source", m, m - self.material.mu_s)
 
+    def I_loc_derivative(self, mu: ArrayLike) -> float | np.ndarray:
+        """``d I_loc/d mu = 1/b``."""
+        m = self._check_mu(mu)
+        return self._finite("I_loc_derivative", m, np.full_like(m, 1.0 / self.material.b))
+
+    def mu_loc(self, I: ArrayLike) -> float | np.ndarray:
+        """``mu_s + b I`` (Eq. 2)."""
+        i = self._check_inertial_number(I)
+        return self._finite("mu_loc", i, self.material.mu_s + self.material.b * i)
+
     # closed forms of the source ``mu - mu_s`` (a subclass with another source gets the defaults)
     def _own_source(self) -> bool:
         return type(self).source is LinearRheology.source
@@ -680,6 +757,18 @@ class JopRheology(_JopSource):
         m = self._check_mu(mu)
         return self._finite("k", m, np.full_like(m, self.material.b))
 
+    def I_loc_derivative(self, mu: ArrayLike) -> float | np.ndarray:
+        """``d I_loc/d mu = I0 Delta mu/(mu2 - mu)^2``."""
+        m = self._check_mu(mu)
+        mat = self.material
+        return self._finite("I_loc_derivative", m, mat.I0 * mat.delta_mu / (mat.mu2 - m) ** 2)
+
+    def mu_loc(self, I: ArrayLike) -> float | np.ndarray:
+        """``mu_s + Delta mu I/(I0 + I)`` (Eq. 3)."""
+        i = self._check_inertial_number(I)
+        mat = self.material
+        return self._finite("mu_loc", i, mat.mu_s + mat.delta_mu / (mat.I0 / i + 1.0))
+
 
 @dataclass(frozen=True)
 class _BChoice:
@@ -764,6 +853,16 @@ class ConsistentRheology(_JopSource):
         m = self._check_mu(mu)
         A = self.material.A
         return self._finite("k", m, 0.25 * math.pi**2 * A**2 * np.asarray(self.B(m)) / self._hstop_mu(m))
+
+    def I_loc_derivative(self, mu: ArrayLike) -> float | np.ndarray:
+        """``d I_loc/d mu``: with ``q = (mu - mu_s)/(mu2 - mu)``, ``I_loc = c sqrt(q)/B(mu)``, so
+        ``dI_loc/dmu = I_loc (q'/(2 q) - B'/B)``, ``q'/q = Delta mu/((mu - mu_s)(mu2 - mu))`` and
+        ``B'/B = -mu/(2 (1 + mu^2))`` for the exact B (``cos theta = (1 + mu^2)^(-1/2)``), 0 for a constant."""
+        m = self._check_mu(mu)
+        mat = self.material
+        dlog_q = mat.delta_mu / ((m - mat.mu_s) * (mat.mu2 - m))
+        dlog_B = 0.0 if self._choice.B is not None else -m / (2.0 * (1.0 + m * m))
+        return self._finite("I_loc_derivative", m, np.asarray(self.I_loc(m)) * (0.5 * dlog_q - dlog_B))
 
     # source: k I_loc = (pi^2 A^2/4)/H_stop^2, which equals the Jop source (_JopSource)
 
