@@ -79,6 +79,8 @@ def add_material_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mu-s", type=float, default=None, help=f"static friction (default {GLASS_BEADS.mu_s})")
     p.add_argument("--mu2", type=float, default=None, help=f"limiting friction (default {GLASS_BEADS.mu2})")
     p.add_argument("--b", type=float, default=None, help=f"rheology slope b (default {GLASS_BEADS.b})")
+    p.add_argument("--I0", type=float, default=None, dest="I0",
+                   help=f"Jop's I0 instead of --b: b = (mu2 - mu_s)/I0 (default {GLASS_BEADS.I0:.4g})")
     p.add_argument("--A", type=float, default=None, help=f"nonlocal amplitude (default {GLASS_BEADS.A})")
     p.add_argument("--phi", type=float, default=None, help=f"packing fraction (default {GLASS_BEADS.phi})")
     p.add_argument("--beta", type=float, default=None,
@@ -115,7 +117,16 @@ def material_from_args(args: argparse.Namespace) -> Material:
         for name, attr in (("mu_s", "mu_s"), ("mu2", "mu2"), ("b", "b"), ("A", "A"), ("phi", "phi"))
         if getattr(args, attr, None) is not None
     }
-    return GLASS_BEADS.replace(**changes)
+    I0 = getattr(args, "I0", None)
+    if I0 is None:
+        return GLASS_BEADS.replace(**changes)
+    if "b" in changes:
+        raise ValueError(f"give --b or --I0, not both (--b {changes['b']:g} and --I0 {I0:g}; b = (mu2 - mu_s)/I0)")
+    base = GLASS_BEADS.replace(**changes)  # mu_s, mu2 validated first, so a bad one is named
+    try:
+        return Material.from_I0(base.mu_s, base.mu2, I0, base.A, phi=base.phi, rho_s=base.rho_s, d=base.d)
+    except ValueError as exc:
+        raise ValueError(f"--I0: {exc}") from None
 
 
 def rheology_from_args(args: argparse.Namespace) -> Rheology:

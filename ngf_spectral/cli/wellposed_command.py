@@ -1,0 +1,123 @@
+"""``ngf-spectral wellposed``: is local mu(I), regularised mu(I) or NGF well-posed at given I?"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+from ngf_spectral.cli.common import (
+    add_command,
+    add_material_arguments,
+    add_output_arguments,
+    check_outputs,
+    flat_scalars,
+    json_number,
+    material_parameters,
+    print_json,
+    print_table,
+    record,
+    rheology_from_args,
+    rows_csv,
+    write_output,
+)
+
+#: ``--rheology regularised`` is Barker & Gray's law, a Rheology class of the model layer.
+REGULARISED_CLASS = "ngf_spectral.model.barker_gray:RegularisedRheology"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = add_command(
+        sub, "wellposed",
+        help="well-posedness window of the local mu(I) law and the supremum of the growth rate "
+             "(local mu(I), regularised mu(I), NGF) in simple shear",
+        description="Linear stability of homogeneous simple shear at inertial number I, with frozen "
+        "coefficients (Barker et al. 2015): the growth rate Re lambda(k, phi) of plane waves of wavenumber k "
+        "and direction phi. I_min, I_max: the window where the local law is well-posed, the roots of Barker & "
+        "Gray's C(I) = 4 nu^2 - 4 nu + mu^2 (1 - nu/2)^2, nu = I mu'/mu (their Eq. 3.9). Per I: C, "
+        "well_posed_local (C <= 0), and for the model chosen by --A and --t0 (--A 0 --t0 0: the local law; "
+        "--A > 0: NGF, default A of the material; --t0 > 0: the fluidity relaxes in time t0) the supremum of "
+        "Re lambda over k and phi, where it is attained, and whether it is bounded (growth unbounded like k^2 "
+        "= ill-posed). --rheology regularised is Barker & Gray's partially regularised law (alpha: "
+        "--rheology-param alpha=1.9). Every state has Re lambda -> about 1/2 as k -> 0 (the frozen base shear; "
+        "long_wave_rate); peak_growth_rate is the finite-wavelength instability where it exists.",
+        examples=["ngf-spectral wellposed --I 0.005 0.1 2 --A 0",
+                  "ngf-spectral wellposed --I 0.005 0.1 2",
+                  "ngf-spectral wellposed --I 0.005 --A 0.2 --t0 1 --json",
+                  "ngf-spectral wellposed --I 0.005 --rheology regularised --A 0",
+                  "ngf-spectral wellposed --I 0.01 --mu-s 0.38 --mu2 0.64 --I0 0.279 --csv -"],
+        units="I, C, nu, mu dimensionless; sup_growth_rate, long_wave_rate, peak_growth_rate in units of the base "
+              "shear rate gamma0; k_at_sup, k_at_peak in 1/d; phi_at_sup_deg in degrees from the flow direction; "
+              "hadamard_rate in gamma0 d^2; t0 in d sqrt(rho_s/p0) (t0 gamma0 = t0 I)",
+    )
+    p.add_argument("--I", type=float, nargs="+", required=True, dest="I_values", metavar="I",
+                   help="inertial numbers of the base shear, > 0")
+    p.add_argument("--t0", type=float, default=0.0,
+                   help="fluidity time t0 in d sqrt(rho_s/p0) (default 0: the fluidity slaved)")
+    add_material_arguments(p)
+    add_output_arguments(p, json_help="print a JSON array, one record per I, instead of a table",
+                         csv_help="also write the rows (with all parameters) to FILE")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ngf_spectral.analysis.wellposedness import well_posedness
+    from ngf_spectral.model.wellposedness import well_posed_window
+
+    check_outputs(args, {"--csv": args.csv})
+    if args.rheology == "regularised":
+        args.rheology = REGULARISED_CLASS
+    # --A 0 is the local law here; the material itself keeps a positive A (it is not used then)
+    A = args.A
+    if A is not None and A == 0.0:
+        args.A = None
+    elif A is not None and not (math.isfinite(A) and A > 0):
+        raise ValueError(f"--A {A!r} is outside the valid range [0, 1e100] (0: the local mu(I) law)")
+    if not (math.isfinite(args.t0) and args.t0 >= 0):
+        raise ValueError(f"--t0 {args.t0!r} is outside the valid range [0, inf) (in d sqrt(rho_s/p0))")
+    for i in args.I_values:
+        if not (math.isfinite(i) and i > 0):
+            raise ValueError(f"--I {i!r} is outside the valid range (0, inf) of the inertial number")
+    rheology = rheology_from_args(args)
+    amplitude = rheology.material.A if A is None else A
+    window = well_posed_window(rheology)
+    params = {k: v for k, v in material_parameters(args).items() if k != "A"}
+    model = "local mu(I)" if amplitude == 0.0 and args.t0 == 0.0 else "NGF"
+    rows: list[dict[str, Any]] = []
+    for i in args.I_values:
+        try:
+            w = well_posedness(rheology, i, A=amplitude, t0=args.t0)
+        except ValueError as exc:
+            raise ValueError(f"--I {i:g}: {exc}") from None
+        row: dict[str, Any] = {
+            "I_min": json_number(window.I_min) if window.I_min is not None else None,
+            "I_max": json_number(window.I_max) if window.I_max is not None else None,
+            "I": i, "C": w.C, "well_posed_local": w.well_posed_local,
+            "sup_growth_rate": json_number(w.sup_growth_rate), "k_at_sup": json_number(w.k_at_sup),
+            "bounded": w.bounded, "phi_at_sup_deg": w.phi_at_sup_deg,
+            "hadamard_rate": json_number(w.hadamard_rate), "long_wave_rate": w.long_wave_rate,
+            "peak_growth_rate": w.peak_growth_rate, "k_at_peak": w.k_at_peak,
+            "mu": w.mu, "nu": w.nu, "model": model, "A": amplitude, "t0": args.t0, "rheology": rheology.name,
+        }
+        row.update({k: v for k, v in params.items() if k not in row})
+        inputs = {"I": i, "A": amplitude, "t0": args.t0, **{k: v for k, v in params.items() if k != "version"}}
+        units = {"sup_growth_rate": "gamma0", "long_wave_rate": "gamma0", "peak_growth_rate": "gamma0",
+                 "k_at_sup": "1/d", "k_at_peak": "1/d", "phi_at_sup_deg": "degrees",
+                 "hadamard_rate": "gamma0 d^2", "t0": "d sqrt(rho_s/p0)", "I": "1", "I_min": "1", "I_max": "1"}
+        rows.append(record("WellPosedness", row, inputs, units, result=w))
+    cols = ["I", "C", "well_posed_local", "bounded", "sup_growth_rate", "k_at_sup", "phi_at_sup_deg",
+            "peak_growth_rate", "k_at_peak"]
+    if not args.json and args.csv != "-":
+        lo = "none" if window.I_min is None else f"{window.I_min:.6g}"
+        hi = "none" if window.I_max is None else f"{window.I_max:.6g}"
+        print(f"{rheology.name}: local law well-posed for {lo} <= I <= {hi} (C(I) <= 0); model: {model}, "
+              f"A = {amplitude:g}, t0 = {args.t0:g} d sqrt(rho_s/p0); rates in gamma0, k in 1/d")
+    if args.csv:  # flat rows: the scalars and inputs, and the report's two numbers
+        flat = [{**{k: v for k, v in flat_scalars(r).items() if k != "kind"},
+                 "converged": r["report"]["converged"], "error_estimate": r["report"]["error_estimate"]} for r in rows]
+        write_output(args.csv, lambda fh: rows_csv(fh, flat))
+    if args.json:
+        print_json(rows)
+    elif args.csv != "-":
+        print_table(cols, [[r[c] for c in cols] for r in rows])
+    return 0
