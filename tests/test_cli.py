@@ -221,6 +221,7 @@ def fast_argv(cmd: str, tmp_path: Path) -> list[str]:
         "figures": ["figures", *figs],
         "flowrule": ["flowrule", "--R", "1.5", "3"],
         "hysteresis": ["hysteresis", "--theta", "24"],
+        "wellposed": ["wellposed", "--I", "0.005", "0.1"],
     }[cmd]
 
 
