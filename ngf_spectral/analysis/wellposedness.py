@@ -193,8 +193,14 @@ def growth_rates(state: ShearState, k: ArrayLike, phi: ArrayLike) -> np.ndarray:
         return lam[..., None]
     a, b, c, d = m11 / eps, m12 / eps, m21 / T, m22 / T
     half_tr = 0.5 * (a + d)
-    root = np.sqrt(0.25 * (a - d) ** 2 + b * c)  # well conditioned: no tr^2 - 4 det cancellation
-    lam = np.stack([half_tr + root, half_tr - root], axis=-1)
+    root = np.sqrt(0.25 * (a - d) ** 2 + b * c)  # no tr^2 - 4 det cancellation inside the root
+    # the larger root without cancellation, the smaller from det = lambda_1 lambda_2: at short waves
+    # half_tr - root would lose every digit of the O(1) fluidity branch beside the O(k^2) momentum one
+    root = np.where((np.conj(half_tr) * root).real >= 0, root, -root)
+    big = half_tr + root
+    with np.errstate(divide="ignore", invalid="ignore"):
+        small = np.where(big == 0, 0.0, (a * d - b * c) / np.where(big == 0, 1.0, big))
+    lam = np.stack([big, small], axis=-1)
     order = np.argsort(-lam.real, axis=-1)
     return np.take_along_axis(lam, order, axis=-1)
 
