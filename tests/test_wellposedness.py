@@ -243,3 +243,24 @@ def test_I0_flag_builds_the_material(capsys: pytest.CaptureFixture[str]) -> None
     assert rec["b"] == pytest.approx(0.3 / 0.2, rel=1e-15)
     w = well_posed_window(JopRheology(Material.from_I0(0.3, 0.6, 0.2, 0.48)))
     assert rec["I_min"] == w.I_min and rec["I_max"] == w.I_max
+
+
+def test_figure_data_and_drawing() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from ngf_spectral.analysis.wellposedness import wellposedness_figure_data
+    from ngf_spectral.plotting.wellposedness_figure import plot_wellposedness
+
+    data = wellposedness_figure_data(small=True)
+    w = well_posed_window(JOP)
+    assert (data.I_min, data.I_max, data.I_min_regularised) == (w.I_min, w.I_max, 0.0)
+    k = np.asarray(data.k)
+    # local mu(I) at the ill-posed I = 0.005 grows like k^2 at the top of the grid, NGF and the
+    # regularised law decay there, and at the well-posed I = 0.1 the local and regularised laws coincide
+    local, ngf, reg = (np.asarray(data.envelopes[f"{m}@0.005"]) for m in ("local", "ngf", "regularised"))
+    assert local[-1] / local[-2] == pytest.approx((k[-1] / k[-2]) ** 2, rel=1e-3)
+    assert ngf[-1] < 0 and reg[-1] < 0 and ngf.max() > 1.0
+    assert np.array_equal(data.envelopes["local@0.1"], data.envelopes["regularised@0.1"])
+    fig = plot_wellposedness(data)
+    assert len(fig.axes) == 4

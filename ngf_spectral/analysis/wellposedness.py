@@ -65,7 +65,7 @@ from ngf_spectral.results import Result
 
 __all__ = ["ShearState", "shear_state", "reduced_symbol", "pencil", "primitive_symbol", "growth_rates",
            "leading_growth_rate", "short_wave_asymptote", "nonlocal_bound", "DispersionMap", "dispersion_map",
-           "WellPosedness", "well_posedness"]
+           "WellPosedness", "well_posedness", "WellPosednessFigure", "wellposedness_figure_data"]
 
 _EPS = float(np.finfo(float).eps)
 
@@ -506,3 +506,70 @@ def well_posedness(rheology: Rheology, I: float, *, A: float | None = None, t0: 
                          peak_growth_rate=None if peak is None else peak[0],
                          k_at_peak=None if peak is None else peak[1], N=n_grid, converged=converged,
                          message=message, error_estimate=err)
+
+
+@dataclass(frozen=True)
+class WellPosednessFigure(Result):
+    """What the ``wellposedness`` figure shows (headline quantity: the growth-rate envelopes).
+
+    Attributes
+    ----------
+    I : ndarray
+        Inertial numbers of the C(I) panel.
+    C_local, C_regularised : ndarray
+        Barker & Gray's C (Eq. 3.9) of Jop's law and of the regularised law.
+    I_min, I_max : float
+        The window of Jop's law; ``I_min_regularised`` is the regularised law's lower end (0).
+    k : ndarray
+        Wavenumbers of the dispersion panels, 1/d.
+    I_cases : tuple of float
+        The inertial numbers of the dispersion panels.
+    envelopes : mapping "model@I" -> ndarray
+        ``max_phi Re lambda(k)`` (units gamma0) for the models "local", "regularised" (both A = 0,
+        t0 = 0) and "ngf" (Jop's law, the material's A, t0 = 0).
+    A : float
+        NGF's amplitude.
+    N, converged, message, error_estimate :
+        The report (closed forms: ``N`` the grid size, round-off relative to the rates).
+    """
+
+    I: np.ndarray
+    C_local: np.ndarray
+    C_regularised: np.ndarray
+    I_min: float
+    I_max: float
+    I_min_regularised: float
+    k: np.ndarray
+    I_cases: tuple[float, ...]
+    envelopes: dict[str, np.ndarray]
+    A: float
+    N: int
+    converged: bool
+    message: str
+    error_estimate: float
+    version: str = __version__
+
+
+def wellposedness_figure_data(rheology: Rheology | None = None, I_cases: tuple[float, ...] = (0.005, 0.1, 2.0),
+                              *, small: bool = False) -> WellPosednessFigure:
+    """C(I) of Jop's and the regularised law, and ``max_phi Re lambda(k)`` of local mu(I), regularised mu(I)
+    and NGF at the ``I_cases`` (default: ill-posed at low I, well-posed, ill-posed at high I)."""
+    from ngf_spectral.model.barker_gray import RegularisedRheology
+    from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
+    from ngf_spectral.model.wellposedness import well_posed_window
+
+    jop = JopRheology(GLASS_BEADS) if rheology is None else rheology
+    reg = RegularisedRheology(jop.material)
+    I = np.geomspace(1e-4, 10.0, 120 if small else 400)
+    k = np.geomspace(1e-3, 1e2, 80 if small else 300)
+    phi = np.linspace(0.0, math.pi, 90 if small else 360, endpoint=False)
+    window, reg_window = well_posed_window(jop), well_posed_window(reg)
+    envelopes: dict[str, np.ndarray] = {}
+    for i in I_cases:
+        for name, law, amp in (("local", jop, 0.0), ("regularised", reg, 0.0), ("ngf", jop, None)):
+            st = shear_state(law, i, A=amp)
+            envelopes[f"{name}@{i:g}"] = leading_growth_rate(st, k[:, None], phi[None, :]).max(axis=1)
+    assert window.I_min is not None and window.I_max is not None and reg_window.I_min is not None
+    return WellPosednessFigure(I, local_criterion(jop, I).C, local_criterion(reg, I).C, window.I_min,
+                               window.I_max, reg_window.I_min, k, tuple(I_cases), envelopes, jop.material.A,
+                               I.size + k.size * phi.size, True, "closed forms", window.error_estimate)

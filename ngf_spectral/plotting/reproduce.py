@@ -23,6 +23,7 @@ flow_rule_error        the closed-form flow rule's error vs R      beyond
 hysteresis_curves      H_start, H_stop (fold) vs theta, delta_mu    beyond (issue 13)
 hysteresis_branch      Fr vs H through the fold at 24 deg           beyond (issue 13)
 hysteresis_loop        tilting up and down by the method of lines  beyond (issue 13)
+wellposedness          C(I) window; Re lambda(k): local/reg./NGF   beyond (issue 21)
 =====================  ==========================================  ==================
 """
 
@@ -57,6 +58,7 @@ from ngf_spectral.analysis.phase_map import phase_map
 from ngf_spectral.analysis.profiles import FIG4B_R, ProfileSet, profile_sets
 from ngf_spectral.analysis.stability import stability_exchange
 from ngf_spectral.analysis.transients import Transients, transient_checks
+from ngf_spectral.analysis.wellposedness import wellposedness_figure_data
 from ngf_spectral.blas import blas_capped
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
@@ -75,6 +77,7 @@ from ngf_spectral.plotting.phase_diagram import plot_phase
 from ngf_spectral.plotting.spectral_convergence import plot_convergence
 from ngf_spectral.plotting.style import save_figure
 from ngf_spectral.plotting.transients_figure import plot_transients
+from ngf_spectral.plotting.wellposedness_figure import plot_wellposedness
 from ngf_spectral.results import FrozenResult
 
 __all__ = ["FroudeFigureData", "FigureJob", "FIGURE_JOBS", "FIGURE_NAMES", "Reproduction", "make_all"]
@@ -164,6 +167,8 @@ FIGURE_JOBS: tuple[FigureJob, ...] = (
               lambda small: loop_convergence(VelocityWeakeningRheology(GLASS_BEADS, 0.02), 3.0,
                                              (4e-3, 1e-3) if small else (4e-3, 2e-3, 1e-3), dtheta=0.01),
               plot_hysteresis_loop),
+    FigureJob("wellposedness", "well-posedness: C(I) and Re lambda(k) of local, regularised mu(I) and NGF",
+              lambda small: wellposedness_figure_data(small=small), plot_wellposedness),
 )
 
 #: The names ``make_all(only=...)`` (and ``ngf-spectral reproduce --only``) accept, in the order they are made.
