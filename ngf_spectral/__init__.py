@@ -50,6 +50,10 @@ _LAZY = {
     "VelocityWeakeningRheology": "ngf_spectral.model.velocity_weakening",
     "hstop_fold": "ngf_spectral.analysis.hysteresis",
     "hysteresis_curves": "ngf_spectral.analysis.hysteresis",
+    "RegularisedRheology": "ngf_spectral.model.barker_gray",
+    "well_posed_window": "ngf_spectral.model.wellposedness",
+    "well_posedness": "ngf_spectral.analysis.wellposedness",
+    "dispersion_map": "ngf_spectral.analysis.wellposedness",
 }
 
 if TYPE_CHECKING:
@@ -63,7 +67,10 @@ if TYPE_CHECKING:
         incline_problem,
         solve_incline,
     )
+    from ngf_spectral.analysis.wellposedness import dispersion_map, well_posedness
+    from ngf_spectral.model.barker_gray import RegularisedRheology
     from ngf_spectral.model.local_term import LocalTerm
+    from ngf_spectral.model.wellposedness import well_posed_window
     from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
     from ngf_spectral.solvers.eigen import Spectrum, growth_rate, hstop_general, spectrum
 
@@ -88,6 +95,10 @@ __all__ = [
     "VelocityWeakeningRheology",
     "hstop_fold",
     "hysteresis_curves",
+    "RegularisedRheology",
+    "well_posed_window",
+    "well_posedness",
+    "dispersion_map",
     "Spectrum",
     "growth_rate",
     "hstop_general",
