@@ -70,8 +70,8 @@ if TYPE_CHECKING:
     from ngf_spectral.analysis.wellposedness import dispersion_map, well_posedness
     from ngf_spectral.model.barker_gray import RegularisedRheology
     from ngf_spectral.model.local_term import LocalTerm
-    from ngf_spectral.model.wellposedness import well_posed_window
     from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
+    from ngf_spectral.model.wellposedness import well_posed_window
     from ngf_spectral.solvers.eigen import Spectrum, growth_rate, hstop_general, spectrum
 
 
