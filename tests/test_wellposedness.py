@@ -264,3 +264,15 @@ def test_figure_data_and_drawing() -> None:
     assert np.array_equal(data.envelopes["local@0.1"], data.envelopes["regularised@0.1"])
     fig = plot_wellposedness(data)
     assert len(fig.axes) == 4
+
+
+def test_regularised_law_works_in_the_incline_solvers() -> None:
+    """A proper Rheology: the steady solver takes it; above mu_1 it is Jop's law, below theta_1 it creeps."""
+    from ngf_spectral.analysis.incline import solve_incline
+
+    reg = RegularisedRheology(GLASS_BEADS)
+    same = solve_incline(GLASS_BEADS, 24.0, 10.0, rheology=reg)
+    assert same.Fr == pytest.approx(solve_incline(GLASS_BEADS, 24.0, 10.0).Fr, rel=1e-10)
+    creep = solve_incline(GLASS_BEADS, 20.0, 30.0, rheology=reg)  # Jop: theta < theta_1, no flow at any H
+    assert creep.flowing and creep.converged and 0.0 < creep.Fr < 0.01
+    assert not solve_incline(GLASS_BEADS, 20.0, 30.0).flowing
