@@ -276,3 +276,17 @@ def test_regularised_law_works_in_the_incline_solvers() -> None:
     creep = solve_incline(GLASS_BEADS, 20.0, 30.0, rheology=reg)  # Jop: theta < theta_1, no flow at any H
     assert creep.flowing and creep.converged and 0.0 < creep.Fr < 0.01
     assert not solve_incline(GLASS_BEADS, 20.0, 30.0).flowing
+
+
+@pytest.mark.parametrize("I, A, t0", [(0.005, 0.48, 0.0), (0.005, 0.48, 1.0), (2.0, 0.1, 0.0)])
+def test_supremum_against_a_dense_grid(I: float, A: float, t0: float) -> None:
+    """No point of a dense (k, phi) grid exceeds the refined supremum (a coarse one over all
+    directions, a fine one around the peak), and the fine grid's best comes within its resolution."""
+    w = well_posedness(JOP, I, A=A, t0=t0)
+    st = shear_state(JOP, I, A=A, t0=t0)
+    coarse = leading_growth_rate(st, np.geomspace(1e-2, 1e2, 300)[:, None], np.linspace(0, math.pi, 360)[None, :])
+    assert float(np.max(coarse)) <= w.sup_growth_rate * (1 + 1e-10)
+    k = w.k_at_sup * np.geomspace(0.8, 1.25, 300)
+    phi = math.radians(w.phi_at_sup_deg) + np.linspace(-0.05, 0.05, 300)
+    best = float(np.max(leading_growth_rate(st, k[:, None], phi[None, :])))
+    assert w.sup_growth_rate * (1 - 1e-4) <= best <= w.sup_growth_rate * (1 + 1e-10)

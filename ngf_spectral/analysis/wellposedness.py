@@ -423,9 +423,10 @@ def well_posedness(rheology: Rheology, I: float, *, A: float | None = None, t0: 
     tol : float
         Relative tolerance of the supremum.
 
-    The supremum is searched on a log-spaced k grid spanning the problem's scales
-    (``sqrt(epsilon/mu)`` and ``sqrt(kappa/nu)/A``, three decades either side) x 180 directions,
-    refined by Nelder--Mead in (log k, phi) and checked by a second refinement; the ends of the k
+    The supremum is searched on a log-spaced k grid spanning the problem's scales, three decades
+    either side, x 180 directions (the scales: ``sqrt(epsilon/mu)``, ``sqrt(kappa/nu)/A``
+    and, for ``t0 > 0``, ``sqrt(epsilon kappa/(mu nu T))``), refined by Nelder--Mead in (log k, phi)
+    and checked by a second refinement; the ends of the k
     range are the analytic limits (:func:`short_wave_asymptote`, the ``k -> 0`` limit).
     """
     from scipy.optimize import minimize
@@ -438,6 +439,7 @@ def well_posedness(rheology: Rheology, I: float, *, A: float | None = None, t0: 
         # the Hadamard coefficient vanishes with C; its refined maximum is the sharper test
         fine = np.linspace(phi_h - 0.02, phi_h + 0.02, 401)
         hadamard = float(np.max(short_wave_asymptote(state, fine)[0]))
+    hadamard += 0.0  # -0.0 (the fluidity branch's -A^2/T at A = 0) prints as 0
     bounded = not hadamard > 0.0
     if hadamard > 0.0:
         short = math.inf
@@ -460,6 +462,8 @@ def well_posedness(rheology: Rheology, I: float, *, A: float | None = None, t0: 
     scales = [math.sqrt(state.epsilon / state.mu)]
     if state.A > 0.0:
         scales.append(math.sqrt(state.kappa / state.nu) / state.A)
+    if state.T > 0.0:  # where the momentum branch's mu k^2/epsilon passes the fluidity's kappa/(nu T)
+        scales.append(math.sqrt(state.epsilon * state.kappa / (state.mu * state.nu * state.T)))
     k_grid = np.geomspace(1e-3 * min(scales), 1e3 * max(scales), 241)
     rate = leading_growth_rate(state, k_grid[:, None], _PHI_GRID[None, :])
     n_grid = rate.size
