@@ -173,6 +173,19 @@ rw = well_posed_window(reg)
 print(f"regularised: I_1 = {reg.I1:.6g}, A_r = {reg.A_r:.6g}; well-posed for {rw.I_min:g} <= I <= {rw.I_max:.6g}")
 
 # %% [markdown]
+# The check the issue asks for: in the local limit, $\max_\varphi \mathrm{Re}\,\lambda/k^2$ from the eigenvalues
+# changes sign at the roots of C and is the same at $kd = 10^3$ and $10^4$ (Hadamard's $k^2$):
+
+# %%
+ph = np.linspace(0.0, math.pi, 20001)
+print("   I          C(I)        max Re lambda/k^2 at k d = 1e3     at 1e4")
+for I in (w.I_min * 0.99, w.I_min * 1.01, w.I_max * 0.99, w.I_max * 1.01):
+    st = wp.shear_state(jop, I, A=0.0)
+    h3, h4 = (float(np.max(wp.leading_growth_rate(st, kk, ph))) / kk**2 for kk in (1e3, 1e4))
+    print(f"{I:.6f}  {st.C:+.4e}  {h3:+.10e}  {h4:+.10e}")
+    assert (h3 > 0) == (h4 > 0) == (st.C > 0) and abs(h3 - h4) < 1e-6
+
+# %% [markdown]
 # ## 3. NGF: the short-wave asymptote
 #
 # With $A > 0$ and $T = 0$, $m_{22} \approx -A^2k^2$ and the coupling term is $O(1)$:
@@ -235,6 +248,16 @@ r1, r2 = wp.well_posedness(jop, 0.005, A=0.05), wp.well_posedness(jop, 0.005, A=
 slope = math.log(r2.sup_growth_rate / r1.sup_growth_rate) / math.log(0.5)
 print(f"d ln sup / d ln A between A = 0.05 and 0.025 at I = 0.005: {slope:.4f}")
 assert abs(slope + 2) < 1e-2
+
+# %% [markdown]
+# A relaxing fluidity ($t_0 > 0$, in units of $d\sqrt{\rho_s/p_0}$, so $t_0\dot\gamma_0 = t_0 I$) lowers the
+# peak further: the fluidity cannot follow the fastest modes.
+
+# %%
+print("  t0     sup Re lambda   k d at sup   (I = 0.005, A = 0.48)")
+for t0 in (0.0, 0.3, 1.0, 3.0):
+    r = wp.well_posedness(jop, 0.005, t0=t0)
+    print(f"{t0:4g}  {r.sup_growth_rate:14.6g}  {r.k_at_sup:11.4g}")
 
 # %% [markdown]
 # **Summary.**  Local μ(I) is ill-posed outside $[I_1, I_2] \approx [0.0194, 0.849]$ (glass beads).  NGF
