@@ -82,7 +82,10 @@ def run(args: argparse.Namespace) -> int:
     amplitude = rheology.material.A if A is None else A
     window = well_posed_window(rheology)
     params = {k: v for k, v in material_parameters(args).items() if k != "A"}
-    model = "local mu(I)" if amplitude == 0.0 and args.t0 == 0.0 else "NGF"
+    if amplitude == 0.0:
+        model = "local mu(I)" if args.t0 == 0.0 else "local mu(I), relaxing fluidity (A = 0, t0 > 0)"
+    else:
+        model = "NGF"
     rows: list[dict[str, Any]] = []
     for i in args.I_values:
         try:
