@@ -425,12 +425,10 @@ def well_posedness(rheology: Rheology, I: float, *, A: float | None = None, t0: 
 
     The supremum is searched on a log-spaced k grid spanning the problem's scales, three decades
     either side, x 180 directions (the scales: ``sqrt(epsilon/mu)``, ``sqrt(kappa/nu)/A``
-    and, for ``t0 > 0``, ``sqrt(epsilon kappa/(mu nu T))``), refined by Nelder--Mead in (log k, phi)
-    and checked by a second refinement; the ends of the k
+    and, for ``t0 > 0``, ``sqrt(epsilon kappa/(mu nu T))``), refined by zooming grids in
+    (log k, phi) (each 5 times finer; the last two rounds' difference is the error); the ends of the k
     range are the analytic limits (:func:`short_wave_asymptote`, the ``k -> 0`` limit).
     """
-    from scipy.optimize import minimize
-
     tol = check.tolerance("tol", tol)
     state = shear_state(rheology, I, A=A, t0=t0)
     a2, a0 = short_wave_asymptote(state, _PHI_GRID)
@@ -468,23 +466,34 @@ def well_posedness(rheology: Rheology, I: float, *, A: float | None = None, t0: 
     rate = leading_growth_rate(state, k_grid[:, None], _PHI_GRID[None, :])
     n_grid = rate.size
 
-    def minus_rate(x: np.ndarray) -> float:
-        return -float(leading_growth_rate(state, math.exp(x[0]), x[1]))
-
     candidates = [(long_wave, 0.0, float(_PHI_GRID[int(np.argmax(leading_growth_rate(state, k_small, _PHI_GRID)))]))]
     if math.isfinite(short):
         candidates.append((short, math.inf, float(_PHI_GRID[int(np.argmax(np.where(a2 == 0.0, a0, -np.inf)))])))
+
+    def rate_at(logk: np.ndarray, ph: np.ndarray) -> np.ndarray:
+        return leading_growth_rate(state, np.exp(logk), ph)
+
     def refine(ik: int, jp: int) -> tuple[float, float, float, float]:
-        """An interior maximum, refined twice: (value, k, phi, relative error)."""
-        x0 = np.array([math.log(k_grid[ik]), _PHI_GRID[jp]])
-        opts = {"xatol": 1e-12, "fatol": 1e-15, "maxiter": 4000}
-        first = minimize(minus_rate, x0, method="Nelder-Mead", options=opts)
-        second = minimize(minus_rate, first.x + np.array([0.05, 0.01]), method="Nelder-Mead", options=opts)
-        best = first if first.fun <= second.fun else second
-        k_star = math.exp(best.x[0])
-        value = -float(best.fun)
+        """An interior maximum, refined by zooming grids: (value, k, phi, relative error).
+
+        Each round evaluates a 21 x 21 grid (vectorised) over +- 10 spacings around the best point
+        and shrinks the spacing 5-fold; at a smooth maximum the value's error falls like the
+        spacing squared, so the last two rounds' difference bounds it."""
+        x, y = math.log(k_grid[ik]), float(_PHI_GRID[jp])
+        hx, hy = math.log(k_grid[1] / k_grid[0]), float(_PHI_GRID[1] - _PHI_GRID[0])
+        offsets = np.linspace(-10.0, 10.0, 21)
+        values: list[float] = []
+        for _ in range(14):
+            gx, gy = x + hx * offsets[:, None], y + hy * offsets[None, :]
+            f = rate_at(np.broadcast_to(gx, (21, 21)), np.broadcast_to(gy, (21, 21)))
+            a, b = np.unravel_index(int(np.argmax(f)), f.shape)
+            x, y = float(gx[a, 0]), float(gy[0, b])
+            values.append(float(f[a, b]))
+            hx, hy = hx / 5.0, hy / 5.0
+        value = values[-1]
+        k_star = math.exp(x)
         roundoff = 64.0 * _EPS * (state.mu * k_star**2 / state.epsilon + 1.0)
-        return value, k_star, float(best.x[1] % math.pi), (abs(first.fun - second.fun) + roundoff) / max(abs(value), 1e-300)
+        return value, k_star, y % math.pi, (abs(values[-1] - values[-2]) + roundoff) / max(abs(value), 1e-300)
 
     # the finite-wavelength peak: the largest interior local maximum of max_phi Re lambda(k)
     envelope = rate.max(axis=1)
