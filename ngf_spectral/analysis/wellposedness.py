@@ -265,7 +265,7 @@ def nonlocal_bound(state: ShearState, phi: ArrayLike | None = None) -> tuple[flo
     return float(scale * gain[j]), math.sqrt(k2), float(p[j])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class DispersionMap(Result):
     """``Re lambda(k, phi)`` of the leading branch on a grid (headline quantity: ``growth_rate``).
 
@@ -294,10 +294,6 @@ class DispersionMap(Result):
     I: float
     A: float
     t0: float
-    N: int
-    converged: bool
-    message: str
-    error_estimate: np.ndarray
     version: str = __version__
 
 
@@ -324,10 +320,10 @@ def dispersion_map(rheology: Rheology, I: float, k: ArrayLike, phi: ArrayLike, *
     with np.errstate(divide="ignore"):
         err = np.where(lam.real == 0.0, np.inf, 64.0 * _EPS * scale / np.abs(lam.real))
     return DispersionMap(rheology.name, kk, pp, lam.real.copy(), lam.imag.copy(), state.I, state.A,
-                         t0, 0, True, "closed form of the reduced symbol", err)
+                         t0, N=0, converged=True, message="closed form of the reduced symbol", error_estimate=err)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class WellPosedness(Result):
     """Is the linearised model well-posed at ``I``, and how fast do its waves grow?  (headline: ``sup_growth_rate``)
 
@@ -385,10 +381,6 @@ class WellPosedness(Result):
     nonlocal_bound: float | None
     A: float
     t0: float
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
     version: str = __version__
 
 
@@ -521,7 +513,7 @@ def well_posedness(rheology: Rheology, I: float, *, A: float | None = None, t0: 
                          message=message, error_estimate=err)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class WellPosednessFigure(Result):
     """What the ``wellposedness`` figure shows (headline quantity: the growth-rate envelopes).
 
@@ -556,10 +548,6 @@ class WellPosednessFigure(Result):
     I_cases: tuple[float, ...]
     envelopes: dict[str, np.ndarray]
     A: float
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
     version: str = __version__
 
 
@@ -585,4 +573,5 @@ def wellposedness_figure_data(rheology: Rheology | None = None, I_cases: tuple[f
     assert window.I_min is not None and window.I_max is not None and reg_window.I_min is not None
     return WellPosednessFigure(I, local_criterion(jop, I).C, local_criterion(reg, I).C, window.I_min,
                                window.I_max, reg_window.I_min, k, tuple(I_cases), envelopes, jop.material.A,
-                               I.size + k.size * phi.size, True, "closed forms", window.error_estimate)
+                               N=I.size + k.size * phi.size, converged=True, message="closed forms",
+                               error_estimate=window.error_estimate)

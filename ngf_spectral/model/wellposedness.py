@@ -56,7 +56,7 @@ def _mu_nu(rheology: Rheology, I: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mu, I / (mu * slope)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class LocalCriterion(Result):
     """Barker & Gray's criterion at given inertial numbers (headline quantity: ``C``).
 
@@ -77,10 +77,6 @@ class LocalCriterion(Result):
     nu: np.ndarray
     C: np.ndarray
     well_posed: np.ndarray
-    N: int
-    converged: bool
-    message: str
-    error_estimate: np.ndarray
 
 
 def local_criterion(rheology: Rheology, I: ArrayLike) -> LocalCriterion:
@@ -99,11 +95,11 @@ def local_criterion(rheology: Rheology, I: ArrayLike) -> LocalCriterion:
     C, scale = criterion_terms(mu, nu)
     with np.errstate(divide="ignore", invalid="ignore"):
         err = np.where(C == 0.0, np.inf, 16.0 * _EPS * scale / np.abs(C))
-    return LocalCriterion(rheology.name, i, mu, nu, C, C <= 0.0, 0, True,
-                          "Barker & Gray (2017) Eq. 3.9 in closed form", err)
+    return LocalCriterion(rheology.name, i, mu, nu, C, C <= 0.0, N=0, converged=True,
+                          message="Barker & Gray (2017) Eq. 3.9 in closed form", error_estimate=err)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class WellPosedWindow(Result):
     """The inertial numbers where the local law is well-posed (headline quantity: ``I_min``, ``I_max``).
 
@@ -135,10 +131,6 @@ class WellPosedWindow(Result):
     mu_at_I_min: float | None
     mu_at_I_max: float | None
     intervals: tuple[tuple[float, float], ...]
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
 
 
 def well_posed_window(rheology: Rheology) -> WellPosedWindow:
@@ -188,11 +180,13 @@ def well_posed_window(rheology: Rheology) -> WellPosedWindow:
     if len(intervals) > 1:
         message += f"; {len(intervals)} separate windows"
     if not intervals:
-        return WellPosedWindow(rheology.name, None, None, None, None, (), n, True,
-                               message + "; C > 0 at every I: ill-posed everywhere", max(errors))
+        return WellPosedWindow(rheology.name, None, None, None, None, (), N=n, converged=True,
+                               message=message + "; C > 0 at every I: ill-posed everywhere",
+                               error_estimate=max(errors))
     lo, hi = intervals[0][0], intervals[-1][1]
 
     def mu_at(i: float) -> float:
         return float(rheology.mu_loc(i)) if 0.0 < i < math.inf else (rheology.mu_min if i == 0.0 else rheology.mu_max)
 
-    return WellPosedWindow(rheology.name, lo, hi, mu_at(lo), mu_at(hi), intervals, n, True, message, max(errors))
+    return WellPosedWindow(rheology.name, lo, hi, mu_at(lo), mu_at(hi), intervals, N=n, converged=True,
+                           message=message, error_estimate=max(errors))
