@@ -40,7 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "Re lambda over k and phi, where it is attained, and whether it is bounded (growth unbounded like k^2 "
         "= ill-posed). --rheology regularised is Barker & Gray's partially regularised law (alpha: "
         "--rheology-param alpha=1.9). Every state has Re lambda -> about 1/2 as k -> 0 (the frozen base shear; "
-        "long_wave_rate); peak_growth_rate is the finite-wavelength instability where it exists.",
+        "long_wave_rate); peak_growth_rate is the finite-wavelength instability where it exists, and "
+        "nonlocal_bound its leading-order value (mu kappa/(phi I^2 nu A^2)) max (sqrt Q - sqrt D)^2/D1, "
+        "proportional to A^-2 (A > 0, t0 = 0).",
         examples=["ngf-spectral wellposed --I 0.005 0.1 2 --A 0",
                   "ngf-spectral wellposed --I 0.005 0.1 2",
                   "ngf-spectral wellposed --I 0.005 --A 0.2 --t0 1 --json",
@@ -99,12 +101,13 @@ def run(args: argparse.Namespace) -> int:
             "sup_growth_rate": json_number(w.sup_growth_rate), "k_at_sup": json_number(w.k_at_sup),
             "bounded": w.bounded, "phi_at_sup_deg": w.phi_at_sup_deg,
             "hadamard_rate": json_number(w.hadamard_rate), "long_wave_rate": w.long_wave_rate,
-            "peak_growth_rate": w.peak_growth_rate, "k_at_peak": w.k_at_peak,
+            "peak_growth_rate": w.peak_growth_rate, "k_at_peak": w.k_at_peak, "nonlocal_bound": w.nonlocal_bound,
             "mu": w.mu, "nu": w.nu, "model": model, "A": amplitude, "t0": args.t0, "rheology": rheology.name,
         }
         row.update({k: v for k, v in params.items() if k not in row})
         inputs = {"I": i, "A": amplitude, "t0": args.t0, **{k: v for k, v in params.items() if k != "version"}}
         units = {"sup_growth_rate": "gamma0", "long_wave_rate": "gamma0", "peak_growth_rate": "gamma0",
+                 "nonlocal_bound": "gamma0",
                  "k_at_sup": "1/d", "k_at_peak": "1/d", "phi_at_sup_deg": "degrees",
                  "hadamard_rate": "gamma0 d^2", "t0": "d sqrt(rho_s/p0)", "I": "1", "I_min": "1", "I_max": "1"}
         rows.append(record("WellPosedness", row, inputs, units, result=w))
