@@ -26,8 +26,8 @@ def _hstop(theta: float, c: float, n: float) -> float:
 def test_sweeps_its_own_parameters(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.syspath_prepend(str(Path(__file__).parent))
     assert main(["sweep", "--theta", "26", "--H", "10", "--rheology", CLASS, "--rheology-param", "n=0.5,0.7",
-                 "--rheology-param", "c=1.1", "--executor", "serial", "--json"]) == 0
-    cols = json.loads(capsys.readouterr().out)["profiles"]
+                 "--rheology-param", "c=1.1", "--executor", "process", "--workers", "1", "--json"]) == 0
+    cols = json.loads(capsys.readouterr().out)["profiles"]  # the class was imported in the worker too
     assert cols["n"] == [0.5, 0.7] and cols["c"] == [1.1, 1.1] and cols["status"] == ["ok", "ok"]
     for n, hs, Fr in zip(cols["n"], cols["hstop_over_d"], cols["Fr"], strict=True):
         assert hs == pytest.approx(_hstop(26.0, 1.1, n), rel=1e-13)
