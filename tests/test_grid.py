@@ -179,3 +179,13 @@ def test_meshes_share_their_grid() -> None:
     assert Mesh.on_grid(_problem(a=2.0), m.grid).grid is m.grid
     with pytest.raises(ValueError, match="the grid maps"):
         Mesh.on_grid(_problem(H=3.0), m.grid)
+
+
+def test_block_operators_are_the_block_diagonals_of_the_pieces() -> None:
+    """P and PD over a layout equal scipy's block_diag of the pieces' own matrices, bit for bit."""
+    import scipy.linalg as sla
+
+    pw = PiecewiseChebyshev([0.0, 0.3, 0.45, 1.0], [12, 20, 9])
+    assert np.array_equal(pw.P, sla.block_diag(*[p.P for p in pw.pieces]))
+    assert np.array_equal(pw.PD, sla.block_diag(*[p.PD for p in pw.pieces]))
+    assert pw.P.shape == (sum(p.n for p in pw.pieces), pw.S) and not pw.P.flags.writeable

@@ -25,7 +25,6 @@ from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
 import numpy as np
-import scipy.linalg as sla
 
 from ngf_spectral.results import ReadOnlyAttributes, readonly
 from ngf_spectral.spectral import chebyshev as cheb
@@ -62,12 +61,23 @@ def _piece_matrices(n: int, y0: float, y1: float) -> tuple[np.ndarray, np.ndarra
     return yy, mid + half * t, P, PD / half
 
 
+def _block_diagonal(blocks: Sequence[np.ndarray]) -> np.ndarray:
+    """``scipy.linalg.block_diag`` of 2-D float blocks, without its generic checks (~10x faster
+    here: a first sweep assembles some 40 layouts, issue 23)."""
+    out = np.zeros((sum(b.shape[0] for b in blocks), sum(b.shape[1] for b in blocks)))
+    i = j = 0
+    for b in blocks:
+        out[i : i + b.shape[0], j : j + b.shape[1]] = b
+        i, j = i + b.shape[0], j + b.shape[1]
+    return out
+
+
 @lru_cache(maxsize=256)
 def _block_operators(layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(P, PD, t) assembled over all pieces of a layout (read-only, shared)."""
     mats = [_piece_matrices(*key) for key in layout]
-    P = sla.block_diag(*[m[2] for m in mats])
-    PD = sla.block_diag(*[m[3] for m in mats])
+    P = _block_diagonal([m[2] for m in mats])
+    PD = _block_diagonal([m[3] for m in mats])
     t = np.concatenate([m[1] for m in mats])
     for arr in (P, PD, t):
         arr.setflags(write=False)
