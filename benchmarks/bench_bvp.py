@@ -47,7 +47,8 @@ from _baselines import (  # noqa: E402
     timed,
 )
 
-from ngf_spectral.analysis.incline import froude_curve, incline_curve, incline_problem  # noqa: E402
+from ngf_spectral.analysis.froude import froude_curve  # noqa: E402
+from ngf_spectral.analysis.incline import incline_curve, incline_problem  # noqa: E402
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS, GLASS_BEADS, make_rheology  # noqa: E402
 
 CURVE_TARGET_S = 0.1

@@ -40,7 +40,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(HERE), "tests"))
 
 from _baselines import LUCounter, machine_info, print_table, save_json, thread_modes, timed  # noqa: E402
 
-from ngf_spectral.analysis.incline import froude_curve  # noqa: E402
+from ngf_spectral.analysis.froude import froude_curve  # noqa: E402
 from ngf_spectral.solvers.bvp import newton, resolution, solve_from  # noqa: E402
 from ngf_spectral.spectral.collocation import Mesh, layer_breakpoints  # noqa: E402
 

@@ -48,7 +48,7 @@ from _baselines import (  # noqa: E402
     timed,
 )
 
-from ngf_spectral.analysis.incline import froude_curve  # noqa: E402
+from ngf_spectral.analysis.froude import froude_curve  # noqa: E402
 
 R_CURVE = np.linspace(1.001, 200.0, 200)
 TOL = 1e-10

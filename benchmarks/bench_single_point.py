@@ -44,7 +44,8 @@ from _baselines import (  # noqa: E402
     timed,
 )
 
-from ngf_spectral.analysis.incline import froude_curve, incline_problem, solve_incline  # noqa: E402
+from ngf_spectral.analysis.froude import froude_curve  # noqa: E402
+from ngf_spectral.analysis.incline import incline_problem, solve_incline  # noqa: E402
 from ngf_spectral.model.problem import scaled_problem  # noqa: E402
 from ngf_spectral.model.rheology import GLASS_BEADS, make_rheology  # noqa: E402
 

@@ -4,7 +4,8 @@ from pathlib import Path
 import numpy as np
 
 from ngf_spectral import GLASS_BEADS
-from ngf_spectral.analysis.calibrate import calibrate, plot_calibration, theta_stop
+from ngf_spectral.analysis.calibrate import calibrate, theta_stop
+from ngf_spectral.plotting.calibration_figure import plot_calibration
 
 # Synthetic measurements: 12 layers, the angle at which each starts to flow, 0.2 deg noise.
 rng = np.random.default_rng(2015)

@@ -36,9 +36,11 @@ from ngf_spectral.model.rheology import (
 _LAZY = {
     "flow_rule": "ngf_spectral.analysis.flow_rule",
     "flow_rule_inverse": "ngf_spectral.analysis.flow_rule",
-    "FroudeCurve": "ngf_spectral.analysis.incline",
+    "FroudeCurve": "ngf_spectral.analysis.froude",
+    "Incline": "ngf_spectral.analysis.spec",
     "InclineFlow": "ngf_spectral.analysis.incline",
-    "froude_curve": "ngf_spectral.analysis.incline",
+    "recompute": "ngf_spectral.io.recompute",
+    "froude_curve": "ngf_spectral.analysis.froude",
     "incline_curve": "ngf_spectral.analysis.incline",
     "incline_problem": "ngf_spectral.analysis.incline",
     "solve_incline": "ngf_spectral.analysis.incline",
@@ -54,15 +56,16 @@ _LAZY = {
 
 if TYPE_CHECKING:
     from ngf_spectral.analysis.flow_rule import flow_rule, flow_rule_inverse
+    from ngf_spectral.analysis.froude import FroudeCurve, froude_curve
     from ngf_spectral.analysis.hysteresis import hstop_fold, hysteresis_curves
     from ngf_spectral.analysis.incline import (
-        FroudeCurve,
         InclineFlow,
-        froude_curve,
         incline_curve,
         incline_problem,
         solve_incline,
     )
+    from ngf_spectral.analysis.spec import Incline
+    from ngf_spectral.io.recompute import recompute
     from ngf_spectral.model.local_term import LocalTerm
     from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
     from ngf_spectral.solvers.eigen import Spectrum, growth_rate, hstop_general, spectrum
@@ -93,7 +96,9 @@ __all__ = [
     "hstop_general",
     "spectrum",
     "FroudeCurve",
+    "Incline",
     "InclineFlow",
+    "recompute",
     "froude_curve",
     "incline_curve",
     "incline_problem",

@@ -37,7 +37,6 @@ from ngf_spectral.analysis.calibrate import (
     _theta_model,
     calibrate,
     hstop_data,
-    plot_calibration,
     read_hstop_csv,
     theta_stop,
 )
@@ -340,6 +339,8 @@ def test_model_curve_limits_and_plot() -> None:
     res = calibrate(hstop_data(*synthetic(0.1, 3)[::-1][::-1]), fit=["A"])
     assert res.hstop(M.theta1_deg - 1.0) == math.inf and res.hstop(M.theta2_deg + 1.0) == 0.0
     assert res.hstop(24.0) == pytest.approx(hstop_eq11(24.0, res.parameters["A"], M.mu_s, M.mu2), rel=1e-13)
+    from ngf_spectral.plotting.calibration_figure import plot_calibration
+
     fig = plot_calibration(res)
     assert len(fig.axes) == 2 and fig.axes[0].get_yscale() == "log"
     with pytest.raises(ValueError):

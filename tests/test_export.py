@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from ngf_spectral import GLASS_BEADS, FluidityProblem, __version__, make_rheology
-from ngf_spectral.analysis.incline import froude_curve, incline_curve, solve_incline
+from ngf_spectral.analysis.froude import froude_curve
+from ngf_spectral.analysis.incline import incline_curve, solve_incline
 from ngf_spectral.cli.main import main
 from ngf_spectral.io.export import columns, describe_material, jsonable, to_csv, to_dict, to_json
 from ngf_spectral.solvers.bvp import solve_steady

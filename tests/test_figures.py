@@ -21,7 +21,7 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from ngf_spectral import GLASS_BEADS, JopRheology, hstop_empirical  # noqa: E402
 from ngf_spectral.analysis import collapse as co  # noqa: E402
-from ngf_spectral.analysis.incline import froude_curve  # noqa: E402
+from ngf_spectral.analysis.froude import froude_curve  # noqa: E402
 from ngf_spectral.cli.main import main  # noqa: E402
 from ngf_spectral.plotting import figures as fg  # noqa: E402
 

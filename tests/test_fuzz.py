@@ -66,6 +66,7 @@ from ngf_spectral import (
     parse_bc,
     scaled_problem,
 )
+from ngf_spectral.analysis import froude as froude_mod
 from ngf_spectral.analysis import incline as inc
 from ngf_spectral.analysis.calibrate import CalibrationResult, calibrate, hstop_data, read_hstop_csv
 from ngf_spectral.cli.main import main
@@ -448,7 +449,7 @@ def test_froude_curve(data) -> None:
     hostiles = {"R": hostile(bad=ALWAYS_BAD + [[], [NAN], [0.5], [2.0, INF]]), "beta": hostile(),
                 "tol": hostile(extreme=[1e-16, 0.1, 0.0])}
     args, tags = spoil(data.draw, valid, hostiles)
-    out, _ = attempt("froude_curve", tags, inc.froude_curve, **args)
+    out, _ = attempt("froude_curve", tags, froude_mod.froude_curve, **args)
     if out is None:
         return
     if not isinstance(out, FroudeCurve):
@@ -804,7 +805,7 @@ def test_incline_edges(theta, H, rheology, expect) -> None:
 @pytest.mark.parametrize("R, Fr_zero", [([1.0], True), ([1.0, 2.0, 1.0], None), ([1.0 + 1e-6], None),
                                         ([1.0 + 1e-12], None)])
 def test_froude_edges(R, Fr_zero) -> None:
-    out, exc = attempt("froude_curve (edges)", [True], inc.froude_curve, R)
+    out, exc = attempt("froude_curve (edges)", [True], froude_mod.froude_curve, R)
     if isinstance(exc, ConvergenceError):
         raise exc
     assert exc is None, exc

@@ -36,7 +36,8 @@ from reference import (
 )
 
 from ngf_spectral import GLASS_BEADS, NoSteadyStateError
-from ngf_spectral.analysis.incline import froude_curve, solve_incline
+from ngf_spectral.analysis.froude import froude_curve
+from ngf_spectral.analysis.incline import solve_incline
 
 BRIEF_R = [1.01, 1.1, 1.5, 2.0, 3.0, 5.0, 10.0, 20.0, 50.0, 100.0]
 LIVE_R = [R for R in BRIEF_R if R <= 10.0]

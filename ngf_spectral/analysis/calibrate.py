@@ -96,7 +96,7 @@ from ngf_spectral.results import FrozenResult, Result
 from ngf_spectral.solvers.static_layer import HSTOP_RTOL, static_eigenvalues, static_hstop_values
 
 __all__ = ["DataError", "HstopData", "hstop_data", "read_hstop_csv", "CalibrationResult", "calibrate",
-           "theta_stop", "theta_stop_of", "plot_calibration", "FITTABLE", "CSV_COLUMNS", "MAX_RESIDUAL_STD"]
+           "theta_stop", "theta_stop_of", "FITTABLE", "CSV_COLUMNS", "MAX_RESIDUAL_STD"]
 
 log = logging.getLogger(__name__)
 
@@ -935,37 +935,3 @@ def _covariance(J: np.ndarray, r: np.ndarray, sigma: float | None, dof: int) -> 
 
 
 # -- the fit plot -----------------------------------------------------------------------
-def plot_calibration(result: CalibrationResult):
-    """Data and fitted H_stop(theta) curve, with the residuals below; returns a Figure (Agg).
-
-    Nothing is drawn on screen or written to disk: save it with
-    ``fig.savefig("fit.png")``.
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    if not isinstance(result, CalibrationResult):
-        raise ValueError(f"result must be a CalibrationResult, got {result!r}")
-    fig = Figure(figsize=(6.4, 6.0), layout="constrained")
-    FigureCanvasAgg(fig)
-    ax, axr = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1])
-    d, m = result.data, result.material
-    t1 = m.theta1_deg
-    t2 = m.theta2_deg if result.rheology != "linear" else max(float(d.theta_deg.max()) + 5.0, t1 + 10.0)
-    lo = max(t1 + 1e-3 * (t2 - t1), float(d.theta_deg.min()) - 0.15 * (t2 - t1))
-    hi = min(t2 - 1e-3 * (t2 - t1), float(d.theta_deg.max()) + 0.15 * (t2 - t1))
-    grid = np.linspace(lo, hi, 200)
-    ax.plot(d.theta_deg, d.hstop_over_d, "o", color="k", mfc="none", label=f"data ({d.source})")
-    ax.plot(grid, result.hstop(grid), "-", color="C0", label="fit: " + ", ".join(
-        f"{k} = {result.parameters[k]:.4g} ± {result.standard_errors[k]:.2g}" for k in result.fitted))
-    ax.axvline(t1, color="0.6", ls=":", lw=1)
-    ax.set_yscale("log")
-    ax.set_ylim(float(d.hstop_over_d.min()) / 3.0, float(d.hstop_over_d.max()) * 3.0)
-    ax.set_ylabel(r"$H_{\rm stop}/d$")
-    ax.set_title(f"H_stop(θ) fit, {result.rheology} rheology, BCs {result.surface}/{result.base}")
-    ax.legend(fontsize=8)
-    axr.axhline(0.0, color="0.6", lw=1)
-    axr.plot(d.theta_deg, result.residuals, "o", color="C3")
-    axr.set_xlabel(r"$\theta$ (degrees)")
-    axr.set_ylabel("residual (deg)" if result.space == "theta" else "residual (ln H)")
-    return fig

@@ -42,7 +42,7 @@ Error bound (what is proven and what is measured), relative, ``|Fr_rule/Fr - 1|`
 * measured: ``<= 6.05e-7`` (worst at R = 1.685) on 3196 points of
   ``[1 + 1e-6, 1e4]`` (dense in ``log(R - 1)`` and in ``u``, none of them a fit
   point; the fit itself reached 5.90e-7 on its 659 samples) against
-  :func:`ngf_spectral.analysis.incline.froude_curve` at ``tol = 1e-12``, whose
+  :func:`ngf_spectral.analysis.froude.froude_curve` at ``tol = 1e-12``, whose
   own error estimate is <= 1e-12 relative for ``R - 1 >= 1e-3`` and <= 1e-9
   below (an absolute floor ~5e-16 over ``Fr ~ 0.46 (R - 1)``): far below the
   rule's error wherever that is near the bound;
@@ -87,7 +87,7 @@ import numpy as np
 from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
 from ngf_spectral.analysis.asymptotics import beta_eff
-from ngf_spectral.analysis.incline import froude_curve
+from ngf_spectral.analysis.froude import froude_curve
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Rheology
 from ngf_spectral.results import Result
 
@@ -767,7 +767,7 @@ def comparison_grid(n: int = 400, R_max: float = 1e4) -> np.ndarray:
 
 def flow_rule_comparison(R: np.ndarray | list[float] | None = None, *, beta: float = BETA_GLASS_BEADS,
                          tol: float = 1e-12) -> FlowRuleComparison:
-    """Evaluate the rule and :func:`ngf_spectral.analysis.incline.froude_curve` on ``R``.
+    """Evaluate the rule and :func:`ngf_spectral.analysis.froude.froude_curve` on ``R``.
 
     Parameters
     ----------

@@ -1,97 +1,41 @@
-"""The one H_stop policy: which formula, which limits, which error bound.
+"""H_stop entry points that predate :class:`~ngf_spectral.analysis.spec.Incline` (thin conveniences).
 
-Every H_stop the toolkit reports -- the ``hstop`` CLI, incline flows, Froude
-curves, figures, calibration -- comes from here or from the two functions
-this module delegates to, so the same layer never gets two answers:
+The one H_stop policy -- which formula, which limits, which error bound -- is
+:meth:`Incline.hstop <ngf_spectral.analysis.spec.Incline.hstop>` (module notes of
+:mod:`ngf_spectral.analysis.spec`); every H_stop the toolkit reports (the ``hstop``
+CLI, incline flows, Froude curves, figures, calibration) comes from it.  Here:
 
-* ``theta <= theta_1`` (``mu <= mu_s``, including an angle a few ulps above
-  ``arctan mu_s``: :meth:`Rheology.flow_masks <ngf_spectral.model.rheology.Rheology.flow_masks>`):
-  ``inf`` -- the static layer is stable at every thickness;
-* ``theta >= theta_2`` (Jop and consistent rheologies): ``0`` -- every layer
-  flows (and accelerates: there is no steady state);
-* the paper's BCs (Neumann surface, Dirichlet base): the closed form Eq. (11),
-  ``H_stop = (pi A/2)/sqrt(k I_loc)`` (:meth:`Rheology.hstop`);
-* any other Robin BCs: the closed-form root of the static layer's scalar
-  equation (:func:`ngf_spectral.solvers.static_layer.static_hstop`),
-  ``H_stop = (arctan(1/(ell_s sqrt a)) + arctan(1/(ell_b sqrt a)))/sqrt a``,
-  ``a = k I_loc / A^2``.
+* :func:`stopping_height` -- ``Incline(rheology, surface=, base=).hstop(theta)``;
+* :func:`problem_hstop` -- H_stop of a bare :class:`FluidityProblem` (its ``a`` and BCs),
+  for the solvers' families that have no rheology.
 
-Error estimate: the rounding of the formula (``HSTOP_RTOL = 4 eps``
-relative) plus the rounding of the coefficient ``a`` from the angle, which
-the map ``mu -> k I_loc`` amplifies near the ends of the flowing range by
-``mu/(mu - mu_s)`` and ``mu/(mu2 - mu)`` (the factors ``mu - mu_s`` and ``mu2
-- mu`` of every built-in rheology), carried through ``|d ln H/d ln a|``.  The
-Chebyshev eigen solver (:func:`ngf_spectral.solvers.eigen.hstop_chebyshev`)
-is the independent check in the tests.
+:class:`Hstop` and the ``METHOD_*`` names are re-exported from the spec module.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-
-import numpy as np
 
 from ngf_spectral import validation as check
+from ngf_spectral.analysis.spec import (
+    METHOD_EQ11,
+    METHOD_ROBIN,
+    METHOD_RUNAWAY,
+    METHOD_STATIC,
+    Hstop,
+    Incline,
+)
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc
 from ngf_spectral.model.rheology import Rheology
-from ngf_spectral.results import Result
-from ngf_spectral.solvers.static_layer import HSTOP_RTOL, hstop_log_slope, static_hstop
+from ngf_spectral.solvers.static_layer import HSTOP_RTOL, static_hstop
 
 __all__ = ["Hstop", "stopping_height", "problem_hstop", "METHOD_EQ11", "METHOD_ROBIN", "METHOD_STATIC",
            "METHOD_RUNAWAY"]
 
-METHOD_EQ11 = "closed form (Eq. 11)"
-METHOD_ROBIN = "eigenproblem (Robin BCs), closed-form root of its transcendental equation"
-METHOD_STATIC = "theta <= theta_1 (stable at every H)"
-METHOD_RUNAWAY = "theta >= theta_2 (every layer flows)"
-_EPS = float(np.finfo(float).eps)
-
-
-@dataclass(frozen=True)
-class Hstop(Result):
-    """A stopping height with its report.
-
-    Attributes
-    ----------
-    hstop_over_d : float
-        ``H_stop`` in the problem's length unit (grain diameters d for the
-        incline); ``inf`` or ``0`` for the limits.
-    error_estimate : float
-        Relative error bound of ``hstop_over_d`` (rounding of the formula and of its
-        coefficient; 0 for the exact limits).
-    method : str
-        One of ``METHOD_EQ11``, ``METHOD_ROBIN``, ``METHOD_STATIC``, ``METHOD_RUNAWAY``.
-    N : int
-        0: closed forms, no discretisation.
-    converged : bool
-        True (closed forms); kept for the common report.
-    message : str
-    """
-
-    hstop_over_d: float
-    error_estimate: float
-    method: str
-    N: int = 0
-    converged: bool = True
-    message: str = ""
-
-    def as_dict(self) -> dict[str, object]:
-        return {"hstop_over_d": self.hstop_over_d, "error_estimate": self.error_estimate, "method": self.method,
-                "N": self.N, "converged": self.converged, "message": self.message}
-
-
-def _input_rounding(mu: float, rheology: Rheology) -> float:
-    """Relative rounding of ``a(theta)``: tan, then the factors (mu - mu_s) and (mu2 - mu)."""
-    rel = 4.0 * _EPS * (1.0 + abs(mu) / abs(mu - rheology.mu_min))
-    if math.isfinite(rheology.mu_max):
-        rel += 4.0 * _EPS * abs(mu) / abs(rheology.mu_max - mu)
-    return rel
-
 
 def stopping_height(rheology: Rheology, theta_deg: float, *, surface: str | RobinBC = "neumann",
                     base: str | RobinBC = "dirichlet") -> Hstop:
-    """H_stop/d of a layer at ``theta_deg`` (the policy of the module docstring).
+    """H_stop/d of a layer at ``theta_deg``: ``Incline(rheology, surface=, base=).hstop(theta_deg)``.
 
     Parameters
     ----------
@@ -108,28 +52,9 @@ def stopping_height(rheology: Rheology, theta_deg: float, *, surface: str | Robi
     """
     if not isinstance(rheology, Rheology):
         raise ValueError(f"rheology must be a Rheology (e.g. make_rheology('jop', material)), got {rheology!r}")
-    theta = check.angle_deg("theta_deg", theta_deg)
     sb, bb = parse_bc(surface), parse_bc(base)
-    mu = math.tan(math.radians(theta))
-    static, runaway = rheology.flow_masks(mu)
-    if static:
-        return Hstop(math.inf, 0.0, METHOD_STATIC, message=f"theta = {theta:g} deg is at or below theta_1 = "
-                     f"{rheology.theta_range_deg[0]:.6g} deg: no flow at any thickness")
-    if runaway:
-        return Hstop(0.0, 0.0, METHOD_RUNAWAY, message=f"theta = {theta:g} deg is at or above theta_2 = "
-                     f"{rheology.theta_range_deg[1]:.6g} deg: every layer flows (no steady state)")
-    rel_a = _input_rounding(mu, rheology)
-    if sb.ell == math.inf and bb.ell == 0.0:
-        h = float(rheology.hstop(theta))
-        # H ~ a^(-1/2): half the coefficient's relative error, plus the formula's rounding
-        return Hstop(h, HSTOP_RTOL + 0.5 * rel_a, METHOD_EQ11, message="H_stop = (pi A/2)/sqrt(k I_loc)")
-    a = float(rheology.source(mu)) / rheology.material.A ** 2  # as Rheology.steady_coefficients
-    res = static_hstop(FluidityProblem(a=a, b=0.0, H=1.0, surface=sb, base=bb))
-    if res.hstop == 0.0:  # Neumann at both ends
-        return Hstop(0.0, 0.0, METHOD_ROBIN, message=res.message)
-    slope = hstop_log_slope(a, sb, bb)
-    return Hstop(res.hstop, res.error_estimate + abs(slope) * rel_a, METHOD_ROBIN,
-                 message=res.message)
+    theta = check.angle_deg("theta_deg", theta_deg)  # a scalar here (Incline.hstop takes arrays)
+    return Incline(rheology, surface=sb, base=bb).hstop(theta)
 
 
 def problem_hstop(problem: FluidityProblem) -> Hstop:

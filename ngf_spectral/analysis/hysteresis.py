@@ -51,16 +51,20 @@ import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral.analysis.hstop import stopping_height
-from ngf_spectral.analysis.incline import incline_problem, solve_incline
-from ngf_spectral.errors import ConvergenceError, NgfError
+from ngf_spectral.analysis.incline import (  # the upper branch's solvers live with the incline's
+    coexisting_flow,
+    incline_problem,
+    upper_branch_state,
+)
+from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
-from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
+from ngf_spectral.model.rheology import GLASS_BEADS
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
 from ngf_spectral.results import Result, relative_error
-from ngf_spectral.solvers.bvp import SteadyState, froude_number, initial_state, solve_from
+from ngf_spectral.solvers.bvp import froude_number
 from ngf_spectral.solvers.eigen import leading_static_eigenvalue, spectrum
 from ngf_spectral.solvers.fold import BranchTrace, FoldPoint, locate_fold, trace_branch
-from ngf_spectral.spectral.collocation import Mesh, build_mesh
+from ngf_spectral.spectral.collocation import Mesh
 
 __all__ = ["NormalForm", "HysteresisPoint", "HysteresisCurves", "normal_form", "hstart", "hstop_fold",
            "hysteresis_point", "hysteresis_curves", "flowing_branch", "canonical_scale", "maxwell_angle",
@@ -222,74 +226,6 @@ def _upper_state(rh: VelocityWeakeningRheology, theta_deg: float, H: float, z_to
     """A flowing state on the upper branch at H, by Newton from the local upper-branch profile; None if none."""
     st = upper_branch_state(rh, theta_deg, H, z_top=z_top, surface=surface, base=base)
     return None if st is None else (st.mesh, st.u)
-
-
-def upper_branch_state(rheology: VelocityWeakeningRheology, theta_deg: float, H_over_d: float, *,
-                       z_top: float = 0.5, surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet",
-                       tol: float = 1e-10) -> SteadyState | None:
-    """The flowing state of the upper branch at ``H_over_d`` by Newton from the local upper-branch
-    profile ``g = s I_u/c_I`` (with a base layer of a few d); None if Newton finds none.
-
-    This is how a velocity-weakening layer's flow is found: its onset at H_start is
-    subcritical, so the branch that leaves rest there runs *backwards* (to thinner
-    layers, unstable) and a continuation from H_start upwards starts on nothing.
-    """
-    rh, H = rheology, H_over_d
-    p = _problem(rh, theta_deg, H, z_top, surface, base)
-    lt = rh.local_term(theta_deg)
-    assert lt is not None
-    mu = math.tan(math.radians(theta_deg))
-    Iu = rh.I_branches(mu)[1]
-    mesh = build_mesh(p, n=32)
-    ell = 2.0  # a few grain diameters: the base boundary layer of the guess
-    base_factor = (lambda z: 1.0 - np.exp(-(H - z) / ell)) if p.base.ell == 0 else (lambda z: np.ones_like(z))
-    u = initial_state(mesh, lambda z: Iu / lt.c_I * np.sqrt(z + z_top) * base_factor(z))
-    try:
-        return solve_from(mesh, u, tol=tol, max_n=256)
-    except ConvergenceError:
-        # Near theta_2 the base layer is far thinner than the guess's 2 d and Newton lands on a
-        # sign-changing state (32.5 deg reported "no flowing state" although rest is unstable
-        # there).  At large I the bump decays like I_w/I, so Jop's flowing state -- solved
-        # robustly from its own predictor -- is close to the upper branch: start from it.
-        return _from_jop_state(rh, theta_deg, H, z_top, surface, base, mesh)
-
-
-def coexisting_flow(rheology: VelocityWeakeningRheology, theta_deg: float, H_over_d: float, *,
-                    z_top: float = 0.5, surface: str | RobinBC = "neumann",
-                    base: str | RobinBC = "dirichlet") -> SteadyState | None:
-    """The stable flowing state of the upper branch at ``H_over_d``, if there is one; else None.
-
-    Below H_start rest is stable, and for a velocity-weakening law (``delta_mu > 0``)
-    a flowing state can be stable beside it, down to the fold H_stop: the layer is
-    bistable.  Newton from the upper-branch profile (a few ms) finds that state; it
-    counts only if it flows and its leading growth rate is negative (the lower,
-    unstable branch is not a state a layer is found in).
-    """
-    rh = _check_rheology(rheology)
-    if rh.delta_mu == 0.0:
-        return None
-    st = upper_branch_state(rh, theta_deg, H_over_d, z_top=z_top, surface=surface, base=base)
-    if st is None or not float(np.max(st.g)) > 0.0:
-        return None
-    sigma = spectrum(st.problem, st, modes=1).leading
-    return st if sigma < 0 else None
-
-
-def _from_jop_state(rh: VelocityWeakeningRheology, theta_deg: float, H: float, z_top: float,
-                    surface: str | RobinBC, base: str | RobinBC, mesh: Mesh) -> SteadyState | None:
-    """The upper-branch state at H by Newton from Jop's flowing state of the same layer; None if none."""
-    try:
-        jop = solve_incline(JopRheology(rh.material), theta_deg, H, z_top=z_top, surface=surface, base=base)
-    except (ValueError, NgfError):
-        return None
-    if not jop.flowing or jop.state is None:
-        return None
-    state = jop.state
-    guess_mesh = state.mesh.with_problem(mesh.problem)
-    try:
-        return solve_from(guess_mesh, initial_state(guess_mesh, state), tol=1e-10, max_n=256)
-    except ConvergenceError:
-        return None
 
 
 def flowing_branch(rheology: VelocityWeakeningRheology, theta_deg: float, *, H_top: float | None = None,

@@ -12,22 +12,22 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
-from typing import Any, TypeGuard
+from typing import Any
 
 import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
 from ngf_spectral.analysis.hstop import problem_hstop
-from ngf_spectral.errors import ConvergenceError, NoSteadyStateError
-from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc, scaled_problem
-from ngf_spectral.model.rheology import BETA_GLASS_BEADS, Material, Rheology, resolve_rheology
-from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
+from ngf_spectral.analysis.spec import Incline
+from ngf_spectral.errors import ConvergenceError, NgfError
+from ngf_spectral.model.problem import FluidityProblem, RobinBC, scaled_problem
+from ngf_spectral.model.rheology import BETA_GLASS_BEADS, JopRheology, Material, Rheology
 from ngf_spectral.results import Result
-from ngf_spectral.solvers.bvp import SteadyState, rescaled_state
+from ngf_spectral.solvers.bvp import SteadyState, initial_state, rescaled_state, solve_from
 from ngf_spectral.solvers.continuation import Branch, follow_branch, march, solve_direct
 from ngf_spectral.solvers.eigen import Spectrum, spectrum
+from ngf_spectral.spectral.collocation import Mesh, build_mesh
 
 __all__ = [
     "InclineFlow",
@@ -36,10 +36,11 @@ __all__ = [
     "incline_branch",
     "solve_incline",
     "incline_curve",
-    "FroudeCurve",
-    "froude_curve",
     "scaled_branch",
     "unit_scaled",
+    "upper_branch_state",
+    "coexisting_flow",
+    "Incline",
 ]
 
 
@@ -64,34 +65,12 @@ def incline_problem(
     NoSteadyStateError
         At or above ``theta_2`` for the Jop and consistent rheologies.
     """
+    # checked in the order of the arguments, all before any outcome
     if not isinstance(rheology, Rheology):
         raise ValueError(f"rheology must be a Rheology (e.g. make_rheology('jop', material)), got {rheology!r}")
     theta = check.angle_deg("theta_deg", theta_deg)
     H = check.in_range("H_over_d", H_over_d, *check.H_OVER_D_RANGE)
-    zt = check.in_range("z_top", z_top, 0.0, check.Z_TOP_MAX)
-    surface_bc, base_bc = parse_bc(surface), parse_bc(base)  # all input checked before any outcome
-    mu = math.tan(math.radians(theta))
-    _, runaway = _flow_masks(rheology, theta)
-    if runaway:
-        raise NoSteadyStateError(
-            f"theta = {theta:g} deg is at or above theta_2 = {rheology.theta_range_deg[1]:.6g} deg: "
-            f"the {rheology.name} rheology has no steady state there (every layer accelerates)"
-        )
-    A2 = rheology.material.A ** 2
-    if bool(rheology.flow_masks(mu)[0]):
-        # at or below theta_1 (an angle a few ulps above arctan(mu_s) *is* theta_1, the one
-        # rule of Rheology.flow_masks): the static state is stable at every H, so the source
-        # must not be positive
-        a, b = min(float(rheology.source(mu)) / A2, 0.0), 0.0
-    else:
-        a, b = rheology.steady_coefficients(theta)
-    return FluidityProblem(a=a, b=b, H=H, z_top=zt, surface=surface_bc, base=base_bc, kappa=A2,
-                           local=rheology.local_term(theta))
-
-
-def _flow_masks(rheology: Rheology, theta: float) -> tuple[bool, bool]:
-    static, runaway = rheology.flow_masks(math.tan(math.radians(theta)))
-    return bool(static), bool(runaway)
+    return Incline(rheology, z_top, surface, base).problem(theta, H)  # type: ignore[arg-type]
 
 
 def incline_hstop(problem: FluidityProblem) -> float:
@@ -175,10 +154,21 @@ class InclineFlow(Result):
     converged: bool = True
     shortfall: str = ""
     coexisting_Fr: float | None = None
+    incline: Incline | None = field(default=None, repr=False)
+    tol: float | None = None
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
-        """Inputs, the scalar results and the profiles ``z, g, shear_rate, velocity`` (for export)."""
+        """Inputs, the scalar results and the profiles ``z, g, shear_rate, velocity`` (for export).
+
+        The inputs are all a recomputation needs (:func:`ngf_spectral.io.recompute.recompute`):
+        the angle, the thickness, the incline (:meth:`Incline.describe`: rheology, material,
+        the rheology's constants, ``z_top``, BCs) and ``tol``.
+        """
         params = {k: getattr(self, k) for k in ("theta_deg", "H_over_d", "z_top", "rheology", "surface", "base")}
+        if self.incline is not None:
+            params = {"theta_deg": self.theta_deg, "H_over_d": self.H_over_d, **self.incline.describe()}
+        if self.tol is not None:
+            params["tol"] = self.tol
         scalars = {k: getattr(self, k) for k in ("flowing", "hstop_over_d", "Fr", "surface_velocity", "N",
                                                  "error_estimate", "static_growth_rate")}
         profiles = {k: np.asarray(getattr(self, k)) for k in ("z", "g", "shear_rate", "velocity")}
@@ -199,7 +189,8 @@ class InclineFlow(Result):
     def as_dict(self, profiles: bool = False) -> dict[str, object]:
         """Inputs and scalar results of :meth:`record_parts` (the one record path) in one flat
         dict, with the version; ``profiles`` adds the profiles as lists."""
-        params, scalars, cols = self.record_parts()
+        _, scalars, cols = self.record_parts()
+        params = {k: getattr(self, k) for k in ("theta_deg", "H_over_d", "z_top", "rheology", "surface", "base")}
         out: dict[str, object] = {**params, **scalars, "version": self.version}
         if profiles:
             out.update({k: v.tolist() for k, v in cols.items()})
@@ -218,7 +209,7 @@ def incline_branch(problem: FluidityProblem, H_max: float, *, tol: float = 1e-10
 
 
 def solve_incline(
-    material: Material | Rheology,
+    material: Material | Rheology | Incline,
     theta_deg: float,
     H_over_d: float,
     *,
@@ -234,7 +225,11 @@ def solve_incline(
 
     Parameters
     ----------
-    material : Material or Rheology
+    material : Incline, Material or Rheology
+        An :class:`~ngf_spectral.analysis.spec.Incline` (rheology, z_top and BCs in one
+        value: then give none of ``rheology``, ``beta``, ``B``, ``z_top``, ``surface``,
+        ``base``), or the loose arguments below, from which one is built
+        (:meth:`Incline.build`).
     theta_deg : float
         Inclination in degrees, in (0, 90).
     H_over_d : float
@@ -271,44 +266,35 @@ def solve_incline(
         Invalid input (names the parameter and the valid range).
     """
     tol = check.tolerance("tol", tol)
-    rh = resolve_rheology(material, rheology, beta=beta, B=B)
-    problem = incline_problem(rh, theta_deg, H_over_d, z_top=z_top, surface=surface, base=base)
+    incline = Incline.build(material, rheology, beta=beta, B=B, z_top=z_top, surface=surface, base=base)
+    rh = incline.rheology
+    problem = incline_problem(rh, theta_deg, H_over_d, z_top=incline.z_top, surface=incline.surface,
+                              base=incline.base)
     theta = float(theta_deg)
     mu = math.tan(math.radians(theta))
     hs = incline_hstop(problem)
     static: Spectrum | None = None
     if problem.paper_bcs and problem.H > hs:
-        # Eq. 10's exponent in closed form (as incline_curve): no eigen-solve for a flowing layer
-        rate = problem.kappa * (problem.a - (0.5 * math.pi / problem.H) ** 2)
+        rate = problem.paper_static_rate  # Eq. 10's exponent: no eigen-solve for a flowing layer
     else:
         static = spectrum(problem, modes=1)
         rate = static.leading
     common = dict(theta_deg=theta, H_over_d=problem.H, z_top=problem.z_top, rheology=rh.name,
                   surface=problem.surface.name, base=problem.base.name, hstop_over_d=hs,
-                  static_growth_rate=rate)
+                  static_growth_rate=rate, incline=incline, tol=tol)
     if rate <= 0 or not H_over_d > hs:
         rest = _static_flow(static if static is not None else spectrum(problem, modes=1), common)
         return _with_coexisting_flow(rest, rh, problem)
     _check_flowing_range(problem, hs, problem.H)
-    if _subcritical(rh):
+    if rh.subcritical_onset:  # the model says: the branch from onset runs backwards
         return _flow_from_state(_upper_branch(rh, theta, problem, tol), mu, common, tol)
     st = rescaled_state(solve_direct(unit_scaled(problem).with_H, hs, problem.H, tol=tol), problem)
     return _flow_from_state(st, mu, common, tol)
 
 
-def _subcritical(rheology: Rheology) -> TypeGuard[VelocityWeakeningRheology]:
-    """A velocity-weakening law: rest loses stability at H_start to a branch that runs backwards."""
-    return isinstance(rheology, VelocityWeakeningRheology) and rheology.delta_mu > 0
-
-
 def _upper_branch(rheology: Rheology, theta: float, problem: FluidityProblem, tol: float) -> SteadyState:
     """The flowing state of a subcritical law: Newton from the upper-branch profile (not a
     continuation from H_start, whose weakly nonlinear start lies on the unstable branch)."""
-    from ngf_spectral.analysis.hysteresis import (
-        upper_branch_state,  # hysteresis builds on this module
-    )
-
-    assert isinstance(rheology, VelocityWeakeningRheology)
     st = upper_branch_state(rheology, theta, problem.H, z_top=problem.z_top, surface=problem.surface,
                             base=problem.base, tol=tol)
     if st is None:
@@ -318,8 +304,78 @@ def _upper_branch(rheology: Rheology, theta: float, problem: FluidityProblem, to
     return st
 
 
+def upper_branch_state(rheology: Rheology, theta_deg: float, H_over_d: float, *,
+                       z_top: float = 0.5, surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet",
+                       tol: float = 1e-10) -> SteadyState | None:
+    """The flowing state of the upper branch at ``H_over_d`` by Newton from the law's upper-branch
+    profile (:meth:`Rheology.upper_branch_start`, with a base layer of a few d); None if Newton finds none.
+
+    This is how a layer of a law with a subcritical onset (:attr:`Rheology.subcritical_onset`,
+    e.g. velocity weakening) is found flowing: the branch that leaves rest at H_start runs
+    *backwards* (to thinner layers, unstable), so a continuation from H_start upwards starts
+    on nothing.
+    """
+    rh, H = rheology, H_over_d
+    start = rh.upper_branch_start(theta_deg, z_top)
+    if start is None:
+        raise ValueError(f"the {rh.name} rheology declares no upper-branch start (Rheology.upper_branch_start): "
+                         "its flowing state is continued from the onset (solve_incline)")
+    p = incline_problem(rh, theta_deg, H, z_top=z_top, surface=surface, base=base)
+    mesh = build_mesh(p, n=32)
+    ell = 2.0  # a few grain diameters: the base boundary layer of the guess
+    base_factor = (lambda z: 1.0 - np.exp(-(H - z) / ell)) if p.base.ell == 0 else (lambda z: np.ones_like(z))
+    u = initial_state(mesh, lambda z: start(z) * base_factor(z))
+    try:
+        return solve_from(mesh, u, tol=tol, max_n=256)
+    except ConvergenceError:
+        # Near theta_2 the base layer is far thinner than the guess's 2 d and Newton lands on a
+        # sign-changing state (32.5 deg reported "no flowing state" although rest is unstable
+        # there).  At large I the bump decays like I_w/I, so Jop's flowing state -- solved
+        # robustly from its own predictor -- is close to the upper branch: start from it.
+        return _from_jop_state(rh, theta_deg, H, z_top, surface, base, mesh)
+
+
+def coexisting_flow(rheology: Rheology, theta_deg: float, H_over_d: float, *,
+                    z_top: float = 0.5, surface: str | RobinBC = "neumann",
+                    base: str | RobinBC = "dirichlet") -> SteadyState | None:
+    """The stable flowing state of the upper branch at ``H_over_d``, if there is one; else None.
+
+    Below H_start rest is stable, and for a law with a subcritical onset (velocity weakening,
+    ``delta_mu > 0``) a flowing state can be stable beside it, down to the fold H_stop: the
+    layer is bistable.  Newton from the upper-branch profile (a few ms) finds that state; it
+    counts only if it flows and its leading growth rate is negative (the lower, unstable
+    branch is not a state a layer is found in).  None for every other law.
+    """
+    if not isinstance(rheology, Rheology):
+        raise ValueError(f"rheology must be a Rheology, got {rheology!r}")
+    if not rheology.subcritical_onset:
+        return None
+    st = upper_branch_state(rheology, theta_deg, H_over_d, z_top=z_top, surface=surface, base=base)
+    if st is None or not float(np.max(st.g)) > 0.0:
+        return None
+    sigma = spectrum(st.problem, st, modes=1).leading
+    return st if sigma < 0 else None
+
+
+def _from_jop_state(rh: Rheology, theta_deg: float, H: float, z_top: float,
+                    surface: str | RobinBC, base: str | RobinBC, mesh: Mesh) -> SteadyState | None:
+    """The upper-branch state at H by Newton from Jop's flowing state of the same layer; None if none."""
+    try:
+        jop = solve_incline(JopRheology(rh.material), theta_deg, H, z_top=z_top, surface=surface, base=base)
+    except (ValueError, NgfError):
+        return None
+    if not jop.flowing or jop.state is None:
+        return None
+    state = jop.state
+    guess_mesh = state.mesh.with_problem(mesh.problem)
+    try:
+        return solve_from(guess_mesh, initial_state(guess_mesh, state), tol=1e-10, max_n=256)
+    except ConvergenceError:
+        return None
+
+
 def incline_curve(
-    material: Material | Rheology,
+    material: Material | Rheology | Incline,
     theta_deg: float,
     H_over_d: np.ndarray | list[float],
     *,
@@ -343,8 +399,10 @@ def incline_curve(
         raise ValueError(f"H_over_d must be a non-empty 1-D array, got shape {Hs.shape}")
     for h in Hs:
         check.in_range("H_over_d", h, *check.H_OVER_D_RANGE)
-    rh = resolve_rheology(material, rheology, beta=beta, B=B)
-    problem = incline_problem(rh, theta_deg, float(np.max(Hs)), z_top=z_top, surface=surface, base=base)
+    incline = Incline.build(material, rheology, beta=beta, B=B, z_top=z_top, surface=surface, base=base)
+    rh = incline.rheology
+    problem = incline_problem(rh, theta_deg, float(np.max(Hs)), z_top=incline.z_top, surface=incline.surface,
+                              base=incline.base)
     hs = incline_hstop(problem)
     mu = math.tan(math.radians(float(theta_deg)))
     out: list[InclineFlow | None] = [None] * Hs.size
@@ -353,7 +411,7 @@ def incline_curve(
     if np.any(flowing):
         targets = np.unique(Hs[flowing])
         _check_flowing_range(problem, hs, float(targets[-1]))
-        if _subcritical(rh):  # no continuation from a subcritical onset: each point on its own
+        if rh.subcritical_onset:  # no continuation from a subcritical onset: each point on its own
             states = [_upper_branch(rh, float(theta_deg), problem.with_H(float(H)), tol) for H in targets]
         else:
             states = march(unit_scaled(problem).with_H, hs, targets, tol=tol)
@@ -361,14 +419,13 @@ def incline_curve(
     for i, H in enumerate(Hs):
         p = problem.with_H(float(H))
         if flowing[i] and p.paper_bcs:
-            # Eq. 10's exponent in closed form: the same number the eigen-solve gives
-            rate = p.kappa * (p.a - (0.5 * math.pi / p.H) ** 2)
+            rate = p.paper_static_rate  # Eq. 10's exponent in closed form: the eigen-solve's number
         else:
             static = spectrum(p, modes=1)
             rate = static.leading
         common = dict(theta_deg=float(theta_deg), H_over_d=float(H), z_top=p.z_top, rheology=rh.name,
                       surface=p.surface.name, base=p.base.name, hstop_over_d=hs,
-                      static_growth_rate=rate)
+                      static_growth_rate=rate, incline=incline, tol=tol)
         if not flowing[i] or rate <= 0:
             if flowing[i]:  # rate <= 0 by round-off just above H_stop: report it on a grid
                 static = spectrum(p, modes=1)
@@ -424,10 +481,8 @@ def _with_coexisting_flow(rest: InclineFlow, rheology: Rheology, problem: Fluidi
     Without this a layer between the fold H_stop and H_start would be reported at rest
     with no word of the flowing state it can equally be in -- the wrong branch, silently.
     """
-    if not (_subcritical(rheology) and math.isfinite(rest.hstop_over_d)):
+    if not (rheology.subcritical_onset and math.isfinite(rest.hstop_over_d)):
         return rest
-    from ngf_spectral.analysis.hysteresis import coexisting_flow  # hysteresis builds on this module
-
     st = coexisting_flow(rheology, rest.theta_deg, rest.H_over_d, z_top=problem.z_top, surface=problem.surface,
                          base=problem.base)
     if st is None:
@@ -465,198 +520,10 @@ def onset_shortfall(error_estimate: float, tol: float, H: float, hstop: float) -
     return text
 
 
-# -- the scaled consistent problem, Eq. 18 -------------------------------------
-@dataclass(frozen=True)
-class FroudeCurve(Result):
-    """``Fr(R)`` of the scaled problem (Eq. 18, Fr from Eq. 20), aligned with the input R.
-
-    Headline quantity: ``Fr`` at each R.  A curve is returned only when every point is
-    resolved (``ConvergenceError`` otherwise); ``converged`` is False if some point's
-    estimate exceeds the requested ``tol`` (``message`` names them).
-
-    Attributes
-    ----------
-    R, Fr, g_surface : ndarray
-        ``g_surface`` is the scaled fluidity g~ at the free surface.
-    N : ndarray of int
-        Polynomial degree per point (0 at R = 1, where g = 0 exactly).
-    error_estimate : ndarray
-        Estimated relative error of each Fr (0 at R = 1, where Fr = 0 exactly).
-    beta : float
-    states : tuple of SteadyState or None, optional
-        The profiles, when asked for (None at R = 1).
-    """
-
-    R: np.ndarray
-    Fr: np.ndarray
-    g_surface: np.ndarray
-    N: np.ndarray
-    error_estimate: np.ndarray
-    beta: float
-    states: tuple[SteadyState | None, ...] | None = None
-    version: str = __version__
-
-    tol: float = 1e-10
-
-    @property
-    def converged(self) -> bool:
-        return bool(np.all(self.error_estimate <= self.tol))
-
-    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
-        """``beta``, the largest N and error, and the columns ``R, Fr, g_surface, N, error_estimate``."""
-        profiles = {"R": self.R, "Fr": self.Fr, "g_surface": self.g_surface, "N": self.N,
-                    "error_estimate": self.error_estimate}
-        scalars = {"N_max": int(np.max(self.N)) if self.N.size else 0,
-                   "error_estimate_max": float(np.max(self.error_estimate)) if self.N.size else 0.0}
-        return {"beta": self.beta, "problem": "Eq. 18 (scaled consistent rheology)"}, scalars, profiles
-
-    @property
-    def message(self) -> str:
-        text = f"{self.R.size} points resolved, N <= {int(np.max(self.N))}"
-        worst = int(np.argmax(self.error_estimate))
-        short = onset_shortfall(float(self.error_estimate[worst]), self.tol, float(self.R[worst]), 1.0)
-        return f"{text}; at R = {float(self.R[worst])!r}: {short}" if short else text
-
-    def as_records(self) -> list[dict[str, float | int]]:
-        return [
-            {"R": float(r), "Fr": float(f), "g_surface": float(g), "N": int(n), "error_estimate": float(e)}
-            for r, f, g, n, e in zip(self.R, self.Fr, self.g_surface, self.N, self.error_estimate, strict=True)
-        ]
-
-
+# -- the scaled consistent problem, Eq. 18 (Fr(R): analysis/froude.py) ---------------
 def scaled_branch(R_max: float, beta: float = BETA_GLASS_BEADS, tol: float = 1e-10) -> Branch:
     """The flowing branch of Eq. 18 from R = 1 to ``R_max``."""
     R_max = check.in_range("R_max", R_max, 1.0, check.R_MAX, lo_open=True)
     beta = check.positive("beta", beta)
     tol = check.tolerance("tol", tol)
     return follow_branch(lambda R: scaled_problem(R, beta), 1.0, R_max, tol=tol)
-
-
-def froude_curve(
-    R: np.ndarray | list[float] | float,
-    beta: float = BETA_GLASS_BEADS,
-    tol: float = 1e-10,
-    profiles: bool = False,
-) -> FroudeCurve:
-    """Fr(R) of the scaled consistent problem (paper Eqs. 18-20) by continuation.
-
-    Parameters
-    ----------
-    R : array_like
-        Values of ``H/H_stop >= 1``, in any order (the result is aligned).
-    beta : float
-        Froude slope in Eq. 18 (default 0.136).
-    tol : float
-        Relative accuracy of each solution.
-    profiles : bool
-        Keep the solutions (``states``).
-
-    Notes
-    -----
-    ``Fr(1) = 0`` exactly (the bifurcation point).  The R > 1 are visited in
-    increasing order by :func:`ngf_spectral.solvers.continuation.march` (Newton from a
-    secant predictor, steps halved when Newton fails or leaves the flowing
-    branch), so the result does not depend on the order or spacing of the input.
-    A single R > 1 is solved directly, by Newton from the leading-order
-    predictor (:func:`ngf_spectral.solvers.continuation.solve_direct`).
-
-    Close to onset (``R - 1`` below about 3e-4) ``Fr`` is taken from the onset
-    expansion ``s1 e + s2 e^2 + s3 e^3`` (``e = R - 1``, exact in floating point)
-    wherever its estimate is below the solve's: the discrete problem's own onset is
-    R = 1 only to round-off, which costs the solve ``~4e-15/e`` relative, while the
-    expansion is exact to ``~1e-15`` there (``_onset_values``).  ``g_surface`` and
-    ``states`` stay those of the solve.
-    """
-    beta = check.froude_slope("beta", beta)
-    tol = check.tolerance("tol", tol)
-    Rv = np.atleast_1d(check.real_array("R", R))
-    if Rv.ndim != 1 or Rv.size == 0:
-        raise ValueError(f"R must be a non-empty 1-D array, got shape {Rv.shape}")
-    if not np.all(np.isfinite(Rv)) or np.any(Rv < 1.0) or np.any(Rv > check.R_MAX):
-        bad = Rv[~(np.isfinite(Rv) & (Rv >= 1.0) & (Rv <= check.R_MAX))][0]
-        raise ValueError(f"R = {bad!r} is outside the valid range [1, {check.R_MAX:g}]")
-    Fr = np.zeros_like(Rv)
-    gs = np.zeros_like(Rv)
-    N = np.zeros(Rv.size, dtype=int)
-    err = np.zeros_like(Rv)
-    states: list[SteadyState | None] = [None] * Rv.size
-    flowing = Rv > 1.0
-    if np.any(flowing):
-        order = np.argsort(Rv)
-        order = order[flowing[order]]
-        uniq, inverse = np.unique(Rv[order], return_inverse=True)
-        unit = lambda r: unit_scaled(scaled_problem(r, BETA_GLASS_BEADS))  # noqa: E731
-        if uniq.size == 1:  # one point: Newton from the leading-order predictor, no march
-            found = [solve_direct(unit, 1.0, float(uniq[0]), tol=tol)]
-        else:
-            found = march(unit, 1.0, uniq, tol=tol)
-        # g of Eq. 18 is proportional to beta: any beta > 0 from the one unit-scale solve
-        solved = [rescaled_state(st, scaled_problem(float(r), beta)) for r, st in zip(uniq, found, strict=True)]
-        for k, i in enumerate(order):
-            st = solved[inverse[k]]
-            Fr[i] = st.froude_number(Rv[i])  # Eq. 20: lengths in H, mu -> R
-            gs[i] = st.g_surface
-            N[i] = st.N
-            err[i] = st.error_estimate  # relative, for g and so for Fr (a linear functional of g)
-            states[i] = st
-        _onset_values(Rv, beta, Fr, gs, err)
-    return FroudeCurve(Rv, Fr, gs, N, err, beta, tuple(states) if profiles else None, tol=tol)
-
-
-#: Points of the continuation that measure the onset expansion's third and fourth coefficients.
-_ONSET_FIT_EPS = (1e-2, 2e-2)
-_EPS = float(np.finfo(float).eps)
-
-
-@lru_cache(maxsize=1)
-def _onset_fit() -> tuple[float, float]:
-    """``(s3, |s4|)`` of ``Fr = s1 e + s2 e^2 + s3 e^3 + s4 e^4 + ...`` (e = R - 1) at beta = 0.136.
-
-    Measured from the continuation at ``e = 0.01, 0.02`` (Fr to ~1e-13 relative there):
-    ``r(e) = (Fr - s1 e - s2 e^2)/e^3 = s3 + s4 e + ...`` gives both by a secant.  Only
-    the estimate of the truncation rests on ``s4``.  Every coefficient is proportional
-    to beta (``g`` of Eq. 18 is).
-    """
-    from ngf_spectral.analysis.asymptotics import (
-        onset_expansion,  # the asymptotics sit above this module
-    )
-
-    ex = onset_expansion(BETA_GLASS_BEADS)
-    unit = lambda r: unit_scaled(scaled_problem(r, BETA_GLASS_BEADS))  # noqa: E731
-    r = []
-    for e in _ONSET_FIT_EPS:
-        st = rescaled_state(solve_direct(unit, 1.0, 1.0 + e, tol=1e-13), scaled_problem(1.0 + e, BETA_GLASS_BEADS))
-        r.append((float(st.froude_number(1.0 + e)) - ex.slope * e - ex.second * e**2) / e**3)
-    e0, e1 = _ONSET_FIT_EPS
-    s4 = (r[1] - r[0]) / (e1 - e0)
-    return r[0] - s4 * e0, abs(s4)
-
-
-def _onset_values(R: np.ndarray, beta: float, Fr: np.ndarray, gs: np.ndarray, err: np.ndarray) -> None:
-    """Near R = 1, Fr from the onset expansion where it is more accurate than the solve (in place).
-
-    Eq. 18's onset is R = 1 exactly and ``e = R - 1`` is exact in floating point, so
-    ``Fr = s1 e + s2 e^2 + s3 e^3`` (``s1, s2`` Fresnel closed forms at mpmath precision,
-    ``s3`` measured, :func:`_onset_fit`) is exact to its truncation ``~ 2 |s4| e^4``,
-    where the discrete state carries ``~ 4e-15/e`` (the discrete onset is R = 1 only to
-    round-off).  The expansion is taken where its estimate is the smaller (e below about
-    3e-4), and its estimate is reported.  ``g~(0)`` is left from the state, to its own
-    error (its onset expansion has no measured third term).
-    """
-    cand = (R > 1.0) & (R - 1.0 < 1e-3)
-    if not np.any(cand):
-        return
-    from ngf_spectral.analysis.asymptotics import (
-        onset_expansion,  # the asymptotics sit above this module
-    )
-
-    ex = onset_expansion(beta)
-    s3, s4 = _onset_fit()
-    scale = beta / BETA_GLASS_BEADS
-    e = R[cand] - 1.0
-    series = ex.slope * e + ex.second * e**2 + scale * s3 * e**3
-    est = 2.0 * scale * s4 * e**4 / (ex.slope * e) + ex.error_estimate + 4.0 * _EPS
-    better = est < err[cand]
-    idx = np.flatnonzero(cand)[better]
-    Fr[idx] = series[better]
-    err[idx] = est[better]

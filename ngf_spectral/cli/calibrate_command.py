@@ -58,7 +58,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ngf_spectral.analysis.calibrate import calibrate, plot_calibration, read_hstop_csv
+    from ngf_spectral.analysis.calibrate import calibrate, read_hstop_csv
     from ngf_spectral.io.export import to_csv, to_record
 
     check_outputs(args, {"--csv": args.csv, "--report": args.report, "--plot": args.plot}, inputs=[args.data])
@@ -88,6 +88,8 @@ def run(args: argparse.Namespace) -> int:
     if args.csv:
         write_output(args.csv, lambda fh: to_csv(result, fh))
     if args.plot:
+        from ngf_spectral.plotting.calibration_figure import plot_calibration
+
         fig = plot_calibration(result)
         try:
             fig.savefig(args.plot, dpi=120)

@@ -52,7 +52,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ngf_spectral.analysis.incline import froude_curve
+    from ngf_spectral.analysis.froude import froude_curve
 
     check_outputs(args, {"--csv": args.csv})
     beta = check.in_range("--beta", args.beta, *BETA_RANGE)

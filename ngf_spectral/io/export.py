@@ -60,12 +60,10 @@ import numpy as np
 
 from ngf_spectral._version import __version__
 from ngf_spectral.model.rheology import (
-    RHEOLOGY_NAMES,
-    ConsistentRheology,
     Material,
     Rheology,
-    make_rheology,
-    rheology_class_path,
+    describe_rheology,
+    rheology_from_description,
 )
 from ngf_spectral.results import Report, dataclass_parts
 
@@ -180,25 +178,14 @@ def jsonable(obj: Any) -> Any:
 
 
 def describe_material(obj: Material | Rheology) -> dict[str, Any]:
-    """The parameters of a material (and, for a rheology, its name and B choice)."""
-    out: dict[str, Any] = {}
+    """The parameters of a material (and, for a rheology, its name and constants:
+    :func:`~ngf_spectral.model.rheology.describe_rheology`, which refuses a user's class whose
+    constants it cannot capture)."""
     if isinstance(obj, Rheology):
-        out["rheology"] = obj.name
-        material = obj.material
-    elif isinstance(obj, Material):
-        material = obj
-    else:
-        raise ValueError(f"expected a Material or a Rheology, got {obj!r}")
-    out.update({f.name: getattr(material, f.name) for f in dataclasses.fields(material)})
-    if isinstance(obj, ConsistentRheology):
-        out["beta"] = obj.beta
-        out["B"] = None if obj.beta is not None else float(np.asarray(obj.B(1.0)))
-    elif isinstance(obj, Rheology) and obj.name not in RHEOLOGY_NAMES:
-        # a user's class: the record says where it lives and what its own parameters are,
-        # so that rheology_from_record rebuilds it and the result can be recomputed
-        out["rheology_class"] = rheology_class_path(obj)
-        out["rheology_parameters"] = dict(obj.parameters())
-    return out
+        return describe_rheology(obj)
+    if isinstance(obj, Material):
+        return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
+    raise ValueError(f"expected a Material or a Rheology, got {obj!r}")
 
 
 def rheology_from_record(record: Mapping[str, Any]) -> Rheology:
@@ -206,23 +193,11 @@ def rheology_from_record(record: Mapping[str, Any]) -> Rheology:
 
     Takes ``record["parameters"]`` if present (the layout of :func:`to_record`),
     else the record itself; a user's rheology is imported from its
-    ``rheology_class`` and rebuilt with its own parameters.
+    ``rheology_class`` and rebuilt with its recorded constants -- a record without them is
+    refused, never rebuilt with the class's defaults.
     """
     params = record.get("parameters", record)
-    if not isinstance(params, Mapping) or "rheology" not in params:
-        raise ValueError("the record has no rheology (pass parameters= to to_record or export)")
-    names = [f.name for f in dataclasses.fields(Material)]
-    missing = [n for n in names if n not in params]
-    if missing:
-        raise ValueError(f"the record lacks the material parameters {missing}")
-    material = Material(**{n: params[n] for n in names})
-    if "rheology_class" in params:
-        own = params.get("rheology_parameters") or {}
-        return make_rheology(str(params["rheology_class"]), material, parameters=dict(own))
-    name = str(params["rheology"])
-    if name == "consistent":
-        return make_rheology(name, material, beta=params.get("beta"), B=params.get("B"))
-    return make_rheology(name, material)
+    return rheology_from_description(params)
 
 
 def _extra_parameters(parameters: Material | Rheology | Mapping[str, Any] | None) -> dict[str, Any]:

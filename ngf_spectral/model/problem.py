@@ -162,6 +162,19 @@ class FluidityProblem:
         return math.inf if self.a <= 0 else 0.5 * math.pi / math.sqrt(self.a)
 
     @property
+    def paper_static_rate(self) -> float:
+        """Leading growth rate of ``g = 0`` for the paper's BCs, ``kappa (a - (pi/2H)^2)`` (Eq. 10).
+
+        The lowest mode ``cos(pi z/2H)`` of ``-d^2/dz^2`` with Neumann at the surface and
+        Dirichlet at the base, in closed form: the one place this exponent is written.
+        ValueError for other BCs (their rate is an eigenproblem: ``solvers.eigen.spectrum``).
+        """
+        if not self.paper_bcs:
+            raise ValueError(f"paper_static_rate needs the paper's BCs (neumann/dirichlet), got "
+                             f"{self.surface.name}/{self.base.name}")
+        return self.kappa * (self.a - (0.5 * math.pi / self.H) ** 2)
+
+    @property
     def R(self) -> float:
         """``H / H_stop`` for the paper's BCs (the natural measure of layer height)."""
         return 0.0 if self.a <= 0 else self.H / self.hstop_default

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -260,6 +260,27 @@ class Rheology(ABC):
 
     def __eq__(self, other: object) -> bool:
         return type(self) is type(other) and self.__dict__ == other.__dict__
+
+    # -- branch behaviour the solvers ask the model about --------------------------------
+    @property
+    def subcritical_onset(self) -> bool:
+        """Rest loses stability at H_start to a branch that runs *backwards* (subcritical).
+
+        False (the default, every built-in law of the paper): the flowing branch leaves
+        rest at H_stop towards thicker layers, and the steady solver continues it from
+        there.  A law that returns True must give :meth:`upper_branch_start`: its flowing
+        state is then found by Newton from that profile, since a continuation from the
+        onset would start on the unstable lower branch.
+        """
+        return False
+
+    def upper_branch_start(self, theta_deg: float, z_top: float) -> Callable[[np.ndarray], np.ndarray] | None:
+        """A first guess ``g(z)`` on the stable upper branch (laws with :attr:`subcritical_onset`).
+
+        The local profile of the upper branch, without the base boundary layer (the solver
+        adds it); None for laws whose flowing state is continued from the onset.
+        """
+        return None
 
     def __hash__(self) -> int:
         return hash((type(self), tuple(sorted(self.__dict__.items()))))
@@ -819,6 +840,89 @@ def rheology_class_path(rheology: Rheology) -> str:
     """``"module:QualName"`` of a rheology's class (what :func:`make_rheology` takes back)."""
     cls = type(rheology)
     return f"{cls.__module__}:{cls.__qualname__}"
+
+
+def rheology_constants(rheology: Rheology, given: Mapping[str, float] | None = None) -> dict[str, float]:
+    """The rheology's own constants, checked to rebuild it: ``type(r)(r.material, **constants) == r``.
+
+    ``given`` (e.g. the CLI's ``--rheology-param`` values) are taken instead of
+    :meth:`Rheology.parameters` when given.  A record holds these constants so that the
+    result can be recomputed; a class whose constants do not rebuild it (its
+    ``parameters()`` misses one, typically) is refused here -- never recorded without
+    them and later rebuilt with its defaults.
+
+    Raises
+    ------
+    ValueError
+        The constants do not rebuild an equal rheology; the message names the
+        attributes that differ and what to add.
+    """
+    own = dict(rheology.parameters()) if given is None else {str(k): float(v) for k, v in given.items()}
+    cls = type(rheology)
+    try:
+        same = cls(rheology.material, **own) == rheology  # type: ignore[call-arg]
+        rebuilt = cls(rheology.material, **own) if not same else rheology  # type: ignore[call-arg]
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"the {rheology.name} rheology ({rheology_class_path(rheology)}) cannot be rebuilt from "
+                         f"its constants {own}: {exc}; define parameters() returning every keyword of "
+                         "__init__ besides the material") from None
+    if not same:
+        differ = sorted(k for k, v in vars(rheology).items() if vars(rebuilt).get(k, object()) is not v
+                        and _differs(v, vars(rebuilt).get(k)))
+        shown = ", ".join(f"{k}={vars(rheology)[k]!r}" for k in differ)
+        raise ValueError(f"the {rheology.name} rheology ({rheology_class_path(rheology)}) is not captured by its "
+                         f"constants {own}: rebuilt from them it differs in {shown or 'its attributes'}; define "
+                         f"{cls.__name__}.parameters() returning them (e.g. {{{', '.join(repr(k) + ': self.' + k for k in differ)}}}) "
+                         "so that a record can recompute the result")
+    return own
+
+
+def _differs(a: Any, b: Any) -> bool:
+    try:
+        return bool(np.any(a != b))
+    except (TypeError, ValueError):
+        return True
+
+
+def describe_rheology(rheology: Rheology, given: Mapping[str, float] | None = None) -> dict[str, Any]:
+    """What a record holds of a rheology: its name, every material constant and its own constants.
+
+    Built-in laws by name (the consistent law with its ``beta`` or constant ``B``); any
+    other class by ``rheology_class`` (``module:Class``) and ``rheology_parameters``
+    (:func:`rheology_constants`, which refuses a class whose constants it cannot capture).
+    """
+    out: dict[str, Any] = {"rheology": rheology.name}
+    out.update({f.name: getattr(rheology.material, f.name) for f in fields(rheology.material)})
+    if isinstance(rheology, ConsistentRheology):
+        out["beta"] = rheology.beta
+        out["B"] = None if rheology.beta is not None else float(np.asarray(rheology.B(1.0)))
+    elif type(rheology) not in (JopRheology, LinearRheology):
+        out["rheology_class"] = rheology_class_path(rheology)
+        out["rheology_parameters"] = rheology_constants(rheology, given)
+    return out
+
+
+def rheology_from_description(params: Mapping[str, Any]) -> Rheology:
+    """The rheology a :func:`describe_rheology` mapping names (the inverse)."""
+    if not isinstance(params, Mapping) or "rheology" not in params:
+        raise ValueError("the record has no rheology (its parameters hold no 'rheology' key)")
+    names = [f.name for f in fields(Material)]
+    missing = [n for n in names if n not in params]
+    if missing:
+        raise ValueError(f"the record lacks the material parameters {missing}")
+    material = Material(**{n: float(params[n]) for n in names})
+    if "rheology_class" in params:
+        own = params.get("rheology_parameters")
+        if own is None:
+            raise ValueError(f"the record names the rheology class {params['rheology_class']!r} but not its constants "
+                             "(rheology_parameters): it cannot be rebuilt without guessing its defaults")
+        return make_rheology(str(params["rheology_class"]), material, parameters=dict(own))
+    name = str(params["rheology"])
+    if name == "consistent":
+        beta, B = params.get("beta"), params.get("B")
+        return make_rheology(name, material, beta=None if beta is None else float(beta),
+                             B=None if B is None or beta is not None else float(B))
+    return make_rheology(name, material)
 
 
 def load_rheology_class(path: str) -> type[Rheology]:

@@ -52,6 +52,7 @@ In the solver's variables (lengths in d, g in sqrt(G/d), ``s = sqrt(z + z_top)``
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -223,6 +224,22 @@ class VelocityWeakeningRheology(JopRheology):
 
     def parameters(self) -> dict[str, float]:
         return {"delta_mu": self.delta_mu, "width": self.width}
+
+    @property
+    def subcritical_onset(self) -> bool:
+        """Every ``delta_mu > 0`` is subcritical at every angle of the flowing range (module notes of
+        :mod:`ngf_spectral.analysis.hysteresis`); ``delta_mu = 0`` is Jop's law."""
+        return self.delta_mu > 0
+
+    def upper_branch_start(self, theta_deg: float, z_top: float) -> Callable[[np.ndarray], np.ndarray] | None:
+        """The local upper-branch profile ``g = s I_u/c_I``, ``s = sqrt(z + z_top)``, the law's start
+        for Newton on its stable flowing branch (None when ``delta_mu = 0``)."""
+        if not self.subcritical_onset:
+            return None
+        lt = self.local_term(theta_deg)
+        assert lt is not None
+        scale = self.I_branches(math.tan(math.radians(theta_deg)))[1] / lt.c_I
+        return lambda z: scale * np.sqrt(np.asarray(z, dtype=float) + z_top)
 
     @property
     def mu_m(self) -> float:

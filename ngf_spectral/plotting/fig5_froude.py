@@ -6,7 +6,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ngf_spectral.analysis.collapse import CollapseMetrics, FroudeVariant
-from ngf_spectral.analysis.incline import FroudeCurve
+from ngf_spectral.analysis.froude import FroudeCurve
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
 from ngf_spectral.plotting.style import angle_colors, marker_kwargs, new_figure
 

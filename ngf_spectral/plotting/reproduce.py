@@ -49,10 +49,10 @@ from ngf_spectral.analysis.collapse import (
 )
 from ngf_spectral.analysis.convergence import convergence_study
 from ngf_spectral.analysis.flow_rule import comparison_grid, flow_rule_comparison
+from ngf_spectral.analysis.froude import FroudeCurve, froude_curve
 from ngf_spectral.analysis.hstop_curves import hstop_curves
 from ngf_spectral.analysis.hysteresis import branch_froude, hysteresis_figure_data
 from ngf_spectral.analysis.hysteresis_loop import loop_convergence
-from ngf_spectral.analysis.incline import FroudeCurve, froude_curve
 from ngf_spectral.analysis.phase_map import phase_map
 from ngf_spectral.analysis.profiles import FIG4B_R, ProfileSet, profile_sets
 from ngf_spectral.analysis.stability import stability_exchange

@@ -1,0 +1,89 @@
+"""Records that recompute: the result a record describes, solved again from the record alone.
+
+A record of :func:`~ngf_spectral.io.export.to_record` holds, under ``parameters``,
+everything its result was computed from -- for an incline the rheology (its name,
+or its ``module:Class`` and constants), every material constant, ``z_top``, the
+fluidity BCs, the angle, the thickness and ``tol``.  :func:`recompute` rebuilds the
+question from those and asks it again; :func:`headline` reads the one number a
+record is about, so that ``headline(recompute(rec))`` can be held against
+``headline(rec)``.
+
+A rheology whose constants a record cannot hold is refused when the record is made
+(:func:`~ngf_spectral.model.rheology.rheology_constants`), and a record that names a
+user's class without its constants is refused here: neither is ever rebuilt with the
+class's defaults.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from ngf_spectral.analysis.froude import froude_curve
+from ngf_spectral.analysis.incline import solve_incline
+from ngf_spectral.analysis.spec import Incline
+
+__all__ = ["recompute", "headline", "RECOMPUTABLE"]
+
+#: Record kinds :func:`recompute` can solve again, and the headline quantity of each.
+RECOMPUTABLE: dict[str, str] = {"InclineFlow": "Fr", "Hstop": "hstop_over_d", "FroudeCurve": "Fr"}
+
+
+def recompute(record: Mapping[str, Any]) -> Any:
+    """The result ``record`` describes, computed again from its ``parameters`` (and, for curves, its
+    abscissae): an ``InclineFlow``, an ``Hstop``, a ``FroudeCurve``, or a list of them.
+
+    Raises
+    ------
+    ValueError
+        A record of another kind, or one whose parameters do not say enough (a missing
+        material constant, a user's rheology class without its constants).
+    """
+    if not isinstance(record, Mapping) or "kind" not in record:
+        raise ValueError("recompute takes a record of to_record (a mapping with 'kind' and 'parameters')")
+    kind = str(record["kind"])
+    if kind == "list":
+        return [recompute(item) for item in record.get("items", [])]
+    if kind not in RECOMPUTABLE:
+        raise ValueError(f"a record of kind {kind!r} cannot be recomputed (kinds: {', '.join(RECOMPUTABLE)})")
+    params = record.get("parameters")
+    if not isinstance(params, Mapping):
+        raise ValueError(f"the {kind} record has no parameters")
+    if kind == "FroudeCurve":
+        R = _column(record, "R")
+        return froude_curve(R, beta=float(params["beta"]), tol=float(params.get("tol", 1e-10)))
+    incline = Incline.from_description(params)
+    if kind == "Hstop":
+        theta = params["theta_deg"] if "theta_deg" in params else _column(record, "theta_deg")
+        return incline.hstop(theta)
+    return solve_incline(incline, float(params["theta_deg"]), float(params["H_over_d"]),
+                         tol=float(params.get("tol", 1e-10)))
+
+
+def headline(result_or_record: Any) -> Any:
+    """The headline quantity of a result or of its record (:data:`RECOMPUTABLE`), as floats
+    (``"inf"`` of a JSON record read back as ``inf``)."""
+    if isinstance(result_or_record, list):
+        return [headline(r) for r in result_or_record]
+    if isinstance(result_or_record, Mapping):
+        kind = str(result_or_record["kind"])
+        key = RECOMPUTABLE[kind]
+        if key in result_or_record:
+            return _number(result_or_record[key])
+        return _column(result_or_record, key)
+    key = RECOMPUTABLE[type(result_or_record).__name__]
+    value = getattr(result_or_record, key)
+    return float(value) if np.ndim(value) == 0 else np.asarray(value, dtype=float)
+
+
+def _column(record: Mapping[str, Any], key: str) -> np.ndarray:
+    cols = record.get("profiles")
+    if not isinstance(cols, Mapping) or key not in cols:
+        raise ValueError(f"the {record.get('kind')} record holds no {key!r} column (export it with profiles=True)")
+    return np.array([_number(v) for v in cols[key]], dtype=float)
+
+
+def _number(v: Any) -> float:
+    return float("nan") if v is None else float(v)  # JSON's "inf" strings read back as inf
