@@ -459,7 +459,7 @@ def test_success_is_not_taken_from_a_stuck_optimiser(monkeypatch: pytest.MonkeyP
 
 def test_equal_thicknesses_are_solved_once(monkeypatch: pytest.MonkeyPatch) -> None:
     """1e4 rows at 5 distinct H (theta-space, Robin ends): lambda_1 is computed for 5 values."""
-    import ngf_spectral.analysis.calibrate as cal
+    import ngf_spectral.solvers.static_layer as cal  # the one lambda_1 (calibration and Incline.theta_stop)
 
     sizes: list[int] = []
     real = cal.static_eigenvalues

@@ -17,7 +17,15 @@ import numpy as np
 import pytest
 from user_rheology import PowerLawRheology, hstop_closed_form
 
-from ngf_spectral import GLASS_BEADS, Incline, Material, Rheology, froude_curve, make_rheology, solve_incline
+from ngf_spectral import (
+    GLASS_BEADS,
+    Incline,
+    Material,
+    Rheology,
+    froude_curve,
+    make_rheology,
+    solve_incline,
+)
 from ngf_spectral.io.export import rheology_from_record, to_json, to_record
 from ngf_spectral.io.recompute import headline, recompute
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology

@@ -82,6 +82,7 @@ from scipy.stats import chi2
 
 from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
+from ngf_spectral.analysis.spec import Incline
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, RobinBC, parse_bc
 from ngf_spectral.model.rheology import (
@@ -93,7 +94,11 @@ from ngf_spectral.model.rheology import (
     rheology_or_jop,
 )
 from ngf_spectral.results import FrozenResult, Result
-from ngf_spectral.solvers.static_layer import HSTOP_RTOL, static_eigenvalues, static_hstop_values
+from ngf_spectral.solvers.static_layer import (
+    HSTOP_RTOL,
+    lowest_static_eigenvalue,
+    static_hstop_values,
+)
 
 __all__ = ["DataError", "HstopData", "hstop_data", "read_hstop_csv", "CalibrationResult", "calibrate",
            "theta_stop", "theta_stop_of", "FITTABLE", "CSV_COLUMNS", "MAX_RESIDUAL_STD"]
@@ -249,18 +254,8 @@ def _lambda1(H: np.ndarray, surface: RobinBC, base: RobinBC) -> tuple[np.ndarray
     Closed forms for Dirichlet/Neumann ends, else the static layer's scalar
     equation, solved once per distinct H (N = 0: no discretisation either way).
     """
-    ends = {surface.ell, base.ell}
-    if ends <= {0.0, math.inf}:  # Dirichlet/Neumann ends: closed form
-        if surface == NEUMANN and base == NEUMANN:
-            return np.zeros_like(H), 0, 0.0
-        c = (0.5 * math.pi) ** 2 if NEUMANN in (surface, base) else math.pi**2
-        with np.errstate(over="ignore", divide="ignore", under="ignore"):
-            # inf for H -> 0 and 0 for huge H are the limits theta_stop -> theta_2, theta_1
-            return c / H**2, 0, 0.0
-    uniq, inverse = np.unique(H, return_inverse=True)
-    lam, err = static_eigenvalues(uniq, surface, base)
-    rel = float(np.max(err / lam)) if lam.size else 0.0
-    return lam[inverse].reshape(H.shape), 0, rel
+    lam, rel = lowest_static_eigenvalue(H, surface, base)
+    return lam, 0, rel
 
 
 def _theta_model(lam: np.ndarray, rheology: Rheology, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -287,12 +282,6 @@ def _theta_model(lam: np.ndarray, rheology: Rheology, names: Sequence[str]) -> t
     return _DEG * np.arctan(mu), np.where(np.isfinite(grad), grad, 0.0)
 
 
-def _theta_stop_values(rheology: Rheology, H: np.ndarray, surface: RobinBC, base: RobinBC) -> np.ndarray:
-    """theta_stop in degrees at the thicknesses ``H`` (flattened), for any rheology and BCs."""
-    lam, _, _ = _lambda1(np.atleast_1d(H).astype(float).ravel(), surface, base)
-    return _theta_model(lam, rheology, ())[0]
-
-
 def _positive_thicknesses(H_over_d: Any) -> np.ndarray:
     H = check.real_array("H_over_d", H_over_d)
     if np.any(H <= 0):
@@ -300,18 +289,20 @@ def _positive_thicknesses(H_over_d: Any) -> np.ndarray:
     return H
 
 
-def theta_stop(H_over_d: Any, material: Material = GLASS_BEADS, *, rheology: str = "jop",
+def theta_stop(H_over_d: Any, material: Material | Rheology = GLASS_BEADS, *, rheology: str | Rheology = "jop",
                surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet") -> float | np.ndarray:
     """The angle at which a layer of thickness ``H_over_d`` starts to flow (inverse of Eq. 11).
 
-    ``theta_1 < theta_stop(H) < theta_2``; ``theta_stop -> theta_1`` as H grows.
-    The built-in rheology ``rheology`` of ``material``; :func:`theta_stop_of` takes any
-    rheology object.
+    ``theta_1 < theta_stop(H) < theta_2``; ``theta_stop -> theta_1`` as H grows.  A thin
+    convenience for :meth:`Incline.theta_stop <ngf_spectral.analysis.spec.Incline.theta_stop>`
+    (any rheology: a name with ``material``, or a rheology object).
     """
     H = _positive_thicknesses(H_over_d)
-    rh = make_rheology(_rheology_name(rheology), material)
-    th = _theta_stop_values(rh, H, parse_bc(surface), parse_bc(base))
-    return float(th[0]) if H.ndim == 0 else th.reshape(H.shape)
+    if isinstance(rheology, str) and not isinstance(material, Rheology):
+        rheology = _rheology_name(rheology)
+    elif isinstance(material, Rheology) and rheology == "jop":
+        rheology = None  # type: ignore[assignment]  # the object given as material decides
+    return Incline.build(material, rheology, surface=surface, base=base).theta_stop(H)
 
 
 def theta_stop_of(rheology: Rheology, H_over_d: Any, *, surface: str | RobinBC = "neumann",
@@ -326,7 +317,7 @@ def theta_stop_of(rheology: Rheology, H_over_d: Any, *, surface: str | RobinBC =
     if not isinstance(rheology, Rheology):
         raise ValueError(f"rheology must be a Rheology, got {rheology!r}")
     H = np.atleast_1d(_positive_thicknesses(H_over_d)).astype(float)
-    return _theta_stop_values(rheology, H, parse_bc(surface), parse_bc(base)).reshape(H.shape)
+    return np.atleast_1d(Incline(rheology, surface=parse_bc(surface), base=parse_bc(base)).theta_stop(H))
 
 
 #: ln H_stop reported where a trial rheology puts a data angle outside its flowing range

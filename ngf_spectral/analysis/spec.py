@@ -64,7 +64,7 @@ from ngf_spectral.solvers.eigen import spectrum
 from ngf_spectral.solvers.static_layer import (
     HSTOP_RTOL,
     hstop_log_slope,
-    static_eigenvalues,
+    lowest_static_eigenvalue,
     static_hstop,
 )
 
@@ -270,18 +270,7 @@ class Incline:
         ``(pi/H)^2`` for Dirichlet at both, 0 for Neumann at both), the static layer's
         scalar equation otherwise.
         """
-        H = np.asarray(H_over_d, dtype=float)
-        sb, bb = self.surface, self.base
-        if {sb.ell, bb.ell} <= {0.0, math.inf}:
-            if sb == NEUMANN and bb == NEUMANN:
-                return np.zeros_like(H)
-            c = (0.5 * math.pi) ** 2 if NEUMANN in (sb, bb) else math.pi**2
-            with np.errstate(over="ignore", divide="ignore", under="ignore"):
-                return np.asarray(c / H**2)
-        flat = np.atleast_1d(H).ravel()
-        uniq, inverse = np.unique(flat, return_inverse=True)
-        lam, _ = static_eigenvalues(uniq, sb, bb)
-        return np.asarray(lam)[inverse].reshape(H.shape)
+        return lowest_static_eigenvalue(np.asarray(H_over_d, dtype=float), self.surface, self.base)[0]
 
     def static_rate(self, theta_deg: float, H_over_d: float) -> float:
         """Leading growth rate (1/t0) of rest ``g = 0`` in a layer of thickness ``H_over_d``.

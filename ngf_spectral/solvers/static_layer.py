@@ -70,7 +70,7 @@ from ngf_spectral.model.problem import FluidityProblem, RobinBC
 from ngf_spectral.results import Result
 
 __all__ = ["HSTOP_RTOL", "StaticHstop", "boundary_phase", "static_hstop", "static_hstop_values",
-           "hstop_log_slope", "static_eigenvalues"]
+           "hstop_log_slope", "static_eigenvalues", "lowest_static_eigenvalue"]
 
 _EPS = float(np.finfo(float).eps)
 
@@ -290,3 +290,25 @@ def static_eigenvalues(H: float | np.ndarray, surface: RobinBC, base: RobinBC, m
         lam = (t / Hf) ** 2
         err = 2.0 * (t / Hf) * (err_t / Hf) + 2.0 * _EPS * lam
     return lam.reshape(Hs.shape), err.reshape(Hs.shape)
+
+
+def lowest_static_eigenvalue(H: float | np.ndarray, surface: RobinBC, base: RobinBC) -> tuple[np.ndarray, float]:
+    """``lambda_1(H)`` and its largest relative error: closed forms where the ends allow, else
+    :func:`static_eigenvalues` (once per distinct H).
+
+    Dirichlet/Neumann ends: ``(pi/2H)^2`` with one Neumann end (the paper's BCs), ``(pi/H)^2``
+    with two Dirichlet ends, 0 with two Neumann ends -- exact but for the final rounding.
+    ``H -> 0`` gives inf and huge H gives 0 (the limits theta_stop -> theta_2, theta_1).
+    """
+    Hs = np.asarray(H, dtype=float)
+    if {surface.ell, base.ell} <= {0.0, math.inf}:
+        if math.isinf(surface.ell) and math.isinf(base.ell):
+            return np.zeros_like(Hs), 0.0
+        c = (0.5 * math.pi) ** 2 if math.inf in (surface.ell, base.ell) else math.pi**2
+        with np.errstate(over="ignore", divide="ignore", under="ignore"):
+            return np.asarray(c / Hs**2), 0.0
+    flat = np.atleast_1d(Hs).ravel()
+    uniq, inverse = np.unique(flat, return_inverse=True)
+    lam, err = static_eigenvalues(uniq, surface, base)
+    rel = float(np.max(err / lam)) if lam.size else 0.0
+    return lam[inverse].reshape(Hs.shape), rel
