@@ -10,6 +10,7 @@ import pytest
 
 from ngf_spectral import GLASS_BEADS, JopRheology
 from ngf_spectral.cli.main import main
+from ngf_spectral.io.export import record_rows
 
 PAPER_ANGLES = ["22.5", "24", "25.5", "27", "28.5", "30"]
 
@@ -19,8 +20,15 @@ def run_json(capsys: pytest.CaptureFixture[str], argv: list[str]):
     return json.loads(capsys.readouterr().out)
 
 
+def run_rows(capsys: pytest.CaptureFixture[str], argv: list[str]):
+    """A tabular command's record (one shape for all: the table under profiles) as rows."""
+    rec = run_json(capsys, argv)
+    assert set(rec) >= {"kind", "version", "parameters", "units", "profiles"}
+    return record_rows(rec)
+
+
 def test_hstop_json_paper_angles(capsys: pytest.CaptureFixture[str]) -> None:
-    rows = run_json(capsys, ["hstop", "--theta", *PAPER_ANGLES, "--json"])
+    rows = run_rows(capsys, ["hstop", "--theta", *PAPER_ANGLES, "--json"])
     assert [r["theta_deg"] for r in rows] == [float(t) for t in PAPER_ANGLES]
     m = GLASS_BEADS
     for r in rows:
@@ -31,7 +39,7 @@ def test_hstop_json_paper_angles(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_hstop_material_override(capsys: pytest.CaptureFixture[str]) -> None:
-    rows = run_json(capsys, ["hstop", "--theta", "25", "--A", "1.0", "--rheology", "linear", "--json"])
+    rows = run_rows(capsys, ["hstop", "--theta", "25", "--A", "1.0", "--rheology", "linear", "--json"])
     expected = JopRheology(GLASS_BEADS).hstop(25.0)  # different rheology and A: must differ
     assert rows[0]["hstop_over_d"] != pytest.approx(expected)
     t = math.tan(math.radians(25.0))
@@ -39,7 +47,7 @@ def test_hstop_material_override(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_hstop_static_angle_json_inf(capsys: pytest.CaptureFixture[str]) -> None:
-    rows = run_json(capsys, ["hstop", "--theta", "15", "40", "--json"])
+    rows = run_rows(capsys, ["hstop", "--theta", "15", "40", "--json"])
     assert rows[0]["hstop_over_d"] == "inf" and rows[1]["hstop_over_d"] == 0.0
 
 
@@ -84,11 +92,11 @@ def test_version(capsys: pytest.CaptureFixture[str]) -> None:
 def test_hstop_check_adds_the_eigen_value(capsys: pytest.CaptureFixture[str]) -> None:
     # the eigenproblem (an independent method) against the closed form Eq. 11, on request only:
     # the default answer needs no solver (and no scipy import)
-    rows = run_json(capsys, ["hstop", "--theta", "24", "27", "--check", "--json"])
-    for r in rows:
+    rec = run_json(capsys, ["hstop", "--theta", "24", "27", "--check", "--json"])
+    for r in record_rows(rec):
         assert r["hstop_eigen_over_d"] == pytest.approx(r["hstop_over_d"], rel=1e-12)
-        assert r["units"]["hstop_eigen_over_d"] == "d"
-    assert "hstop_eigen_over_d" not in run_json(capsys, ["hstop", "--theta", "24", "--json"])[0]
+    assert rec["units"]["hstop_eigen_over_d"] == "d"
+    assert "hstop_eigen_over_d" not in run_rows(capsys, ["hstop", "--theta", "24", "--json"])[0]
     assert main(["hstop", "--theta", "24", "--check"]) == 0
     assert "hstop_eigen_over_d" in capsys.readouterr().out
 
@@ -96,7 +104,7 @@ def test_hstop_check_adds_the_eigen_value(capsys: pytest.CaptureFixture[str]) ->
 def test_hstop_robin_base_from_eigenproblem(capsys: pytest.CaptureFixture[str]) -> None:
     # Neumann surface, Robin base g + ell g_z = 0: cos(kH) - ell k sin(kH) = 0 with
     # k = sqrt(source)/A, so H_stop = arctan(1/(ell k))/k (derived by hand).
-    rows = run_json(capsys, ["hstop", "--theta", "24", "--base", "robin:1", "--json"])
+    rows = run_rows(capsys, ["hstop", "--theta", "24", "--base", "robin:1", "--json"])
     jop = JopRheology(GLASS_BEADS)
     k = math.sqrt(jop.source(math.tan(math.radians(24.0)))) / GLASS_BEADS.A
     assert rows[0]["hstop_over_d"] == pytest.approx(math.atan(1 / k) / k, rel=1e-12)
@@ -211,6 +219,7 @@ def fast_argv(cmd: str, tmp_path: Path) -> list[str]:
     figs = ["--small", "--only", "fig2b_hstop", "--formats", "png", "--out", str(tmp_path / "figs")]
     return {
         "hstop": ["hstop", "--theta", "24", "27"],
+        "thetastop": ["thetastop", "--H", "5", "10"],
         "growth": ["growth", "--theta", "24", "--H", "5", "--modes", "2"],
         "incline": ["incline", "--theta", "24", "--H", "10"],
         "froude": ["froude", "--R", "1.5", "3"],
@@ -255,7 +264,7 @@ def run_json_text(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
 
 
 def test_the_keys_scripts_read_stay_where_they_were(capsys: pytest.CaptureFixture[str]) -> None:
-    rows = run_json(capsys, ["hstop", "--theta", "24", "--json"])
+    rows = run_rows(capsys, ["hstop", "--theta", "24", "--json"])
     assert rows[0]["theta_deg"] == 24.0 and rows[0]["hstop_over_d"] > 0 and rows[0]["A"] == GLASS_BEADS.A
     out = run_json(capsys, ["growth", "--theta", "24", "--H", "5", "--modes", "1", "--json"])
     assert len(out["growth_rates"]) == 1 and out["theta_deg"] == 24.0 and out["units"]["growth_rates"] == "1/t0"
@@ -467,7 +476,7 @@ def test_flags_that_do_not_apply_or_are_out_of_range(argv: list[str], fragment: 
 def test_consistent_rheology_flags_are_used(capsys: pytest.CaptureFixture[str]) -> None:
     from ngf_spectral import ConsistentRheology
 
-    rows = run_json(capsys, ["hstop", "--theta", "25", "--rheology", "consistent", "--B-const", "2.17", "--json"])
+    rows = run_rows(capsys, ["hstop", "--theta", "25", "--rheology", "consistent", "--B-const", "2.17", "--json"])
     assert rows[0]["hstop_over_d"] == pytest.approx(float(ConsistentRheology(GLASS_BEADS, B=2.17).hstop(25.0)),
                                                     rel=1e-15)
     out = run_json(capsys, ["sweep", "--theta", "25", "--H", "10", "--rheology", "consistent", "--beta", "0.1",

@@ -60,7 +60,6 @@ from ngf_spectral.model.rheology import (
     rheology_from_description,
 )
 from ngf_spectral.results import Result
-from ngf_spectral.solvers.eigen import spectrum
 from ngf_spectral.solvers.static_layer import (
     HSTOP_RTOL,
     hstop_log_slope,
@@ -108,7 +107,7 @@ class Incline:
     z_top: float = Z_TOP_DEFAULT
     surface: RobinBC = NEUMANN
     base: RobinBC = DIRICHLET
-    constants: tuple[tuple[str, float], ...] | None = None
+    constants: tuple[tuple[str, float], ...] | Mapping[str, float] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.rheology, Rheology):
@@ -280,7 +279,11 @@ class Incline:
         Positive: rest is unstable, the layer flows.
         """
         p = self.problem(theta_deg, H_over_d)
-        return p.paper_static_rate if p.paper_bcs else float(spectrum(p, modes=1).leading)
+        if p.paper_bcs:
+            return p.paper_static_rate
+        from ngf_spectral.solvers.eigen import spectrum  # scipy: only when an eigen-solve is needed
+
+        return float(spectrum(p, modes=1).leading)
 
 
 def _input_rounding(mu: float, rheology: Rheology) -> float:

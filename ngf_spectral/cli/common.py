@@ -115,7 +115,76 @@ def material_from_args(args: argparse.Namespace) -> Material:
         for name, attr in (("mu_s", "mu_s"), ("mu2", "mu2"), ("b", "b"), ("A", "A"), ("phi", "phi"))
         if getattr(args, attr, None) is not None
     }
+    if getattr(args, "d_mm", None) is not None:
+        if not (isinstance(args.d_mm, float) and math.isfinite(args.d_mm) and args.d_mm > 0):
+            raise ValueError(f"--d-mm {args.d_mm!r} is outside the valid range (0, inf)")
+        changes["d"] = args.d_mm * 1e-3
     return GLASS_BEADS.replace(**changes)
+
+
+def add_si_arguments(p: argparse.ArgumentParser, *, rates: bool = False) -> None:
+    """``--d-mm`` (and ``--G``, ``--t0-s`` for growth rates): SI values beside the scaled ones."""
+    p.add_argument("--d-mm", type=float, default=None, dest="d_mm", metavar="D",
+                   help="grain diameter in mm (sets the material's d): also report SI values -- H_stop in mm, "
+                        "velocities in m/s, flux per width in m^2/s" + (", growth rates in 1/s with --t0-s" if rates
+                                                                        else ""))
+    p.add_argument("--G", type=float, default=None, metavar="G",
+                   help="gravity in m/s^2 for the SI values (default 9.81; needs --d-mm)")
+    if rates:
+        p.add_argument("--t0-s", type=float, default=None, dest="t0_s", metavar="T0",
+                       help="the microscopic time t0 in seconds: growth rates also in 1/s (needs --d-mm)")
+
+
+def si_from_args(args: argparse.Namespace) -> Any:
+    """The :class:`~ngf_spectral.io.units.SIUnits` of ``--d-mm`` / ``--G`` / ``--t0-s``, or None without ``--d-mm``."""
+    G, t0 = getattr(args, "G", None), getattr(args, "t0_s", None)
+    if getattr(args, "d_mm", None) is None:
+        if G is not None or t0 is not None:
+            raise ValueError(f"{'--G' if G is not None else '--t0-s'} gives SI values only with --d-mm (the grain "
+                             "diameter in mm)")
+        return None
+    from ngf_spectral.io.units import STANDARD_GRAVITY, SIUnits
+
+    for flag, v in (("--G", G), ("--t0-s", t0)):
+        if v is not None and not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{flag} {v!r} is outside the valid range (0, inf)")
+    return SIUnits(material_from_args(args).d, STANDARD_GRAVITY if G is None else G, t0)
+
+
+def incline_from_args(args: argparse.Namespace) -> Any:
+    """The :class:`~ngf_spectral.analysis.spec.Incline` of the command's flags: the rheology (with the
+    ``--rheology-param`` constants as given, so that the record holds them), ``--z-top`` (where the
+    command has it) and the BCs."""
+    from ngf_spectral.analysis.spec import Z_TOP_DEFAULT, Incline
+    from ngf_spectral.model.problem import parse_bc
+
+    rheology = rheology_from_args(args)
+    given = _rheology_params(getattr(args, "rheology_param", None))
+    constants = {**rheology.parameters(), **given} if given else None
+    z_top = getattr(args, "z_top", None)
+    return Incline(rheology, Z_TOP_DEFAULT if z_top is None else z_top, parse_bc(args.surface),
+                   parse_bc(args.base), constants=constants)
+
+
+def emit_table(args: argparse.Namespace, rec: Mapping[str, Any], shown: Sequence[str]) -> None:
+    """A tabular command's output, one shape for all: ``--json`` the record (the layout of
+    :func:`ngf_spectral.io.export.make_record`, the table under ``profiles`` as columns);
+    ``--csv`` those columns with the scalars, parameters and units as ``# key: value``
+    lines; otherwise a table of the ``shown`` columns."""
+    from ngf_spectral.io.export import jsonable
+
+    if args.csv:
+        from ngf_spectral.io.export import write_record_csv
+
+        write_output(args.csv, lambda fh: write_record_csv(fh, rec))
+    if args.json:
+        print_json(rec)
+    elif args.csv != "-":
+        cols = jsonable(rec["profiles"])
+        n = len(next(iter(cols.values()))) if cols else 0
+        # a column of the table, or an input shown on every row (e.g. the rheology's name)
+        print_table(list(shown), [[cols[c][i] if c in cols else rec["parameters"][c] for c in shown]
+                                  for i in range(n)])
 
 
 def rheology_from_args(args: argparse.Namespace) -> Rheology:
@@ -204,12 +273,14 @@ def json_number(x: float) -> float | str:
 
 
 def record(kind: str, results: Mapping[str, Any], parameters: Mapping[str, Any],
-           units: Mapping[str, str] | None = None, result: Any = None) -> dict[str, Any]:
+           units: Mapping[str, str] | None = None, result: Any = None,
+           profiles: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """One JSON record: :func:`ngf_spectral.io.export.make_record`, the layout every export uses
-    (with ``result``'s common report under ``report`` when a result object is given)."""
+    (with ``result``'s common report under ``report`` when a result object is given, and a
+    tabular command's columns under ``profiles``)."""
     from ngf_spectral.io.export import make_record
 
-    return make_record(kind, results, parameters, units=units,
+    return make_record(kind, results, parameters, units=units, profiles=profiles,
                        report=result.report() if result is not None else None)
 
 

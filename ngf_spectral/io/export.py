@@ -59,6 +59,7 @@ from typing import IO, Any
 import numpy as np
 
 from ngf_spectral._version import __version__
+from ngf_spectral.io.units import SI_UNITS
 from ngf_spectral.model.rheology import (
     Material,
     Rheology,
@@ -67,7 +68,7 @@ from ngf_spectral.model.rheology import (
 )
 from ngf_spectral.results import Report, dataclass_parts
 
-__all__ = ["to_record", "make_record", "to_dict", "to_json", "write_table", "to_csv", "columns", "jsonable", "describe_material", "flat_row", "rows_to_columns",
+__all__ = ["to_record", "make_record", "to_dict", "to_json", "write_table", "write_record_csv", "column_units", "record_rows", "to_csv", "columns", "jsonable", "describe_material", "flat_row", "rows_to_columns",
            "UNITS", "atomic_open", "check_path", "rheology_from_record"]
 
 #: Units of every quantity that appears in a record (exports and the CLI's JSON): the one table.
@@ -87,6 +88,8 @@ UNITS: dict[str, str] = {
     "error_estimate": "1 (relative error of the headline quantity)",
     "error_estimates": "1 (relative error of the headline quantity)",
     "hstop_error_estimate": "1 (relative error of hstop_over_d)",
+    "theta_stop_deg": "degrees", "tol": "1 (relative)", "mode": "1 (index, 1 = leading)",
+    **SI_UNITS,
 }
 
 PathOrBuffer = str | os.PathLike[str] | IO[str]
@@ -347,11 +350,26 @@ def to_csv(
             summary = {"kind": f"list of {type(result[0]).__name__}" if result else "list",
                        "version": summary["version"]}
         meta = {k: v for k, v in flat_row(summary).items() if k not in cols}
+        meta.update(column_units(cols))
     if hasattr(path_or_buffer, "write"):
         write_table(path_or_buffer, cols, meta)  # type: ignore[arg-type]
     else:
         with atomic_open(path_or_buffer, name="path_or_buffer") as fh:  # type: ignore[arg-type]
             write_table(fh, cols, meta)
+
+
+def column_units(cols: Mapping[str, Any]) -> dict[str, str]:
+    """``unit.COLUMN: unit`` metadata lines for the columns of a CSV that have a unit (:data:`UNITS`)."""
+    return {f"unit.{k}": UNITS[k] for k in cols if k in UNITS}
+
+
+def write_record_csv(fh: IO[str], record: Mapping[str, Any]) -> None:
+    """A record's ``profiles`` as CSV columns, with its kind, scalars, version, parameters and the
+    columns' units as ``# key: value`` lines (the CSV of every tabular CLI command)."""
+    cols = {k: list(v) for k, v in jsonable(record.get("profiles") or {}).items()}
+    meta = {k: v for k, v in flat_row({k: v for k, v in record.items() if k != "report"}).items() if k not in cols}
+    meta.update({f"unit.{k}": u for k, u in (record.get("units") or {}).items() if k in cols})
+    write_table(fh, cols, meta)
 
 
 def write_table(fh: IO[str], columns: Mapping[str, Sequence[Any] | np.ndarray],
@@ -406,6 +424,18 @@ def flat_row(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             out[f"{prefix}{k}"] = v
     return out
+
+
+def record_rows(record: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The rows of a tabular record (the CLI's ``hstop``, ``thetastop``, ``froude``, ``growth``,
+    ``flowrule``, ``hysteresis`` JSON): one flat dict per row of ``profiles``, holding that row's
+    cells, the record's scalars and its parameters (for scripts that read row by row)."""
+    cols = record.get("profiles") or {}
+    scalars = {k: v for k, v in record.items() if k not in ("profiles", "units", "parameters", "report")
+               and not isinstance(v, Mapping)}
+    params = dict(record.get("parameters") or {})
+    n = len(next(iter(cols.values()))) if cols else 0
+    return [{**params, **scalars, **{k: v[i] for k, v in cols.items()}} for i in range(n)]
 
 
 def rows_to_columns(rows: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarray]:
