@@ -10,12 +10,9 @@ from ngf_spectral.cli.common import (
     add_command,
     add_output_arguments,
     check_outputs,
-    print_json,
-    print_table,
+    emit_table,
     record,
-    rows_csv,
     warn,
-    write_output,
 )
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
 
@@ -44,8 +41,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--beta", type=float, default=BETA_GLASS_BEADS,
                    help=f"Froude slope beta (default 0.136), in [{BETA_RANGE[0]:g}, {BETA_RANGE[1]:g}]")
     p.add_argument("--tol", type=float, default=1e-10, help="relative tolerance (default 1e-10)")
-    add_output_arguments(p, json_help="print a JSON array, one record per R, instead of the table",
-                         csv_help="also write the curve to FILE")
+    add_output_arguments(p, json_help="print one JSON record (the curve as columns under profiles) instead of the table",
+                         csv_help="also write the curve (parameters and units as # comments) to FILE")
     p.set_defaults(func=run)
 
 
@@ -70,16 +67,7 @@ def run(args: argparse.Namespace) -> int:
     curve = froude_curve(R, beta=beta, tol=args.tol)
     if not curve.converged:
         warn(curve.message)
-    params = {"beta": beta, "tol": args.tol, "problem": "Eq. 18 (scaled consistent rheology)"}
-    records = [record("FroudePoint", r, params) for r in curve.as_records()]
-    if args.csv:
-        # the header row first, then the metadata as comments (as to_csv writes them)
-        meta = {"kind": "FroudeCurve (Eq. 18)", "version": records[0]["version"] if records else "",
-                "beta": beta, "tol": args.tol}
-        write_output(args.csv, lambda fh: rows_csv(fh, curve.as_records(), meta))
-    if args.json:
-        print_json(records)
-    elif args.csv != "-":
-        print_table(["R", "Fr", "g_surface", "N", "error_estimate"],
-                    [[r["R"], r["Fr"], r["g_surface"], r["N"], r["error_estimate"]] for r in records])
+    params, scalars, cols = curve.record_parts()  # to_record(curve)'s layout
+    emit_table(args, record("FroudeCurve", scalars, params, result=curve, profiles=cols),
+               ["R", "Fr", "g_surface", "N", "error_estimate"])
     return 0

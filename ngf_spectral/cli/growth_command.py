@@ -9,19 +9,15 @@ from ngf_spectral.cli.common import (
     add_command,
     add_layer_arguments,
     add_output_arguments,
+    add_si_arguments,
     add_z_top_argument,
     check_degrees,
     check_outputs,
-    flat_scalars,
-    material_parameters,
-    print_json,
-    print_table,
+    emit_table,
+    incline_from_args,
     record,
-    rheology_from_args,
-    rows_csv,
-    write_output,
+    si_from_args,
 )
-from ngf_spectral.model.problem import parse_bc
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -35,7 +31,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "estimate (agreement between two resolutions).",
         examples=["ngf-spectral growth --theta 24 --H 5 --modes 3",
                   "ngf-spectral growth --theta 24 --H 5 --state flowing --json"],
-        units="growth_rates (sigma) in 1/t0, kx in 1/d, H in grain diameters d, theta in degrees",
+        units="growth_rates (sigma) and growth_rate_errors in 1/t0 (growth_rates_per_s in 1/s with --d-mm and "
+              "--t0-s), kx in 1/d, H in grain diameters d, theta in degrees; error_estimate relative",
     )
     add_layer_arguments(p)
     p.add_argument("--kx", type=float, default=0.0, help="wavenumber along the slope, in 1/d (default 0)")
@@ -43,26 +40,26 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--state", choices=("static", "flowing"), default="static",
                    help="linearise about g = 0 (default) or about the steady flowing state")
     add_z_top_argument(p)
+    add_si_arguments(p, rates=True)
     add_output_arguments(p, json_help="print one JSON record instead of the table",
-                         csv_help="also write one row per mode (with all parameters) to FILE")
+                         csv_help="also write one row per mode (parameters and units as # comments) to FILE")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ngf_spectral.analysis.incline import incline_problem, solve_incline
+    import numpy as np
+
+    from ngf_spectral.analysis.incline import solve_incline
     from ngf_spectral.solvers.eigen import spectrum
 
     check_outputs(args, {"--csv": args.csv})
     check_degrees("--theta", [args.theta])
-    rheology = rheology_from_args(args)
-    surface, base = parse_bc(args.surface), parse_bc(args.base)
+    incline = incline_from_args(args)
+    si = si_from_args(args)
     if args.state == "static":
-        problem = incline_problem(rheology, args.theta, args.H, z_top=args.z_top, surface=surface, base=base)
-        spec = spectrum(problem, modes=args.modes, kx=args.kx)
-        flowing = None
+        spec = spectrum(incline.problem(args.theta, args.H), modes=args.modes, kx=args.kx)
     else:
-        flow = solve_incline(rheology.material, args.theta, args.H, rheology=rheology, z_top=args.z_top,
-                             surface=surface, base=base)
+        flow = solve_incline(incline, args.theta, args.H)
         if not flow.flowing:
             raise ValueError(f"--H {args.H:g} is not above H_stop = {flow.hstop_over_d:.6g} d: "
                              "there is no flowing state (use --state static)")
@@ -70,30 +67,20 @@ def run(args: argparse.Namespace) -> int:
         # The range is the steady solver's, H/H_stop <= 1e5 (solve_incline refuses beyond it): the
         # spectrum reuses the state's a-priori mesh, N = 357 at 1e5, about 2 s (measured, 2 cores).
         spec = spectrum(flow.state.problem, flow.state, modes=args.modes, kx=args.kx)
-        flowing = True
-    out: dict[str, Any] = spec.as_dict()
-    out.update(state=args.state, theta_deg=args.theta, H_over_d=args.H, kx=args.kx,
-               rheology=rheology.name, surface=surface.name, base=base.name)
-    if flowing:
-        out["z_top"] = args.z_top
-    params = material_parameters(args)
-    out.update({k: v for k, v in params.items() if k not in out})
-    inputs = {"state": args.state, "theta_deg": args.theta, "H_over_d": args.H, "kx": args.kx,
-              "modes": args.modes, **{k: v for k, v in params.items() if k != "version"},
-              "z_top": args.z_top, "surface": surface.name, "base": base.name}
-    rec = record("Spectrum", out, inputs, {"growth_rates": "1/t0", "growth_rate_errors": "1/t0"},
-                 result=spec)  # incline: t0
-    modes = list(zip(spec.growth_rates, spec.growth_rate_errors, spec.error_estimate, strict=True))
-    if args.csv:
-        scalars = {k: v for k, v in flat_scalars(rec).items() if k != "kind"}
-        rows = [{**scalars, "mode": i + 1, "sigma": float(s), "sigma_error": float(a), "error_estimate": float(e)}
-                for i, (s, a, e) in enumerate(modes)]
-        write_output(args.csv, lambda fh: rows_csv(fh, rows))
-    if args.json:
-        print_json(rec)
-    elif args.csv != "-":
+    params = {"state": args.state, "theta_deg": args.theta, "H_over_d": args.H, "kx": args.kx,
+              "modes": args.modes, **incline.describe()}
+    # one row per mode: the rate, its absolute error and its relative estimate (as in Python)
+    cols: dict[str, Any] = {"mode": np.arange(1, spec.growth_rates.size + 1), "growth_rates": spec.growth_rates,
+                            "growth_rate_errors": spec.growth_rate_errors, "error_estimate": spec.error_estimate}
+    if si is not None:
+        params.update(G=si.G, t0_s=si.t0_s)
+        if si.t0_s is not None:
+            cols["growth_rates_per_s"] = si.rate_per_s(spec.growth_rates)
+    rec = record("Spectrum", {"N": spec.N}, params, {"growth_rates": "1/t0", "growth_rate_errors": "1/t0"},
+                 result=spec, profiles=cols)  # incline: t0
+    if not args.json and args.csv != "-":
         print(f"growth rates (1/t0) of the {args.state} state, theta = {args.theta:g} deg, H = {args.H:g} d, "
               f"N = {spec.N}")
-        print_table(["mode", "sigma", "sigma_error", "error_estimate"],
-                    [[i + 1, float(s), float(a), float(e)] for i, (s, a, e) in enumerate(modes)])
+    shown = ["mode", "growth_rates", "growth_rate_errors", "error_estimate"]
+    emit_table(args, rec, shown + (["growth_rates_per_s"] if "growth_rates_per_s" in cols else []))
     return 0

@@ -3,21 +3,23 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from ngf_spectral.cli.common import (
     add_command,
     add_layer_arguments,
     add_output_arguments,
+    add_si_arguments,
     add_z_top_argument,
     check_degrees,
     check_outputs,
+    incline_from_args,
     print_json,
-    record,
-    rheology_from_args,
+    si_from_args,
     warn,
     write_output,
 )
-from ngf_spectral.model.problem import parse_bc
+from ngf_spectral.io.units import SI_UNITS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -33,10 +35,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                   "ngf-spectral incline --theta 24 --H 20 --z-top 0 --json",
                   "ngf-spectral incline --theta 24 --H 20 --csv profile.csv"],
         units="lengths (H, H_stop, z) in grain diameters d, velocities in sqrt(G d), g and shear rate in "
-              "sqrt(G/d), growth rates in 1/t0, Fr dimensionless",
+              "sqrt(G/d), growth rates in 1/t0, Fr dimensionless; with --d-mm also hstop_mm, H_mm (mm), "
+              "surface_velocity_m_s, mean_velocity_m_s (m/s) and flux_m2_s (m^2/s per unit width)",
     )
     add_layer_arguments(p)
     add_z_top_argument(p)
+    add_si_arguments(p)
     p.add_argument("--tol", type=float, default=1e-10, help="relative tolerance (default 1e-10)")
     add_output_arguments(p, json_help="print one JSON record (every input under parameters)",
                          csv_help="also write the profiles z, g, shear_rate, velocity to FILE "
@@ -46,22 +50,25 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ngf_spectral.analysis.incline import solve_incline
-    from ngf_spectral.io.export import describe_material, to_csv
+    from ngf_spectral.io.export import to_csv, to_record
 
     check_outputs(args, {"--csv": args.csv})
     check_degrees("--theta", [args.theta])
-    rheology = rheology_from_args(args)
-    flow = solve_incline(rheology.material, args.theta, args.H, rheology=rheology, z_top=args.z_top,
-                         surface=parse_bc(args.surface), base=parse_bc(args.base), tol=args.tol)
+    incline = incline_from_args(args)
+    si = si_from_args(args)
+    flow = solve_incline(incline, args.theta, args.H, tol=args.tol)
     if not flow.converged:
         warn(flow.shortfall)
-    out = flow.as_dict()
-    out.pop("version", None)  # record() puts it beside parameters, as in every command
-    params = {**describe_material(rheology), "theta_deg": flow.theta_deg, "H_over_d": flow.H_over_d,
-              "z_top": flow.z_top, "surface": flow.surface, "base": flow.base, "tol": args.tol}
-    rec = record("InclineFlow", out, params, result=flow)
+    # the record is to_record(flow)'s (the incline, theta, H and tol under parameters: it recomputes);
+    # the profiles go to --csv
+    rec = to_record(flow, profiles=False)
+    if si is not None:
+        rec.update(si_values(si, flow))
+        rec["parameters"]["G"] = si.G
+        rec["units"].update({k: SI_UNITS[k] for k in ("hstop_mm", "H_mm", "surface_velocity_m_s",
+                                                      "mean_velocity_m_s", "flux_m2_s", "G")})
     if args.csv:
-        write_output(args.csv, lambda fh: to_csv(flow, fh, parameters=params))
+        write_output(args.csv, lambda fh: to_csv(flow, fh))
     if args.json:
         print_json(rec)
     elif args.csv != "-":
@@ -70,5 +77,18 @@ def run(args: argparse.Namespace) -> int:
         print(f"  H_stop/d          = {flow.hstop_over_d:.12g}")
         print(f"  Fr = <v>/sqrt(GH) = {flow.Fr:.12g}")
         print(f"  v_surface/sqrt(Gd)= {flow.surface_velocity:.12g}")
+        if si is not None:
+            print(f"  H_stop            = {rec['hstop_mm']:.12g} mm")
+            print(f"  <v>               = {rec['mean_velocity_m_s']:.12g} m/s")
+            print(f"  v_surface         = {rec['surface_velocity_m_s']:.12g} m/s")
+            print(f"  flux q = <v> H    = {rec['flux_m2_s']:.12g} m^2/s")
         print(f"  N = {flow.N}, error estimate = {flow.error_estimate:.2e}")
     return 0
+
+
+def si_values(si: Any, flow: Any) -> dict[str, Any]:
+    """The flow's SI values (:class:`~ngf_spectral.io.units.SIUnits`)."""
+    return {"hstop_mm": si.length_mm(flow.hstop_over_d), "H_mm": si.length_mm(flow.H_over_d),
+            "surface_velocity_m_s": si.velocity_m_s(flow.surface_velocity),
+            "mean_velocity_m_s": si.mean_velocity_m_s(flow.Fr, flow.H_over_d),
+            "flux_m2_s": si.flux_m2_s(flow.Fr, flow.H_over_d)}

@@ -82,9 +82,9 @@ class Spectrum(Result):
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         """The problem, the growth rates with their errors, and the eigenfunctions as columns."""
         params = self.mesh.problem.describe()
+        # error_estimate as in Python: one relative estimate per rate (the largest is the report's)
         scalars = {"growth_rates": [float(s) for s in self.growth_rates], "N": self.N,
-                   "error_estimate": float(np.max(self.error_estimate)),
-                   "error_estimates": [float(e) for e in self.error_estimate],
+                   "error_estimate": [float(e) for e in self.error_estimate],
                    "growth_rate_errors": [float(e) for e in self.growth_rate_errors]}
         modes: dict[str, np.ndarray] = {"z": np.asarray(self.z)}
         for j in range(self.eigenfunctions.shape[1]):
