@@ -117,13 +117,14 @@ def test_growth_json(capsys: pytest.CaptureFixture[str]) -> None:
     src = jop.source(math.tan(math.radians(24.0)))
     A2 = GLASS_BEADS.A ** 2
     expected = [src - A2 * ((2 * j + 1) * math.pi / 10) ** 2 for j in range(2)]
-    assert out["growth_rates"] == pytest.approx(expected, rel=1e-12)
-    assert out["N"] > 0 and out["error_estimate"] < 1e-10
+    assert out["profiles"]["growth_rates"] == pytest.approx(expected, rel=1e-12)
+    assert out["N"] > 0 and out["report"]["error_estimate"] < 1e-10
+    assert len(out["profiles"]["error_estimate"]) == 2  # one relative estimate per rate, as in Python
 
 
 def test_growth_flowing_state_is_stable(capsys: pytest.CaptureFixture[str]) -> None:
     out = run_json(capsys, ["growth", "--theta", "24", "--H", "5", "--state", "flowing", "--json"])
-    assert out["growth_rates"][0] < 0
+    assert out["profiles"]["growth_rates"][0] < 0
 
 
 def base_layer_mode_limit() -> float:
@@ -161,8 +162,8 @@ def test_growth_flowing_state_over_the_whole_range(capsys: pytest.CaptureFixture
     scale = p.kappa * p.a
     s1 = spectrum(p, flow.state, modes=1).leading / scale
     R1, R2 = 1e4, 261000.0 / hs
-    s2 = out["growth_rates"][0] / scale
-    assert out["error_estimate"] < 1e-9  # relative (the one meaning of error_estimate)
+    s2 = out["profiles"]["growth_rates"][0] / scale
+    assert out["profiles"]["error_estimate"][0] < 1e-9  # relative (the one meaning of error_estimate)
     limit = base_layer_mode_limit()
     assert abs((R2 * s2 - R1 * s1) / (R2 - R1) - limit) < 5e-9
     assert 0 < s2 - limit < 0.3 / R2  # approached from above, as 1/R (0.236/R measured)
@@ -188,7 +189,7 @@ def test_incline_and_froude_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert out["flowing"] is False and out["Fr"] == 0.0
     out = run_json(capsys, ["incline", "--theta", "24", "--H", "10", "--json"])
     assert out["flowing"] is True and out["Fr"] > 0 and out["surface_velocity"] > 0
-    rows = run_json(capsys, ["froude", "--R", "1", "3", "--json"])
+    rows = run_rows(capsys, ["froude", "--R", "1", "3", "--json"])
     assert rows[0]["Fr"] == 0.0 and rows[1]["Fr"] > 0 and set(rows[1]) >= {"R", "Fr", "g_surface", "N", "error_estimate"}
 
 
@@ -266,10 +267,13 @@ def run_json_text(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
 def test_the_keys_scripts_read_stay_where_they_were(capsys: pytest.CaptureFixture[str]) -> None:
     rows = run_rows(capsys, ["hstop", "--theta", "24", "--json"])
     assert rows[0]["theta_deg"] == 24.0 and rows[0]["hstop_over_d"] > 0 and rows[0]["A"] == GLASS_BEADS.A
+    # since issue 19 every tabular command has one shape: inputs under parameters, the table as columns
+    # under profiles (README changelog); record_rows gives the rows with their inputs
     out = run_json(capsys, ["growth", "--theta", "24", "--H", "5", "--modes", "1", "--json"])
-    assert len(out["growth_rates"]) == 1 and out["theta_deg"] == 24.0 and out["units"]["growth_rates"] == "1/t0"
-    rows = run_json(capsys, ["froude", "--R", "2", "--json"])
-    assert set(rows[0]) >= {"R", "Fr", "g_surface", "N", "error_estimate"} and rows[0]["parameters"]["beta"] == 0.136
+    assert len(out["profiles"]["growth_rates"]) == 1 and out["parameters"]["theta_deg"] == 24.0
+    assert out["units"]["growth_rates"] == "1/t0"
+    rows = run_rows(capsys, ["froude", "--R", "2", "--json"])
+    assert set(rows[0]) >= {"R", "Fr", "g_surface", "N", "error_estimate"} and rows[0]["beta"] == 0.136
     out = run_json(capsys, ["asymptotics", "--theta", "25", "--json"])
     assert out["theta_deg"] == 25.0 and out["parameters"]["z_top"] == 0.5 and out["hstop_over_d"] > 0
 

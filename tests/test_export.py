@@ -21,7 +21,15 @@ from ngf_spectral import GLASS_BEADS, FluidityProblem, __version__, make_rheolog
 from ngf_spectral.analysis.froude import froude_curve
 from ngf_spectral.analysis.incline import incline_curve, solve_incline
 from ngf_spectral.cli.main import main
-from ngf_spectral.io.export import columns, describe_material, jsonable, to_csv, to_dict, to_json
+from ngf_spectral.io.export import (
+    columns,
+    describe_material,
+    jsonable,
+    record_rows,
+    to_csv,
+    to_dict,
+    to_json,
+)
 from ngf_spectral.solvers.bvp import solve_steady
 from ngf_spectral.solvers.eigen import spectrum
 
@@ -178,17 +186,19 @@ def test_cli_incline_csv_matches_json(tmp_path: Path, capsys) -> None:
 
 def test_cli_hstop_csv(tmp_path: Path, capsys) -> None:
     f = tmp_path / "h.csv"
-    rows = strict_loads(run(capsys, ["hstop", "--theta", "15", "24", "--json", "--csv", str(f)]))
+    rows = record_rows(strict_loads(run(capsys, ["hstop", "--theta", "15", "24", "--json", "--csv", str(f)])))
     assert rows[0]["hstop_over_d"] == "inf" and rows[1]["version"] == __version__ and rows[1]["A"] == M.A
-    back = list(csv.DictReader(f.read_text().splitlines()))
-    assert back[0]["hstop_over_d"] == "inf" and float(back[1]["hstop_over_d"]) == rows[1]["hstop_over_d"]
+    cols, meta = read_csv(f.read_text())
+    assert cols["hstop_over_d"][0] == math.inf and cols["hstop_over_d"][1] == rows[1]["hstop_over_d"]
+    assert meta["unit.hstop_over_d"] == "d" and meta["A"] == repr(M.A)  # the CSV says its units
 
 
 def test_cli_growth_and_froude_csv(tmp_path: Path, capsys) -> None:
     f = tmp_path / "g.csv"
     d = strict_loads(run(capsys, ["growth", "--theta", "24", "--H", "5", "--modes", "2", "--json", "--csv", str(f)]))
-    back = list(csv.DictReader(f.read_text().splitlines()))
-    assert [float(r["sigma"]) for r in back] == d["growth_rates"] and back[0]["mu_s"] == repr(M.mu_s)
+    cols, meta = read_csv(f.read_text())
+    assert [float(v) for v in cols["growth_rates"]] == d["profiles"]["growth_rates"] and meta["mu_s"] == repr(M.mu_s)
+    assert meta["unit.growth_rates"] == "1/t0"
     f2 = tmp_path / "fr.csv"
     run(capsys, ["froude", "--R", "2", "--csv", str(f2)])
     cols, meta = read_csv(f2.read_text())

@@ -12,22 +12,30 @@ from pathlib import Path
 import pytest
 
 from ngf_spectral.cli.main import main
+from ngf_spectral.io.export import record_rows
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _json(capsys: pytest.CaptureFixture[str], argv: list[str]) -> list[dict]:
+def _record(capsys: pytest.CaptureFixture[str], argv: list[str]) -> dict:
     assert main(argv) == 0
     return json.loads(capsys.readouterr().out)
 
 
+def _json(capsys: pytest.CaptureFixture[str], argv: list[str]) -> list[dict]:
+    """The rows of the command's one record (the table under profiles, the tabular commands' one shape)."""
+    return record_rows(_record(capsys, argv))
+
+
 def test_json_one_record_per_angle(capsys: pytest.CaptureFixture[str]) -> None:
-    rows = _json(capsys, ["hysteresis", "--theta", "20.5", "24", "--delta-mu", "0.02", "--json"])
+    rec = _record(capsys, ["hysteresis", "--theta", "20.5", "24", "--delta-mu", "0.02", "--json"])
+    rows = record_rows(rec)
     assert [r["theta_deg"] for r in rows] == [20.5, 24.0]
+    assert rec["kind"] == "HysteresisCurves" and rec["units"]["hstop_over_d"] == "d"
+    assert rec["parameters"]["rheology_parameters"]["delta_mu"] == 0.02
     for r in rows:
-        assert r["kind"] == "hysteresis" and r["delta_mu"] == 0.02 and r["mu_s"] == GLASS_BEADS.mu_s
-        assert r["units"]["hstop_over_d"] == "d" and r["parameters"]["delta_mu"] == 0.02
+        assert r["mu_s"] == GLASS_BEADS.mu_s
     assert rows[0]["hstart_over_d"] == "inf" and math.isfinite(rows[0]["hstop_over_d"])
     assert rows[1]["hstop_over_d"] < rows[1]["hstart_over_d"] == JopRheology(GLASS_BEADS).hstop(24.0)
     assert rows[1]["theta_stop_inf_deg"] < rows[1]["theta_maxwell_deg"] < rows[1]["theta_start_inf_deg"]

@@ -145,9 +145,9 @@ def test_cli_takes_a_user_rheology(monkeypatch: pytest.MonkeyPatch, capsys: pyte
     argv = ["hstop", "--theta", "26", "--rheology", "user_rheology:PowerLawRheology",
             "--rheology-param", "n=0.5", "--rheology-param", "c=0.9", "--json"]
     assert main(argv) == 0
-    row = json.loads(capsys.readouterr().out)[0]
-    assert row["hstop_over_d"] == pytest.approx(hstop_closed_form(M, 0.9, 0.5, 26.0), rel=1e-14)
-    assert row["parameters"]["rheology_class"] == "user_rheology:PowerLawRheology"
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["profiles"]["hstop_over_d"][0] == pytest.approx(hstop_closed_form(M, 0.9, 0.5, 26.0), rel=1e-14)
+    assert rec["parameters"]["rheology_class"] == "user_rheology:PowerLawRheology"
     assert main(["hstop", "--theta", "26", "--rheology", "no_such_module:X"]) == 2
     assert "cannot import module 'no_such_module'" in capsys.readouterr().err
     assert main(["hstop", "--theta", "26", "--rheology", "user_rheology:PowerLawRheology",

@@ -13,12 +13,14 @@ from ngf_spectral.cli.common import (
     add_command,
     add_material_arguments,
     add_output_arguments,
+    add_si_arguments,
     check_outputs,
+    emit_table,
     print_json,
-    print_table,
     record,
     rheology_from_args,
     rows_csv,
+    si_from_args,
     write_output,
 )
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
@@ -46,6 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--v-mean", type=float, default=None, dest="v_mean", metavar="V",
                    help="measured mean velocity in sqrt(g d) (with --theta and one --H): the implied H_stop and A")
     add_material_arguments(p)
+    add_si_arguments(p)
     add_output_arguments(p, json_help="print one JSON record instead of the table",
                          csv_help="also write the table's rows to FILE")
     p.set_defaults(func=run)
@@ -80,7 +83,6 @@ def run(args: argparse.Namespace) -> int:
         R = np.array([check.in_range("--R", r, 1.0, math.inf, hi_open=True) for r in args.R])
         fr = np.atleast_1d(flow_rule(R, beta))
         eb = np.atleast_1d(flow_rule_error_bound(R, beta))
-        out.update(R=R.tolist(), Fr_rule=fr.tolist(), error_bound=eb.tolist())
         params = {"beta": beta}
         header, cols = ["R", "Fr_rule", "error_bound"], [R, fr, eb]
     elif args.Fr is not None:
@@ -88,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         Fr = [check.in_range("--Fr", f, 0.0, math.inf, hi_open=True) for f in args.Fr]
         inv = flow_rule_inverse(np.array(Fr), beta)
         Rv, eb = np.atleast_1d(inv.R), np.atleast_1d(inv.error_bound)
-        out.update(Fr=list(args.Fr), R=Rv.tolist(), error_bound=eb.tolist(), converged=inv.converged)
+        out.update(converged=inv.converged)
         params = {"beta": beta}
         header, cols = ["Fr", "R", "error_bound"], [np.array(args.Fr), Rv, eb]
     else:
@@ -118,15 +120,16 @@ def run(args: argparse.Namespace) -> int:
             return 0
         d = flow_rule_dimensional(rheology, args.theta, np.array(args.H, dtype=float))
         R, fr, eb = (np.atleast_1d(x) for x in (d.R, d.Fr, d.error_bound))
-        out.update(theta_deg=d.theta_deg, H_over_d=list(args.H), hstop_over_d=d.hstop_over_d, beta_eff=d.beta_eff,
-                   R=R.tolist(), Fr_rule=fr.tolist(), error_bound=eb.tolist(), z_top=0.0)
-        params.update(describe_material(rheology))
+        out.update(hstop_over_d=d.hstop_over_d, beta_eff=d.beta_eff)
+        params.update(describe_material(rheology), theta_deg=d.theta_deg, z_top=0.0)
         header, cols = ["H_over_d", "R", "Fr_rule", "error_bound"], [np.array(args.H), R, fr, eb]
-    rows = [[float(c[i]) for c in cols] for i in range(cols[0].size)]
-    if args.csv:
-        write_output(args.csv, lambda fh: rows_csv(fh, [dict(zip(header, r, strict=True)) for r in rows]))
-    if args.json:
-        print_json(record("FlowRule", out, params, {"error_bound": "absolute, in the units of the result"}))
-    elif args.csv != "-":
-        print_table(header, rows)
+        si = si_from_args(args)
+        if si is not None:
+            header += ["mean_velocity_m_s", "flux_m2_s"]
+            cols += [si.mean_velocity_m_s(fr, cols[0]), si.flux_m2_s(fr, cols[0])]
+            params["G"] = si.G
+    # one shape for every tabular command: the table as columns under profiles
+    columns = {h: np.asarray(c, dtype=float) for h, c in zip(header, cols, strict=True)}
+    rec = record("FlowRule", out, params, {"error_bound": "absolute, in the units of the result"}, profiles=columns)
+    emit_table(args, rec, header)
     return 0

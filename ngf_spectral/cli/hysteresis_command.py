@@ -11,13 +11,14 @@ from ngf_spectral.cli.common import (
     add_bc_arguments,
     add_command,
     add_output_arguments,
+    add_si_arguments,
     add_z_top_argument,
     check_degrees,
     check_outputs,
-    emit_records,
-    json_number,
+    emit_table,
     material_from_args,
     record,
+    si_from_args,
 )
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import parse_bc
@@ -53,8 +54,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--phi", type=float, default=None, help=f"packing fraction (default {GLASS_BEADS.phi})")
     add_z_top_argument(p)
     add_bc_arguments(p)
-    add_output_arguments(p, json_help="print a JSON array, one record per angle, instead of a table",
-                         csv_help="also write the rows (with all parameters) to FILE")
+    add_si_arguments(p)
+    add_output_arguments(p, json_help="print one JSON record (the angles as columns under profiles) instead of "
+                         "a table", csv_help="also write the rows (parameters and units as # comments) to FILE")
     p.set_defaults(func=run)
 
 
@@ -81,12 +83,11 @@ def run(args: argparse.Namespace) -> int:
     rh = _rheology(args)
     surface, base = parse_bc(args.surface), parse_bc(args.base)
     from ngf_spectral.analysis.hysteresis import hstop_fold, maxwell_angle
+    from ngf_spectral.analysis.spec import Incline
 
     theta_M = maxwell_angle(rh)[0] if surface.ell != 0 and base.ell == 0 else math.nan
-    mat = rh.material
-    params: dict[str, Any] = {"rheology": rh.name, "delta_mu": rh.delta_mu, "width": rh.width,
-                              "mu_s": mat.mu_s, "mu2": mat.mu2, "b": mat.b, "A": mat.A, "phi": mat.phi,
-                              "z_top": args.z_top, "surface": surface.name, "base": base.name}
+    si = si_from_args(args)
+    params: dict[str, Any] = Incline(rh, args.z_top, surface, base).describe()
     rows: list[dict[str, Any]] = []
     for theta in args.theta:
         pt = hstop_fold(rh, theta, z_top=args.z_top, surface=surface, base=base)
@@ -96,16 +97,16 @@ def run(args: argparse.Namespace) -> int:
                                    suggestion="small --delta-mu puts the fold within ~8 delta_mu H_start of "
                                    "H_start, angles near theta_2 make the layer stiff; try another angle or "
                                    "--delta-mu")
-        row: dict[str, Any] = {
-            "theta_deg": theta, "hstart_over_d": json_number(pt.hstart_over_d),
-            "hstop_over_d": json_number(pt.hstop_over_d), "hstart_error": json_number(pt.hstart_error),
-            "hstop_error": json_number(pt.hstop_error), "method": pt.method, "converged": pt.converged,
-            "N": pt.N, "theta_start_inf_deg": rh.theta_start_inf_deg,
-            "theta_stop_inf_deg": rh.theta_stop_inf_deg,
-            "theta_maxwell_deg": json_number(theta_M) if math.isfinite(theta_M) else None,
-            **params,
-        }
-        rows.append(record("hysteresis", row, {"theta_deg": theta, **params}))
-    cols = ["theta_deg", "hstart_over_d", "hstop_over_d", "method"]
-    emit_records(args, rows, cols)
+        rows.append({"theta_deg": theta, "hstart_over_d": pt.hstart_over_d, "hstop_over_d": pt.hstop_over_d,
+                     "hstart_error": pt.hstart_error, "hstop_error": pt.hstop_error, "method": pt.method,
+                     "converged": pt.converged, "N": pt.N})
+        if si is not None:
+            rows[-1].update(hstart_mm=si.length_mm(pt.hstart_over_d), hstop_mm=si.length_mm(pt.hstop_over_d))
+    scalars = {"theta_start_inf_deg": rh.theta_start_inf_deg, "theta_stop_inf_deg": rh.theta_stop_inf_deg,
+               "theta_maxwell_deg": theta_M if math.isfinite(theta_M) else None}
+    # one shape for every tabular command: one row per angle, as columns under profiles
+    columns = {k: [r[k] for r in rows] for k in rows[0]}
+    rec = record("HysteresisCurves", scalars, params, profiles=columns)
+    emit_table(args, rec, ["theta_deg", "hstart_over_d", "hstop_over_d"]
+               + (["hstart_mm", "hstop_mm"] if si is not None else []) + ["method"])
     return 0

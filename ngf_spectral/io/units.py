@@ -37,7 +37,7 @@ STANDARD_GRAVITY = 9.81
 
 #: Unit of every SI key a record may carry (merged into io.export.UNITS).
 SI_UNITS: dict[str, str] = {
-    "hstop_mm": "mm", "H_mm": "mm", "surface_velocity_m_s": "m/s", "mean_velocity_m_s": "m/s",
+    "hstop_mm": "mm", "hstart_mm": "mm", "H_mm": "mm", "surface_velocity_m_s": "m/s", "mean_velocity_m_s": "m/s",
     "flux_m2_s": "m^2/s (per unit width)", "growth_rates_per_s": "1/s", "d_m": "m", "G": "m/s^2", "t0_s": "s",
 }
 
