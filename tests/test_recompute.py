@@ -115,3 +115,25 @@ def test_record_from_another_material_is_not_mixed_up() -> None:
     m2 = Material(mu_s=0.3, mu2=0.6, b=0.5, A=0.7, phi=0.55, rho_s=2500.0, d=1e-3)
     flow = solve_incline(make_rheology("jop", m2), 25.0, 40.0)
     assert recompute(_json_record(flow)).incline.material == m2
+
+
+def test_cli_records_the_constants_it_was_given(capsys: pytest.CaptureFixture[str],
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    """``--rheology-param c=2`` of a class without parameters(): the CLI's record holds c = 2 and
+    recomputes H_stop at c = 2 (the closed form), not at the class default c = 0.9."""
+    from pathlib import Path
+
+    from ngf_spectral.cli.main import main
+
+    monkeypatch.chdir(Path(__file__).parent)
+    argv = ["incline", "--theta", "24", "--H", "10", "--rheology", "test_recompute:NoParametersRheology",
+            "--rheology-param", "c=2", "--json"]
+    assert main(argv) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["parameters"]["rheology_parameters"] == {"c": 2.0}
+    h = recompute(rec).hstop_over_d
+    assert h == rec["hstop_over_d"] == pytest.approx(hstop_closed_form(M, 2.0, 0.5, 24.0), rel=1e-14)
+    assert main(["hstop", "--theta", "24", "--rheology", "test_recompute:NoParametersRheology",
+                 "--rheology-param", "c=2", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert recompute(rec).hstop_over_d[0] == rec["profiles"]["hstop_over_d"][0] == pytest.approx(h, rel=1e-15)
