@@ -15,9 +15,10 @@ import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
-from ngf_spectral.analysis.incline import incline_hstop, incline_problem
+from ngf_spectral.analysis.incline import incline_hstop
+from ngf_spectral.analysis.spec import Incline
 from ngf_spectral.model.problem import RobinBC
-from ngf_spectral.model.rheology import Material, Rheology, resolve_rheology
+from ngf_spectral.model.rheology import Material, Rheology
 from ngf_spectral.results import Result
 from ngf_spectral.solvers.continuation import march
 from ngf_spectral.solvers.eigen import spectrum
@@ -67,7 +68,7 @@ class StabilityTable(Result):
 
 
 def stability_exchange(
-    material: Material | Rheology,
+    material: Material | Rheology | Incline,
     theta_deg: float,
     H_over_d: np.ndarray | list[float],
     *,
@@ -83,7 +84,8 @@ def stability_exchange(
     (:func:`ngf_spectral.solvers.continuation.march`); each growth rate is a
     resolved eigenvalue (:func:`ngf_spectral.solvers.eigen.spectrum`).  ``material`` and
     ``rheology`` as for :func:`ngf_spectral.analysis.incline.solve_incline`
-    (a name with a material, or any :class:`Rheology` object).
+    (an :class:`~ngf_spectral.analysis.spec.Incline`, a name with a material, or any
+    :class:`Rheology` object).
     """
     tol = check.tolerance("tol", tol)
     Hs = np.atleast_1d(check.real_array("H_over_d", H_over_d))  # strings, buffers, masks refused
@@ -91,8 +93,8 @@ def stability_exchange(
         raise ValueError(f"H_over_d must be a non-empty 1-D array, got shape {Hs.shape}")
     for h in Hs:
         check.positive("H_over_d", h)
-    rh = resolve_rheology(material, rheology)
-    problem = incline_problem(rh, theta_deg, float(np.max(Hs)), z_top=z_top, surface=surface, base=base)
+    incline = Incline.build(material, rheology, z_top=z_top, surface=surface, base=base)
+    problem = incline.problem(theta_deg, float(np.max(Hs)))
     hs = incline_hstop(problem)
     flowing = Hs > hs if math.isfinite(hs) else np.zeros(Hs.size, dtype=bool)
     states = {}
