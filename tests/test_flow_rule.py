@@ -268,15 +268,16 @@ def test_cli_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["flowrule", "--R", "1.5", "3", "10", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["version"] == ngf_spectral.__version__
-    assert out["R"] == [1.5, 3.0, 10.0]
-    np.testing.assert_allclose(out["Fr_rule"], fr.flow_rule(np.array([1.5, 3.0, 10.0])), rtol=1e-15)
-    np.testing.assert_allclose(out["error_bound"], fr.flow_rule_error_bound(np.array([1.5, 3.0, 10.0])), rtol=1e-15)
+    cols = out["profiles"]  # the tabular commands' one shape: the table as columns under profiles
+    assert cols["R"] == [1.5, 3.0, 10.0]
+    np.testing.assert_allclose(cols["Fr_rule"], fr.flow_rule(np.array([1.5, 3.0, 10.0])), rtol=1e-15)
+    np.testing.assert_allclose(cols["error_bound"], fr.flow_rule_error_bound(np.array([1.5, 3.0, 10.0])), rtol=1e-15)
     assert main(["flowrule", "--Fr", "0.1", "1", "--json"]) == 0
     inv = json.loads(capsys.readouterr().out)
-    np.testing.assert_allclose(fr.flow_rule(np.array(inv["R"])), [0.1, 1.0], rtol=1e-13)
+    np.testing.assert_allclose(fr.flow_rule(np.array(inv["profiles"]["R"])), [0.1, 1.0], rtol=1e-13)
     assert main(["flowrule", "--theta", "24", "--H", "12", "80", "--json"]) == 0
     dim = json.loads(capsys.readouterr().out)
-    assert dim["z_top"] == 0.0 and len(dim["Fr_rule"]) == 2
+    assert dim["parameters"]["z_top"] == 0.0 and len(dim["profiles"]["Fr_rule"]) == 2
     assert main(["flowrule", "--R", "2"]) == 0
     assert "Fr_rule" in capsys.readouterr().out
     v = float(fr.flow_rule_dimensional(JopRheology(GLASS_BEADS), 24.0, 30.0).Fr) * float(np.sqrt(30.0))
