@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ngf_spectral.analysis.hstop import stopping_height
+from ngf_spectral.analysis.spec import Incline
 from ngf_spectral.model.problem import RobinBC
 from ngf_spectral.model.rheology import (
     GLASS_BEADS,
@@ -32,13 +32,13 @@ class HstopCurves(Result):
         Closed forms (Neumann surface, Dirichlet base for Eq. 11).
     robin : dict ell -> ndarray
         Neumann surface, Robin base ``g + ell dg/dz = 0`` (ell in d), from the
-        static layer's equation (:func:`ngf_spectral.analysis.hstop.stopping_height`).
+        static layer's equation (:meth:`ngf_spectral.analysis.spec.Incline.hstop`).
     theta1_deg, theta2_deg : float
     N : int
         0: every curve is a closed form (no discretisation).
     error_estimate : float
         Largest relative error bound over the Robin curves (as returned by
-        :func:`~ngf_spectral.analysis.hstop.stopping_height`).
+        :meth:`~ngf_spectral.analysis.spec.Incline.hstop`).
     """
 
     theta_deg: np.ndarray
@@ -69,7 +69,7 @@ def hstop_curves(material: Material = GLASS_BEADS, *, theta_deg: Sequence[float]
     eq14 = np.asarray(hstop_empirical(th, material), dtype=float)
     robin, err = {}, 0.0
     for ell in robin_ells:
-        hs = [stopping_height(jop, float(t), base=RobinBC(float(ell))) for t in th]
-        robin[float(ell)] = np.array([h.hstop_over_d for h in hs])
-        err = max([err] + [h.error_estimate for h in hs])
+        hs = Incline(jop, base=RobinBC(float(ell))).hstop(th)  # the one policy, all angles at once
+        robin[float(ell)] = np.asarray(hs.hstop_over_d, dtype=float)
+        err = max(err, float(np.max(hs.error_estimate, initial=0.0)))
     return HstopCurves(th, eq11, eq14, robin, t1, t2, N=0, error_estimate=err)
