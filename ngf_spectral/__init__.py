@@ -52,6 +52,10 @@ _LAZY = {
     "VelocityWeakeningRheology": "ngf_spectral.model.velocity_weakening",
     "hstop_fold": "ngf_spectral.analysis.hysteresis",
     "hysteresis_curves": "ngf_spectral.analysis.hysteresis",
+    "RegularisedRheology": "ngf_spectral.model.barker_gray",
+    "well_posed_window": "ngf_spectral.model.wellposedness",
+    "well_posedness": "ngf_spectral.analysis.wellposedness",
+    "dispersion_map": "ngf_spectral.analysis.wellposedness",
 }
 
 if TYPE_CHECKING:
@@ -65,9 +69,12 @@ if TYPE_CHECKING:
         solve_incline,
     )
     from ngf_spectral.analysis.spec import Incline
+    from ngf_spectral.analysis.wellposedness import dispersion_map, well_posedness
     from ngf_spectral.io.recompute import recompute
+    from ngf_spectral.model.barker_gray import RegularisedRheology
     from ngf_spectral.model.local_term import LocalTerm
     from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
+    from ngf_spectral.model.wellposedness import well_posed_window
     from ngf_spectral.solvers.eigen import Spectrum, growth_rate, hstop_general, spectrum
 
 
@@ -91,6 +98,10 @@ __all__ = [
     "VelocityWeakeningRheology",
     "hstop_fold",
     "hysteresis_curves",
+    "RegularisedRheology",
+    "well_posed_window",
+    "well_posedness",
+    "dispersion_map",
     "Spectrum",
     "growth_rate",
     "hstop_general",

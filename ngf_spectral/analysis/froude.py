@@ -27,7 +27,7 @@ from ngf_spectral.solvers.continuation import march, solve_direct
 __all__ = ["FroudeCurve", "froude_curve"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class FroudeCurve(Result):
     """``Fr(R)`` of the scaled problem (Eq. 18, Fr from Eq. 20), aligned with the input R.
 
@@ -51,17 +51,21 @@ class FroudeCurve(Result):
     R: np.ndarray
     Fr: np.ndarray
     g_surface: np.ndarray
-    N: np.ndarray
-    error_estimate: np.ndarray
     beta: float
     states: tuple[SteadyState | None, ...] | None = None
     version: str = __version__
 
     tol: float = 1e-10
 
-    @property
-    def converged(self) -> bool:
-        return bool(np.all(self.error_estimate <= self.tol))
+    def _derive_report(self) -> dict[str, Any]:
+        return {"converged": bool(np.all(self.error_estimate <= self.tol)),
+                "message": self._message_of_fields()}
+
+    def _message_of_fields(self) -> str:
+        text = f"{self.R.size} points resolved, N <= {int(np.max(self.N))}"
+        worst = int(np.argmax(self.error_estimate))
+        short = onset_shortfall(float(self.error_estimate[worst]), self.tol, float(self.R[worst]), 1.0)
+        return f"{text}; at R = {float(self.R[worst])!r}: {short}" if short else text
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         """``beta``, the largest N and error, and the columns ``R, Fr, g_surface, N, error_estimate``."""
@@ -71,13 +75,6 @@ class FroudeCurve(Result):
                    "error_estimate_max": float(np.max(self.error_estimate)) if self.N.size else 0.0}
         return ({"beta": self.beta, "tol": self.tol, "problem": "Eq. 18 (scaled consistent rheology)"}, scalars,
                 profiles)
-
-    @property
-    def message(self) -> str:
-        text = f"{self.R.size} points resolved, N <= {int(np.max(self.N))}"
-        worst = int(np.argmax(self.error_estimate))
-        short = onset_shortfall(float(self.error_estimate[worst]), self.tol, float(self.R[worst]), 1.0)
-        return f"{text}; at R = {float(self.R[worst])!r}: {short}" if short else text
 
     def as_records(self) -> list[dict[str, float | int]]:
         return [
@@ -154,7 +151,7 @@ def froude_curve(
             err[i] = st.error_estimate  # relative, for g and so for Fr (a linear functional of g)
             states[i] = st
         _onset_values(Rv, beta, Fr, gs, err)
-    return FroudeCurve(Rv, Fr, gs, N, err, beta, tuple(states) if profiles else None, tol=tol)
+    return FroudeCurve(Rv, Fr, gs, N=N, error_estimate=err, beta=beta, states=tuple(states) if profiles else None, tol=tol)
 
 
 #: Points of the continuation that measure the onset expansion's third and fourth coefficients.

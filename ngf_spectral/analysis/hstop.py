@@ -67,9 +67,9 @@ def problem_hstop(problem: FluidityProblem) -> Hstop:
     if not isinstance(problem, FluidityProblem):
         raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
     if problem.a <= 0:
-        return Hstop(math.inf, 0.0, METHOD_STATIC, message=f"a = {problem.a!r} <= 0: stable at every H")
+        return Hstop(math.inf, METHOD_STATIC, error_estimate=0.0, message=f"a = {problem.a!r} <= 0: stable at every H")
     if problem.paper_bcs:
         h = problem.hstop_default
-        return Hstop(h, HSTOP_RTOL, METHOD_EQ11, message="H_stop = pi/(2 sqrt(a))")
+        return Hstop(h, METHOD_EQ11, error_estimate=HSTOP_RTOL, message="H_stop = pi/(2 sqrt(a))")
     res = static_hstop(problem)
-    return Hstop(res.hstop, res.error_estimate, METHOD_ROBIN, message=res.message)
+    return Hstop(res.hstop, METHOD_ROBIN, error_estimate=res.error_estimate, message=res.message)

@@ -82,7 +82,7 @@ def incline_hstop(problem: FluidityProblem) -> float:
     return problem_hstop(problem).hstop_over_d
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class InclineFlow(Result):
     """A steady state of a layer on an incline (flowing or static), with its report.
 
@@ -132,6 +132,8 @@ class InclineFlow(Result):
         Toolkit version that produced it.
     """
 
+    report_defaults = {"converged": True}
+
     theta_deg: float
     H_over_d: float
     z_top: float
@@ -146,12 +148,9 @@ class InclineFlow(Result):
     velocity: np.ndarray
     surface_velocity: float
     Fr: float
-    N: int
-    error_estimate: float
     static_growth_rate: float
     state: SteadyState | None = field(default=None, repr=False)
     version: str = __version__
-    converged: bool = True
     shortfall: str = ""
     coexisting_Fr: float | None = None
     incline: Incline | None = field(default=None, repr=False)
@@ -174,8 +173,10 @@ class InclineFlow(Result):
         profiles = {k: np.asarray(getattr(self, k)) for k in ("z", "g", "shear_rate", "velocity")}
         return params, scalars, profiles
 
-    @property
-    def message(self) -> str:
+    def _derive_report(self) -> dict[str, Any]:
+        return {"message": self._message_of_fields()}
+
+    def _message_of_fields(self) -> str:
         if self.flowing:
             text = f"flowing: H = {self.H_over_d:.6g} d > H_stop = {self.hstop_over_d:.6g} d, resolved at N = {self.N}"
         else:

@@ -214,11 +214,11 @@ class Incline:
         th = check.real_array("theta_deg", theta_deg)
         if th.ndim == 0:
             h, err, method, message = self._hstop_one(float(th))
-            return Hstop(h, err, method, message=message, theta_deg=float(th), incline=self)
+            return Hstop(h, method, error_estimate=err, message=message, theta_deg=float(th), incline=self)
         points = [self._hstop_one(float(t)) for t in th.ravel()]
         hs = np.array([p[0] for p in points], dtype=float).reshape(th.shape)
         errs = np.array([p[1] for p in points], dtype=float).reshape(th.shape)
-        return Hstop(hs, errs, tuple(p[2] for p in points), message=f"{th.size} angles, closed forms",
+        return Hstop(hs, tuple(p[2] for p in points), error_estimate=errs, message=f"{th.size} angles, closed forms",
                      theta_deg=np.array(th, dtype=float), incline=self)
 
     def _hstop_one(self, theta_deg: float) -> tuple[float, float, str, str]:
@@ -294,7 +294,7 @@ def _input_rounding(mu: float, rheology: Rheology) -> float:
     return rel
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class Hstop(Result):
     """A stopping height (or one per angle) with its report: the one H_stop result type.
 
@@ -320,12 +320,12 @@ class Hstop(Result):
         The incline asked about: with it the record recomputes the result.
     """
 
+    record_report = {"error_estimate": "hstop_over_d", "N": "method", "converged": "N", "message": "converged"}
+
+    report_defaults = {"N": 0, "converged": True, "message": ""}
+
     hstop_over_d: Any
-    error_estimate: Any
     method: Any
-    N: int = 0
-    converged: bool = True
-    message: str = ""
     theta_deg: Any = None
     incline: Incline | None = dataclasses.field(default=None, repr=False)
 

@@ -21,6 +21,7 @@ import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import IO, Any
 
+from ngf_spectral._version import __version__
 from ngf_spectral.model.rheology import (
     GLASS_BEADS,
     RHEOLOGY_NAMES,
@@ -78,6 +79,8 @@ def add_material_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mu-s", type=float, default=None, help=f"static friction (default {GLASS_BEADS.mu_s})")
     p.add_argument("--mu2", type=float, default=None, help=f"limiting friction (default {GLASS_BEADS.mu2})")
     p.add_argument("--b", type=float, default=None, help=f"rheology slope b (default {GLASS_BEADS.b})")
+    p.add_argument("--I0", type=float, default=None, dest="I0",
+                   help=f"Jop's I0 instead of --b: b = (mu2 - mu_s)/I0 (default {GLASS_BEADS.I0:.4g})")
     p.add_argument("--A", type=float, default=None, help=f"nonlocal amplitude (default {GLASS_BEADS.A})")
     p.add_argument("--phi", type=float, default=None, help=f"packing fraction (default {GLASS_BEADS.phi})")
     p.add_argument("--beta", type=float, default=None,
@@ -118,7 +121,16 @@ def material_from_args(args: argparse.Namespace) -> Material:
         if not (isinstance(args.d_mm, float) and math.isfinite(args.d_mm) and args.d_mm > 0):
             raise ValueError(f"--d-mm {args.d_mm!r} is outside the valid range (0, inf)")
         changes["d"] = args.d_mm * 1e-3
-    return GLASS_BEADS.replace(**changes)
+    I0 = getattr(args, "I0", None)
+    if I0 is None:
+        return GLASS_BEADS.replace(**changes)
+    if "b" in changes:
+        raise ValueError(f"give --b or --I0, not both (--b {changes['b']:g} and --I0 {I0:g}; b = (mu2 - mu_s)/I0)")
+    base = GLASS_BEADS.replace(**changes)  # mu_s, mu2 validated first, so a bad one is named
+    try:
+        return Material.from_I0(base.mu_s, base.mu2, I0, base.A, phi=base.phi, rho_s=base.rho_s, d=base.d)
+    except ValueError as exc:
+        raise ValueError(f"--I0: {exc}") from None
 
 
 def add_si_arguments(p: argparse.ArgumentParser, *, rates: bool = False) -> None:
@@ -228,6 +240,11 @@ def check_consistent_only(rheology: str | None, beta: Any, B: Any) -> None:
     if given and rheology not in (None, "consistent"):
         verb = "applies" if len(given) == 1 else "apply"
         raise ValueError(f"{' and '.join(given)} {verb} only to --rheology consistent (got --rheology {rheology})")
+
+
+def material_parameters(args: argparse.Namespace) -> dict[str, Any]:
+    """``version`` and every material/rheology input of a command (flat keys, for ``wellposed``'s rows)."""
+    return {"version": __version__, **describe_inputs(args)}
 
 
 def describe_inputs(args: argparse.Namespace) -> dict[str, Any]:
@@ -361,6 +378,17 @@ def rows_csv(fh: IO[str], rows: Sequence[Mapping[str, Any]], metadata: Mapping[s
     from ngf_spectral.io.export import rows_to_columns, write_table
 
     write_table(fh, rows_to_columns(rows), metadata)
+
+
+def flat_scalars(d: Mapping[str, Any]) -> dict[str, Any]:
+    """The scalar entries of a record, ``parameters`` flattened in (for CSV rows and metadata)."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if k == "parameters" and isinstance(v, Mapping):
+            out.update({pk: pv for pk, pv in v.items() if pk not in d and not isinstance(pv, list | dict)})
+        elif k != "units" and not isinstance(v, list | dict):
+            out[k] = v
+    return out
 
 
 def progress_enabled(args: argparse.Namespace) -> bool:
