@@ -170,7 +170,7 @@ def incline_from_args(args: argparse.Namespace) -> Any:
     from ngf_spectral.model.problem import parse_bc
 
     rheology = rheology_from_args(args)
-    given = _rheology_params(getattr(args, "rheology_param", None))
+    given = rheology_params(getattr(args, "rheology_param", None))
     constants = {**rheology.parameters(), **given} if given else None
     z_top = getattr(args, "z_top", None)
     return Incline(rheology, Z_TOP_DEFAULT if z_top is None else z_top, parse_bc(args.surface),
@@ -200,26 +200,37 @@ def emit_table(args: argparse.Namespace, rec: Mapping[str, Any], shown: Sequence
 
 def rheology_from_args(args: argparse.Namespace) -> Rheology:
     check_consistent_only(args.rheology, args.beta, args.B_const)
-    own = _rheology_params(getattr(args, "rheology_param", None))
-    if own and ":" not in args.rheology:
+    own = rheology_params(getattr(args, "rheology_param", None))
+    check_rheology_name(args.rheology, own)
+    return build_rheology(args.rheology, material_from_args(args), beta=args.beta, B=args.B_const, parameters=own)
+
+
+def check_rheology_name(name: str, own: Mapping[str, Any]) -> None:
+    """``--rheology NAME``: a built-in name, or ``package.module:ClassName`` (then a module in the
+    working directory is importable by name); ``--rheology-param`` (``own``) only with a class."""
+    if own and ":" not in name:
         raise ValueError(f"--rheology-param applies to your own rheology class (--rheology package.module:Class), "
-                         f"not to --rheology {args.rheology}")
-    if ":" not in args.rheology and args.rheology not in RHEOLOGY_NAMES:
-        raise ValueError(f"--rheology {args.rheology!r} is not one of {', '.join(RHEOLOGY_NAMES)} "
+                         f"not to --rheology {name}")
+    if ":" not in name and name not in RHEOLOGY_NAMES:
+        raise ValueError(f"--rheology {name!r} is not one of {', '.join(RHEOLOGY_NAMES)} "
                          "or package.module:ClassName")
-    if ":" in args.rheology and os.getcwd() not in sys.path:
+    if ":" in name and os.getcwd() not in sys.path:
         # as uvicorn and gunicorn do: a module in the working directory is importable by name
         sys.path.insert(0, os.getcwd())
-    material = material_from_args(args)
+
+
+def build_rheology(name: str, material: Material, *, beta: float | None, B: float | None,
+                   parameters: Mapping[str, float] | None) -> Rheology:
+    """:func:`make_rheology`, with an error about the user's class naming the ``--rheology`` flag."""
     try:
-        return make_rheology(args.rheology, material, beta=args.beta, B=args.B_const, parameters=own or None)
+        return make_rheology(name, material, beta=beta, B=B, parameters=parameters or None)
     except ValueError as exc:
         if str(exc).startswith("rheology = "):  # about the user's class: name the flag
             raise ValueError(f"--rheology: {exc}") from None
         raise
 
 
-def _rheology_params(items: list[str] | None) -> dict[str, float]:
+def rheology_params(items: list[str] | None) -> dict[str, float]:
     """``--rheology-param NAME=VALUE`` (repeatable) as a mapping of floats."""
     out: dict[str, float] = {}
     for item in items or []:
