@@ -132,11 +132,11 @@ class Incline:
         given with it beside its defaults is an error (it would be ignored otherwise).
         """
         if isinstance(material, Incline):
-            extra = [name for name, v, d in (("rheology", rheology, None), ("beta", beta, None), ("B", B, None),
-                                             ("z_top", z_top, Z_TOP_DEFAULT), ("surface", surface, "neumann"),
-                                             ("base", base, "dirichlet")) if v != d]
+            given = {"rheology": (rheology, None), "beta": (beta, None), "B": (B, None),
+                     "z_top": (z_top, Z_TOP_DEFAULT), "surface": (surface, "neumann"), "base": (base, "dirichlet")}
+            extra = [(name, v) for name, (v, default) in given.items() if v != default]
             if extra:
-                raise ValueError(f"{extra[0]} = {locals()[extra[0]]!r} conflicts with the Incline given (it carries "
+                raise ValueError(f"{extra[0][0]} = {extra[0][1]!r} conflicts with the Incline given (it carries "
                                  f"its own rheology, z_top and BCs): use dataclasses.replace(incline, ...)")
             return material
         return cls(resolve_rheology(material, rheology, beta=beta, B=B), z_top, parse_bc(surface), parse_bc(base))
