@@ -133,7 +133,8 @@ class Incline:
         """
         if isinstance(material, Incline):
             given = {"rheology": (rheology, None), "beta": (beta, None), "B": (B, None),
-                     "z_top": (z_top, Z_TOP_DEFAULT), "surface": (surface, "neumann"), "base": (base, "dirichlet")}
+                     "z_top": (z_top, Z_TOP_DEFAULT), "surface": (parse_bc(surface), NEUMANN),
+                     "base": (parse_bc(base), DIRICHLET)}
             extra = [(name, v) for name, (v, default) in given.items() if v != default]
             if extra:
                 raise ValueError(f"{extra[0][0]} = {extra[0][1]!r} conflicts with the Incline given (it carries "
