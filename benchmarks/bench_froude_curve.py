@@ -51,7 +51,7 @@ from _baselines import (  # noqa: E402
     timed,
 )
 
-from ngf_spectral.analysis.incline import froude_curve  # noqa: E402
+from ngf_spectral.analysis.froude import froude_curve  # noqa: E402
 
 T_IMPORT = time.perf_counter() - T_IMPORT  # numpy, scipy, the solvers (the baselines' imports included)
 

@@ -37,7 +37,6 @@ from ngf_spectral.analysis.calibrate import (
     _theta_model,
     calibrate,
     hstop_data,
-    plot_calibration,
     read_hstop_csv,
     theta_stop,
 )
@@ -340,6 +339,8 @@ def test_model_curve_limits_and_plot() -> None:
     res = calibrate(hstop_data(*synthetic(0.1, 3)[::-1][::-1]), fit=["A"])
     assert res.hstop(M.theta1_deg - 1.0) == math.inf and res.hstop(M.theta2_deg + 1.0) == 0.0
     assert res.hstop(24.0) == pytest.approx(hstop_eq11(24.0, res.parameters["A"], M.mu_s, M.mu2), rel=1e-13)
+    from ngf_spectral.plotting.calibration_figure import plot_calibration
+
     fig = plot_calibration(res)
     assert len(fig.axes) == 2 and fig.axes[0].get_yscale() == "log"
     with pytest.raises(ValueError):
@@ -458,7 +459,7 @@ def test_success_is_not_taken_from_a_stuck_optimiser(monkeypatch: pytest.MonkeyP
 
 def test_equal_thicknesses_are_solved_once(monkeypatch: pytest.MonkeyPatch) -> None:
     """1e4 rows at 5 distinct H (theta-space, Robin ends): lambda_1 is computed for 5 values."""
-    import ngf_spectral.analysis.calibrate as cal
+    import ngf_spectral.solvers.static_layer as cal  # the one lambda_1 (calibration and Incline.theta_stop)
 
     sizes: list[int] = []
     real = cal.static_eigenvalues

@@ -36,7 +36,8 @@ from reference import (
 )
 
 from ngf_spectral import GLASS_BEADS, NoSteadyStateError
-from ngf_spectral.analysis.incline import froude_curve, solve_incline
+from ngf_spectral.analysis.froude import froude_curve
+from ngf_spectral.analysis.incline import solve_incline
 
 BRIEF_R = [1.01, 1.1, 1.5, 2.0, 3.0, 5.0, 10.0, 20.0, 50.0, 100.0]
 LIVE_R = [R for R in BRIEF_R if R <= 10.0]
@@ -155,7 +156,7 @@ def test_stored_onset_fit_is_remeasured() -> None:
     to 1e-3 (it only sizes the truncation estimate); and the series through s3 against the
     mpmath reference at R = 1.002 within that estimate."""
     from ngf_spectral.analysis.asymptotics import onset_expansion
-    from ngf_spectral.analysis.incline import ONSET_FIT_S3_S4, onset_fit_coefficients
+    from ngf_spectral.analysis.froude import ONSET_FIT_S3_S4, onset_fit_coefficients
 
     s3, s4 = onset_fit_coefficients()
     assert ONSET_FIT_S3_S4[0] == pytest.approx(s3, rel=1e-6)

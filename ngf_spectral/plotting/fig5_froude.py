@@ -9,7 +9,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ngf_spectral.analysis.collapse import CollapseMetrics, FroudeVariant
-from ngf_spectral.analysis.incline import FroudeCurve
+from ngf_spectral.analysis.froude import FroudeCurve
 from ngf_spectral.model.rheology import BETA_GLASS_BEADS
 from ngf_spectral.plotting.style import angle_colors, marker_kwargs, panels
 
