@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC
+from ngf_spectral.solvers.collocated import constraint_rows, elimination, mass_matrix, system_matrix
 from ngf_spectral.spectral.collocation import Mesh, build_mesh, layer_breakpoints
 
 BREAKPOINTS = ([0.0, 1.0], [0.0, 0.3, 1.0], [0.0, 0.1, 0.45, 0.7, 1.0])
@@ -183,7 +184,7 @@ def test_constraint_rows(bp, ell_s: float, ell_b: float) -> None:
     (alpha, beta) = (1, ell)/(1 + ell); continuity rows vanish on a smooth function."""
     H = 1.5
     m = mesh(bp, 10, "sqrt", H=H, surface=RobinBC(ell_s), base=RobinBC(ell_b))
-    C = m.constraint_rows
+    C = constraint_rows(m)
     assert C.shape == (2 * len(bp) - 2, m.size)
 
     def f(z):
@@ -209,7 +210,7 @@ def test_constraint_rows(bp, ell_s: float, ell_b: float) -> None:
                       lambda z: -bes * k * k * np.sin(k * z) + ags * k * np.cos(k * z))
     assert abs(r) < 1e-14
     # the elimination spans exactly the null space of the constraints
-    E = m.elimination
+    E = elimination(m)
     assert E.shape == (m.size, m.size - C.shape[0])
     assert np.max(np.abs(C @ E)) < 1e-13
     assert np.linalg.matrix_rank(E) == E.shape[1]
@@ -222,11 +223,12 @@ def test_system_rows_annihilate_solution(coordinate: str) -> None:
     m = mesh([0.0, 0.4, 1.0], 24, coordinate, H=H)
     u = _state(m, lambda z: np.cos(k * z), lambda z: -k * np.sin(k * z))
     rows = 2 * m.t.size
-    res = m.system_matrix(np.full(m.t.size, k * k))[:rows] @ u
+    # system_matrix takes the coefficient of g times the metric z_y
+    res = system_matrix(m, k * k * m.zy_t)[:rows] @ u
     assert np.max(np.abs(res)) < 1e-11
     # with the mass matrix: (system - lam M) u = 0 for g'' + c g = lam g, c = k^2 + lam
     lam = 0.8
-    res = (m.system_matrix(np.full(m.t.size, k * k + lam))[:rows] - lam * m.mass_matrix[:rows]) @ u
+    res = (system_matrix(m, (k * k + lam) * m.zy_t)[:rows] - lam * mass_matrix(m)[:rows]) @ u
     assert np.max(np.abs(res)) < 1e-11
 
 

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC
+from ngf_spectral.solvers.collocated import constraint_rows, system_matrix
 from ngf_spectral.spectral.collocation import Mesh
 from ngf_spectral.spectral.grid import DepthMap, LayerGrid
 from ngf_spectral.spectral.piecewise import PiecewiseChebyshev
@@ -173,9 +174,10 @@ def test_meshes_share_their_grid() -> None:
     assert other_H.grid is not m.grid and other_H.grid.basis is m.grid.basis
     assert other_H.z[-1] == pytest.approx(5.0, rel=1e-15)
     fresh = Mesh(_problem(H=5.0), [0.0, 0.3, 1.0], [10, 14])
-    for name in ("z", "z_t", "zy_t", "zy_rsq_t", "quadrature_weights", "constraint_rows"):
+    for name in ("z", "z_t", "zy_t", "zy_rsq_t", "quadrature_weights"):
         assert np.array_equal(getattr(fresh, name), getattr(other_H, name)), name
-    assert np.array_equal(fresh.system_matrix(np.ones(fresh.t.size)), other_H.system_matrix(np.ones(fresh.t.size)))
+    assert np.array_equal(constraint_rows(fresh), constraint_rows(other_H))
+    assert np.array_equal(system_matrix(fresh, fresh.zy_t), system_matrix(other_H, other_H.zy_t))
     assert Mesh.on_grid(_problem(a=2.0), m.grid).grid is m.grid
     with pytest.raises(ValueError, match="the grid maps"):
         Mesh.on_grid(_problem(H=3.0), m.grid)

@@ -1,9 +1,11 @@
 """A general local term f(g, s) in the solvers (issue 13, step 1).
 
-``local = None`` keeps the built-in quadratic code path (every existing test
-checks its numbers against its own references).  A ``QuadraticLocalTerm`` equal to
-the quadratic goes through the *general* branches; it must give the same
-steady states, spectra and dynamics to round-off.
+Every problem carries a local term (``problem.local_term``: the quadratic of
+its ``a`` and ``b`` when ``local = None``), and the solvers read only it.  A
+problem given an explicit ``QuadraticLocalTerm`` equal to its quadratic must
+give the same steady states, spectra and dynamics to round-off, and a term
+that is not a ``QuadraticLocalTerm`` (the default weighted forms, ``z_y f``)
+the same as the quadratic's own weighted forms (``z_y/s`` weight).
 """
 
 from __future__ import annotations
@@ -100,3 +102,60 @@ def test_second_derivative_default_is_a_finite_difference() -> None:
 def test_local_must_be_a_local_term() -> None:
     with pytest.raises(ValueError, match="local must be a LocalTerm"):
         FluidityProblem(a=1.0, b=1.0, H=2.0, local="quadratic")  # type: ignore[arg-type]
+
+
+@dataclasses.dataclass(frozen=True)
+class _PlainQuadratic(LocalTerm):
+    """``a g - b g^2/s`` through the *default* weighted forms (``z_y f``, ``z_y f_g``, ...)."""
+
+    a: float
+    b: float
+
+    def value(self, g: np.ndarray, s: np.ndarray) -> np.ndarray:
+        return self.a * g - self.b * g * g / s
+
+    def dg(self, g: np.ndarray, s: np.ndarray) -> np.ndarray:
+        return self.a - 2.0 * self.b * g / s
+
+
+@pytest.mark.parametrize("z_top", [0.5, 0.0])
+def test_default_weighted_forms_agree_with_the_quadratic(z_top: float) -> None:
+    """The general path (multiply z_y into f, f_g; finite-difference f_gg) against the
+    quadratic's own (the weight z_y/s): residual, Jacobian, the fold's f_gg rows, the
+    method of lines and the batched chord residual agree to round-off (1e-12 relative;
+    f_gg by its central difference to 1e-7)."""
+    from ngf_spectral.model.local_term import batch_weighted_value
+    from ngf_spectral.solvers.collocated import collocated
+
+    p = incline_problem(JopRheology(GLASS_BEADS), 25.0, 30.0, z_top=z_top)
+    q = dataclasses.replace(p, local=_PlainQuadratic(p.a, p.b))
+    assert type(p.local_term) is QuadraticLocalTerm and p.local_term == QuadraticLocalTerm(p.a, p.b)
+    mesh = build_mesh(p, n=30)
+    mq = mesh.with_problem(q)
+    z = mesh.z
+    u = mesh.join(2.0 * np.cos(0.5 * math.pi * z / p.H) * (1.0 + 0.1 * z / p.H), np.zeros(mesh.S))
+    r0, r1 = bvp.residual(mesh, u), bvp.residual(mq, u)
+    assert np.max(np.abs(r1 - r0)) <= 1e-12 * np.max(np.abs(r0))
+    J0, J1 = bvp.jacobian(mesh, u), bvp.jacobian(mq, u)
+    assert np.max(np.abs(J1 - J0)) <= 1e-12 * np.max(np.abs(J0))
+    e0, e1 = collocated(mesh), collocated(mq)
+    gt = mesh.P @ u[: mesh.S]
+    f0, f1 = e0.term.weighted_dgg(gt, e0.points), e1.term.weighted_dgg(gt, e1.points)
+    assert np.max(np.abs(f1 - f0)) <= 1e-7 * np.max(np.abs(f0))
+    rest0, rest1 = e0.term.weighted_dg_at_rest(e0.points), e1.term.weighted_dg_at_rest(e1.points)
+    np.testing.assert_allclose(rest1, rest0, rtol=1e-14, atol=0)
+    sd0, sd1 = dynamics.semi_discretise(p, mesh), dynamics.semi_discretise(q, mq)
+    y = 1.3 * gt
+    assert np.max(np.abs(sd1.rhs(0.0, y) - sd0.rhs(0.0, y))) <= 1e-12 * np.max(np.abs(sd0.rhs(0.0, y)))
+    assert np.max(np.abs(sd1.jac(0.0, y) - sd0.jac(0.0, y))) <= 1e-12 * np.max(np.abs(sd0.jac(0.0, y)))
+    G = np.column_stack([gt, 0.5 * gt])
+    B0 = batch_weighted_value([p.local_term, p.local_term], G, e0.points, 7.0)
+    B1 = batch_weighted_value([q.local_term, p.local_term], G, e0.points, 7.0)
+    assert np.max(np.abs(B1 - B0)) <= 1e-12 * np.max(np.abs(B0))
+    np.testing.assert_array_equal(B0[:, 1], p.local_term.weighted_value(0.5 * gt, e0.points, 7.0))
+
+
+def test_mesh_is_immutable() -> None:
+    mesh = build_mesh(FluidityProblem(a=1.0, b=1.0, H=2.0), n=8)
+    with pytest.raises(AttributeError, match="immutable"):
+        mesh.problem = FluidityProblem(a=2.0, b=1.0, H=2.0)  # type: ignore[misc]

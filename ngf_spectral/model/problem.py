@@ -17,11 +17,12 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from ngf_spectral import validation as check
-from ngf_spectral.model.local_term import LocalTerm
+from ngf_spectral.model.local_term import LocalTerm, QuadraticLocalTerm
 
 __all__ = ["RobinBC", "FluidityProblem", "NEUMANN", "DIRICHLET", "parse_bc", "scaled_problem"]
 
@@ -121,7 +122,9 @@ class FluidityProblem:
     local : LocalTerm, optional
         A general local term ``f(g, s)``, ``s = sqrt(z + z_top)``, replacing
         ``a g - b g^2/s`` in the steady solver, the spectrum of a flowing
-        state, continuation and the dynamics (None: the quadratic).  ``a``
+        state, continuation and the dynamics (None: the quadratic
+        :class:`~ngf_spectral.model.local_term.QuadraticLocalTerm` of ``a`` and
+        ``b``; the solvers read either through :attr:`local_term`).  ``a``
         must then be ``df/dg`` at ``g = 0`` (the static layer's coefficient,
         used by the H_stop/H_start eigenproblem) and ``b`` a positive scale
         of the nonlinearity (used only for the natural magnitude ``a/b`` of
@@ -150,6 +153,12 @@ class FluidityProblem:
             raise ValueError(f"local must be a LocalTerm or None, got {self.local!r}")
         for name in ("a", "b", "H", "z_top", "kappa"):
             object.__setattr__(self, name, float(getattr(self, name)))
+
+    @cached_property
+    def local_term(self) -> LocalTerm:
+        """The local term ``f(g, s)`` the solvers evaluate: :attr:`local`, or the quadratic
+        ``a g - b g^2/s`` of this problem's ``a`` and ``b`` when ``local`` is None."""
+        return self.local if self.local is not None else QuadraticLocalTerm(self.a, self.b)
 
     @property
     def paper_bcs(self) -> bool:

@@ -40,8 +40,10 @@ import numpy as np
 from ngf_spectral import validation as check
 from ngf_spectral.blas import BLAS_THREADS, blas_capped
 from ngf_spectral.errors import ConvergenceError
+from ngf_spectral.model.local_term import QuadraticLocalTerm, batch_weighted_value
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.results import Result
+from ngf_spectral.solvers.collocated import collocated
 from ngf_spectral.solvers.newton import (
     NEWTON_TOL_FLOOR,
     NewtonReport,
@@ -160,24 +162,13 @@ class SteadyState(Result):
 
 # -- the discrete operator ----------------------------------------------------
 def residual(mesh: Mesh, u: np.ndarray) -> np.ndarray:
-    """Collocation residual of ``g_y = z_y w``, ``w_y = -z_y (a g - b g^2/sqrt(z + z_top))``
+    """Collocation residual of ``g_y = z_y w``, ``w_y = -z_y f(g, sqrt(z + z_top))``
     followed by the constraint rows; ``u = [g; H w]`` (flux rows times H).
 
-    The coefficient-free part is one product with the mesh's template
-    (:meth:`Mesh.system_matrix` with ``c = 0``, shared by all meshes of one
-    geometry); ``H (a z_y g - b z_y/sqrt(z + z_top) g^2)`` is added on the
-    flux rows.  (Two matrix-vector products instead of six: the residual is
-    evaluated several times per Newton solve.)
+    ``f`` is the problem's local term (``a g - b g^2/sqrt(z + z_top)`` unless
+    it has another); the rows are :class:`ngf_spectral.solvers.collocated.CollocatedEquation`'s.
     """
-    p = mesh.problem
-    gt = mesh.P @ u[: mesh.S]
-    F = mesh.system_template @ u
-    R = gt.size
-    if p.local is not None:  # a general local term f(g, s), s = sqrt(z + z_top)
-        F[R : 2 * R] += mesh.flux_scale * mesh.zy_t * p.local.value(gt, np.sqrt(mesh.z_t + p.z_top))
-        return F
-    F[R : 2 * R] += mesh.flux_scale * gt * (p.a * mesh.zy_t - p.b * mesh.zy_rsq_t * gt)
-    return F
+    return collocated(mesh).residual(u)
 
 
 #: Relative Newton step below which :func:`newton` continues with chord
@@ -188,11 +179,7 @@ _CHORD_SWITCH = 1e-3
 
 def jacobian(mesh: Mesh, u: np.ndarray) -> np.ndarray:
     """Fréchet derivative of :func:`residual` at ``u`` (exact, not differenced)."""
-    p = mesh.problem
-    gt = mesh.P @ mesh.split(u)[0]
-    if p.local is not None:
-        return mesh.system_matrix(np.asarray(p.local.dg(gt, np.sqrt(mesh.z_t + p.z_top)), dtype=float))
-    return mesh.system_matrix(np.full(gt.size, p.a), -2.0 * p.b * mesh.zy_rsq_t * gt)
+    return collocated(mesh).jacobian(u)
 
 
 @dataclass
@@ -290,7 +277,7 @@ def rescaled_state(state: SteadyState, problem: FluidityProblem) -> SteadyState:
     if state.problem == problem:
         return state
     if (dataclasses.replace(state.problem, b=problem.b) != problem or not problem.b > 0
-            or problem.local is not None):
+            or type(problem.local_term) is not QuadraticLocalTerm):
         raise ValueError("rescaled_state: the problems must differ only in b > 0 (quadratic local term)")
     c = state.problem.b / problem.b
     return dataclasses.replace(state, problem=problem, mesh=state.mesh.with_problem(problem), u=state.u * c)
@@ -464,10 +451,6 @@ def chord_batch(
     """
     m0 = meshes[0]
     K = len(meshes)
-    if any(m.problem.local is not None for m in meshes):
-        # the batched residual below is the quadratic term's; a general local
-        # term goes through newton() point by point (each None means "solve alone")
-        return [None] * K
     tol_eff = max(newton_tolerance(tol), NEWTON_TOL_FLOOR)
     if cache.lu is None or cache.layout != m0.layout:
         lu = lu_factor(jacobian(m0, U[:, 0]))
@@ -475,11 +458,11 @@ def chord_batch(
             return [None] * K
         cache.layout, cache.lu = m0.layout, lu
         cache.refactorisations += 1
-    T, P, S = m0.system_template, m0.P, m0.S
+    eq0 = collocated(m0)
+    T, P, S, points = eq0.template, m0.P, m0.S, eq0.points
     R = P.shape[0]
-    a = np.array([m.problem.a for m in meshes])
-    b = np.array([m.problem.b for m in meshes])
-    zy, zr, Hs = m0.zy_t[:, None], m0.zy_rsq_t[:, None], m0.flux_scale
+    terms = [m.problem.local_term for m in meshes]
+    Hs = m0.flux_scale
     steps: list[list[float]] = [[] for _ in range(K)]
     status: list[int] = [0] * K  # 0 active, 1 converged, -1 abandoned
     contraction = np.zeros(K)
@@ -490,7 +473,7 @@ def chord_batch(
         Ua = U[:, act]
         gt = P @ Ua[:S]
         F = T @ Ua
-        F[R : 2 * R] += Hs * gt * (a[act] * zy - b[act] * zr * gt)
+        F[R : 2 * R] += batch_weighted_value([terms[k] for k in act.tolist()], gt, points, Hs)
         D = -lu_solve(cache.lu, F)
         cache.chord_solves += 1
         with np.errstate(invalid="ignore", over="ignore"):

@@ -33,7 +33,9 @@ leaves the ODE ::
     d gt/dt = L gt - c2 * gt^2,       L = kappa (diag(1/z_y) PD Q_w + a I),
                                       c2 = kappa b / sqrt(z + z_top) at the points,
 
-with the exact Jacobian ``L - 2 diag(c2 gt)``, integrated by scipy's Radau
+(for the quadratic local term; in general ``L gt + kappa (f(gt, s) - a gt)``,
+from the problem's :class:`~ngf_spectral.model.local_term.LocalTerm`), with
+the exact Jacobian ``L - 2 diag(c2 gt)``, integrated by scipy's Radau
 (or BDF).  Why this form and not the second-order equation in z: the
 linearisation of this ODE about ``g = 0`` (or about a steady state) *is* the
 eigen solver's pencil (:mod:`ngf_spectral.solvers.eigen`), and its fixed points are
@@ -62,9 +64,11 @@ from scipy.integrate import solve_ivp
 from ngf_spectral import validation as check
 from ngf_spectral.blas import blas_capped
 from ngf_spectral.model.bagnold import bagnold_fluidity, bagnold_velocity
+from ngf_spectral.model.local_term import WeightedPoints
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.results import FrozenResult, Result
 from ngf_spectral.solvers.bvp import SteadyState, froude_number
+from ngf_spectral.solvers.collocated import collocated
 from ngf_spectral.spectral import chebyshev as cheb
 from ngf_spectral.spectral.collocation import Mesh, build_mesh
 
@@ -92,7 +96,8 @@ Initial = Callable[[np.ndarray], np.ndarray] | SteadyState | np.ndarray | str
 # -- the semi-discrete system -------------------------------------------------
 @dataclass(frozen=True)
 class SemiDiscretisation:
-    """The ODE ``d gt/dt = L gt - c2 gt^2`` for the collocation values ``gt``.
+    """The ODE ``d gt/dt = L gt + kappa (f(gt, s) - a gt)`` for the collocation values ``gt``
+    (``- c2 gt^2`` with ``c2 = kappa b/s`` for the quadratic local term).
 
     Attributes
     ----------
@@ -102,8 +107,8 @@ class SemiDiscretisation:
         satisfied exactly).
     L : ndarray, shape (R, R)
         Linear part (``kappa`` included; eigenvalues in the problem's time units).
-    c2 : ndarray, shape (R,)
-        ``kappa b / sqrt(z + z_top)`` at the collocation points.
+    points : WeightedPoints
+        The collocation points, where the problem's local term is evaluated.
     elimination_error : float
         Residual of the algebraic rows for ``Q`` after refinement (relative).
     """
@@ -112,7 +117,7 @@ class SemiDiscretisation:
     Qg: np.ndarray
     Qw: np.ndarray
     L: np.ndarray
-    c2: np.ndarray
+    points: WeightedPoints
     elimination_error: float
 
     @property
@@ -125,20 +130,15 @@ class SemiDiscretisation:
         return int(self.L.shape[0])
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
-        """``d gt/dt``."""
+        """``d gt/dt``: ``L gt`` (which holds ``kappa a gt``) plus the local term's rest."""
         p = self.problem
-        if p.local is not None:  # L holds kappa a I; the local term replaces a g - b g^2/s
-            return self.L @ y + p.kappa * (p.local.value(y, np.sqrt(self.mesh.z_t + p.z_top)) - p.a * y)
-        return self.L @ y - self.c2 * y * y
+        return self.L @ y + p.local_term.rate_beyond_linear(y, self.points, p.kappa, p.a)
 
     def jac(self, t: float, y: np.ndarray) -> np.ndarray:
         """Exact Jacobian of :meth:`rhs`."""
         J = self.L.copy()
         p = self.problem
-        if p.local is not None:
-            J[np.diag_indices_from(J)] += p.kappa * (p.local.dg(y, np.sqrt(self.mesh.z_t + p.z_top)) - p.a)
-            return J
-        J[np.diag_indices_from(J)] -= 2.0 * self.c2 * y
+        J[np.diag_indices_from(J)] += p.local_term.rate_beyond_linear_dg(y, self.points, p.kappa, p.a)
         return J
 
     def nodal(self, y: np.ndarray) -> np.ndarray:
@@ -196,7 +196,8 @@ def semi_discretise(problem: FluidityProblem, mesh: Mesh | None = None, *, n: in
     S, R = mesh.S, mesh.P.shape[0]
     flux = np.hstack([mesh.PD, -mesh.zy_t[:, None] * mesh.P])
     select = np.hstack([mesh.P, np.zeros_like(mesh.P)])
-    K = np.vstack([flux, mesh.constraint_rows, select])
+    eq = collocated(mesh)
+    K = np.vstack([flux, eq.constraint_rows, select])
     B = np.zeros((2 * S, R))
     B[-R:] = np.eye(R)
     Q = np.linalg.solve(K, B)
@@ -209,10 +210,9 @@ def semi_discretise(problem: FluidityProblem, mesh: Mesh | None = None, *, n: in
     Qg, Qw = Q[:S], Q[S:]
     zy = mesh.zy_t
     L = problem.kappa * ((mesh.PD @ Qw) / zy[:, None] + problem.a * np.eye(R))
-    c2 = problem.kappa * problem.b * mesh.zy_rsq_t / zy
-    for arr in (Qg, Qw, L, c2):
+    for arr in (Qg, Qw, L):
         arr.setflags(write=False)
-    return SemiDiscretisation(mesh, Qg, Qw, L, c2, err)
+    return SemiDiscretisation(mesh, Qg, Qw, L, eq.points, err)
 
 
 # -- initial conditions ---------------------------------------------------------

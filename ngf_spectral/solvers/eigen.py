@@ -32,6 +32,7 @@ from ngf_spectral.blas import blas_capped
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.results import Result, relative_error
+from ngf_spectral.solvers.collocated import collocated
 from ngf_spectral.solvers.static_layer import static_hstop
 from ngf_spectral.spectral.collocation import Mesh, build_mesh
 
@@ -112,19 +113,19 @@ def mesh_eigenvalues(
     No resolution check (:func:`spectrum` compares two meshes); for callers
     that choose the mesh themselves.  ``g0`` is the base state (None: ``g = 0``).
     """
-    prob = mesh.problem
-    c_t = np.full(mesh.t.size, prob.a - kx * kx)
-    extra = None
-    if prob.local is not None:  # q = df/dg at the base state (g = 0 when g0 is None)
-        base = np.zeros(mesh.t.size) if g0 is None else np.asarray(g0(mesh.z_t), dtype=float)
-        c_t = np.asarray(prob.local.dg(base, np.sqrt(mesh.z_t + prob.z_top)), dtype=float) - kx * kx
-    elif g0 is not None:
-        # z_y/sqrt(z + z_top) is finite on the sqrt map, also at z = 0
-        extra = -2.0 * prob.b * np.asarray(g0(mesh.z_t), dtype=float) * mesh.zy_rsq_t
+    eq = collocated(mesh)
+    # z_y q with q = df/dg at the base state (the static layer's a when g0 is None); z_y f_g is
+    # finite on the sqrt map also at z = 0, where f_g alone is not
+    if g0 is None:
+        coef = eq.term.weighted_dg_at_rest(eq.points)
+    else:
+        coef = eq.term.weighted_dg(np.asarray(g0(mesh.z_t), dtype=float), eq.points)
+    if kx != 0.0:
+        coef = coef - (kx * kx) * mesh.zy_t
     rows = 2 * mesh.t.size
-    L = mesh.system_matrix(c_t, extra)[:rows]
-    M = mesh.mass_matrix[:rows]
-    E = mesh.elimination
+    L = eq.system_matrix(coef)[:rows]
+    M = eq.mass_matrix[:rows]
+    E = eq.elimination
     # the flux equation carries no sigma: the pencil has infinite eigenvalues,
     # one per flux unknown, which QZ returns as inf and we drop.
     if vectors:

@@ -38,6 +38,7 @@ from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.results import FrozenResult, Result, relative_error
 from ngf_spectral.solvers.bvp import check_flowing, jacobian, residual, resolution
+from ngf_spectral.solvers.collocated import collocated
 from ngf_spectral.solvers.eigen import mesh_eigenvalues
 from ngf_spectral.solvers.newton import damped_newton, dense_lu, max_abs_scale
 from ngf_spectral.spectral.collocation import Mesh
@@ -117,15 +118,11 @@ def _dJv_dH(family: Family, mesh: Mesh, u: np.ndarray, v: np.ndarray, H: float) 
 
 def _dJv_du(mesh: Mesh, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``d(J(u) v)/du``: only the flux rows depend on u, through ``f_gg``."""
-    p = mesh.problem
+    eq = collocated(mesh)
     S, R = mesh.S, mesh.P.shape[0]
     gt = mesh.P @ u[:S]
     vt = mesh.P @ v[:S]
-    s = np.sqrt(mesh.z_t + p.z_top)
-    if p.local is not None:
-        fgg_zy = mesh.zy_t * np.asarray(p.local.dgg(gt, s), dtype=float)
-    else:
-        fgg_zy = -2.0 * p.b * mesh.zy_rsq_t
+    fgg_zy = eq.term.weighted_dgg(gt, eq.points)
     M = np.zeros((mesh.size, mesh.size))
     M[R : 2 * R, :S] = (mesh.flux_scale * fgg_zy * vt)[:, None] * mesh.P
     return M

@@ -1,11 +1,11 @@
-"""Piecewise Chebyshev rectangular collocation of the fluidity equation.
+"""The piecewise Chebyshev mesh of the fluidity equation's first-order form.
 
 The steady fluidity equation (the steady form of Eqs. 7 and 17 on the incline,
-Eq. 9; Eq. 18 scaled) and its linearisations are written as a first-order
+Eq. 9; Eq. 18 scaled) and its linearisations are solved as a first-order
 system for ``g`` and the flux ``w = dg/dz`` in a reference coordinate
-``y in [0, 1]``::
+``y in [0, 1]`` (the rows are :mod:`ngf_spectral.solvers.collocated`'s)::
 
-    g_y = z_y w,        w_y = -z_y (c(z) g - b g^2 / sqrt(z + z_top)),
+    g_y = z_y w,        w_y = -z_y f(g, sqrt(z + z_top)),
 
 where ``z(y)`` is the ``"sqrt"`` map ``sqrt(z + z_top) = x0 + (x1 - x0) y``
 (then ``z_y`` and ``z_y / sqrt(z + z_top)`` are polynomials, so the
@@ -16,7 +16,8 @@ where ``z(y)`` is the ``"sqrt"`` map ``sqrt(z + z_top) = x0 + (x1 - x0) y``
 need a degenerate-point condition and lose digits like ``N^4``; this
 first-order form keeps round-off level accuracy (tests/test_collocation.py).
 
-Three objects, one seam each:
+Three objects here, one seam each, and none knows the equation (as Chebfun's
+chebtech / chebcolloc split):
 
 * :class:`~ngf_spectral.spectral.piecewise.PiecewiseChebyshev` -- the pieces in
   ``y``: nodes, collocation points, resampling and differentiation blocks,
@@ -24,16 +25,16 @@ Three objects, one seam each:
 * :class:`~ngf_spectral.spectral.grid.LayerGrid` -- those pieces on the layer
   through a :class:`~ngf_spectral.spectral.grid.DepthMap`: depths, the metric
   ``z_y``, integrals and interpolation in ``z``;
-* :class:`Mesh` (here) -- the equation on a grid: the unknowns ``[g; H w]``,
-  the operator rows and the constraints.
+* :class:`Mesh` (here) -- a grid labelled with the problem it was laid out
+  for, and the layout of the unknowns ``[g; H w]`` (values of ``g`` then of
+  ``w`` at the Chebyshev--Lobatto points of every piece).  Immutable.
 
-The unknowns are the values of ``g`` then of ``w`` at the Chebyshev--Lobatto
-points of every piece.  The boundary conditions and the continuity of ``g``
-and ``w`` between pieces are constraints; each equation is collocated at
-``n_j`` first-kind points of piece ``j`` with coefficients evaluated there
-(rectangular collocation, Driscoll & Hale, IMA J. Numer. Anal. 36, 108
-(2016)), so the discrete system is square and no boundary row is mixed into
-the operator -- which keeps spurious eigenvalues out of the spectrum.
+The operator rows, the boundary and interface constraints, the mass matrix
+and the residual of the collocated equation are the solver layer's
+(:mod:`ngf_spectral.solvers.collocated`): each equation is collocated at
+``n_j`` first-kind points of piece ``j`` (rectangular collocation, Driscoll &
+Hale, IMA J. Numer. Anal. 36, 108 (2016)), the constraints complete the
+square system.
 
 The module also holds the layout policy: layer-adapted breakpoints
 (:func:`layer_breakpoints`) and a-priori degrees (:func:`apriori_degrees`).
@@ -44,43 +45,47 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from functools import cached_property, lru_cache
+from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 
-from ngf_spectral.model.problem import FluidityProblem, RobinBC
+from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.spectral.grid import DepthMap, LayerGrid
 from ngf_spectral.spectral.piecewise import Layout, Piece, PiecewiseChebyshev
 
 __all__ = ["Piece", "Mesh", "build_mesh", "layer_breakpoints", "relayout", "apriori_degrees", "apriori_mesh"]
 
 
-#: Templates of :meth:`Mesh.system_matrix` shared by the meshes of one
-#: geometry (a sweep in R rebuilds the mesh at every point; only ``a`` and
-#: ``b`` change).  Keyed by (layout, coordinate, H, z_top, surface, base).
-_TEMPLATES: dict[tuple[object, ...], np.ndarray] = {}
-
-
 class Mesh:
-    """The fluidity equation of one problem, collocated on a :class:`~ngf_spectral.spectral.grid.LayerGrid`.
+    """A :class:`~ngf_spectral.spectral.grid.LayerGrid` for one problem, and the layout of the unknowns.
 
     The grid (pieces, map, quadrature, interpolation) is :attr:`grid`; the
-    mesh adds what belongs to the equation: the unknowns ``[g; H w]``, the
-    rows of the first-order system (operator template, coefficient rows, mass
-    matrix) and the constraints (boundary conditions and interface
-    continuity).  The grid's attributes are also the mesh's (``mesh.z``,
-    ``mesh.evaluate``, ...), under the names they always had.
+    mesh adds the unknowns ``[g; H w]`` (:meth:`split`, :meth:`join`,
+    :meth:`transfer`) and the problem it was laid out for (:attr:`problem`:
+    its ``H`` and ``z_top`` are the map's, its boundary conditions and local
+    term are read by the solver layer, which builds the equation's rows,
+    :func:`ngf_spectral.solvers.collocated.collocated`).  The grid's
+    attributes are also the mesh's (``mesh.z``, ``mesh.evaluate``, ...).
+    A mesh is immutable (a new problem or degree is a new mesh).
 
     Parameters
     ----------
     problem : FluidityProblem
-        Supplies ``H`` and ``z_top`` (the map) and the boundary conditions.
+        Supplies ``H`` and ``z_top`` (the map).
     breakpoints : sequence of float
         Increasing, from 0 to 1, in the reference coordinate ``y``.
     n : int or sequence of int
         Polynomial degree of each piece (>= 4).
     coordinate : {"sqrt", "linear"}
     """
+
+    problem: FluidityProblem
+    grid: LayerGrid
+    #: number of Lobatto nodes (interfaces counted once per piece)
+    S: int
+    #: total polynomial degree, the resolution reported in results
+    N: int
+    layout: Layout
 
     def __init__(
         self,
@@ -103,14 +108,16 @@ class Mesh:
         return mesh
 
     def _attach(self, problem: FluidityProblem, grid: LayerGrid) -> None:
-        self.problem = problem
-        self.grid = grid
-        # plain attributes: read in every residual evaluation
-        #: number of Lobatto nodes (interfaces counted once per piece)
-        self.S: int = grid.S
-        #: total polynomial degree, the resolution reported in results
-        self.N: int = grid.N
-        self.layout: Layout = grid.layout
+        # plain attributes (read in every residual evaluation), set once
+        for name, value in (("problem", problem), ("grid", grid), ("S", grid.S), ("N", grid.N),
+                            ("layout", grid.layout)):
+            object.__setattr__(self, name, value)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError(f"a Mesh is immutable (cannot set {name!r}): build another one")
+
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(f"a Mesh is immutable (cannot delete {name!r})")
 
     def __repr__(self) -> str:
         return f"Mesh({self.problem!r}, {self.grid!r})"
@@ -135,102 +142,6 @@ class Mesh:
     def join(self, g: np.ndarray, w: np.ndarray) -> np.ndarray:
         """``(g, w)`` -> the unknown vector ``[g; H w]``."""
         return np.concatenate([g, self.flux_scale * w])
-
-    # -- the operator ----------------------------------------------------------------
-    def system_matrix(self, c_t: np.ndarray, extra_g_t: np.ndarray | None = None) -> np.ndarray:
-        """Rows of the linear system ``g_y - z_y w = 0``, ``w_y + z_y c g (+ extra g) = 0``
-        followed by the constraints, for the unknowns ``[g; H w]`` (flux rows
-        multiplied by H).
-
-        ``c_t`` is ``c(z)`` at the collocation points; ``extra_g_t`` an optional
-        coefficient already multiplied by ``z_y`` (used where ``c`` alone is
-        singular but ``z_y c`` is not, e.g. ``-2 b g0 z_y/sqrt(z)``).
-        """
-        coef = self.zy_t * c_t
-        if extra_g_t is not None:
-            coef = coef + extra_g_t
-        coef = coef * self.flux_scale
-        A = self._system_template.copy()
-        R = self.P.shape[0]
-        np.multiply(coef[:, None], self.P, out=A[R : 2 * R, : self.S])
-        return A
-
-    @property
-    def system_template(self) -> np.ndarray:
-        """:meth:`system_matrix` with ``c = 0`` (read-only, shared by the meshes of one geometry)."""
-        return self._system_template
-
-    @cached_property
-    def _system_template(self) -> np.ndarray:
-        """The parts of :meth:`system_matrix` that do not depend on the coefficients."""
-        p = self.problem
-        key = (self.layout, self.coordinate, p.H, p.z_top, p.surface, p.base)
-        A = _TEMPLATES.get(key)
-        if A is None:
-            if len(_TEMPLATES) >= 24:  # a template of 800 unknowns is 5 MB
-                _TEMPLATES.clear()
-            A = _TEMPLATES[key] = self._build_template()
-            A.setflags(write=False)
-        return A
-
-    def _build_template(self) -> np.ndarray:
-        R, S = self.P.shape
-        A = np.zeros((self.size, self.size))
-        A[:R, :S] = self.PD
-        A[:R, S:] = -(self.zy_t / self.flux_scale)[:, None] * self.P
-        A[R : 2 * R, S:] = self.PD
-        A[2 * R :] = self.constraint_rows
-        return A
-
-    @cached_property
-    def mass_matrix(self) -> np.ndarray:
-        """``M`` with ``(system @ u)`` = ``lambda M u`` for ``g_zz + c g = lambda g``."""
-        M = np.zeros((self.size, self.size))
-        R = self.P.shape[0]
-        M[R : 2 * R, : self.S] = (self.flux_scale * self.zy_t)[:, None] * self.P
-        return M
-
-    # -- constraints ---------------------------------------------------------
-    def _node(self, end: str) -> int:
-        return 0 if end == "surface" else self.S - 1
-
-    def _bc_row(self, bc: RobinBC, end: str) -> np.ndarray:
-        # c_g g + c_n dg/dn = 0, outward normal -z at the surface, +z at the base
-        c_g, c_n = bc.coefficients
-        row = np.zeros(self.size)
-        i = self._node(end)
-        row[i] = c_g
-        row[self.S + i] = (-1.0 if end == "surface" else 1.0) * c_n / self.flux_scale
-        return row
-
-    @cached_property
-    def constraint_rows(self) -> np.ndarray:
-        """BCs at both ends and continuity of g and w across every interface."""
-        rows = [self._bc_row(self.problem.surface, "surface")]
-        for j in range(len(self.pieces) - 1):
-            i_end, i_start = self.offsets[j + 1] - 1, self.offsets[j + 1]
-            for shift in (0, self.S):
-                r = np.zeros(self.size)
-                r[shift + i_end], r[shift + i_start] = 1.0, -1.0
-                rows.append(r)
-        rows.append(self._bc_row(self.problem.base, "base"))
-        return np.array(rows)
-
-    @cached_property
-    def elimination(self) -> np.ndarray:
-        """``E`` with ``u = E v`` spanning the null space of the constraints.
-
-        The unknowns to eliminate are chosen by column-pivoted QR, which keeps
-        the elimination well conditioned for Dirichlet, Neumann and Robin alike.
-        """
-        C = self.constraint_rows
-        k = C.shape[0]
-        _, _, piv = sla.qr(C, pivoting=True, mode="economic")
-        elim, free = np.sort(piv[:k]), np.sort(piv[k:])
-        E = np.zeros((self.size, free.size))
-        E[free, np.arange(free.size)] = 1.0
-        E[elim, :] = -np.linalg.solve(C[:, elim], C[:, free])
-        return E
 
     # -- other meshes ---------------------------------------------------------------
     def with_problem(self, problem: FluidityProblem) -> Mesh:
