@@ -65,7 +65,7 @@ def test_branch_never_lands_on_zero(branch_and_calls) -> None:
         if pt.parameter < 1.05:
             assert st.g_surface > 0.5 * onset_amplitude(pt.parameter)
     assert np.all(np.array(Fr) > 0) and np.all(np.diff(Fr) > 0)
-    assert br.folds == []
+    assert br.folds == ()
 
 
 def test_branch_parameters(branch_and_calls) -> None:
@@ -224,7 +224,7 @@ def test_monitor_stability_records_negative_rates() -> None:
     br = follow_branch(scaled, 1.0, 3.0, monitor_stability=True)
     rates = [pt.growth_rate for pt in br.points]
     assert all(r is not None and r < 0 for r in rates)
-    assert br.branch_points == []
+    assert br.branch_points == ()
 
 
 # ---------------------------------------------------------------------------

@@ -58,15 +58,14 @@ def test_every_result_type_declares_the_report(cls: type) -> None:
 
 def test_every_class_with_an_error_estimate_is_a_result() -> None:
     """No result type outside the contract: whatever reports an error estimate is a Result
-    (the Newton report is a part of a steady state, the continuation branch a mutable cache
-    with the same four properties)."""
+    (the Newton report is a part of a steady state)."""
     from ngf_spectral.solvers.bvp import NewtonReport
     from ngf_spectral.solvers.continuation import Branch
 
     strays = [c.__name__ for c in _package_classes()
-              if _has(c, "error_estimate") and not issubclass(c, Result) and c not in (NewtonReport, Branch, Report)]
+              if _has(c, "error_estimate") and not issubclass(c, Result) and c not in (NewtonReport, Report)]
     assert not strays
-    assert all(_has(Branch, n) for n in REPORT_FIELDS)
+    assert issubclass(Branch, Result)
     assert len(RESULT_TYPES) >= 45
 
 

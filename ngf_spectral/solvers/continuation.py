@@ -1,4 +1,4 @@
-"""Continuation of the flowing branch from the bifurcation at H = H_stop.
+"""Continuation of the flowing branch: the package's one continuation engine.
 
 ``g = 0`` solves every steady problem, and near onset the flowing state has
 an amplitude proportional to ``H/H_stop - 1``, so Newton from a crude guess or
@@ -9,16 +9,33 @@ branch is therefore
    eigenfunction ``phi`` and the weakly nonlinear amplitude: projecting the
    steady equation onto ``phi`` gives ``c = lambda_1 int phi^2 / (b int phi^3 /
    sqrt(z + z_top))`` for ``g ~ c phi`` (``lambda_1`` the small positive
-   eigenvalue just above onset) -- valid for any Robin BCs;
-2. *followed* by pseudo-arclength continuation in ``lambda = log(p/p_onset)``:
-   a secant predictor, a corrector that solves the steady equations bordered
-   by the arclength condition, step control from the Newton count (grow when
-   easy, shrink when hard, halve on failure);
+   eigenvalue just above onset) -- valid for any Robin BCs (:func:`onset_state`);
+2. *followed* by pseudo-arclength continuation, :func:`continue_branch`: a
+   predictor along the secant, one bordered corrector (the package's damped
+   Newton on ``F(u; p(lambda)) = 0`` and the arclength condition), step
+   adaptation from the corrector's Newton count (grow when easy, shrink when
+   hard, shorten on failure), folds detected as an event (the step in
+   ``lambda`` turning against the tangent);
 3. *checked* at every accepted point: positive inside the layer, not
-   collapsing to ``g = 0``; folds (``d lambda/ds`` changing sign) and, if
-   asked, branch points (a real eigenvalue of the linearisation crossing
-   zero, located by bisection) are recorded.
+   collapsing to ``g = 0``.
 
+After pacopy's design (N. Schlömer), the engine knows nothing of the
+problem but a :class:`BranchSystem` -- the family ``p -> FluidityProblem``,
+the parameter map ``p(lambda)`` (:class:`LogParameter`: ``lambda = log(p/p_onset)``
+for the branch from onset; :class:`LinearParameter`: ``lambda = H`` through a
+fold), the inner product of the arclength, and whether each point is solved
+to ``tol`` on its own layer-adapted mesh -- and one frozen
+:class:`ContinuationOptions`.  Two conveniences keep their signatures:
+:func:`follow_branch` (onset to ``p_end``, every point resolved, optional
+stability monitoring with branch points located by bisection; a frozen
+:class:`Branch`) and :func:`trace_branch` (through folds on one mesh, every
+point with its leading eigenvalue; a :class:`BranchTrace`).  The direct solve
+of a fold as a regular point of the extended system is
+:func:`ngf_spectral.solvers.fold.locate_fold`.
+
+:func:`march` is not continuation but a natural-parameter sweep (Lagrange
+predictor in ``log p``, batched chord steps) for branches that do not fold,
+and :func:`solve_direct` one point from the leading-order asymptotic guess.
 The problem family is any callable ``p -> FluidityProblem``: ``p = H`` for a
 dimensional layer, ``p = R`` for the scaled Eq. (18).
 """
@@ -31,10 +48,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg as sla
 
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
-from ngf_spectral.results import FrozenResult, Report, report_of
+from ngf_spectral.results import FrozenResult, Result
 from ngf_spectral.solvers.bvp import (
     FactorCache,
     NewtonReport,
@@ -48,7 +66,12 @@ from ngf_spectral.solvers.bvp import (
     resolution,
     solve_from,
 )
-from ngf_spectral.solvers.eigen import growth_rate, leading_static_eigenvalue, mesh_eigenvalues
+from ngf_spectral.solvers.eigen import (
+    growth_rate,
+    leading_eigenvalue,
+    leading_static_eigenvalue,
+    mesh_eigenvalues,
+)
 from ngf_spectral.solvers.newton import damped_newton, dense_lu, max_abs_scale
 from ngf_spectral.spectral.collocation import (
     Mesh,
@@ -58,7 +81,9 @@ from ngf_spectral.spectral.collocation import (
     relayout,
 )
 
-__all__ = ["BranchPoint", "Branch", "onset_state", "follow_branch", "march", "leading_order_guess", "solve_direct"]
+__all__ = ["BranchPoint", "Branch", "onset_state", "follow_branch", "march", "leading_order_guess", "solve_direct",
+           "ContinuationOptions", "LogParameter", "LinearParameter", "BranchSystem", "ArcPoint", "ContinuationRun",
+           "continue_branch", "parameter_derivative", "Tangent", "QuadraticArclength", "ScaledArclength", "trace_branch", "BranchTrace", "TracePoint"]
 
 Family = Callable[[float], FluidityProblem]
 _EPS = np.finfo(float).eps
@@ -84,29 +109,32 @@ class BranchPoint(FrozenResult):
     growth_rate: float | None = None
 
 
-@dataclass
-class Branch:
-    """The flowing branch: accepted points in increasing parameter, plus events.
+@dataclass(frozen=True)
+class Branch(Result):
+    """The flowing branch of :func:`follow_branch`: accepted points in increasing parameter, plus events.
+
+    Headline quantity: the states ``g`` of the points; ``error_estimate`` is the largest of
+    their relative errors.
 
     Attributes
     ----------
     family : callable p -> FluidityProblem
     onset : float
         Parameter value of the bifurcation from ``g = 0``.
-    points : list of BranchPoint
-    folds : list of float
+    points : tuple of BranchPoint
+    folds : tuple of float
         Parameter values where the branch turned back.
-    branch_points : list of float
+    branch_points : tuple of float
         Parameter values where a real eigenvalue of the linearisation crossed 0.
     rejected : int
-        Number of rejected (halved) steps.
+        Number of rejected (shortened) steps.
     """
 
     family: Family = field(repr=False)
     onset: float
-    points: list[BranchPoint] = field(default_factory=list, repr=False)
-    folds: list[float] = field(default_factory=list)
-    branch_points: list[float] = field(default_factory=list)
+    points: tuple[BranchPoint, ...] = field(default=(), repr=False)
+    folds: tuple[float, ...] = ()
+    branch_points: tuple[float, ...] = ()
     rejected: int = 0
 
     @property
@@ -128,9 +156,6 @@ class Branch:
     def error_estimate(self) -> float:
         """Largest relative error of the accepted states' ``g``."""
         return max((pt.state.error_estimate for pt in self.points), default=0.0)
-
-    def report(self) -> Report:
-        return report_of(self)
 
     def guess_at(self, p: float) -> tuple[Mesh, np.ndarray]:
         """Linear interpolation in ``log p`` between the two neighbouring points,
@@ -260,8 +285,8 @@ def _weakly_nonlinear_state(family: Family, p_onset: float, eps: float, tol: flo
 
 
 def _arc_weights(mesh: Mesh) -> np.ndarray:
-    """Weights of the arclength norm: RMS of g in units of its natural magnitude
-    (the outer, local solution a/b sqrt(H + z_top)); the flux w is left out, it
+    """:func:`follow_branch`'s scaled coordinates: the RMS of g in units of its natural
+    magnitude (the outer, local solution a/b sqrt(H + z_top)); the flux w is left out, it
     follows g and would otherwise dominate by a factor ~R."""
     p = mesh.problem
     U = max(abs(p.a) / max(p.b, _EPS) * math.sqrt(p.H + p.z_top), _EPS)
@@ -270,172 +295,473 @@ def _arc_weights(mesh: Mesh) -> np.ndarray:
     return wts
 
 
-def _dF_dlam(mesh: Mesh, family: Family, u: np.ndarray, lam: float, p0: float) -> np.ndarray:
-    h = 1e-6 * max(1.0, abs(lam))
-    fp = residual(mesh.with_problem(family(p0 * math.exp(lam + h))), u)
-    fm = residual(mesh.with_problem(family(p0 * math.exp(lam - h))), u)
-    return (fp - fm) / (2 * h)
+# -- the one continuation engine --------------------------------------------------------
+@dataclass(frozen=True)
+class LogParameter:
+    """The continuation coordinate ``lambda = log(p/origin)`` (:func:`follow_branch`: from onset)."""
+
+    origin: float
+
+    def parameter(self, lam: float) -> float:
+        return self.origin * math.exp(lam)
+
+    def coordinate(self, p: float) -> float:
+        return math.log(p / self.origin)
+
+    def valid(self, lam: float) -> bool:
+        return True
+
+    def scale(self, lam: float) -> float:
+        """What a relative change of ``lambda`` is measured against (``lambda = 0`` at the origin)."""
+        return max(1.0, abs(lam))
+
+    def difference_step(self, lam: float) -> float:
+        return 1e-6 * max(1.0, abs(lam))
 
 
-#: Relative accuracy of the corrector's ``lam = log(p/p_onset)`` (whatever the state's tolerance).
-_LAM_TOL = 1e-12
+@dataclass(frozen=True)
+class LinearParameter:
+    """The parameter itself as the continuation coordinate (``p = lambda > 0``, e.g. ``H``)."""
+
+    def parameter(self, lam: float) -> float:
+        return lam
+
+    def coordinate(self, p: float) -> float:
+        return p
+
+    def valid(self, lam: float) -> bool:
+        return lam > 0
+
+    def scale(self, lam: float) -> float:
+        return max(abs(lam), _EPS)
+
+    def difference_step(self, lam: float) -> float:
+        return 1e-6 * lam
 
 
-def _corrector(
-    family: Family, mesh: Mesh, p0: float, u_pred: np.ndarray, lam_pred: float,
-    tau_u: np.ndarray, tau_lam: float, W: np.ndarray, tol: float, max_iter: int = 10,
-) -> tuple[np.ndarray, float, Mesh, int] | None:
-    """The package's damped Newton on [F(u; lam) = 0, tau . (u - u_pred, lam - lam_pred) = 0]; None on failure.
+ParameterMap = LogParameter | LinearParameter
 
-    ``u`` is measured relative to ``max |u|`` to ``max(1e-2 tol, 1e-13)``, and
-    ``lam`` to ``1e-12 max(1, |lam|)`` (its scale carries the ratio of the two
-    tolerances); a correction above 10 times the iterate it leads to gives up
-    (the iterate is collapsing: the caller halves the step).
+
+@dataclass(frozen=True)
+class ContinuationOptions:
+    """Everything the engine (:func:`continue_branch`) can be told, with its one set of defaults.
+
+    Attributes
+    ----------
+    tol : float
+        Accuracy of the points (the resolved states, or the corrector when the mesh is fixed).
+    ds, ds_min, ds_max : float
+        Initial, smallest and largest arclength step, in the system's inner product.
+    max_steps : int
+        Steps tried (accepted and rejected) before the branch ends.
+    corrector_tol : float or None
+        Relative tolerance of the corrector on ``u`` (None: ``max(1e-2 tol, 1e-13)``).
+    parameter_tol : float
+        Relative tolerance of the corrector on the continuation coordinate.
+    corrector_iterations : int
+        Newton iterations of one corrector solve.
+    grow, easy, hard, shrink : float, int, int, float
+        Step adaptation from the corrector's iteration count ``k``: the step is multiplied by
+        ``grow`` when ``k <= easy``, by ``shrink`` when ``k > hard`` (at most ``ds_max``).
+    reject : float
+        Factor of the step after a failed corrector solve.
+    off_branch : {"reject", "end"}
+        A corrected point off the flowing branch is a failed step (``"reject"``), or -- before
+        any fold, and while the step is above ``64 ds_min``, a step that jumped over a fold,
+        retried four times shorter -- the end of the branch (``"end"``: e.g. the unstable
+        branch meets ``g = 0``).
     """
-    n = mesh.size
-    tol_u = max(1e-2 * tol, 1e-13)
-    lam_scale = _LAM_TOL / tol_u
 
-    def on_family(lam: float) -> Mesh:
-        return mesh.with_problem(family(p0 * math.exp(lam)))
+    tol: float = 1e-9
+    ds: float = 2e-3
+    ds_min: float = 1e-7
+    ds_max: float = 0.4
+    max_steps: int = 2000
+    corrector_tol: float | None = None
+    parameter_tol: float = 1e-12
+    corrector_iterations: int = 10
+    grow: float = 1.6
+    easy: int = 4
+    hard: int = 6
+    shrink: float = 0.6
+    reject: float = 0.5
+    off_branch: str = "reject"
 
-    def bordered_residual(x: np.ndarray) -> np.ndarray:
-        u, lam = x[:n], float(x[n])
-        arc = float(tau_u @ (W * (u - u_pred)) + tau_lam * (lam - lam_pred))
-        return np.concatenate([residual(on_family(lam), u), [arc]])
+    @property
+    def tol_u(self) -> float:
+        return self.corrector_tol if self.corrector_tol is not None else max(1e-2 * self.tol, 1e-13)
 
-    def bordered_jacobian(x: np.ndarray) -> np.ndarray:
-        u, lam = x[:n], float(x[n])
-        m = on_family(lam)
-        return np.block([[jacobian(m, u), _dF_dlam(m, family, u, lam, p0)[:, None]],
-                         [(tau_u * W)[None, :], np.array([[tau_lam]])]])
-
-    def scale(x: np.ndarray) -> np.ndarray:
-        return np.concatenate([np.full(n, max_abs_scale(x[:n])), [lam_scale * max(1.0, abs(float(x[n])))]])
-
-    x, report = damped_newton(bordered_residual, dense_lu(bordered_jacobian), np.concatenate([u_pred, [lam_pred]]),
-                              tol=tol_u, max_iter=max_iter, scale=scale, give_up_above=10.0)
-    if not report.converged:
-        return None
-    lam = float(x[n])
-    return x[:n], lam, on_family(lam), report.iterations
+    def next_step(self, ds: float, iterations: int) -> float:
+        """Step control from the corrector's Newton count: grow when easy, shrink when hard."""
+        factor = self.grow if iterations <= self.easy else 1.0 if iterations <= self.hard else self.shrink
+        return min(self.ds_max, ds * factor)
 
 
-# -- following the branch by pseudo-arclength ----------------------------------------
 @dataclass(frozen=True, eq=False)
-class _ArcPoint:
-    """The last accepted point of :func:`follow_branch` and the one before it.
+class Tangent:
+    """A unit tangent ``(u, lam)`` in an arclength's convention, and the raw secant
+    ``(du, dl)`` it came from (None for a solved tangent)."""
 
-    The secant through the two is the tangent (the previous point of the first
-    one is the bifurcation itself, ``g = 0`` at ``lambda = 0``); ``W`` is the
-    arclength norm's weights on ``mesh`` (:func:`_arc_weights`).
-    """
-
-    mesh: Mesh
     u: np.ndarray
     lam: float
-    u_prev: np.ndarray
-    lam_prev: float
-    W: np.ndarray
-
-    def secant(self) -> tuple[np.ndarray, float, float]:
-        """``(tau_u, tau_lam, d lambda)``: the unit secant in the weighted norm, and its raw step in lambda."""
-        du, dl = self.W * (self.u - self.u_prev), self.lam - self.lam_prev
-        norm = math.sqrt(float(du @ du) + dl * dl)
-        return du / norm, dl / norm, dl
-
-    def predict(self, h: float, tau_u: np.ndarray, tau_lam: float, dl: float) -> tuple[np.ndarray, float]:
-        """The predictor ``h`` along the secant: ``(u_pred, lam_pred)``.
-
-        W is zero on the flux, so the tangent says nothing about it: the flux
-        is predicted by the secant in lambda instead.
-        """
-        S = self.mesh.S
-        Winv = np.divide(1.0, self.W, out=np.zeros_like(self.W), where=self.W > 0)
-        u_pred = self.u + h * tau_u * Winv
-        if dl != 0:
-            u_pred[S:] = self.u[S:] + (h * tau_lam / dl) * (self.u[S:] - self.u_prev[S:])
-        return u_pred, self.lam + h * tau_lam
+    du: np.ndarray | None = None
+    dl: float = 0.0
 
 
-class _Recorder:
-    """Appends accepted points to a branch (:func:`follow_branch`'s bookkeeping).
+@dataclass(frozen=True, eq=False)
+class QuadraticArclength:
+    """The arclength of the inner product ``<(u, l), (v, m)> = u . (W_u v) + W_l l m``
+    (the tangent is a unit vector of it; :func:`trace_branch`).
 
-    With ``monitor_stability`` it computes every point's leading growth rate
-    and bisects for a branch point where the rate changes sign; it returns
-    the callback's verdict (False: stop).
+    ``weights(mesh) -> (W_u, W_l)``.
     """
 
-    def __init__(self, branch: Branch, p_end: float, lam_end: float, tol: float, monitor_stability: bool,
-                 callback: Callable[[BranchPoint], bool | None] | None) -> None:
-        self.branch, self.p_end, self.lam_end, self.tol = branch, p_end, lam_end, tol
-        self.monitor_stability, self.callback = monitor_stability, callback
+    weights: Callable[[Mesh], tuple[np.ndarray, float]]
 
-    def __call__(self, state: SteadyState, lam: float, iters: int, step: float) -> bool:
-        branch = self.branch
-        sigma = growth_rate(state.problem, state) if self.monitor_stability else None
-        # the end is recorded exactly (p_onset * exp(log(p_end/p_onset)) is off by ulps)
-        p = self.p_end if lam == self.lam_end else branch.onset * math.exp(lam)
-        pt = BranchPoint(p, state, iters, step, sigma)
-        if self.monitor_stability and branch.points and branch.points[-1].growth_rate is not None:
-            prev = branch.points[-1]
-            if np.sign(prev.growth_rate) != np.sign(sigma):  # type: ignore[arg-type]
-                branch.branch_points.append(_bisect_branch_point(branch, prev, pt, self.tol))
-        branch.points.append(pt)
-        return self.callback(pt) is not False if self.callback is not None else True
+    def secant(self, mesh: Mesh, du: np.ndarray, dl: float) -> Tangent:
+        Wu, Wl = self.weights(mesh)
+        nrm = math.sqrt(float(du @ (Wu * du)) + Wl * dl * dl)
+        return Tangent(du / nrm, dl / nrm, du, dl)
 
+    def solved(self, mesh: Mesh, du: np.ndarray, direction: float) -> Tangent:
+        """The tangent ``(du, 1)`` of ``J du = -F_lambda``, normalised and oriented."""
+        Wu, Wl = self.weights(mesh)
+        nrm = math.sqrt(float(du @ (Wu * du)) + Wl)
+        return Tangent(direction * du / nrm, direction * 1.0 / nrm)
 
-def _land_on_end(family: Family, arc: _ArcPoint, p_end: float, lam_end: float, dl: float,
-                 tol: float) -> SteadyState:
-    """The last step: a natural-parameter solve exactly at ``p_end`` from the secant predictor
-    (raises ConvergenceError like :func:`ngf_spectral.solvers.bvp.solve_from`)."""
-    t = (lam_end - arc.lam) / dl if dl != 0 else 0.0
-    end_mesh = _mesh_for(family(p_end), arc.mesh)
-    guess = arc.mesh.transfer(arc.u + t * (arc.u - arc.u_prev), end_mesh)
-    return solve_from(end_mesh, guess, tol=tol)
+    def predict(self, mesh: Mesh, t: Tangent, u: np.ndarray, lam: float, h: float) -> tuple[np.ndarray, float]:
+        return u + h * t.u, lam + h * t.lam
+
+    def condition(self, mesh: Mesh, t: Tangent, du: np.ndarray, dl: float) -> float:
+        """``<t, (du, dl)>``: zero on the corrector's hyperplane."""
+        Wu, Wl = self.weights(mesh)
+        return float(t.u @ (Wu * du) + t.lam * Wl * dl)
+
+    def row(self, mesh: Mesh, t: Tangent) -> tuple[np.ndarray, float]:
+        """The derivative of :meth:`condition` in ``(u, lambda)``."""
+        Wu, Wl = self.weights(mesh)
+        return t.u * Wu, t.lam * Wl
 
 
-def _corrected(family: Family, p_onset: float, arc: _ArcPoint, u_pred: np.ndarray, lam_pred: float,
-               tau_u: np.ndarray, tau_lam: float, h: float, tol: float,
-               ) -> tuple[np.ndarray, float, Mesh, int] | None:
-    """:func:`_corrector` from the predictor, accepted only on the flowing branch and not
-    thrown far backwards (``lambda_new > lambda - 10 |h|``); None: reject the step."""
-    out = _corrector(family, arc.mesh, p_onset, u_pred, lam_pred, tau_u, tau_lam, arc.W, tol)
-    if out is None:
-        return None
-    u_new, lam_new, mesh_new, _ = out
-    if check_flowing(mesh_new, u_new, tol) is not None or not lam_new > arc.lam - 10 * abs(h):
-        return None
-    return out
+@dataclass(frozen=True, eq=False)
+class ScaledArclength:
+    """The Euclidean arclength in the scaled coordinates ``(W u, lambda)`` (:func:`follow_branch`).
+
+    The tangent is a unit vector in those coordinates; components of zero weight (the flux)
+    say nothing there and are predicted by the secant in ``lambda``.  ``weights(mesh) -> W``.
+    """
+
+    weights: Callable[[Mesh], np.ndarray]
+
+    def secant(self, mesh: Mesh, du: np.ndarray, dl: float) -> Tangent:
+        scaled = self.weights(mesh) * du
+        norm = math.sqrt(float(scaled @ scaled) + dl * dl)
+        return Tangent(scaled / norm, dl / norm, du, dl)
+
+    def solved(self, mesh: Mesh, du: np.ndarray, direction: float) -> Tangent:
+        return _oriented(self.secant(mesh, du, 1.0), direction)
+
+    def predict(self, mesh: Mesh, t: Tangent, u: np.ndarray, lam: float, h: float) -> tuple[np.ndarray, float]:
+        W = self.weights(mesh)
+        Winv = np.divide(1.0, W, out=np.zeros_like(W), where=W > 0)
+        u_pred = u + h * t.u * Winv
+        if t.du is not None and t.dl != 0:
+            free = W == 0
+            u_pred[free] = u[free] + (h * t.lam / t.dl) * t.du[free]
+        return u_pred, lam + h * t.lam
+
+    def condition(self, mesh: Mesh, t: Tangent, du: np.ndarray, dl: float) -> float:
+        return float(t.u @ (self.weights(mesh) * du) + t.lam * dl)
+
+    def row(self, mesh: Mesh, t: Tangent) -> tuple[np.ndarray, float]:
+        return t.u * self.weights(mesh), t.lam
 
 
-def _resolved(family: Family, p_onset: float, arc: _ArcPoint, mesh_new: Mesh, u_new: np.ndarray,
-              lam_new: float, tol: float) -> tuple[SteadyState, np.ndarray]:
-    """The corrected point solved to ``tol`` -- on new layer-adapted pieces when the layer
-    structure changed or it is under-resolved -- and the previous point on the same mesh
-    (for the next secant)."""
-    problem_new = family(p_onset * math.exp(lam_new))
-    happy, _ = resolution(mesh_new, u_new, tol)
-    target = _mesh_for(problem_new, mesh_new)
-    if not all(happy) or not np.array_equal(target.breakpoints, mesh_new.breakpoints):
-        state = solve_from(target, mesh_new.transfer(u_new, target), tol=tol)
-        return state, arc.mesh.transfer(arc.u, state.mesh)
-    state = solve_from(mesh_new, u_new, tol=tol)
-    # the Newton refinement may have raised the degrees: the previous point follows
-    return state, (arc.u if state.mesh.N == mesh_new.N else mesh_new.transfer(arc.u, state.mesh))
+def _oriented(t: Tangent, direction: float) -> Tangent:
+    return Tangent(direction * t.u, direction * t.lam)
 
 
-def _rejected(branch: Branch, ds: float) -> float:
-    """Count a rejected step and return the halved step size."""
-    branch.rejected += 1
-    return 0.5 * ds
+Arclength = QuadraticArclength | ScaledArclength
 
 
-def _next_step(ds: float, iters: int, ds_max: float) -> float:
-    """Step control from the corrector's Newton count: grow when easy, shrink when hard."""
-    return min(ds_max, ds * (1.6 if iters <= 4 else 1.0 if iters <= 6 else 0.6))
+def parameter_derivative(family: Family, parameter_map: ParameterMap, mesh: Mesh, u: np.ndarray,
+                         lam: float) -> np.ndarray:
+    """``dF/dlambda`` of the collocated residual at ``u`` by a central difference (the metric of
+    the mesh follows the parameter; it only shapes Newton matrices, never the equations)."""
+    h = parameter_map.difference_step(lam)
+    plus = mesh.with_problem(family(parameter_map.parameter(lam + h)))
+    minus = mesh.with_problem(family(parameter_map.parameter(lam - h)))
+    return (residual(plus, u) - residual(minus, u)) / (2 * h)
 
 
+@dataclass(frozen=True, eq=False)
+class BranchSystem:
+    """``F(u; p(lambda)) = 0`` for a family of problems, as the engine sees it (after pacopy's
+    problem object: the equations, their parameter derivative and the inner product).
+
+    Attributes
+    ----------
+    family : callable p -> FluidityProblem
+    parameter_map : LogParameter or LinearParameter
+    arclength : QuadraticArclength or ScaledArclength
+        How steps are measured: the tangent, the predictor and the corrector's hyperplane.
+    flowing_tol : float
+        Tolerance of the flowing-branch check of every corrected point
+        (:func:`ngf_spectral.solvers.bvp.check_flowing`).
+    resolve : bool
+        Solve every accepted point to ``tol`` on a mesh fit for it (layer-adapted pieces,
+        refined until happy); otherwise the mesh is kept for the whole branch.
+    forward : bool
+        Reject a corrected point thrown far backwards in ``lambda`` (more than 10 steps).
+    parameter_name : str
+        How the messages call the parameter.
+    """
+
+    family: Family
+    parameter_map: ParameterMap
+    arclength: Arclength
+    flowing_tol: float
+    resolve: bool = False
+    forward: bool = False
+    parameter_name: str = "p"
+
+    def on(self, mesh: Mesh, lam: float) -> Mesh:
+        """``mesh`` for the problem at ``lambda``."""
+        return mesh.with_problem(self.family(self.parameter_map.parameter(lam)))
+
+    def dF_dlam(self, mesh: Mesh, u: np.ndarray, lam: float) -> np.ndarray:
+        """``dF/dlambda`` (:func:`parameter_derivative`)."""
+        return parameter_derivative(self.family, self.parameter_map, mesh, u, lam)
+
+    def initial_tangent(self, mesh: Mesh, u: np.ndarray, lam: float, direction: float) -> Tangent:
+        """The tangent at a solution: ``J du/dlambda = -F_lambda``, oriented by ``direction``."""
+        m = self.on(mesh, lam)
+        du = -sla.solve(jacobian(m, u), self.dF_dlam(m, u, lam))
+        return self.arclength.solved(mesh, du, direction)
+
+    def correct(self, mesh: Mesh, u_pred: np.ndarray, lam_pred: float, t: Tangent,
+                options: ContinuationOptions) -> tuple[np.ndarray, float, int] | None:
+        """The bordered corrector: ``F(u; lambda) = 0`` with ``<t, (u, lambda) - predictor> = 0``, by
+        the package's damped Newton; ``(u, lambda, iterations)``, None on failure.
+
+        ``u`` is measured relative to ``max |u|`` (to ``options.tol_u``) and ``lambda`` relative
+        to its map's scale (to ``options.parameter_tol``); a correction above 10 times the
+        iterate it leads to gives up (the iterate is collapsing: the caller shortens the step).
+        """
+        n = mesh.size
+        arclength, pmap = self.arclength, self.parameter_map
+        row_u, row_l = arclength.row(mesh, t)
+        lam_scale = options.parameter_tol / options.tol_u
+
+        def bordered_residual(x: np.ndarray) -> np.ndarray:
+            u, lam = x[:n], float(x[n])
+            if not pmap.valid(lam):  # outside the family: the damping backs off
+                return np.full(n + 1, math.nan)
+            arc = arclength.condition(mesh, t, u - u_pred, lam - lam_pred)
+            return np.concatenate([residual(self.on(mesh, lam), u), [arc]])
+
+        def bordered_jacobian(x: np.ndarray) -> np.ndarray:
+            u, lam = x[:n], float(x[n])
+            if not pmap.valid(lam):
+                return np.full((n + 1, n + 1), math.nan)
+            m = self.on(mesh, lam)
+            return np.block([[jacobian(m, u), self.dF_dlam(m, u, lam)[:, None]],
+                             [row_u[None, :], np.array([[row_l]])]])
+
+        def scale(x: np.ndarray) -> np.ndarray:
+            return np.concatenate([np.full(n, max_abs_scale(x[:n])), [lam_scale * pmap.scale(float(x[n]))]])
+
+        x, report = damped_newton(bordered_residual, dense_lu(bordered_jacobian), np.concatenate([u_pred, [lam_pred]]),
+                                  tol=options.tol_u, max_iter=options.corrector_iterations, scale=scale,
+                                  give_up_above=10.0)
+        if not report.converged:
+            return None
+        return x[:n], float(x[n]), report.iterations
+
+    def left_branch(self, mesh: Mesh, u: np.ndarray, lam: float, lam_old: float, h: float) -> str | None:
+        """Why a corrected point is not an acceptable point of the flowing branch (None: it is)."""
+        why = check_flowing(self.on(mesh, lam), u, self.flowing_tol)
+        if why is None and self.forward and not lam > lam_old - 10 * abs(h):
+            why = f"thrown backwards to {self.parameter_name} = {self.parameter_map.parameter(lam):.6g}"
+        return why
+
+    def resolved(self, mesh: Mesh, u: np.ndarray, lam: float, u_old: np.ndarray, tol: float,
+                 ) -> tuple[Mesh, np.ndarray, np.ndarray, SteadyState | None]:
+        """An accepted point on the mesh it is kept on: ``(mesh, u, u_old there, state)``.
+
+        With :attr:`resolve` it is solved to ``tol`` -- on new layer-adapted pieces when the
+        layer structure changed or it is under-resolved -- and the previous point transferred
+        to the same mesh (for the next secant); otherwise the mesh is kept (state None).
+        """
+        m = self.on(mesh, lam)
+        if not self.resolve:
+            return m, u, u_old, None
+        happy, _ = resolution(m, u, tol)
+        target = relayout(m, m.problem)
+        if not all(happy) or not np.array_equal(target.breakpoints, m.breakpoints):
+            state = solve_from(target, m.transfer(u, target), tol=tol)
+            return state.mesh, state.u, mesh.transfer(u_old, state.mesh), state
+        state = solve_from(m, u, tol=tol)
+        # the Newton refinement may have raised the degrees: the previous point follows
+        u_prev = u_old if state.mesh.N == m.N else m.transfer(u_old, state.mesh)
+        return state.mesh, state.u, u_prev, state
+
+
+@dataclass(frozen=True, eq=False)
+class ArcPoint:
+    """One accepted point of :func:`continue_branch`.
+
+    ``state`` is the resolved steady state when the system resolves its points
+    (:attr:`BranchSystem.resolve`), else None (``u`` on ``mesh`` is the corrected point).
+    """
+
+    parameter: float
+    lam: float
+    mesh: Mesh
+    u: np.ndarray
+    iterations: int
+    step: float
+    state: SteadyState | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class ContinuationRun:
+    """What :func:`continue_branch` did: the accepted points, the folds (indices ``i`` with
+    the branch turning back in ``lambda`` between points ``i`` and ``i + 1``), the rejected
+    steps, and why it ended (``"end"``: reached; ``"stopped"``: the callback's reason;
+    ``"max_steps"``; ``"step"``: the step fell below ``ds_min``; ``"left"``: off the branch)."""
+
+    points: tuple[ArcPoint, ...]
+    folds: tuple[int, ...]
+    rejected: int
+    end: str
+    reason: str
+    error: ConvergenceError | None = None
+
+
+@blas_capped
+def continue_branch(
+    system: BranchSystem,
+    mesh: Mesh,
+    u0: np.ndarray,
+    lam0: float,
+    options: ContinuationOptions = ContinuationOptions(),
+    *,
+    previous: tuple[np.ndarray, float] | None = None,
+    direction: float = 1.0,
+    end: float | None = None,
+    state0: SteadyState | None = None,
+    on_point: Callable[[ArcPoint], str | None] | None = None,
+) -> ContinuationRun:
+    """Pseudo-arclength continuation of ``F(u; p(lambda)) = 0`` from the solution ``(u0, lambda0)``:
+    the package's one engine (module notes; :func:`follow_branch` and :func:`trace_branch` are
+    conveniences over it).
+
+    Each step: the predictor along the tangent (the secant of the last two points; at the
+    start the secant from ``previous``, or the solved tangent oriented by ``direction``), the
+    bordered damped Newton corrector, the flowing-branch check, the fold event (the step in
+    ``lambda`` against the tangent's), the resolution of the point, the callback, and the
+    step adaptation.  With ``end`` (a parameter value ahead) the last step lands exactly on
+    it by a natural-parameter solve from the secant.
+
+    Parameters
+    ----------
+    system : BranchSystem
+    mesh, u0, lam0 : the first point (a solution) and its continuation coordinate.
+    options : ContinuationOptions
+    previous : (u, lambda), optional
+        A point before the first one on ``mesh`` (e.g. the bifurcation ``(0, 0)``).
+    direction : float
+        Sign of ``dlambda/ds`` of the solved initial tangent (without ``previous``).
+    end : float, optional
+        Parameter value at which the branch ends.
+    state0 : SteadyState, optional
+        The first point's resolved state (passed on in its :class:`ArcPoint`).
+    on_point : callable ArcPoint -> str or None
+        Called with every accepted point (the first included); a string ends the branch
+        with that reason.
+    """
+    pmap = system.parameter_map
+    lam_end = pmap.coordinate(end) if end is not None else math.inf
+    points: list[ArcPoint] = []
+    folds: list[int] = []
+    rejected = 0
+
+    def finish(kind: str, reason: str, error: ConvergenceError | None = None) -> ContinuationRun:
+        return ContinuationRun(tuple(points), tuple(folds), rejected, kind, reason, error)
+
+    def accept(pt: ArcPoint) -> str | None:
+        points.append(pt)
+        return on_point(pt) if on_point is not None else None
+
+    first = ArcPoint(pmap.parameter(lam0), lam0, system.on(mesh, lam0), u0,
+                     state0.newton.iterations if state0 is not None else 0, 0.0, state0)
+    why = accept(first)
+    if why is not None:
+        return finish("stopped", why)
+    u, lam = u0, lam0
+    arclength = system.arclength
+    if previous is not None:
+        t = arclength.secant(mesh, u0 - previous[0], lam0 - previous[1])
+    else:
+        t = system.initial_tangent(mesh, u0, lam0, direction)
+    ds, steps = options.ds, 0
+    while lam < lam_end - 1e-14:
+        steps += 1
+        if steps > options.max_steps:
+            return finish("max_steps", f"more than {options.max_steps} continuation steps")
+        h = ds
+        if t.lam > 0 and lam + h * t.lam >= lam_end:
+            assert end is not None
+            # the last step: a natural-parameter solve exactly at the end, from the secant
+            end_mesh = relayout(mesh, system.family(end))
+            step = (t.du, t.dl) if t.du is not None else (t.u, t.lam)
+            guess = mesh.transfer(u + ((lam_end - lam) / step[1]) * step[0], end_mesh)
+            try:
+                landed = solve_from(end_mesh, guess, tol=options.tol)
+            except ConvergenceError as exc:
+                rejected += 1
+                ds *= options.reject
+                if ds < options.ds_min:
+                    return finish("step", f"the last step failed: {exc}", exc)
+                continue
+            why = accept(ArcPoint(end, lam_end, landed.mesh, landed.u, landed.newton.iterations, lam_end - lam,
+                                  landed))
+            return finish("end" if why is None else "stopped", why or "reached the end")
+        u_pred, lam_pred = arclength.predict(mesh, t, u, lam, h)
+        out = system.correct(mesh, u_pred, lam_pred, t, options)
+        left = None if out is None else system.left_branch(mesh, out[0], out[1], lam, h)
+        if out is None or (left is not None and options.off_branch == "reject"):
+            rejected += 1
+            ds *= options.reject
+            if ds < options.ds_min:
+                return finish("step", f"step fell below ds_min = {options.ds_min:g} at "
+                                      f"{system.parameter_name} = {pmap.parameter(lam):.6g}")
+            continue
+        u_new, lam_new, iters = out
+        if left is not None:
+            if not folds and ds > 64 * options.ds_min:
+                # before any fold, a step that leaves the branch has jumped over a fold onto
+                # another branch: retry shorter
+                rejected += 1
+                ds *= 0.25
+                continue
+            # e.g. the lower branch reached g = 0 (at H_start) and crossed it
+            return finish("left", f"left the flowing branch at {system.parameter_name} = "
+                                  f"{pmap.parameter(lam_new):.6g}: {left}")
+        if (lam_new - lam) * t.lam < 0:  # the fold event: the branch turned back in lambda
+            folds.append(len(points) - 1)
+        mesh_new, u_new, u_old, state = system.resolved(mesh, u_new, lam_new, u, options.tol)
+        t = arclength.secant(mesh_new, u_new - u_old, lam_new - lam)
+        mesh, u, lam = mesh_new, u_new, lam_new
+        why = accept(ArcPoint(pmap.parameter(lam), lam, mesh, u, iters, h, state))
+        if why is not None:
+            return finish("stopped", why)
+        ds = options.next_step(ds, iters)
+    return finish("end", "reached the end")
+
+
+# -- the flowing branch from onset ------------------------------------------------------
 @blas_capped
 def follow_branch(
     family: Family,
@@ -452,6 +778,11 @@ def follow_branch(
     max_steps: int = 2000,
 ) -> Branch:
     """Follow the flowing branch from ``p_onset`` (the bifurcation) up to ``p_end``.
+
+    A convenience over :func:`continue_branch`: the coordinate ``lambda = log(p/p_onset)``
+    (:class:`LogParameter`), the first secant from the bifurcation itself (``g = 0`` at
+    ``lambda = 0``), every point resolved to ``tol`` on layer-adapted pieces, the last one
+    landed exactly on ``p_end``.
 
     Parameters
     ----------
@@ -476,62 +807,162 @@ def follow_branch(
     Raises
     ------
     ConvergenceError
-        The step fell below ``ds_min`` (diagnostics: the branch so far).
-
-    Notes
-    -----
-    Each step: the secant tangent (:meth:`_ArcPoint.secant`), then either the
-    last step onto ``p_end`` (:func:`_land_on_end`) or the predictor, the
-    bordered corrector and its acceptance test (:func:`_corrected`), a fold
-    check, and the solve to ``tol`` on a mesh fit for the new point
-    (:func:`_resolved`); a rejected step is halved.
+        The step fell below ``ds_min``, or more than ``max_steps`` steps were needed
+        (diagnostics: the branch so far).
     """
     if not p_end > p_onset > 0:
         raise ValueError(f"need 0 < p_onset < p_end, got p_onset = {p_onset!r}, p_end = {p_end!r}")
-    branch = Branch(family, p_onset)
-    lam_end = math.log(p_end / p_onset)
+    pmap = LogParameter(p_onset)
+    lam_end = pmap.coordinate(p_end)
     st = start if start is not None else onset_state(family, p_onset, eps=min(ds, 0.5 * lam_end), tol=tol)
-    record = _Recorder(branch, p_end, lam_end, tol, monitor_stability, callback)
-    lam = _infer_lambda(family, st, p_onset)
-    record(st, lam, st.newton.iterations, 0.0)
-    # secant from the bifurcation (g = 0, lam = 0) gives the first tangent
-    arc = _ArcPoint(st.mesh, st.u, lam, np.zeros_like(st.u), 0.0, _arc_weights(st.mesh))
-    steps = 0
-    while arc.lam < lam_end - 1e-14:
-        steps += 1
-        if steps > max_steps:
-            raise ConvergenceError(f"more than {max_steps} continuation steps", branch=branch,
-                                   suggestion="raise max_steps or ds_max")
-        tau_u, tau_lam, dl = arc.secant()
-        h = ds
-        if tau_lam > 0 and arc.lam + h * tau_lam >= lam_end:
-            try:
-                state = _land_on_end(family, arc, p_end, lam_end, dl, tol)
-            except ConvergenceError:
-                ds = _rejected(branch, ds)
-                if ds < ds_min:
-                    raise
-                continue
-            record(state, lam_end, state.newton.iterations, lam_end - arc.lam)
-            break
-        u_pred, lam_pred = arc.predict(h, tau_u, tau_lam, dl)
-        out = _corrected(family, p_onset, arc, u_pred, lam_pred, tau_u, tau_lam, h, tol)
-        if out is None:
-            ds = _rejected(branch, ds)
-            if ds < ds_min:
-                raise ConvergenceError(f"continuation step fell below ds_min = {ds_min:g} at "
-                                       f"p = {p_onset * math.exp(arc.lam):.6g}", branch=branch,
-                                       suggestion="loosen tol or start closer to onset")
-            continue
-        u_new, lam_new, mesh_new, iters = out
-        if (lam_new - arc.lam) * tau_lam < 0 or (branch.points and (lam_new - arc.lam) * dl < 0):
-            branch.folds.append(p_onset * math.exp(arc.lam))
-        state, u_prev = _resolved(family, p_onset, arc, mesh_new, u_new, lam_new, tol)
-        arc = _ArcPoint(state.mesh, state.u, lam_new, u_prev, arc.lam, _arc_weights(state.mesh))
-        if not record(state, lam_new, iters, h):
-            break
-        ds = _next_step(ds, iters, ds_max)
+    options = ContinuationOptions(tol=tol, ds=ds, ds_min=ds_min, ds_max=ds_max, max_steps=max_steps)
+    system = BranchSystem(family, pmap, ScaledArclength(_arc_weights), flowing_tol=tol, resolve=True, forward=True)
+    points: list[BranchPoint] = []
+    branch_points: list[float] = []
+
+    def so_far(run: ContinuationRun | None = None) -> Branch:
+        folds = () if run is None else tuple(points[i].parameter for i in run.folds)
+        return Branch(family, p_onset, tuple(points), folds, tuple(branch_points),
+                      0 if run is None else run.rejected)
+
+    def record(pt: ArcPoint) -> str | None:
+        assert pt.state is not None  # the system resolves every point
+        sigma = growth_rate(pt.state.problem, pt.state) if monitor_stability else None
+        bp = BranchPoint(pt.parameter, pt.state, pt.iterations, pt.step, sigma)
+        if monitor_stability and points and points[-1].growth_rate is not None:
+            prev = points[-1]
+            if np.sign(prev.growth_rate) != np.sign(sigma):  # type: ignore[arg-type]
+                branch_points.append(_bisect_branch_point(so_far(), prev, bp, tol))
+        points.append(bp)
+        if callback is not None and callback(bp) is False:
+            return "stopped by the callback"
+        return None
+
+    lam0 = _infer_lambda(family, st, p_onset)
+    run = continue_branch(system, st.mesh, st.u, lam0, options, previous=(np.zeros_like(st.u), 0.0),
+                          end=p_end, state0=st, on_point=record)
+    branch = so_far(run)
+    if run.end == "step":
+        if run.error is not None:
+            raise run.error
+        raise ConvergenceError(f"continuation {run.reason}", branch=branch,
+                               suggestion="loosen tol or start closer to onset")
+    if run.end == "max_steps":
+        raise ConvergenceError(run.reason, branch=branch, suggestion="raise max_steps or ds_max")
     return branch
+
+
+# -- a branch through its folds, on one mesh ----------------------------------------------
+@dataclass(frozen=True)
+class TracePoint(FrozenResult):
+    """One point of :func:`trace_branch`: thickness, state, leading eigenvalue (times kappa: 1/t0)."""
+
+    H: float
+    u: np.ndarray = field(repr=False)
+    mesh: Mesh = field(repr=False)
+    sigma: float
+    newton_iterations: int
+
+    @property
+    def g(self) -> np.ndarray:
+        return self.mesh.split(self.u)[0]
+
+
+@dataclass(frozen=True)
+class BranchTrace(Result):
+    """A branch followed by :func:`trace_branch`.
+
+    ``turning_points`` are indices ``i`` with ``H`` turning between points
+    ``i - 1``, ``i``, ``i + 1``; ``stop_reason`` says why the trace ended;
+    ``error_estimate`` is the largest relative error of the points' ``g`` (their
+    Chebyshev tails relative to max |g|, at least the corrector's ``tol``).
+    """
+
+    points: list[TracePoint]
+    turning_points: list[int]
+    stop_reason: str
+    N: int
+    converged: bool
+    message: str
+    error_estimate: float = math.inf
+
+    @property
+    def H(self) -> np.ndarray:
+        return np.array([p.H for p in self.points])
+
+    @property
+    def sigma(self) -> np.ndarray:
+        return np.array([p.sigma for p in self.points])
+
+
+@blas_capped
+def trace_branch(
+    family: Family,
+    mesh: Mesh,
+    u0: np.ndarray,
+    H0: float,
+    direction: float,
+    *,
+    stop: Callable[[float, np.ndarray], str | None],
+    ds: float = 0.02,
+    ds_max: float = 0.2,
+    ds_min: float = 1e-6,
+    tol: float = 1e-11,
+    max_steps: int = 400,
+    g_scale: float | None = None,
+) -> BranchTrace:
+    """Pseudo-arclength continuation of ``F(u, H) = 0`` from the solution ``(u0, H0)``, through folds.
+
+    A convenience over :func:`continue_branch`: the coordinate ``H`` itself
+    (:class:`LinearParameter`), the inner product of ``(g/g_scale, H/H0)`` (an RMS over the
+    nodes), one mesh for the whole trace, the corrector to ``tol``, every point recorded with
+    the leading eigenvalue of its linearisation (a fold shows as a turning point of ``H``
+    where it crosses zero), and the trace ending when it leaves the flowing branch.
+
+    Parameters
+    ----------
+    family : callable H -> FluidityProblem
+    mesh : Mesh
+        Kept for the whole trace (choose it fine enough: the resolution of
+        every point is checked and reported in ``message``).
+    u0, H0 : a solution (converged state) and its thickness.
+    direction : float
+        Initial sign of ``dH/ds`` (-1: towards thinner layers).
+    stop : callable (H, g) -> str or None
+        Called at every accepted point; a string ends the trace with that reason.
+    ds, ds_max, ds_min : float
+        Arclength steps in units of ``(g/g_scale, H/H0)``.
+    g_scale : float, optional
+        Default ``max |g0|``.
+    """
+    Wu = np.zeros(mesh.size)
+    gs = g_scale if g_scale is not None else float(np.max(np.abs(mesh.split(u0)[0])))
+    Wu[: mesh.S] = 1.0 / (gs**2 * mesh.S)
+    WH = 1.0 / H0**2
+    options = ContinuationOptions(tol=tol, ds=ds, ds_min=ds_min, ds_max=ds_max, max_steps=max_steps,
+                                  corrector_tol=tol, parameter_tol=tol, corrector_iterations=12,
+                                  grow=1.5, easy=3, hard=5, off_branch="end")
+    system = BranchSystem(family, LinearParameter(), QuadraticArclength(lambda m: (Wu, WH)), flowing_tol=1e-9,
+                          parameter_name="H")
+    pts: list[TracePoint] = []
+    happy_all, worst_tail = True, 0.0
+
+    def record(pt: ArcPoint) -> str | None:
+        nonlocal happy_all, worst_tail
+        pts.append(TracePoint(pt.parameter, pt.u, pt.mesh, pt.mesh.problem.kappa * leading_eigenvalue(pt.mesh, pt.u),
+                              pt.iterations))
+        if len(pts) == 1:
+            return None
+        happy, tail = resolution(pt.mesh, pt.u, 1e-9)
+        happy_all = happy_all and all(happy)
+        worst_tail = max(worst_tail, tail)
+        return stop(pt.parameter, mesh.split(pt.u)[0])
+
+    run = continue_branch(system, mesh, u0, H0, options, direction=direction, on_point=record)
+    reason = "max_steps" if run.end == "max_steps" else run.reason
+    msg = reason if happy_all else f"{reason}; some points under-resolved at N = {mesh.N}"
+    turning = list(run.folds)
+    return BranchTrace(pts, turning, reason, mesh.N, run.end not in ("max_steps", "step"), msg, max(worst_tail, tol))
 
 
 # -- sweeps by natural-parameter steps ------------------------------------------------

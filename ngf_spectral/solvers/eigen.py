@@ -37,7 +37,7 @@ from ngf_spectral.solvers.static_layer import static_hstop
 from ngf_spectral.spectral.collocation import Mesh, build_mesh
 
 __all__ = ["Spectrum", "spectrum", "growth_rate", "hstop_general", "hstop_chebyshev", "mesh_eigenvalues",
-           "leading_static_eigenvalue"]
+           "leading_eigenvalue", "leading_static_eigenvalue"]
 
 BaseState = Callable[[np.ndarray], np.ndarray]
 
@@ -279,6 +279,14 @@ def _unresolved(modes: int, tol: float, max_n: int, N: int, history: list[tuple[
 def growth_rate(problem: FluidityProblem, base_state: BaseState | None = None, **kwargs: object) -> float:
     """The leading growth rate ``sigma_max`` (see :func:`spectrum`)."""
     return spectrum(problem, base_state, modes=1, **kwargs).leading  # type: ignore[arg-type]
+
+
+def leading_eigenvalue(mesh: Mesh, u: np.ndarray) -> float:
+    """Leading eigenvalue ``sigma/kappa`` of the linearisation about the state ``u = [g; H w]``
+    on ``mesh`` (one resolution, no check)."""
+    g = mesh.split(u)[0]
+    vals, _ = mesh_eigenvalues(mesh, lambda z: mesh.evaluate(g, z), 0.0, vectors=False)
+    return float(vals[0].real)
 
 
 def leading_static_eigenvalue(mesh: Mesh) -> float:

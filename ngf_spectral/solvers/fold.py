@@ -19,10 +19,12 @@ residual.  The error estimate compares the fold on the mesh of degree ``n``
 with the fold on degree ``1.5 n`` (Chebyshev convergence is geometric, so the
 difference bounds the coarse error; the fine value is returned).
 
-:func:`trace_branch` follows a branch by pseudo-arclength (secant predictor,
-bordered Newton corrector, step control by Newton count) in ``(g/g_scale, H/H_scale)``
-and records every point with the leading eigenvalue of its linearisation, so
-a fold shows as a turning point of ``H`` where that eigenvalue crosses zero.
+:func:`trace_branch` (the continuation engine's convenience,
+:mod:`ngf_spectral.solvers.continuation`, re-exported here) follows a branch by
+pseudo-arclength in ``(g/g_scale, H/H_scale)`` and records every point with the
+leading eigenvalue of its linearisation, so a fold shows as a turning point of
+``H`` where that eigenvalue crosses zero; its turning point is where
+:func:`locate_fold` starts.
 """
 
 from __future__ import annotations
@@ -32,17 +34,26 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg as sla
 
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
-from ngf_spectral.results import FrozenResult, Result, relative_error
-from ngf_spectral.solvers.bvp import check_flowing, jacobian, residual, resolution
+from ngf_spectral.results import Result, relative_error
+from ngf_spectral.solvers.bvp import jacobian, residual, resolution
 from ngf_spectral.solvers.collocated import collocated
-from ngf_spectral.solvers.eigen import mesh_eigenvalues
+from ngf_spectral.solvers.continuation import (
+    BranchTrace,
+    LinearParameter,
+    TracePoint,
+    parameter_derivative,
+    trace_branch,
+)
+from ngf_spectral.solvers.eigen import leading_eigenvalue, mesh_eigenvalues
 from ngf_spectral.solvers.newton import damped_newton, dense_lu, max_abs_scale
 from ngf_spectral.spectral.collocation import Mesh
 
+#: :func:`trace_branch`, :class:`BranchTrace`, :class:`TracePoint` and :func:`leading_eigenvalue`
+#: live in :mod:`ngf_spectral.solvers.continuation` and :mod:`ngf_spectral.solvers.eigen`; they
+#: are re-exported here under the names they always had.
 __all__ = ["FoldPoint", "BranchTrace", "TracePoint", "locate_fold", "trace_branch", "leading_eigenvalue"]
 
 _EPS = float(np.finfo(float).eps)
@@ -105,8 +116,8 @@ def _weights(mesh: Mesh) -> np.ndarray:
 
 
 def _dF_dH(family: Family, mesh: Mesh, u: np.ndarray, H: float) -> np.ndarray:
-    h = 1e-6 * H
-    return (residual(mesh.with_problem(family(H + h)), u) - residual(mesh.with_problem(family(H - h)), u)) / (2 * h)
+    """``dF/dH`` by a central difference (the continuation engine's, with ``lambda = H``)."""
+    return parameter_derivative(family, LinearParameter(), mesh, u, H)
 
 
 def _dJv_dH(family: Family, mesh: Mesh, u: np.ndarray, v: np.ndarray, H: float) -> np.ndarray:
@@ -232,179 +243,3 @@ def _null_guess(mesh: Mesh, u: np.ndarray) -> np.ndarray:
     vec = vecs[:, i].real
     gv = mesh.split(vec)[0]
     return vec / gv[np.argmax(np.abs(gv))]
-
-
-def leading_eigenvalue(mesh: Mesh, u: np.ndarray) -> float:
-    """Leading eigenvalue ``sigma/kappa`` of the linearisation about ``u`` on ``mesh`` (one resolution)."""
-    g = mesh.split(u)[0]
-    vals, _ = mesh_eigenvalues(mesh, lambda z: mesh.evaluate(g, z), 0.0, vectors=False)
-    return float(vals[0].real)
-
-
-@dataclass(frozen=True)
-class TracePoint(FrozenResult):
-    """One point of :func:`trace_branch`: thickness, state, leading eigenvalue (times kappa: 1/t0)."""
-
-    H: float
-    u: np.ndarray = field(repr=False)
-    mesh: Mesh = field(repr=False)
-    sigma: float
-    newton_iterations: int
-
-    @property
-    def g(self) -> np.ndarray:
-        return self.mesh.split(self.u)[0]
-
-
-@dataclass(frozen=True)
-class BranchTrace(Result):
-    """A branch followed by :func:`trace_branch`.
-
-    ``turning_points`` are indices ``i`` with ``H`` turning between points
-    ``i - 1``, ``i``, ``i + 1``; ``stop_reason`` says why the trace ended;
-    ``error_estimate`` is the largest relative error of the points' ``g`` (their
-    Chebyshev tails relative to max |g|, at least the corrector's ``tol``).
-    """
-
-    points: list[TracePoint]
-    turning_points: list[int]
-    stop_reason: str
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float = math.inf
-
-    @property
-    def H(self) -> np.ndarray:
-        return np.array([p.H for p in self.points])
-
-    @property
-    def sigma(self) -> np.ndarray:
-        return np.array([p.sigma for p in self.points])
-
-
-def _corrector(family: Family, mesh: Mesh, u_pred: np.ndarray, H_pred: float, tu: np.ndarray, tH: float,
-               Wu: np.ndarray, WH: float, tol: float, max_iter: int = 12) -> tuple[np.ndarray, float, int] | None:
-    """The pseudo-arclength corrector by the package's damped Newton: ``(u, H, iterations)``, None on failure.
-
-    Solves ``F(u, H) = 0`` bordered by ``<t, (u, H) - predictor>_W = 0``; ``u``
-    is measured relative to ``max |u|`` and ``H`` relative to itself; a
-    correction above 10 times the iterate it leads to gives up (the iterate is
-    collapsing: the caller retries with a shorter step).
-    """
-    n = mesh.size
-
-    def bordered_residual(x: np.ndarray) -> np.ndarray:
-        u, H = x[:n], float(x[n])
-        if not H > 0:  # outside the family: the damping backs off
-            return np.full(n + 1, math.nan)
-        arc = float(tu @ (Wu * (u - u_pred)) + tH * WH * (H - H_pred))
-        return np.concatenate([residual(mesh.with_problem(family(H)), u), [arc]])
-
-    def bordered_jacobian(x: np.ndarray) -> np.ndarray:
-        u, H = x[:n], float(x[n])
-        if not H > 0:
-            return np.full((n + 1, n + 1), math.nan)
-        m = mesh.with_problem(family(H))
-        return np.block([[jacobian(m, u), _dF_dH(family, m, u, H)[:, None]],
-                         [(tu * Wu)[None, :], np.array([[tH * WH]])]])
-
-    def scale(x: np.ndarray) -> np.ndarray:
-        return np.concatenate([np.full(n, max_abs_scale(x[:n])), [max(abs(float(x[n])), _EPS)]])
-
-    x, report = damped_newton(bordered_residual, dense_lu(bordered_jacobian), np.concatenate([u_pred, [H_pred]]),
-                              tol=tol, max_iter=max_iter, scale=scale, give_up_above=10.0)
-    if not report.converged:
-        return None
-    return x[:n], float(x[n]), report.iterations
-
-
-def trace_branch(
-    family: Family,
-    mesh: Mesh,
-    u0: np.ndarray,
-    H0: float,
-    direction: float,
-    *,
-    stop: Callable[[float, np.ndarray], str | None],
-    ds: float = 0.02,
-    ds_max: float = 0.2,
-    ds_min: float = 1e-6,
-    tol: float = 1e-11,
-    max_steps: int = 400,
-    g_scale: float | None = None,
-) -> BranchTrace:
-    """Pseudo-arclength continuation of ``F(u, H) = 0`` from the solution ``(u0, H0)``.
-
-    Parameters
-    ----------
-    family : callable H -> FluidityProblem
-    mesh : Mesh
-        Kept for the whole trace (choose it fine enough: the resolution of
-        every point is checked and reported in ``message``).
-    u0, H0 : a solution (converged state) and its thickness.
-    direction : float
-        Initial sign of ``dH/ds`` (-1: towards thinner layers).
-    stop : callable (H, g) -> str or None
-        Called at every accepted point; a string ends the trace with that reason.
-    ds, ds_max, ds_min : float
-        Arclength steps in units of ``(g/g_scale, H/H0)``.
-    g_scale : float, optional
-        Default ``max |g0|``.
-    """
-    Wu = np.zeros(mesh.size)
-    gs = g_scale if g_scale is not None else float(np.max(np.abs(mesh.split(u0)[0])))
-    Wu[: mesh.S] = 1.0 / (gs**2 * mesh.S)
-    WH = 1.0 / H0**2
-
-    def point(u: np.ndarray, H: float, it: int) -> TracePoint:
-        m = mesh.with_problem(family(H))
-        return TracePoint(H, u, m, m.problem.kappa * leading_eigenvalue(m, u), it)
-
-    pts = [point(u0, H0, 0)]
-    # initial tangent: J du/dH = -F_H, oriented by direction
-    m0 = mesh.with_problem(family(H0))
-    du = -sla.solve(jacobian(m0, u0), _dF_dH(family, m0, u0, H0))
-    nrm = math.sqrt(float(du @ (Wu * du)) + WH)
-    tu, tH = direction * du / nrm, direction * 1.0 / nrm
-    u, H = u0, H0
-    turning: list[int] = []
-    reason, happy_all, worst_tail = "max_steps", True, 0.0
-    for _ in range(max_steps):
-        out = _corrector(family, mesh, u + ds * tu, H + ds * tH, tu, tH, Wu, WH, tol)
-        if out is None:
-            ds *= 0.5
-            if ds < ds_min:
-                reason = f"step fell below ds_min = {ds_min:g} at H = {H:.6g}"
-                break
-            continue
-        u_new, H_new, it = out
-        left = check_flowing(mesh.with_problem(family(H_new)), u_new, 1e-9)
-        if left is not None:
-            if not turning and ds > 64 * ds_min:
-                # before any turn, a step that leaves the branch has jumped over a fold onto
-                # another branch: retry shorter
-                ds *= 0.25
-                continue
-            # e.g. the lower branch reached g = 0 (at H_start) and crossed it
-            reason = f"left the flowing branch at H = {H_new:.6g}: {left}"
-            break
-        # secant tangent for the next predictor
-        du, dH = u_new - u, H_new - H
-        nrm = math.sqrt(float(du @ (Wu * du)) + WH * dH * dH)
-        if (dH > 0) != (tH > 0) and len(pts) >= 1:
-            turning.append(len(pts) - 1)
-        tu, tH = du / nrm, dH / nrm
-        u, H = u_new, H_new
-        pts.append(point(u, H, it))
-        happy, tail = resolution(pts[-1].mesh, u, 1e-9)
-        happy_all = happy_all and all(happy)
-        worst_tail = max(worst_tail, tail)
-        why = stop(H, mesh.split(u)[0])
-        if why is not None:
-            reason = why
-            break
-        ds = min(ds_max, ds * (1.5 if it <= 3 else 1.0 if it <= 5 else 0.6))
-    msg = reason if happy_all else f"{reason}; some points under-resolved at N = {mesh.N}"
-    return BranchTrace(pts, turning, reason, mesh.N, reason != "max_steps" and not reason.startswith("step fell"),
-                       msg, max(worst_tail, tol))

@@ -2,8 +2,9 @@
 
 Every nonlinear system ngf_spectral solves goes through :func:`damped_newton`:
 the steady states (:func:`ngf_spectral.solvers.bvp.newton`), the
-pseudo-arclength correctors of :mod:`ngf_spectral.solvers.continuation` and
-:mod:`ngf_spectral.solvers.fold`, the fold's extended system, and the
+pseudo-arclength corrector of the one continuation engine
+(:mod:`ngf_spectral.solvers.continuation`), the fold's extended system
+(:mod:`ngf_spectral.solvers.fold`), and the
 free-surface inner problem of the tall-layer expansion
 (:mod:`ngf_spectral.analysis.asymptotics.tall_layer`).  (Scalar equations
 are another matter: the static layer's phase equation has a monotone Newton
