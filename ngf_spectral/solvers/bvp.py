@@ -217,8 +217,10 @@ def newton(
     factorisation is kept in it for the next problem.
     """
 
+    equation = collocated(mesh)
+
     def factorize(u: np.ndarray) -> Solve | None:
-        lu = lu_factor(jacobian(mesh, u))
+        lu = lu_factor(equation.jacobian(u))
         if lu is None:
             return None
         if cache is not None:
@@ -235,7 +237,7 @@ def newton(
         def on_chord_step() -> None:
             cache.chord_solves += 1
 
-    return damped_newton(partial(residual, mesh), factorize, u0, tol=tol, max_iter=max_iter, scale=max_abs_scale,
+    return damped_newton(equation.residual, factorize, u0, tol=tol, max_iter=max_iter, scale=max_abs_scale,
                          chord_switch=_CHORD_SWITCH, chord_factors=chord_factors, on_chord_step=on_chord_step)
 
 
