@@ -112,3 +112,11 @@ def test_options_and_maps() -> None:
     with pytest.raises(dataclasses.FrozenInstanceError):
         br.rejected = 3  # type: ignore[misc]
     assert br.points == () and br.N == 0 and br.report().converged
+
+
+def test_options_are_checked() -> None:
+    with pytest.raises(ValueError, match="off_branch"):
+        ContinuationOptions(off_branch="bounce")
+    with pytest.raises(ValueError, match="ds_min"):
+        ContinuationOptions(ds_min=1.0, ds_max=0.5)
+    assert ContinuationOptions(ds=0.02, ds_max=0.01).ds == 0.02  # a first step above ds_max is allowed

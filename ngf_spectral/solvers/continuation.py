@@ -387,6 +387,14 @@ class ContinuationOptions:
     reject: float = 0.5
     off_branch: str = "reject"
 
+    def __post_init__(self) -> None:
+        if self.off_branch not in ("reject", "end"):
+            raise ValueError(f"off_branch = {self.off_branch!r} is not one of reject, end")
+        # (ds may exceed ds_max: the first step is then taken at ds, the next ones capped)
+        if not (self.ds > 0 and 0 < self.ds_min <= self.ds_max):
+            raise ValueError(f"need ds > 0 and 0 < ds_min <= ds_max, got ds = {self.ds!r}, ds_min = "
+                             f"{self.ds_min!r}, ds_max = {self.ds_max!r}")
+
     @property
     def tol_u(self) -> float:
         return self.corrector_tol if self.corrector_tol is not None else max(1e-2 * self.tol, 1e-13)
@@ -714,7 +722,7 @@ def continue_branch(
         if t.lam > 0 and lam + h * t.lam >= lam_end:
             assert end is not None
             # the last step: a natural-parameter solve exactly at the end, from the secant
-            end_mesh = relayout(mesh, system.family(end))
+            end_mesh = relayout(mesh, system.family(end)) if system.resolve else system.on(mesh, lam_end)
             step = (t.du, t.dl) if t.du is not None else (t.u, t.lam)
             guess = mesh.transfer(u + ((lam_end - lam) / step[1]) * step[0], end_mesh)
             try:
