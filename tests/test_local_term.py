@@ -157,5 +157,5 @@ def test_default_weighted_forms_agree_with_the_quadratic(z_top: float) -> None:
 
 def test_mesh_is_immutable() -> None:
     mesh = build_mesh(FluidityProblem(a=1.0, b=1.0, H=2.0), n=8)
-    with pytest.raises(AttributeError, match="immutable"):
+    with pytest.raises(AttributeError, match="read-only"):
         mesh.problem = FluidityProblem(a=2.0, b=1.0, H=2.0)  # type: ignore[misc]

@@ -46,6 +46,7 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
@@ -109,12 +110,14 @@ class BranchPoint(FrozenResult):
     growth_rate: float | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class Branch(Result):
     """The flowing branch of :func:`follow_branch`: accepted points in increasing parameter, plus events.
 
     Headline quantity: the states ``g`` of the points; ``error_estimate`` is the largest of
-    their relative errors.
+    their relative errors, ``N`` their largest degree (both derived from the points);
+    ``converged`` is True (a point is accepted only when its Newton converged and it is
+    resolved).
 
     Attributes
     ----------
@@ -137,25 +140,14 @@ class Branch(Result):
     branch_points: tuple[float, ...] = ()
     rejected: int = 0
 
+    def _derive_report(self) -> dict[str, Any]:
+        return {"N": max((pt.state.N for pt in self.points), default=0), "converged": True,
+                "message": f"{len(self.points)} points from onset {self.onset:.6g}, {self.rejected} steps rejected",
+                "error_estimate": max((pt.state.error_estimate for pt in self.points), default=0.0)}
+
     @property
     def parameters(self) -> np.ndarray:
         return np.array([pt.parameter for pt in self.points])
-
-    # -- the common result report (see ngf_spectral.results.Result) -------------------------
-    @property
-    def N(self) -> int:
-        return max((pt.state.N for pt in self.points), default=0)
-
-    converged = True  # a point is accepted only when its Newton converged and it is resolved
-
-    @property
-    def message(self) -> str:
-        return f"{len(self.points)} points from onset {self.onset:.6g}, {self.rejected} steps rejected"
-
-    @property
-    def error_estimate(self) -> float:
-        """Largest relative error of the accepted states' ``g``."""
-        return max((pt.state.error_estimate for pt in self.points), default=0.0)
 
     def guess_at(self, p: float) -> tuple[Mesh, np.ndarray]:
         """Linear interpolation in ``log p`` between the two neighbouring points,
@@ -281,7 +273,7 @@ def _weakly_nonlinear_state(family: Family, p_onset: float, eps: float, tol: flo
     _, tail = resolution(mesh, u, tol)
     err = max(2.0 * eps + 1e-14 / eps, tail)
     report = NewtonReport(True, 0, [], [], 0.0, err)
-    return SteadyState(problem, mesh, u, mesh.N, tail, err, report, [(mesh.N, True, tail)])
+    return SteadyState(problem, mesh, u, N=mesh.N, coefficient_tail=tail, error_estimate=err, newton=report, resolution_history=[(mesh.N, True, tail)])
 
 
 def _arc_weights(mesh: Mesh) -> np.ndarray:
@@ -876,7 +868,7 @@ class TracePoint(FrozenResult):
         return self.mesh.split(self.u)[0]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class BranchTrace(Result):
     """A branch followed by :func:`trace_branch`.
 
@@ -886,13 +878,13 @@ class BranchTrace(Result):
     Chebyshev tails relative to max |g|, at least the corrector's ``tol``).
     """
 
+    record_report = {"N": "stop_reason", "converged": "N", "message": "converged", "error_estimate": "message"}
+
+    report_defaults = {"error_estimate": math.inf}
+
     points: list[TracePoint]
     turning_points: list[int]
     stop_reason: str
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float = math.inf
 
     @property
     def H(self) -> np.ndarray:
@@ -970,7 +962,8 @@ def trace_branch(
     reason = "max_steps" if run.end == "max_steps" else run.reason
     msg = reason if happy_all else f"{reason}; some points under-resolved at N = {mesh.N}"
     turning = list(run.folds)
-    return BranchTrace(pts, turning, reason, mesh.N, run.end not in ("max_steps", "step"), msg, max(worst_tail, tol))
+    return BranchTrace(pts, turning, reason, N=mesh.N, converged=run.end not in ("max_steps", "step"), message=msg,
+                       error_estimate=max(worst_tail, tol))
 
 
 # -- sweeps by natural-parameter steps ------------------------------------------------

@@ -60,7 +60,7 @@ _EPS = float(np.finfo(float).eps)
 Family = Callable[[float], FluidityProblem]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class FoldPoint(Result):
     """The fold of a branch, from the extended system.
 
@@ -90,16 +90,14 @@ class FoldPoint(Result):
     a family in H, an angle for a family in theta.
     """
 
+    record_report = {"N": "mesh", "converged": "N", "message": "converged", "error_estimate": "residual_norm"}
+
     H: float
     u: np.ndarray = field(repr=False)
     v: np.ndarray = field(repr=False)
     mesh: Mesh = field(repr=False)
-    N: int
-    converged: bool
-    message: str
     iterations: int
     residual_norm: float
-    error_estimate: float
     H_coarse: float
     H_error: float
 
@@ -231,8 +229,8 @@ def locate_fold(family: Family, mesh: Mesh, u0: np.ndarray, H0: float, v0: np.nd
     happy, tail = resolution(fine.with_problem(family(H2)), u2, 1e-10)
     err = abs(H2 - H) + tol * H2
     msg = "fold located" if all(happy) else f"fold located, state under-resolved (tail {tail:.1e})"
-    return FoldPoint(H2, u2, v2, fine.with_problem(family(H2)), fine.N, True, msg, it2, res2,
-                     relative_error(err, H2), H, err)
+    return FoldPoint(H2, u2, v2, fine.with_problem(family(H2)), N=fine.N, converged=True, message=msg, iterations=it2, residual_norm=res2,
+                     error_estimate=relative_error(err, H2), H_coarse=H, H_error=err)
 
 
 def _null_guess(mesh: Mesh, u: np.ndarray) -> np.ndarray:

@@ -45,7 +45,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from functools import cached_property, lru_cache
-from typing import Any
 
 import numpy as np
 
@@ -113,11 +112,14 @@ class Mesh:
                             ("layout", grid.layout)):
             object.__setattr__(self, name, value)
 
-    def __setattr__(self, name: str, value: Any) -> None:
-        raise AttributeError(f"a Mesh is immutable (cannot set {name!r}): build another one")
+    def __setattr__(self, name: str, value: object) -> None:
+        # a mesh is part of the results built on it (``flow.state.mesh``): ``mesh.N = 3`` would
+        # silently contradict the state's own N and its nodal values.  (Cached properties write
+        # to __dict__ directly and are unaffected.)
+        raise AttributeError(f"a Mesh is read-only: cannot set {name!r} (build another mesh)")
 
     def __delattr__(self, name: str) -> None:
-        raise AttributeError(f"a Mesh is immutable (cannot delete {name!r})")
+        raise AttributeError(f"a Mesh is read-only: cannot delete {name!r}")
 
     def __repr__(self) -> str:
         return f"Mesh({self.problem!r}, {self.grid!r})"
