@@ -99,7 +99,7 @@ _NPRED = 4
 _BATCH = 16
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BranchPoint(FrozenResult):
     """One accepted point of a branch."""
 
@@ -853,7 +853,7 @@ def follow_branch(
 
 
 # -- a branch through its folds, on one mesh ----------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TracePoint(FrozenResult):
     """One point of :func:`trace_branch`: thickness, state, leading eigenvalue (times kappa: 1/t0)."""
 

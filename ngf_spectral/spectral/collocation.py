@@ -49,13 +49,14 @@ from functools import cached_property, lru_cache
 import numpy as np
 
 from ngf_spectral.model.problem import FluidityProblem
+from ngf_spectral.results import ReadOnlyAttributes
 from ngf_spectral.spectral.grid import DepthMap, LayerGrid
 from ngf_spectral.spectral.piecewise import Layout, Piece, PiecewiseChebyshev
 
 __all__ = ["Piece", "Mesh", "build_mesh", "layer_breakpoints", "relayout", "apriori_degrees", "apriori_mesh"]
 
 
-class Mesh:
+class Mesh(ReadOnlyAttributes):
     """A :class:`~ngf_spectral.spectral.grid.LayerGrid` for one problem, and the layout of the unknowns.
 
     The grid (pieces, map, quadrature, interpolation) is :attr:`grid`; the
@@ -107,19 +108,9 @@ class Mesh:
         return mesh
 
     def _attach(self, problem: FluidityProblem, grid: LayerGrid) -> None:
-        # plain attributes (read in every residual evaluation), set once
-        for name, value in (("problem", problem), ("grid", grid), ("S", grid.S), ("N", grid.N),
-                            ("layout", grid.layout)):
-            object.__setattr__(self, name, value)
-
-    def __setattr__(self, name: str, value: object) -> None:
-        # a mesh is part of the results built on it (``flow.state.mesh``): ``mesh.N = 3`` would
-        # silently contradict the state's own N and its nodal values.  (Cached properties write
-        # to __dict__ directly and are unaffected.)
-        raise AttributeError(f"a Mesh is read-only: cannot set {name!r} (build another mesh)")
-
-    def __delattr__(self, name: str) -> None:
-        raise AttributeError(f"a Mesh is read-only: cannot delete {name!r}")
+        # plain attributes: read in every residual evaluation; read-only, as a mesh is part of
+        # the results built on it (``flow.state.mesh.N = 3`` would contradict the state's N)
+        self._set_attributes(problem=problem, grid=grid, S=grid.S, N=grid.N, layout=grid.layout)
 
     def __repr__(self) -> str:
         return f"Mesh({self.problem!r}, {self.grid!r})"
