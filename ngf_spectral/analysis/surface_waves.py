@@ -1,0 +1,635 @@
+"""Is the uniform flow stable?  Long surface waves (roll waves) of a steady layer (issue 22).
+
+The questions a user asks of :mod:`ngf_spectral.solvers.surface_waves`:
+
+* :func:`dispersion` -- the growth rate ``Re lambda`` and phase speed ``c = -Im lambda / k``
+  (waves ``exp(i k (x - c t))`` travel downslope for ``c > 0``) of the surface mode at
+  wavenumbers ``k``, continued from ``k -> 0``;
+* :func:`wave_modes` -- every resolved mode at one ``k`` (dense QZ);
+* :func:`long_wave` -- ``lambda = -i c1 k + c2 k^2 + O(k^3)`` by a regular perturbation of
+  the eigenproblem, with ``c1`` checked against the kinematic speed ``d(U_mean H)/dH`` of
+  the steady branch (``c2 > 0``: long waves grow);
+* :func:`neutral_thicknesses` / :func:`wave_threshold` -- every thickness at which
+  ``c2`` changes sign between ``H_stop`` and ``H_max`` at an angle, the critical
+  thickness ``H_c`` above which every layer is unstable, and the critical Froude numbers;
+* :func:`newtonian_threshold` -- the Benjamin--Yih check, ``Re_c = (5/6) cot theta``.
+
+Units: lengths in ``d``, velocities in ``sqrt(G d)``, ``k`` in ``1/d``, ``lambda`` in
+``sqrt(G/d)``, ``t0`` in ``sqrt(d/G)``.  Every eigenvalue is solved on two grids (the
+steady solver's, and its 1.5x refinement); the difference is the error estimate, and
+eigenvalues that drift between them (spurious) are not reported.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ngf_spectral import validation as check
+from ngf_spectral._version import __version__
+from ngf_spectral.analysis.incline import solve_incline
+from ngf_spectral.errors import ConvergenceError
+from ngf_spectral.model.problem import RobinBC
+from ngf_spectral.model.rheology import Material, Rheology, resolve_rheology
+from ngf_spectral.results import Result, relative_error
+from ngf_spectral.solvers.surface_waves import (
+    Pencil,
+    WaveBase,
+    local_base,
+    long_wave_pencil,
+    newtonian_base,
+    ngf_base,
+)
+
+__all__ = ["T0_DEFAULT", "wave_base", "Dispersion", "dispersion", "WaveModes", "wave_modes", "LongWave",
+           "long_wave", "WaveThreshold", "wave_threshold", "NewtonianThreshold", "newtonian_threshold"]
+
+#: Default ``t0`` in units of ``sqrt(d/G)``: the fluidity relaxes on the time a grain takes to
+#: fall through its own size under gravity (docs/design.md, section 8).
+T0_DEFAULT = 1.0
+
+#: Relative tolerance an eigenvalue must meet between the two grids to be reported.
+WAVE_TOL = 1e-6
+
+
+def wave_base(
+    material: Material | Rheology,
+    theta_deg: float,
+    H_over_d: float,
+    *,
+    rheology: str | Rheology | None = None,
+    z_top: float = 0.5,
+    surface: str | RobinBC = "neumann",
+    base: str | RobinBC = "dirichlet",
+    local: bool = False,
+    tol: float = 1e-10,
+) -> WaveBase:
+    """The base state of the wave problem: the toolkit's steady flow, or the local law's Bagnold flow.
+
+    Raises
+    ------
+    ValueError
+        ``theta_deg`` outside the flowing range, ``H_over_d <= H_stop`` (NGF: the layer is at
+        rest, there is no flow to destabilise), ``z_top = 0`` with NGF.
+    """
+    rh = resolve_rheology(material, rheology)
+    theta = check.angle_deg("theta_deg", theta_deg)
+    H = check.in_range("H_over_d", H_over_d, *check.H_OVER_D_RANGE)
+    lo, hi = rh.theta_range_deg
+    if not lo < theta < hi:
+        raise ValueError(f"theta_deg = {theta!r} is outside the flowing range ({lo:.6g}, {hi:.6g}) deg of the "
+                         f"{rh.name} rheology")
+    if local:
+        return local_base(rh, theta, H, z_top=check.in_range("z_top", z_top, 0.0, check.Z_TOP_MAX))
+    zt = check.in_range("z_top", z_top, 0.0, check.Z_TOP_MAX)
+    if zt <= 0.0:
+        raise ValueError("z_top = 0.0 is outside the valid range (0, 1000] of the NGF wave problem (the viscosity "
+                         "p/g vanishes linearly at an exact surface); use z_top > 0 or local=True")
+    flow = solve_incline(rh, theta, H, z_top=zt, surface=surface, base=base, tol=tol)
+    if not flow.flowing or flow.state is None:
+        raise ValueError(f"H_over_d = {H!r} is at or below H_stop = {flow.hstop_over_d:.6g} at theta_deg = "
+                         f"{theta!r}: the layer is at rest, there is no flow whose waves could grow")
+    st = flow.state
+    return ngf_base(rh, theta, st.problem, st.mesh.grid, st.g, st.w)
+
+
+def _pencils(base: WaveBase, t0: float, inertia: float | None) -> tuple[Pencil, Pencil]:
+    return (Pencil(base, base.grid, t0=t0, inertia=inertia),
+            Pencil(base, base.grid.refined(1.5), t0=t0, inertia=inertia))
+
+
+def _check_t0(t0: float, kind: str) -> float:
+    if kind != "ngf":
+        return 0.0
+    return check.in_range("t0", t0, 0.0, 1e6)
+
+
+# -- the long-wave expansion ------------------------------------------------------------------
+@dataclass(frozen=True)
+class LongWave(Result):
+    """``lambda = -i c1 k + c2 k^2 + O(k^3)`` of the surface mode.
+
+    Headline quantities: ``c1`` and ``c2``; ``error_estimate`` is the larger of their relative
+    changes between the two grids.  ``kinematic_speed`` is ``d(U_mean H)/dH`` at fixed theta
+    of the steady branch, computed independently (a fourth-order difference of the steady
+    solver's flux, or the closed form of the Newtonian and Bagnold profiles).
+
+    Attributes
+    ----------
+    c1, c2 : float
+        Long-wave speed (``sqrt(G d)``) and growth coefficient (``d sqrt(G d)``).
+    mean_velocity, kinematic_speed : float
+    kinematic_error : float
+        ``|c1 - kinematic_speed| / kinematic_speed`` (the identity, measured).
+    unstable : bool
+        ``c2 > 0``.
+    Fr, Fr_cos : float
+        ``U_mean / sqrt(G H)`` and ``U_mean / sqrt(G H cos theta)``.
+    """
+
+    base: dict[str, Any]
+    c1: float
+    c2: float
+    mean_velocity: float
+    kinematic_speed: float
+    kinematic_error: float
+    unstable: bool
+    Fr: float
+    Fr_cos: float
+    N: int
+    error_estimate: float
+    t0: float
+    version: str = __version__
+
+    converged = True
+
+    @property
+    def message(self) -> str:
+        return (f"c1 = {self.c1 / self.mean_velocity:.10g} U_mean (kinematic {self.kinematic_speed / self.mean_velocity:.10g}), "
+                f"c2 = {self.c2:.6g}: long waves {'grow' if self.unstable else 'decay'}; N = {self.N}")
+
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        scalars = {"c1": self.c1, "c2": self.c2, "c1_over_mean_velocity": self.c1 / self.mean_velocity,
+                   "kinematic_speed_over_mean_velocity": self.kinematic_speed / self.mean_velocity,
+                   "kinematic_error": self.kinematic_error, "unstable": self.unstable, "Fr": self.Fr,
+                   "Fr_cos": self.Fr_cos, "mean_velocity": self.mean_velocity, "N": self.N,
+                   "error_estimate": self.error_estimate}
+        return {**dict(self.base), "t0": self.t0}, scalars, {}
+
+
+def kinematic_speed(base: WaveBase, flux: Any = None) -> float:
+    """``d(U_mean H)/dH`` at fixed theta: closed forms (Newtonian ``3 U_mean``, Bagnold
+    ``I sqrt(phi cos) H sqrt(H + z_top)``), or the fourth-order difference of ``flux(H)``."""
+    c = math.cos(math.radians(base.theta_deg))
+    if base.kind == "newtonian":
+        return 3.0 * base.mean_velocity()
+    if base.kind == "local":
+        return base.params["I"] * math.sqrt(base.phi * c) * base.H * math.sqrt(base.H + base.z_top)
+    e = 1e-3 * base.H
+    q = [flux(base.H + s * e) for s in (-2.0, -1.0, 1.0, 2.0)]
+    return (q[0] - 8.0 * q[1] + 8.0 * q[2] - q[3]) / (12.0 * e)
+
+
+def _long_wave_of(base: WaveBase, t0: float, inertia: float | None, flux: Any) -> LongWave:
+    p1, p2 = _pencils(base, t0, inertia)
+    (l1a, l2a, _), (l1b, l2b, _) = long_wave_pencil(p1), long_wave_pencil(p2)
+    c1, c2 = float((1j * l1b).real), float(l2b.real)
+    err = max(float(relative_error(abs(l1b - l1a), abs(l1b))), float(relative_error(abs(l2b - l2a), abs(l2b))))
+    kin = kinematic_speed(base, flux)
+    ub = base.mean_velocity()
+    c = math.cos(math.radians(base.theta_deg))
+    return LongWave(base=base.describe(), c1=c1, c2=c2, mean_velocity=ub, kinematic_speed=kin,
+                    kinematic_error=abs(c1 - kin) / abs(kin), unstable=c2 > 0, Fr=ub / math.sqrt(base.H),
+                    Fr_cos=ub / math.sqrt(base.H * c), N=p2.N, error_estimate=err, t0=t0)
+
+
+def _steady_flux(material: Material | Rheology, rheology: str | Rheology | None, theta: float, z_top: float,
+                 surface: str | RobinBC, base: str | RobinBC) -> Any:
+    def flux(H: float) -> float:
+        f = solve_incline(resolve_rheology(material, rheology), theta, H, z_top=z_top, surface=surface, base=base,
+                          tol=1e-12)
+        return f.Fr * H ** 1.5  # U_mean H = Fr sqrt(H) H (Eq. 20)
+    return flux
+
+
+def long_wave(
+    material: Material | Rheology,
+    theta_deg: float,
+    H_over_d: float,
+    *,
+    rheology: str | Rheology | None = None,
+    z_top: float = 0.5,
+    surface: str | RobinBC = "neumann",
+    base: str | RobinBC = "dirichlet",
+    t0: float = T0_DEFAULT,
+    local: bool = False,
+) -> LongWave:
+    """The long-wave coefficients ``c1, c2`` at ``(theta, H)`` (module docstring).
+
+    ``t0 = 0`` is the slaved limit (the fluidity follows the flow instantly).
+    """
+    wb = wave_base(material, theta_deg, H_over_d, rheology=rheology, z_top=z_top, surface=surface, base=base,
+                   local=local)
+    T0 = _check_t0(t0, wb.kind)
+    flux = None if local else _steady_flux(material, rheology, wb.theta_deg, wb.z_top, surface, base)
+    return _long_wave_of(wb, T0, None, flux)
+
+
+# -- the dispersion relation --------------------------------------------------------------------
+@dataclass(frozen=True)
+class Dispersion(Result):
+    """``lambda(k)`` of the surface mode at one ``(theta, H)``.
+
+    Headline quantity: the eigenvalue ``lambda`` at every ``k``; ``error_estimate[i]`` is
+    ``|lambda_N - lambda_1.5N| / |lambda|`` at ``k[i]`` (the growth rate's absolute error is
+    ``growth_rate_errors``).  The mode is the one continued from ``k -> 0``, where it is
+    ``-i c1 k``.
+
+    Attributes
+    ----------
+    k : ndarray
+        Wavenumbers (1/d).
+    growth_rate : ndarray
+        ``Re lambda`` (``sqrt(G/d)``).
+    phase_speed : ndarray
+        ``-Im lambda / k`` (``sqrt(G d)``; > 0 downslope).
+    growth_rate_errors : ndarray
+    eigenfunctions : dict of ndarray
+        ``z`` (nodes of the fine grid) and, per k (rows), ``u`` (downslope), ``w`` (normal to
+        the bed, positive away from it), ``p``, ``g`` (NGF) and the scalar ``h`` (surface
+        height, the normalisation: ``h = 1``).
+    """
+
+    base: dict[str, Any]
+    k: np.ndarray
+    growth_rate: np.ndarray
+    phase_speed: np.ndarray
+    growth_rate_errors: np.ndarray
+    error_estimate: np.ndarray
+    N: int
+    eigenfunctions: dict[str, np.ndarray]
+    t0: float
+    tol: float = WAVE_TOL
+    version: str = __version__
+
+    @property
+    def converged(self) -> bool:
+        return bool(np.all(self.error_estimate <= self.tol))
+
+    @property
+    def message(self) -> str:
+        worst = float(np.max(self.error_estimate))
+        return (f"surface mode at {self.k.size} wavenumbers, N = {self.N}, largest relative error {worst:.1e}"
+                + ("" if self.converged else f" > tol = {self.tol:g}"))
+
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        scalars = {"N": self.N, "error_estimate": float(np.max(self.error_estimate)),
+                   "error_estimates": self.error_estimate.tolist()}
+        cols = {"k": self.k, "growth_rate": self.growth_rate, "phase_speed": self.phase_speed,
+                "growth_rate_errors": self.growth_rate_errors}
+        return {**dict(self.base), "t0": self.t0}, scalars, cols
+
+
+def _continuation_path(ks: np.ndarray, H: float) -> np.ndarray:
+    """Wavenumbers from ``1e-3/H`` up to ``max(ks)`` the surface mode is continued along
+    (ratio <= 1.3, steps <= 0.25/H), with every requested ``k`` on it."""
+    k_max = float(np.max(ks))
+    path = [1e-3 / H]
+    while path[-1] < k_max:
+        path.append(min(path[-1] * 1.3, path[-1] + 0.25 / H))
+    return np.unique(np.concatenate([np.array(path[:-1]), ks[ks > 0]]))
+
+
+def _track(pencil: Pencil, base: WaveBase, path: np.ndarray, lam1: complex, lam2: complex
+           ) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The surface mode along ``path`` by shift-invert, predicted by the long-wave expansion,
+    then by quadratic extrapolation of the last three points."""
+    lams: list[complex] = []
+    vecs: list[np.ndarray] = []
+    q = None
+    for i, k in enumerate(path):
+        if i < 3:
+            guess = lam1 * k + lam2 * k * k if i == 0 else lams[-1] + (lams[-1] - (lams[-2] if i > 1 else 0.0)) * (
+                (k - path[i - 1]) / (path[i - 1] - (path[i - 2] if i > 1 else 0.0)))
+        else:
+            k0, k1, k2 = path[i - 3:i]
+            l0, l1, l2 = lams[-3:]
+            guess = (l0 * (k - k1) * (k - k2) / ((k0 - k1) * (k0 - k2)) + l1 * (k - k0) * (k - k2) / ((k1 - k0) * (k1 - k2))
+                     + l2 * (k - k0) * (k - k1) / ((k2 - k0) * (k2 - k1)))
+        lam, q = pencil.refine_mode(float(k), complex(guess), q)
+        lams.append(lam)
+        vecs.append(q)
+    return np.array(lams), vecs
+
+
+def dispersion(
+    material: Material | Rheology,
+    theta_deg: float,
+    H_over_d: float,
+    k: Any,
+    *,
+    rheology: str | Rheology | None = None,
+    z_top: float = 0.5,
+    surface: str | RobinBC = "neumann",
+    base: str | RobinBC = "dirichlet",
+    t0: float = T0_DEFAULT,
+    local: bool = False,
+    wave_base_state: WaveBase | None = None,
+    inertia: float | None = None,
+) -> Dispersion:
+    """The dispersion relation of the surface mode at wavenumbers ``k`` (1/d, >= 0)."""
+    ks = np.atleast_1d(check.real_array("k", k))
+    if ks.ndim != 1 or ks.size == 0 or np.any(ks < 0):
+        bad = ks[ks < 0][0] if np.any(ks < 0) else ks
+        raise ValueError(f"k = {check.show(bad)} is outside the valid range [0, inf) (wavenumbers in 1/d)")
+    wb = wave_base_state if wave_base_state is not None else wave_base(
+        material, theta_deg, H_over_d, rheology=rheology, z_top=z_top, surface=surface, base=base, local=local)
+    T0 = _check_t0(t0, wb.kind)
+    p1, p2 = _pencils(wb, T0, inertia)
+    path = _continuation_path(ks, wb.H)
+    results = []
+    for p in (p1, p2):
+        l1, l2, _ = long_wave_pencil(p)
+        results.append(_track(p, wb, path, l1, l2))
+    idx = np.searchsorted(path, ks)
+    lam_c = np.where(ks > 0, results[0][0][np.minimum(idx, path.size - 1)], 0.0)
+    lam_f = np.where(ks > 0, results[1][0][np.minimum(idx, path.size - 1)], 0.0)
+    err_abs = np.abs(lam_f - lam_c)
+    rel = np.where(ks > 0, relative_error(err_abs, np.abs(lam_f)), 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        speed = np.where(ks > 0, -lam_f.imag / np.where(ks > 0, ks, 1.0), 0.0)
+    funcs = _eigenfunctions(p2, wb, ks, [results[1][1][int(min(i, path.size - 1))] for i in idx])
+    if np.any(ks == 0):  # the long-wave limit: speed c1, rate 0
+        c1 = float((1j * long_wave_pencil(p2)[0]).real)
+        speed = np.where(ks == 0, c1, speed)
+    return Dispersion(base=wb.describe(), k=ks, growth_rate=lam_f.real, phase_speed=speed,
+                      growth_rate_errors=err_abs, error_estimate=np.asarray(rel, dtype=float), N=p2.N,
+                      eigenfunctions=funcs, t0=T0)
+
+
+def _eigenfunctions(pencil: Pencil, base: WaveBase, ks: np.ndarray, vecs: list[np.ndarray]) -> dict[str, np.ndarray]:
+    grid = pencil.grid
+    S = grid.S
+    z = np.asarray(grid.z)
+    P = base.pressure(z)
+    if base.kind == "ngf":
+        G = base.fluidity(z)[0]
+        eta_n = P / np.where(G > 0, G, np.inf)
+    elif base.kind == "local":
+        eta_n = base.mu * np.sqrt(P) / base.params["I"]
+    else:
+        eta_n = np.full_like(z, base.params["eta"])
+    out: dict[str, list[np.ndarray]] = {"u": [], "w": [], "p": [], "g": [], "h": []}
+    for k, q in zip(ks, vecs, strict=True):
+        q = q / q[-1]  # h = 1
+        u, v, N = q[:S], q[S:2 * S], q[3 * S:4 * S]
+        out["u"].append(u)
+        out["w"].append(-v)
+        out["p"].append(-N - 2j * k * eta_n * u)
+        out["g"].append(q[4 * S:5 * S] if base.kind == "ngf" else np.zeros(S, dtype=complex))
+        out["h"].append(np.array([1.0 + 0j]))
+    res = {name: np.array(v) for name, v in out.items()}
+    res["h"] = res["h"][:, 0]
+    res["z"] = z
+    return res
+
+
+# -- all modes at one k --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class WaveModes(Result):
+    """Every eigenvalue resolved at one ``k`` (dense QZ on both grids).
+
+    Headline quantity: the eigenvalues; ``error_estimate`` per eigenvalue is its relative
+    distance to the nearest eigenvalue of the coarse grid.  Eigenvalues that drift by more
+    than ``tol`` between the grids (spurious, or unresolved) are dropped; ``dropped`` counts them.
+    """
+
+    base: dict[str, Any]
+    k: float
+    eigenvalues: np.ndarray
+    error_estimate: np.ndarray
+    N: int
+    dropped: int
+    tol: float = WAVE_TOL
+    version: str = __version__
+
+    converged = True
+
+    @property
+    def message(self) -> str:
+        return f"{self.eigenvalues.size} modes resolved at k = {self.k:g}, N = {self.N} ({self.dropped} dropped)"
+
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        return dict(self.base), {"k": self.k, "N": self.N, "dropped": self.dropped,
+                                 "error_estimate": float(np.max(self.error_estimate, initial=0.0))}, {
+            "growth_rate": self.eigenvalues.real, "frequency": self.eigenvalues.imag}
+
+
+def resolved_modes(coarse: np.ndarray, fine: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """The eigenvalues of ``fine`` with one of ``coarse`` within ``tol`` relative (scale ``max(|lambda|, 1e-3)``)."""
+    if coarse.size == 0 or fine.size == 0:
+        return fine[:0], np.zeros(0)
+    dist = np.min(np.abs(fine[:, None] - coarse[None, :]), axis=1)
+    rel = dist / np.maximum(np.abs(fine), 1e-3)
+    ok = rel <= tol
+    return fine[ok], rel[ok]
+
+
+def wave_modes(wb: WaveBase, k: float, *, t0: float = T0_DEFAULT, tol: float = WAVE_TOL,
+               inertia: float | None = None) -> WaveModes:
+    """All resolved modes at wavenumber ``k`` (module docstring)."""
+    k = check.nonnegative("k", k)
+    T0 = _check_t0(t0, wb.kind)
+    p1, p2 = _pencils(wb, T0, inertia)
+    lc, _ = p1.eigenvalues(k)
+    lf, _ = p2.eigenvalues(k)
+    good, rel = resolved_modes(lc, lf, tol)
+    return WaveModes(base=wb.describe(), k=k, eigenvalues=good, error_estimate=rel, N=p2.N,
+                     dropped=int(lf.size - good.size), tol=tol)
+
+
+# -- thresholds ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class NewtonianThreshold(Result):
+    """Benjamin--Yih threshold of a Newtonian film found by the eigen-solver: ``c2(Re_c) = 0``.
+
+    Headline quantity: ``Re_c`` (``Re = U_mean h / nu``); ``error_estimate`` its relative
+    change between the two grids.  ``c1_over_mean_velocity`` is the long-wave speed at ``Re_c``.
+    """
+
+    theta_deg: np.ndarray
+    Re_c: np.ndarray
+    Fr_c_cos: np.ndarray
+    c1_over_mean_velocity: np.ndarray
+    error_estimate: np.ndarray
+    N: int
+    version: str = __version__
+
+    converged = True
+
+    @property
+    def message(self) -> str:
+        return f"Re_c at {self.theta_deg.size} angles (Newtonian film), N = {self.N}"
+
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        return {}, {"N": self.N, "error_estimate": float(np.max(self.error_estimate))}, {
+            "theta_deg": self.theta_deg, "Re_c": self.Re_c, "Fr_c_cos": self.Fr_c_cos,
+            "c1_over_mean_velocity": self.c1_over_mean_velocity}
+
+
+def _newtonian_c2(theta: float, Re: float, n: int) -> tuple[float, float]:
+    # H = 1, phi = 1: U_mean = sin theta / (3 eta), Re = U_mean / eta = sin theta / (3 eta^2)
+    eta = math.sqrt(math.sin(math.radians(theta)) / (3.0 * Re))
+    wb = newtonian_base(theta, 1.0, eta, n=n)
+    l1, l2, _ = long_wave_pencil(Pencil(wb, wb.grid))
+    return float(l2.real), float((1j * l1).real) / wb.mean_velocity()
+
+
+def newtonian_threshold(theta_deg: Any) -> NewtonianThreshold:
+    """``Re_c(theta)`` of a Newtonian film by the wave eigen-solver (the Benjamin--Yih check).
+
+    The root of ``c2(Re)`` is bracketed by doubling from ``Re = 1e-3`` (no closed form is
+    assumed) and found by Brent's method on two grids (n = 16 and 24).
+    """
+    thetas = np.atleast_1d(check.real_array("theta_deg", theta_deg))
+    Re_c, c1s, errs = [], [], []
+    for th in thetas:
+        th = check.angle_deg("theta_deg", th)
+        roots = []
+        for n in (16, 24):
+            lo = 1e-3
+            hi = 2e-3
+            while _newtonian_c2(th, hi, n)[0] < 0:
+                lo, hi = hi, 2.0 * hi
+                if hi > 1e8:
+                    raise ConvergenceError(f"no Benjamin-Yih threshold below Re = 1e8 at theta_deg = {th!r}")
+            roots.append(brentq(lambda r, n=n, th=th: _newtonian_c2(th, r, n)[0], lo, hi, xtol=1e-300, rtol=1e-14))
+        Re_c.append(roots[1])
+        errs.append(abs(roots[1] - roots[0]) / roots[1])
+        c1s.append(_newtonian_c2(th, roots[1], 24)[1])
+    Re = np.array(Re_c)
+    # Fr^2 = U_mean^2 / (G h cos) = Re sin / (3 cos) for the film
+    Fr = np.sqrt(Re * np.tan(np.radians(thetas)) / 3.0)
+    return NewtonianThreshold(theta_deg=thetas, Re_c=Re, Fr_c_cos=Fr, c1_over_mean_velocity=np.array(c1s),
+                              error_estimate=np.array(errs), N=24)
+
+
+@dataclass(frozen=True)
+class WaveThreshold(Result):
+    """The long-wave threshold at each angle: every neutral thickness and the critical one.
+
+    At each angle the sign of ``c2(H)`` is scanned on ``scan_points`` thicknesses between
+    ``H_stop`` (NGF; ``H_min`` for the local law) and ``H_max``, every sign change is refined
+    by Brent's method on the fine grid (``neutral_H_over_d``, ascending), and ``H_c`` is the
+    last one when ``c2 > 0`` from there up to ``H_max`` (NaN when the layer is stable at
+    ``H_max``, ``H_low`` when unstable all through).  Headline quantity: ``H_c``;
+    ``error_estimate`` its relative change between the coarse and the fine grid.
+
+    Attributes
+    ----------
+    theta_deg, hstop_over_d, H_c_over_d, Fr_c, Fr_c_cos : ndarray
+        ``Fr_c = U_mean/sqrt(G H_c)``, ``Fr_c_cos = U_mean/sqrt(G H_c cos theta)``.
+    neutral_H_over_d : tuple of ndarray
+        Per angle, every neutral thickness found (ascending).
+    H_max : float
+    local : bool
+    t0 : float
+    """
+
+    theta_deg: np.ndarray
+    hstop_over_d: np.ndarray
+    H_c_over_d: np.ndarray
+    Fr_c: np.ndarray
+    Fr_c_cos: np.ndarray
+    neutral_H_over_d: tuple[np.ndarray, ...]
+    error_estimate: np.ndarray
+    N: int
+    H_max: float
+    local: bool
+    t0: float
+    version: str = __version__
+
+    converged = True
+
+    @property
+    def message(self) -> str:
+        return (f"long-wave threshold at {self.theta_deg.size} angles ({'local mu(I)' if self.local else 'NGF'}, "
+                f"t0 = {self.t0:g} sqrt(d/G)), H <= {self.H_max:g} d, N = {self.N}")
+
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        scalars = {"N": self.N, "error_estimate": float(np.nanmax(self.error_estimate, initial=0.0)),
+                   "neutral_H_over_d": [v.tolist() for v in self.neutral_H_over_d]}
+        cols = {"theta_deg": self.theta_deg, "hstop_over_d": self.hstop_over_d, "H_c_over_d": self.H_c_over_d,
+                "Fr_c": self.Fr_c, "Fr_c_cos": self.Fr_c_cos}
+        return {"H_max": self.H_max, "local": self.local, "t0": self.t0}, scalars, cols
+
+
+def _c2_at(material: Material | Rheology, rheology: str | Rheology | None, theta: float, H: float, z_top: float,
+           surface: str | RobinBC, base: str | RobinBC, local: bool, t0: float, fine: bool
+           ) -> tuple[float, WaveBase]:
+    wb = wave_base(material, theta, H, rheology=rheology, z_top=z_top, surface=surface, base=base, local=local)
+    grid = wb.grid.refined(1.5) if fine else wb.grid
+    l1, l2, _ = long_wave_pencil(Pencil(wb, grid, t0=t0))
+    return float(l2.real), wb
+
+
+def wave_threshold(
+    material: Material | Rheology,
+    theta_deg: Any,
+    *,
+    rheology: str | Rheology | None = None,
+    z_top: float = 0.5,
+    surface: str | RobinBC = "neumann",
+    base: str | RobinBC = "dirichlet",
+    t0: float = T0_DEFAULT,
+    local: bool = False,
+    H_max: float = 200.0,
+    H_min: float = 1.0,
+    scan_points: int = 14,
+) -> WaveThreshold:
+    """Neutral thicknesses and the critical thickness ``H_c(theta)`` of long waves (see :class:`WaveThreshold`).
+
+    The scan is geometric in ``H - H_low`` (``H_low = H_stop`` for NGF, ``H_min`` for the local
+    law), so it resolves the onset region as well as tall layers.  A neutral thickness
+    between two scan points of the same sign (an unstable band narrower than the scan) is
+    missed: ``scan_points`` sets that resolution.
+    """
+    thetas = np.atleast_1d(check.real_array("theta_deg", theta_deg))
+    H_max = check.in_range("H_max", H_max, *check.H_OVER_D_RANGE)
+    H_min = check.in_range("H_min", H_min, *check.H_OVER_D_RANGE)
+    scan_points = check.integer("scan_points", scan_points, 4, 200)
+    rh = resolve_rheology(material, rheology)
+    T0 = 0.0 if local else check.in_range("t0", t0, 0.0, 1e6)
+    out_hs, out_Hc, out_Fr, out_Frc, out_err, neutral = [], [], [], [], [], []
+    N = 0
+    for th in thetas:
+        th = check.angle_deg("theta_deg", th)
+        hs = 0.0 if local else float(rh.hstop(th))
+        lo_H = H_min if local else hs
+        if not H_max > lo_H:
+            raise ValueError(f"H_max = {H_max!r} must exceed H_stop = {lo_H:.6g} at theta_deg = {th!r}")
+        span = H_max - lo_H
+        Hs = lo_H + span * np.geomspace(1e-3, 1.0, scan_points)
+        if local:
+            Hs = np.concatenate([[lo_H], Hs])
+
+        def c2(H: float, fine: bool = True, th: float = th) -> float:
+            return _c2_at(rh, None, th, H, z_top, surface, base, local, T0, fine)[0]
+
+        vals = np.array([c2(float(H), False) for H in Hs])
+        roots, errs = [], []
+        for i in np.flatnonzero(np.sign(vals[:-1]) != np.sign(vals[1:])):
+            a, b = float(Hs[i]), float(Hs[i + 1])
+            coarse = brentq(lambda H: c2(H, False), a, b, xtol=1e-12 * b, rtol=1e-12)
+            try:
+                fine = brentq(c2, a, b, xtol=1e-12 * b, rtol=1e-12)
+            except ValueError:  # the fine grid moved the root out of the coarse bracket: unresolved
+                fine = coarse
+                errs.append(math.inf)
+            else:
+                errs.append(abs(fine - coarse) / fine)
+            roots.append(fine)
+        neutral.append(np.array(roots))
+        if vals[-1] > 0:
+            H_c = roots[-1] if roots else float(Hs[0])
+            e = errs[-1] if roots else 0.0
+            _, wb = _c2_at(rh, None, th, H_c, z_top, surface, base, local, T0, True) if H_c > lo_H else (0.0, None)
+            ub = wb.mean_velocity() if wb is not None else 0.0
+            N = max(N, int(wb.grid.refined(1.5).N) if wb is not None else 0)
+            out_Hc.append(H_c)
+            out_Fr.append(ub / math.sqrt(H_c))
+            out_Frc.append(ub / math.sqrt(H_c * math.cos(math.radians(th))))
+            out_err.append(e)
+        else:
+            out_Hc.append(math.nan)
+            out_Fr.append(math.nan)
+            out_Frc.append(math.nan)
+            out_err.append(math.nan)
+        out_hs.append(hs)
+    return WaveThreshold(theta_deg=thetas, hstop_over_d=np.array(out_hs), H_c_over_d=np.array(out_Hc),
+                         Fr_c=np.array(out_Fr), Fr_c_cos=np.array(out_Frc), neutral_H_over_d=tuple(neutral),
+                         error_estimate=np.array(out_err), N=N, H_max=H_max, local=local, t0=T0)

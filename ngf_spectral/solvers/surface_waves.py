@@ -1,0 +1,497 @@
+"""Inertial free-surface linear stability of a steady layer on an incline (issue 22).
+
+The flow
+--------
+Lengths in ``d``, velocities in ``sqrt(G d)``, time in ``sqrt(d/G)``, stresses in
+``rho_s G d``; ``x`` downslope, ``z`` the depth below the free surface (0 at the
+surface, ``H`` at the base, as everywhere in the toolkit).  With ``rho = phi rho_s``::
+
+    phi (u_t + u . grad u) = -grad p + div sigma' + phi (sin theta, cos theta),   div u = 0,
+
+and one of three closures of the deviatoric stress ``sigma'``:
+
+``"ngf"``
+    ``sigma' = 2 (p/g) D`` with the fluidity ``g`` obeying the unified equation
+    (docs/design.md, section 1) with ``mu = gammadot/g`` and ``p`` dynamic and ``g``
+    advected: ``T0 (g_t + u . grad g) = A^2 lap g + k(mu) g (I_loc(mu) - I)``,
+    ``I = gammadot/sqrt(p)``, ``T0 = t0/sqrt(d/G)``.
+``"local"``
+    Jop's local law ``sigma' = 2 mu(I) p D / gammadot`` (no fluidity).
+``"newtonian"``
+    ``sigma' = 2 eta D`` with a constant viscosity (the verification film).
+
+The base state is the steady flow ``U(z)``, ``P = phi cos theta (z + z_top)``,
+``tau = -tan theta P``; the free surface carries the weight of the ``z_top``
+overburden, a fixed traction vector ``(tan theta, 1) P_top`` that the waves do not
+perturb (docs/design.md, section 8).
+
+The linear problem
+------------------
+Perturbations ``~ exp(i k x + lambda t)`` of ``(u, v, p, g)`` (``v`` the velocity
+along ``+z``, i.e. into the layer) and of the surface height ``h`` (surface at
+``z = -h``).  With ``T`` the perturbation of the shear stress ``sigma'_xz``, ``N`` that of
+the total normal stress ``-p + sigma'_zz``, ``E = u_z + i k v`` the perturbation of
+the strain (``gammadot' = -E`` since ``U_z < 0``) and ``eta_n`` the viscosity of
+the normal stresses, the first-order system is ::
+
+    v_z = -i k u
+    u_z = E - i k v,                E = e_T T + e_p p + e_g g,   p = -N - 2 i k eta_n u
+    T_z = phi_i (lambda + i k U) u + phi_i U_z v - i k N + 4 k^2 eta_n u
+    N_z = phi_i (lambda + i k U) v - i k T
+    g_z = w
+    A^2 w_z = T0 (lambda + i k U) g + T0 G_z v + A^2 k^2 g - F'
+
+with ``phi_i`` the inertial density (``phi``; 0 for the quasi-static limit) and ``F'`` the
+linearised source ``k(mu) g (I_loc(mu) - I)`` (:func:`fluidity_source_coefficients`).
+Boundary conditions: at the base ``u = v = 0`` and the problem's fluidity condition;
+at the displaced surface ::
+
+    T(0) = -h (phi sin theta - i k P_top),      N(0) = -h (phi cos theta - i k tan theta P_top),
+    lambda h + i k U(0) h + v(0) = 0,           c_g (g - h G_z) - c_n (w - h G_zz) = 0 at z = 0,
+
+(the kinematic condition and the base-state gradient terms of the Taylor shift to
+``z = -h``).  ``symbolic/surface_waves.py`` derives the same rows from the full
+equations with SymPy and the tests compare them with these matrices.
+
+The discretisation
+------------------
+Each equation ``f_z = RHS`` is collocated as ``f_y = z_y RHS`` on the pieces of the
+steady solver's grid (rectangular collocation: ``n_j`` first-kind points per piece for
+``n_j + 1`` nodal values), the boundary conditions and the continuity of every field
+across interfaces are extra rows, and the unknown ``h`` closes the system: ``A q =
+lambda B q`` with ``B`` singular (the rows without ``lambda``).  The ``"sqrt"`` map
+keeps ``z_y/sqrt(P)`` finite, so the local law converges spectrally at ``z_top = 0``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+
+from ngf_spectral import validation as check
+from ngf_spectral.errors import ConvergenceError
+from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC
+from ngf_spectral.model.rheology import Rheology
+from ngf_spectral.spectral.grid import DepthMap, LayerGrid
+from ngf_spectral.spectral.piecewise import PiecewiseChebyshev
+
+__all__ = ["WaveBase", "newtonian_base", "ngf_base", "local_base", "assemble", "Pencil", "long_wave_coefficients",
+           "long_wave_pencil", "fluidity_source_coefficients", "rheology_derivative", "FIELDS"]
+
+#: The unknown fields of the first-order system, in the order of the unknown vector.
+FIELDS: tuple[str, ...] = ("u", "v", "T", "N", "g", "w")
+
+
+def rheology_derivative(f: Any, mu: float, lo: float, hi: float) -> float:
+    """``f'(mu)`` by the fourth-order central difference, with a step inside ``(lo, hi)``.
+
+    The rheology interface gives ``I_loc`` and ``k`` only (a user's class as well);
+    the step ``1e-3`` of the distance to the ends balances truncation (``h^4``) and
+    rounding (``eps/h``): about 1e-11 relative for the built-in laws (tested against
+    their closed forms).
+    """
+    span = min(mu - lo, hi - mu) if math.isfinite(hi) else mu - lo
+    h = 1e-3 * min(span, max(abs(mu), 1e-3))
+    vals = [float(np.asarray(f(mu + s * h))) for s in (-2.0, -1.0, 1.0, 2.0)]
+    return (vals[0] - 8.0 * vals[1] + 8.0 * vals[2] - vals[3]) / (12.0 * h)
+
+
+@dataclass(frozen=True)
+class WaveBase:
+    """The base state and closure of a wave problem, as functions of depth.
+
+    Build it with :func:`newtonian_base`, :func:`ngf_base` or :func:`local_base`.
+    All quantities are in the units of the module docstring.
+
+    Attributes
+    ----------
+    kind : {"newtonian", "ngf", "local"}
+    theta_deg, H, z_top, phi : float
+    grid : LayerGrid
+        The grid of the base state (the steady solver's for NGF); the eigenproblem is
+        posed on it and on its 1.5x refinement.
+    surface, base : RobinBC
+        Fluidity conditions (NGF only).
+    params : dict
+        Closure constants: ``eta`` (Newtonian); ``A, k, I_loc, xi`` (NGF); ``I, mu_I`` (local).
+    base_g, base_w : ndarray or None
+        The NGF base state's nodal ``g`` and ``g_z`` on ``grid``.
+    """
+
+    kind: str
+    theta_deg: float
+    H: float
+    z_top: float
+    phi: float
+    grid: LayerGrid
+    surface: RobinBC = NEUMANN
+    base: RobinBC = DIRICHLET
+    params: dict[str, float] = field(default_factory=dict)
+    base_g: np.ndarray | None = None
+    base_w: np.ndarray | None = None
+    problem: FluidityProblem | None = None
+
+    @property
+    def mu(self) -> float:
+        return math.tan(math.radians(self.theta_deg))
+
+    @property
+    def P_top(self) -> float:
+        return self.phi * math.cos(math.radians(self.theta_deg)) * self.z_top
+
+    def pressure(self, z: np.ndarray) -> np.ndarray:
+        return self.phi * math.cos(math.radians(self.theta_deg)) * (np.asarray(z, dtype=float) + self.z_top)
+
+    # -- the base flow at any depths ---------------------------------------------------
+    def fluidity(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``G, G_z, G_zz`` at depths ``z`` (NGF; G_zz from the steady equation)."""
+        assert self.base_g is not None and self.base_w is not None and self.problem is not None
+        z = np.atleast_1d(np.asarray(z, dtype=float))
+        G = self.grid.evaluate(self.base_g, z)
+        Gz = self.grid.evaluate(self.base_w, z)
+        s = np.sqrt(z + self.z_top)
+        pr = self.problem
+        f = pr.local.value(G, s) if pr.local is not None else pr.a * G - pr.b * G * G / s
+        return G, Gz, -np.asarray(f, dtype=float)
+
+    def velocity(self, z: np.ndarray) -> np.ndarray:
+        """``U(z)`` (no slip at the base)."""
+        z = np.atleast_1d(np.asarray(z, dtype=float))
+        c = math.cos(math.radians(self.theta_deg))
+        if self.kind == "newtonian":
+            return self.phi * math.sin(math.radians(self.theta_deg)) / (2 * self.params["eta"]) * (
+                (self.H + self.z_top) ** 2 - (z + self.z_top) ** 2)
+        if self.kind == "local":
+            return self.params["I"] * math.sqrt(self.phi * c) * (2.0 / 3.0) * (
+                (self.H + self.z_top) ** 1.5 - (z + self.z_top) ** 1.5)
+        assert self.base_g is not None
+        U = self.mu * self.grid.integral_to_base(self.base_g)
+        return self.grid.evaluate(U, z)
+
+    def shear(self, z: np.ndarray) -> np.ndarray:
+        """``U_z`` (negative: the velocity grows towards the surface)."""
+        z = np.atleast_1d(np.asarray(z, dtype=float))
+        if self.kind == "newtonian":
+            return -self.phi * math.sin(math.radians(self.theta_deg)) / self.params["eta"] * (z + self.z_top)
+        if self.kind == "local":
+            return -self.params["I"] * np.sqrt(self.pressure(z))
+        return -self.mu * self.fluidity(z)[0]
+
+    def flux(self) -> float:
+        """``int_0^H U dz`` (= mean velocity times H)."""
+        w = self.grid.quadrature_weights
+        return float(w @ self.velocity(self.grid.z))
+
+    def mean_velocity(self) -> float:
+        return self.flux() / self.H
+
+    def describe(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"kind": self.kind, "theta_deg": self.theta_deg, "H_over_d": self.H,
+                               "z_top": self.z_top, "phi": self.phi}
+        if self.kind == "ngf":
+            out.update(surface=self.surface.name, base=self.base.name)
+        out.update({k: v for k, v in self.params.items() if k in ("eta", "A")})
+        return out
+
+
+def _single_piece_grid(H: float, z_top: float, n: int, coordinate: str) -> LayerGrid:
+    return LayerGrid(PiecewiseChebyshev([0.0, 1.0], n), DepthMap(H, z_top, coordinate))
+
+
+def newtonian_base(theta_deg: float, H: float, eta: float, *, phi: float = 1.0, n: int = 24) -> WaveBase:
+    """A Newtonian film of viscosity ``eta`` (semi-parabolic ``U``; ``Re = U_mean H phi/eta``)."""
+    theta = check.in_range("theta_deg", theta_deg, 0.0, 90.0, lo_open=True, hi_open=True)
+    H = check.positive("H", H)
+    eta = check.positive("eta", eta)
+    return WaveBase("newtonian", theta, H, 0.0, check.positive("phi", phi),
+                    _single_piece_grid(H, 0.0, n, "linear"), params={"eta": eta})
+
+
+def local_base(rheology: Rheology, theta_deg: float, H: float, *, z_top: float = 0.5, n: int = 24) -> WaveBase:
+    """The Bagnold flow of the local law ``mu(I)`` of ``rheology`` (``I = I_loc(tan theta)`` uniform).
+
+    The sqrt map makes ``U`` (``~ (z + z_top)^(3/2)``) a polynomial, so ``n = 24`` is ample.
+    """
+    theta = check.angle_deg("theta_deg", theta_deg)
+    mu = math.tan(math.radians(theta))
+    lo, hi = rheology.theta_range_deg
+    if not lo < theta < hi:
+        raise ValueError(f"theta_deg = {theta!r} is outside the flowing range ({lo:.6g}, {hi:.6g}) deg of the "
+                         f"local {rheology.name} law")
+    I = float(rheology.I_loc(mu))
+    dI = rheology_derivative(rheology.I_loc, mu, rheology.mu_min, rheology.mu_max)
+    return WaveBase("local", theta, check.positive("H", H), check.nonnegative("z_top", z_top),
+                    rheology.material.phi, _single_piece_grid(H, z_top, n, "sqrt"),
+                    params={"I": I, "mu_I": 1.0 / dI})
+
+
+def ngf_base(rheology: Rheology, theta_deg: float, problem: FluidityProblem, grid: LayerGrid,
+             g: np.ndarray, w: np.ndarray) -> WaveBase:
+    """The NGF base state from the steady solver's state (nodal ``g``, ``g_z`` on ``grid``)."""
+    theta = check.angle_deg("theta_deg", theta_deg)
+    if problem.z_top <= 0.0:
+        raise ValueError("z_top = 0 is not supported for the NGF wave problem: the viscosity p/g vanishes "
+                         "linearly at the surface (a log-singular shear mode); use z_top > 0 (default 0.5) "
+                         "or --local for the exact surface")
+    mu = math.tan(math.radians(theta))
+    k = float(rheology.k(mu))
+    I_loc = float(rheology.I_loc(mu))
+    dk = rheology_derivative(rheology.k, mu, rheology.mu_min, rheology.mu_max)
+    dI = rheology_derivative(rheology.I_loc, mu, rheology.mu_min, rheology.mu_max)
+    return WaveBase("ngf", theta, problem.H, problem.z_top, rheology.material.phi, grid,
+                    surface=problem.surface, base=problem.base,
+                    params={"A": rheology.material.A, "k": k, "I_loc": I_loc, "dk": dk, "dI_loc": dI},
+                    base_g=np.asarray(g, dtype=float), base_w=np.asarray(w, dtype=float), problem=problem)
+
+
+# -- the operator --------------------------------------------------------------------------
+def _coefficients(base: WaveBase, grid: LayerGrid) -> dict[str, np.ndarray]:
+    """The z_y-weighted coefficients of the first-order system at the collocation points."""
+    z = np.asarray(grid.z_t)
+    zy = np.asarray(grid.zy_t)
+    P = base.pressure(z)
+    mu = base.mu
+    out: dict[str, np.ndarray] = {"zy": zy, "U": base.velocity(z), "Uz": base.shear(z)}
+    if base.kind == "newtonian":
+        eta = base.params["eta"]
+        out.update(eta_n=np.full_like(z, eta), zy_eT=zy / eta, zy_ep=np.zeros_like(z), zy_eg=np.zeros_like(z))
+    elif base.kind == "local":
+        I, mu_I = base.params["I"], base.params["mu_I"]
+        c = math.sqrt(base.phi * math.cos(math.radians(base.theta_deg)))
+        zy_rsq = np.asarray(grid.zy_rsq_t)  # z_y / sqrt(z + z_top), finite on the sqrt map
+        zy_inv_eta_s = zy_rsq / (mu_I * c)  # eta_s = mu_I sqrt(P)
+        out.update(eta_n=mu * np.sqrt(P) / I, zy_eT=zy_inv_eta_s, zy_ep=(mu - 0.5 * mu_I * I) * zy_inv_eta_s,
+                   zy_eg=np.zeros_like(z))
+    else:
+        G, Gz, _ = base.fluidity(z)
+        out.update(eta_n=P / np.where(G > 0, G, np.inf), zy_eT=zy * G / P, zy_ep=zy * mu * G / P,
+                   zy_eg=np.full_like(z, -mu) * zy, G=G, Gz=Gz, P=P)
+    return out
+
+
+def fluidity_source_coefficients(base: WaveBase, G: np.ndarray, P: np.ndarray) -> dict[str, np.ndarray]:
+    """``F' = c_E E + c_g g + c_p p`` of the source ``F = k(mu) g (I_loc(mu) - I)``.
+
+    ``mu' = (gammadot' - mu g)/G``, ``gammadot' = -E``, ``I' = gammadot'/sqrt(P) - mu G p/(2 P^(3/2))``,
+    ``F_mu = G xi`` with ``xi = k'(I_loc - I) + k I_loc'``: the ``1/G`` of ``mu'`` cancels (G = 0 at a
+    Dirichlet base is harmless).
+    """
+    pr = base.params
+    mu = base.mu
+    I0 = mu * G / np.sqrt(P)
+    xi = pr["dk"] * (pr["I_loc"] - I0) + pr["k"] * pr["dI_loc"]
+    return {"E": -xi + pr["k"] * G / np.sqrt(P), "g": -xi * mu + pr["k"] * (pr["I_loc"] - I0),
+            "p": pr["k"] * mu * G * G / (2.0 * P ** 1.5)}
+
+
+def assemble(base: WaveBase, grid: LayerGrid, k: float, *, t0: float = 1.0, inertia: float | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of ``A q = lambda B q`` at wavenumber ``k`` (units 1/d) on ``grid``.
+
+    ``q`` holds the nodal values of the fields (:data:`FIELDS`: u, v, T, N, and g, w for
+    NGF) piece after piece, then ``h``.  ``t0`` is ``T0 = t0/sqrt(d/G)`` (0: the fluidity
+    slaved); ``inertia`` the density of the acceleration terms (default ``phi``; 0 is the
+    quasi-static limit).
+    """
+    ngf = base.kind == "ngf"
+    m = 6 if ngf else 4
+    S, R = grid.S, grid.P.shape[0]
+    Pm, PD = np.asarray(grid.P), np.asarray(grid.PD)
+    n_unk = m * S + 1
+    A = np.zeros((n_unk, n_unk), dtype=complex)
+    B = np.zeros((n_unk, n_unk), dtype=complex)
+    c = _coefficients(base, grid)
+    zy = c["zy"]
+    phi_i = base.phi if inertia is None else float(inertia)
+    ik = 1j * k
+    iu, iv, iT, iN, ig, iw = (slice(j * S, (j + 1) * S) for j in range(6))
+
+    def put(M: np.ndarray, row: int, col: slice, coef: np.ndarray | complex, op: np.ndarray = Pm) -> None:
+        M[row * R:(row + 1) * R, col] += np.asarray(coef)[:, None] * op if np.ndim(coef) else coef * op
+
+    def zeros() -> np.ndarray:
+        return np.zeros(R)
+
+    # row 0: v_y = z_y (-i k u)
+    put(A, 0, iv, 1.0, PD)
+    put(A, 0, iu, ik * zy)
+    # row 1: u_y = z_y (e_T T + e_p p + e_g g - i k v), p = -N - 2 i k eta_n u
+    put(A, 1, iu, 1.0, PD)
+    put(A, 1, iT, -c["zy_eT"])
+    put(A, 1, iN, c["zy_ep"])
+    put(A, 1, iu, c["zy_ep"] * 2 * ik * c["eta_n"])
+    put(A, 1, iv, ik * zy)
+    # row 2: T_y = z_y (phi_i (lambda + i k U) u + phi_i U_z v - i k N + 4 k^2 eta_n u)
+    put(A, 2, iT, 1.0, PD)
+    put(A, 2, iu, -zy * (phi_i * ik * c["U"] + 4 * k * k * c["eta_n"]))
+    put(A, 2, iv, -zy * phi_i * c["Uz"])
+    put(A, 2, iN, ik * zy)
+    put(B, 2, iu, zy * phi_i)
+    # row 3: N_y = z_y (phi_i (lambda + i k U) v - i k T)
+    put(A, 3, iN, 1.0, PD)
+    put(A, 3, iv, -zy * phi_i * ik * c["U"])
+    put(A, 3, iT, ik * zy)
+    put(B, 3, iv, zy * phi_i)
+    if ngf:
+        T0 = float(t0)
+        A2 = base.params["A"] ** 2
+        put(A, 1, ig, -c["zy_eg"])
+        # row 4: g_y = z_y w
+        put(A, 4, ig, 1.0, PD)
+        put(A, 4, iw, -zy)
+        # row 5: A^2 w_y = z_y (T0 (lambda + i k U) g + T0 G_z v + A^2 k^2 g - F')
+        src = fluidity_source_coefficients(base, c["G"], c["P"])
+        # E = e_T T + e_p p + e_g g with p = -N - 2 i k eta_n u (the z_y factor is in the e's)
+        eT, ep, eg = c["zy_eT"], c["zy_ep"], c["zy_eg"]
+        put(A, 5, iw, A2, PD)
+        put(A, 5, ig, -zy * (T0 * ik * c["U"] + A2 * k * k) + src["E"] * eg + zy * src["g"])
+        put(A, 5, iv, -zy * T0 * c["Gz"])
+        put(A, 5, iT, src["E"] * eT)
+        put(A, 5, iN, -(src["E"] * ep + zy * src["p"]))
+        put(A, 5, iu, -(src["E"] * ep + zy * src["p"]) * 2 * ik * c["eta_n"])
+        put(B, 5, ig, zy * T0)
+    # constraints: continuity of every field across interfaces, then the boundary rows
+    row = m * R
+    offs = grid.basis.offsets
+    for j in range(len(grid.pieces) - 1):
+        i_end, i_start = offs[j + 1] - 1, offs[j + 1]
+        for f in range(m):
+            A[row, f * S + i_end], A[row, f * S + i_start] = 1.0, -1.0
+            row += 1
+    s0, sH, ih = 0, S - 1, m * S
+    th = math.radians(base.theta_deg)
+    # base: u = v = 0 (and the fluidity condition, c_g g + c_n dg/dn = 0, outward normal +z)
+    A[row, iu.start + sH] = 1.0
+    A[row + 1, iv.start + sH] = 1.0
+    row += 2
+    if ngf:
+        cg, cn = base.base.coefficients
+        A[row, ig.start + sH], A[row, iw.start + sH] = cg, cn
+        row += 1
+        # surface: c_g (g - h G_z) + c_n (-(w - h G_zz)) = 0 (outward normal -z), at the displaced surface
+        _, Gz0, Gzz0 = base.fluidity(np.array([0.0]))
+        cg, cn = base.surface.coefficients
+        A[row, ig.start + s0], A[row, iw.start + s0] = cg, -cn
+        A[row, ih] = -cg * float(Gz0[0]) + cn * float(Gzz0[0])
+        row += 1
+    # surface tractions: T(0) + h (phi sin - i k P_top) = 0, N(0) + h (phi cos - i k tan P_top) = 0
+    A[row, iT.start + s0], A[row, ih] = 1.0, base.phi * math.sin(th) - ik * base.P_top
+    A[row + 1, iN.start + s0], A[row + 1, ih] = 1.0, base.phi * math.cos(th) - ik * math.tan(th) * base.P_top
+    # kinematic: lambda h + i k U(0) h + v(0) = 0
+    U0 = float(base.velocity(np.array([0.0]))[0])
+    A[row + 2, iv.start + s0], A[row + 2, ih] = 1.0, ik * U0
+    B[row + 2, ih] = -1.0
+    assert row + 3 == n_unk
+    return A, B
+
+
+def _finite_eigen(A: np.ndarray, B: np.ndarray, vectors: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """All finite eigenvalues of the pencil, decreasing real part (B singular: the infinite ones dropped)."""
+    if vectors:
+        vals, vecs = sla.eig(A, B)
+    else:
+        vals, vecs = sla.eig(A, B, right=False), None
+    keep = np.isfinite(vals) & (np.abs(vals) < 1e12)
+    vals = vals[keep]
+    order = np.argsort(-vals.real)
+    if vecs is None:
+        return vals[order], None
+    return vals[order], vecs[:, keep][:, order]
+
+
+def long_wave_coefficients(base: WaveBase, grid: LayerGrid, *, t0: float = 1.0, inertia: float | None = None
+                           ) -> tuple[complex, complex, np.ndarray]:
+    """``(lambda_1, lambda_2, q0)`` of ``lambda = lambda_1 k + lambda_2 k^2 + O(k^3)`` on ``grid``.
+
+    A regular perturbation of the discrete eigenproblem in ``k``: ``A(k) = A0 + k A1 +
+    k^2 A2`` exactly (the rows are quadratic in ``k``; the three matrices come from
+    ``k = 0, +-1``).  At ``k = 0``, ``v = 0`` and the kinematic row is void, so ``A0``
+    has the one null vector ``q0`` with ``h = 1``: the change of the base state with
+    ``H`` (the layer made thicker by ``h``).  With ``psi`` the left null vector,
+
+        order 1:  A0 q1 = (lambda_1 B - A1) q0,  lambda_1 = psi^H A1 q0 / psi^H B q0,
+        order 2:  lambda_2 = psi^H (A1 q1 + A2 q0 - lambda_1 B q1) / psi^H B q0.
+
+    ``lambda_1 = -i c1`` (c1 the long-wave speed), ``lambda_2 = c2`` real.
+    """
+    p = Pencil(base, grid, t0=t0, inertia=inertia)
+    return _long_wave(p.A0, p.A1, p.A2, p.B, grid.N)
+
+
+def _long_wave(A0: np.ndarray, A1: np.ndarray, A2: np.ndarray, B: np.ndarray, N: int
+               ) -> tuple[complex, complex, np.ndarray]:
+    # the kinematic row r is void at k = 0 and h (column c) is free: A0 without them is regular,
+    # so one LU gives the right null vector (h = 1), the left one (psi_r = 1) and q1 (q1_h = 0)
+    n = A0.shape[0]
+    r = c = n - 1
+    keep = np.arange(n - 1)
+    M = A0[np.ix_(keep, keep)]
+    lu = sla.lu_factor(M)
+    q0 = np.empty(n, dtype=complex)
+    q0[keep] = sla.lu_solve(lu, -A0[keep, c])
+    q0[c] = 1.0
+    psi = np.empty(n, dtype=complex)
+    psi[keep] = sla.lu_solve(lu, -A0[r, keep].conj(), trans=2)
+    psi[r] = 1.0
+    resid = float(np.max(np.abs(psi.conj() @ A0)) / max(float(np.max(np.abs(A0))), 1.0))
+    if not (np.all(np.isfinite(q0)) and np.all(np.isfinite(psi)) and resid < 1e-8):
+        raise ConvergenceError(f"the k = 0 operator does not have a simple null vector (left residual {resid:.3g})",
+                               N=N)
+    den = psi.conj() @ (B @ q0)
+    lam1 = (psi.conj() @ (A1 @ q0)) / den
+    rhs = (lam1 * B - A1) @ q0
+    q1 = np.zeros(n, dtype=complex)
+    q1[keep] = sla.lu_solve(lu, rhs[keep])
+    lam2 = (psi.conj() @ (A1 @ q1 + A2 @ q0 - lam1 * (B @ q1))) / den
+    return complex(lam1), complex(lam2), q0
+
+
+class Pencil:
+    """``A(k) = A0 + k A1 + k^2 A2`` and ``B`` of one base state on one grid (assembled once)."""
+
+    def __init__(self, base: WaveBase, grid: LayerGrid, *, t0: float = 1.0, inertia: float | None = None) -> None:
+        self.base, self.grid = base, grid
+        A0, self.B = assemble(base, grid, 0.0, t0=t0, inertia=inertia)
+        Ap, _ = assemble(base, grid, 1.0, t0=t0, inertia=inertia)
+        Am, _ = assemble(base, grid, -1.0, t0=t0, inertia=inertia)
+        self.A0, self.A1, self.A2 = A0, 0.5 * (Ap - Am), 0.5 * (Ap + Am) - A0
+        self.N = grid.N
+
+    def A(self, k: float) -> np.ndarray:
+        return self.A0 + k * self.A1 + (k * k) * self.A2
+
+    def eigenvalues(self, k: float, vectors: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+        """All finite eigenvalues at ``k`` (dense QZ), decreasing real part."""
+        return _finite_eigen(self.A(k), self.B, vectors)
+
+    def refine_mode(self, k: float, guess: complex, q: np.ndarray | None = None, iterations: int = 30,
+                    rtol: float = 1e-13) -> tuple[complex, np.ndarray]:
+        """The eigenvalue nearest ``guess`` by shift-invert iteration, with its eigenvector.
+
+        One LU of ``A - sigma B`` (``sigma = guess``) and inverse iterations ``x <- (A - sigma
+        B)^-1 B x``; ``lambda = sigma + 1/nu`` from the Rayleigh-type ratio.  Stops when
+        ``lambda`` changes by less than ``rtol |lambda|``.
+        """
+        Ak = self.A(k)
+        lu = sla.lu_factor(Ak - guess * self.B)
+        x = np.ones(Ak.shape[0], dtype=complex) if q is None else np.asarray(q, dtype=complex).copy()
+        lam = complex(guess)
+        for _ in range(iterations):
+            y = sla.lu_solve(lu, self.B @ x)
+            nu = complex(np.vdot(x, y) / np.vdot(x, x))
+            x = y / np.linalg.norm(y)
+            new = guess + 1.0 / nu if nu != 0 else complex(np.inf)
+            if abs(new - lam) <= rtol * max(abs(new), 1e-300):
+                lam = new
+                break
+            lam = new
+        return lam, x
+
+
+def long_wave_pencil(pencil: Pencil) -> tuple[complex, complex, np.ndarray]:
+    """:func:`long_wave_coefficients` on an assembled :class:`Pencil`."""
+    return _long_wave(pencil.A0, pencil.A1, pencil.A2, pencil.B, pencil.N)

@@ -1,0 +1,202 @@
+"""Tests of the inertial free-surface stability (solvers/surface_waves.py, analysis/surface_waves.py).
+
+References: Benjamin--Yih (Re_c = (5/6) cot theta, long-wave speed 3 U_mean) for a
+Newtonian film; an independent Orr--Sommerfeld solver written here (stream function,
+square Chebyshev collocation with row replacement, upward coordinate); the kinematic
+speed d(U_mean H)/dH of the steady branch (a fourth-order difference of the steady
+solver's flux, or the Bagnold closed form 5/2 U_mean at z_top = 0); the fluidity-only
+spectrum of solvers/eigen.py in the quasi-static limit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from ngf_spectral.analysis import surface_waves as aw
+from ngf_spectral.analysis.incline import solve_incline
+from ngf_spectral.model.rheology import GLASS_BEADS, make_rheology
+from ngf_spectral.solvers import surface_waves as sw
+from ngf_spectral.solvers.eigen import spectrum
+
+
+# -- an independent Orr--Sommerfeld solver --------------------------------------------------
+def cheb(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Trefethen's Chebyshev differentiation matrix on [-1, 1] (points descending)."""
+    x = np.cos(np.pi * np.arange(n + 1) / n)
+    c = np.hstack([2.0, np.ones(n - 1), 2.0]) * (-1.0) ** np.arange(n + 1)
+    X = np.tile(x, (n + 1, 1)).T
+    dX = X - X.T
+    D = np.outer(c, 1.0 / c) / (dX + np.eye(n + 1))
+    D -= np.diag(D.sum(axis=1))
+    return D, x
+
+
+def orr_sommerfeld(theta_deg: float, nu: float, k: float, n: int = 20) -> np.ndarray:
+    """Eigenvalues lambda of a film of depth 1 (density 1, gravity 1) in the stream function.
+
+    ``y`` upward from the base (y = 0) to the surface (y = 1); u = psi', v = -i k psi;
+    ``(lambda + i k U)(psi'' - k^2 psi) - i k U'' psi = nu (psi'''' - 2 k^2 psi'' + k^4 psi)``;
+    at the base psi = psi' = 0; at the displaced surface (height h) the kinematic,
+    tangential (psi'' + k^2 psi + U'' h = 0) and normal stress conditions.
+    Square collocation of a fourth-order operator loses digits like n^8 eps: n = 20 resolves the
+    film (U is a quadratic) and keeps the round-off near 1e-9.
+    """
+    s, c = math.sin(math.radians(theta_deg)), math.cos(math.radians(theta_deg))
+    D, x = cheb(n)
+    y = (x + 1.0) / 2.0
+    D1 = 2.0 * D
+    D2, D3, D4 = D1 @ D1, D1 @ D1 @ D1, D1 @ D1 @ D1 @ D1
+    U = s / (2 * nu) * (2 * y - y * y)
+    Uy = s / nu * (1 - y)
+    Uyy = np.full_like(y, -s / nu)
+    I = np.eye(n + 1)
+    m = n + 2  # psi values and h
+    A = np.zeros((m, m), dtype=complex)
+    B = np.zeros((m, m), dtype=complex)
+    ik = 1j * k
+    L = D2 - k * k * I
+    A[: n + 1, : n + 1] = nu * (D4 - 2 * k * k * D2 + k**4 * I) - ik * U[:, None] * L + ik * Uyy[:, None] * I
+    B[: n + 1, : n + 1] = L
+    top, bot = 0, n  # x = 1 is the surface (y = 1), x = -1 the base
+    rows = {}
+    # base: psi = 0, psi' = 0 (replace the last two rows)
+    rows[bot] = (I[bot], 0.0, 0.0)
+    rows[bot - 1] = (D1[bot], 0.0, 0.0)
+    # surface tangential stress: psi'' + k^2 psi + U'' h = 0
+    rows[top] = (D2[top] + k * k * I[top], Uyy[top], 0.0)
+    # surface normal stress: nu (psi''' - 3 k^2 psi') - (lambda + i k U) psi' + i k U' psi - i k cos h = 0
+    rows[top + 1] = (nu * (D3[top] - 3 * k * k * D1[top]) - ik * U[top] * D1[top] + ik * Uy[top] * I[top],
+                     -ik * c, D1[top])
+    for r, (a_row, a_h, b_row) in rows.items():
+        A[r, : n + 1], A[r, n + 1] = a_row, a_h
+        B[r, :] = 0.0
+        B[r, : n + 1] = b_row
+    # kinematic: lambda h + i k U(1) h = -i k psi(1)
+    A[n + 1, : n + 1] = -ik * I[top]
+    A[n + 1, n + 1] = -ik * U[top]
+    B[n + 1, n + 1] = 1.0
+    vals = sla.eig(A, B, right=False)
+    return vals[np.isfinite(vals)]
+
+
+def _film(theta: float, Re: float) -> tuple[sw.WaveBase, float]:
+    eta = math.sqrt(math.sin(math.radians(theta)) / (3.0 * Re))
+    return sw.newtonian_base(theta, 1.0, eta), eta
+
+
+@pytest.mark.parametrize("theta", [2.0, 10.0, 45.0, 80.0])
+def test_benjamin_yih_threshold_and_speed(theta: float) -> None:
+    r = aw.newtonian_threshold(theta)
+    assert r.Re_c[0] == pytest.approx(5.0 / 6.0 / math.tan(math.radians(theta)), rel=1e-10)
+    assert r.Fr_c_cos[0] == pytest.approx(math.sqrt(5.0 / 18.0), rel=1e-10)
+    assert r.c1_over_mean_velocity[0] == pytest.approx(3.0, rel=1e-10)
+    assert r.error_estimate[0] < 1e-10
+
+
+@pytest.mark.parametrize(("theta", "re_factor", "k"), [(10.0, 2.0, 0.3), (5.0, 0.5, 1.0), (30.0, 3.0, 2.0)])
+def test_finite_k_against_orr_sommerfeld(theta: float, re_factor: float, k: float) -> None:
+    Re = re_factor * 5.0 / 6.0 / math.tan(math.radians(theta))
+    wb, eta = _film(theta, Re)
+    d = aw.dispersion(None, theta, 1.0, [k], wave_base_state=wb)  # type: ignore[arg-type]
+    lam = d.growth_rate[0] - 1j * k * d.phase_speed[0]
+    os_vals = orr_sommerfeld(theta, eta, k)
+    nearest = os_vals[np.argmin(np.abs(os_vals - lam))]
+    assert abs(nearest - lam) <= 1e-8 * abs(lam)
+    # and it is the leading (surface) mode of the independent solver too
+    assert nearest.real == pytest.approx(np.max(os_vals.real), abs=1e-10)
+
+
+@pytest.mark.parametrize("theta", [21.5, 25.0, 28.0])
+@pytest.mark.parametrize("R", [1.5, 4.0])
+def test_c1_is_the_kinematic_speed_ngf(theta: float, R: float) -> None:
+    hs = float(make_rheology("jop", GLASS_BEADS).hstop(theta))
+    lw = aw.long_wave(GLASS_BEADS, theta, R * hs)
+    assert lw.kinematic_error < 1e-8
+    assert lw.error_estimate < 1e-8
+
+
+@pytest.mark.parametrize("theta", [21.0, 26.0, 31.0])
+@pytest.mark.parametrize("H", [5.0, 60.0])
+def test_local_law_long_wave_speed_is_five_halves_at_exact_surface(theta: float, H: float) -> None:
+    lw = aw.long_wave(GLASS_BEADS, theta, H, local=True, z_top=0.0)
+    assert lw.c1 / lw.mean_velocity == pytest.approx(2.5, rel=1e-10)
+    assert lw.kinematic_error < 1e-10
+
+
+def test_leading_eigenvalue_converges_spectrally() -> None:
+    wb = aw.wave_base(GLASS_BEADS, 25.0, 20.0)
+    k = 0.05
+    d = aw.dispersion(GLASS_BEADS, 25.0, 20.0, [k])
+    lam_ref = sw.Pencil(wb, wb.grid.refined(2.0)).refine_mode(k, d.growth_rate[0] - 1j * k * d.phase_speed[0])[0]
+    errs = []
+    for f in (0.3, 0.4, 0.5, 0.6, 0.8):
+        p = sw.Pencil(wb, wb.grid.refined(f))
+        errs.append(abs(p.refine_mode(k, lam_ref)[0] - lam_ref))
+    # geometric decrease (measured 5e-7, 2e-8, 7e-10, 6e-11, 2e-13 at N = 17 ... 44)
+    assert np.all(np.diff(np.log10(errs)) < -0.7)
+    assert errs[-1] < 1e-11
+    # the estimate the dispersion reports covers the true error
+    assert abs(d.growth_rate[0] - 1j * k * d.phase_speed[0] - lam_ref) <= max(d.error_estimate[0], 1e-13) * abs(lam_ref) * 10
+
+
+def test_spurious_modes_are_filtered() -> None:
+    wb = aw.wave_base(GLASS_BEADS, 25.0, 12.0)
+    modes = aw.wave_modes(wb, 0.1)
+    assert modes.dropped > 0
+    # every reported eigenvalue is also an eigenvalue at a third, finer resolution
+    third = sw.Pencil(wb, wb.grid.refined(2.0))
+    for lam in modes.eigenvalues[:6]:
+        assert abs(third.refine_mode(0.1, lam)[0] - lam) <= 1e-5 * max(abs(lam), 1e-3)
+    # and the leading reported mode at small k is the surface mode of the long-wave expansion
+    lw = aw.long_wave(GLASS_BEADS, 25.0, 12.0)
+    k = 1e-5  # c3 k^3 ~ (c2^2/c1) k^3 must be far below c1 k: k << c1/c2
+    small = aw.wave_modes(wb, k)
+    lead = small.eigenvalues[np.argmax(small.eigenvalues.real)]
+    assert lead.imag == pytest.approx(-lw.c1 * k, rel=1e-4)
+
+
+def test_quasi_static_k0_recovers_fluidity_spectrum() -> None:
+    theta, H, t0 = 25.0, 12.0, 2.0
+    flow = solve_incline(GLASS_BEADS, theta, H)
+    ref = spectrum(flow.state.problem, flow.state, modes=3).growth_rates  # type: ignore[arg-type,union-attr]
+    wb = aw.wave_base(GLASS_BEADS, theta, H)
+    modes = aw.wave_modes(wb, 0.0, t0=t0, inertia=0.0)
+    sig = np.sort((modes.eigenvalues * t0).real)[::-1]
+    sig = sig[np.abs(sig) > 1e-8]  # the neutral h-mode of k = 0
+    assert np.allclose(sig[:3], ref, rtol=1e-8)
+
+
+@pytest.mark.parametrize(("kwargs", "flag"), [
+    ({"theta_deg": 15.0, "H_over_d": 20.0}, "theta_deg"),
+    ({"theta_deg": 40.0, "H_over_d": 20.0}, "theta_deg"),
+    ({"theta_deg": 25.0, "H_over_d": 2.0}, "H_over_d"),
+    ({"theta_deg": 25.0, "H_over_d": 20.0, "t0": -1.0}, "t0"),
+    ({"theta_deg": 25.0, "H_over_d": 20.0, "z_top": 0.0}, "z_top"),
+])
+def test_bad_input_is_one_line(kwargs: dict, flag: str) -> None:
+    with pytest.raises(ValueError) as e:
+        aw.long_wave(GLASS_BEADS, **kwargs)
+    assert flag in str(e.value) and "\n" not in str(e.value)
+
+
+def test_negative_k_is_refused() -> None:
+    with pytest.raises(ValueError, match="k = -0.1 is outside"):
+        aw.dispersion(GLASS_BEADS, 25.0, 20.0, [0.1, -0.1])
+
+
+def test_threshold_tall_layers_agree_with_the_local_law() -> None:
+    # NGF tends to the local law in tall layers (the nonlocal boundary layers shrink relative
+    # to H), so the upper neutral thickness of NGF approaches the local law's H_c
+    ngf = aw.wave_threshold(GLASS_BEADS, 22.0, H_max=100.0, scan_points=8)
+    loc = aw.wave_threshold(GLASS_BEADS, 22.0, H_max=100.0, scan_points=8, local=True)
+    assert ngf.H_c_over_d[0] == pytest.approx(loc.H_c_over_d[0], rel=0.02)
+    assert ngf.error_estimate[0] < 1e-8
+    # every reported neutral thickness is a root of c2 (checked on a third grid)
+    for H in ngf.neutral_H_over_d[0]:
+        lw_lo = aw.long_wave(GLASS_BEADS, 22.0, H * (1 - 1e-6))
+        lw_hi = aw.long_wave(GLASS_BEADS, 22.0, H * (1 + 1e-6))
+        assert lw_lo.unstable != lw_hi.unstable
