@@ -221,6 +221,7 @@ def fast_argv(cmd: str, tmp_path: Path) -> list[str]:
         "figures": ["figures", *figs],
         "flowrule": ["flowrule", "--R", "1.5", "3"],
         "hysteresis": ["hysteresis", "--theta", "24"],
+        "waves": ["waves", "--theta", "25", "--H", "10", "--long-wave"],
     }[cmd]
 
 

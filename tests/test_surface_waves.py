@@ -200,3 +200,51 @@ def test_threshold_tall_layers_agree_with_the_local_law() -> None:
         lw_lo = aw.long_wave(GLASS_BEADS, 22.0, H * (1 - 1e-6))
         lw_hi = aw.long_wave(GLASS_BEADS, 22.0, H * (1 + 1e-6))
         assert lw_lo.unstable != lw_hi.unstable
+
+
+# -- the CLI ---------------------------------------------------------------------------------
+def _cli_json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict:
+    import json
+
+    from ngf_spectral.cli.main import main
+
+    assert main(["waves", *argv, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_cli_dispersion_long_wave_newtonian(capsys: pytest.CaptureFixture[str]) -> None:
+    rec = _cli_json(capsys, "--theta", "25", "--H", "20", "--k", "0.01", "0.1")
+    assert rec["k"] == [0.01, 0.1] and len(rec["growth_rate"]) == 2 and len(rec["phase_speed"]) == 2
+    assert rec["error_estimate"] < 1e-8 and rec["N"] > 0
+    lw = _cli_json(capsys, "--theta", "25", "--H", "20", "--long-wave")
+    assert lw["c1_over_mean_velocity"] == pytest.approx(lw["kinematic_speed_over_mean_velocity"], rel=1e-8)
+    assert lw["unstable"] is (lw["c2"] > 0)
+    # the phase speed tends to c1 as k -> 0: c(0.01) lies between c1 and c(0.1)
+    c1 = lw["c1_over_mean_velocity"] * lw["mean_velocity"]
+    assert rec["phase_speed"][1] < rec["phase_speed"][0] < c1
+    nw = _cli_json(capsys, "--newtonian", "--theta", "10", "30")
+    assert nw["Re_c"] == pytest.approx([5 / 6 / math.tan(math.radians(t)) for t in (10, 30)], rel=1e-10)
+    assert nw["c1_over_mean_velocity"] == pytest.approx([3.0, 3.0], rel=1e-10)
+
+
+def test_cli_threshold_local(capsys: pytest.CaptureFixture[str]) -> None:
+    rec = _cli_json(capsys, "--theta", "25", "--threshold", "--local", "--H-max", "60")
+    assert set(rec) >= {"theta_deg", "Fr_c", "Fr_c_cos", "H_c_over_d", "neutral_H_over_d"}
+    H_c = rec["H_c_over_d"][0]
+    assert rec["neutral_H_over_d"][0][-1] == pytest.approx(H_c)
+    assert not aw.long_wave(GLASS_BEADS, 25.0, 0.99 * H_c, local=True).unstable
+    assert aw.long_wave(GLASS_BEADS, 25.0, 1.01 * H_c, local=True).unstable
+
+
+@pytest.mark.parametrize(("argv", "flag"), [
+    (["--theta", "25", "--H", "20", "--k", "-1"], "--k"),
+    (["--theta", "25", "--H", "20", "--k", "1", "--t0", "-1"], "--t0"),
+    (["--theta", "15", "--H", "20", "--long-wave"], "--theta"),
+    (["--theta", "25", "--H", "2", "--long-wave"], "--H"),
+])
+def test_cli_bad_input_exits_2(capsys: pytest.CaptureFixture[str], argv: list[str], flag: str) -> None:
+    from ngf_spectral.cli.main import main
+
+    assert main(["waves", *argv]) == 2
+    err = capsys.readouterr().err
+    assert flag in err and "Traceback" not in err and err.count("\n") == 1

@@ -97,9 +97,18 @@ def wave_base(
     return ngf_base(rh, theta, st.problem, st.mesh.grid, st.g, st.w)
 
 
+#: The coarse grid of the two-grid comparison: the base state's grid with its degrees times this
+#: (the fine grid is the base state's own).  N against 1.5 N, as the fluidity eigen-solver compares.
+COARSE_FACTOR = 2.0 / 3.0
+
+
 def _pencils(base: WaveBase, t0: float, inertia: float | None) -> tuple[Pencil, Pencil]:
-    return (Pencil(base, base.grid, t0=t0, inertia=inertia),
-            Pencil(base, base.grid.refined(1.5), t0=t0, inertia=inertia))
+    return (Pencil(base, _coarse_grid(base), t0=t0, inertia=inertia),
+            Pencil(base, base.grid, t0=t0, inertia=inertia))
+
+
+def _coarse_grid(base: WaveBase) -> Any:
+    return base.grid.refined(COARSE_FACTOR)
 
 
 def _check_t0(t0: float, kind: str) -> float:
@@ -275,12 +284,12 @@ class Dispersion(Result):
 
 
 def _continuation_path(ks: np.ndarray, H: float) -> np.ndarray:
-    """Wavenumbers from ``1e-3/H`` up to ``max(ks)`` the surface mode is continued along
-    (ratio <= 1.3, steps <= 0.25/H), with every requested ``k`` on it."""
+    """Wavenumbers from ``1e-2/H`` up to ``max(ks)`` the surface mode is continued along
+    (ratio <= 1.6, steps <= 0.5/H), with every requested ``k`` on it."""
     k_max = float(np.max(ks))
-    path = [1e-3 / H]
+    path = [1e-2 / H]
     while path[-1] < k_max:
-        path.append(min(path[-1] * 1.3, path[-1] + 0.25 / H))
+        path.append(min(path[-1] * 1.6, path[-1] + 0.5 / H))
     return np.unique(np.concatenate([np.array(path[:-1]), ks[ks > 0]]))
 
 
@@ -552,7 +561,7 @@ def _c2_at(material: Material | Rheology, rheology: str | Rheology | None, theta
            surface: str | RobinBC, base: str | RobinBC, local: bool, t0: float, fine: bool
            ) -> tuple[float, WaveBase]:
     wb = wave_base(material, theta, H, rheology=rheology, z_top=z_top, surface=surface, base=base, local=local)
-    grid = wb.grid.refined(1.5) if fine else wb.grid
+    grid = wb.grid if fine else _coarse_grid(wb)
     l1, l2, _ = long_wave_pencil(Pencil(wb, grid, t0=t0))
     return float(l2.real), wb
 
@@ -604,10 +613,16 @@ def wave_threshold(
         roots, errs = [], []
         for i in np.flatnonzero(np.sign(vals[:-1]) != np.sign(vals[1:])):
             a, b = float(Hs[i]), float(Hs[i + 1])
-            coarse = brentq(lambda H: c2(H, False), a, b, xtol=1e-12 * b, rtol=1e-12)
-            try:
-                fine = brentq(c2, a, b, xtol=1e-12 * b, rtol=1e-12)
-            except ValueError:  # the fine grid moved the root out of the coarse bracket: unresolved
+            coarse = brentq(lambda H: c2(H, False), a, b, xtol=1e-12 * b, rtol=1e-11)
+            # the fine grid's root lies within the coarse one's error: a narrow bracket, widened if not
+            fine = math.nan
+            for width in (1e-7, 1e-4, 1e-1):
+                lo_b, hi_b = max(a, coarse * (1 - width)), min(b, coarse * (1 + width))
+                f_lo, f_hi = c2(lo_b), c2(hi_b)
+                if f_lo * f_hi < 0:
+                    fine = brentq(c2, lo_b, hi_b, xtol=1e-12 * b, rtol=1e-11)
+                    break
+            if math.isnan(fine):  # the fine grid moved the root far: unresolved
                 fine = coarse
                 errs.append(math.inf)
             else:
@@ -619,7 +634,7 @@ def wave_threshold(
             e = errs[-1] if roots else 0.0
             _, wb = _c2_at(rh, None, th, H_c, z_top, surface, base, local, T0, True) if H_c > lo_H else (0.0, None)
             ub = wb.mean_velocity() if wb is not None else 0.0
-            N = max(N, int(wb.grid.refined(1.5).N) if wb is not None else 0)
+            N = max(N, int(wb.grid.N) if wb is not None else 0)
             out_Hc.append(H_c)
             out_Fr.append(ub / math.sqrt(H_c))
             out_Frc.append(ub / math.sqrt(H_c * math.cos(math.radians(th))))

@@ -15,6 +15,7 @@ from ngf_spectral.cli import (
     incline_command,
     reproduce_command,
     sweep_command,
+    waves_command,
 )
 
 COMMANDS = (
@@ -29,4 +30,5 @@ COMMANDS = (
     figures_command,
     flowrule_command,
     hysteresis_command,
+    waves_command,
 )

@@ -105,15 +105,15 @@ class WaveBase:
     """The base state and closure of a wave problem, as functions of depth.
 
     Build it with :func:`newtonian_base`, :func:`ngf_base` or :func:`local_base`.
-    All quantities are in the units of the module docstring.
+    All quantities are in the units of the module docstring.  The eigenproblem is posed on
+    ``grid`` and on a coarser copy (degrees times 2/3) for the error estimate.
 
     Attributes
     ----------
     kind : {"newtonian", "ngf", "local"}
     theta_deg, H, z_top, phi : float
     grid : LayerGrid
-        The grid of the base state (the steady solver's for NGF); the eigenproblem is
-        posed on it and on its 1.5x refinement.
+        The grid of the base state (the steady solver's for NGF).
     surface, base : RobinBC
         Fluidity conditions (NGF only).
     params : dict
@@ -202,7 +202,7 @@ def _single_piece_grid(H: float, z_top: float, n: int, coordinate: str) -> Layer
     return LayerGrid(PiecewiseChebyshev([0.0, 1.0], n), DepthMap(H, z_top, coordinate))
 
 
-def newtonian_base(theta_deg: float, H: float, eta: float, *, phi: float = 1.0, n: int = 24) -> WaveBase:
+def newtonian_base(theta_deg: float, H: float, eta: float, *, phi: float = 1.0, n: int = 30) -> WaveBase:
     """A Newtonian film of viscosity ``eta`` (semi-parabolic ``U``; ``Re = U_mean H phi/eta``)."""
     theta = check.in_range("theta_deg", theta_deg, 0.0, 90.0, lo_open=True, hi_open=True)
     H = check.positive("H", H)
@@ -211,10 +211,10 @@ def newtonian_base(theta_deg: float, H: float, eta: float, *, phi: float = 1.0, 
                     _single_piece_grid(H, 0.0, n, "linear"), params={"eta": eta})
 
 
-def local_base(rheology: Rheology, theta_deg: float, H: float, *, z_top: float = 0.5, n: int = 24) -> WaveBase:
+def local_base(rheology: Rheology, theta_deg: float, H: float, *, z_top: float = 0.5, n: int = 30) -> WaveBase:
     """The Bagnold flow of the local law ``mu(I)`` of ``rheology`` (``I = I_loc(tan theta)`` uniform).
 
-    The sqrt map makes ``U`` (``~ (z + z_top)^(3/2)``) a polynomial, so ``n = 24`` is ample.
+    The sqrt map makes ``U`` (``~ (z + z_top)^(3/2)``) a polynomial, so ``n = 30`` is ample.
     """
     theta = check.angle_deg("theta_deg", theta_deg)
     mu = math.tan(math.radians(theta))

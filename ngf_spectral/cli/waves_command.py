@@ -1,0 +1,180 @@
+"""``ngf-spectral waves``: inertial free-surface stability of the steady flow (long surface waves)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+from ngf_spectral.cli.common import (
+    add_bc_arguments,
+    add_command,
+    add_material_arguments,
+    add_output_arguments,
+    add_z_top_argument,
+    check_degrees,
+    check_outputs,
+    flat_scalars,
+    material_parameters,
+    print_json,
+    print_table,
+    record,
+    rheology_from_args,
+    rows_csv,
+    write_output,
+)
+from ngf_spectral.model.problem import parse_bc
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = add_command(
+        sub, "waves",
+        help="inertial stability of the steady flow: long surface waves (roll-wave threshold)",
+        description="Linear stability of the uniform steady flow to perturbations ~ exp(i k x + lambda t) "
+        "of velocity, pressure, fluidity and the free surface (full 2D inertial problem, NGF with dynamic "
+        "mu and p and advected fluidity). Four modes: the dispersion relation of the surface mode at "
+        "wavenumbers --k; the long-wave expansion lambda = -i c1 k + c2 k^2 (--long-wave; c2 > 0: long "
+        "waves grow); the threshold (--threshold: every neutral thickness between H_stop and --H-max, the "
+        "critical thickness H_c and Froude number); the Newtonian check (--newtonian: Benjamin-Yih Re_c). "
+        "--local replaces NGF by the local mu(I) law on its Bagnold flow. Phase speed c = -Im lambda / k "
+        "(> 0: downslope).",
+        examples=["ngf-spectral waves --theta 25 --H 20 --k 0.01 0.05 0.1 --json",
+                  "ngf-spectral waves --theta 25 --H 20 --long-wave",
+                  "ngf-spectral waves --theta 22 25 28 --threshold --json",
+                  "ngf-spectral waves --theta 25 --threshold --local --z-top 0",
+                  "ngf-spectral waves --newtonian --theta 5 10 30 --json"],
+        units="lengths (H, H_c) in d, k in 1/d, growth_rate in sqrt(G/d), phase_speed and c1 in sqrt(G d), "
+              "c2 in d sqrt(G d), t0 in sqrt(d/G); with --d-m and --G the frequency f = k c / 2 pi in Hz",
+    )
+    p.add_argument("--theta", type=float, nargs="+", required=True, metavar="DEG", help="inclination(s) in degrees")
+    p.add_argument("--H", type=float, default=None, metavar="H_OVER_D", help="layer thickness in d")
+    p.add_argument("--k", type=float, nargs="+", default=None, metavar="K", help="wavenumbers in 1/d (>= 0)")
+    p.add_argument("--long-wave", action="store_true", dest="long_wave", help="the long-wave coefficients c1, c2")
+    p.add_argument("--threshold", action="store_true", help="neutral thicknesses and H_c at each --theta")
+    p.add_argument("--newtonian", action="store_true", help="Benjamin-Yih check: Re_c of a Newtonian film")
+    p.add_argument("--local", action="store_true", help="the local mu(I) law instead of NGF")
+    p.add_argument("--t0", type=float, default=None, metavar="T0",
+                   help="fluidity time scale in sqrt(d/G) (default 1; 0 = the slaved limit)")
+    p.add_argument("--H-max", type=float, default=200.0, dest="H_max", metavar="H",
+                   help="--threshold: largest thickness scanned, in d (default 200)")
+    p.add_argument("--d-m", type=float, default=None, dest="d_m", metavar="D",
+                   help="grain diameter in m (with --G: frequencies f = k c / 2 pi in Hz)")
+    p.add_argument("--G", type=float, default=None, metavar="G", help="gravity in m/s^2 (with --d-m)")
+    add_material_arguments(p)
+    add_bc_arguments(p)
+    add_z_top_argument(p)
+    add_output_arguments(p, json_help="print one JSON record instead of the table",
+                         csv_help="also write the table's rows (with all parameters) to FILE")
+    p.set_defaults(func=run)
+
+
+def _t0(args: argparse.Namespace) -> float:
+    from ngf_spectral.analysis.surface_waves import T0_DEFAULT
+
+    if args.t0 is None:
+        return T0_DEFAULT
+    if not (math.isfinite(args.t0) and args.t0 >= 0.0):
+        raise ValueError(f"--t0 {args.t0!r} is outside the valid range [0, 1e6] (0 = the slaved limit)")
+    return float(args.t0)
+
+
+#: Units of the outputs (lengths in d, velocities in sqrt(G d), time in sqrt(d/G)).
+WAVE_UNITS = {"k": "1/d", "growth_rate": "sqrt(G/d)", "growth_rate_errors": "sqrt(G/d)", "phase_speed": "sqrt(G d)",
+              "c1": "sqrt(G d)", "mean_velocity": "sqrt(G d)", "c2": "d sqrt(G d)", "H_c_over_d": "d",
+              "neutral_H_over_d": "d", "hstop_over_d": "d", "t0": "sqrt(d/G)", "frequency_hz": "Hz",
+              "theta_deg": "deg", "H_over_d": "d", "H_max": "d", "z_top": "d"}
+
+
+def _emit(args: argparse.Namespace, kind: str, out: dict[str, Any], inputs: dict[str, Any], result: Any,
+          columns: list[str], title: str) -> None:
+    units = {k: v for k, v in WAVE_UNITS.items() if k in out or k in inputs}
+    rec = record(kind, out, inputs, units, result=result)
+    n = len(out[columns[0]]) if isinstance(out[columns[0]], list) else 1
+    rows = [{c: (out[c][i] if isinstance(out[c], list) else out[c]) for c in columns} for i in range(n)]
+    if args.csv:
+        scalars = {k: v for k, v in flat_scalars(rec).items() if k != "kind" and k not in columns}
+        write_output(args.csv, lambda fh: rows_csv(fh, [{**scalars, **r} for r in rows]))
+    if args.json:
+        print_json(rec)
+    elif args.csv != "-":
+        print(title)
+        print_table(columns, [[r[c] for c in columns] for r in rows])
+
+
+def run(args: argparse.Namespace) -> int:
+    from ngf_spectral.analysis import surface_waves as aw
+
+    check_outputs(args, {"--csv": args.csv})
+    modes = [bool(args.k), args.long_wave, args.threshold, args.newtonian]
+    if sum(modes) != 1:
+        raise ValueError("give exactly one of --k K [K ...], --long-wave, --threshold, --newtonian")
+    check_degrees("--theta", args.theta)
+    if args.newtonian:
+        nt = aw.newtonian_threshold(args.theta)
+        out = {"theta_deg": nt.theta_deg.tolist(), "Re_c": nt.Re_c.tolist(), "Fr_c_cos": nt.Fr_c_cos.tolist(),
+               "c1_over_mean_velocity": nt.c1_over_mean_velocity.tolist(), "N": nt.N,
+               "error_estimate": float(max(nt.error_estimate))}
+        _emit(args, "NewtonianThreshold", out, {"theta_deg": args.theta}, nt,
+              ["theta_deg", "Re_c", "Fr_c_cos", "c1_over_mean_velocity"],
+              "Newtonian film (Benjamin-Yih): Re_c = U_mean h / nu, Fr = U_mean / sqrt(G h cos theta)")
+        return 0
+    rheology = rheology_from_args(args)
+    surface, base = parse_bc(args.surface), parse_bc(args.base)
+    t0 = _t0(args)
+    params = material_parameters(args)
+    common = {"rheology": rheology.name, "local": args.local, "t0": 0.0 if args.local else t0,
+              "z_top": args.z_top, "surface": surface.name, "base": base.name,
+              **{k: v for k, v in params.items() if k != "version"}}
+    if args.threshold:
+        res = aw.wave_threshold(rheology, args.theta, z_top=args.z_top, surface=surface, base=base, t0=t0,
+                                local=args.local, H_max=args.H_max)
+        out = {"theta_deg": res.theta_deg.tolist(), "Fr_c": res.Fr_c.tolist(), "Fr_c_cos": res.Fr_c_cos.tolist(),
+               "H_c_over_d": res.H_c_over_d.tolist(), "hstop_over_d": res.hstop_over_d.tolist(),
+               "neutral_H_over_d": [v.tolist() for v in res.neutral_H_over_d], "N": res.N,
+               "error_estimate": float(max([e for e in res.error_estimate if e == e] or [0.0]))}
+        _emit(args, "WaveThreshold", out, {"theta_deg": args.theta, "H_max": args.H_max, **common}, res,
+              ["theta_deg", "hstop_over_d", "H_c_over_d", "Fr_c", "Fr_c_cos"],
+              f"long-wave threshold ({'local mu(I)' if args.local else 'NGF'}); H_c = nan means stable up to "
+              f"H_max = {args.H_max:g} d; neutral thicknesses: "
+              + "; ".join(f"{th:g} deg: {', '.join(f'{h:.6g}' for h in v) or 'none'}"
+                          for th, v in zip(res.theta_deg, res.neutral_H_over_d, strict=True)))
+        return 0
+    if len(args.theta) != 1:
+        raise ValueError(f"--theta takes one angle with --k or --long-wave, got {len(args.theta)}")
+    if args.H is None:
+        raise ValueError("--H is required with --k or --long-wave")
+    theta = float(args.theta[0])
+    inputs = {"theta_deg": theta, "H_over_d": args.H, **common}
+    if args.long_wave:
+        lw = aw.long_wave(rheology, theta, args.H, z_top=args.z_top, surface=surface, base=base, t0=t0,
+                          local=args.local)
+        out = {"c1_over_mean_velocity": lw.c1 / lw.mean_velocity, "c2": lw.c2,
+               "kinematic_speed_over_mean_velocity": lw.kinematic_speed / lw.mean_velocity,
+               "kinematic_error": lw.kinematic_error, "unstable": lw.unstable, "c1": lw.c1,
+               "mean_velocity": lw.mean_velocity, "Fr": lw.Fr, "Fr_cos": lw.Fr_cos, "N": lw.N,
+               "error_estimate": lw.error_estimate}
+        _emit(args, "LongWave", out, inputs, lw,
+              ["c1_over_mean_velocity", "kinematic_speed_over_mean_velocity", "c2", "unstable", "Fr"],
+              f"long waves at theta = {theta:g} deg, H = {args.H:g} d: lambda = -i c1 k + c2 k^2")
+        return 0
+    for kv in args.k:
+        if not (math.isfinite(kv) and kv >= 0):
+            raise ValueError(f"--k {kv!r} is outside the valid range [0, inf) (wavenumbers in 1/d)")
+    d = aw.dispersion(rheology, theta, args.H, args.k, z_top=args.z_top, surface=surface, base=base, t0=t0,
+                      local=args.local)
+    out = {"k": d.k.tolist(), "growth_rate": d.growth_rate.tolist(), "phase_speed": d.phase_speed.tolist(),
+           "growth_rate_errors": d.growth_rate_errors.tolist(), "error_estimates": d.error_estimate.tolist(),
+           "N": d.N, "error_estimate": float(max(d.error_estimate))}
+    cols = ["k", "growth_rate", "phase_speed", "error_estimates"]
+    if (args.d_m is None) != (args.G is None):
+        raise ValueError("--d-m and --G go together (frequencies in Hz need both)")
+    if args.d_m is not None:
+        if not (args.d_m > 0 and args.G > 0 and math.isfinite(args.d_m) and math.isfinite(args.G)):
+            raise ValueError(f"--d-m {args.d_m!r} and --G {args.G!r} must be positive")
+        scale = math.sqrt(args.G / args.d_m)  # k c / 2 pi in sqrt(G/d) -> Hz
+        out["frequency_hz"] = [k * c / (2 * math.pi) * scale for k, c in zip(out["k"], out["phase_speed"], strict=True)]
+        cols.append("frequency_hz")
+    _emit(args, "Dispersion", out, inputs, d, cols,
+          f"surface mode at theta = {theta:g} deg, H = {args.H:g} d, N = {d.N} (growth rate in sqrt(G/d), "
+          "phase speed in sqrt(G d))")
+    return 0
