@@ -248,3 +248,20 @@ def test_cli_bad_input_exits_2(capsys: pytest.CaptureFixture[str], argv: list[st
     assert main(["waves", *argv]) == 2
     err = capsys.readouterr().err
     assert flag in err and "Traceback" not in err and err.count("\n") == 1
+
+
+def test_wave_figures_draw(tmp_path: object) -> None:
+    from pathlib import Path
+
+    from ngf_spectral.plotting.wave_figures import plot_wave_diagram, plot_wave_dispersion
+
+    out = Path(str(tmp_path))
+    dg = aw.wave_diagram(theta_deg=[26.0, 28.0], t0_values=(1.0,), H_max=40.0, scan_points=6)
+    # the diagram's thresholds are the threshold function's, angle by angle
+    assert dg.thresholds[0].H_c_over_d[0] == pytest.approx(
+        aw.wave_threshold(GLASS_BEADS, 26.0, H_max=40.0, scan_points=6).H_c_over_d[0], rel=1e-12)
+    plot_wave_diagram(dg).savefig(out / "d.png")
+    ds = aw.wave_dispersion_set(R=(4.0, 12.0), points=6)
+    assert ds.error_estimate < 1e-6
+    plot_wave_dispersion(ds).savefig(out / "k.png")
+    assert (out / "d.png").stat().st_size > 0 and (out / "k.png").stat().st_size > 0

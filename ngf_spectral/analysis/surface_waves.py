@@ -45,7 +45,8 @@ from ngf_spectral.solvers.surface_waves import (
     ngf_base,
 )
 
-__all__ = ["T0_DEFAULT", "wave_base", "Dispersion", "dispersion", "WaveModes", "wave_modes", "LongWave",
+__all__ = ["T0_DEFAULT", "wave_base", "Dispersion", "dispersion", "WaveModes", "wave_modes", "LongWave", "WaveDiagram",
+           "wave_diagram", "WaveDispersionSet", "wave_dispersion_set", "kinematic_speed", "resolved_modes",
            "long_wave", "WaveThreshold", "wave_threshold", "NewtonianThreshold", "newtonian_threshold"]
 
 #: Default ``t0`` in units of ``sqrt(d/G)``: the fluidity relaxes on the time a grain takes to
@@ -79,6 +80,11 @@ def wave_base(
     rh = resolve_rheology(material, rheology)
     theta = check.angle_deg("theta_deg", theta_deg)
     H = check.in_range("H_over_d", H_over_d, *check.H_OVER_D_RANGE)
+    if rh.local_term(theta) is not None:
+        # its dynamics is Pf(mu, I) g (mu - mu_loc(I)), not k(mu) g (I_loc(mu) - I): the linearised
+        # source of solvers/surface_waves.py does not cover it yet
+        raise ValueError(f"rheology = {rh.name!r} (a general local term) is not supported by the wave problem yet; "
+                         "use jop, linear, consistent or a Rheology subclass with I_loc and k")
     lo, hi = rh.theta_range_deg
     if not lo < theta < hi:
         raise ValueError(f"theta_deg = {theta!r} is outside the flowing range ({lo:.6g}, {hi:.6g}) deg of the "
@@ -648,3 +654,102 @@ def wave_threshold(
     return WaveThreshold(theta_deg=thetas, hstop_over_d=np.array(out_hs), H_c_over_d=np.array(out_Hc),
                          Fr_c=np.array(out_Fr), Fr_c_cos=np.array(out_Frc), neutral_H_over_d=tuple(neutral),
                          error_estimate=np.array(out_err), N=N, H_max=H_max, local=local, t0=T0)
+
+
+# -- figure data ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class WaveDiagram(Result):
+    """Data of the stability diagram in (theta, H/d): H_stop and the long-wave thresholds.
+
+    Headline quantities: the critical thicknesses (``thresholds[i].H_c_over_d``);
+    ``error_estimate`` the largest of their estimates.
+
+    Attributes
+    ----------
+    theta_deg : ndarray
+    hstop_theta_deg, hstop_over_d : ndarray
+        A fine H_stop(theta) curve (Eq. 11) for the no-flow region.
+    t0_values : tuple of float
+    thresholds : tuple of WaveThreshold
+        One per ``t0_values`` (NGF), then the local law's.
+    """
+
+    theta_deg: np.ndarray
+    hstop_theta_deg: np.ndarray
+    hstop_over_d: np.ndarray
+    t0_values: tuple[float, ...]
+    thresholds: tuple[WaveThreshold, ...]
+    H_max: float
+    N: int
+    error_estimate: float
+    version: str = __version__
+
+    converged = True
+
+    @property
+    def message(self) -> str:
+        return f"wave thresholds at {self.theta_deg.size} angles for t0 = {self.t0_values} and the local law"
+
+
+def wave_diagram(material: Material | Rheology = None, theta_deg: Any = None, *,  # type: ignore[assignment]
+                 t0_values: tuple[float, ...] = (T0_DEFAULT, 0.0, 5.0), H_max: float = 120.0,
+                 scan_points: int = 10) -> WaveDiagram:
+    """The stability diagram's data: H_stop(theta) and, per t0 and for the local law, the thresholds."""
+    from ngf_spectral.model.rheology import GLASS_BEADS
+
+    rh = resolve_rheology(GLASS_BEADS if material is None else material, None)
+    lo, hi = rh.theta_range_deg
+    thetas = np.linspace(lo + 0.6, hi - 3.0, 6) if theta_deg is None else np.atleast_1d(
+        check.real_array("theta_deg", theta_deg))
+    ths = np.linspace(lo + 0.05, hi - 0.05, 120)
+    hs = np.array([float(rh.hstop(t)) for t in ths])
+    res = [wave_threshold(rh, thetas, t0=t0, H_max=H_max, scan_points=scan_points) for t0 in t0_values]
+    res.append(wave_threshold(rh, thetas, local=True, H_max=H_max, scan_points=scan_points))
+    errs = [float(np.nanmax(r.error_estimate, initial=0.0)) for r in res]
+    return WaveDiagram(theta_deg=thetas, hstop_theta_deg=ths, hstop_over_d=hs, t0_values=tuple(t0_values),
+                       thresholds=tuple(res), H_max=H_max, N=max(r.N for r in res), error_estimate=max(errs))
+
+
+@dataclass(frozen=True)
+class WaveDispersionSet(Result):
+    """Dispersion relations at a few ``H/H_stop`` for NGF and the local law at one angle.
+
+    Headline quantity: the growth rates; ``error_estimate`` the largest relative eigenvalue error.
+    """
+
+    theta_deg: float
+    R: np.ndarray
+    hstop_over_d: float
+    ngf: tuple[Dispersion, ...]
+    local: tuple[Dispersion, ...]
+    N: int
+    error_estimate: float
+    t0: float
+    version: str = __version__
+
+    converged = True
+
+    @property
+    def message(self) -> str:
+        return f"dispersion relations at theta = {self.theta_deg:g} deg, H/H_stop = {self.R.tolist()}"
+
+
+def wave_dispersion_set(material: Material | Rheology = None, theta_deg: float = 25.0,  # type: ignore[assignment]
+                        R: Any = (1.1, 4.0, 12.0, 30.0), *, t0: float = T0_DEFAULT, points: int = 40
+                        ) -> WaveDispersionSet:
+    """The dispersion figure's data: growth rate against ``k H`` in ``[0.01, 3]`` at each ``H/H_stop``."""
+    from ngf_spectral.model.rheology import GLASS_BEADS
+
+    rh = resolve_rheology(GLASS_BEADS if material is None else material, None)
+    Rs = np.atleast_1d(check.real_array("R", R))
+    hs = float(rh.hstop(theta_deg))
+    ngf, loc = [], []
+    for r in Rs:
+        H = float(r) * hs
+        ks = np.geomspace(0.01, 3.0, points) / H
+        ngf.append(dispersion(rh, theta_deg, H, ks, t0=t0))
+        loc.append(dispersion(rh, theta_deg, H, ks, local=True))
+    allres = ngf + loc
+    return WaveDispersionSet(theta_deg=float(theta_deg), R=Rs, hstop_over_d=hs, ngf=tuple(ngf), local=tuple(loc),
+                             N=max(d.N for d in allres), t0=t0,
+                             error_estimate=max(float(np.max(d.error_estimate)) for d in allres))

@@ -48,7 +48,8 @@ if TYPE_CHECKING:  # the heavy layers are imported when the command runs, not wh
 #: (tests/test_figures.py checks that the two agree)
 FIGURE_NAMES_FOR_HELP = ("fig2b_hstop", "fig4b_profiles", "fig5_froude", "phase_diagram", "branch_stability",
                          "spectral_convergence", "transients", "asymptotics", "flow_rule_error",
-                         "hysteresis_curves", "hysteresis_branch", "hysteresis_loop")
+                         "hysteresis_curves", "hysteresis_branch", "hysteresis_loop", "wave_stability",
+                         "wave_dispersion")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -23,6 +23,8 @@ flow_rule_error        the closed-form flow rule's error vs R      beyond
 hysteresis_curves      H_start, H_stop (fold) vs theta, delta_mu    beyond (issue 13)
 hysteresis_branch      Fr vs H through the fold at 24 deg           beyond (issue 13)
 hysteresis_loop        tilting up and down by the method of lines  beyond (issue 13)
+wave_stability         long-wave stability diagram in (theta, H)   beyond (issue 22)
+wave_dispersion        surface-mode growth rate vs k H             beyond (issue 22)
 =====================  ==========================================  ==================
 """
 
@@ -56,6 +58,7 @@ from ngf_spectral.analysis.incline import FroudeCurve, froude_curve
 from ngf_spectral.analysis.phase_map import phase_map
 from ngf_spectral.analysis.profiles import FIG4B_R, ProfileSet, profile_sets
 from ngf_spectral.analysis.stability import stability_exchange
+from ngf_spectral.analysis.surface_waves import wave_diagram, wave_dispersion_set
 from ngf_spectral.analysis.transients import Transients, transient_checks
 from ngf_spectral.blas import blas_capped
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
@@ -75,6 +78,7 @@ from ngf_spectral.plotting.phase_diagram import plot_phase
 from ngf_spectral.plotting.spectral_convergence import plot_convergence
 from ngf_spectral.plotting.style import save_figure
 from ngf_spectral.plotting.transients_figure import plot_transients
+from ngf_spectral.plotting.wave_figures import plot_wave_diagram, plot_wave_dispersion
 from ngf_spectral.results import FrozenResult
 
 __all__ = ["FroudeFigureData", "FigureJob", "FIGURE_JOBS", "FIGURE_NAMES", "Reproduction", "make_all"]
@@ -164,6 +168,12 @@ FIGURE_JOBS: tuple[FigureJob, ...] = (
               lambda small: loop_convergence(VelocityWeakeningRheology(GLASS_BEADS, 0.02), 3.0,
                                              (4e-3, 1e-3) if small else (4e-3, 2e-3, 1e-3), dtheta=0.01),
               plot_hysteresis_loop),
+    # modest grids: ~16 threshold scans and 8 dispersion relations (a few seconds each)
+    FigureJob("wave_stability", "long-wave stability diagram in (theta, H/d), three t0 and local mu(I)",
+              lambda small: wave_diagram(theta_deg=[22.0, 26.0, 29.0] if small else None,
+                                         scan_points=8 if small else 10), plot_wave_diagram),
+    FigureJob("wave_dispersion", "surface-mode growth rate vs k H at four H/H_stop, NGF and local mu(I)",
+              lambda small: wave_dispersion_set(points=15 if small else 40), plot_wave_dispersion),
 )
 
 #: The names ``make_all(only=...)`` (and ``ngf-spectral reproduce --only``) accept, in the order they are made.
