@@ -693,13 +693,13 @@ class WaveDiagram(Result):
 
 def wave_diagram(material: Material | Rheology = None, theta_deg: Any = None, *,  # type: ignore[assignment]
                  t0_values: tuple[float, ...] = (T0_DEFAULT, 0.0, 5.0), H_max: float = 120.0,
-                 scan_points: int = 10) -> WaveDiagram:
+                 scan_points: int = 8) -> WaveDiagram:
     """The stability diagram's data: H_stop(theta) and, per t0 and for the local law, the thresholds."""
     from ngf_spectral.model.rheology import GLASS_BEADS
 
     rh = resolve_rheology(GLASS_BEADS if material is None else material, None)
     lo, hi = rh.theta_range_deg
-    thetas = np.linspace(lo + 0.6, hi - 3.0, 6) if theta_deg is None else np.atleast_1d(
+    thetas = np.linspace(lo + 1.6, hi - 3.0, 5) if theta_deg is None else np.atleast_1d(
         check.real_array("theta_deg", theta_deg))
     ths = np.linspace(lo + 0.05, hi - 0.05, 120)
     hs = np.array([float(rh.hstop(t)) for t in ths])

@@ -168,12 +168,12 @@ FIGURE_JOBS: tuple[FigureJob, ...] = (
               lambda small: loop_convergence(VelocityWeakeningRheology(GLASS_BEADS, 0.02), 3.0,
                                              (4e-3, 1e-3) if small else (4e-3, 2e-3, 1e-3), dtheta=0.01),
               plot_hysteresis_loop),
-    # modest grids: ~16 threshold scans and 8 dispersion relations (a few seconds each)
+    # modest grids: 5 angles x 4 threshold scans and 8 dispersion relations
     FigureJob("wave_stability", "long-wave stability diagram in (theta, H/d), three t0 and local mu(I)",
               lambda small: wave_diagram(theta_deg=[22.0, 26.0, 29.0] if small else None,
-                                         scan_points=8 if small else 10), plot_wave_diagram),
+                                         scan_points=6 if small else 8), plot_wave_diagram),
     FigureJob("wave_dispersion", "surface-mode growth rate vs k H at four H/H_stop, NGF and local mu(I)",
-              lambda small: wave_dispersion_set(points=15 if small else 40), plot_wave_dispersion),
+              lambda small: wave_dispersion_set(points=15 if small else 30), plot_wave_dispersion),
 )
 
 #: The names ``make_all(only=...)`` (and ``ngf-spectral reproduce --only``) accept, in the order they are made.
