@@ -98,7 +98,7 @@ for th in (22.0, 28.0):
 # neutral thicknesses appear for NGF: a narrow unstable band just above H_stop, then stable layers,
 # then instability above H_c.  The local law has only H_c, and its H_c is close to NGF's (the nonlocal
 # layers are thin compared with tall layers).  The default t0 = 1 sqrt(d/G) (the time a grain takes to
-# fall its own size; see docs/design.md, section 8); the slaved limit t0 = 0 and a slow fluidity
+# fall its own size; see docs/design.md, section 6); the slaved limit t0 = 0 and a slow fluidity
 # (t0 = 5) bracket it: a slower fluidity lowers H_c.
 
 # %%

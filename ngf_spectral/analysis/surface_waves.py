@@ -50,7 +50,7 @@ __all__ = ["T0_DEFAULT", "wave_base", "Dispersion", "dispersion", "WaveModes", "
            "long_wave", "WaveThreshold", "wave_threshold", "NewtonianThreshold", "newtonian_threshold"]
 
 #: Default ``t0`` in units of ``sqrt(d/G)``: the fluidity relaxes on the time a grain takes to
-#: fall through its own size under gravity (docs/design.md, section 8).
+#: fall through its own size under gravity (docs/design.md, section 6).
 T0_DEFAULT = 1.0
 
 #: Relative tolerance an eigenvalue must meet between the two grids to be reported.
@@ -124,7 +124,7 @@ def _check_t0(t0: float, kind: str) -> float:
 
 
 # -- the long-wave expansion ------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class LongWave(Result):
     """``lambda = -i c1 k + c2 k^2 + O(k^3)`` of the surface mode.
 
@@ -155,17 +155,13 @@ class LongWave(Result):
     unstable: bool
     Fr: float
     Fr_cos: float
-    N: int
-    error_estimate: float
     t0: float
     version: str = __version__
 
-    converged = True
 
-    @property
-    def message(self) -> str:
-        return (f"c1 = {self.c1 / self.mean_velocity:.10g} U_mean (kinematic {self.kinematic_speed / self.mean_velocity:.10g}), "
-                f"c2 = {self.c2:.6g}: long waves {'grow' if self.unstable else 'decay'}; N = {self.N}")
+    def _derive_report(self) -> dict[str, Any]:
+        return {"converged": True, "message": (f"c1 = {self.c1 / self.mean_velocity:.10g} U_mean (kinematic {self.kinematic_speed / self.mean_velocity:.10g}), "
+                f"c2 = {self.c2:.6g}: long waves {'grow' if self.unstable else 'decay'}; N = {self.N}")}
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         scalars = {"c1": self.c1, "c2": self.c2, "c1_over_mean_velocity": self.c1 / self.mean_velocity,
@@ -235,7 +231,7 @@ def long_wave(
 
 
 # -- the dispersion relation --------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class Dispersion(Result):
     """``lambda(k)`` of the surface mode at one ``(theta, H)``.
 
@@ -264,22 +260,17 @@ class Dispersion(Result):
     growth_rate: np.ndarray
     phase_speed: np.ndarray
     growth_rate_errors: np.ndarray
-    error_estimate: np.ndarray
-    N: int
     eigenfunctions: dict[str, np.ndarray]
     t0: float
     tol: float = WAVE_TOL
     version: str = __version__
 
-    @property
-    def converged(self) -> bool:
-        return bool(np.all(self.error_estimate <= self.tol))
-
-    @property
-    def message(self) -> str:
+    def _derive_report(self) -> dict[str, Any]:
         worst = float(np.max(self.error_estimate))
-        return (f"surface mode at {self.k.size} wavenumbers, N = {self.N}, largest relative error {worst:.1e}"
-                + ("" if self.converged else f" > tol = {self.tol:g}"))
+        ok = bool(np.all(np.asarray(self.error_estimate) <= self.tol))
+        return {"converged": ok,
+                "message": (f"surface mode at {self.k.size} wavenumbers, N = {self.N}, largest relative error "
+                            f"{worst:.1e}" + ("" if ok else f" > tol = {self.tol:g}"))}
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         scalars = {"N": self.N, "error_estimate": float(np.max(self.error_estimate)),
@@ -394,7 +385,7 @@ def _eigenfunctions(pencil: Pencil, base: WaveBase, ks: np.ndarray, vecs: list[n
 
 
 # -- all modes at one k --------------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class WaveModes(Result):
     """Every eigenvalue resolved at one ``k`` (dense QZ on both grids).
 
@@ -406,17 +397,13 @@ class WaveModes(Result):
     base: dict[str, Any]
     k: float
     eigenvalues: np.ndarray
-    error_estimate: np.ndarray
-    N: int
     dropped: int
     tol: float = WAVE_TOL
     version: str = __version__
 
-    converged = True
 
-    @property
-    def message(self) -> str:
-        return f"{self.eigenvalues.size} modes resolved at k = {self.k:g}, N = {self.N} ({self.dropped} dropped)"
+    def _derive_report(self) -> dict[str, Any]:
+        return {"converged": True, "message": f"{self.eigenvalues.size} modes resolved at k = {self.k:g}, N = {self.N} ({self.dropped} dropped)"}
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         return dict(self.base), {"k": self.k, "N": self.N, "dropped": self.dropped,
@@ -448,7 +435,7 @@ def wave_modes(wb: WaveBase, k: float, *, t0: float = T0_DEFAULT, tol: float = W
 
 
 # -- thresholds ------------------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class NewtonianThreshold(Result):
     """Benjamin--Yih threshold of a Newtonian film found by the eigen-solver: ``c2(Re_c) = 0``.
 
@@ -460,15 +447,11 @@ class NewtonianThreshold(Result):
     Re_c: np.ndarray
     Fr_c_cos: np.ndarray
     c1_over_mean_velocity: np.ndarray
-    error_estimate: np.ndarray
-    N: int
     version: str = __version__
 
-    converged = True
 
-    @property
-    def message(self) -> str:
-        return f"Re_c at {self.theta_deg.size} angles (Newtonian film), N = {self.N}"
+    def _derive_report(self) -> dict[str, Any]:
+        return {"converged": True, "message": f"Re_c at {self.theta_deg.size} angles (Newtonian film), N = {self.N}"}
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         return {}, {"N": self.N, "error_estimate": float(np.max(self.error_estimate))}, {
@@ -513,7 +496,7 @@ def newtonian_threshold(theta_deg: Any) -> NewtonianThreshold:
                               error_estimate=np.array(errs), N=24)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class WaveThreshold(Result):
     """The long-wave threshold at each angle: every neutral thickness and the critical one.
 
@@ -541,19 +524,15 @@ class WaveThreshold(Result):
     Fr_c: np.ndarray
     Fr_c_cos: np.ndarray
     neutral_H_over_d: tuple[np.ndarray, ...]
-    error_estimate: np.ndarray
-    N: int
     H_max: float
     local: bool
     t0: float
     version: str = __version__
 
-    converged = True
 
-    @property
-    def message(self) -> str:
-        return (f"long-wave threshold at {self.theta_deg.size} angles ({'local mu(I)' if self.local else 'NGF'}, "
-                f"t0 = {self.t0:g} sqrt(d/G)), H <= {self.H_max:g} d, N = {self.N}")
+    def _derive_report(self) -> dict[str, Any]:
+        return {"converged": True, "message": (f"long-wave threshold at {self.theta_deg.size} angles ({'local mu(I)' if self.local else 'NGF'}, "
+                f"t0 = {self.t0:g} sqrt(d/G)), H <= {self.H_max:g} d, N = {self.N}")}
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         scalars = {"N": self.N, "error_estimate": float(np.nanmax(self.error_estimate, initial=0.0)),
@@ -657,7 +636,7 @@ def wave_threshold(
 
 
 # -- figure data ---------------------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class WaveDiagram(Result):
     """Data of the stability diagram in (theta, H/d): H_stop and the long-wave thresholds.
 
@@ -680,15 +659,11 @@ class WaveDiagram(Result):
     t0_values: tuple[float, ...]
     thresholds: tuple[WaveThreshold, ...]
     H_max: float
-    N: int
-    error_estimate: float
     version: str = __version__
 
-    converged = True
 
-    @property
-    def message(self) -> str:
-        return f"wave thresholds at {self.theta_deg.size} angles for t0 = {self.t0_values} and the local law"
+    def _derive_report(self) -> dict[str, Any]:
+        return {"converged": True, "message": f"wave thresholds at {self.theta_deg.size} angles for t0 = {self.t0_values} and the local law"}
 
 
 def wave_diagram(material: Material | Rheology = None, theta_deg: Any = None, *,  # type: ignore[assignment]
@@ -710,7 +685,7 @@ def wave_diagram(material: Material | Rheology = None, theta_deg: Any = None, *,
                        thresholds=tuple(res), H_max=H_max, N=max(r.N for r in res), error_estimate=max(errs))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class WaveDispersionSet(Result):
     """Dispersion relations at a few ``H/H_stop`` for NGF and the local law at one angle.
 
@@ -722,16 +697,12 @@ class WaveDispersionSet(Result):
     hstop_over_d: float
     ngf: tuple[Dispersion, ...]
     local: tuple[Dispersion, ...]
-    N: int
-    error_estimate: float
     t0: float
     version: str = __version__
 
-    converged = True
 
-    @property
-    def message(self) -> str:
-        return f"dispersion relations at theta = {self.theta_deg:g} deg, H/H_stop = {self.R.tolist()}"
+    def _derive_report(self) -> dict[str, Any]:
+        return {"converged": True, "message": f"dispersion relations at theta = {self.theta_deg:g} deg, H/H_stop = {self.R.tolist()}"}
 
 
 def wave_dispersion_set(material: Material | Rheology = None, theta_deg: float = 25.0,  # type: ignore[assignment]

@@ -16,6 +16,7 @@ from ngf_spectral.cli import (
     reproduce_command,
     sweep_command,
     waves_command,
+    wellposed_command,
 )
 
 COMMANDS = (
@@ -31,4 +32,5 @@ COMMANDS = (
     flowrule_command,
     hysteresis_command,
     waves_command,
+    wellposed_command,
 )

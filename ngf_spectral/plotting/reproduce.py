@@ -25,6 +25,7 @@ hysteresis_branch      Fr vs H through the fold at 24 deg           beyond (issu
 hysteresis_loop        tilting up and down by the method of lines  beyond (issue 13)
 wave_stability         long-wave stability diagram in (theta, H)   beyond (issue 22)
 wave_dispersion        surface-mode growth rate vs k H             beyond (issue 22)
+wellposedness          C(I) window; Re lambda(k): local/reg./NGF   beyond (issue 21)
 =====================  ==========================================  ==================
 """
 
@@ -60,6 +61,7 @@ from ngf_spectral.analysis.profiles import FIG4B_R, ProfileSet, profile_sets
 from ngf_spectral.analysis.stability import stability_exchange
 from ngf_spectral.analysis.surface_waves import wave_diagram, wave_dispersion_set
 from ngf_spectral.analysis.transients import Transients, transient_checks
+from ngf_spectral.analysis.wellposedness import wellposedness_figure_data
 from ngf_spectral.blas import blas_capped
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
@@ -76,9 +78,10 @@ from ngf_spectral.plotting.hysteresis_figure import (
 )
 from ngf_spectral.plotting.phase_diagram import plot_phase
 from ngf_spectral.plotting.spectral_convergence import plot_convergence
-from ngf_spectral.plotting.style import save_figure
+from ngf_spectral.plotting.style import close_figure, save_figure
 from ngf_spectral.plotting.transients_figure import plot_transients
 from ngf_spectral.plotting.wave_figures import plot_wave_diagram, plot_wave_dispersion
+from ngf_spectral.plotting.wellposedness_figure import plot_wellposedness
 from ngf_spectral.results import FrozenResult
 
 __all__ = ["FroudeFigureData", "FigureJob", "FIGURE_JOBS", "FIGURE_NAMES", "Reproduction", "make_all"]
@@ -174,6 +177,8 @@ FIGURE_JOBS: tuple[FigureJob, ...] = (
                                          scan_points=6 if small else 8), plot_wave_diagram),
     FigureJob("wave_dispersion", "surface-mode growth rate vs k H at four H/H_stop, NGF and local mu(I)",
               lambda small: wave_dispersion_set(points=15 if small else 30), plot_wave_dispersion),
+    FigureJob("wellposedness", "well-posedness: C(I) and Re lambda(k) of local, regularised mu(I) and NGF",
+              lambda small: wellposedness_figure_data(small=small), plot_wellposedness),
 )
 
 #: The names ``make_all(only=...)`` (and ``ngf-spectral reproduce --only``) accept, in the order they are made.
@@ -276,7 +281,9 @@ def make_all(
         if on_result is not None:
             on_result(job.name, results[job.name])
         t2 = time.perf_counter()
-        written = save_figure(job.draw(results[job.name]), out, job.name, formats)
+        fig = job.draw(results[job.name])
+        written = save_figure(fig, out, job.name, formats)
+        close_figure(fig)  # pyplot holds every figure it made until closed
         t3 = time.perf_counter()
         files.extend(written)
         compute_s[job.name], draw_s[job.name] = t1 - t0, t3 - t2

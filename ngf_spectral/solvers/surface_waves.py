@@ -23,7 +23,7 @@ and one of three closures of the deviatoric stress ``sigma'``:
 The base state is the steady flow ``U(z)``, ``P = phi cos theta (z + z_top)``,
 ``tau = -tan theta P``; the free surface carries the weight of the ``z_top``
 overburden, a fixed traction vector ``(tan theta, 1) P_top`` that the waves do not
-perturb (docs/design.md, section 8).
+perturb (docs/design.md, section 6).
 
 The linear problem
 ------------------
