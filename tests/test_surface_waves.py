@@ -265,3 +265,17 @@ def test_wave_figures_draw(tmp_path: object) -> None:
     assert ds.error_estimate < 1e-6
     plot_wave_dispersion(ds).savefig(out / "k.png")
     assert (out / "d.png").stat().st_size > 0 and (out / "k.png").stat().st_size > 0
+
+
+def test_unstable_band_cutoff_and_fastest_wave() -> None:
+    band = aw.unstable_band(GLASS_BEADS, 25.0, 20.0, points=24)
+    assert band.unstable and 0 < band.most_unstable_k < band.cutoff_k
+    d = aw.dispersion(GLASS_BEADS, 25.0, 20.0, [band.cutoff_k * 0.99, band.cutoff_k * 1.01,
+                                                 band.most_unstable_k * 0.9, band.most_unstable_k * 1.1])
+    assert d.growth_rate[0] > 0 > d.growth_rate[1]
+    assert band.max_growth_rate > max(d.growth_rate[2], d.growth_rate[3])
+    # f = k c / 2 pi in Hz for 0.5 mm beads
+    assert band.frequency(5e-4, 9.81) == pytest.approx(
+        band.most_unstable_k * band.phase_speed / (2 * math.pi) * math.sqrt(9.81 / 5e-4))
+    stable = aw.unstable_band(GLASS_BEADS, 25.0, 10.0, points=16)
+    assert not stable.unstable

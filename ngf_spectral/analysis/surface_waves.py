@@ -47,6 +47,7 @@ from ngf_spectral.solvers.surface_waves import (
 
 __all__ = ["T0_DEFAULT", "wave_base", "Dispersion", "dispersion", "WaveModes", "wave_modes", "LongWave", "WaveDiagram",
            "wave_diagram", "WaveDispersionSet", "wave_dispersion_set", "kinematic_speed", "resolved_modes",
+           "UnstableBand", "unstable_band",
            "long_wave", "WaveThreshold", "wave_threshold", "NewtonianThreshold", "newtonian_threshold"]
 
 #: Default ``t0`` in units of ``sqrt(d/G)``: the fluidity relaxes on the time a grain takes to
@@ -724,3 +725,85 @@ def wave_dispersion_set(material: Material | Rheology = None, theta_deg: float =
     return WaveDispersionSet(theta_deg=float(theta_deg), R=Rs, hstop_over_d=hs, ngf=tuple(ngf), local=tuple(loc),
                              N=max(d.N for d in allres), t0=t0,
                              error_estimate=max(float(np.max(d.error_estimate)) for d in allres))
+
+
+# -- the unstable band ---------------------------------------------------------------------------
+@dataclass(frozen=True, repr=False, eq=False)
+class UnstableBand(Result):
+    """The band of growing wavenumbers ``0 < k < k_c`` of the surface mode at one ``(theta, H)``.
+
+    Headline quantities: ``cutoff_k`` and ``most_unstable_k``; ``error_estimate`` is the largest
+    relative eigenvalue error of the dispersion relation they were found on (the roots and the
+    maximum are refined on the fine grid to ``1e-8`` relative in ``k``).  For a stable layer
+    (``c2 <= 0`` and no growth on the scanned ``k``) every field is 0 and ``unstable`` is False.
+
+    Attributes
+    ----------
+    unstable : bool
+    cutoff_k, most_unstable_k : float
+        1/d.
+    max_growth_rate : float
+        ``Re lambda`` at ``most_unstable_k`` (sqrt(G/d)).
+    phase_speed : float
+        ``-Im lambda / k`` there (sqrt(G d)); the frequency is ``k c / (2 pi)``.
+    """
+
+    base: dict[str, Any]
+    unstable: bool
+    cutoff_k: float
+    most_unstable_k: float
+    max_growth_rate: float
+    phase_speed: float
+    t0: float
+    version: str = __version__
+
+    def _derive_report(self) -> dict[str, Any]:
+        text = (f"unstable for 0 < k < {self.cutoff_k:.6g}/d, fastest at k = {self.most_unstable_k:.6g}/d "
+                f"(growth {self.max_growth_rate:.4g} sqrt(G/d))" if self.unstable else "no growing wavenumber")
+        return {"converged": True, "message": text}
+
+    def frequency(self, d: float, G: float) -> float:
+        """``k c / (2 pi)`` at the most unstable ``k``, in 1/s for ``d`` in m and ``G`` in m/s^2."""
+        return self.most_unstable_k * self.phase_speed / (2 * math.pi) * math.sqrt(G / d)
+
+
+def unstable_band(material: Material | Rheology, theta_deg: float, H_over_d: float, *,
+                  rheology: str | Rheology | None = None, z_top: float = 0.5, surface: str | RobinBC = "neumann",
+                  base: str | RobinBC = "dirichlet", t0: float = T0_DEFAULT, local: bool = False,
+                  points: int = 48) -> UnstableBand:
+    """Cut-off and most unstable wavenumber of the surface mode (``k H`` scanned in [1e-3, 10])."""
+    from scipy.optimize import minimize_scalar
+
+    wb = wave_base(material, theta_deg, H_over_d, rheology=rheology, z_top=z_top, surface=surface, base=base,
+                   local=local)
+    T0 = _check_t0(t0, wb.kind)
+    ks = np.geomspace(1e-3, 10.0, check.integer("points", points, 8, 1000)) / wb.H
+    d = dispersion(None, theta_deg, H_over_d, ks, wave_base_state=wb, t0=T0)  # type: ignore[arg-type]
+    rate = np.asarray(d.growth_rate)
+    pos = np.flatnonzero(rate > 0)
+    if pos.size == 0:
+        return UnstableBand(base=wb.describe(), unstable=False, cutoff_k=0.0, most_unstable_k=0.0,
+                            max_growth_rate=0.0, phase_speed=0.0, t0=T0, N=d.N,
+                            error_estimate=float(np.max(d.error_estimate)))
+    fine = _pencils(wb, T0, None)[1]
+    lam_of = dict(zip(ks.tolist(), (rate - 1j * ks * np.asarray(d.phase_speed)).tolist(), strict=True))
+
+    def lam(k: float, near: float) -> complex:
+        return fine.refine_mode(k, complex(lam_of[near]))[0]
+
+    j = int(pos[-1])
+    if j + 1 < ks.size:
+        a, b = float(ks[j]), float(ks[j + 1])
+        cutoff = brentq(lambda k: lam(k, a if k - a < b - k else b).real, a, b, xtol=1e-12 * b, rtol=1e-8)
+    else:
+        cutoff = float(ks[-1])  # growing up to the end of the scan: reported as the scan's end
+    i = int(np.argmax(rate))
+    lo, hi = float(ks[max(i - 1, 0)]), float(ks[min(i + 1, ks.size - 1)])
+    near = float(ks[i])
+    opt = minimize_scalar(lambda k: -lam(k, near).real, bounds=(lo, hi), method="bounded",
+                          options={"xatol": 1e-8 * hi})
+    k_max = float(opt.x)
+    lm = lam(k_max, near)
+    return UnstableBand(base=wb.describe(), unstable=True, cutoff_k=float(cutoff), most_unstable_k=k_max,
+                        max_growth_rate=float(lm.real), phase_speed=float(-lm.imag / k_max), t0=T0, N=d.N,
+                        error_estimate=float(np.max(d.error_estimate)))

@@ -44,7 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                   "ngf-spectral waves --theta 25 --threshold --local --z-top 0",
                   "ngf-spectral waves --newtonian --theta 5 10 30 --json"],
         units="lengths (H, H_c) in d, k in 1/d, growth_rate in sqrt(G/d), phase_speed and c1 in sqrt(G d), "
-              "c2 in d sqrt(G d), t0 in sqrt(d/G); with --d-m and --G the frequency f = k c / 2 pi in Hz",
+              "c2 in d sqrt(G d), t0 in sqrt(d/G); with --d-m and --G the frequency f = k c / 2 pi in Hz "
+              "(--k: per k; --long-wave: of the most unstable wave, with the cut-off k_c, when c2 > 0)",
     )
     p.add_argument("--theta", type=float, nargs="+", required=True, metavar="DEG", help="inclination(s) in degrees")
     p.add_argument("--H", type=float, default=None, metavar="H_OVER_D", help="layer thickness in d")
@@ -82,7 +83,9 @@ def _t0(args: argparse.Namespace) -> float:
 WAVE_UNITS = {"k": "1/d", "growth_rate": "sqrt(G/d)", "growth_rate_errors": "sqrt(G/d)", "phase_speed": "sqrt(G d)",
               "c1": "sqrt(G d)", "mean_velocity": "sqrt(G d)", "c2": "d sqrt(G d)", "H_c_over_d": "d",
               "neutral_H_over_d": "d", "hstop_over_d": "d", "t0": "sqrt(d/G)", "frequency_hz": "Hz",
-              "theta_deg": "deg", "H_over_d": "d", "H_max": "d", "z_top": "d"}
+              "theta_deg": "deg", "H_over_d": "d", "H_max": "d", "z_top": "d", "cutoff_k": "1/d",
+              "most_unstable_k": "1/d", "max_growth_rate": "sqrt(G/d)", "most_unstable_phase_speed": "sqrt(G d)",
+              "most_unstable_frequency_hz": "Hz"}
 
 
 def _emit(args: argparse.Namespace, kind: str, out: dict[str, Any], inputs: dict[str, Any], result: Any,
@@ -145,6 +148,10 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--H is required with --k or --long-wave")
     theta = float(args.theta[0])
     inputs = {"theta_deg": theta, "H_over_d": args.H, **common}
+    if (args.d_m is None) != (args.G is None):
+        raise ValueError("--d-m and --G go together (frequencies in Hz need both)")
+    if args.d_m is not None and not (args.d_m > 0 and args.G > 0 and math.isfinite(args.d_m) and math.isfinite(args.G)):
+        raise ValueError(f"--d-m {args.d_m!r} and --G {args.G!r} must be positive and finite")
     if args.long_wave:
         lw = aw.long_wave(rheology, theta, args.H, z_top=args.z_top, surface=surface, base=base, t0=t0,
                           local=args.local)
@@ -153,9 +160,19 @@ def run(args: argparse.Namespace) -> int:
                "kinematic_error": lw.kinematic_error, "unstable": lw.unstable, "c1": lw.c1,
                "mean_velocity": lw.mean_velocity, "Fr": lw.Fr, "Fr_cos": lw.Fr_cos, "N": lw.N,
                "error_estimate": lw.error_estimate}
+        if lw.unstable:  # the band 0 < k < k_c and its fastest wave
+            band = aw.unstable_band(rheology, theta, args.H, z_top=args.z_top, surface=surface, base=base, t0=t0,
+                                    local=args.local)
+            out.update(cutoff_k=band.cutoff_k, most_unstable_k=band.most_unstable_k,
+                       max_growth_rate=band.max_growth_rate, most_unstable_phase_speed=band.phase_speed)
+            if args.d_m is not None and args.G is not None:
+                out["most_unstable_frequency_hz"] = band.frequency(args.d_m, args.G)
         _emit(args, "LongWave", out, inputs, lw,
               ["c1_over_mean_velocity", "kinematic_speed_over_mean_velocity", "c2", "unstable", "Fr"],
-              f"long waves at theta = {theta:g} deg, H = {args.H:g} d: lambda = -i c1 k + c2 k^2")
+              f"long waves at theta = {theta:g} deg, H = {args.H:g} d: lambda = -i c1 k + c2 k^2"
+              + (f"; unstable for 0 < k < {out['cutoff_k']:.6g}/d, fastest k = {out['most_unstable_k']:.6g}/d"
+                 if "cutoff_k" in out else "")
+              + (f" (f = {out['most_unstable_frequency_hz']:.4g} Hz)" if "most_unstable_frequency_hz" in out else ""))
         return 0
     for kv in args.k:
         if not (math.isfinite(kv) and kv >= 0):
@@ -166,11 +183,7 @@ def run(args: argparse.Namespace) -> int:
            "growth_rate_errors": d.growth_rate_errors.tolist(), "error_estimates": d.error_estimate.tolist(),
            "N": d.N, "error_estimate": float(max(d.error_estimate))}
     cols = ["k", "growth_rate", "phase_speed", "error_estimates"]
-    if (args.d_m is None) != (args.G is None):
-        raise ValueError("--d-m and --G go together (frequencies in Hz need both)")
     if args.d_m is not None:
-        if not (args.d_m > 0 and args.G > 0 and math.isfinite(args.d_m) and math.isfinite(args.G)):
-            raise ValueError(f"--d-m {args.d_m!r} and --G {args.G!r} must be positive")
         scale = math.sqrt(args.G / args.d_m)  # k c / 2 pi in sqrt(G/d) -> Hz
         out["frequency_hz"] = [k * c / (2 * math.pi) * scale for k, c in zip(out["k"], out["phase_speed"], strict=True)]
         cols.append("frequency_hz")
