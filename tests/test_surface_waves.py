@@ -15,6 +15,8 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ngf_spectral.analysis import surface_waves as aw
 from ngf_spectral.analysis.incline import solve_incline
@@ -279,3 +281,20 @@ def test_unstable_band_cutoff_and_fastest_wave() -> None:
         band.most_unstable_k * band.phase_speed / (2 * math.pi) * math.sqrt(9.81 / 5e-4))
     stable = aw.unstable_band(GLASS_BEADS, 25.0, 10.0, points=16)
     assert not stable.unstable
+
+
+@settings(max_examples=6, deadline=None)
+@given(theta=st.floats(21.5, 31.0), R=st.floats(1.2, 12.0), name=st.sampled_from(["jop", "linear", "consistent"]))
+def test_property_c1_is_the_kinematic_speed(theta: float, R: float, name: str) -> None:
+    rh = make_rheology(name, GLASS_BEADS)
+    lo, hi = rh.theta_range_deg
+    theta = min(max(theta, lo + 0.5), hi - 0.5)
+    lw = aw.long_wave(rh, theta, R * float(rh.hstop(theta)))
+    assert lw.kinematic_error < 1e-8
+
+
+@settings(max_examples=6, deadline=None)
+@given(theta=st.floats(21.5, 31.0), H=st.floats(1.0, 200.0))
+def test_property_local_five_halves(theta: float, H: float) -> None:
+    lw = aw.long_wave(GLASS_BEADS, theta, H, local=True, z_top=0.0)
+    assert abs(lw.c1 / lw.mean_velocity - 2.5) < 1e-10
