@@ -10,6 +10,7 @@ import pytest
 
 from ngf_spectral import GLASS_BEADS, JopRheology
 from ngf_spectral.cli.main import main
+from ngf_spectral.io.export import record_rows
 
 PAPER_ANGLES = ["22.5", "24", "25.5", "27", "28.5", "30"]
 
@@ -19,8 +20,15 @@ def run_json(capsys: pytest.CaptureFixture[str], argv: list[str]):
     return json.loads(capsys.readouterr().out)
 
 
+def run_rows(capsys: pytest.CaptureFixture[str], argv: list[str]):
+    """A tabular command's record (one shape for all: the table under profiles) as rows."""
+    rec = run_json(capsys, argv)
+    assert set(rec) >= {"kind", "version", "parameters", "units", "profiles"}
+    return record_rows(rec)
+
+
 def test_hstop_json_paper_angles(capsys: pytest.CaptureFixture[str]) -> None:
-    rows = run_json(capsys, ["hstop", "--theta", *PAPER_ANGLES, "--json"])
+    rows = run_rows(capsys, ["hstop", "--theta", *PAPER_ANGLES, "--json"])
     assert [r["theta_deg"] for r in rows] == [float(t) for t in PAPER_ANGLES]
     m = GLASS_BEADS
     for r in rows:
@@ -31,7 +39,7 @@ def test_hstop_json_paper_angles(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_hstop_material_override(capsys: pytest.CaptureFixture[str]) -> None:
-    rows = run_json(capsys, ["hstop", "--theta", "25", "--A", "1.0", "--rheology", "linear", "--json"])
+    rows = run_rows(capsys, ["hstop", "--theta", "25", "--A", "1.0", "--rheology", "linear", "--json"])
     expected = JopRheology(GLASS_BEADS).hstop(25.0)  # different rheology and A: must differ
     assert rows[0]["hstop_over_d"] != pytest.approx(expected)
     t = math.tan(math.radians(25.0))
@@ -39,7 +47,7 @@ def test_hstop_material_override(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_hstop_static_angle_json_inf(capsys: pytest.CaptureFixture[str]) -> None:
-    rows = run_json(capsys, ["hstop", "--theta", "15", "40", "--json"])
+    rows = run_rows(capsys, ["hstop", "--theta", "15", "40", "--json"])
     assert rows[0]["hstop_over_d"] == "inf" and rows[1]["hstop_over_d"] == 0.0
 
 
@@ -84,11 +92,11 @@ def test_version(capsys: pytest.CaptureFixture[str]) -> None:
 def test_hstop_check_adds_the_eigen_value(capsys: pytest.CaptureFixture[str]) -> None:
     # the eigenproblem (an independent method) against the closed form Eq. 11, on request only:
     # the default answer needs no solver (and no scipy import)
-    rows = run_json(capsys, ["hstop", "--theta", "24", "27", "--check", "--json"])
-    for r in rows:
+    rec = run_json(capsys, ["hstop", "--theta", "24", "27", "--check", "--json"])
+    for r in record_rows(rec):
         assert r["hstop_eigen_over_d"] == pytest.approx(r["hstop_over_d"], rel=1e-12)
-        assert r["units"]["hstop_eigen_over_d"] == "d"
-    assert "hstop_eigen_over_d" not in run_json(capsys, ["hstop", "--theta", "24", "--json"])[0]
+    assert rec["units"]["hstop_eigen_over_d"] == "d"
+    assert "hstop_eigen_over_d" not in run_rows(capsys, ["hstop", "--theta", "24", "--json"])[0]
     assert main(["hstop", "--theta", "24", "--check"]) == 0
     assert "hstop_eigen_over_d" in capsys.readouterr().out
 
@@ -96,7 +104,7 @@ def test_hstop_check_adds_the_eigen_value(capsys: pytest.CaptureFixture[str]) ->
 def test_hstop_robin_base_from_eigenproblem(capsys: pytest.CaptureFixture[str]) -> None:
     # Neumann surface, Robin base g + ell g_z = 0: cos(kH) - ell k sin(kH) = 0 with
     # k = sqrt(source)/A, so H_stop = arctan(1/(ell k))/k (derived by hand).
-    rows = run_json(capsys, ["hstop", "--theta", "24", "--base", "robin:1", "--json"])
+    rows = run_rows(capsys, ["hstop", "--theta", "24", "--base", "robin:1", "--json"])
     jop = JopRheology(GLASS_BEADS)
     k = math.sqrt(jop.source(math.tan(math.radians(24.0)))) / GLASS_BEADS.A
     assert rows[0]["hstop_over_d"] == pytest.approx(math.atan(1 / k) / k, rel=1e-12)
@@ -109,13 +117,14 @@ def test_growth_json(capsys: pytest.CaptureFixture[str]) -> None:
     src = jop.source(math.tan(math.radians(24.0)))
     A2 = GLASS_BEADS.A ** 2
     expected = [src - A2 * ((2 * j + 1) * math.pi / 10) ** 2 for j in range(2)]
-    assert out["growth_rates"] == pytest.approx(expected, rel=1e-12)
-    assert out["N"] > 0 and out["error_estimate"] < 1e-10
+    assert out["profiles"]["growth_rates"] == pytest.approx(expected, rel=1e-12)
+    assert out["N"] > 0 and out["report"]["error_estimate"] < 1e-10
+    assert len(out["profiles"]["error_estimate"]) == 2  # one relative estimate per rate, as in Python
 
 
 def test_growth_flowing_state_is_stable(capsys: pytest.CaptureFixture[str]) -> None:
     out = run_json(capsys, ["growth", "--theta", "24", "--H", "5", "--state", "flowing", "--json"])
-    assert out["growth_rates"][0] < 0
+    assert out["profiles"]["growth_rates"][0] < 0
 
 
 def base_layer_mode_limit() -> float:
@@ -153,8 +162,8 @@ def test_growth_flowing_state_over_the_whole_range(capsys: pytest.CaptureFixture
     scale = p.kappa * p.a
     s1 = spectrum(p, flow.state, modes=1).leading / scale
     R1, R2 = 1e4, 261000.0 / hs
-    s2 = out["growth_rates"][0] / scale
-    assert out["error_estimate"] < 1e-9  # relative (the one meaning of error_estimate)
+    s2 = out["profiles"]["growth_rates"][0] / scale
+    assert out["profiles"]["error_estimate"][0] < 1e-9  # relative (the one meaning of error_estimate)
     limit = base_layer_mode_limit()
     assert abs((R2 * s2 - R1 * s1) / (R2 - R1) - limit) < 5e-9
     assert 0 < s2 - limit < 0.3 / R2  # approached from above, as 1/R (0.236/R measured)
@@ -180,7 +189,7 @@ def test_incline_and_froude_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert out["flowing"] is False and out["Fr"] == 0.0
     out = run_json(capsys, ["incline", "--theta", "24", "--H", "10", "--json"])
     assert out["flowing"] is True and out["Fr"] > 0 and out["surface_velocity"] > 0
-    rows = run_json(capsys, ["froude", "--R", "1", "3", "--json"])
+    rows = run_rows(capsys, ["froude", "--R", "1", "3", "--json"])
     assert rows[0]["Fr"] == 0.0 and rows[1]["Fr"] > 0 and set(rows[1]) >= {"R", "Fr", "g_surface", "N", "error_estimate"}
 
 
@@ -211,6 +220,7 @@ def fast_argv(cmd: str, tmp_path: Path) -> list[str]:
     figs = ["--small", "--only", "fig2b_hstop", "--formats", "png", "--out", str(tmp_path / "figs")]
     return {
         "hstop": ["hstop", "--theta", "24", "27"],
+        "thetastop": ["thetastop", "--H", "5", "10"],
         "growth": ["growth", "--theta", "24", "--H", "5", "--modes", "2"],
         "incline": ["incline", "--theta", "24", "--H", "10"],
         "froude": ["froude", "--R", "1.5", "3"],
@@ -257,12 +267,15 @@ def run_json_text(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
 
 
 def test_the_keys_scripts_read_stay_where_they_were(capsys: pytest.CaptureFixture[str]) -> None:
-    rows = run_json(capsys, ["hstop", "--theta", "24", "--json"])
+    rows = run_rows(capsys, ["hstop", "--theta", "24", "--json"])
     assert rows[0]["theta_deg"] == 24.0 and rows[0]["hstop_over_d"] > 0 and rows[0]["A"] == GLASS_BEADS.A
+    # since issue 19 every tabular command has one shape: inputs under parameters, the table as columns
+    # under profiles (README changelog); record_rows gives the rows with their inputs
     out = run_json(capsys, ["growth", "--theta", "24", "--H", "5", "--modes", "1", "--json"])
-    assert len(out["growth_rates"]) == 1 and out["theta_deg"] == 24.0 and out["units"]["growth_rates"] == "1/t0"
-    rows = run_json(capsys, ["froude", "--R", "2", "--json"])
-    assert set(rows[0]) >= {"R", "Fr", "g_surface", "N", "error_estimate"} and rows[0]["parameters"]["beta"] == 0.136
+    assert len(out["profiles"]["growth_rates"]) == 1 and out["parameters"]["theta_deg"] == 24.0
+    assert out["units"]["growth_rates"] == "1/t0"
+    rows = run_rows(capsys, ["froude", "--R", "2", "--json"])
+    assert set(rows[0]) >= {"R", "Fr", "g_surface", "N", "error_estimate"} and rows[0]["beta"] == 0.136
     out = run_json(capsys, ["asymptotics", "--theta", "25", "--json"])
     assert out["theta_deg"] == 25.0 and out["parameters"]["z_top"] == 0.5 and out["hstop_over_d"] > 0
 
@@ -469,7 +482,7 @@ def test_flags_that_do_not_apply_or_are_out_of_range(argv: list[str], fragment: 
 def test_consistent_rheology_flags_are_used(capsys: pytest.CaptureFixture[str]) -> None:
     from ngf_spectral import ConsistentRheology
 
-    rows = run_json(capsys, ["hstop", "--theta", "25", "--rheology", "consistent", "--B-const", "2.17", "--json"])
+    rows = run_rows(capsys, ["hstop", "--theta", "25", "--rheology", "consistent", "--B-const", "2.17", "--json"])
     assert rows[0]["hstop_over_d"] == pytest.approx(float(ConsistentRheology(GLASS_BEADS, B=2.17).hstop(25.0)),
                                                     rel=1e-15)
     out = run_json(capsys, ["sweep", "--theta", "25", "--H", "10", "--rheology", "consistent", "--beta", "0.1",

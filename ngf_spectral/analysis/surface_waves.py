@@ -51,7 +51,7 @@ __all__ = ["T0_DEFAULT", "wave_base", "Dispersion", "dispersion", "WaveModes", "
            "long_wave", "WaveThreshold", "wave_threshold", "NewtonianThreshold", "newtonian_threshold"]
 
 #: Default ``t0`` in units of ``sqrt(d/G)``: the fluidity relaxes on the time a grain takes to
-#: fall through its own size under gravity (docs/design.md, section 6).
+#: fall through its own size under gravity (docs/design.md, section 7).
 T0_DEFAULT = 1.0
 
 #: Relative tolerance an eigenvalue must meet between the two grids to be reported.

@@ -52,10 +52,10 @@ from ngf_spectral.analysis.collapse import (
 )
 from ngf_spectral.analysis.convergence import convergence_study
 from ngf_spectral.analysis.flow_rule import comparison_grid, flow_rule_comparison
+from ngf_spectral.analysis.froude import FroudeCurve, froude_curve
 from ngf_spectral.analysis.hstop_curves import hstop_curves
 from ngf_spectral.analysis.hysteresis import branch_froude, hysteresis_figure_data
 from ngf_spectral.analysis.hysteresis_loop import loop_convergence
-from ngf_spectral.analysis.incline import FroudeCurve, froude_curve
 from ngf_spectral.analysis.phase_map import phase_map
 from ngf_spectral.analysis.profiles import FIG4B_R, ProfileSet, profile_sets
 from ngf_spectral.analysis.stability import stability_exchange
@@ -91,7 +91,7 @@ log = logging.getLogger(__name__)
 FORMATS = ("png", "pdf", "svg")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FroudeFigureData(FrozenResult):
     """What Fig. 5 shows: the three variants, their collapse metrics and Eq. 18's exact curve."""
 
@@ -185,7 +185,7 @@ FIGURE_JOBS: tuple[FigureJob, ...] = (
 FIGURE_NAMES: tuple[str, ...] = tuple(job.name for job in FIGURE_JOBS)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Reproduction(FrozenResult):
     """What :func:`make_all` computed and wrote.
 
