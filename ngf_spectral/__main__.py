@@ -2,6 +2,10 @@
 
 import sys
 
-from ngf_spectral.cli.main import main
+try:
+    from ngf_spectral.cli.main import main
+except KeyboardInterrupt:  # Ctrl-C while the package is still importing: the CLI's own answer
+    print("ngf-spectral: interrupted", file=sys.stderr)
+    sys.exit(130)
 
 sys.exit(main())

@@ -437,7 +437,18 @@ def test_ctrl_c_during_a_process_sweep_stops_at_once() -> None:
             "--workers", "2", "--quiet"]
     proc = subprocess.Popen([sys.executable, "-m", "ngf_spectral", *args], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)  # imports done, points in flight
+    # Interrupt once the pool's workers exist (imports done, points in flight): a fixed sleep
+    # was too short on a loaded machine, where the imports alone took longer.
+    children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
+    deadline = time.perf_counter() + 60.0
+    while time.perf_counter() < deadline and proc.poll() is None:
+        if not children.exists():  # no procfs: fall back to the fixed wait
+            time.sleep(4.0)
+            break
+        if children.read_text().split():
+            time.sleep(0.5)
+            break
+        time.sleep(0.05)
     if proc.poll() is not None:
         pytest.skip("the sweep finished before the interrupt")
     t0 = time.perf_counter()

@@ -104,8 +104,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    parser = build_parser()
     try:
+        # Building the parser imports every command module (scipy among them): on a loaded
+        # machine that takes seconds, and a Ctrl-C then must still end in one line, status 130.
+        parser = build_parser()
         args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
         if getattr(args, "func", None) is None:
             parser.print_help(sys.stderr)
