@@ -11,6 +11,7 @@ import json
 import math
 import sys
 import time
+from pathlib import Path
 
 import mpmath as mp
 import numpy as np
@@ -27,6 +28,7 @@ from ngf_spectral.analysis.wellposedness import (
     short_wave_asymptote,
     well_posedness,
 )
+from ngf_spectral.io.export import record_rows
 from ngf_spectral.model.barker_gray import RegularisedRheology
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology, Material
 from ngf_spectral.model.wellposedness import local_criterion, well_posed_window
@@ -217,16 +219,29 @@ def _cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]
     return rc, cap.out, cap.err
 
 
-def test_cli_keys_and_errors(capsys: pytest.CaptureFixture[str]) -> None:
-    rc, out, err = _cli(capsys, "--I", "0.005", "0.1", "--A", "0", "--json")
+def test_cli_keys_and_errors(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    rc, out, err = _cli(capsys, "--I", "0.005", "0.1", "--A", "0", "--json", "--csv", str(tmp_path / "w.csv"))
     assert rc == 0, err
-    recs = json.loads(out)
-    assert [r["I"] for r in recs] == [0.005, 0.1]
-    for key in ("I_min", "I_max", "I", "C", "well_posed_local", "sup_growth_rate", "k_at_sup", "bounded"):
-        assert key in recs[0]
-    assert recs[0]["sup_growth_rate"] == "inf" and recs[0]["bounded"] is False and recs[1]["bounded"] is True
-    assert recs[0]["I_min"] == pytest.approx(well_posed_window(JOP).I_min, rel=1e-15)
-    assert recs[0]["units"]["sup_growth_rate"] == "gamma0" and recs[0]["kind"] == "WellPosedness"
+    rec = json.loads(out)  # one record, the tabular commands' shape: one row per I under profiles
+    assert rec["kind"] == "WellPosedness" and rec["profiles"]["I"] == [0.005, 0.1]
+    for key in ("I", "C", "well_posed_local", "sup_growth_rate", "k_at_sup", "bounded"):
+        assert key in rec["profiles"]
+    rows = record_rows(rec)
+    assert rows[0]["sup_growth_rate"] == "inf" and rows[0]["bounded"] is False and rows[1]["bounded"] is True
+    assert rec["I_min"] == pytest.approx(well_posed_window(JOP).I_min, rel=1e-15)
+    assert rec["I_max"] == pytest.approx(well_posed_window(JOP).I_max, rel=1e-15)
+    # each row is the Python result at that I; the record's report is the worst of the rows'
+    direct = well_posedness(JOP, 0.1, A=0.0)
+    assert rows[1]["sup_growth_rate"] == direct.sup_growth_rate and rows[1]["C"] == direct.C
+    assert rec["report"]["error_estimate"] == max(rec["profiles"]["error_estimate"])
+    assert rec["report"]["N"] == max(rec["profiles"]["N"]) and rec["report"]["converged"] is True
+    assert rec["units"]["sup_growth_rate"] == "gamma0" and rec["parameters"]["A"] == 0.0
+    # the CSV: the same columns, the scalars and the columns' units as # lines
+    lines = (tmp_path / "w.csv").read_text().splitlines()
+    assert lines[0].split(",") == list(rec["profiles"])
+    assert "# unit.sup_growth_rate: gamma0" in lines and f"# I_min: {rec['I_min']!r}" in lines
+    data = [ln for ln in lines[1:] if not ln.startswith("#")]
+    assert len(data) == 2 and data[0].startswith("0.005,") and ",inf," in data[0]
     sys.path.insert(0, "tests")
     for bad, flag in ((["--I", "0"], "--I 0.0"), (["--I", "0.1", "--b", "1", "--I0", "0.3"], "--b or --I0"),
                       (["--I", "0.1", "--mu2", "0.3"], "mu2"), (["--I", "0.1", "--A", "-1"], "--A -1.0"),
@@ -239,8 +254,8 @@ def test_cli_keys_and_errors(capsys: pytest.CaptureFixture[str]) -> None:
 def test_I0_flag_builds_the_material(capsys: pytest.CaptureFixture[str]) -> None:
     rc, out, err = _cli(capsys, "--I", "0.1", "--mu-s", "0.3", "--mu2", "0.6", "--I0", "0.2", "--json")
     assert rc == 0, err
-    rec = json.loads(out)[0]
-    assert rec["b"] == pytest.approx(0.3 / 0.2, rel=1e-15)
+    rec = json.loads(out)
+    assert rec["parameters"]["b"] == pytest.approx(0.3 / 0.2, rel=1e-15)
     w = well_posed_window(JopRheology(Material.from_I0(0.3, 0.6, 0.2, 0.48)))
     assert rec["I_min"] == w.I_min and rec["I_max"] == w.I_max
 

@@ -4,26 +4,28 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ngf_spectral.cli.common import (
     add_command,
     add_material_arguments,
     add_output_arguments,
     check_outputs,
-    flat_scalars,
-    json_number,
-    material_parameters,
-    print_json,
-    print_table,
-    record,
+    describe_inputs,
+    emit_table,
     rheology_from_args,
-    rows_csv,
-    write_output,
 )
+
+if TYPE_CHECKING:
+    from ngf_spectral.analysis.wellposedness import WellPosedness
 
 #: ``--rheology regularised`` is Barker & Gray's law, a Rheology class of the model layer.
 REGULARISED_CLASS = "ngf_spectral.model.barker_gray:RegularisedRheology"
+
+#: The columns of the table (one row per I) taken from each :class:`WellPosedness`; its report's
+#: N, converged, error_estimate and message follow them.
+ROW_FIELDS = ("I", "C", "well_posed_local", "sup_growth_rate", "k_at_sup", "bounded", "phi_at_sup_deg",
+              "hadamard_rate", "long_wave_rate", "peak_growth_rate", "k_at_peak", "nonlocal_bound", "mu", "nu")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -57,14 +59,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--t0", type=float, default=0.0,
                    help="fluidity time t0 in d sqrt(rho_s/p0) (default 0: the fluidity slaved)")
     add_material_arguments(p)
-    add_output_arguments(p, json_help="print a JSON array, one record per I, instead of a table",
-                         csv_help="also write the rows (with all parameters) to FILE")
+    add_output_arguments(p, json_help="print one JSON record (the inertial numbers as columns under profiles) "
+                         "instead of a table", csv_help="also write the columns (parameters and units as # comments) to FILE")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from ngf_spectral.analysis.wellposedness import well_posedness
+    from ngf_spectral.io.export import make_record
     from ngf_spectral.model.wellposedness import well_posed_window
+    from ngf_spectral.results import report_of
 
     check_outputs(args, {"--csv": args.csv})
     if args.rheology == "regularised":
@@ -83,47 +87,37 @@ def run(args: argparse.Namespace) -> int:
     rheology = rheology_from_args(args)
     amplitude = rheology.material.A if A is None else A
     window = well_posed_window(rheology)
-    params = {k: v for k, v in material_parameters(args).items() if k != "A"}
+    params = {"A": amplitude, "t0": args.t0,
+              **{k: v for k, v in describe_inputs(args).items() if k != "A"}}  # A: the model's, not the material's
     if amplitude == 0.0:
         model = "local mu(I)" if args.t0 == 0.0 else "local mu(I), relaxing fluidity (A = 0, t0 > 0)"
     else:
         model = "NGF"
-    rows: list[dict[str, Any]] = []
+    results: list[WellPosedness] = []
     for i in args.I_values:
         try:
-            w = well_posedness(rheology, i, A=amplitude, t0=args.t0)
+            results.append(well_posedness(rheology, i, A=amplitude, t0=args.t0))
         except ValueError as exc:
             raise ValueError(f"--I {i:g}: {exc}") from None
-        row: dict[str, Any] = {
-            "I_min": json_number(window.I_min) if window.I_min is not None else None,
-            "I_max": json_number(window.I_max) if window.I_max is not None else None,
-            "I": i, "C": w.C, "well_posed_local": w.well_posed_local,
-            "sup_growth_rate": json_number(w.sup_growth_rate), "k_at_sup": json_number(w.k_at_sup),
-            "bounded": w.bounded, "phi_at_sup_deg": w.phi_at_sup_deg,
-            "hadamard_rate": json_number(w.hadamard_rate), "long_wave_rate": w.long_wave_rate,
-            "peak_growth_rate": w.peak_growth_rate, "k_at_peak": w.k_at_peak, "nonlocal_bound": w.nonlocal_bound,
-            "mu": w.mu, "nu": w.nu, "model": model, "A": amplitude, "t0": args.t0, "rheology": rheology.name,
-        }
-        row.update({k: v for k, v in params.items() if k not in row})
-        inputs = {"I": i, "A": amplitude, "t0": args.t0, **{k: v for k, v in params.items() if k != "version"}}
-        units = {"sup_growth_rate": "gamma0", "long_wave_rate": "gamma0", "peak_growth_rate": "gamma0",
-                 "nonlocal_bound": "gamma0",
-                 "k_at_sup": "1/d", "k_at_peak": "1/d", "phi_at_sup_deg": "degrees",
-                 "hadamard_rate": "gamma0 d^2", "t0": "d sqrt(rho_s/p0)", "I": "1", "I_min": "1", "I_max": "1"}
-        rows.append(record("WellPosedness", row, inputs, units, result=w))
-    cols = ["I", "C", "well_posed_local", "bounded", "sup_growth_rate", "k_at_sup", "phi_at_sup_deg",
-            "peak_growth_rate", "k_at_peak"]
+    # one shape for every tabular command: one row per I, as columns under profiles
+    columns: dict[str, list[Any]] = {name: [getattr(w, name) for w in results] for name in ROW_FIELDS}
+    reports = [w.report() for w in results]
+    for name in ("N", "converged", "error_estimate", "message"):
+        columns[name] = [getattr(r, name) for r in reports]
+    report = report_of({"N": columns["N"], "converged": all(columns["converged"]),
+                        "error_estimate": columns["error_estimate"],
+                        "message": "; ".join(f"I = {w.I:g}: {r.message}" for w, r in zip(results, reports, strict=True))})
+    scalars = {"I_min": window.I_min, "I_max": window.I_max, "model": model}
+    units = {"sup_growth_rate": "gamma0", "long_wave_rate": "gamma0", "peak_growth_rate": "gamma0",
+             "nonlocal_bound": "gamma0",
+             "k_at_sup": "1/d", "k_at_peak": "1/d", "phi_at_sup_deg": "degrees",
+             "hadamard_rate": "gamma0 d^2", "t0": "d sqrt(rho_s/p0)", "I": "1", "I_min": "1", "I_max": "1"}
+    rec = make_record("WellPosedness", scalars, params, units=units, report=report, profiles=columns)
     if not args.json and args.csv != "-":
         lo = "none" if window.I_min is None else f"{window.I_min:.6g}"
         hi = "none" if window.I_max is None else f"{window.I_max:.6g}"
         print(f"{rheology.name}: local law well-posed for {lo} <= I <= {hi} (C(I) <= 0); model: {model}, "
               f"A = {amplitude:g}, t0 = {args.t0:g} d sqrt(rho_s/p0); rates in gamma0, k in 1/d")
-    if args.csv:  # flat rows: the scalars and inputs, and the report's two numbers
-        flat = [{**{k: v for k, v in flat_scalars(r).items() if k != "kind"},
-                 "converged": r["report"]["converged"], "error_estimate": r["report"]["error_estimate"]} for r in rows]
-        write_output(args.csv, lambda fh: rows_csv(fh, flat))
-    if args.json:
-        print_json(rows)
-    elif args.csv != "-":
-        print_table(cols, [[r[c] for c in cols] for r in rows])
+    emit_table(args, rec, ["I", "C", "well_posed_local", "bounded", "sup_growth_rate", "k_at_sup",
+                           "phi_at_sup_deg", "peak_growth_rate", "k_at_peak"])
     return 0
