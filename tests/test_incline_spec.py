@@ -89,6 +89,31 @@ def test_the_loose_arguments_build_the_same_incline() -> None:
         solve_incline(inc, 25.0, 30.0, z_top=1.0)
 
 
+def test_figure_data_take_an_incline_or_the_loose_arguments() -> None:
+    """profile_sets, hstop_curves, phase_map: an Incline and the equivalent loose arguments give
+    identical results; an Incline's BCs are used (H_stop against the Chebyshev eigen solver)."""
+    from ngf_spectral.analysis.hstop_curves import hstop_curves
+    from ngf_spectral.analysis.phase_map import phase_map
+    from ngf_spectral.analysis.profiles import profile_sets
+    from ngf_spectral.results import values_equal
+
+    lin = Incline.build(M, "linear")
+    assert values_equal(hstop_curves(lin, theta_deg=[22.0, 25.0], robin_ells=(1.0,)),
+                        hstop_curves(M, theta_deg=[22.0, 25.0], robin_ells=(1.0,), rheology="linear"))
+    loose = profile_sets(25.0, R=(1.5,), z_tops=(0.0,), samples=5, material=M, rheology="linear")[0]
+    assert values_equal(profile_sets(25.0, R=(1.5,), z_tops=(0.0,), samples=5, material=lin)[0], loose)
+    robin = Incline.build(M, z_top=0.0, base="robin:1")
+    a = phase_map([24.0, 27.0], 3, material=robin)
+    assert values_equal(a, phase_map([24.0, 27.0], 3, z_top=0.0, base="robin:1"))
+    for t, hs in zip((24.0, 27.0), a.hstop, strict=True):
+        assert hs == pytest.approx(hstop_chebyshev(robin.problem(t, 1.0), rtol=1e-12), rel=1e-10)
+    # the grid's flows are the incline's (continuation there, a direct solve here; phase_map's tol 1e-8)
+    assert a.Fr[-1, 0] == pytest.approx(solve_incline(robin, 24.0, float(a.H[-1, 0])).Fr, rel=1e-8)
+    assert profile_sets(24.0, R=(2.0,), z_tops=(0.0,), samples=5, material=robin)[0].hstop_over_d == a.hstop[0]
+    with pytest.raises(ValueError, match="z_top = 1.0 conflicts with the Incline"):
+        phase_map([24.0], 3, material=robin, z_top=1.0)
+
+
 def test_bad_incline_inputs_name_the_parameter() -> None:
     with pytest.raises(ValueError, match="z_top"):
         Incline(JopRheology(M), z_top=-1.0)

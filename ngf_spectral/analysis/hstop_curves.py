@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -10,13 +11,7 @@ import numpy as np
 
 from ngf_spectral.analysis.spec import Incline
 from ngf_spectral.model.problem import RobinBC
-from ngf_spectral.model.rheology import (
-    GLASS_BEADS,
-    Material,
-    Rheology,
-    hstop_empirical,
-    rheology_or_jop,
-)
+from ngf_spectral.model.rheology import Material, Rheology, hstop_empirical
 from ngf_spectral.results import Result
 
 __all__ = ["HstopCurves", "hstop_curves"]
@@ -59,22 +54,27 @@ class HstopCurves(Result):
                 "message": "closed forms: Eq. 11, Eq. 14 and the Robin layer's root"}
 
 
-def hstop_curves(material: Material = GLASS_BEADS, *, theta_deg: Sequence[float] | np.ndarray | None = None,
-                 robin_ells: Sequence[float] = (0.5, 1.0, 2.0), rheology: Rheology | None = None) -> HstopCurves:
+def hstop_curves(material: Material | Rheology | Incline | None = None, *,
+                 theta_deg: Sequence[float] | np.ndarray | None = None, robin_ells: Sequence[float] = (0.5, 1.0, 2.0),
+                 rheology: str | Rheology | None = None) -> HstopCurves:
     """The data of Fig. 2b (Eq. 11 and Eq. 14) plus Robin base conditions.
 
-    ``rheology`` (any :class:`Rheology`; default the Jop law of ``material``) gives
-    the theory's curves (``eq11`` is then its Eq. 11); Eq. 14 is the material's fit.
+    ``material``: an :class:`~ngf_spectral.analysis.spec.Incline`, or the loose ``material``
+    / ``rheology`` (a name or any :class:`Rheology`; default the Jop law of ``GLASS_BEADS``
+    or of the rheology object's material), from which one is built (:meth:`Incline.build`).
+    Its rheology gives the theory's curves (``eq11`` is its Eq. 11, the paper's BCs); the
+    Robin curves keep the incline's surface condition and replace its base by
+    ``g + ell dg/dz = 0``; Eq. 14 is the material's fit.
     """
-    jop = rheology_or_jop(material, rheology)
-    material = jop.material
+    incline = Incline.build(material, rheology)
+    jop, material = incline.rheology, incline.material
     t1, t2 = jop.theta_range_deg
     th = np.linspace(t1 + 0.05, t2 - 0.02, 120) if theta_deg is None else np.asarray(theta_deg, dtype=float)
     eq11 = np.asarray(jop.hstop(th), dtype=float)
     eq14 = np.asarray(hstop_empirical(th, material), dtype=float)
     robin, err = {}, 0.0
     for ell in robin_ells:
-        hs = Incline(jop, base=RobinBC(float(ell))).hstop(th)  # the one policy, all angles at once
+        hs = dataclasses.replace(incline, base=RobinBC(float(ell))).hstop(th)  # the one policy, all angles at once
         robin[float(ell)] = np.asarray(hs.hstop_over_d, dtype=float)
         err = max(err, float(np.max(hs.error_estimate, initial=0.0)))
     return HstopCurves(th, eq11, eq14, robin, t1, t2, N=0, error_estimate=err)

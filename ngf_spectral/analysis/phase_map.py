@@ -9,12 +9,9 @@ from typing import Any
 import numpy as np
 
 from ngf_spectral.analysis.incline import incline_curve
-from ngf_spectral.model.rheology import (
-    GLASS_BEADS,
-    Material,
-    Rheology,
-    rheology_or_jop,
-)
+from ngf_spectral.analysis.spec import Incline
+from ngf_spectral.model.problem import RobinBC
+from ngf_spectral.model.rheology import Material, Rheology
 from ngf_spectral.results import Result
 
 __all__ = ["PhaseMap", "phase_map"]
@@ -55,16 +52,21 @@ class PhaseMap(Result):
 
 
 def phase_map(theta_deg: Sequence[float] | np.ndarray | None = None, n_H: int = 24, *, H_max: float = 60.0,
-              material: Material = GLASS_BEADS, z_top: float = 0.5, tol: float = 1e-8,
-              rheology: Rheology | None = None) -> PhaseMap:
+              material: Material | Rheology | Incline | None = None, z_top: float = 0.5, tol: float = 1e-8,
+              rheology: str | Rheology | None = None, surface: str | RobinBC = "neumann",
+              base: str | RobinBC = "dirichlet") -> PhaseMap:
     """The flow / no-flow map with Fr, one continuation per angle (``n_H`` thicknesses each).
 
-    ``rheology``: any :class:`Rheology` (default the Jop law of ``material``).
+    ``material``: an :class:`~ngf_spectral.analysis.spec.Incline` (then give none of
+    ``rheology``, ``z_top``, ``surface``, ``base``), or the loose arguments (``rheology``
+    a name or any :class:`Rheology`; default the Jop law of ``GLASS_BEADS`` or of the
+    rheology object's material), from which one is built (:meth:`Incline.build`).
     """
-    jop = rheology_or_jop(material, rheology)
+    incline = Incline.build(material, rheology, z_top=z_top, surface=surface, base=base)
+    jop = incline.rheology
     t1, t2 = jop.theta_range_deg
     th = np.linspace(t1 + 0.25, t2 - 0.45, 20) if theta_deg is None else np.asarray(theta_deg, dtype=float)
-    hs = np.asarray(jop.hstop(th), dtype=float)
+    hs = np.asarray(incline.hstop(th).hstop_over_d, dtype=float)
     if np.any(hs >= H_max):
         raise ValueError(f"H_max = {H_max!r} must exceed H_stop at every angle (max {float(hs.max()):.3g})")
     s = np.linspace(0.0, 1.0, n_H)
@@ -72,8 +74,8 @@ def phase_map(theta_deg: Sequence[float] | np.ndarray | None = None, n_H: int = 
     Fr = np.zeros_like(H)
     N, err = 0, 0.0
     for j, t in enumerate(th):
-        flows = incline_curve(jop, float(t), H[1:, j], z_top=z_top, tol=tol)
+        flows = incline_curve(incline, float(t), H[1:, j], tol=tol)
         Fr[1:, j] = [f.Fr for f in flows]
         N = max(N, max(f.N for f in flows))
         err = max(err, max(f.error_estimate for f in flows))
-    return PhaseMap(th, H, Fr, hs, z_top, N=N, error_estimate=err)
+    return PhaseMap(th, H, Fr, hs, incline.z_top, N=N, error_estimate=err)

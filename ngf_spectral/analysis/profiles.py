@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -11,12 +12,8 @@ import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral.analysis.incline import incline_curve
-from ngf_spectral.model.rheology import (
-    GLASS_BEADS,
-    Material,
-    Rheology,
-    rheology_or_jop,
-)
+from ngf_spectral.analysis.spec import Incline
+from ngf_spectral.model.rheology import Material, Rheology
 from ngf_spectral.results import Result
 from ngf_spectral.solvers.bvp import SteadyState
 
@@ -67,22 +64,26 @@ def velocity_at(state: SteadyState, mu: float, z: np.ndarray) -> np.ndarray:
 
 
 def profile_sets(theta_deg: float = 24.0, R: Sequence[float] = FIG4B_R, z_tops: Sequence[float] = (0.5, 0.0),
-                 material: Material = GLASS_BEADS, tol: float = 1e-10, samples: int = 201,
-                 rheology: Rheology | None = None) -> list[ProfileSet]:
+                 material: Material | Rheology | Incline | None = None, tol: float = 1e-10, samples: int = 201,
+                 rheology: str | Rheology | None = None) -> list[ProfileSet]:
     """Fig. 4b data: one continuation per ``z_top`` through ``H = R H_stop(theta)``.
 
-    ``rheology`` (any :class:`Rheology`; default the Jop law of ``material``) sets
-    H_stop (Eq. 11 for it) and the flows.
+    ``material``: an :class:`~ngf_spectral.analysis.spec.Incline` (its rheology and BCs;
+    its ``z_top`` is replaced by each of ``z_tops``, the comparison the figure makes), or
+    the loose ``material`` / ``rheology`` (a name or any :class:`Rheology`; default the Jop
+    law of ``GLASS_BEADS`` or of the rheology object's material), from which one is built
+    (:meth:`Incline.build`, the paper's BCs).  H_stop is the incline's (Eq. 11 for the
+    paper's BCs).
     """
-    rh = rheology_or_jop(material, rheology)
-    hs = float(rh.hstop(theta_deg))
+    incline = Incline.build(material, rheology)
+    hs = float(incline.hstop(theta_deg).hstop_over_d)
     Rv = check.real_array("R", R)
     H = Rv * hs
     s = np.linspace(0.0, 1.0, samples)
     mu = math.tan(math.radians(theta_deg))
     out = []
     for zt in z_tops:
-        flows = incline_curve(rh, theta_deg, H, z_top=float(zt), tol=tol)
+        flows = incline_curve(dataclasses.replace(incline, z_top=float(zt)), theta_deg, H, tol=tol)
         V = []
         for f in flows:
             assert f.state is not None

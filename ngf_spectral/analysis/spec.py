@@ -52,6 +52,7 @@ from ngf_spectral import validation as check
 from ngf_spectral.errors import NoSteadyStateError
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC, parse_bc
 from ngf_spectral.model.rheology import (
+    GLASS_BEADS,
     Material,
     Rheology,
     describe_rheology,
@@ -122,7 +123,7 @@ class Incline:
             object.__setattr__(self, "constants", tuple(sorted((str(k), float(v)) for k, v in given.items())))
 
     @classmethod
-    def build(cls, material: Material | Rheology | Incline, rheology: str | Rheology | None = None, *,
+    def build(cls, material: Material | Rheology | Incline | None, rheology: str | Rheology | None = None, *,
               beta: float | None = None, B: float | None = None, z_top: float = Z_TOP_DEFAULT,
               surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet") -> Incline:
         """The incline of the loose arguments ``(material | rheology, rheology=, beta=, B=, z_top, surface,
@@ -130,7 +131,11 @@ class Incline:
 
         An :class:`Incline` given as ``material`` is returned as it is; any other argument
         given with it beside its defaults is an error (it would be ignored otherwise).
+        ``material=None`` (the default of entry points whose material is optional) is the
+        material of a rheology object given, else ``GLASS_BEADS``.
         """
+        if material is None:
+            material = rheology if isinstance(rheology, Rheology) else GLASS_BEADS
         if isinstance(material, Incline):
             given = {"rheology": (rheology, None), "beta": (beta, None), "B": (B, None),
                      "z_top": (z_top, Z_TOP_DEFAULT), "surface": (parse_bc(surface), NEUMANN),
