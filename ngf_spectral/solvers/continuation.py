@@ -1176,6 +1176,8 @@ def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.n
         s0, s1 = math.sqrt(zt), math.sqrt(H + zt)
         s = 0.5 * (s1 + s0) + 0.5 * (s1 - s0) * _GL_X
         i3 = 0.5 * (s1 - s0) * float(_GL_W @ (2.0 * np.cos(k * (s * s - zt)) ** 3))  # dz/sqrt = 2 ds
+        # a - k^2 = problem.paper_static_rate / kappa, written with the mode's own k: the division
+        # by kappa would round differently (the last bit of c at 7% of (theta, H) near onset)
         c = (a - k * k) * 0.5 * H / (b * i3)  # int_0^H cos^2 = H/2
         return lambda z: c * np.cos(k * np.asarray(z))
     ra = math.sqrt(a)
