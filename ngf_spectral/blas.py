@@ -22,7 +22,8 @@ __all__ = ["BLAS_THREADS", "blas_capped"]
 #: numpy/scipy's default threads on a loaded 2-core machine the Fr sweep ran
 #: up to 7x slower), and the threads' reduction order changes the last bits,
 #: so a run is reproducible only at a fixed thread count.  Inside the solvers'
-#: public entry points (steady, continuation, eigen, method of lines) and the
+#: public entry points (steady and its Newton, continuation, eigen and the
+#: one-mesh eigenvalues, folds, method of lines and its rate fits) and the
 #: command line BLAS is capped
 #: at this many threads with threadpoolctl; the environment variable
 #: ``NGF_SPECTRAL_BLAS_THREADS`` overrides it, 0 leaves BLAS alone.

@@ -414,6 +414,39 @@ def test_blas_capped_inside_solvers_and_restored() -> None:
     assert before == after == {2}
 
 
+#: H_stop of the weakening law at 22 deg (a fold: the trace, the fold's bordered Newton and its
+#: null vector's eigen-solve) under one and under two BLAS threads set by the caller.
+_THREAD_COUNTS_SCRIPT = """
+from threadpoolctl import threadpool_limits
+from ngf_spectral import GLASS_BEADS
+from ngf_spectral.analysis.hysteresis import hstop_fold
+from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
+rh = VelocityWeakeningRheology(GLASS_BEADS, 0.02)
+for threads in (1, 2):
+    with threadpool_limits(limits=threads, user_api="blas"):
+        print(hstop_fold(rh, 22.0).hstop_over_d.hex())
+"""
+
+
+def test_results_do_not_depend_on_the_callers_blas_threads() -> None:
+    """Every solver caps BLAS at BLAS_THREADS (blas.py), so a result is the same to the last bit
+    whatever thread count the caller's process runs BLAS at.  hstop_fold gave 3.521571412708809
+    with one thread and 3.5215714127088105 with two: locate_fold ran outside the cap.  A fresh
+    process without the suite's OPENBLAS_NUM_THREADS=1, so that two threads are really there."""
+    import os
+    import subprocess
+    import sys
+
+    from ngf_spectral.solvers import bvp
+
+    if bvp.BLAS_THREADS <= 0:
+        pytest.skip("NGF_SPECTRAL_BLAS_THREADS=0: the policy is switched off")
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+    out = subprocess.run([sys.executable, "-c", _THREAD_COUNTS_SCRIPT], env=env, capture_output=True, text=True,
+                         timeout=60, check=True).stdout.split()
+    assert len(out) == 2 and out[0] == out[1], out
+
+
 def test_chord_batch_equals_one_by_one() -> None:
     """Chord steps for several Eq. 18 problems at once land on the states the
     single-point solver finds (to 1e-12 relative in g), report converged with an

@@ -192,6 +192,7 @@ class FactorCache:
     chord_solves: int = 0
 
 
+@blas_capped  # public: called directly too (analysis.convergence), not only inside a capped solve
 def newton(
     mesh: Mesh,
     u0: np.ndarray,
@@ -428,6 +429,7 @@ def newton_tolerance(tol: float) -> float:
     return max(min(1e-2 * tol, 1e-12), NEWTON_TOL_FLOOR)
 
 
+@blas_capped
 def chord_batch(
     meshes: list[Mesh], U: np.ndarray, cache: FactorCache, tol: float, max_steps: int = 25,
 ) -> list[NewtonReport | None]:

@@ -171,6 +171,7 @@ class SemiDiscretisation:
             raise ValueError("initial condition must give finite values at the collocation points")
         return y
 
+    @blas_capped
     def linear_growth_rates(self, base: np.ndarray | None = None) -> np.ndarray:
         """Eigenvalues of the Jacobian (about ``g = 0`` or collocation values
         ``base``), real parts in decreasing order: the eigen solver's spectrum
@@ -327,6 +328,7 @@ class Evolution(Result):
         return log_slope(self.t, self.amplitude, t_start, t_end)
 
 
+@blas_capped  # a least-squares fit: one BLAS thread, so its last bits do not depend on the machine
 def log_slope(t: np.ndarray, amplitude: np.ndarray, t_start: float | None = None,
               t_end: float | None = None) -> RateFit:
     """Slope of ``log(amplitude)`` against ``t`` by least squares on ``[t_start, t_end]``."""

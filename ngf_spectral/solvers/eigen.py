@@ -121,6 +121,7 @@ def _problem_and_state(problem: Any, base_state: BaseState | None) -> tuple[Flui
     raise ValueError(f"problem must be a FluidityProblem, a SteadyState or a flow carrying one, got {check.show(problem)}")
 
 
+@blas_capped  # leading_eigenvalue, leading_static_eigenvalue and the fold's null vector call it directly
 def mesh_eigenvalues(
     mesh: Mesh, g0: BaseState | None, kx: float, vectors: bool = True
 ) -> tuple[np.ndarray, np.ndarray | None]:

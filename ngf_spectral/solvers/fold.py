@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ngf_spectral.blas import blas_capped
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.results import Result, relative_error
@@ -189,6 +190,7 @@ def _extended_newton(family: Family, mesh: Mesh, u: np.ndarray, v: np.ndarray, H
     return u, v, H, report.iterations, res, report.converged
 
 
+@blas_capped  # its bordered dense solves: one BLAS thread, as every solver (blas.py)
 def locate_fold(family: Family, mesh: Mesh, u0: np.ndarray, H0: float, v0: np.ndarray | None = None, *,
                 tol: float = 1e-12, max_iter: int = 30) -> FoldPoint:
     """The fold nearest ``(u0, H0)`` as a regular point of the extended system (module notes).
