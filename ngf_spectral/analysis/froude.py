@@ -9,7 +9,6 @@ module; this module sits above both.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -24,7 +23,7 @@ from ngf_spectral.results import Result
 from ngf_spectral.solvers.bvp import SteadyState, rescaled_state
 from ngf_spectral.solvers.continuation import march, solve_direct
 
-__all__ = ["FroudeCurve", "froude_curve"]
+__all__ = ["FroudeCurve", "froude_curve", "ONSET_FIT_S3_S4", "onset_fit_coefficients"]
 
 
 @dataclass(frozen=True, repr=False, eq=False)
@@ -159,14 +158,19 @@ _ONSET_FIT_EPS = (1e-2, 2e-2)
 _EPS = float(np.finfo(float).eps)
 
 
-@lru_cache(maxsize=1)
-def _onset_fit() -> tuple[float, float]:
-    """``(s3, |s4|)`` of ``Fr = s1 e + s2 e^2 + s3 e^3 + s4 e^4 + ...`` (e = R - 1) at beta = 0.136.
+#: ``(s3, |s4|)`` of :func:`onset_fit_coefficients`, stored: measuring them costs two solves at
+#: tol 1e-13, which a first ``froude_curve`` near R = 1 would pay (issue 23).
+#: tests/test_incline.py measures them again.
+ONSET_FIT_S3_S4 = (0.032911118460906545, 0.025150604828085704)
+
+
+def onset_fit_coefficients() -> tuple[float, float]:
+    """``(s3, |s4|)`` of ``Fr = s1 e + s2 e^2 + s3 e^3 + s4 e^4 + ...`` (e = R - 1) at beta = 0.136, measured now.
 
     Measured from the continuation at ``e = 0.01, 0.02`` (Fr to ~1e-13 relative there):
     ``r(e) = (Fr - s1 e - s2 e^2)/e^3 = s3 + s4 e + ...`` gives both by a secant.  Only
     the estimate of the truncation rests on ``s4``.  Every coefficient is proportional
-    to beta (``g`` of Eq. 18 is).
+    to beta (``g`` of Eq. 18 is).  :data:`ONSET_FIT_S3_S4` holds the result.
     """
     ex = onset_expansion(BETA_GLASS_BEADS)
     unit = lambda r: unit_scaled(scaled_problem(r, BETA_GLASS_BEADS))  # noqa: E731
@@ -184,7 +188,7 @@ def _onset_values(R: np.ndarray, beta: float, Fr: np.ndarray, gs: np.ndarray, er
 
     Eq. 18's onset is R = 1 exactly and ``e = R - 1`` is exact in floating point, so
     ``Fr = s1 e + s2 e^2 + s3 e^3`` (``s1, s2`` Fresnel closed forms at mpmath precision,
-    ``s3`` measured, :func:`_onset_fit`) is exact to its truncation ``~ 2 |s4| e^4``,
+    ``s3`` measured, :data:`ONSET_FIT_S3_S4`) is exact to its truncation ``~ 2 |s4| e^4``,
     where the discrete state carries ``~ 4e-15/e`` (the discrete onset is R = 1 only to
     round-off).  The expansion is taken where its estimate is the smaller (e below about
     3e-4), and its estimate is reported.  ``g~(0)`` is left from the state, to its own
@@ -194,7 +198,7 @@ def _onset_values(R: np.ndarray, beta: float, Fr: np.ndarray, gs: np.ndarray, er
     if not np.any(cand):
         return
     ex = onset_expansion(beta)
-    s3, s4 = _onset_fit()
+    s3, s4 = ONSET_FIT_S3_S4
     scale = beta / BETA_GLASS_BEADS
     e = R[cand] - 1.0
     series = ex.slope * e + ex.second * e**2 + scale * s3 * e**3
