@@ -254,7 +254,7 @@ def check_consistent_only(rheology: str | None, beta: Any, B: Any) -> None:
 
 
 def material_parameters(args: argparse.Namespace) -> dict[str, Any]:
-    """``version`` and every material/rheology input of a command (flat keys, for ``wellposed``'s rows)."""
+    """``version`` and every material/rheology input of a command (flat keys, for ``waves``' rows)."""
     return {"version": __version__, **describe_inputs(args)}
 
 
