@@ -2,7 +2,11 @@
 import numpy as np
 
 from ngf_spectral import GLASS_BEADS, JopRheology, flow_rule, flow_rule_inverse
-from ngf_spectral.analysis.flow_rule import REL_ERROR_BOUND, flow_rule_dimensional, flow_rule_implied
+from ngf_spectral.analysis.flow_rule import (
+    REL_ERROR_BOUND,
+    flow_rule_dimensional,
+    flow_rule_implied,
+)
 
 R = np.array([1.5, 3.0, 10.0, 100.0])
 print(flow_rule(R))                        # Fr of Eq. 18, relative error <= REL_ERROR_BOUND = 1e-6
