@@ -51,16 +51,21 @@ import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral.analysis.hstop import stopping_height
-from ngf_spectral.analysis.incline import incline_problem, solve_incline
-from ngf_spectral.errors import ConvergenceError, NgfError
+from ngf_spectral.analysis.incline import incline_problem
+from ngf_spectral.analysis.weakening_branch import (
+    canonical_scale,
+    weakening_branch,
+    weakening_states,
+)
+from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
-from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
+from ngf_spectral.model.rheology import GLASS_BEADS
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
 from ngf_spectral.results import Result, relative_error
-from ngf_spectral.solvers.bvp import SteadyState, froude_number, initial_state, solve_from
+from ngf_spectral.solvers.bvp import SteadyState, froude_number
 from ngf_spectral.solvers.eigen import leading_static_eigenvalue, spectrum
-from ngf_spectral.solvers.fold import BranchTrace, FoldPoint, locate_fold, trace_branch
-from ngf_spectral.spectral.collocation import Mesh, build_mesh
+from ngf_spectral.solvers.fold import BranchTrace, FoldPoint, locate_fold
+from ngf_spectral.spectral.collocation import Mesh
 
 __all__ = ["NormalForm", "HysteresisPoint", "HysteresisCurves", "normal_form", "hstart", "hstop_fold",
            "hysteresis_point", "hysteresis_curves", "flowing_branch", "canonical_scale", "maxwell_angle",
@@ -217,79 +222,41 @@ class HysteresisPoint(Result):
                 "converged": self.converged, "message": self.message}
 
 
-def _upper_state(rh: VelocityWeakeningRheology, theta_deg: float, H: float, z_top: float,
-                 surface: str | RobinBC, base: str | RobinBC) -> tuple[Mesh, np.ndarray] | None:
-    """A flowing state on the upper branch at H, by Newton from the local upper-branch profile; None if none."""
-    st = upper_branch_state(rh, theta_deg, H, z_top=z_top, surface=surface, base=base)
-    return None if st is None else (st.mesh, st.u)
-
-
 def upper_branch_state(rheology: VelocityWeakeningRheology, theta_deg: float, H_over_d: float, *,
                        z_top: float = 0.5, surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet",
                        tol: float = 1e-10) -> SteadyState | None:
-    """The flowing state of the upper branch at ``H_over_d`` by Newton from the local upper-branch
-    profile ``g = s I_u/c_I`` (with a base layer of a few d); None if Newton finds none.
+    """The stable flowing state of the branch at ``H_over_d`` (the thickest-flowing one if
+    several), read off the branch constructed from the tall layer
+    (:func:`ngf_spectral.analysis.weakening_branch.weakening_states`); None when the branch
+    has no stable flowing state there.
 
-    This is how a velocity-weakening layer's flow is found: its onset at H_start is
-    subcritical, so the branch that leaves rest there runs *backwards* (to thinner
-    layers, unstable) and a continuation from H_start upwards starts on nothing.
+    A velocity-weakening layer's onset at H_start is subcritical, so the branch that leaves
+    rest there runs *backwards* (to thinner layers, unstable); the stable state is followed
+    down from a thick layer instead.  Raises ConvergenceError when the branch cannot be
+    constructed: an unknown is not "no flow".
     """
-    rh, H = rheology, H_over_d
-    p = _problem(rh, theta_deg, H, z_top, surface, base)
-    lt = rh.local_term(theta_deg)
-    assert lt is not None
-    mu = math.tan(math.radians(theta_deg))
-    Iu = rh.I_branches(mu)[1]
-    mesh = build_mesh(p, n=32)
-    ell = 2.0  # a few grain diameters: the base boundary layer of the guess
-    base_factor = (lambda z: 1.0 - np.exp(-(H - z) / ell)) if p.base.ell == 0 else (lambda z: np.ones_like(z))
-    u = initial_state(mesh, lambda z: Iu / lt.c_I * np.sqrt(z + z_top) * base_factor(z))
-    try:
-        return solve_from(mesh, u, tol=tol, max_n=256)
-    except ConvergenceError:
-        # Near theta_2 the base layer is far thinner than the guess's 2 d and Newton lands on a
-        # sign-changing state (32.5 deg reported "no flowing state" although rest is unstable
-        # there).  At large I the bump decays like I_w/I, so Jop's flowing state -- solved
-        # robustly from its own predictor -- is close to the upper branch: start from it.
-        return _from_jop_state(rh, theta_deg, H, z_top, surface, base, mesh)
+    states = weakening_states(_check_rheology(rheology), theta_deg, H_over_d, z_top=z_top, surface=surface,
+                              base=base, tol=tol)
+    stable = [s.state for s in states if s.stable and float(np.max(s.state.g)) > 0.0]
+    return stable[0] if stable else None
 
 
 def coexisting_flow(rheology: VelocityWeakeningRheology, theta_deg: float, H_over_d: float, *,
                     z_top: float = 0.5, surface: str | RobinBC = "neumann",
                     base: str | RobinBC = "dirichlet") -> SteadyState | None:
-    """The stable flowing state of the upper branch at ``H_over_d``, if there is one; else None.
+    """The stable flowing state of the branch at ``H_over_d``, if there is one; else None.
 
     Below H_start rest is stable, and for a velocity-weakening law (``delta_mu > 0``)
     a flowing state can be stable beside it, down to the fold H_stop: the layer is
-    bistable.  Newton from the upper-branch profile (a few ms) finds that state; it
-    counts only if it flows and its leading growth rate is negative (the lower,
-    unstable branch is not a state a layer is found in).
+    bistable.  The state is read off the branch constructed from the tall layer
+    (:func:`upper_branch_state`); it counts only if its leading growth rate is negative
+    (the lower, unstable branch is not a state a layer is found in).  Raises
+    ConvergenceError when the branch cannot be constructed.
     """
     rh = _check_rheology(rheology)
     if rh.delta_mu == 0.0:
         return None
-    st = upper_branch_state(rh, theta_deg, H_over_d, z_top=z_top, surface=surface, base=base)
-    if st is None or not float(np.max(st.g)) > 0.0:
-        return None
-    sigma = spectrum(st.problem, st, modes=1).leading
-    return st if sigma < 0 else None
-
-
-def _from_jop_state(rh: VelocityWeakeningRheology, theta_deg: float, H: float, z_top: float,
-                    surface: str | RobinBC, base: str | RobinBC, mesh: Mesh) -> SteadyState | None:
-    """The upper-branch state at H by Newton from Jop's flowing state of the same layer; None if none."""
-    try:
-        jop = solve_incline(JopRheology(rh.material), theta_deg, H, z_top=z_top, surface=surface, base=base)
-    except (ValueError, NgfError):
-        return None
-    if not jop.flowing or jop.state is None:
-        return None
-    state = jop.state
-    guess_mesh = state.mesh.with_problem(mesh.problem)
-    try:
-        return solve_from(guess_mesh, initial_state(guess_mesh, state), tol=1e-10, max_n=256)
-    except ConvergenceError:
-        return None
+    return upper_branch_state(rh, theta_deg, H_over_d, z_top=z_top, surface=surface, base=base)
 
 
 def flowing_branch(rheology: VelocityWeakeningRheology, theta_deg: float, *, H_top: float | None = None,
@@ -298,36 +265,31 @@ def flowing_branch(rheology: VelocityWeakeningRheology, theta_deg: float, *, H_t
     """The flowing branch from a thick layer ``H_top`` down through the fold (and, if ``full``, back along
     the unstable lower branch until it meets rest at H_start or returns above ``H_top``).
 
-    ``H_top`` defaults to ``3 H_start`` (or, below theta_1, to the first of
-    20, 40, 80, ... d with a flowing state).  Raises ConvergenceError if no
-    flowing state is found up to 2000 d.  Traced in the scaled form
-    (:func:`canonical_scale`) and returned in the units of ``rheology``.
+    ``H_top`` defaults to ``3 H_start`` (20 d below theta_1).  The branch is constructed
+    (:func:`ngf_spectral.analysis.weakening_branch.weakening_branch`: the tall-layer state by a
+    homotopy from Jop's law, then pseudo-arclength in H with a new mesh where the state
+    sharpens).  Raises ConvergenceError when it cannot be; returned in the units of ``rheology``.
     """
     rh = _check_rheology(rheology)
-    canon, c = canonical_scale(rh)
-    tr = _flowing_branch(canon, theta_deg, H_top=H_top, z_top=z_top, surface=surface, base=base, full=full,
-                         ds_max=ds_max)
-    return _rescaled_trace(tr, c, _problem(rh, theta_deg, 1.0, z_top, surface, base).with_H)
+    if rh.delta_mu == 0:
+        raise ValueError("delta_mu = 0 has no fold (the Jop law, supercritical): use ngf_spectral.analysis.incline")
+    ds_max = _check_ds_max(ds_max)
+    tr = weakening_branch(rh, theta_deg, z_top=z_top, surface=surface, base=base, ds_max=ds_max,
+                          H_top=H_top).trace
+    return tr if full else _through_fold(tr)
 
 
-def canonical_scale(rheology: VelocityWeakeningRheology) -> tuple[VelocityWeakeningRheology, float]:
-    """``(same law with glass beads' b and phi, c)``: a flowing state of ``rheology`` is ``c`` times its.
+def _through_fold(tr: BranchTrace) -> BranchTrace:
+    """The trace cut one point past its first turn (the stable branch and the fold)."""
+    if not tr.turning_points:
+        return tr
+    k = tr.turning_points[0] + 2
+    return dataclasses.replace(tr, points=tr.points[:k], turning_points=tr.turning_points[:1],
+                               stop_reason="past the fold", message="past the fold")
 
-    ``b`` and ``phi`` enter the steady problem only through ``I = c_I g/s`` measured in units of
-    ``I0 = Delta mu/b``, i.e. through ``g b/sqrt(phi)`` (the law depends on ``I/I0`` only, and
-    ``K (I0 + I) = Delta mu (1 + I/I0)/(A^2 (mu2 - mu))``): H_start, H_stop, the growth rates and
-    the fold's null vector are independent of them exactly, and ``g`` scales with
-    ``sqrt(phi)/b``.  The branch and the fold are therefore solved at glass beads' ``b, phi``
-    (g of order one): at ``phi = 1e-100`` (g ~ 1e-50) the extended systems had condition
-    numbers ~1e100 and at ``1e-300`` the trivial-state test failed.
-    """
-    m = rheology.material
-    if m.b == GLASS_BEADS.b and m.phi == GLASS_BEADS.phi:
-        return rheology, 1.0
-    canon = VelocityWeakeningRheology(m.replace(b=GLASS_BEADS.b, phi=GLASS_BEADS.phi), rheology.delta_mu,
-                                      rheology.width)
-    c = (GLASS_BEADS.b / math.sqrt(GLASS_BEADS.phi)) * (math.sqrt(m.phi) / m.b)
-    return canon, c
+
+def _check_ds_max(ds_max: float) -> float:
+    return check.in_range("ds_max", ds_max, 1e-4, 0.2)
 
 
 def _rescaled_trace(tr: BranchTrace, c: float, family: Callable[[float], FluidityProblem]) -> BranchTrace:
@@ -345,38 +307,20 @@ def _rescaled_fold(fold: FoldPoint, c: float, family: Callable[[float], Fluidity
     return dataclasses.replace(fold, u=fold.u * c, mesh=fold.mesh.with_problem(family(fold.H)))
 
 
-def _flowing_branch(rh: VelocityWeakeningRheology, theta_deg: float, *, H_top: float | None, z_top: float,
-                    surface: str | RobinBC, base: str | RobinBC, full: bool, ds_max: float) -> BranchTrace:
-    """:func:`flowing_branch` without the scaling."""
-    if rh.delta_mu == 0:
-        raise ValueError("delta_mu = 0 has no fold (the Jop law, supercritical): use ngf_spectral.analysis.incline")
-    Hs, _ = hstart(rh, theta_deg, surface=surface, base=base)
-    H0 = H_top if H_top is not None else (3.0 * Hs if math.isfinite(Hs) else 20.0)
-    start = _upper_state(rh, theta_deg, H0, z_top, surface, base)
-    while start is None and H_top is None and H0 < _H_MAX:
-        H0 *= 2.0
-        start = _upper_state(rh, theta_deg, H0, z_top, surface, base)
-    if start is None:
-        raise ConvergenceError(f"no flowing state found at theta = {theta_deg:g} deg up to H = {H0:g} d",
-                               suggestion="the angle may be below the thick-layer stopping angle (maxwell_angle)")
-    mesh, u = start
-    family = _problem(rh, theta_deg, H0, z_top, surface, base).with_H
-    turned: list[int] = []
-
-    def stop(H: float, g: np.ndarray) -> str | None:
-        if H > 1.01 * H0:
-            return "returned above H_top"
-        if not full and turned:
-            return "past the fold"
-        return None
-
-    def stop_tracking(H: float, g: np.ndarray, _last: list[float] = [H0]) -> str | None:  # noqa: B006
-        if H > _last[0] and not turned:
-            turned.append(1)
-        _last[0] = H
-        return stop(H, g)
-
-    return trace_branch(family, mesh, u, H0, -1.0, stop=stop_tracking, ds_max=ds_max)
+def _fold_from_trace(tr: BranchTrace, i: int) -> tuple[float, float]:
+    """``(H, bound)`` of a fold from the trace alone: the vertex of the parabola ``H(g(0))``
+    through the turn's three points, with the distance to the lowest traced point as the bound."""
+    lo, hi = max(i - 1, 0), min(i + 2, len(tr.points))
+    H = tr.H[lo:hi]
+    g0 = np.array([p.g[0] for p in tr.points[lo:hi]])
+    h_min = float(np.min(tr.H))
+    if H.size == 3:
+        c = np.polyfit(g0, H, 2)
+        if c[0] > 0:
+            vertex = float(c[2] - c[1] ** 2 / (4 * c[0]))
+            if 0.0 < vertex <= h_min:
+                return vertex, h_min - vertex
+    return h_min, math.inf
 
 
 def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: float = 0.5,
@@ -384,11 +328,26 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
                full_branch: bool = False, ds_max: float = 0.04) -> HysteresisPoint:
     """H_start and H_stop at one angle (module notes); ``delta_mu = 0`` gives ``H_stop = H_start`` (Eq. 11).
 
-    ``full_branch`` keeps tracing the unstable lower branch to rest; ``ds_max`` is the largest
-    arclength step of the trace (:func:`flowing_branch`), which only affects the trace, not the fold.
+    H_stop is the thinnest layer on the branch of flowing states, constructed from the
+    tall layer down (:func:`ngf_spectral.analysis.weakening_branch.weakening_branch`): the
+    fold, solved for directly (:func:`ngf_spectral.solvers.fold.locate_fold`) from the
+    branch's turn, or -- when that solve fails -- the vertex through the traced turn,
+    reported not converged unless its bound meets 1e-6.  A branch that comes down to rest
+    without turning is the supercritical case: ``H_stop = H_start`` (METHOD_SUPERCRITICAL).
+    Below the Maxwell angle (:func:`maxwell_angle`, less its error) and below theta_1 no
+    layer flows: ``H_stop = inf``, an answer.  ``full_branch`` keeps the whole trace;
+    ``ds_max`` (in ``[1e-4, 0.2]``) is the trace's largest arclength step, which changes
+    the trace's points, not the fold (the fold is solved for).
+
+    Raises
+    ------
+    ConvergenceError
+        When the branch cannot be constructed (the reason says where it failed): an
+        unknown, never "no flow".
     """
     rh = _check_rheology(rheology)
     theta = check.angle_deg("theta_deg", theta_deg)
+    ds_max = _check_ds_max(ds_max)
     Hs, Hs_err = hstart(rh, theta, surface=surface, base=base)
     if rh.delta_mu == 0.0 or Hs == 0.0:
         return HysteresisPoint(theta, Hs, Hs, Hs_err, Hs_err, METHOD_SUPERCRITICAL, 0, True,
@@ -400,28 +359,29 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
         return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, 0, True,
                                f"tan theta <= mu_m = mu_s - delta_mu = {rh.mu_m:.6g}: no flowing state at any H",
                                relative_error(Hs_err, Hs))
-    canon, c = canonical_scale(rh)  # thresholds are independent of b and phi: solve where g ~ 1
-    try:
-        tr = _flowing_branch(canon, theta, H_top=None, z_top=z_top, surface=surface, base=base,
-                             full=full_branch, ds_max=ds_max)
-    except ConvergenceError as e:
-        if math.isfinite(Hs):
-            # rest is unstable above H_start and mu_loc -> mu2 > mu has a stable upper branch: the
-            # layer flows, so "no flowing state" would be a wrong answer -- the search failed
-            return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_NO_FLOW, 0, False,
-                                   f"no flowing state found although rest is unstable above H_start: {e}",
-                                   math.inf)
-        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, 0, True, str(e),
+    tM, tM_err = maxwell_angle(rh)
+    if not math.isfinite(Hs) and theta < tM - tM_err:
+        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, 0, True,
+                               f"theta below the Maxwell angle {tM:.6g} deg and theta_1: no layer flows at any H",
                                relative_error(Hs_err, Hs))
+    canon, c = canonical_scale(rh)  # thresholds are independent of b and phi: solve where g ~ 1
+    br = weakening_branch(canon, theta, z_top=z_top, surface=surface, base=base, ds_max=ds_max, scaled=True)
+    if not br.converged:
+        raise ConvergenceError(f"H_stop at theta = {theta:g} deg is unknown: the flowing branch is {br.message}")
+    tr = br.trace
     user_family = _problem(rh, theta, 1.0, z_top, surface, base).with_H
+    shown = _rescaled_trace(tr if full_branch else _through_fold(tr), c, user_family)
     if not tr.turning_points:
-        return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_FOLD, tr.N, False,
-                               f"the branch did not turn: {tr.message}", math.inf, None,
-                               _rescaled_trace(tr, c, user_family))
-    i = tr.turning_points[0]
+        if br.reaches_rest:
+            return HysteresisPoint(theta, Hs, Hs, Hs_err, Hs_err, METHOD_SUPERCRITICAL, tr.N, True,
+                                   "supercritical onset: the branch comes down to rest at H_start without a fold",
+                                   relative_error(Hs_err, Hs), None, shown)
+        raise ConvergenceError(f"H_stop at theta = {theta:g} deg is unknown: the branch did not turn ({tr.message})")
+    i = tr.turning_points[int(np.argmin([tr.H[k] for k in tr.turning_points]))]  # the lowest fold
     pa, pb = tr.points[i], tr.points[i]
     sig = tr.sigma
     change = np.flatnonzero(np.sign(sig[1:]) != np.sign(sig[:-1]))
+    change = change[np.abs(change - i) <= 2]
     if change.size:
         # start where the leading eigenvalue, interpolated between the two points around its sign
         # change, vanishes: next to a fold that sits close to rest the turning point itself may lie
@@ -429,16 +389,26 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
         j = int(change[0])
         pa, pb = tr.points[j], tr.points[j + 1]
     t = pa.sigma / (pa.sigma - pb.sigma) if pa.sigma != pb.sigma else 0.0
+    if pa.mesh.N != pb.mesh.N:
+        pb = dataclasses.replace(pb, u=pb.mesh.transfer(pb.u, pa.mesh), mesh=pa.mesh)
     u0, H0 = pa.u + t * (pb.u - pa.u), pa.H + t * (pb.H - pa.H)
     family = pa.mesh.problem.with_H
+    fold: FoldPoint | None
     try:
         fold = locate_fold(family, pa.mesh, u0, H0)
+        if not min(tr.H) * (1 - 0.05) <= fold.H <= min(tr.H) * (1 + 1e-9) + fold.H_error:
+            raise ConvergenceError(f"the fold solve landed at H = {fold.H:.6g}, away from the traced turn "
+                                   f"at {min(tr.H):.6g}")
     except ConvergenceError as e:
-        return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_FOLD, tr.N, False, str(e),
-                               math.inf, None, _rescaled_trace(tr, c, user_family))
-    return HysteresisPoint(theta, Hs, fold.H, Hs_err, fold.H_error, METHOD_FOLD, fold.N, fold.converged,
+        H, bound = _fold_from_trace(tr, i)
+        ok = bound <= 1e-6 * H
+        return HysteresisPoint(theta, Hs, H, Hs_err, bound, METHOD_FOLD, tr.N, ok,
+                               f"fold from the traced turn (the direct solve failed: {e})",
+                               _relative(Hs, Hs_err, H, bound), None, shown)
+    H_stop = min(fold.H, Hs) if math.isfinite(Hs) else fold.H
+    return HysteresisPoint(theta, Hs, H_stop, Hs_err, fold.H_error, METHOD_FOLD, fold.N, fold.converged,
                            fold.message, _relative(Hs, Hs_err, fold.H, fold.H_error),
-                           _rescaled_fold(fold, c, user_family), _rescaled_trace(tr, c, user_family))
+                           _rescaled_fold(fold, c, user_family), shown)
 
 
 hysteresis_point = hstop_fold
@@ -572,7 +542,6 @@ class HysteresisFigureData(Result):
 def hysteresis_figure_data(delta_mus: tuple[float, ...] = (0.01, 0.02), n_theta: int = 30,
                            theta_max: float = 31.0) -> HysteresisFigureData:
     """Both curves for each ``delta_mu`` on angles from just above its Maxwell angle to ``theta_max``."""
-    from ngf_spectral.model.rheology import GLASS_BEADS
 
     curves, tms, tis = [], [], []
     for dm in delta_mus:

@@ -186,10 +186,14 @@ class InclineFlow(Result):
 
     @property
     def message(self) -> str:
+        # a velocity-weakening law's hstop_over_d is rest's threshold H_start (its H_stop is the fold)
+        name = "H_start" if self.rheology == "weakening" else "H_stop"
         if self.flowing:
-            text = f"flowing: H = {self.H_over_d:.6g} d > H_stop = {self.hstop_over_d:.6g} d, resolved at N = {self.N}"
+            text = f"flowing: H = {self.H_over_d:.6g} d > {name} = {self.hstop_over_d:.6g} d, resolved at N = {self.N}"
         else:
-            text = f"at rest: H = {self.H_over_d:.6g} d <= H_stop = {self.hstop_over_d:.6g} d (growth rate of g = 0 <= 0)"
+            text = f"at rest: H = {self.H_over_d:.6g} d <= {name} = {self.hstop_over_d:.6g} d (growth rate of g = 0 <= 0)"
+            if name == "H_start" and self.coexisting_Fr is None and math.isfinite(self.hstop_over_d):
+                text += "; no stable flowing state on the branch at this H"
         if self.coexisting_Fr is not None:
             text = (f"at rest (stable): H = {self.H_over_d:.6g} d <= H_start = {self.hstop_over_d:.6g} d, and a stable "
                     f"flowing state with Fr = {self.coexisting_Fr:.6g} coexists: the layer is bistable, which state it "
@@ -302,8 +306,9 @@ def _subcritical(rheology: Rheology) -> TypeGuard[VelocityWeakeningRheology]:
 
 
 def _upper_branch(rheology: Rheology, theta: float, problem: FluidityProblem, tol: float) -> SteadyState:
-    """The flowing state of a subcritical law: Newton from the upper-branch profile (not a
-    continuation from H_start, whose weakly nonlinear start lies on the unstable branch)."""
+    """The stable flowing state of a velocity-weakening law, read off its branch constructed from
+    the tall layer (:mod:`ngf_spectral.analysis.weakening_branch`; not a continuation from
+    H_start, whose weakly nonlinear start lies on the unstable branch)."""
     from ngf_spectral.analysis.hysteresis import (
         upper_branch_state,  # hysteresis builds on this module
     )
@@ -312,9 +317,9 @@ def _upper_branch(rheology: Rheology, theta: float, problem: FluidityProblem, to
     st = upper_branch_state(rheology, theta, problem.H, z_top=problem.z_top, surface=problem.surface,
                             base=problem.base, tol=tol)
     if st is None:
-        raise ConvergenceError(f"no flowing state found at H_over_d = {problem.H!r} (velocity-weakening law, "
-                               "Newton from the upper-branch profile)", H=problem.H,
-                               suggestion="analysis.hysteresis.flowing_branch traces the branch through its fold")
+        raise ConvergenceError(f"no stable flowing state on the constructed branch at H_over_d = {problem.H!r} "
+                               "although rest is unstable there (velocity-weakening law)", H=problem.H,
+                               suggestion="analysis.hysteresis.flowing_branch shows the branch")
     return st
 
 

@@ -1,0 +1,423 @@
+"""The flowing branch of a velocity-weakening layer, by construction (issue 20).
+
+A velocity-weakening law (:mod:`ngf_spectral.model.velocity_weakening`) gives, at
+one angle, an S-shaped branch of steady states in H: the stable upper branch of
+thick layers comes down to a fold at H_stop and returns, unstable, to rest at
+H_start (subcritical onset), or -- for wide bumps -- the branch leaves rest
+forwards at H_start (supercritical, H_stop = H_start).  Newton from a guessed
+profile finds such a state only sometimes, and a failed guess says nothing about
+whether the state exists.  Here every state is *followed* from one that is known:
+
+1. **the tall-layer state** (:func:`tall_layer_state`): Jop's flowing state
+   (``delta_mu = 0``, found robustly from its own predictor) at a thick layer,
+   continued by pseudo-arclength (:func:`ngf_spectral.solvers.fold.trace_branch`)
+   in the homotopy ``mu_loc = Jop - t alpha x/(1 + x)^2``, ``t: 0 -> 1``.  The
+   homotopy only deepens the dip, so the Maxwell angle (the thick-layer stopping
+   angle) rises with ``t`` and a thick layer above the final law's ``theta_M``
+   flows along the whole path.  Below ``theta_1`` (where Jop's law has no flow)
+   the homotopy is done at an angle above ``theta_1`` and then continued in the
+   angle at ``t = 1``; a turn of that leg means the layer was not thick enough,
+   and ``H`` is doubled.
+2. **the branch** (:func:`weakening_branch`): from that state, pseudo-arclength
+   in ``H`` down through the fold and back along the lower branch until it
+   meets rest (near H_start) or returns above the starting thickness.  Every
+   point carries the leading growth rate of its linearisation (Sec. 5 of the
+   design notes), so each state read off it comes with its stability.
+3. **the states at one H** (:func:`weakening_states`): every crossing of the
+   branch with that H, refined by Newton at fixed H from the interpolated point;
+   above the branch's top, the tall-layer state at H itself.
+
+A construction that fails raises :class:`ngf_spectral.errors.ConvergenceError`
+with the reason: a failed construction is *unknown*, never "no flow".  Everything
+is solved in the scaled form (:func:`canonical_scale`, g of order one) and
+returned in the user's units.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from ngf_spectral.analysis.hstop import stopping_height
+from ngf_spectral.analysis.incline import incline_problem, solve_incline
+from ngf_spectral.errors import ConvergenceError, NgfError
+from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc
+from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
+from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
+from ngf_spectral.results import Result
+from ngf_spectral.solvers.bvp import SteadyState, initial_state, resolution, solve_from
+from ngf_spectral.solvers.eigen import spectrum
+from ngf_spectral.solvers.fold import BranchTrace, TracePoint, trace_branch
+from ngf_spectral.spectral.collocation import Mesh
+
+__all__ = ["WeakeningBranch", "BranchState", "canonical_scale", "tall_layer_state", "weakening_branch",
+           "weakening_states", "H_MAX"]
+
+#: The thickest layer the construction starts from (d).
+H_MAX = 2000.0
+#: The default starting thickness in units of H_start (and at least _H_TOP_MIN d).
+_H_TOP_FACTOR = 3.0
+_H_TOP_MIN = 20.0
+Family = Callable[[float], FluidityProblem]
+
+
+def canonical_scale(rheology: VelocityWeakeningRheology) -> tuple[VelocityWeakeningRheology, float]:
+    """``(same law with glass beads' b and phi, c)``: a flowing state of ``rheology`` is ``c`` times its.
+
+    ``b`` and ``phi`` enter the steady problem only through ``I = c_I g/s`` measured in units of
+    ``I0 = Delta mu/b``, i.e. through ``g b/sqrt(phi)`` (the law depends on ``I/I0`` only, and
+    ``K (I0 + I) = Delta mu (1 + I/I0)/(A^2 (mu2 - mu))``): H_start, H_stop, the growth rates and
+    the fold's null vector are independent of them exactly, and ``g`` scales with
+    ``sqrt(phi)/b``.  The branch and the fold are therefore solved at glass beads' ``b, phi``
+    (g of order one): at ``phi = 1e-100`` (g ~ 1e-50) the extended systems had condition
+    numbers ~1e100 and at ``1e-300`` the trivial-state test failed.
+    """
+    m = rheology.material
+    if m.b == GLASS_BEADS.b and m.phi == GLASS_BEADS.phi:
+        return rheology, 1.0
+    canon = VelocityWeakeningRheology(m.replace(b=GLASS_BEADS.b, phi=GLASS_BEADS.phi), rheology.delta_mu,
+                                      rheology.width)
+    c = (GLASS_BEADS.b / math.sqrt(GLASS_BEADS.phi)) * (math.sqrt(m.phi) / m.b)
+    return canon, c
+
+
+def _landed(family: Family, trace: BranchTrace, target: float, tol: float) -> SteadyState:
+    """The state at parameter ``target`` by Newton from the trace's two points around it."""
+    pts = trace.points
+    for a, b in zip(pts[:-1], pts[1:], strict=True):
+        if (a.H - target) * (b.H - target) <= 0.0:
+            w = (target - a.H) / (b.H - a.H) if b.H != a.H else 0.0
+            mesh = b.mesh.with_problem(family(target))
+            return solve_from(mesh, a.u + w * (b.u - a.u), tol=tol, max_n=384)
+    raise ConvergenceError(f"the continuation did not reach the parameter {target:.6g} ({trace.message})")
+
+
+def _remeshed_trace(family: Family, state: SteadyState, p0: float, direction: float,
+                    stop: Callable[[float, np.ndarray], str | None], *, ds: float = 0.02, ds_max: float = 0.04,
+                    max_points: int = 600) -> BranchTrace:
+    """:func:`ngf_spectral.solvers.fold.trace_branch` with a new mesh whenever a point is under-resolved.
+
+    The trace keeps one mesh; a branch whose base layer sharpens (a thinner layer, a deeper dip)
+    outruns it.  Here the trace stops at the first point whose tail exceeds 1e-9, that point is
+    re-solved on an adapted mesh (:func:`ngf_spectral.solvers.bvp.solve_from`), and the trace goes
+    on from it in the same direction; the pieces are joined into one trace.
+    """
+    points: list[TracePoint] = []
+    turning: list[int] = []
+    mesh, u, p, sign = state.mesh, state.u, p0, direction
+    reason, worst = "max_steps", 0.0
+    for _ in range(12):
+        def seg_stop(q: float, g: np.ndarray, seg_mesh: Mesh = mesh) -> str | None:
+            why = stop(q, g)
+            if why is not None:
+                return why
+            m = seg_mesh.with_problem(family(q))
+            tail = resolution(m, m.join(g, np.zeros_like(g)), 1e-9)[1]
+            return "remesh" if tail > 1e-9 else None
+
+        tr = trace_branch(family, mesh, u, p, sign, stop=seg_stop, ds=ds, ds_max=ds_max,
+                          max_steps=max(max_points - len(points), 1))
+        offset = len(points) - (1 if points else 0)
+        turning += [offset + i for i in tr.turning_points if offset + i not in turning]
+        if points:
+            # a turn exactly at the joint: the new piece's direction differs from the old one's
+            if len(points) >= 2 and len(tr.points) >= 2 and (
+                    (points[-1].H - points[-2].H) * (tr.points[1].H - tr.points[0].H) < 0):
+                turning.append(len(points) - 1)
+        points += tr.points[1:] if points else tr.points
+        worst = max(worst, tr.error_estimate)
+        reason = tr.stop_reason
+        if reason != "remesh" or len(tr.points) < 2:
+            break
+        last, prev = tr.points[-1], tr.points[-2]
+        sign = 1.0 if last.H > prev.H else -1.0
+        try:
+            st = solve_from(last.mesh, last.u, tol=1e-11, max_n=384)
+        except ConvergenceError as e:
+            reason = f"re-meshing failed at {last.H:.6g}: {e}"
+            break
+        points[-1] = dataclasses.replace(last, u=st.u, mesh=st.mesh)
+        mesh, u, p = st.mesh, st.u, last.H
+        ds = max(abs(last.H - prev.H) / max(abs(last.H), 1e-300), 1e-4)
+    else:
+        reason = "too many re-meshings"
+    if reason == "remesh":
+        reason = "max_steps"
+    done = reason != "max_steps" and not reason.startswith(("step fell", "re-meshing", "too many"))
+    return BranchTrace(points, sorted(turning), reason, max(pt.mesh.N for pt in points), done, reason, worst)
+
+
+def _homotopy(problem: FluidityProblem) -> Family:
+    """``p -> problem`` with the bump scaled by ``p - 1`` (p = 1: Jop's law, p = 2: the law itself)."""
+    term = problem.local
+    assert term is not None
+    alpha = term.alpha  # type: ignore[attr-defined]
+    return lambda p: dataclasses.replace(problem, local=dataclasses.replace(term, alpha=alpha * (p - 1.0)))
+
+
+def _jop_start_angle(rh: VelocityWeakeningRheology, theta: float, H: float, surface: RobinBC,
+                     base: RobinBC) -> float:
+    """An angle at which Jop's law flows at H (H_start <= H/3): ``theta`` itself if it does."""
+    def hs(t: float) -> float:
+        return stopping_height(rh, t, surface=surface, base=base).hstop_over_d
+
+    t1, t2 = rh.theta_range_deg
+    # a wide bump rises from mu_s before it dips: above its hump the thick layer's only
+    # homogeneous state is the upper one, which the homotopy from Jop's then follows
+    t_hump = math.degrees(math.atan(_hump(rh)))
+    floor = t_hump + 0.02 * (t2 - t_hump) if t_hump > t1 else t1
+    if theta > floor and hs(theta) <= H / _H_TOP_FACTOR:
+        return theta
+    lo, hi = max(theta, floor), floor + 0.9 * (t2 - floor)
+    if hs(hi) > H / _H_TOP_FACTOR:
+        return hi
+    for _ in range(60):  # H_start falls with the angle: bisect for H_start = H/3
+        mid = 0.5 * (lo + hi)
+        if hs(mid) > H / _H_TOP_FACTOR:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+def _hump(rh: VelocityWeakeningRheology) -> float:
+    """The largest ``mu_loc`` before its minimum (``mu_s`` unless the bump is wide)."""
+    grid = rh.I_m * np.linspace(0.0, 1.0, 513)
+    return float(np.max(np.asarray(rh.mu_loc(grid))))
+
+
+def tall_layer_state(rheology: VelocityWeakeningRheology, theta_deg: float, H_over_d: float, *,
+                     z_top: float = 0.5, surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet",
+                     tol: float = 1e-10) -> SteadyState:
+    """The upper-branch state at a thick layer, continued from Jop's (module notes, step 1).
+
+    Solved as given (call it on :func:`canonical_scale`'s law).  Raises ConvergenceError when
+    the homotopy does not reach the law (the reason says where it stopped).
+    """
+    rh, H, sb, bb = rheology, H_over_d, parse_bc(surface), parse_bc(base)
+    theta_a = _jop_start_angle(rh, theta_deg, H, sb, bb)
+    try:
+        jop = solve_incline(JopRheology(rh.material), theta_a, H, z_top=z_top, surface=sb, base=bb, tol=tol)
+    except (ValueError, NgfError) as e:
+        raise ConvergenceError(f"no Jop flowing state to start from at theta = {theta_a:.6g} deg, "
+                               f"H = {H:.6g} d: {e}") from e
+    if not jop.flowing or jop.state is None:
+        raise ConvergenceError(f"Jop's law does not flow at theta = {theta_a:.6g} deg, H = {H:.6g} d")
+    problem = incline_problem(rh, theta_a, H, z_top=z_top, surface=sb, base=bb)
+    family = _homotopy(problem)
+    mesh = jop.state.mesh.with_problem(family(1.0))
+    start = solve_from(mesh, initial_state(mesh, jop.state), tol=tol, max_n=384)
+    tr = _remeshed_trace(family, start, 1.0, 1.0, lambda p, g: "reached" if p >= 2.0 else None,
+                         ds=0.05, ds_max=0.2)
+    if tr.stop_reason != "reached":
+        raise ConvergenceError(f"the homotopy from Jop's law stopped at t = {tr.H[-1] - 1.0:.3g} "
+                               f"(theta = {theta_a:.6g} deg, H = {H:.6g} d): {tr.message}")
+    state = _landed(family, tr, 2.0, tol)
+    if theta_a == theta_deg:
+        return state
+    # below theta_1: continue in the angle at the full law, down to theta_deg
+    def in_angle(t: float) -> FluidityProblem:
+        return incline_problem(rh, t, H, z_top=z_top, surface=sb, base=bb)
+
+    state = dataclasses.replace(state, mesh=state.mesh.with_problem(in_angle(theta_a)))
+    tr = _remeshed_trace(in_angle, state, theta_a, -1.0, lambda t, g: "reached" if t <= theta_deg else None,
+                         ds=0.05, ds_max=0.2)
+    if tr.stop_reason != "reached":
+        raise ConvergenceError(f"the thick layer H = {H:.6g} d stopped flowing on the way down to "
+                               f"theta = {theta_deg:g} deg (at {tr.H[-1]:.6g} deg): {tr.message}",
+                               suggestion="a thicker layer")
+    return _landed(in_angle, tr, theta_deg, tol)
+
+
+@dataclass(frozen=True)
+class WeakeningBranch(Result):
+    """The flowing branch at one angle (module notes, step 2), in the user's units.
+
+    Headline quantity: the branch's states; ``error_estimate`` is the largest relative error
+    of their ``g`` (the trace's).  ``trace.points`` run from ``H_top`` (upper branch, stable)
+    down through the fold; ``reaches_rest`` says the trace ended at the bifurcation from rest
+    (near ``hstart_over_d``), ``returned`` that it came back above ``H_top`` (no H_start, the
+    lower branch of a layer below theta_1).
+    """
+
+    theta_deg: float
+    H_top: float
+    hstart_over_d: float
+    trace: BranchTrace = field(repr=False)
+    reaches_rest: bool
+    returned: bool
+    N: int
+    converged: bool
+    message: str
+    error_estimate: float
+
+    @property
+    def H(self) -> np.ndarray:
+        return self.trace.H
+
+    @property
+    def sigma(self) -> np.ndarray:
+        return self.trace.sigma
+
+
+def _default_top(hstart: float) -> float:
+    """Where the trace starts: ``3 H_start`` (a thick layer on the scale of the fold), 20 d below theta_1."""
+    return _H_TOP_FACTOR * hstart if math.isfinite(hstart) else _H_TOP_MIN
+
+
+@lru_cache(maxsize=64)
+def _branch_cached(rh: VelocityWeakeningRheology, theta: float, z_top: float, surface: RobinBC, base: RobinBC,
+                   ds_max: float, H_top: float | None) -> WeakeningBranch:
+    hs = stopping_height(rh, theta, surface=surface, base=base).hstop_over_d
+    H0 = _default_top(hs) if H_top is None else H_top
+    reasons = []
+    while True:
+        try:
+            start = tall_layer_state(rh, theta, H0, z_top=z_top, surface=surface, base=base)
+            break
+        except ConvergenceError as e:
+            reasons.append(f"H = {H0:g} d: {e}")
+            if H0 * 2.0 > H_MAX or H_top is not None:
+                raise ConvergenceError("no thick-layer state could be constructed; " + "; ".join(reasons)) from e
+            H0 *= 2.0
+    family = start.problem.with_H
+
+    def stop(H: float, g: np.ndarray) -> str | None:
+        return "returned above H_top" if H > 1.01 * H0 else None
+
+    tr = _remeshed_trace(family, start, H0, -1.0, stop, ds_max=ds_max)
+    returned = tr.stop_reason == "returned above H_top"
+    rest = tr.stop_reason.startswith("left the flowing branch") and math.isfinite(hs) and tr.H[-1] <= 1.2 * hs
+    # one fold and an unstable branch after it: every stable state is on the traced part even if
+    # the lower branch's far end was lost (below theta_1 it runs back up to thick layers)
+    through_fold = bool(tr.turning_points) and tr.points[-1].sigma > 0.0
+    ok = returned or rest or through_fold
+    why = f"branch traced from H_top = {H0:g} d to " + ("rest near H_start" if rest else tr.message)
+    if ok and not (returned or rest):
+        why += " (after the fold, on the unstable lower branch: every stable state is on the traced part)"
+    return WeakeningBranch(theta, H0, hs, tr, rest, returned, tr.N, ok, why if ok else f"incomplete: {why}",
+                           tr.error_estimate)
+
+
+def _key(rh: VelocityWeakeningRheology) -> VelocityWeakeningRheology:
+    """A hashable stand-in with the law's identity (rheology objects hash by identity)."""
+    return _canonical_cached(rh.material, rh.delta_mu, rh.width)
+
+
+@lru_cache(maxsize=64)
+def _canonical_cached(material: object, delta_mu: float, width: float) -> VelocityWeakeningRheology:
+    return VelocityWeakeningRheology(material, delta_mu, width)  # type: ignore[arg-type]
+
+
+def _user_trace(tr: BranchTrace, c: float, family: Family) -> BranchTrace:
+    if c == 1.0:
+        return tr
+    points = [dataclasses.replace(p, u=p.u * c, mesh=p.mesh.with_problem(family(p.H))) for p in tr.points]
+    return dataclasses.replace(tr, points=points)
+
+
+def _check(rheology: object) -> VelocityWeakeningRheology:
+    if not isinstance(rheology, VelocityWeakeningRheology) or rheology.delta_mu == 0.0:
+        raise ValueError(f"rheology must be a VelocityWeakeningRheology with delta_mu > 0, got {rheology!r}")
+    return rheology
+
+
+def weakening_branch(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: float = 0.5,
+                     surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet",
+                     ds_max: float = 0.04, H_top: float | None = None, scaled: bool = False) -> WeakeningBranch:
+    """The branch at ``theta_deg`` by construction (module notes); cached per law, angle and BCs.
+
+    ``H_top`` is the thickness it starts from (default ``3 H_start``, or 20 d below theta_1,
+    doubled until a thick-layer state is constructed).  ``scaled`` returns it in :func:`canonical_scale`'s units (what the fold solver works in).
+    Raises ConvergenceError when no thick-layer state can be constructed up to H_MAX.
+    """
+    rh = _check(rheology)
+    canon, c = canonical_scale(rh)
+    br = _branch_cached(_key(canon), float(theta_deg), float(z_top), parse_bc(surface), parse_bc(base),
+                        float(ds_max), None if H_top is None else float(H_top))
+    if scaled or c == 1.0:
+        return br
+    family = incline_problem(rh, theta_deg, 1.0, z_top=z_top, surface=surface, base=base).with_H
+    return dataclasses.replace(br, trace=_user_trace(br.trace, c, family))
+
+
+@dataclass(frozen=True)
+class BranchState:
+    """One steady flowing state at the asked H, read off the branch: the state and its leading
+    growth rate (1/t0; < 0: stable) and which part of the branch it lies on."""
+
+    state: SteadyState
+    growth_rate: float
+    part: str
+
+    @property
+    def stable(self) -> bool:
+        return self.growth_rate < 0.0
+
+
+def _user_state(st: SteadyState, c: float, problem: FluidityProblem) -> SteadyState:
+    if c == 1.0:
+        return st
+    return dataclasses.replace(st, problem=problem, mesh=st.mesh.with_problem(problem), u=st.u * c)
+
+
+def _refined_at(family: Family, a: TracePoint, b: TracePoint, H: float, tol: float) -> SteadyState | None:
+    w = (H - a.H) / (b.H - a.H) if b.H != a.H else 0.0
+    guess = a.u + w * (b.u - a.u)
+    mesh = b.mesh.with_problem(family(H))
+    try:
+        st = solve_from(mesh, guess, tol=tol, max_n=384)
+    except ConvergenceError:
+        return None
+    g_guess = mesh.split(guess)[0]
+    # the state must be the branch's (not a neighbouring branch Newton slid to)
+    near = st.mesh.transfer(st.u, mesh) if st.mesh.N != mesh.N else st.u
+    if float(np.max(np.abs(mesh.split(near)[0] - g_guess))) > 0.1 * float(np.max(np.abs(g_guess))):
+        return None
+    return st
+
+
+def weakening_states(rheology: VelocityWeakeningRheology, theta_deg: float, H_over_d: float, *,
+                     z_top: float = 0.5, surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet",
+                     tol: float = 1e-10) -> list[BranchState]:
+    """Every flowing steady state at ``H_over_d`` on the branch (module notes, step 3), thickest
+    flow first, each with its stability; ``[]`` when the branch has none there.
+
+    Above the branch's top only the upper (stable) state is returned, from
+    :func:`tall_layer_state` at ``H_over_d``.  Raises ConvergenceError when the branch cannot be
+    constructed, or a crossing of it cannot be refined: a state that may exist is not dropped.
+    """
+    rh = _check(rheology)
+    canon, c = canonical_scale(rh)
+    H = float(H_over_d)
+    user = incline_problem(rh, theta_deg, H, z_top=z_top, surface=surface, base=base)
+    sb, bb = parse_bc(surface), parse_bc(base)
+    hs = stopping_height(canon, theta_deg, surface=sb, base=bb).hstop_over_d
+    out: list[BranchState] = []
+    if H >= _default_top(hs):
+        st = tall_layer_state(_key(canon), theta_deg, H, z_top=z_top, surface=sb, base=bb, tol=tol)
+        out.append(BranchState(_user_state(st, c, user), spectrum(st.problem, st, modes=1).leading, "upper"))
+        return out
+    br = weakening_branch(canon, theta_deg, z_top=z_top, surface=sb, base=bb, scaled=True)
+    if not br.converged:
+        raise ConvergenceError(f"the flowing branch at theta = {theta_deg:g} deg is {br.message}")
+    pts = br.trace.points
+    family = pts[0].mesh.problem.with_H
+    turned = False
+    for i, (a, b) in enumerate(zip(pts[:-1], pts[1:], strict=True)):
+        if i in br.trace.turning_points:
+            turned = True
+        if not (a.H - H) * (b.H - H) <= 0.0 or (out and b.H == H):
+            continue
+        st = _refined_at(family, a, b, H, tol)
+        if st is None:
+            raise ConvergenceError(f"the branch crosses H = {H:.6g} d between {a.H:.6g} and {b.H:.6g} d "
+                                   "(on the trace) but Newton did not refine the state there")
+        sigma = spectrum(st.problem, st, modes=1).leading
+        out.append(BranchState(_user_state(st, c, user), sigma, "lower" if turned else "upper"))
+    return out
