@@ -368,9 +368,12 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
     br = weakening_branch(canon, theta, z_top=z_top, surface=surface, base=base, ds_max=ds_max, scaled=True)
     if not br.converged:
         raise ConvergenceError(f"H_stop at theta = {theta:g} deg is unknown: the flowing branch is {br.message}")
-    tr = br.trace
+    # the thinnest flowing layer lies on the trace that comes lowest (the tall layer's, or for a
+    # wide bump's S-shape possibly the one from onset)
+    turned = [t for t in br.traces if t.turning_points]
+    tr = min(turned, key=lambda t: float(np.min(t.H))) if turned else br.trace
     user_family = _problem(rh, theta, 1.0, z_top, surface, base).with_H
-    shown = _rescaled_trace(tr if full_branch else _through_fold(tr), c, user_family)
+    shown = _rescaled_trace(br.trace if full_branch else _through_fold(br.trace), c, user_family)
     if not tr.turning_points:
         if br.reaches_rest:
             return HysteresisPoint(theta, Hs, Hs, Hs_err, Hs_err, METHOD_SUPERCRITICAL, tr.N, True,
@@ -389,7 +392,7 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
         j = int(change[0])
         pa, pb = tr.points[j], tr.points[j + 1]
     t = pa.sigma / (pa.sigma - pb.sigma) if pa.sigma != pb.sigma else 0.0
-    if pa.mesh.N != pb.mesh.N:
+    if pa.u.size != pb.u.size or pa.mesh.N != pb.mesh.N:  # the two sides of a re-meshing
         pb = dataclasses.replace(pb, u=pb.mesh.transfer(pb.u, pa.mesh), mesh=pa.mesh)
     u0, H0 = pa.u + t * (pb.u - pa.u), pa.H + t * (pb.H - pa.H)
     family = pa.mesh.problem.with_H

@@ -138,10 +138,11 @@ class InclineFlow(Result):
     shortfall : str
         Why ``converged`` is False (empty otherwise).
     coexisting_Fr : float or None
-        At rest with a velocity-weakening law: the Froude number of the stable
+        With a velocity-weakening law: at rest, the Froude number of the stable
         flowing state that coexists with rest (the layer is bistable, H_stop < H <=
-        H_start, and which state it is in depends on its history); None if none.
-        ``hstop_over_d`` is then rest's threshold, H_start.
+        H_start, and which state it is in depends on its history); flowing, that of
+        a second stable flowing state (a wide bump's S-shaped branch); None if none.
+        ``hstop_over_d`` is rest's threshold, H_start, for these laws.
     N : int
         Polynomial degree of the solution (or of the eigen-solve when static).
     error_estimate : float
@@ -194,7 +195,10 @@ class InclineFlow(Result):
             text = f"at rest: H = {self.H_over_d:.6g} d <= {name} = {self.hstop_over_d:.6g} d (growth rate of g = 0 <= 0)"
             if name == "H_start" and self.coexisting_Fr is None and math.isfinite(self.hstop_over_d):
                 text += "; no stable flowing state on the branch at this H"
-        if self.coexisting_Fr is not None:
+        if self.coexisting_Fr is not None and self.flowing:
+            text += (f"; another stable flowing state with Fr = {self.coexisting_Fr:.6g} coexists (which one the "
+                     "layer is in depends on its history)")
+        elif self.coexisting_Fr is not None:
             text = (f"at rest (stable): H = {self.H_over_d:.6g} d <= H_start = {self.hstop_over_d:.6g} d, and a stable "
                     f"flowing state with Fr = {self.coexisting_Fr:.6g} coexists: the layer is bistable, which state it "
                     "is in depends on its history (analysis.hysteresis.hstop_fold gives H_stop)")
@@ -295,7 +299,9 @@ def solve_incline(
         return _with_coexisting_flow(rest, rh, problem)
     _check_flowing_range(problem, hs, problem.H)
     if _subcritical(rh):
-        return _flow_from_state(_upper_branch(rh, theta, problem, tol), mu, common, tol)
+        state, other = _weakening_flow(rh, theta, problem, tol)
+        flow = _flow_from_state(state, mu, common, tol)
+        return flow if other is None else dataclasses.replace(flow, coexisting_Fr=other)
     st = rescaled_state(solve_direct(unit_scaled(problem).with_H, hs, problem.H, tol=tol), problem)
     return _flow_from_state(st, mu, common, tol)
 
@@ -305,22 +311,31 @@ def _subcritical(rheology: Rheology) -> TypeGuard[VelocityWeakeningRheology]:
     return isinstance(rheology, VelocityWeakeningRheology) and rheology.delta_mu > 0
 
 
-def _upper_branch(rheology: Rheology, theta: float, problem: FluidityProblem, tol: float) -> SteadyState:
-    """The stable flowing state of a velocity-weakening law, read off its branch constructed from
-    the tall layer (:mod:`ngf_spectral.analysis.weakening_branch`; not a continuation from
-    H_start, whose weakly nonlinear start lies on the unstable branch)."""
-    from ngf_spectral.analysis.hysteresis import (
-        upper_branch_state,  # hysteresis builds on this module
+def _weakening_flow(rheology: Rheology, theta: float, problem: FluidityProblem, tol: float
+                    ) -> tuple[SteadyState, float | None]:
+    """The stable flowing state of a velocity-weakening layer above H_start, and the Froude
+    number of another stable one beside it (or None), read off the branch constructed from the
+    tall layer (:func:`ngf_spectral.analysis.weakening_branch.weakening_states`; not a
+    continuation from H_start, whose weakly nonlinear start lies on the unstable branch).
+
+    With two stable states (a wide bump: the branch from a supercritical onset and the
+    upper one) the state reported is the one on the branch from rest (what a layer that
+    just lost its rest grows into); the other is the coexisting one.
+    """
+    from ngf_spectral.analysis.weakening_branch import (
+        weakening_states,  # that module builds on this one
     )
 
     assert isinstance(rheology, VelocityWeakeningRheology)
-    st = upper_branch_state(rheology, theta, problem.H, z_top=problem.z_top, surface=problem.surface,
-                            base=problem.base, tol=tol)
-    if st is None:
+    states = weakening_states(rheology, theta, problem.H, z_top=problem.z_top, surface=problem.surface,
+                              base=problem.base, tol=tol)
+    stable = sorted((s for s in states if s.stable), key=lambda s: s.part != "from onset")
+    if not stable:
         raise ConvergenceError(f"no stable flowing state on the constructed branch at H_over_d = {problem.H!r} "
                                "although rest is unstable there (velocity-weakening law)", H=problem.H,
                                suggestion="analysis.hysteresis.flowing_branch shows the branch")
-    return st
+    other = stable[1].state.froude_number(math.tan(math.radians(theta))) if len(stable) > 1 else None
+    return stable[0].state, other
 
 
 def incline_curve(
@@ -359,7 +374,7 @@ def incline_curve(
         targets = np.unique(Hs[flowing])
         _check_flowing_range(problem, hs, float(targets[-1]))
         if _subcritical(rh):  # no continuation from a subcritical onset: each point on its own
-            states = [_upper_branch(rh, float(theta_deg), problem.with_H(float(H)), tol) for H in targets]
+            states = [_weakening_flow(rh, float(theta_deg), problem.with_H(float(H)), tol)[0] for H in targets]
         else:
             states = march(unit_scaled(problem).with_H, hs, targets, tol=tol)
         solved = {float(H): rescaled_state(st, problem.with_H(float(H))) for H, st in zip(targets, states, strict=True)}

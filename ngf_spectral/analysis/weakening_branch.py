@@ -48,7 +48,7 @@ from ngf_spectral.analysis.incline import incline_problem, solve_incline
 from ngf_spectral.errors import ConvergenceError, NgfError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
-from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
+from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology, VelocityWeakeningTerm
 from ngf_spectral.results import Result
 from ngf_spectral.solvers.bvp import SteadyState, initial_state, resolution, solve_from
 from ngf_spectral.solvers.eigen import spectrum
@@ -91,15 +91,14 @@ def _landed(family: Family, trace: BranchTrace, target: float, tol: float) -> St
     pts = trace.points
     for a, b in zip(pts[:-1], pts[1:], strict=True):
         if (a.H - target) * (b.H - target) <= 0.0:
-            w = (target - a.H) / (b.H - a.H) if b.H != a.H else 0.0
             mesh = b.mesh.with_problem(family(target))
-            return solve_from(mesh, a.u + w * (b.u - a.u), tol=tol, max_n=384)
+            return solve_from(mesh, _between(a, b, target), tol=tol, max_n=384)
     raise ConvergenceError(f"the continuation did not reach the parameter {target:.6g} ({trace.message})")
 
 
 def _remeshed_trace(family: Family, state: SteadyState, p0: float, direction: float,
                     stop: Callable[[float, np.ndarray], str | None], *, ds: float = 0.02, ds_max: float = 0.04,
-                    max_points: int = 600) -> BranchTrace:
+                    max_points: int = 600, g_scale: float | None = None) -> BranchTrace:
     """:func:`ngf_spectral.solvers.fold.trace_branch` with a new mesh whenever a point is under-resolved.
 
     The trace keeps one mesh; a branch whose base layer sharpens (a thinner layer, a deeper dip)
@@ -121,7 +120,8 @@ def _remeshed_trace(family: Family, state: SteadyState, p0: float, direction: fl
             return "remesh" if tail > 1e-9 else None
 
         tr = trace_branch(family, mesh, u, p, sign, stop=seg_stop, ds=ds, ds_max=ds_max,
-                          max_steps=max(max_points - len(points), 1))
+                          max_steps=max(max_points - len(points), 1),
+                          g_scale=g_scale)
         offset = len(points) - (1 if points else 0)
         turning += [offset + i for i in tr.turning_points if offset + i not in turning]
         if points:
@@ -155,9 +155,15 @@ def _remeshed_trace(family: Family, state: SteadyState, p0: float, direction: fl
 def _homotopy(problem: FluidityProblem) -> Family:
     """``p -> problem`` with the bump scaled by ``p - 1`` (p = 1: Jop's law, p = 2: the law itself)."""
     term = problem.local
-    assert term is not None
-    alpha = term.alpha  # type: ignore[attr-defined]
-    return lambda p: dataclasses.replace(problem, local=dataclasses.replace(term, alpha=alpha * (p - 1.0)))
+    assert isinstance(term, VelocityWeakeningTerm)
+    return lambda p: dataclasses.replace(problem, local=dataclasses.replace(term, alpha=term.alpha * (p - 1.0)))
+
+
+def _between(a: TracePoint, b: TracePoint, target: float) -> np.ndarray:
+    """The state linearly interpolated between two trace points at parameter ``target``, on b's mesh."""
+    ua = a.u if a.mesh.N == b.mesh.N and a.u.size == b.u.size else a.mesh.transfer(a.u, b.mesh)
+    w = (target - a.H) / (b.H - a.H) if b.H != a.H else 0.0
+    return ua + w * (b.u - ua)
 
 
 def _jop_start_angle(rh: VelocityWeakeningRheology, theta: float, H: float, surface: RobinBC,
@@ -255,6 +261,12 @@ class WeakeningBranch(Result):
     converged: bool
     message: str
     error_estimate: float
+    onset_trace: BranchTrace | None = field(default=None, repr=False)
+
+    @property
+    def traces(self) -> list[BranchTrace]:
+        """The branch from the tall layer, and (when it is another branch) the one from onset."""
+        return [self.trace] + ([self.onset_trace] if self.onset_trace is not None else [])
 
     @property
     def H(self) -> np.ndarray:
@@ -300,8 +312,58 @@ def _branch_cached(rh: VelocityWeakeningRheology, theta: float, z_top: float, su
     why = f"branch traced from H_top = {H0:g} d to " + ("rest near H_start" if rest else tr.message)
     if ok and not (returned or rest):
         why += " (after the fold, on the unstable lower branch: every stable state is on the traced part)"
-    return WeakeningBranch(theta, H0, hs, tr, rest, returned, tr.N, ok, why if ok else f"incomplete: {why}",
-                           tr.error_estimate)
+    onset = None
+    if ok and math.isfinite(hs) and not rest:
+        # the branch from the tall layer does not come down to rest: the one that leaves rest at
+        # H_start is another (a wide bump's supercritical onset): trace it too
+        try:
+            onset = _onset_trace(rh, theta, hs, H0, z_top, surface, base, ds_max, float(np.max(start.g)))
+            why += f"; the branch from onset at H_start = {hs:.6g} d: {onset.message}"
+            ok = onset.converged
+        except ConvergenceError as e:
+            ok, why = False, f"{why}; the branch from onset at H_start could not be started: {e}"
+    return WeakeningBranch(theta, H0, hs, tr, rest, returned, max(tr.N, onset.N if onset else 0), ok,
+                           why if ok else f"incomplete: {why}",
+                           max(tr.error_estimate, onset.error_estimate if onset else 0.0), onset)
+
+
+def _onset_trace(rh: VelocityWeakeningRheology, theta: float, hs: float, H_top: float, z_top: float,
+                 surface: RobinBC, base: RobinBC, ds_max: float, g_scale: float) -> BranchTrace:
+    """The branch that leaves rest at H_start, from the weakly nonlinear state ``c phi``.
+
+    ``phi`` is the critical mode (max 1) and ``c = -lambda_1 int phi^2 / int f2 phi^3`` the
+    steady equation projected on it, with ``f2 = (1/2) f_gg(0, s) = K c_I h'(0)/s`` of this law
+    (the normal form of :mod:`ngf_spectral.analysis.hysteresis`); ``c > 0`` on the side of
+    H_start where the branch lies (above it for a supercritical onset, ``h'(0) < 0``).
+    """
+    m = rh.material
+    mu = math.tan(math.radians(theta))
+    K = m.b / (m.A**2 * (m.mu2 - mu))
+    c_I = mu / math.sqrt(m.phi * math.cos(math.radians(theta)))
+    f2 = K * c_I * (mu - m.mu2 + rh.alpha * m.I0 / rh.I_w)
+    H = hs * (1.0 + 1e-2) if f2 < 0 else hs * (1.0 - 1e-2)
+    problem = incline_problem(rh, theta, H, z_top=z_top, surface=surface, base=base)
+    sp = spectrum(problem, modes=1)
+    mesh = sp.mesh
+    phi = np.asarray(sp.eigenfunctions[:, 0]).real  # at mesh's nodes (sp.z)
+    phi = phi / phi[int(np.argmax(np.abs(phi)))]
+    lam = sp.leading / problem.kappa
+    amp = -lam * float(mesh.quadrature_weights @ (phi * phi)) / (f2 * mesh.integrate_rsq(phi**3))
+    if not amp > 0:
+        raise ConvergenceError(f"the weakly nonlinear amplitude at H = {H:.6g} d is {amp:.3g}, not > 0")
+    u = initial_state(mesh, lambda z: amp * mesh.evaluate(phi, z))
+    start = solve_from(mesh, u, tol=1e-11, max_n=384)
+    top = max(H_top, 2.0 * hs)
+
+    def stop(h: float, g: np.ndarray) -> str | None:
+        return "reached H_top" if h > top else None
+
+    # steps measured against the flowing states' scale (the tall layer's), not the tiny onset amplitude
+    tr = _remeshed_trace(start.problem.with_H, start, H, 1.0 if f2 < 0 else -1.0, stop, ds_max=ds_max,
+                         g_scale=g_scale)
+    done = tr.stop_reason == "reached H_top" or (bool(tr.turning_points) and tr.points[-1].sigma > 0.0)
+    return dataclasses.replace(tr, converged=done,
+                               message=("traced to " if done else "incomplete: ") + tr.message)
 
 
 def _key(rh: VelocityWeakeningRheology) -> VelocityWeakeningRheology:
@@ -367,8 +429,7 @@ def _user_state(st: SteadyState, c: float, problem: FluidityProblem) -> SteadySt
 
 
 def _refined_at(family: Family, a: TracePoint, b: TracePoint, H: float, tol: float) -> SteadyState | None:
-    w = (H - a.H) / (b.H - a.H) if b.H != a.H else 0.0
-    guess = a.u + w * (b.u - a.u)
+    guess = _between(a, b, H)
     mesh = b.mesh.with_problem(family(H))
     try:
         st = solve_from(mesh, guess, tol=tol, max_n=384)
@@ -406,18 +467,19 @@ def weakening_states(rheology: VelocityWeakeningRheology, theta_deg: float, H_ov
     br = weakening_branch(canon, theta_deg, z_top=z_top, surface=sb, base=bb, scaled=True)
     if not br.converged:
         raise ConvergenceError(f"the flowing branch at theta = {theta_deg:g} deg is {br.message}")
-    pts = br.trace.points
-    family = pts[0].mesh.problem.with_H
-    turned = False
-    for i, (a, b) in enumerate(zip(pts[:-1], pts[1:], strict=True)):
-        if i in br.trace.turning_points:
-            turned = True
-        if not (a.H - H) * (b.H - H) <= 0.0 or (out and b.H == H):
-            continue
-        st = _refined_at(family, a, b, H, tol)
-        if st is None:
-            raise ConvergenceError(f"the branch crosses H = {H:.6g} d between {a.H:.6g} and {b.H:.6g} d "
-                                   "(on the trace) but Newton did not refine the state there")
-        sigma = spectrum(st.problem, st, modes=1).leading
-        out.append(BranchState(_user_state(st, c, user), sigma, "lower" if turned else "upper"))
+    for k, tr in enumerate(br.traces):
+        pts = tr.points
+        family = pts[0].mesh.problem.with_H
+        turns = 0
+        for i, (a, b) in enumerate(zip(pts[:-1], pts[1:], strict=True)):
+            turns += i in tr.turning_points
+            if not (a.H - H) * (b.H - H) <= 0.0 or b.H == H:
+                continue
+            found = _refined_at(family, a, b, H, tol)
+            if found is None:
+                raise ConvergenceError(f"the branch crosses H = {H:.6g} d between {a.H:.6g} and {b.H:.6g} d "
+                                       "(on the trace) but Newton did not refine the state there")
+            sigma = spectrum(found.problem, found, modes=1).leading
+            part = ("from onset" if k else "upper") if turns % 2 == 0 else "lower"
+            out.append(BranchState(_user_state(found, c, user), sigma, part))
     return out

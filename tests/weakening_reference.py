@@ -1,0 +1,173 @@
+"""Independent shooting reference for the velocity-weakening layer (issue 20).
+
+Nothing here imports ngf_spectral's numerics: the law is written out again from
+its definition (model/velocity_weakening.py's module notes) ::
+
+    mu_loc(I) = mu_s + Dmu I/(I0 + I) - alpha x/(1 + x)^2,    x = I/I_w,  I_w = width delta_mu/b,
+
+with ``alpha`` found here (bounded Brent on ``min mu_loc = mu_s - delta_mu``), and the steady
+problem ``g'' + f(g, s) = 0``, ``f = K g (I0 + I)(mu - mu_loc(I))``, ``I = c_I g/s``,
+``s = sqrt(z + z_top)``, ``K = b/(A^2 (mu2 - mu))``, ``c_I = mu/sqrt(phi cos theta)``; Neumann at
+the surface, ``g + ell g' = 0`` at the base (ell = 0: Dirichlet).
+
+Method: **shooting from the free surface** in ``x = sqrt(z + z_top)``, where the system
+``g_x = 2 x w, w_x = -2 x f`` is regular also at ``z_top = 0`` (``x f`` is finite as
+``x -> 0``), by scipy's DOP853 at rtol 1e-12.  Carried along: the Froude moment
+``int z g dz`` and the variational solution ``v = dg/dg0`` (``v'' + f_g v = 0``, ``v(0) = 1``,
+``v'(0) = 0``).  A shot from ``g0 = g(0)`` ends at the first depth where the base
+condition holds: ``depth(g0)``.  The flowing states of a layer H are the roots of
+``depth(g0) = H`` (bracketed on a log grid of g0, then Brent); H_stop is the minimum of
+``depth`` (bounded Brent around the grid's minimum).  Stability by Sturm's comparison:
+the state is stable (leading growth rate < 0) iff ``v`` has no zero in ``[0, H)`` and
+``v + ell v'`` is positive at the base.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq, minimize_scalar
+
+
+@dataclass(frozen=True)
+class Law:
+    mu_s: float
+    mu2: float
+    b: float
+    A: float
+    phi: float
+    delta_mu: float
+    width: float
+
+    @property
+    def I0(self) -> float:
+        return (self.mu2 - self.mu_s) / self.b
+
+    @property
+    def Iw(self) -> float:
+        return self.width * self.delta_mu / self.b
+
+    def mu_loc(self, I: np.ndarray, alpha: float) -> np.ndarray:
+        x = I / self.Iw
+        return self.mu_s + (self.mu2 - self.mu_s) * I / (self.I0 + I) - alpha * x / (1.0 + x) ** 2
+
+    def dmu_loc(self, I: np.ndarray, alpha: float) -> np.ndarray:
+        x = I / self.Iw
+        return (self.mu2 - self.mu_s) * self.I0 / (self.I0 + I) ** 2 - alpha * (1.0 - x) / (1.0 + x) ** 3 / self.Iw
+
+
+def bump(law: Law) -> float:
+    """``alpha`` with ``min_I mu_loc = mu_s - delta_mu`` (the minimum lies below I_w)."""
+    def minimum(alpha: float) -> float:
+        grid = law.Iw * np.linspace(0.0, 1.0, 4001)
+        k = int(np.argmin(law.mu_loc(grid, alpha)))
+        lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+        r = minimize_scalar(lambda i: float(law.mu_loc(np.array(i), alpha)), bounds=(lo, hi), method="bounded",
+                            options={"xatol": 1e-14 * law.Iw})
+        return min(float(r.fun), float(law.mu_loc(grid[k], alpha)))
+
+    target = law.mu_s - law.delta_mu
+    return brentq(lambda a: minimum(a) - target, 1e-12, 4.0 * (law.mu2 - law.mu_s + law.delta_mu), xtol=1e-15,
+                  rtol=1e-14)
+
+
+@dataclass(frozen=True)
+class Shot:
+    depth: float  # inf: the base condition is never met
+    moment: float
+    v_zero_inside: bool
+    base_v: float
+
+
+class Layer:
+    """One law at one angle with its BCs: shots, states and the fold."""
+
+    def __init__(self, law: Law, theta_deg: float, z_top: float = 0.5, ell_base: float = 0.0) -> None:
+        self.law, self.z_top, self.ell = law, z_top, ell_base
+        self.alpha = bump(law)
+        th = math.radians(theta_deg)
+        self.mu = math.tan(th)
+        self.K = law.b / (law.A**2 * (law.mu2 - self.mu))
+        self.c = self.mu / math.sqrt(law.phi * math.cos(th))
+
+    def _xf(self, g: float, x: float) -> tuple[float, float]:
+        """``(x f, x f_g)``, finite at ``x = 0``."""
+        law, a = self.law, self.alpha
+        gp = max(g, 0.0)
+        # x I = c g; with x = 0 and g > 0, I = inf: mu_loc -> mu2 (the bump decays)
+        I = self.c * gp / x if x > 0 else (math.inf if gp > 0 else 0.0)
+        if math.isinf(I):
+            m, dm = law.mu2, 0.0
+            h_over_I = self.mu - law.mu2
+            xf = self.K * g * self.c * gp * h_over_I
+            xfg = self.K * 2.0 * self.c * gp * h_over_I
+            return xf, xfg
+        m = float(law.mu_loc(np.array(I), a))
+        dm = float(law.dmu_loc(np.array(I), a))
+        h = (law.I0 + I) * (self.mu - m)
+        dh = (self.mu - m) - (law.I0 + I) * dm
+        return self.K * g * h * x, self.K * (h + I * dh) * x
+
+    def shoot(self, g0: float, z_max: float) -> Shot:
+        zt, ell = self.z_top, self.ell
+
+        def rhs(x: float, y: np.ndarray) -> list[float]:
+            g, w, m, v, vw = y
+            xf, xfg = self._xf(g, x)
+            return [2 * x * w, -2 * xf, 2 * x * (x * x - zt) * g, 2 * x * vw, -2 * xfg * v]
+
+        def base(x: float, y: np.ndarray) -> float:
+            return float(y[0] + ell * y[1])
+        base.terminal = True  # type: ignore[attr-defined]
+        base.direction = -1  # type: ignore[attr-defined]
+
+        def runaway(x: float, y: np.ndarray) -> float:  # g grows past any flowing state: no base hit
+            return float(y[0] - 1e3 * max(g0, 1.0))
+        runaway.terminal = True  # type: ignore[attr-defined]
+
+        x0, x1 = math.sqrt(zt), math.sqrt(z_max + zt)
+        sol = solve_ivp(rhs, (x0, x1), [g0, 0.0, 0.0, 1.0, 0.0], method="DOP853", rtol=1e-12, atol=1e-14 * g0,
+                        events=(base, runaway), dense_output=True)
+        if not sol.t_events[0].size:
+            return Shot(math.inf, math.nan, False, math.nan)
+        xb = float(sol.t_events[0][0])
+        y = sol.y_events[0][0]
+        xs = np.linspace(x0, xb, 400)
+        v = sol.sol(xs)[3]
+        return Shot(xb * xb - zt, float(y[2]), bool(np.any(v[:-1] <= 0.0)), float(y[3] + ell * y[4]))
+
+    def g_scale(self) -> float:
+        """g of the homogeneous upper state at the base of a unit layer (sets the g0 grid)."""
+        law = self.law
+        I = brentq(lambda i: float(law.mu_loc(np.array(i), self.alpha)) - self.mu, law.Iw, 1e8 * law.I0)
+        return I / self.c
+
+    def states(self, H: float, n: int = 240) -> list[tuple[float, float, bool]]:
+        """``[(g0, Fr, stable)]`` of every flowing state of the layer H found on the g0 grid."""
+        gs = self.g_scale() * math.sqrt(H + self.z_top)
+        g0s = gs * np.logspace(-6, 1.5, n)
+        d = np.array([self.shoot(float(g), 1.5 * H + 5.0).depth for g in g0s]) - H
+        out = []
+        for k in range(n - 1):
+            a, b = d[k], d[k + 1]
+            if np.isfinite(a) and np.isfinite(b) and a * b < 0:
+                g0 = brentq(lambda g: self.shoot(g, 1.5 * H + 5.0).depth - H, g0s[k], g0s[k + 1],
+                            xtol=1e-14 * g0s[k], rtol=1e-13)
+                s = self.shoot(g0, 1.5 * H + 5.0)
+                fr = self.mu * s.moment / H**1.5
+                out.append((g0, fr, (not s.v_zero_inside) and s.base_v > 0))
+        return out
+
+    def hstop(self, H_guess: float) -> float:
+        """The minimum of depth(g0) (the fold), from a grid around the branch of a layer ~H_guess."""
+        gs = self.g_scale() * math.sqrt(H_guess + self.z_top)
+        g0s = gs * np.logspace(-6, 1.5, 200)
+        d = np.array([self.shoot(float(g), 50.0 * H_guess + 50.0).depth for g in g0s])
+        k = int(np.argmin(d))
+        lo, hi = math.log(g0s[max(k - 1, 0)]), math.log(g0s[min(k + 1, g0s.size - 1)])
+        r = minimize_scalar(lambda lg: self.shoot(math.exp(lg), 50.0 * H_guess + 50.0).depth, bounds=(lo, hi),
+                            method="bounded", options={"xatol": 1e-10})
+        return float(r.fun)
