@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -71,11 +72,12 @@ __all__ = ["NormalForm", "HysteresisPoint", "HysteresisCurves", "normal_form", "
            "hysteresis_point", "hysteresis_curves", "flowing_branch", "canonical_scale", "maxwell_angle",
            "branch_froude", "hysteresis_figure_data", "thick_layer_constant", "BranchFroude", "HysteresisFigureData",
            "coexisting_flow", "upper_branch_state",
-           "METHOD_FOLD", "METHOD_SUPERCRITICAL", "METHOD_NO_FLOW"]
+           "METHOD_FOLD", "METHOD_SUPERCRITICAL", "METHOD_NO_FLOW", "METHOD_UNKNOWN", "unknown_or_point"]
 
 METHOD_FOLD = "fold of the flowing branch (extended system)"
 METHOD_SUPERCRITICAL = "supercritical onset: H_stop = H_start (Eq. 11)"
-METHOD_NO_FLOW = "no flowing state up to H_max"
+METHOD_NO_FLOW = "no flowing state at any H"
+METHOD_UNKNOWN = "unknown: the flowing branch could not be constructed"
 
 _H_MAX = 2000.0
 
@@ -435,18 +437,35 @@ class HysteresisCurves(Result):
 def hysteresis_curves(rheology: VelocityWeakeningRheology, theta_deg: np.ndarray | list[float], *,
                       z_top: float = 0.5, surface: str | RobinBC = "neumann",
                       base: str | RobinBC = "dirichlet") -> HysteresisCurves:
-    """Both curves: :func:`hstop_fold` at every angle."""
+    """Both curves: :func:`hstop_fold` at every angle.
+
+    An angle whose branch cannot be constructed is kept as an *unknown* point
+    (``method = METHOD_UNKNOWN``, ``converged = False``, its H_stop ``nan`` with
+    ``error_estimate = inf``, the reason in its message), the other angles are
+    answered; the curves' ``error_estimate`` is the worst point's, unknowns included.
+    """
     rh = _check_rheology(rheology)
     th = np.atleast_1d(check.real_array("theta_deg", theta_deg)).astype(float)
-    pts = [hstop_fold(rh, float(t), z_top=z_top, surface=surface, base=base) for t in th]
+    pts = [unknown_or_point(rh, float(t), z_top=z_top, surface=surface, base=base) for t in th]
     ok = all(p.converged for p in pts)
-    errs = [p.error_estimate for p in pts if math.isfinite(p.error_estimate)]
+    bad = [f"{p.theta_deg:g}" for p in pts if not p.converged]
     return HysteresisCurves(th, np.array([p.hstart_over_d for p in pts]), np.array([p.hstop_over_d for p in pts]),
                             pts, {"delta_mu": rh.delta_mu, "width": rh.width, **{
                                 k: getattr(rh.material, k) for k in ("mu_s", "mu2", "b", "A", "phi")}},
                             max((p.N for p in pts), default=0), ok,
-                            "all angles converged" if ok else "some angles did not converge (see points)",
-                            max(errs, default=0.0))
+                            "all angles converged" if ok else f"not converged at theta = {', '.join(bad)} deg "
+                            "(see points)", max((p.error_estimate for p in pts), default=0.0))
+
+
+def unknown_or_point(rheology: VelocityWeakeningRheology, theta_deg: float, **kwargs: object) -> HysteresisPoint:
+    """:func:`hstop_fold`, with a branch that cannot be constructed as an unknown point (not an error)."""
+    try:
+        return hstop_fold(rheology, theta_deg, **kwargs)  # type: ignore[arg-type]
+    except ConvergenceError as e:
+        Hs, Hs_err = hstart(rheology, theta_deg, surface=kwargs.get("surface", "neumann"),  # type: ignore[arg-type]
+                            base=kwargs.get("base", "dirichlet"))  # type: ignore[arg-type]
+        return HysteresisPoint(float(theta_deg), Hs, math.nan, Hs_err, math.inf, METHOD_UNKNOWN, 0, False,
+                               f"unknown: {e}", math.inf)
 
 
 def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[float, float] | None = None
@@ -459,7 +478,9 @@ def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[
     ``g'(H)^2/2 = int_0^{g_u} f dg``, which must be >= 0.  With ``g = s I/c_I``
     that is ``int_0^{I_u} I (I0 + I)(mu - mu_loc(I)) dI >= 0``, independent of
     the depth: the root in ``(mu_m, mu_s)`` is the thick-layer stopping
-    friction.  Adaptive quadrature (scipy quad, rtol 1e-13) and Brent's root.
+    friction.  Adaptive quadrature (scipy quad, rtol 1e-13) and Brent's root; the bound is the
+    spread of the roots at two quadrature tolerances (three, and ten times it, when quad reports
+    round-off, as it does for small ``delta_mu``).
     """
     from scipy.integrate import quad
     from scipy.optimize import brentq
@@ -484,9 +505,15 @@ def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[
 
     # the area is ~ I_u^3 I0 delta_mu; its quadrature error, at two tolerances, bounds the root's
     scale = rh.I_branches(m.mu_s * (1 - 1e-12))[1] ** 3 * m.I0 * rh.delta_mu
-    mu_M, mu_M2 = root(1e-14 * scale), root(1e-11 * scale)
+    with warnings.catch_warnings(record=True) as caught:
+        # quad's "roundoff error is detected" at small delta_mu (a tiny area against its
+        # integrand): restated in the bound below, not leaked as a bare IntegrationWarning
+        warnings.simplefilter("always")
+        mu_M, mu_M2 = root(1e-14 * scale), root(1e-11 * scale)
+        mu_M3 = root(1e-8 * scale) if caught else mu_M2
     theta = math.degrees(math.atan(mu_M))
-    return theta, abs(theta - math.degrees(math.atan(mu_M2))) + 1e-13 * theta
+    spread = max(abs(theta - math.degrees(math.atan(v))) for v in (mu_M2, mu_M3))
+    return theta, spread * (10.0 if caught else 1.0) + 1e-13 * theta
 
 
 @dataclass(frozen=True)

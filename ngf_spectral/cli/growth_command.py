@@ -63,13 +63,21 @@ def run(args: argparse.Namespace) -> int:
     else:
         flow = solve_incline(rheology.material, args.theta, args.H, rheology=rheology, z_top=args.z_top,
                              surface=surface, base=base)
-        if not flow.flowing:
-            raise ValueError(f"--H {args.H:g} is not above H_stop = {flow.hstop_over_d:.6g} d: "
-                             "there is no flowing state (use --state static)")
-        assert flow.state is not None
+        state = flow.state
+        if not flow.flowing and flow.coexisting_Fr is not None:
+            # bistable (velocity-weakening law, H_stop < H <= H_start): rest is stable and so is the
+            # flowing state beside it -- the flowing state asked for is that one
+            from ngf_spectral.analysis.hysteresis import coexisting_flow
+
+            state = coexisting_flow(rheology, args.theta, args.H, z_top=args.z_top, surface=surface, base=base)
+        elif not flow.flowing:
+            name = "H_start" if rheology.name == "weakening" else "H_stop"
+            raise ValueError(f"--H {args.H:g} is not above {name} = {flow.hstop_over_d:.6g} d and no stable "
+                             "flowing state exists at this H (use --state static)")
+        assert state is not None
         # The range is the steady solver's, H/H_stop <= 1e5 (solve_incline refuses beyond it): the
         # spectrum reuses the state's a-priori mesh, N = 357 at 1e5, about 2 s (measured, 2 cores).
-        spec = spectrum(flow.state.problem, flow.state, modes=args.modes, kx=args.kx)
+        spec = spectrum(state.problem, state, modes=args.modes, kx=args.kx)
         flowing = True
     out: dict[str, Any] = spec.as_dict()
     out.update(state=args.state, theta_deg=args.theta, H_over_d=args.H, kx=args.kx,

@@ -31,8 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "mu_s (ngf_spectral.model.velocity_weakening). H_start is the thickness above which a layer at "
         "rest is linearly unstable (the paper's eigenproblem, Eq. 11 for the default BCs; inf at or below "
         "theta_1); H_stop is the thinnest layer with a flowing steady state, the fold of the flowing "
-        "branch, solved for directly (error bound from two resolutions; inf when no flowing state exists "
-        "up to 2000 d). --delta-mu 0 is the paper's model: H_start = H_stop = Eq. 11. Each record also "
+        "branch constructed from a thick layer (a homotopy from the Jop law) and solved for directly (error "
+        "bound from two resolutions; inf below the Maxwell angle and theta_1, where no layer flows; "
+        "'unknown', with exit status 2, at an angle whose branch could not be constructed). --delta-mu 0 is the paper's model: H_start = H_stop = Eq. 11. Each record also "
         "gives the thick-layer angles: theta_start_inf_deg = arctan mu_s and theta_maxwell_deg, below "
         "which thick flowing layers stop (a Maxwell condition on the base boundary layer; above "
         "theta_stop_inf_deg = arctan(mu_s - delta_mu)).",
@@ -80,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--z-top = {args.z_top!r} is outside the valid range [0, 1000]")
     rh = _rheology(args)
     surface, base = parse_bc(args.surface), parse_bc(args.base)
-    from ngf_spectral.analysis.hysteresis import hstop_fold, maxwell_angle
+    from ngf_spectral.analysis.hysteresis import maxwell_angle, unknown_or_point
 
     theta_M = maxwell_angle(rh)[0] if surface.ell != 0 and base.ell == 0 else math.nan
     mat = rh.material
@@ -88,17 +89,17 @@ def run(args: argparse.Namespace) -> int:
                               "mu_s": mat.mu_s, "mu2": mat.mu2, "b": mat.b, "A": mat.A, "phi": mat.phi,
                               "z_top": args.z_top, "surface": surface.name, "base": base.name}
     rows: list[dict[str, Any]] = []
+    unknown: list[str] = []
     for theta in args.theta:
-        pt = hstop_fold(rh, theta, z_top=args.z_top, surface=surface, base=base)
+        pt = unknown_or_point(rh, theta, z_top=args.z_top, surface=surface, base=base)
         if not pt.converged:
-            # a failed search is not an answer: never a NaN (or a confident inf) in the table
-            raise ConvergenceError(f"--theta {theta:g}: H_stop not determined ({pt.message})",
-                                   suggestion="small --delta-mu puts the fold within ~8 delta_mu H_start of "
-                                   "H_start, angles near theta_2 make the layer stiff; try another angle or "
-                                   "--delta-mu")
+            # a failed search is not an answer: never a NaN (or a confident inf) in the table; the
+            # other angles are still answered and the exit status says one was not
+            unknown.append(f"--theta {theta:g}: H_stop not determined ({pt.message})")
+        hstop: Any = json_number(pt.hstop_over_d) if pt.converged else "unknown"
         row: dict[str, Any] = {
             "theta_deg": theta, "hstart_over_d": json_number(pt.hstart_over_d),
-            "hstop_over_d": json_number(pt.hstop_over_d), "hstart_error": json_number(pt.hstart_error),
+            "hstop_over_d": hstop, "hstart_error": json_number(pt.hstart_error),
             "hstop_error": json_number(pt.hstop_error), "method": pt.method, "converged": pt.converged,
             "N": pt.N, "theta_start_inf_deg": rh.theta_start_inf_deg,
             "theta_stop_inf_deg": rh.theta_stop_inf_deg,
@@ -108,4 +109,6 @@ def run(args: argparse.Namespace) -> int:
         rows.append(record("hysteresis", row, {"theta_deg": theta, **params}))
     cols = ["theta_deg", "hstart_over_d", "hstop_over_d", "method"]
     emit_records(args, rows, cols)
+    if unknown:
+        raise ConvergenceError("; ".join(unknown) + " (the other angles are answered above)")
     return 0

@@ -65,9 +65,14 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(rec)
     elif args.csv != "-":
-        state = "flowing" if flow.flowing else "static (H <= H_stop)"
+        # a velocity-weakening law's threshold of rest is H_start (its H_stop is the fold, below it)
+        name = "H_start" if flow.rheology == "weakening" else "H_stop"
+        state = "flowing" if flow.flowing else f"static (H <= {name})"
         print(f"theta = {flow.theta_deg:g} deg, H = {flow.H_over_d:g} d, {flow.rheology} rheology: {state}")
-        print(f"  H_stop/d          = {flow.hstop_over_d:.12g}")
+        print(f"  {name + '/d':18s}= {flow.hstop_over_d:.12g}")
+        if flow.coexisting_Fr is not None:
+            print(f"  coexisting stable flow: Fr = {flow.coexisting_Fr:.12g} (bistable: the state depends on "
+                  "the history; hysteresis gives H_stop)")
         print(f"  Fr = <v>/sqrt(GH) = {flow.Fr:.12g}")
         print(f"  v_surface/sqrt(Gd)= {flow.surface_velocity:.12g}")
         print(f"  N = {flow.N}, error estimate = {flow.error_estimate:.2e}")
