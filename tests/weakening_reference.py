@@ -161,6 +161,12 @@ class Layer:
                 out.append((g0, fr, (not s.v_zero_inside) and s.base_v > 0))
         return out
 
+    def fold_between(self, g_lo: float, g_hi: float, z_max: float) -> float:
+        """The minimum of depth(g0) for g0 between two states of one layer (lower and upper branch)."""
+        r = minimize_scalar(lambda lg: self.shoot(math.exp(lg), z_max).depth, bounds=(math.log(g_lo), math.log(g_hi)),
+                            method="bounded", options={"xatol": 1e-11})
+        return float(r.fun)
+
     def hstop(self, H_guess: float) -> float:
         """The minimum of depth(g0) (the fold), from a grid around the branch of a layer ~H_guess."""
         gs = self.g_scale() * math.sqrt(H_guess + self.z_top)

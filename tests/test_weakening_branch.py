@@ -1,0 +1,121 @@
+"""The velocity-weakening branch by construction (issue 20) against an independent shooting
+reference (tests/weakening_reference.py: DOP853 from the free surface, Sturm's test for
+stability; nothing of the package's solvers).
+
+The default run checks the issue's points and one fuzzed layer; ``HYPOTHESIS_PROFILE=deep``
+fuzzes delta_mu, width, theta, H, z_top and the base condition (a few seconds per input).
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from weakening_reference import Law, Layer
+
+from ngf_spectral.analysis import hysteresis as hy
+from ngf_spectral.analysis.incline import solve_incline
+from ngf_spectral.analysis.weakening_branch import weakening_states
+from ngf_spectral.model.rheology import GLASS_BEADS as G
+from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
+
+#: the shooting reference is good to ~1e-10 (rtol 1e-12 over a few e-folds); the package to 1e-10
+TOL = 1e-7
+DEEP = settings().max_examples > 50
+
+
+def _layer(dm: float, width: float, theta: float, z_top: float = 0.5, ell: float = 0.0) -> Layer:
+    return Layer(Law(G.mu_s, G.mu2, G.b, G.A, G.phi, dm, width), theta, z_top, ell)
+
+
+@pytest.fixture(scope="module")
+def issue_layer() -> tuple[Layer, list[tuple[float, float, bool]]]:
+    L = _layer(0.1, 1.0, 30.0)
+    return L, L.states(0.8, n=60)
+
+
+def test_bistable_point_has_its_coexisting_flow(issue_layer) -> None:
+    """solve_incline(V(GLASS_BEADS, 0.1), 30, 0.8) said rest with coexisting_Fr = None."""
+    L, ref = issue_layer
+    stable = [fr for _, fr, ok in ref if ok]
+    assert len(ref) == 2 and len(stable) == 1  # the reference sees the unstable lower state too
+    f = solve_incline(VelocityWeakeningRheology(G, 0.1), 30.0, 0.8)
+    assert not f.flowing and f.coexisting_Fr is not None
+    assert abs(f.coexisting_Fr - stable[0]) <= TOL * stable[0]
+    assert "H_start" in f.message and "bistable" in f.message
+
+
+def test_above_hstart_the_flow_is_found(issue_layer) -> None:
+    """solve_incline(V(GLASS_BEADS, 0.1), 30, 1.0) raised 'no flowing state found'."""
+    L, _ = issue_layer
+    ref = [fr for _, fr, ok in L.states(1.0, n=60) if ok]
+    f = solve_incline(VelocityWeakeningRheology(G, 0.1), 30.0, 1.0)
+    assert f.flowing and f.converged and len(ref) == 1
+    assert abs(f.Fr - ref[0]) <= TOL * ref[0]
+
+
+def test_fold_where_the_search_failed(issue_layer) -> None:
+    """hstop_fold was NaN at delta_mu = 0.1, 30 deg; the fold against the reference's min depth."""
+    L, ref = issue_layer
+    (g_lo, _, _), (g_hi, _, _) = sorted(ref)
+    H_ref = L.fold_between(g_lo, g_hi, 5.0)
+    p = hy.hstop_fold(VelocityWeakeningRheology(G, 0.1), 30.0)
+    assert p.converged and p.method == hy.METHOD_FOLD
+    assert abs(p.hstop_over_d - H_ref) <= TOL * H_ref
+    assert p.hstop_error <= 1e-8 * H_ref
+
+
+def test_ds_max_is_validated_and_does_not_move_the_fold() -> None:
+    rh = VelocityWeakeningRheology(G, 0.02)
+    with pytest.raises(ValueError, match="ds_max"):
+        hy.hstop_fold(rh, 24.0, ds_max=5.0)
+    a, b = hy.hstop_fold(rh, 24.0, ds_max=0.04), hy.hstop_fold(rh, 24.0, ds_max=0.01)
+    assert abs(a.hstop_over_d - b.hstop_over_d) <= 1e-9 * a.hstop_over_d
+
+
+def test_an_unknown_angle_is_not_an_answer(monkeypatch) -> None:
+    """A branch that cannot be built is 'unknown' (not converged, inf error) in the curves, and the
+    curves' error estimate counts it (it was 0.0 with every H_stop NaN)."""
+    from ngf_spectral.errors import ConvergenceError
+
+    def fail(*a, **k):
+        raise ConvergenceError("forced")
+
+    monkeypatch.setattr(hy, "weakening_branch", fail)
+    c = hy.hysteresis_curves(VelocityWeakeningRheology(G, 0.1), [30.0])
+    assert not c.converged and c.error_estimate == math.inf
+    assert c.points[0].method == hy.METHOD_UNKNOWN and "forced" in c.points[0].message
+
+
+@settings(max_examples=max(1, settings().max_examples // 4))
+@given(dm=st.floats(0.05, 0.25), theta=st.floats(24.0, 32.0), u=st.floats(0.6, 1.4),
+       z_top=st.sampled_from([0.5, 0.0, 0.25]), ell=st.sampled_from([0.0, 0.0, 0.5]),
+       width=st.sampled_from([1.0, 0.5, 2.0] + ([20.0] if DEEP else [])))
+def test_states_match_the_shooting_reference(dm, theta, u, z_top, ell, width) -> None:
+    """Every state the reference finds at H (stable or not) is on the constructed branch, with its
+    stability, and solve_incline reports the stable one (as the flow or as the coexisting flow)."""
+    rh = VelocityWeakeningRheology(G, dm, width)
+    base = f"robin:{ell:g}" if ell else "dirichlet"
+    Hs = hy.hstart(rh, theta, base=base)[0]
+    if not math.isfinite(Hs):
+        return
+    H = u * Hs
+    L = _layer(dm, width, theta, z_top, ell)
+    ref = L.states(H, n=60)
+    mu = math.tan(math.radians(theta))
+    got = weakening_states(rh, theta, H, z_top=z_top, base=base)
+    for _, fr, stable in ref:
+        if fr < 1e-6:  # a lower-branch state this close to rest lies beyond the trace's last point
+            continue
+        match = [s for s in got if abs(s.state.froude_number(mu) - fr) <= TOL * fr]
+        assert match, f"reference state Fr = {fr!r} not on the branch ({[s.state.froude_number(mu) for s in got]})"
+        assert match[0].stable == stable
+    stable_ref = sorted(fr for _, fr, ok in ref if ok)
+    f = solve_incline(rh, theta, H, z_top=z_top, base=base)
+    shown = f.Fr if f.flowing else f.coexisting_Fr
+    if not stable_ref:
+        assert shown is None
+    else:
+        assert shown is not None and any(abs(shown - fr) <= TOL * fr for fr in stable_ref)
