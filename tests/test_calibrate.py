@@ -486,3 +486,50 @@ def test_scattered_data_is_not_success() -> None:
     assert not res.success and "residual std" in res.message
     good = calibrate(hstop_data(th, hstop_true(th, M, "neumann", "dirichlet") * 1.01), space="H")
     assert good.success and "not sensible" not in good.message
+
+
+def test_unidentifiable_pair_is_a_failure_with_the_identified_combination() -> None:
+    """calibrate --rheology PowerLaw --fit A c returned A = 0.341 +- 2.4e9, success true: only
+    A c^((1/n - 1)/2) enters H_stop (H_stop ~ A/sqrt(c (mu - mu_s)^(1/n)) ... with k = c)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from user_rheology import PowerLawRheology
+
+    from ngf_spectral.analysis.calibrate import theta_stop
+
+    H = np.array([3.0, 4.0, 6.0, 8.0, 12.0, 20.0])
+    res = calibrate({"theta_deg": theta_stop(H, M), "hstop_over_d": H}, rheology=PowerLawRheology(M, n=0.5),
+                    fit=["A", "c"])
+    assert not res.success and "not identifiable" in res.message
+    n = 0.5
+    assert f"A * c^({(1 / n - 1) / 2:g})" in res.message
+
+
+def test_table_and_pair_inputs_fit_the_same() -> None:
+    class Frame:  # duck-typed DataFrame: columns and [name] with to_numpy()
+        def __init__(self, cols):
+            self._c = cols
+            self.columns = list(cols)
+
+        def __getitem__(self, k):
+            class Col:
+                def __init__(self, v):
+                    self.v = v
+
+                def to_numpy(self):
+                    return np.asarray(self.v)
+            return Col(self._c[k])
+
+    th, H = synthetic(sigma=0.0, seed=1)
+    a = calibrate(hstop_data(th, H), fit=["A"])
+    b = calibrate(Frame({"theta": th, "H": H}), fit=["A"])
+    c = calibrate((th, H), fit=["A"])
+    assert a.parameters == b.parameters == c.parameters
+
+
+def test_implausible_amplitude_is_flagged() -> None:
+    th, H = synthetic(sigma=0.0, seed=1)
+    res = calibrate(hstop_data(th, H * 20.0), fit=["A"])  # 20x thicker deposits: A ~ 10
+    assert not res.success and "plausible range" in res.message

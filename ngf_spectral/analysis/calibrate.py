@@ -534,7 +534,10 @@ def calibrate(
 
     Parameters
     ----------
-    data : HstopData, mapping with ``theta_deg`` and ``hstop_over_d``, or a CSV path
+    data : HstopData, table, pair of arrays, or a CSV path
+        A table is a mapping or a pandas DataFrame (duck-typed, pandas is not needed) with
+        columns ``theta_deg`` (or ``theta``) and ``hstop_over_d`` (or ``H``); a pair is
+        ``(theta_deg, hstop_over_d)``.
     fit : sequence of {"A", "mu_s", "mu2"}
         Parameters to fit; the others stay at ``material``'s values (which
         also give the starting point).
@@ -720,6 +723,16 @@ def _fit_result(fs: _FitSetup, model: _Model, to_p: Callable[[np.ndarray], dict[
     free = [i for i, k in enumerate(names) if k not in at_bound]
     problems = _fit_problems(_difference_jacobian(fun, res.x, lb, ub, free), r, s, fs.sigma, dof, fs.space,
                              at_bound)
+    unidentified = _unidentified(J, [pv[k] for k in names], names)
+    if unidentified:
+        problems.insert(0, unidentified)
+    implausible = _implausible(pv)
+    if implausible:
+        problems.append(implausible)
+    noise = (fs.sigma if fs.sigma is not None else s) if fs.space == "theta" else 0.0
+    outside = _outside_range(d, model.rheology_at(pv), 3.0 * noise)
+    if outside:
+        problems.append(outside)
     message = str(res.message) if not problems else f"{res.message}; but the fit is not sensible: {'; '.join(problems)}"
     if problems:
         log.warning("calibration: %s", message)
@@ -730,6 +743,69 @@ def _fit_result(fs: _FitSetup, model: _Model, to_p: Callable[[np.ndarray], dict[
         success=bool(res.success) and not problems, message=message, nfev=int(res.nfev), at_bound=at_bound,
         N=int(model.N), error_estimate=float(model.error_estimate), start={k: fs.start[k] for k in names},
         bcs=(fs.surface, fs.base), fitted_rheology=fitted)
+
+
+#: Condition number of the column-scaled Jacobian (in ln p) above which the data determine only
+#: a combination of the fitted parameters: |correlation| within ~1e-12 of 1.
+MAX_CONDITION = 1e6
+#: The nonlocal amplitude of the paper's materials is of order one (glass beads 0.48); a fit far
+#: outside this range says the fixed parameters (mu_s, the BCs, the rheology) do not describe the
+#: material, whichever space the residuals are in.
+PLAUSIBLE_A = (0.05, 5.0)
+
+
+def _unidentified(J: np.ndarray, values: Sequence[float], names: Sequence[str]) -> str:
+    """Why the fitted parameters are not all identifiable ('' if they are): the Jacobian in
+    ``ln p`` with unit columns is near rank-deficient, and the combination the data do fix.
+
+    For two parameters the data fix ``p1 p2^e`` (the invariant of the flat direction); for
+    more, the flat direction ``d ln p`` is named.
+    """
+    if len(names) < 2:
+        return ""
+    Jl = J * np.asarray(values, dtype=float)[None, :]
+    norms = np.linalg.norm(Jl, axis=0)
+    if not np.all(np.isfinite(Jl)) or np.any(norms == 0):
+        return ""
+    _, sv, Vt = np.linalg.svd(Jl / norms, full_matrices=False)
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    if cond <= MAX_CONDITION:
+        return ""
+    flat = Vt[-1] / norms  # the direction in ln p along which the residuals do not change
+    if len(names) == 2:
+        # invariant e . ln p with e orthogonal to the flat direction, scaled to e_1 = 1
+        e2 = -flat[0] / flat[1] if flat[1] != 0 else math.inf
+        combo = f"{names[0]} * {names[1]}^({e2:.6g})"
+        what = f"only the combination {combo} is determined"
+    else:
+        d = flat / np.max(np.abs(flat))
+        what = "the data do not determine the direction d ln(" + ", ".join(names) + ") ~ (" + \
+            ", ".join(f"{x:.3g}" for x in d) + ")"
+    return (f"the parameters are not identifiable: {what} (condition number {cond:.2g} of the scaled Jacobian "
+            f"> {MAX_CONDITION:g}); fix one of them")
+
+
+def _implausible(pv: Mapping[str, float]) -> str:
+    A = pv.get("A")
+    if A is None or PLAUSIBLE_A[0] <= A <= PLAUSIBLE_A[1]:
+        return ""
+    return (f"A = {A:.3g} is outside the plausible range [{PLAUSIBLE_A[0]:g}, {PLAUSIBLE_A[1]:g}] of the nonlocal "
+            "amplitude (glass beads 0.48): the fixed parameters (mu_s, mu2, the BCs or the rheology) probably do "
+            "not describe this material")
+
+
+def _outside_range(d: HstopData, rheology: Rheology, slack_deg: float) -> str:
+    """A data angle outside the fitted law's flowing range (theta_1, theta_2) by more than
+    ``slack_deg`` (three times the angles' noise): the material cannot describe it ('' if none).
+    H-space refuses such data before the fit (:func:`_check_h_space`); in theta-space the
+    residual is defined, so the fit is flagged instead -- the same rule, less the noise."""
+    t1, t2 = (math.degrees(math.atan(v)) if math.isfinite(v) else 90.0 for v in (rheology.mu_min, rheology.mu_max))
+    bad = (d.theta_deg <= t1 - slack_deg) | (d.theta_deg >= t2 + slack_deg)
+    if not np.any(bad):
+        return ""
+    i = int(np.flatnonzero(bad)[0])
+    return (f"theta_deg = {float(d.theta_deg[i])!r} (point {i + 1}) is outside the fitted flowing range "
+            f"({t1:.6g}, {t2:.6g}) deg, where no H_stop exists: the material cannot describe it")
 
 
 def _difference_jacobian(fun: Any, q: np.ndarray, lb: np.ndarray, ub: np.ndarray, free: list[int]) -> np.ndarray:
@@ -785,17 +861,36 @@ def _fit_problems(J: np.ndarray, r: np.ndarray, s: float, sigma: float | None, d
     return out
 
 
+#: Column names :func:`calibrate` accepts for a table (a pandas DataFrame or any mapping).
+_THETA_COLUMNS = ("theta_deg", "theta")
+_H_COLUMNS = ("hstop_over_d", "H", "hstop", "H_over_d")
+
+
+def _column(data: Any, names: Sequence[str]) -> Any:
+    keys = list(data.columns) if hasattr(data, "columns") else list(data.keys())
+    for n in names:
+        if n in keys:
+            col = data[n]
+            return col.to_numpy() if hasattr(col, "to_numpy") else col
+    raise DataError(f"data lacks a column {' or '.join(names)} (it has {', '.join(map(str, keys))})")
+
+
 def _as_data(data: Any) -> HstopData:
+    """Data as :class:`HstopData`: itself, a CSV path, a table with columns theta/H (a mapping, or
+    duck-typed: anything with ``.columns`` and ``[name]``, e.g. a pandas DataFrame -- pandas is
+    not imported), or a pair ``(theta_deg, hstop_over_d)`` of arrays."""
     if isinstance(data, HstopData):
         return data
     if isinstance(data, str | os.PathLike):
         return read_hstop_csv(data)
-    if isinstance(data, Mapping):
-        missing = [c for c in CSV_COLUMNS if c not in data]
-        if missing:
-            raise DataError(f"data lacks {', '.join(missing)}")
-        return hstop_data(data["theta_deg"], data["hstop_over_d"])
-    raise ValueError(f"data must be HstopData, a mapping with {', '.join(CSV_COLUMNS)}, or a CSV path; got {data!r}")
+    if isinstance(data, Mapping) or (hasattr(data, "columns") and hasattr(data, "__getitem__")):
+        return hstop_data(_column(data, _THETA_COLUMNS), _column(data, _H_COLUMNS),
+                          source="<table>" if not isinstance(data, Mapping) else "<arrays>")
+    if isinstance(data, tuple | list) and len(data) == 2:
+        return hstop_data(data[0], data[1])
+    raise ValueError(f"data must be HstopData, a table with columns {' or '.join(_THETA_COLUMNS)} and "
+                     f"{' or '.join(_H_COLUMNS)} (a mapping or a DataFrame), a pair (theta_deg, hstop_over_d) "
+                     f"of arrays, or a CSV path; got {check.show(data)}")
 
 
 def _fit_names(fit: Any, rheology: Rheology) -> list[str]:

@@ -68,7 +68,9 @@ def run(args: argparse.Namespace) -> int:
             # bistable (velocity-weakening law, H_stop < H <= H_start): rest is stable and so is the
             # flowing state beside it -- the flowing state asked for is that one
             from ngf_spectral.analysis.hysteresis import coexisting_flow
+            from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
 
+            assert isinstance(rheology, VelocityWeakeningRheology)  # only these report a coexisting flow
             state = coexisting_flow(rheology, args.theta, args.H, z_top=args.z_top, surface=surface, base=base)
         elif not flow.flowing:
             name = "H_start" if rheology.name == "weakening" else "H_stop"
