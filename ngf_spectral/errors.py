@@ -37,3 +37,8 @@ class ConvergenceError(NgfError):
 class NoSteadyStateError(NgfError):
     """The physical problem has no steady state (e.g. theta >= theta_2 for the
     Jop and consistent rheologies: the layer accelerates without bound)."""
+
+
+class AngleUnitWarning(UserWarning):
+    """An angle below 2 degrees: almost certainly radians passed as degrees (the one rule of
+    :func:`ngf_spectral.validation.angle_deg`, the CLI's too)."""

@@ -126,9 +126,25 @@ def nonnegative(name: str, value: Any) -> float:
     return in_range(name, value, 0.0, math.inf, hi_open=True)
 
 
+#: Below this angle (degrees) an input is almost certainly in radians by mistake: nothing of
+#: interest happens there (theta_1 is about 21 deg for glass beads), and 0.4189 (24 deg in
+#: radians) silently gives H_stop = inf.  One rule for the Python API and the CLI.
+RADIANS_SUSPECT_DEG = 2.0
+
+
 def angle_deg(name: str, value: Any) -> float:
-    """An inclination in degrees, strictly inside (0, 90)."""
-    return in_range(name, value, 0.0, 90.0, lo_open=True, hi_open=True)
+    """An inclination in degrees, strictly inside (0, 90); below 2 deg an AngleUnitWarning
+    with the conversion (radians passed as degrees)."""
+    theta = in_range(name, value, 0.0, 90.0, lo_open=True, hi_open=True)
+    if theta < RADIANS_SUSPECT_DEG:
+        import warnings
+
+        from ngf_spectral.errors import AngleUnitWarning
+
+        warnings.warn(f"{name} = {theta:g} is below {RADIANS_SUSPECT_DEG:g} deg: angles are in degrees; if "
+                      f"{theta:g} is in radians, that is {math.degrees(theta):.6g} deg", AngleUnitWarning,
+                      stacklevel=3)
+    return theta
 
 
 def froude_slope(name: str, value: Any) -> float:

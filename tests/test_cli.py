@@ -503,3 +503,25 @@ def test_python_warnings_are_one_line(monkeypatch: pytest.MonkeyPatch, capsys: p
     assert main(["hstop", "--theta", "95"]) == 2  # with an error: still one line
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "note: RuntimeWarning" in err
+
+
+def test_abbreviations_and_repeated_flags_are_refused(capsys) -> None:
+    """'--h 5' printed the help and exited 0 (an abbreviation of --help); '--H 5 --H 6' kept 6."""
+    from ngf_spectral.cli.main import main
+
+    assert main(["hstop", "--h", "5"]) == 2
+    assert main(["incline", "--theta", "24", "--H", "5", "--H", "6"]) == 2
+    err = capsys.readouterr().err
+    assert "--H given more than once" in err and err.count("\n") == 2
+
+
+def test_the_python_api_warns_of_radians_like_the_cli() -> None:
+    import math
+
+    import pytest
+
+    from ngf_spectral import GLASS_BEADS, solve_incline
+    from ngf_spectral.errors import AngleUnitWarning
+
+    with pytest.warns(AngleUnitWarning, match=f"{math.degrees(0.55):.6g} deg"):
+        solve_incline(GLASS_BEADS, 0.55, 10)

@@ -21,6 +21,7 @@ import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import IO, Any
 
+from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
 from ngf_spectral.model.rheology import (
     GLASS_BEADS,
@@ -38,7 +39,7 @@ Z_TOP_DEFAULT = 0.5
 BETA_RANGE = (1e-10, 1e10)
 
 #: Below this angle (degrees) an input is almost certainly in radians by mistake.
-RADIANS_SUSPECT_DEG = 2.0
+RADIANS_SUSPECT_DEG = check.RADIANS_SUSPECT_DEG
 
 
 
@@ -58,8 +59,32 @@ def add_command(
     # raw formatting keeps the example lines as they are; the prose is wrapped here
     epilog = ("examples:\n" + "".join(f"  $ {e}\n" for e in examples) + "\n"
               + textwrap.fill(f"units: {units}", width=88, subsequent_indent="  ") + "\n")
+    # allow_abbrev=False: "--h 5" was read as an abbreviation of --help (help, exit 0)
     return sub.add_parser(name, help=help, description=textwrap.fill(description, width=88),  # type: ignore[no-any-return]
-                          epilog=epilog, formatter_class=argparse.RawDescriptionHelpFormatter)
+                          epilog=epilog, formatter_class=argparse.RawDescriptionHelpFormatter,
+                          allow_abbrev=False)
+
+
+class StoreOnce(argparse.Action):
+    """``store`` for a scalar flag that refuses a second occurrence ("--H 5 --H 6" kept 6 silently)."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        seen = namespace.__dict__.setdefault("_flags_given", set())
+        if self.dest in seen:
+            parser.error(f"{option_string} given more than once (it takes one value)")
+        seen.add(self.dest)
+        setattr(namespace, self.dest, values)
+
+
+def store_once_everywhere(parser: argparse.ArgumentParser) -> None:
+    """Every single-valued ``store`` option of ``parser`` and its subcommands refuses repeats."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in set(action.choices.values()):
+                store_once_everywhere(sub)
+        elif type(action) is argparse._StoreAction and action.option_strings and action.nargs is None:
+            action.__class__ = StoreOnce  # type: ignore[assignment]
 
 
 def add_output_arguments(p: argparse.ArgumentParser, *, json_help: str, csv_help: str) -> None:

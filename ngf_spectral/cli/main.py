@@ -23,7 +23,7 @@ from ngf_spectral._version import __version__
 from ngf_spectral.blas import blas_capped
 from ngf_spectral.cli import common
 from ngf_spectral.cli.commands import COMMANDS
-from ngf_spectral.errors import NgfError
+from ngf_spectral.errors import AngleUnitWarning, NgfError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -45,11 +45,13 @@ def build_parser() -> argparse.ArgumentParser:
         "stopping heights, growth rates, steady flows, Froude numbers. Angles in degrees, lengths "
         "in grain diameters d; every command prints a table, or JSON with --json, or CSV with --csv.",
         epilog="'ngf-spectral COMMAND --help' describes a command, with an example and the units.",
+        allow_abbrev=False,
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for module in COMMANDS:
         module.register(sub)
+    common.store_once_everywhere(parser)
     return parser
 
 
@@ -74,6 +76,8 @@ def _with_flag(message: str) -> str:
 def _one_line_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
                       file: object = None, line: str | None = None) -> None:
     """Python warnings (numpy's RuntimeWarning, ...) as one line each, with the command's own."""
+    if issubclass(category, AngleUnitWarning):  # said already, with the flag's name (check_degrees)
+        return
     common.warn(f"{category.__name__}: {' '.join(str(message).split())}")
 
 
