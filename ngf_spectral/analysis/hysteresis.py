@@ -82,7 +82,7 @@ METHOD_UNKNOWN = "unknown: the flowing branch could not be constructed"
 _H_MAX = 2000.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class NormalForm(Result):
     """Normal form ``d eps/dt = kappa (lambda1_H (H - H_start) eps + c2 eps^2)`` at H_start.
 
@@ -93,15 +93,13 @@ class NormalForm(Result):
     from two resolutions), ``converged``, ``message``.
     """
 
+    record_report = {"N": "subcritical", "error_estimate": "N", "converged": "error_estimate", "message": "converged"}
+
     hstart: float
     lambda1_H: float
     c2: float
     c2_sign_closed_form: float
     subcritical: bool
-    N: int
-    error_estimate: float
-    converged: bool
-    message: str
 
     def amplitude(self, H: float) -> float:
         """Steady amplitude ``eps = -lambda1_H (H - H_start)/c2`` of the bifurcating branch."""
@@ -178,11 +176,11 @@ def normal_form(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top:
     c2 = values[-1]
     err = abs(values[-1] - values[0]) + 1e-13 * abs(c2)
     sign = float(np.sign(K2))
-    return NormalForm(Hs, lam_H, c2, sign, bool(c2 > 0), N, err, True,
-                      f"normal form at H_start = {Hs:.6g} d: {'sub' if c2 > 0 else 'super'}critical")
+    return NormalForm(Hs, lam_H, c2, sign, bool(c2 > 0), N=N, error_estimate=err, converged=True,
+                      message=f"normal form at H_start = {Hs:.6g} d: {'sub' if c2 > 0 else 'super'}critical")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class HysteresisPoint(Result):
     """H_start and H_stop at one angle, with their reports.
 
@@ -204,16 +202,14 @@ class HysteresisPoint(Result):
     trace : BranchTrace or None
     """
 
+    record_report = {"N": "method", "converged": "N", "message": "converged", "error_estimate": "message"}
+
     theta_deg: float
     hstart_over_d: float
     hstop_over_d: float
     hstart_error: float
     hstop_error: float
     method: str
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
     fold: FoldPoint | None = field(default=None, repr=False)
     trace: BranchTrace | None = field(default=None, repr=False)
 
@@ -352,20 +348,20 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
     ds_max = _check_ds_max(ds_max)
     Hs, Hs_err = hstart(rh, theta, surface=surface, base=base)
     if rh.delta_mu == 0.0 or Hs == 0.0:
-        return HysteresisPoint(theta, Hs, Hs, Hs_err, Hs_err, METHOD_SUPERCRITICAL, 0, True,
-                               "delta_mu = 0: Jop law, supercritical onset" if rh.delta_mu == 0 else
-                               "theta >= theta_2: every layer flows", relative_error(Hs_err, Hs))
+        return HysteresisPoint(theta, Hs, Hs, Hs_err, Hs_err, METHOD_SUPERCRITICAL, N=0, converged=True,
+                               message="delta_mu = 0: Jop law, supercritical onset" if rh.delta_mu == 0 else
+                               "theta >= theta_2: every layer flows", error_estimate=relative_error(Hs_err, Hs))
     if math.tan(math.radians(theta)) <= rh.mu_m:
         # mu <= min mu_loc: f = K g h(I) < 0 for every g > 0, so g'' > 0 and no positive g meets
         # the Robin conditions -- rest at every H, an answer (it raised "mu = ... is outside")
-        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, 0, True,
-                               f"tan theta <= mu_m = mu_s - delta_mu = {rh.mu_m:.6g}: no flowing state at any H",
-                               relative_error(Hs_err, Hs))
+        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, N=0, converged=True,
+                               message=f"tan theta <= mu_m = mu_s - delta_mu = {rh.mu_m:.6g}: no flowing state at any H",
+                               error_estimate=relative_error(Hs_err, Hs))
     tM, tM_err = maxwell_angle(rh)
     if not math.isfinite(Hs) and theta < tM - tM_err:
-        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, 0, True,
-                               f"theta below the Maxwell angle {tM:.6g} deg and theta_1: no layer flows at any H",
-                               relative_error(Hs_err, Hs))
+        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, N=0, converged=True,
+                               message=f"theta below the Maxwell angle {tM:.6g} deg and theta_1: no layer flows "
+                               "at any H", error_estimate=relative_error(Hs_err, Hs))
     canon, c = canonical_scale(rh)  # thresholds are independent of b and phi: solve where g ~ 1
     br = weakening_branch(canon, theta, z_top=z_top, surface=surface, base=base, ds_max=ds_max, scaled=True)
     if not br.converged:
@@ -378,9 +374,9 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
     shown = _rescaled_trace(br.trace if full_branch else _through_fold(br.trace), c, user_family)
     if not tr.turning_points:
         if br.reaches_rest:
-            return HysteresisPoint(theta, Hs, Hs, Hs_err, Hs_err, METHOD_SUPERCRITICAL, tr.N, True,
-                                   "supercritical onset: the branch comes down to rest at H_start without a fold",
-                                   relative_error(Hs_err, Hs), None, shown)
+            return HysteresisPoint(theta, Hs, Hs, Hs_err, Hs_err, METHOD_SUPERCRITICAL, None, shown, N=tr.N,
+                                   converged=True, message="supercritical onset: the branch comes down to rest at "
+                                   "H_start without a fold", error_estimate=relative_error(Hs_err, Hs))
         raise ConvergenceError(f"H_stop at theta = {theta:g} deg is unknown: the branch did not turn ({tr.message})")
     i = tr.turning_points[int(np.argmin([tr.H[k] for k in tr.turning_points]))]  # the lowest fold
     pa, pb = tr.points[i], tr.points[i]
@@ -407,31 +403,29 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
     except ConvergenceError as e:
         H, bound = _fold_from_trace(tr, i)
         ok = bound <= 1e-6 * H
-        return HysteresisPoint(theta, Hs, H, Hs_err, bound, METHOD_FOLD, tr.N, ok,
-                               f"fold from the traced turn (the direct solve failed: {e})",
-                               _relative(Hs, Hs_err, H, bound), None, shown)
+        return HysteresisPoint(theta, Hs, H, Hs_err, bound, METHOD_FOLD, None, shown, N=tr.N, converged=ok,
+                               message=f"fold from the traced turn (the direct solve failed: {e})",
+                               error_estimate=_relative(Hs, Hs_err, H, bound))
     H_stop = min(fold.H, Hs) if math.isfinite(Hs) else fold.H
-    return HysteresisPoint(theta, Hs, H_stop, Hs_err, fold.H_error, METHOD_FOLD, fold.N, fold.converged,
-                           fold.message, _relative(Hs, Hs_err, fold.H, fold.H_error),
-                           _rescaled_fold(fold, c, user_family), shown)
+    return HysteresisPoint(theta, Hs, H_stop, Hs_err, fold.H_error, METHOD_FOLD, _rescaled_fold(fold, c, user_family),
+                           shown, N=fold.N, converged=fold.converged, message=fold.message,
+                           error_estimate=_relative(Hs, Hs_err, fold.H, fold.H_error))
 
 
 hysteresis_point = hstop_fold
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class HysteresisCurves(Result):
     """H_start(theta) and H_stop(theta) with one report per angle (``points``)."""
+
+    record_report = {"N": "parameters", "converged": "N", "message": "converged", "error_estimate": "message"}
 
     theta_deg: np.ndarray
     hstart_over_d: np.ndarray
     hstop_over_d: np.ndarray
     points: list[HysteresisPoint]
     parameters: dict[str, float]
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
 
 
 def hysteresis_curves(rheology: VelocityWeakeningRheology, theta_deg: np.ndarray | list[float], *,
@@ -452,9 +446,9 @@ def hysteresis_curves(rheology: VelocityWeakeningRheology, theta_deg: np.ndarray
     return HysteresisCurves(th, np.array([p.hstart_over_d for p in pts]), np.array([p.hstop_over_d for p in pts]),
                             pts, {"delta_mu": rh.delta_mu, "width": rh.width, **{
                                 k: getattr(rh.material, k) for k in ("mu_s", "mu2", "b", "A", "phi")}},
-                            max((p.N for p in pts), default=0), ok,
-                            "all angles converged" if ok else f"not converged at theta = {', '.join(bad)} deg "
-                            "(see points)", max((p.error_estimate for p in pts), default=0.0))
+                            N=max((p.N for p in pts), default=0), converged=ok,
+                            message="all angles converged" if ok else f"not converged at theta = {', '.join(bad)} "
+                            "deg (see points)", error_estimate=max((p.error_estimate for p in pts), default=0.0))
 
 
 def unknown_or_point(rheology: VelocityWeakeningRheology, theta_deg: float, **kwargs: object) -> HysteresisPoint:
@@ -464,8 +458,8 @@ def unknown_or_point(rheology: VelocityWeakeningRheology, theta_deg: float, **kw
     except ConvergenceError as e:
         Hs, Hs_err = hstart(rheology, theta_deg, surface=kwargs.get("surface", "neumann"),  # type: ignore[arg-type]
                             base=kwargs.get("base", "dirichlet"))  # type: ignore[arg-type]
-        return HysteresisPoint(float(theta_deg), Hs, math.nan, Hs_err, math.inf, METHOD_UNKNOWN, 0, False,
-                               f"unknown: {e}", math.inf)
+        return HysteresisPoint(float(theta_deg), Hs, math.nan, Hs_err, math.inf, METHOD_UNKNOWN, N=0,
+                               converged=False, message=f"unknown: {e}", error_estimate=math.inf)
 
 
 def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[float, float] | None = None
@@ -516,9 +510,11 @@ def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[
     return theta, spread * (10.0 if caught else 1.0) + 1e-13 * theta
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class BranchFroude(Result):
     """Fr = mu int z g dz / H^(3/2) (Eq. 20) along a traced branch, with the leading growth rate."""
+
+    record_report = {"N": "jop_Fr", "converged": "N", "message": "converged", "error_estimate": "message"}
 
     theta_deg: float
     H: np.ndarray
@@ -528,10 +524,6 @@ class BranchFroude(Result):
     hstop_over_d: float
     jop_H: np.ndarray
     jop_Fr: np.ndarray
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
 
 
 def branch_froude(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: float = 0.5,
@@ -551,22 +543,20 @@ def branch_froude(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_to
     jop = incline_curve(rheology.material, theta_deg, jop_H, z_top=z_top) if jop_H.size else []
     jop_Fr = np.array([0.0, *[f.Fr for f in jop]]) if jop_H.size else np.zeros(0)
     jop_H = np.concatenate([[Hs], jop_H]) if jop_H.size else jop_H
-    return BranchFroude(theta_deg, tr.H, Fr, tr.sigma, Hs, pt.hstop_over_d, jop_H, jop_Fr, tr.N, pt.converged,
-                        pt.message, pt.error_estimate)
+    return BranchFroude(theta_deg, tr.H, Fr, tr.sigma, Hs, pt.hstop_over_d, jop_H, jop_Fr, N=tr.N, converged=pt.converged,
+                        message=pt.message, error_estimate=pt.error_estimate)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class HysteresisFigureData(Result):
     """What the hysteresis-curves figure shows: one :class:`HysteresisCurves` per delta_mu, and the
     thick-layer angles (theta_M, theta_m) of each."""
 
+    record_report = {"N": "theta_stop_inf_deg", "converged": "N", "message": "converged", "error_estimate": "message"}
+
     curves: list[HysteresisCurves]
     theta_maxwell_deg: list[float]
     theta_stop_inf_deg: list[float]
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
 
 
 def hysteresis_figure_data(delta_mus: tuple[float, ...] = (0.01, 0.02), n_theta: int = 30,
@@ -582,9 +572,9 @@ def hysteresis_figure_data(delta_mus: tuple[float, ...] = (0.01, 0.02), n_theta:
         tms.append(tM)
         tis.append(rh.theta_stop_inf_deg)
     ok = all(c.converged for c in curves)
-    return HysteresisFigureData(curves, tms, tis, max(c.N for c in curves), ok,
-                                "all angles converged" if ok else "some angles did not converge",
-                                max(c.error_estimate for c in curves))
+    return HysteresisFigureData(curves, tms, tis, N=max(c.N for c in curves), converged=ok,
+                                message="all angles converged" if ok else "some angles did not converge",
+                                error_estimate=max(c.error_estimate for c in curves))
 
 
 def thick_layer_constant(rheology: VelocityWeakeningRheology) -> tuple[float, float]:

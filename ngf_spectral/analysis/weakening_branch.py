@@ -149,7 +149,8 @@ def _remeshed_trace(family: Family, state: SteadyState, p0: float, direction: fl
     if reason == "remesh":
         reason = "max_steps"
     done = reason != "max_steps" and not reason.startswith(("step fell", "re-meshing", "too many"))
-    return BranchTrace(points, sorted(turning), reason, max(pt.mesh.N for pt in points), done, reason, worst)
+    return BranchTrace(points, sorted(turning), reason, N=max(pt.mesh.N for pt in points), converged=done,
+                       message=reason, error_estimate=worst)
 
 
 def _homotopy(problem: FluidityProblem) -> Family:
@@ -240,7 +241,7 @@ def tall_layer_state(rheology: VelocityWeakeningRheology, theta_deg: float, H_ov
     return _landed(in_angle, tr, theta_deg, tol)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class WeakeningBranch(Result):
     """The flowing branch at one angle (module notes, step 2), in the user's units.
 
@@ -257,10 +258,6 @@ class WeakeningBranch(Result):
     trace: BranchTrace = field(repr=False)
     reaches_rest: bool
     returned: bool
-    N: int
-    converged: bool
-    message: str
-    error_estimate: float
     onset_trace: BranchTrace | None = field(default=None, repr=False)
 
     @property
@@ -322,9 +319,9 @@ def _branch_cached(rh: VelocityWeakeningRheology, theta: float, z_top: float, su
             ok = onset.converged
         except ConvergenceError as e:
             ok, why = False, f"{why}; the branch from onset at H_start could not be started: {e}"
-    return WeakeningBranch(theta, H0, hs, tr, rest, returned, max(tr.N, onset.N if onset else 0), ok,
-                           why if ok else f"incomplete: {why}",
-                           max(tr.error_estimate, onset.error_estimate if onset else 0.0), onset)
+    return WeakeningBranch(theta, H0, hs, tr, rest, returned, onset, N=max(tr.N, onset.N if onset else 0),
+                           converged=ok, message=why if ok else f"incomplete: {why}",
+                           error_estimate=max(tr.error_estimate, onset.error_estimate if onset else 0.0))
 
 
 def _onset_trace(rh: VelocityWeakeningRheology, theta: float, hs: float, H_top: float, z_top: float,

@@ -104,6 +104,8 @@ def add_material_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mu-s", type=float, default=None, help=f"static friction (default {GLASS_BEADS.mu_s})")
     p.add_argument("--mu2", type=float, default=None, help=f"limiting friction (default {GLASS_BEADS.mu2})")
     p.add_argument("--b", type=float, default=None, help=f"rheology slope b (default {GLASS_BEADS.b})")
+    p.add_argument("--I0", type=float, default=None, dest="I0",
+                   help=f"Jop's I0 instead of --b: b = (mu2 - mu_s)/I0 (default {GLASS_BEADS.I0:.4g})")
     p.add_argument("--A", type=float, default=None, help=f"nonlocal amplitude (default {GLASS_BEADS.A})")
     p.add_argument("--phi", type=float, default=None, help=f"packing fraction (default {GLASS_BEADS.phi})")
     p.add_argument("--beta", type=float, default=None,
@@ -140,31 +142,51 @@ def material_from_args(args: argparse.Namespace) -> Material:
         for name, attr in (("mu_s", "mu_s"), ("mu2", "mu2"), ("b", "b"), ("A", "A"), ("phi", "phi"))
         if getattr(args, attr, None) is not None
     }
-    return GLASS_BEADS.replace(**changes)
+    I0 = getattr(args, "I0", None)
+    if I0 is None:
+        return GLASS_BEADS.replace(**changes)
+    if "b" in changes:
+        raise ValueError(f"give --b or --I0, not both (--b {changes['b']:g} and --I0 {I0:g}; b = (mu2 - mu_s)/I0)")
+    base = GLASS_BEADS.replace(**changes)  # mu_s, mu2 validated first, so a bad one is named
+    try:
+        return Material.from_I0(base.mu_s, base.mu2, I0, base.A, phi=base.phi, rho_s=base.rho_s, d=base.d)
+    except ValueError as exc:
+        raise ValueError(f"--I0: {exc}") from None
 
 
 def rheology_from_args(args: argparse.Namespace) -> Rheology:
     check_consistent_only(args.rheology, args.beta, args.B_const)
-    own = _rheology_params(getattr(args, "rheology_param", None))
-    if own and ":" not in args.rheology:
+    own = rheology_params(getattr(args, "rheology_param", None))
+    check_rheology_name(args.rheology, own)
+    return build_rheology(args.rheology, material_from_args(args), beta=args.beta, B=args.B_const, parameters=own)
+
+
+def check_rheology_name(name: str, own: Mapping[str, Any]) -> None:
+    """``--rheology NAME``: a built-in name, or ``package.module:ClassName`` (then a module in the
+    working directory is importable by name); ``--rheology-param`` (``own``) only with a class."""
+    if own and ":" not in name:
         raise ValueError(f"--rheology-param applies to your own rheology class (--rheology package.module:Class), "
-                         f"not to --rheology {args.rheology}")
-    if ":" not in args.rheology and args.rheology not in RHEOLOGY_NAMES:
-        raise ValueError(f"--rheology {args.rheology!r} is not one of {', '.join(RHEOLOGY_NAMES)} "
+                         f"not to --rheology {name}")
+    if ":" not in name and name not in RHEOLOGY_NAMES:
+        raise ValueError(f"--rheology {name!r} is not one of {', '.join(RHEOLOGY_NAMES)} "
                          "or package.module:ClassName")
-    if ":" in args.rheology and os.getcwd() not in sys.path:
+    if ":" in name and os.getcwd() not in sys.path:
         # as uvicorn and gunicorn do: a module in the working directory is importable by name
         sys.path.insert(0, os.getcwd())
-    material = material_from_args(args)
+
+
+def build_rheology(name: str, material: Material, *, beta: float | None, B: float | None,
+                   parameters: Mapping[str, float] | None) -> Rheology:
+    """:func:`make_rheology`, with an error about the user's class naming the ``--rheology`` flag."""
     try:
-        return make_rheology(args.rheology, material, beta=args.beta, B=args.B_const, parameters=own or None)
+        return make_rheology(name, material, beta=beta, B=B, parameters=parameters or None)
     except ValueError as exc:
         if str(exc).startswith("rheology = "):  # about the user's class: name the flag
             raise ValueError(f"--rheology: {exc}") from None
         raise
 
 
-def _rheology_params(items: list[str] | None) -> dict[str, float]:
+def rheology_params(items: list[str] | None) -> dict[str, float]:
     """``--rheology-param NAME=VALUE`` (repeatable) as a mapping of floats."""
     out: dict[str, float] = {}
     for item in items or []:

@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
         assert state is not None
         # The range is the steady solver's, H/H_stop <= 1e5 (solve_incline refuses beyond it): the
         # spectrum reuses the state's a-priori mesh, N = 357 at 1e5, about 2 s (measured, 2 cores).
-        spec = spectrum(state.problem, state, modes=args.modes, kx=args.kx)
+        spec = spectrum(state, modes=args.modes, kx=args.kx)
         flowing = True
     out: dict[str, Any] = spec.as_dict()
     out.update(state=args.state, theta_deg=args.theta, H_over_d=args.H, kx=args.kx,

@@ -49,6 +49,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
+from ngf_spectral.results import ReadOnlyAttributes
 from ngf_spectral.spectral.grid import DepthMap, LayerGrid
 from ngf_spectral.spectral.piecewise import Layout, Piece, PiecewiseChebyshev
 
@@ -61,7 +62,7 @@ __all__ = ["Piece", "Mesh", "build_mesh", "layer_breakpoints", "relayout", "apri
 _TEMPLATES: dict[tuple[object, ...], np.ndarray] = {}
 
 
-class Mesh:
+class Mesh(ReadOnlyAttributes):
     """The fluidity equation of one problem, collocated on a :class:`~ngf_spectral.spectral.grid.LayerGrid`.
 
     The grid (pieces, map, quadrature, interpolation) is :attr:`grid`; the
@@ -102,15 +103,19 @@ class Mesh:
         mesh._attach(problem, grid)
         return mesh
 
+    # the attributes _attach sets
+    problem: FluidityProblem
+    grid: LayerGrid
+    #: number of Lobatto nodes (interfaces counted once per piece)
+    S: int
+    #: total polynomial degree, the resolution reported in results
+    N: int
+    layout: Layout
+
     def _attach(self, problem: FluidityProblem, grid: LayerGrid) -> None:
-        self.problem = problem
-        self.grid = grid
-        # plain attributes: read in every residual evaluation
-        #: number of Lobatto nodes (interfaces counted once per piece)
-        self.S: int = grid.S
-        #: total polynomial degree, the resolution reported in results
-        self.N: int = grid.N
-        self.layout: Layout = grid.layout
+        # plain attributes: read in every residual evaluation; read-only, as a mesh is part of
+        # the results built on it (``flow.state.mesh.N = 3`` would contradict the state's N)
+        self._set_attributes(problem=problem, grid=grid, S=grid.S, N=grid.N, layout=grid.layout)
 
     def __repr__(self) -> str:
         return f"Mesh({self.problem!r}, {self.grid!r})"
