@@ -16,7 +16,8 @@ Method: **shooting from the free surface** in ``x = sqrt(z + z_top)``, where the
 ``int z g dz`` and the variational solution ``v = dg/dg0`` (``v'' + f_g v = 0``, ``v(0) = 1``,
 ``v'(0) = 0``).  A shot from ``g0 = g(0)`` ends at the first depth where the base
 condition holds: ``depth(g0)``.  The flowing states of a layer H are the roots of
-``depth(g0) = H`` (bracketed on a log grid of g0, then Brent); H_stop is the minimum of
+``depth(g0) = H`` (bracketed on a log grid of g0, a shot that never meets the base counting as
+the deepest, then Brent); H_stop is the minimum of
 ``depth`` (bounded Brent around the grid's minimum).  Stability by Sturm's comparison:
 the state is stable (leading growth rate < 0) iff ``v`` has no zero in ``[0, H)`` and
 ``v + ell v'`` is positive at the base.
@@ -149,13 +150,17 @@ class Layer:
         """``[(g0, Fr, stable)]`` of every flowing state of the layer H found on the g0 grid."""
         gs = self.g_scale() * math.sqrt(H + self.z_top)
         g0s = gs * np.logspace(-6, 1.5, n)
-        d = np.array([self.shoot(float(g), 1.5 * H + 5.0).depth for g in g0s]) - H
+        z_max = 1.5 * H + 5.0
+
+        def excess(g: float) -> float:  # depth - H, capped: a shot that never meets the base counts as z_max
+            return min(self.shoot(g, z_max).depth, z_max) - H
+
+        d = np.array([excess(float(g)) for g in g0s])
         out = []
         for k in range(n - 1):
             a, b = d[k], d[k + 1]
-            if np.isfinite(a) and np.isfinite(b) and a * b < 0:
-                g0 = brentq(lambda g: self.shoot(g, 1.5 * H + 5.0).depth - H, g0s[k], g0s[k + 1],
-                            xtol=1e-14 * g0s[k], rtol=1e-13)
+            if a * b < 0:
+                g0 = brentq(excess, g0s[k], g0s[k + 1], xtol=1e-14 * g0s[k], rtol=1e-13)
                 s = self.shoot(g0, 1.5 * H + 5.0)
                 fr = self.mu * s.moment / H**1.5
                 out.append((g0, fr, (not s.v_zero_inside) and s.base_v > 0))
