@@ -429,14 +429,40 @@ def tall_layer_expansion(beta: float = BETA_GLASS_BEADS) -> TallLayerExpansion:
     )
 
 
+#: The measured bound on the remainder of the full nine-term sum at beta = 0.136: |Fr - sum| <
+#: 20 R^-7 (tests/test_asymptotics.py, against the continuation); it scales with beta.
+_REMAINDER_CONSTANT = 20.0
+
+
 def fr_tall(R: float | np.ndarray, beta: float = BETA_GLASS_BEADS,
-            n_terms: int | None = None) -> float | np.ndarray:
+            n_terms: int | None = None, tol: float = 1e-3) -> float | np.ndarray:
     """Tall-layer approximation of Fr(R) of Eq. 18 (partial sum of :class:`TallLayerExpansion`).
 
-    ``R = H/H_stop`` in ``[1, R_MAX]`` (an expansion for large R: below onset there is no flow to expand).
+    ``R = H/H_stop`` in ``[1, R_MAX]`` (an expansion for large R: below onset there is no flow to
+    expand).  Refused (ValueError) where the partial sum's estimated relative error exceeds
+    ``tol`` (default 1e-3): the full sum's remainder is below ``20 (beta/0.136) R^-7`` (measured),
+    a shorter sum's is its first omitted term.  ``fr_tall(1.0)`` returned -1.88 (Fr is 0 there);
+    the partial sum itself, without the check, is :meth:`TallLayerExpansion.fr`.
     """
     Rv = check.real_array("R", R)
     if np.any((Rv < 1) | (Rv > check.R_MAX)):
         bad = float(Rv[(Rv < 1) | (Rv > check.R_MAX)].ravel()[0])
         raise ValueError(f"R = {bad!r} is outside the valid range [1, {check.R_MAX:g}] of the tall-layer expansion")
-    return tall_layer_expansion(beta).fr(R if np.ndim(R) == 0 else Rv, n_terms)
+    tol = check.in_range("tol", tol, 1e-16, 1.0)
+    tall = tall_layer_expansion(beta)
+    out = tall.fr(R if np.ndim(R) == 0 else Rv, n_terms)
+    n = len(tall.exponents) if n_terms is None else int(n_terms)
+    R_arr = np.asarray(Rv, dtype=float)
+    if n >= len(tall.exponents):
+        remainder = _REMAINDER_CONSTANT * (tall.beta / BETA_GLASS_BEADS) * R_arr ** tall.remainder_order
+    else:
+        remainder = np.abs(tall.coefficients[n] * R_arr ** tall.exponents[n])
+    value = np.asarray(out, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(value > 0, remainder / np.abs(value), np.inf)
+    if np.any(rel > tol):
+        i = int(np.argmax((rel > tol).ravel()))
+        r_bad, e_bad = float(R_arr.ravel()[i]), float(rel.ravel()[i])
+        raise ValueError(f"R = {r_bad!r} is outside the range where the tall-layer expansion ({n} terms) is accurate "
+                         f"to tol = {tol:g} (estimated relative error {e_bad:.2g}); use froude_curve there")
+    return out
