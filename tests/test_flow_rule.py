@@ -313,3 +313,19 @@ def test_figure(comparison: fr.FlowRuleComparison) -> None:
     assert ax.get_xscale() == "log" and ax.get_yscale() == "log"
     texts = [t.get_text() for t in ax.texts]
     assert any("worst" in t and f"{comparison.worst_R:.4g}" in t for t in texts)
+
+
+def test_inverse_near_onset_is_monotone_and_within_its_bound() -> None:
+    """flow_rule_inverse(1e-300) gave R = 1 + 4.4e-16 with a bound of 1.6e-305, and R(1e-16) >
+    R(1e-15)'s neighbourhood was not monotone.  Reference: R - 1 = t/sigma1 (1 - sigma2 t/sigma1^2)
+    in mpmath (exact to O(t^2) relative), the nearest double to 1 + that."""
+    import mpmath as mp
+
+    k = fr.flow_rule_constants()
+    t = np.logspace(-300, -6, 3001)
+    inv = fr.flow_rule_inverse(t * fr.BETA_GLASS_BEADS)
+    assert np.all(np.diff(inv.R) >= 0)
+    for ti, Ri, bi in zip(t[::100], inv.R[::100], inv.error_bound[::100], strict=True):
+        x = mp.mpf(float(ti)) / k.sigma1
+        exact = 1 + x - k.sigma2 / k.sigma1 * x**2
+        assert abs(mp.mpf(float(Ri)) - exact) <= bi

@@ -429,6 +429,10 @@ def _invert_universal(target: np.ndarray) -> tuple[np.ndarray, int, bool]:
     return R, it, ok
 
 
+#: Below this Fr/beta the inverse is the onset series (R - 1 below ~1e-8: its next term is under an ulp of R).
+_SERIES_T = 1e-8
+
+
 def flow_rule_inverse(Fr: float | np.ndarray | list[float], beta: float = BETA_GLASS_BEADS) -> FlowRuleInverse:
     """``R = H/H_stop`` from a Froude number: the inverse of :func:`flow_rule`.
 
@@ -454,8 +458,20 @@ def flow_rule_inverse(Fr: float | np.ndarray | list[float], beta: float = BETA_G
         bad = float(Fv.ravel()[~(t <= 1e300)][0])
         raise ValueError(f"Fr = {bad!r} is outside the valid range [0, {1e300 * beta:.3g}] (Fr/beta <= 1e300)")
     R, n, ok = _invert_universal(t)
+    k = flow_rule_constants()
+    # Just above onset, R - 1 = t/sigma1 - (sigma2/sigma1) (t/sigma1)^2 + ...: the one rounding of
+    # 1 + t/sigma1 is monotone in t and within its bound, where Newton's stop left R a few ulps off
+    # (flow_rule_inverse(1e-300) gave 1 + 4.4e-16 with a bound of 1.6e-305; 1e-16 gave more than 1e-30)
+    near = t <= _SERIES_T
+    if np.any(near):
+        x = t[near] / k.sigma1
+        R[near] = 1.0 + (x - k.sigma2 / k.sigma1 * x * x)
     dF = _universal_derivative(R)
-    bound = REL_ERROR_BOUND * t / dF / (1.0 - REL_ERROR_BOUND)
+    # the rule's own error, the series' truncation near onset, and the rounding of R itself
+    bound = REL_ERROR_BOUND * t / dF / (1.0 - REL_ERROR_BOUND) + np.where(t > 0, np.spacing(R), 0.0)  # Fr = 0: R = 1
+    if np.any(near):
+        x = t[near] / k.sigma1
+        bound[near] += 4.0 * abs(k.sigma2 / k.sigma1) ** 2 * x**3
     with np.errstate(invalid="ignore", divide="ignore"):
         resid = np.where(t > 0, np.abs(_universal(R) - t) / t, 0.0)
     msg = "converged" if ok else "Newton did not reach round-off for some Fr"
