@@ -129,4 +129,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(record("FlowRule", out, params, {"error_bound": "absolute, in the units of the result"}))
     elif args.csv != "-":
         print_table(header, rows)
+        if args.theta is not None:
+            # the other commands default to z_top = d/2, which differs by ~z_top/H: say which this is
+            print("z_top = 0 (the closed-form rule's; incline, froude and the others default to 0.5 d)")
     return 0
