@@ -533,3 +533,37 @@ def test_implausible_amplitude_is_flagged() -> None:
     th, H = synthetic(sigma=0.0, seed=1)
     res = calibrate(hstop_data(th, H * 20.0), fit=["A"])  # 20x thicker deposits: A ~ 10
     assert not res.success and "plausible range" in res.message
+
+
+def test_theta_stop_of_a_non_monotone_source_is_the_lowest_flowing_angle() -> None:
+    """The default source_inverse bisected the whole range and picked an arbitrary crossing of a
+    non-monotone source; the physical root is the lowest angle at which the layer flows.
+    Reference: the first crossing on a dense grid (2e5 points) of the source itself."""
+    import warnings
+
+    from ngf_spectral.analysis.calibrate import theta_stop_of
+    from ngf_spectral.model.rheology import JopRheology, Rheology
+
+    class Bumpy(JopRheology):
+        name = "bumpy"
+
+        def source(self, mu):
+            m = np.asarray(mu, dtype=float)
+            base = np.asarray(super().source(m))
+            return base - 0.6 * np.exp(-(((m - 0.45) / 0.02) ** 2)) * np.maximum(base, 0)
+
+        def source_inverse(self, s):
+            return Rheology.source_inverse(self, s)
+
+    r = Bumpy(M)
+    H = np.array([3.0, 5.0, 10.0])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        th = theta_stop_of(r, H)
+    assert any("not increasing" in str(w.message) for w in caught)
+    mus = np.linspace(r.mu_min + 1e-12, r.mu_max - 1e-12, 200001)
+    S = np.asarray(r.source(mus))
+    for h, t in zip(H, th, strict=True):
+        s = M.A**2 * (math.pi / (2 * h)) ** 2
+        first = mus[np.argmax(S >= s)]
+        assert abs(math.tan(math.radians(t)) - first) <= 2 * (mus[1] - mus[0])

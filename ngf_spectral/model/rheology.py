@@ -509,8 +509,10 @@ class Rheology(ABC):
         upper limit.
 
         The default bisects ``source(mu) - s`` in ``(mu_min, mu_max)``, every value at
-        once, down to adjacent doubles (about 55 evaluations of :meth:`source`); it
-        assumes the source increases through the range.
+        once, down to adjacent doubles (about 55 evaluations of :meth:`source`).  The
+        source is sampled on a grid first (385 points, geometric from ``mu_min``): if it is
+        not increasing, the bracket is the grid's first crossing -- the lowest flowing
+        angle, the physical root -- and a UserWarning says so.
         """
         sv = self._check_source_value(s)
         flat = sv.ravel()
@@ -525,6 +527,24 @@ class Rheology(ABC):
                 hi[short] = np.minimum(lo0 + 2.0 * (hi[short] - lo0), _MU_LIMIT)
                 short = np.asarray(self.source(hi), dtype=float) < flat
         beyond = np.asarray(self.source(hi), dtype=float) < flat
+        # The lowest flowing angle is the physical root: a layer tilted up from rest starts at
+        # the first mu where the source reaches s.  Bisection of a non-monotone source on the
+        # whole range picked an arbitrary crossing (25.65 deg where a 3 d layer already flows
+        # from 22.60), so the first crossing is bracketed on a grid first.
+        top = float(np.max(hi)) if hi.size else lo0
+        grid = lo0 + (top - lo0) * np.concatenate([[0.0], np.logspace(-12.0, 0.0, 384)])
+        values = np.asarray(self.source(grid), dtype=float)
+        if np.any(np.diff(values) < 0):
+            import warnings
+
+            warnings.warn(f"the source of the {self.name} rheology is not increasing in its flowing range: "
+                          "source_inverse (theta_stop) takes the lowest mu at which it reaches s",
+                          UserWarning, stacklevel=2)
+            reach = values[None, :] >= flat[:, None]
+            j = np.argmax(reach, axis=1)
+            found = reach[np.arange(flat.size), j] & ~beyond & (flat > 0)
+            lo = np.where(found & (j > 0), grid[np.maximum(j - 1, 0)], lo)
+            hi = np.where(found, np.minimum(grid[j], hi), hi)
         for _ in range(200):  # 1e16 to an ulp of 1e-16 is ~110 halvings
             mid = 0.5 * (lo + hi)
             active = np.flatnonzero((mid > lo) & (mid < hi) & ~beyond & (flat > 0))
