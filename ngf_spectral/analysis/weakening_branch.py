@@ -440,6 +440,23 @@ def _refined_at(family: Family, a: TracePoint, b: TracePoint, H: float, tol: flo
     return st
 
 
+def _retraced_at(family: Family, a: TracePoint, b: TracePoint, H: float, tol: float) -> SteadyState | None:
+    """The crossing with H between two trace points too far apart to interpolate: the branch
+    traced again from ``a`` in short steps until it passes H, then refined between the new pair."""
+    if a.H == H:
+        return None
+    try:
+        start = solve_from(a.mesh, a.u, tol=1e-11, max_n=384)
+    except ConvergenceError:
+        return None
+    sign = 1.0 if b.H > a.H else -1.0
+    tr = _remeshed_trace(family, start, a.H, sign, lambda q, g: "passed" if (q - H) * sign >= 0 else None,
+                         ds=1e-3, ds_max=4e-3, max_points=400)
+    if tr.stop_reason != "passed" or len(tr.points) < 2:
+        return None
+    return _refined_at(family, tr.points[-2], tr.points[-1], H, tol)
+
+
 def weakening_states(rheology: VelocityWeakeningRheology, theta_deg: float, H_over_d: float, *,
                      z_top: float = 0.5, surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet",
                      tol: float = 1e-10) -> list[BranchState]:
@@ -473,6 +490,8 @@ def weakening_states(rheology: VelocityWeakeningRheology, theta_deg: float, H_ov
             if not (a.H - H) * (b.H - H) <= 0.0 or b.H == H:
                 continue
             found = _refined_at(family, a, b, H, tol)
+            if found is None:
+                found = _retraced_at(family, a, b, H, tol)
             if found is None:
                 raise ConvergenceError(f"the branch crosses H = {H:.6g} d between {a.H:.6g} and {b.H:.6g} d "
                                        "(on the trace) but Newton did not refine the state there")
