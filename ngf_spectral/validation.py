@@ -43,16 +43,26 @@ def _refused(name: str, value: Any, what: str = "a real number") -> ValueError:
     return ValueError(f"{name} must be {what}, got {show(value)}")
 
 
+def scalar_of(value: Any) -> Any:
+    """The one rule for 0-d arrays: ``np.array(24.0)`` is the scalar it holds (its numpy
+    scalar, so that the type checks that follow see its dtype); anything else unchanged.
+    A masked 0-d array is left as it is (and refused as an array by the checks)."""
+    if isinstance(value, np.ndarray) and value.ndim == 0 and not isinstance(value, np.ma.MaskedArray):
+        return value[()]
+    return value
+
+
 def real_number(name: str, value: Any) -> float:
     """Return ``value`` as a finite float, or raise a ValueError naming ``name``.
 
-    Accepts Python and NumPy reals (numpy scalars too); refuses bools,
+    Accepts Python and NumPy reals (numpy scalars and 0-d arrays too, :func:`scalar_of`); refuses bools,
     durations (``np.timedelta64``), complex numbers and integers too large for
     a float (``10**400``) with a one-line message instead of a numpy error.
     """
+    given, value = value, scalar_of(value)
     if isinstance(value, bool | np.bool_ | np.timedelta64 | np.datetime64) or not isinstance(
             value, numbers.Real | np.floating | np.integer):
-        raise _refused(name, value)
+        raise _refused(name, given)
     try:
         out = float(value)
     except OverflowError:
@@ -158,7 +168,8 @@ def tolerance(name: str, value: Any) -> float:
 
 
 def integer(name: str, value: Any, lo: int, hi: int | None = None) -> int:
-    """An integer in [lo, hi] (bools rejected)."""
+    """An integer in [lo, hi] (bools rejected; a 0-d integer array is its integer, :func:`scalar_of`)."""
+    value = scalar_of(value)
     if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral | np.integer):
         raise _refused(name, value, "an integer")
     v = int(value)

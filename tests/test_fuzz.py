@@ -1001,9 +1001,15 @@ def test_fold_near_theta_2_is_found_not_denied() -> None:
                                   ["hysteresis", "--theta", "24", "--delta-mu", "0.2", "--width", "20"]])
 def test_hysteresis_cli_never_prints_an_undetermined_hstop(argv) -> None:
     """``hysteresis --delta-mu 1e-6`` printed "nan" in the table (the fold was not located):
-    a point that did not converge is a one-line error with exit status 2, not a number."""
+    a point that did not converge is never a number -- "unknown" in its row (the other angles
+    are answered: a multi-angle run no longer fails whole) and a one-line error, exit status 2;
+    or, where the branch is now constructed, a converged number."""
     rc, out, err = run_cli(argv)
-    assert rc == 2 and out == "" and err.count("\n") == 1 and "H_stop not determined" in err
+    if rc == 0:
+        assert "nan" not in out and "unknown" not in out and err == ""
+        return
+    assert rc == 2 and "nan" not in out and err.count("\n") == 1 and "H_stop not determined" in err
+    assert out == "" or "unknown" in out
 
 
 ELL = st.one_of(st.sampled_from([0.0, math.inf]), st.floats(-300.0, 308.0).map(lambda e: 10.0**e))

@@ -115,3 +115,20 @@ def test_targets_an_ulp_above_onset_are_answers() -> None:
     jop = JopRheology(GLASS_BEADS)
     flows = incline_curve(GLASS_BEADS, 22.0, jop.hstop(22.0) * np.array([1.0, 2.0, 5.0]))
     assert flows[0].Fr < 1e-12 and flows[1].Fr > 0.01 and flows[2].Fr > flows[1].Fr
+
+
+def test_zero_d_arrays_are_their_scalars_everywhere() -> None:
+    """One rule for 0-d arrays (validation.scalar_of): some entries took np.array(24.0), others
+    refused it ('theta_deg must be a real number, got array(24.)'); the answer is the scalar's."""
+    import numpy as np
+
+    import ngf_spectral as ns
+
+    a = ns.solve_incline(ns.GLASS_BEADS, np.array(24.0), np.array(10.0), tol=np.array(1e-10))
+    b = ns.solve_incline(ns.GLASS_BEADS, 24.0, 10.0)
+    assert a.Fr == b.Fr
+    assert ns.RobinBC(np.array(1.0)).ell == 1.0
+    with pytest.raises(ValueError, match="theta_deg must be a real number"):
+        ns.solve_incline(ns.GLASS_BEADS, np.array([24.0]), 10.0)
+    with pytest.raises(ValueError, match="theta_deg must be a real number"):
+        ns.solve_incline(ns.GLASS_BEADS, np.array(True), 10.0)

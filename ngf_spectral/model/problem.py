@@ -38,7 +38,7 @@ class RobinBC:
     ell: float
 
     def __post_init__(self) -> None:
-        ell = self.ell
+        ell = check.scalar_of(self.ell)  # a 0-d array is its scalar, as everywhere
         if isinstance(ell, bool | np.bool_) or not isinstance(ell, numbers.Real | np.floating | np.integer):
             raise ValueError(f"ell must be a number in [0, inf], got {check.show(ell)}")
         try:
