@@ -44,7 +44,7 @@ class RobinBC:
         try:
             value = float(ell)  # numpy scalars (np.float32(24)) are numbers too
         except OverflowError:
-            value = math.inf if ell > 0 else -math.inf
+            value = math.inf if ell > 0 else -math.inf  # type: ignore[operator]
         if math.isnan(value):
             raise ValueError(f"ell must be a number in [0, inf], got {check.show(ell)}")
         if value < 0:
