@@ -567,3 +567,25 @@ def test_theta_stop_of_a_non_monotone_source_is_the_lowest_flowing_angle() -> No
         s = M.A**2 * (math.pi / (2 * h)) ** 2
         first = mus[np.argmax(S >= s)]
         assert abs(math.tan(math.radians(t)) - first) <= 2 * (mus[1] - mus[0])
+
+
+def test_per_point_sigma_is_curve_fits_weighting() -> None:
+    """Per-point sigma weights each residual by 1/sigma_i (absolute, like curve_fit's
+    absolute_sigma=True): against scipy's curve_fit on the same model (theta_stop in closed form)."""
+    from scipy.optimize import curve_fit
+
+    from ngf_spectral.analysis.calibrate import theta_stop
+
+    th, H = synthetic(sigma=0.3, seed=7)
+    sig = np.linspace(0.1, 0.6, th.size)
+    res = calibrate(hstop_data(th, H), fit=["A"], sigma=sig)
+
+    def model(h, A):
+        return theta_stop(h, M.replace(A=float(A)))
+
+    p, cov = curve_fit(model, H, th, p0=[0.5], sigma=sig, absolute_sigma=True, epsfcn=1e-12)
+    assert abs(res.parameters["A"] - p[0]) <= 1e-7 * p[0]
+    assert abs(res.standard_errors["A"] - math.sqrt(cov[0, 0])) <= 1e-4 * math.sqrt(cov[0, 0])
+    assert res.sigma == 1.0 and np.allclose(res.point_sigma, sig, rtol=1e-15, atol=0)
+    with pytest.raises(ValueError, match="sigma has 2 values"):
+        calibrate(hstop_data(th, H), fit=["A"], sigma=[0.1, 0.2])

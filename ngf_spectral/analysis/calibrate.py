@@ -396,7 +396,8 @@ class CalibrationResult(Result):
     residuals : ndarray
         Model minus data: degrees (``space="theta"``) or ``ln H`` (``space="H"``).
     residual_std : float
-        ``s`` = sqrt(sum r^2 / dof), same units as ``residuals``.
+        ``s`` = sqrt(sum r^2 / dof), same units as ``residuals`` (with per-point sigma: of
+        ``r_i/sigma_i``, dimensionless).
     dof : int
         ``n - p``.
     sigma : float or None
@@ -417,6 +418,8 @@ class CalibrationResult(Result):
         rounding of lambda_1(H), or of H_stop(a) in H-space, 4 eps).
     start : dict
         Starting values of the fitted parameters.
+    point_sigma : ndarray or None
+        The per-point measurement errors, when given (``sigma`` is then 1).
     bcs : (RobinBC, RobinBC)
         The surface and base conditions used.
     fitted_rheology : Rheology
@@ -448,6 +451,7 @@ class CalibrationResult(Result):
     bcs: tuple[RobinBC, RobinBC] = (NEUMANN, DIRICHLET)
     fitted_rheology: Rheology | None = None
     version: str = __version__
+    point_sigma: np.ndarray | None = None
 
     def _derive_report(self) -> dict[str, Any]:
         return {"converged": self.success}  # the optimiser converged and the fit is sensible
@@ -526,7 +530,7 @@ def calibrate(
     surface: str | RobinBC = "neumann",
     base: str | RobinBC = "dirichlet",
     space: str = "theta",
-    sigma: float | None = None,
+    sigma: float | Sequence[float] | np.ndarray | None = None,
 ) -> CalibrationResult:
     """Least-squares fit of ``fit`` (a subset of A, mu_s, mu2) to H_stop(theta) data.
 
@@ -556,9 +560,12 @@ def calibrate(
     space : {"theta", "H"}
         Residuals ``theta_stop(H_i) - theta_i`` (default; see the module
         docstring for why) or ``ln H_stop(theta_i) - ln H_i``.
-    sigma : float, optional
+    sigma : float or array_like, optional
         Known measurement error (degrees, or relative for ``space="H"``), in
-        ``SIGMA_RANGE = [1e-100, 1e100]``; default: estimated from the residuals.
+        ``SIGMA_RANGE = [1e-100, 1e100]``; default: estimated from the residuals.  One value
+        per point (like ``scipy.optimize.curve_fit``'s ``sigma`` with ``absolute_sigma=True``)
+        weights each residual by ``1/sigma_i``; the result's ``sigma`` is then 1 (the fit's
+        units), ``residual_std`` is in units of sigma, ``point_sigma`` holds the values.
 
     Returns
     -------
@@ -616,10 +623,11 @@ class _FitSetup:
     surface: RobinBC
     base: RobinBC
     start: dict[str, float]
+    weights: np.ndarray | None = None
 
 
 def _fit_setup(data: Any, fit: Any, material: Any, rheology: Any, surface: str | RobinBC, base: str | RobinBC,
-               space: str, sigma: float | None) -> _FitSetup:
+               space: str, sigma: Any) -> _FitSetup:
     """:func:`calibrate`'s arguments checked (the errors of its docstring) and resolved."""
     d = _as_data(data)
     if isinstance(rheology, Rheology):
@@ -632,6 +640,16 @@ def _fit_setup(data: Any, fit: Any, material: Any, rheology: Any, surface: str |
     names = _fit_names(fit, rh)
     if space not in ("theta", "H"):
         raise ValueError(f"space = {space!r} is not one of theta, H")
+    weights = None
+    if sigma is not None and np.ndim(sigma) > 0:
+        # per-point errors (like curve_fit's sigma, absolute): residuals weighted by 1/sigma_i, and
+        # the fit judged in those units (sigma = 1)
+        sv = check.real_array("sigma", sigma).ravel()
+        if sv.size != len(d):
+            raise ValueError(f"sigma has {sv.size} values, the data {len(d)} points: give one per point or one for all")
+        for v in sv:
+            check.in_range("sigma", float(v), *SIGMA_RANGE)
+        weights, sigma = 1.0 / sv, 1.0
     sig = None if sigma is None else check.in_range("sigma", sigma, *SIGMA_RANGE)
     sb, bb = parse_bc(surface), parse_bc(base)
     if sb == NEUMANN and bb == NEUMANN:
@@ -652,7 +670,7 @@ def _fit_setup(data: Any, fit: Any, material: Any, rheology: Any, surface: str |
                          f"(they are fitted in log): {logs}")
     if space == "H":
         _check_h_space(d, names, rh)
-    return _FitSetup(d, rh, names, space, sig, sb, bb, start)
+    return _FitSetup(d, rh, names, space, sig, sb, bb, start, weights)
 
 
 class _Model:
@@ -687,10 +705,14 @@ class _Model:
         # built-in rheologies are kept to the bit (they were column slices of one array)
         if self.lam is not None:
             th, g = _theta_model(self.lam, rh, fs.names)
-            return th - d.theta_deg, np.asfortranarray(g)
-        lnH, g, n_used = _hstop_model(d.theta_deg, rh, fs.names, fs.surface, fs.base)
-        self.N = max(self.N, n_used)
-        return lnH - np.log(d.hstop_over_d), np.asfortranarray(g)
+            r = th - d.theta_deg
+        else:
+            lnH, g, n_used = _hstop_model(d.theta_deg, rh, fs.names, fs.surface, fs.base)
+            self.N = max(self.N, n_used)
+            r = lnH - np.log(d.hstop_over_d)
+        if fs.weights is not None:  # per-point sigma: residuals in units of their sigma
+            return r * fs.weights, np.asfortranarray(g * fs.weights[:, None])
+        return r, np.asfortranarray(g)
 
 
 def _fit_result(fs: _FitSetup, model: _Model, to_p: Callable[[np.ndarray], dict[str, float]],
@@ -727,7 +749,10 @@ def _fit_result(fs: _FitSetup, model: _Model, to_p: Callable[[np.ndarray], dict[
     implausible = _implausible(pv)
     if implausible:
         problems.append(implausible)
-    noise = (fs.sigma if fs.sigma is not None else s) if fs.space == "theta" else 0.0
+    if fs.weights is not None:
+        noise = float(np.max(1.0 / fs.weights)) if fs.space == "theta" else 0.0
+    else:
+        noise = (fs.sigma if fs.sigma is not None else s) if fs.space == "theta" else 0.0
     outside = _outside_range(d, model.rheology_at(pv), 3.0 * noise)
     if outside:
         problems.append(outside)
@@ -737,10 +762,12 @@ def _fit_result(fs: _FitSetup, model: _Model, to_p: Callable[[np.ndarray], dict[
     return CalibrationResult(
         parameters={k: float(pv[k]) for k in names}, standard_errors={k: float(v) for k, v in zip(names, se, strict=True)},
         covariance=cov, fitted=tuple(names), material=fitted.material, rheology=fitted.name, surface=fs.surface.name,
-        base=fs.base.name, space=fs.space, data=d, residuals=r, residual_std=s, dof=dof, sigma=fs.sigma,
+        base=fs.base.name, space=fs.space, data=d, residuals=r if fs.weights is None else r / fs.weights,
+        residual_std=s, dof=dof, sigma=fs.sigma,
         success=bool(res.success) and not problems, message=message, nfev=int(res.nfev), at_bound=at_bound,
         N=int(model.N), error_estimate=float(model.error_estimate), start={k: fs.start[k] for k in names},
-        bcs=(fs.surface, fs.base), fitted_rheology=fitted)
+        bcs=(fs.surface, fs.base), fitted_rheology=fitted,
+        point_sigma=None if fs.weights is None else 1.0 / fs.weights)
 
 
 #: Condition number of the column-scaled Jacobian (in ln p) above which the data determine only
