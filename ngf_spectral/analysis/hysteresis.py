@@ -52,18 +52,21 @@ import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral.analysis.hstop import stopping_height
-from ngf_spectral.analysis.incline import incline_problem
+from ngf_spectral.analysis.incline import (  # the upper branch's states live with the incline's
+    coexisting_flow,
+    incline_problem,
+    upper_branch_state,
+)
 from ngf_spectral.analysis.weakening_branch import (
     canonical_scale,
     weakening_branch,
-    weakening_states,
 )
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
 from ngf_spectral.model.rheology import GLASS_BEADS
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
 from ngf_spectral.results import Result, relative_error
-from ngf_spectral.solvers.bvp import SteadyState, froude_number
+from ngf_spectral.solvers.bvp import froude_number
 from ngf_spectral.solvers.eigen import leading_static_eigenvalue, spectrum
 from ngf_spectral.solvers.fold import BranchTrace, FoldPoint, locate_fold
 from ngf_spectral.spectral.collocation import Mesh
@@ -220,41 +223,6 @@ class HysteresisPoint(Result):
                 "converged": self.converged, "message": self.message}
 
 
-def upper_branch_state(rheology: VelocityWeakeningRheology, theta_deg: float, H_over_d: float, *,
-                       z_top: float = 0.5, surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet",
-                       tol: float = 1e-10) -> SteadyState | None:
-    """The stable flowing state of the branch at ``H_over_d`` (the thickest-flowing one if
-    several), read off the branch constructed from the tall layer
-    (:func:`ngf_spectral.analysis.weakening_branch.weakening_states`); None when the branch
-    has no stable flowing state there.
-
-    A velocity-weakening layer's onset at H_start is subcritical, so the branch that leaves
-    rest there runs *backwards* (to thinner layers, unstable); the stable state is followed
-    down from a thick layer instead.  Raises ConvergenceError when the branch cannot be
-    constructed: an unknown is not "no flow".
-    """
-    states = weakening_states(_check_rheology(rheology), theta_deg, H_over_d, z_top=z_top, surface=surface,
-                              base=base, tol=tol)
-    stable = [s.state for s in states if s.stable and float(np.max(s.state.g)) > 0.0]
-    return stable[0] if stable else None
-
-
-def coexisting_flow(rheology: VelocityWeakeningRheology, theta_deg: float, H_over_d: float, *,
-                    z_top: float = 0.5, surface: str | RobinBC = "neumann",
-                    base: str | RobinBC = "dirichlet") -> SteadyState | None:
-    """The stable flowing state of the branch at ``H_over_d``, if there is one; else None.
-
-    Below H_start rest is stable, and for a velocity-weakening law (``delta_mu > 0``)
-    a flowing state can be stable beside it, down to the fold H_stop: the layer is
-    bistable.  The state is read off the branch constructed from the tall layer
-    (:func:`upper_branch_state`); it counts only if its leading growth rate is negative
-    (the lower, unstable branch is not a state a layer is found in).  Raises
-    ConvergenceError when the branch cannot be constructed.
-    """
-    rh = _check_rheology(rheology)
-    if rh.delta_mu == 0.0:
-        return None
-    return upper_branch_state(rh, theta_deg, H_over_d, z_top=z_top, surface=surface, base=base)
 
 
 def flowing_branch(rheology: VelocityWeakeningRheology, theta_deg: float, *, H_top: float | None = None,
@@ -428,6 +396,36 @@ class HysteresisCurves(Result):
     parameters: dict[str, float]
 
 
+def _continued_fold(rh: VelocityWeakeningRheology, theta: float, prev: HysteresisPoint, z_top: float,
+                    surface: str | RobinBC, base: str | RobinBC) -> HysteresisPoint | None:
+    """:func:`hstop_fold` at ``theta`` without its branch trace, or None (then trace).
+
+    The fold Newton runs on the previous fold's mesh, started
+    from the fold ``prev`` found at a neighbouring angle instead of from the trace's turning
+    point: the same regular point of the same discrete extended system, so the same H_stop
+    to the Newton tolerance (measured on the main job's 40 angles: 2e-15 relative), without
+    the ~25 corrector steps and eigen-solves of a trace (issue 23).  None when Newton fails,
+    or lands on no fold of a flowing state below H_start.
+    """
+    Hs, Hs_err = hstart(rh, theta, surface=surface, base=base)
+    if prev.fold is None or rh.delta_mu == 0.0 or Hs == 0.0 or math.tan(math.radians(theta)) <= rh.mu_m:
+        return None
+    canon, c = canonical_scale(rh)
+    try:
+        family = _problem(canon, theta, prev.fold.H, z_top, surface, base).with_H
+        H = prev.fold.H
+        # the previous fold's own mesh (the constructed branch re-meshes near the fold)
+        m = prev.fold.mesh.with_problem(family(H))
+        fold = locate_fold(family, m, prev.fold.u / c, H, prev.fold.v)
+    except (ConvergenceError, ValueError):
+        return None
+    if not (fold.converged and 0.0 < fold.H < Hs):
+        return None
+    return HysteresisPoint(theta, Hs, fold.H, Hs_err, fold.H_error, METHOD_FOLD, N=fold.N, converged=fold.converged,
+                           message=fold.message, error_estimate=_relative(Hs, Hs_err, fold.H, fold.H_error),
+                           fold=_rescaled_fold(fold, c, _problem(rh, theta, 1.0, z_top, surface, base).with_H))
+
+
 def hysteresis_curves(rheology: VelocityWeakeningRheology, theta_deg: np.ndarray | list[float], *,
                       z_top: float = 0.5, surface: str | RobinBC = "neumann",
                       base: str | RobinBC = "dirichlet") -> HysteresisCurves:
@@ -437,10 +435,17 @@ def hysteresis_curves(rheology: VelocityWeakeningRheology, theta_deg: np.ndarray
     (``method = METHOD_UNKNOWN``, ``converged = False``, its H_stop ``nan`` with
     ``error_estimate = inf``, the reason in its message), the other angles are
     answered; the curves' ``error_estimate`` is the worst point's, unknowns included.
+    From the second angle on, the fold is continued from the previous angle's
+    (:func:`_continued_fold`: the same H_stop, ~8x faster, and no ``trace`` in the point);
+    where that fails the angle is constructed like the first.
     """
     rh = _check_rheology(rheology)
     th = np.atleast_1d(check.real_array("theta_deg", theta_deg)).astype(float)
-    pts = [unknown_or_point(rh, float(t), z_top=z_top, surface=surface, base=base) for t in th]
+    pts: list[HysteresisPoint] = []
+    for t in th:
+        prev = next((p for p in reversed(pts) if p.fold is not None), None)
+        pt = _continued_fold(rh, float(t), prev, z_top, surface, base) if prev is not None else None
+        pts.append(pt if pt is not None else unknown_or_point(rh, float(t), z_top=z_top, surface=surface, base=base))
     ok = all(p.converged for p in pts)
     bad = [f"{p.theta_deg:g}" for p in pts if not p.converged]
     return HysteresisCurves(th, np.array([p.hstart_over_d for p in pts]), np.array([p.hstop_over_d for p in pts]),

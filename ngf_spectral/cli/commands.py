@@ -15,6 +15,7 @@ from ngf_spectral.cli import (
     incline_command,
     reproduce_command,
     sweep_command,
+    waves_command,
     wellposed_command,
 )
 
@@ -30,5 +31,6 @@ COMMANDS = (
     figures_command,
     flowrule_command,
     hysteresis_command,
+    waves_command,
     wellposed_command,
 )

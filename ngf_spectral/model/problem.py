@@ -17,11 +17,12 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from ngf_spectral import validation as check
-from ngf_spectral.model.local_term import LocalTerm
+from ngf_spectral.model.local_term import LocalTerm, QuadraticLocalTerm
 
 __all__ = ["RobinBC", "FluidityProblem", "NEUMANN", "DIRICHLET", "parse_bc", "scaled_problem"]
 
@@ -121,7 +122,9 @@ class FluidityProblem:
     local : LocalTerm, optional
         A general local term ``f(g, s)``, ``s = sqrt(z + z_top)``, replacing
         ``a g - b g^2/s`` in the steady solver, the spectrum of a flowing
-        state, continuation and the dynamics (None: the quadratic).  ``a``
+        state, continuation and the dynamics (None: the quadratic
+        :class:`~ngf_spectral.model.local_term.QuadraticLocalTerm` of ``a`` and
+        ``b``; the solvers read either through :attr:`local_term`).  ``a``
         must then be ``df/dg`` at ``g = 0`` (the static layer's coefficient,
         used by the H_stop/H_start eigenproblem) and ``b`` a positive scale
         of the nonlinearity (used only for the natural magnitude ``a/b`` of
@@ -151,6 +154,12 @@ class FluidityProblem:
         for name in ("a", "b", "H", "z_top", "kappa"):
             object.__setattr__(self, name, float(getattr(self, name)))
 
+    @cached_property
+    def local_term(self) -> LocalTerm:
+        """The local term ``f(g, s)`` the solvers evaluate: :attr:`local`, or the quadratic
+        ``a g - b g^2/s`` of this problem's ``a`` and ``b`` when ``local`` is None."""
+        return self.local if self.local is not None else QuadraticLocalTerm(self.a, self.b)
+
     @property
     def paper_bcs(self) -> bool:
         """Neumann at the surface and Dirichlet at the base."""
@@ -160,6 +169,19 @@ class FluidityProblem:
     def hstop_default(self) -> float:
         """``pi / (2 sqrt(a))``: the stopping height for the paper's BCs (Eq. 11), inf if a <= 0."""
         return math.inf if self.a <= 0 else 0.5 * math.pi / math.sqrt(self.a)
+
+    @property
+    def paper_static_rate(self) -> float:
+        """Leading growth rate of ``g = 0`` for the paper's BCs, ``kappa (a - (pi/2H)^2)`` (Eq. 10).
+
+        The lowest mode ``cos(pi z/2H)`` of ``-d^2/dz^2`` with Neumann at the surface and
+        Dirichlet at the base, in closed form: the one place this exponent is written.
+        ValueError for other BCs (their rate is an eigenproblem: ``solvers.eigen.spectrum``).
+        """
+        if not self.paper_bcs:
+            raise ValueError(f"paper_static_rate needs the paper's BCs (neumann/dirichlet), got "
+                             f"{self.surface.name}/{self.base.name}")
+        return self.kappa * (self.a - (0.5 * math.pi / self.H) ** 2)
 
     @property
     def R(self) -> float:

@@ -23,6 +23,8 @@ flow_rule_error        the closed-form flow rule's error vs R      beyond
 hysteresis_curves      H_start, H_stop (fold) vs theta, delta_mu    beyond (issue 13)
 hysteresis_branch      Fr vs H through the fold at 24 deg           beyond (issue 13)
 hysteresis_loop        tilting up and down by the method of lines  beyond (issue 13)
+wave_stability         long-wave stability diagram in (theta, H)   beyond (issue 22)
+wave_dispersion        surface-mode growth rate vs k H             beyond (issue 22)
 wellposedness          C(I) window; Re lambda(k): local/reg./NGF   beyond (issue 21)
 =====================  ==========================================  ==================
 """
@@ -30,7 +32,10 @@ wellposedness          C(I) window; Re lambda(k): local/reg./NGF   beyond (issue
 from __future__ import annotations
 
 import logging
+import os
+import sys
 import time
+import traceback
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,13 +55,14 @@ from ngf_spectral.analysis.collapse import (
 )
 from ngf_spectral.analysis.convergence import convergence_study
 from ngf_spectral.analysis.flow_rule import comparison_grid, flow_rule_comparison
+from ngf_spectral.analysis.froude import FroudeCurve, froude_curve
 from ngf_spectral.analysis.hstop_curves import hstop_curves
 from ngf_spectral.analysis.hysteresis import branch_froude, hysteresis_figure_data
 from ngf_spectral.analysis.hysteresis_loop import loop_convergence
-from ngf_spectral.analysis.incline import FroudeCurve, froude_curve
 from ngf_spectral.analysis.phase_map import phase_map
 from ngf_spectral.analysis.profiles import FIG4B_R, ProfileSet, profile_sets
 from ngf_spectral.analysis.stability import stability_exchange
+from ngf_spectral.analysis.surface_waves import wave_diagram, wave_dispersion_set
 from ngf_spectral.analysis.transients import Transients, transient_checks
 from ngf_spectral.analysis.wellposedness import wellposedness_figure_data
 from ngf_spectral.blas import blas_capped
@@ -77,10 +83,12 @@ from ngf_spectral.plotting.phase_diagram import plot_phase
 from ngf_spectral.plotting.spectral_convergence import plot_convergence
 from ngf_spectral.plotting.style import close_figure, save_figure
 from ngf_spectral.plotting.transients_figure import plot_transients
+from ngf_spectral.plotting.wave_figures import plot_wave_diagram, plot_wave_dispersion
 from ngf_spectral.plotting.wellposedness_figure import plot_wellposedness
 from ngf_spectral.results import FrozenResult
 
-__all__ = ["FroudeFigureData", "FigureJob", "FIGURE_JOBS", "FIGURE_NAMES", "Reproduction", "make_all"]
+__all__ = ["FroudeFigureData", "FigureJob", "FIGURE_JOBS", "FIGURE_NAMES", "Reproduction", "make_all",
+           "draw_workers"]
 
 log = logging.getLogger(__name__)
 
@@ -162,11 +170,17 @@ FIGURE_JOBS: tuple[FigureJob, ...] = (
               lambda small: branch_froude(VelocityWeakeningRheology(GLASS_BEADS, 0.02), 24.0),
               plot_hysteresis_branch),
     FigureJob("hysteresis_loop", "tilting a 3 d layer up from rest and down (method of lines), rates -> 0",
-              # three rates a factor 4 apart at a 0.01 deg staircase: the delays' convergence is visible
-              # in 12 s here (the notebook and the tests go to slower ramps and finer steps)
+              # three rates a factor 2 apart, the curves sampled every 0.01 deg (the crossings are
+              # events of one integration per leg, issue 23)
               lambda small: loop_convergence(VelocityWeakeningRheology(GLASS_BEADS, 0.02), 3.0,
                                              (4e-3, 1e-3) if small else (4e-3, 2e-3, 1e-3), dtheta=0.01),
               plot_hysteresis_loop),
+    # modest grids: 5 angles x 4 threshold scans and 8 dispersion relations
+    FigureJob("wave_stability", "long-wave stability diagram in (theta, H/d), three t0 and local mu(I)",
+              lambda small: wave_diagram(theta_deg=[22.0, 26.0, 29.0] if small else None,
+                                         scan_points=6 if small else 8), plot_wave_diagram),
+    FigureJob("wave_dispersion", "surface-mode growth rate vs k H at four H/H_stop, NGF and local mu(I)",
+              lambda small: wave_dispersion_set(points=15 if small else 30), plot_wave_dispersion),
     FigureJob("wellposedness", "well-posedness: C(I) and Re lambda(k) of local, regularised mu(I) and NGF",
               lambda small: wellposedness_figure_data(small=small), plot_wellposedness),
 )
@@ -221,6 +235,82 @@ def _check_request(formats: Sequence[str], only: Sequence[str] | None) -> None:
             raise ValueError(f"figure {name!r} is not one of {', '.join(FIGURE_NAMES)}")
 
 
+def draw_workers(requested: int | None = None) -> int:
+    """How many processes draw figures while the main process computes (0: draw in line).
+
+    ``requested`` (or the environment variable ``NGF_SPECTRAL_DRAW_WORKERS``) wins.  By default
+    one per *spare* core, at most 4: the cores less the load average (at least 1, this process),
+    so that a busy machine draws in line -- measured on a 2-core machine at load 7-10, a drawing
+    worker made the main job slower, not faster.  Drawing in workers needs the ``fork`` start
+    method (the child inherits the computed result), so on other platforms it is always 0.
+    """
+    import multiprocessing
+
+    if "fork" not in multiprocessing.get_all_start_methods() or not sys.platform.startswith("linux"):
+        return 0
+    if requested is None:
+        env = os.environ.get("NGF_SPECTRAL_DRAW_WORKERS")
+        if env is not None:
+            requested = int(env)
+    if requested is not None:
+        return max(int(requested), 0)
+    cores = len(os.sched_getaffinity(0))
+    busy = max(round(os.getloadavg()[0]), 1)
+    return min(max(cores - busy, 0), 4)
+
+
+def _draw_job(job: FigureJob, result: Any, out: Path, formats: Sequence[str]) -> tuple[list[Path], float]:
+    t0 = time.perf_counter()
+    fig = job.draw(result)
+    written = save_figure(fig, out, job.name, formats)
+    close_figure(fig)  # pyplot holds every figure it made until closed
+    return written, time.perf_counter() - t0
+
+
+def _draw_in_child(conn: Any, job: FigureJob, result: Any, out: Path, formats: Sequence[str]) -> None:
+    """Body of a drawing process (fork): one BLAS thread, the files and the time sent back."""
+    try:
+        from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
+
+        with threadpool_limits(limits=1):
+            written, seconds = _draw_job(job, result, out, formats)
+        conn.send(("ok", [str(p) for p in written], seconds))
+    except BaseException:  # reported to the parent, which raises
+        conn.send(("error", traceback.format_exc(), 0.0))
+    finally:
+        conn.close()
+
+
+class _Drawing:
+    """A figure being drawn: in a forked process, or already drawn in line."""
+
+    def __init__(self, job: FigureJob, result: Any, out: Path, formats: Sequence[str], forked: bool) -> None:
+        self.job = job
+        self.process: Any = None
+        if not forked:
+            self.files, self.seconds = _draw_job(job, result, out, formats)
+            return
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("fork")
+        self.conn, child = ctx.Pipe(duplex=False)
+        self.process = ctx.Process(target=_draw_in_child, args=(child, job, result, out, formats), daemon=True)
+        self.process.start()
+        child.close()
+
+    def wait(self) -> tuple[list[Path], float]:
+        if self.process is None:
+            return self.files, self.seconds
+        try:
+            status, payload, seconds = self.conn.recv()
+        except EOFError:
+            status, payload, seconds = "error", f"the drawing process died (exit code {self.process.exitcode})", 0.0
+        self.process.join()
+        if status != "ok":
+            raise RuntimeError(f"drawing {self.job.name} failed:\n{payload}")
+        return [Path(p) for p in payload], seconds
+
+
 @blas_capped
 def make_all(
     out_dir: str | Path = "figures",
@@ -230,6 +320,7 @@ def make_all(
     small: bool = False,
     only: Sequence[str] | None = None,
     on_result: Callable[[str, Any], None] | None = None,
+    workers: int | None = None,
 ) -> Reproduction:
     """Compute the figures' data and write ``out_dir/<name>.png`` (and ``.pdf``).
 
@@ -248,6 +339,11 @@ def make_all(
         anything is computed.
     on_result : callable ``(name, result)``, optional
         Called as soon as a figure's data exist (before it is drawn).
+    workers : int, optional
+        Processes that draw and save figures while this one computes the next
+        (:func:`draw_workers`: by default one per spare core; 0 draws in line).  The
+        figures, the results and the order of ``progress`` lines are the same either
+        way; ``draw_seconds`` is then each figure's time in its worker.
     """
     _check_request(formats, only)
     out = Path(out_dir)
@@ -259,25 +355,39 @@ def make_all(
     compute_s: dict[str, float] = {}
     draw_s: dict[str, float] = {}
     skipped: dict[str, str] = {}
-    for job in FIGURE_JOBS:
-        if job.name not in wanted:
-            continue
-        if small and not job.in_small_run:
-            skipped[job.name] = "not in --small mode"
-            continue
-        t0 = time.perf_counter()
-        results[job.name] = job.compute(small)
-        t1 = time.perf_counter()
-        if on_result is not None:
-            on_result(job.name, results[job.name])
-        t2 = time.perf_counter()
-        fig = job.draw(results[job.name])
-        written = save_figure(fig, out, job.name, formats)
-        close_figure(fig)  # pyplot holds every figure it made until closed
-        t3 = time.perf_counter()
+    jobs = [job for job in FIGURE_JOBS if job.name in wanted]
+    n_workers = draw_workers(workers) if len(jobs) > 1 else 0
+    pending: list[_Drawing] = []
+
+    def collect(d: _Drawing) -> None:
+        written, seconds = d.wait()
         files.extend(written)
-        compute_s[job.name], draw_s[job.name] = t1 - t0, t3 - t2
-        say(f"[{len(compute_s)}] {job.name}: {job.what} -> {', '.join(str(p) for p in written)} "
-            f"(compute {compute_s[job.name]:.1f} s, draw {draw_s[job.name]:.1f} s)")
+        name = d.job.name
+        draw_s[name] = seconds
+        say(f"[{len(draw_s)}] {name}: {d.job.what} -> {', '.join(str(p) for p in written)} "
+            f"(compute {compute_s[name]:.1f} s, draw {seconds:.1f} s)")
+
+    try:
+        for job in jobs:
+            if small and not job.in_small_run:
+                skipped[job.name] = "not in --small mode"
+                continue
+            t0 = time.perf_counter()
+            results[job.name] = job.compute(small)
+            compute_s[job.name] = time.perf_counter() - t0
+            if on_result is not None:
+                on_result(job.name, results[job.name])
+            while len(pending) >= max(n_workers, 1):
+                collect(pending.pop(0))  # in order: the progress lines and files keep the figures' order
+            pending.append(_Drawing(job, results[job.name], out, formats, forked=n_workers > 0))
+            if n_workers == 0:
+                collect(pending.pop())
+        while pending:
+            collect(pending.pop(0))
+    finally:
+        for d in pending:  # an error above: do not leave drawing processes behind
+            if d.process is not None and d.process.is_alive():
+                d.process.terminate()
+                d.process.join()
     return Reproduction(MappingProxyType(results), tuple(files), MappingProxyType(compute_s),
                         MappingProxyType(draw_s), MappingProxyType(skipped))
