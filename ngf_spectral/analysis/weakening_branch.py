@@ -44,13 +44,20 @@ from functools import lru_cache
 import numpy as np
 
 from ngf_spectral.analysis.hstop import stopping_height
-from ngf_spectral.analysis.incline import incline_problem, solve_incline
+from ngf_spectral.analysis.spec import Incline
 from ngf_spectral.errors import ConvergenceError, NgfError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc
 from ngf_spectral.model.rheology import GLASS_BEADS, JopRheology
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology, VelocityWeakeningTerm
 from ngf_spectral.results import Result
-from ngf_spectral.solvers.bvp import SteadyState, initial_state, resolution, solve_from
+from ngf_spectral.solvers.bvp import (
+    SteadyState,
+    initial_state,
+    rescaled_state,
+    resolution,
+    solve_from,
+)
+from ngf_spectral.solvers.continuation import solve_direct
 from ngf_spectral.solvers.eigen import spectrum
 from ngf_spectral.solvers.fold import BranchTrace, TracePoint, trace_branch
 from ngf_spectral.spectral.collocation import Mesh
@@ -94,6 +101,12 @@ def _landed(family: Family, trace: BranchTrace, target: float, tol: float) -> St
             mesh = b.mesh.with_problem(family(target))
             return solve_from(mesh, _between(a, b, target), tol=tol, max_n=384)
     raise ConvergenceError(f"the continuation did not reach the parameter {target:.6g} ({trace.message})")
+
+
+def _layer_problem(rheology: VelocityWeakeningRheology | JopRheology, theta_deg: float, H_over_d: float, *,
+                    z_top: float, surface: str | RobinBC, base: str | RobinBC) -> FluidityProblem:
+    """The layer's problem through the one Incline spec (:class:`ngf_spectral.analysis.spec.Incline`)."""
+    return Incline(rheology, z_top, parse_bc(surface), parse_bc(base)).problem(theta_deg, H_over_d)
 
 
 def _remeshed_trace(family: Family, state: SteadyState, p0: float, direction: float,
@@ -208,17 +221,21 @@ def tall_layer_state(rheology: VelocityWeakeningRheology, theta_deg: float, H_ov
     """
     rh, H, sb, bb = rheology, H_over_d, parse_bc(surface), parse_bc(base)
     theta_a = _jop_start_angle(rh, theta_deg, H, sb, bb)
+    jop = JopRheology(rh.material)
+    jp = _layer_problem(jop, theta_a, H, z_top=z_top, surface=sb, base=bb)
+    hs = stopping_height(jop, theta_a, surface=sb, base=bb).hstop_over_d
     try:
-        jop = solve_incline(JopRheology(rh.material), theta_a, H, z_top=z_top, surface=sb, base=bb, tol=tol)
+        # Jop's flowing state as solve_incline finds it: Newton from the leading-order predictor
+        # at unit scale (b = a), rescaled (this module sits above incline.py's users, not on it)
+        unit = dataclasses.replace(jp, b=jp.a)
+        jop_state = rescaled_state(solve_direct(unit.with_H, hs, H, tol=tol), jp)
     except (ValueError, NgfError) as e:
         raise ConvergenceError(f"no Jop flowing state to start from at theta = {theta_a:.6g} deg, "
                                f"H = {H:.6g} d: {e}") from e
-    if not jop.flowing or jop.state is None:
-        raise ConvergenceError(f"Jop's law does not flow at theta = {theta_a:.6g} deg, H = {H:.6g} d")
-    problem = incline_problem(rh, theta_a, H, z_top=z_top, surface=sb, base=bb)
+    problem = _layer_problem(rh, theta_a, H, z_top=z_top, surface=sb, base=bb)
     family = _homotopy(problem)
-    mesh = jop.state.mesh.with_problem(family(1.0))
-    start = solve_from(mesh, initial_state(mesh, jop.state), tol=tol, max_n=384)
+    mesh = jop_state.mesh.with_problem(family(1.0))
+    start = solve_from(mesh, initial_state(mesh, jop_state), tol=tol, max_n=384)
     tr = _remeshed_trace(family, start, 1.0, 1.0, lambda p, g: "reached" if p >= 2.0 else None,
                          ds=0.05, ds_max=0.2)
     if tr.stop_reason != "reached":
@@ -229,7 +246,7 @@ def tall_layer_state(rheology: VelocityWeakeningRheology, theta_deg: float, H_ov
         return state
     # below theta_1: continue in the angle at the full law, down to theta_deg
     def in_angle(t: float) -> FluidityProblem:
-        return incline_problem(rh, t, H, z_top=z_top, surface=sb, base=bb)
+        return _layer_problem(rh, t, H, z_top=z_top, surface=sb, base=bb)
 
     state = dataclasses.replace(state, mesh=state.mesh.with_problem(in_angle(theta_a)))
     tr = _remeshed_trace(in_angle, state, theta_a, -1.0, lambda t, g: "reached" if t <= theta_deg else None,
@@ -339,7 +356,7 @@ def _onset_trace(rh: VelocityWeakeningRheology, theta: float, hs: float, H_top: 
     c_I = mu / math.sqrt(m.phi * math.cos(math.radians(theta)))
     f2 = K * c_I * (mu - m.mu2 + rh.alpha * m.I0 / rh.I_w)
     H = hs * (1.0 + 1e-2) if f2 < 0 else hs * (1.0 - 1e-2)
-    problem = incline_problem(rh, theta, H, z_top=z_top, surface=surface, base=base)
+    problem = _layer_problem(rh, theta, H, z_top=z_top, surface=surface, base=base)
     sp = spectrum(problem, modes=1)
     mesh = sp.mesh
     phi = np.asarray(sp.eigenfunctions[:, 0]).real  # at mesh's nodes (sp.z)
@@ -401,7 +418,7 @@ def weakening_branch(rheology: VelocityWeakeningRheology, theta_deg: float, *, z
                         float(ds_max), None if H_top is None else float(H_top))
     if scaled or c == 1.0:
         return br
-    family = incline_problem(rh, theta_deg, 1.0, z_top=z_top, surface=surface, base=base).with_H
+    family = _layer_problem(rh, theta_deg, 1.0, z_top=z_top, surface=surface, base=base).with_H
     return dataclasses.replace(br, trace=_user_trace(br.trace, c, family))
 
 
@@ -470,7 +487,7 @@ def weakening_states(rheology: VelocityWeakeningRheology, theta_deg: float, H_ov
     rh = _check(rheology)
     canon, c = canonical_scale(rh)
     H = float(H_over_d)
-    user = incline_problem(rh, theta_deg, H, z_top=z_top, surface=surface, base=base)
+    user = _layer_problem(rh, theta_deg, H, z_top=z_top, surface=surface, base=base)
     sb, bb = parse_bc(surface), parse_bc(base)
     hs = stopping_height(canon, theta_deg, surface=sb, base=bb).hstop_over_d
     out: list[BranchState] = []
