@@ -327,15 +327,19 @@ def _branch_cached(rh: VelocityWeakeningRheology, theta: float, z_top: float, su
     if ok and not (returned or rest):
         why += " (after the fold, on the unstable lower branch: every stable state is on the traced part)"
     onset = None
-    if ok and math.isfinite(hs) and not rest:
-        # the branch from the tall layer does not come down to rest: the one that leaves rest at
-        # H_start is another (a wide bump's supercritical onset): trace it too
+    if ok and math.isfinite(hs):
+        # the branch that leaves rest at H_start is traced too: where the tall layer's branch does
+        # not come down to rest it is another one (a wide bump's supercritical onset), and even
+        # where it does, a wide bump's onset branch may fold on its own (the deep fuzz: width 20,
+        # delta_mu 0.19, 24 deg had a flow at H_start on it).  Needed only where the tall layer's
+        # branch missed rest; elsewhere a failure to start it is noted, not fatal.
         try:
             onset = _onset_trace(rh, theta, hs, H0, z_top, surface, base, ds_max, float(np.max(start.g)))
             why += f"; the branch from onset at H_start = {hs:.6g} d: {onset.message}"
-            ok = onset.converged
+            ok = onset.converged or rest
         except ConvergenceError as e:
-            ok, why = False, f"{why}; the branch from onset at H_start could not be started: {e}"
+            ok = rest
+            why = f"{why}; the branch from onset at H_start could not be started: {e}"
     return WeakeningBranch(theta, H0, hs, tr, rest, returned, onset, N=max(tr.N, onset.N if onset else 0),
                            converged=ok, message=why if ok else f"incomplete: {why}",
                            error_estimate=max(tr.error_estimate, onset.error_estimate if onset else 0.0))
@@ -512,6 +516,10 @@ def weakening_states(rheology: VelocityWeakeningRheology, theta_deg: float, H_ov
             if found is None:
                 raise ConvergenceError(f"the branch crosses H = {H:.6g} d between {a.H:.6g} and {b.H:.6g} d "
                                        "(on the trace) but Newton did not refine the state there")
+            mu = math.tan(math.radians(theta_deg))
+            fr = found.froude_number(mu)
+            if any(abs(o.state.froude_number(mu) / c - fr) <= 1e-8 * max(abs(fr), 1e-300) for o in out):
+                continue  # the same state on the other trace (the onset branch is the tall layer's)
             sigma = spectrum(found.problem, found, modes=1).leading
             part = ("from onset" if k else "upper") if turns % 2 == 0 else "lower"
             out.append(BranchState(_user_state(found, c, user), sigma, part))
