@@ -109,7 +109,10 @@ def test_states_match_the_shooting_reference(dm, theta, u, z_top, ell, width) ->
     for _, fr, stable in ref:
         if fr < 1e-6:  # a lower-branch state this close to rest lies beyond the trace's last point
             continue
-        match = [s for s in got if abs(s.state.froude_number(mu) - fr) <= TOL * fr]
+        # a lower-branch state within a few % of rest is ill-conditioned (the bifurcation's
+        # Jacobian is nearly singular): 1.1e-7 apart at delta_mu 0.25, 24 deg, z_top 0, H 0.97 H_start
+        tol = TOL if (stable or fr > 1e-3) else 1e-6
+        match = [s for s in got if abs(s.state.froude_number(mu) - fr) <= tol * fr]
         assert match, f"reference state Fr = {fr!r} not on the branch ({[s.state.froude_number(mu) for s in got]})"
         assert match[0].stable == stable
     stable_ref = sorted(fr for _, fr, ok in ref if ok)
