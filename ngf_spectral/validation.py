@@ -43,18 +43,28 @@ def _refused(name: str, value: Any, what: str = "a real number") -> ValueError:
     return ValueError(f"{name} must be {what}, got {show(value)}")
 
 
+def scalar_of(value: Any) -> Any:
+    """The one rule for 0-d arrays: ``np.array(24.0)`` is the scalar it holds (its numpy
+    scalar, so that the type checks that follow see its dtype); anything else unchanged.
+    A masked 0-d array is left as it is (and refused as an array by the checks)."""
+    if isinstance(value, np.ndarray) and value.ndim == 0 and not isinstance(value, np.ma.MaskedArray):
+        return value[()]
+    return value
+
+
 def real_number(name: str, value: Any) -> float:
     """Return ``value`` as a finite float, or raise a ValueError naming ``name``.
 
-    Accepts Python and NumPy reals (numpy scalars too); refuses bools,
+    Accepts Python and NumPy reals (numpy scalars and 0-d arrays too, :func:`scalar_of`); refuses bools,
     durations (``np.timedelta64``), complex numbers and integers too large for
     a float (``10**400``) with a one-line message instead of a numpy error.
     """
     if type(value) is float and math.isfinite(value):
         return value  # the common case in one step: a sweep builds ~5 problems per point (issue 23)
+    given, value = value, scalar_of(value)
     if isinstance(value, bool | np.bool_ | np.timedelta64 | np.datetime64) or not isinstance(
             value, numbers.Real | np.floating | np.integer):
-        raise _refused(name, value)
+        raise _refused(name, given)
     try:
         out = float(value)
     except OverflowError:
@@ -128,9 +138,25 @@ def nonnegative(name: str, value: Any) -> float:
     return in_range(name, value, 0.0, math.inf, hi_open=True)
 
 
+#: Below this angle (degrees) an input is almost certainly in radians by mistake: nothing of
+#: interest happens there (theta_1 is about 21 deg for glass beads), and 0.4189 (24 deg in
+#: radians) silently gives H_stop = inf.  One rule for the Python API and the CLI.
+RADIANS_SUSPECT_DEG = 2.0
+
+
 def angle_deg(name: str, value: Any) -> float:
-    """An inclination in degrees, strictly inside (0, 90)."""
-    return in_range(name, value, 0.0, 90.0, lo_open=True, hi_open=True)
+    """An inclination in degrees, strictly inside (0, 90); below 2 deg an AngleUnitWarning
+    with the conversion (radians passed as degrees)."""
+    theta = in_range(name, value, 0.0, 90.0, lo_open=True, hi_open=True)
+    if theta < RADIANS_SUSPECT_DEG:
+        import warnings
+
+        from ngf_spectral.errors import AngleUnitWarning
+
+        warnings.warn(f"{name} = {theta:g} is below {RADIANS_SUSPECT_DEG:g} deg: angles are in degrees; if "
+                      f"{theta:g} is in radians, that is {math.degrees(theta):.6g} deg", AngleUnitWarning,
+                      stacklevel=3)
+    return theta
 
 
 def froude_slope(name: str, value: Any) -> float:
@@ -144,7 +170,8 @@ def tolerance(name: str, value: Any) -> float:
 
 
 def integer(name: str, value: Any, lo: int, hi: int | None = None) -> int:
-    """An integer in [lo, hi] (bools rejected)."""
+    """An integer in [lo, hi] (bools rejected; a 0-d integer array is its integer, :func:`scalar_of`)."""
+    value = scalar_of(value)
     if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral | np.integer):
         raise _refused(name, value, "an integer")
     v = int(value)

@@ -387,7 +387,8 @@ class CalibrationResult(Result):
     residuals : ndarray
         Model minus data: degrees (``space="theta"``) or ``ln H`` (``space="H"``).
     residual_std : float
-        ``s`` = sqrt(sum r^2 / dof), same units as ``residuals``.
+        ``s`` = sqrt(sum r^2 / dof), same units as ``residuals`` (with per-point sigma: of
+        ``r_i/sigma_i``, dimensionless).
     dof : int
         ``n - p``.
     sigma : float or None
@@ -408,6 +409,8 @@ class CalibrationResult(Result):
         rounding of lambda_1(H), or of H_stop(a) in H-space, 4 eps).
     start : dict
         Starting values of the fitted parameters.
+    point_sigma : ndarray or None
+        The per-point measurement errors, when given (``sigma`` is then 1).
     bcs : (RobinBC, RobinBC)
         The surface and base conditions used.
     fitted_rheology : Rheology
@@ -439,6 +442,7 @@ class CalibrationResult(Result):
     bcs: tuple[RobinBC, RobinBC] = (NEUMANN, DIRICHLET)
     fitted_rheology: Rheology | None = None
     version: str = __version__
+    point_sigma: np.ndarray | None = None
 
     def _derive_report(self) -> dict[str, Any]:
         return {"converged": self.success}  # the optimiser converged and the fit is sensible
@@ -517,13 +521,16 @@ def calibrate(
     surface: str | RobinBC = "neumann",
     base: str | RobinBC = "dirichlet",
     space: str = "theta",
-    sigma: float | None = None,
+    sigma: float | Sequence[float] | np.ndarray | None = None,
 ) -> CalibrationResult:
     """Least-squares fit of ``fit`` (a subset of A, mu_s, mu2) to H_stop(theta) data.
 
     Parameters
     ----------
-    data : HstopData, mapping with ``theta_deg`` and ``hstop_over_d``, or a CSV path
+    data : HstopData, table, pair of arrays, or a CSV path
+        A table is a mapping or a pandas DataFrame (duck-typed, pandas is not needed) with
+        columns ``theta_deg`` (or ``theta``) and ``hstop_over_d`` (or ``H``); a pair is
+        ``(theta_deg, hstop_over_d)``.
     fit : sequence of {"A", "mu_s", "mu2"}
         Parameters to fit; the others stay at ``material``'s values (which
         also give the starting point).
@@ -544,9 +551,12 @@ def calibrate(
     space : {"theta", "H"}
         Residuals ``theta_stop(H_i) - theta_i`` (default; see the module
         docstring for why) or ``ln H_stop(theta_i) - ln H_i``.
-    sigma : float, optional
+    sigma : float or array_like, optional
         Known measurement error (degrees, or relative for ``space="H"``), in
-        ``SIGMA_RANGE = [1e-100, 1e100]``; default: estimated from the residuals.
+        ``SIGMA_RANGE = [1e-100, 1e100]``; default: estimated from the residuals.  One value
+        per point (like ``scipy.optimize.curve_fit``'s ``sigma`` with ``absolute_sigma=True``)
+        weights each residual by ``1/sigma_i``; the result's ``sigma`` is then 1 (the fit's
+        units), ``residual_std`` is in units of sigma, ``point_sigma`` holds the values.
 
     Returns
     -------
@@ -604,10 +614,11 @@ class _FitSetup:
     surface: RobinBC
     base: RobinBC
     start: dict[str, float]
+    weights: np.ndarray | None = None
 
 
 def _fit_setup(data: Any, fit: Any, material: Any, rheology: Any, surface: str | RobinBC, base: str | RobinBC,
-               space: str, sigma: float | None) -> _FitSetup:
+               space: str, sigma: Any) -> _FitSetup:
     """:func:`calibrate`'s arguments checked (the errors of its docstring) and resolved."""
     d = _as_data(data)
     if isinstance(rheology, Rheology):
@@ -620,6 +631,16 @@ def _fit_setup(data: Any, fit: Any, material: Any, rheology: Any, surface: str |
     names = _fit_names(fit, rh)
     if space not in ("theta", "H"):
         raise ValueError(f"space = {space!r} is not one of theta, H")
+    weights = None
+    if sigma is not None and np.ndim(sigma) > 0:
+        # per-point errors (like curve_fit's sigma, absolute): residuals weighted by 1/sigma_i, and
+        # the fit judged in those units (sigma = 1)
+        sv = check.real_array("sigma", sigma).ravel()
+        if sv.size != len(d):
+            raise ValueError(f"sigma has {sv.size} values, the data {len(d)} points: give one per point or one for all")
+        for v in sv:
+            check.in_range("sigma", float(v), *SIGMA_RANGE)
+        weights, sigma = 1.0 / sv, 1.0
     sig = None if sigma is None else check.in_range("sigma", sigma, *SIGMA_RANGE)
     sb, bb = parse_bc(surface), parse_bc(base)
     if sb == NEUMANN and bb == NEUMANN:
@@ -640,7 +661,7 @@ def _fit_setup(data: Any, fit: Any, material: Any, rheology: Any, surface: str |
                          f"(they are fitted in log): {logs}")
     if space == "H":
         _check_h_space(d, names, rh)
-    return _FitSetup(d, rh, names, space, sig, sb, bb, start)
+    return _FitSetup(d, rh, names, space, sig, sb, bb, start, weights)
 
 
 class _Model:
@@ -675,10 +696,14 @@ class _Model:
         # built-in rheologies are kept to the bit (they were column slices of one array)
         if self.lam is not None:
             th, g = _theta_model(self.lam, rh, fs.names)
-            return th - d.theta_deg, np.asfortranarray(g)
-        lnH, g, n_used = _hstop_model(d.theta_deg, rh, fs.names, fs.surface, fs.base)
-        self.N = max(self.N, n_used)
-        return lnH - np.log(d.hstop_over_d), np.asfortranarray(g)
+            r = th - d.theta_deg
+        else:
+            lnH, g, n_used = _hstop_model(d.theta_deg, rh, fs.names, fs.surface, fs.base)
+            self.N = max(self.N, n_used)
+            r = lnH - np.log(d.hstop_over_d)
+        if fs.weights is not None:  # per-point sigma: residuals in units of their sigma
+            return r * fs.weights, np.asfortranarray(g * fs.weights[:, None])
+        return r, np.asfortranarray(g)
 
 
 def _fit_result(fs: _FitSetup, model: _Model, to_p: Callable[[np.ndarray], dict[str, float]],
@@ -709,16 +734,94 @@ def _fit_result(fs: _FitSetup, model: _Model, to_p: Callable[[np.ndarray], dict[
     free = [i for i, k in enumerate(names) if k not in at_bound]
     problems = _fit_problems(_difference_jacobian(fun, res.x, lb, ub, free), r, s, fs.sigma, dof, fs.space,
                              at_bound)
+    unidentified = _unidentified(J, [pv[k] for k in names], names)
+    if unidentified:
+        problems.insert(0, unidentified)
+    implausible = _implausible(pv)
+    if implausible:
+        problems.append(implausible)
+    if fs.weights is not None:
+        noise = float(np.max(1.0 / fs.weights)) if fs.space == "theta" else 0.0
+    else:
+        noise = (fs.sigma if fs.sigma is not None else s) if fs.space == "theta" else 0.0
+    outside = _outside_range(d, model.rheology_at(pv), 3.0 * noise)
+    if outside:
+        problems.append(outside)
     message = str(res.message) if not problems else f"{res.message}; but the fit is not sensible: {'; '.join(problems)}"
     if problems:
         log.warning("calibration: %s", message)
     return CalibrationResult(
         parameters={k: float(pv[k]) for k in names}, standard_errors={k: float(v) for k, v in zip(names, se, strict=True)},
         covariance=cov, fitted=tuple(names), material=fitted.material, rheology=fitted.name, surface=fs.surface.name,
-        base=fs.base.name, space=fs.space, data=d, residuals=r, residual_std=s, dof=dof, sigma=fs.sigma,
+        base=fs.base.name, space=fs.space, data=d, residuals=r if fs.weights is None else r / fs.weights,
+        residual_std=s, dof=dof, sigma=fs.sigma,
         success=bool(res.success) and not problems, message=message, nfev=int(res.nfev), at_bound=at_bound,
         N=int(model.N), error_estimate=float(model.error_estimate), start={k: fs.start[k] for k in names},
-        bcs=(fs.surface, fs.base), fitted_rheology=fitted)
+        bcs=(fs.surface, fs.base), fitted_rheology=fitted,
+        point_sigma=None if fs.weights is None else 1.0 / fs.weights)
+
+
+#: Condition number of the column-scaled Jacobian (in ln p) above which the data determine only
+#: a combination of the fitted parameters: |correlation| within ~1e-12 of 1.
+MAX_CONDITION = 1e6
+#: The nonlocal amplitude of the paper's materials is of order one (glass beads 0.48); a fit far
+#: outside this range says the fixed parameters (mu_s, the BCs, the rheology) do not describe the
+#: material, whichever space the residuals are in.
+PLAUSIBLE_A = (0.05, 5.0)
+
+
+def _unidentified(J: np.ndarray, values: Sequence[float], names: Sequence[str]) -> str:
+    """Why the fitted parameters are not all identifiable ('' if they are): the Jacobian in
+    ``ln p`` with unit columns is near rank-deficient, and the combination the data do fix.
+
+    For two parameters the data fix ``p1 p2^e`` (the invariant of the flat direction); for
+    more, the flat direction ``d ln p`` is named.
+    """
+    if len(names) < 2:
+        return ""
+    Jl = J * np.asarray(values, dtype=float)[None, :]
+    norms = np.linalg.norm(Jl, axis=0)
+    if not np.all(np.isfinite(Jl)) or np.any(norms == 0):
+        return ""
+    _, sv, Vt = np.linalg.svd(Jl / norms, full_matrices=False)
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    if cond <= MAX_CONDITION:
+        return ""
+    flat = Vt[-1] / norms  # the direction in ln p along which the residuals do not change
+    if len(names) == 2:
+        # invariant e . ln p with e orthogonal to the flat direction, scaled to e_1 = 1
+        e2 = -flat[0] / flat[1] if flat[1] != 0 else math.inf
+        combo = f"{names[0]} * {names[1]}^({e2:.6g})"
+        what = f"only the combination {combo} is determined"
+    else:
+        d = flat / np.max(np.abs(flat))
+        what = "the data do not determine the direction d ln(" + ", ".join(names) + ") ~ (" + \
+            ", ".join(f"{x:.3g}" for x in d) + ")"
+    return (f"the parameters are not identifiable: {what} (condition number {cond:.2g} of the scaled Jacobian "
+            f"> {MAX_CONDITION:g}); fix one of them")
+
+
+def _implausible(pv: Mapping[str, float]) -> str:
+    A = pv.get("A")
+    if A is None or PLAUSIBLE_A[0] <= A <= PLAUSIBLE_A[1]:
+        return ""
+    return (f"A = {A:.3g} is outside the plausible range [{PLAUSIBLE_A[0]:g}, {PLAUSIBLE_A[1]:g}] of the nonlocal "
+            "amplitude (glass beads 0.48): the fixed parameters (mu_s, mu2, the BCs or the rheology) probably do "
+            "not describe this material")
+
+
+def _outside_range(d: HstopData, rheology: Rheology, slack_deg: float) -> str:
+    """A data angle outside the fitted law's flowing range (theta_1, theta_2) by more than
+    ``slack_deg`` (three times the angles' noise): the material cannot describe it ('' if none).
+    H-space refuses such data before the fit (:func:`_check_h_space`); in theta-space the
+    residual is defined, so the fit is flagged instead -- the same rule, less the noise."""
+    t1, t2 = (math.degrees(math.atan(v)) if math.isfinite(v) else 90.0 for v in (rheology.mu_min, rheology.mu_max))
+    bad = (d.theta_deg <= t1 - slack_deg) | (d.theta_deg >= t2 + slack_deg)
+    if not np.any(bad):
+        return ""
+    i = int(np.flatnonzero(bad)[0])
+    return (f"theta_deg = {float(d.theta_deg[i])!r} (point {i + 1}) is outside the fitted flowing range "
+            f"({t1:.6g}, {t2:.6g}) deg, where no H_stop exists: the material cannot describe it")
 
 
 def _difference_jacobian(fun: Any, q: np.ndarray, lb: np.ndarray, ub: np.ndarray, free: list[int]) -> np.ndarray:
@@ -774,17 +877,36 @@ def _fit_problems(J: np.ndarray, r: np.ndarray, s: float, sigma: float | None, d
     return out
 
 
+#: Column names :func:`calibrate` accepts for a table (a pandas DataFrame or any mapping).
+_THETA_COLUMNS = ("theta_deg", "theta")
+_H_COLUMNS = ("hstop_over_d", "H", "hstop", "H_over_d")
+
+
+def _column(data: Any, names: Sequence[str]) -> Any:
+    keys = list(data.columns) if hasattr(data, "columns") else list(data.keys())
+    for n in names:
+        if n in keys:
+            col = data[n]
+            return col.to_numpy() if hasattr(col, "to_numpy") else col
+    raise DataError(f"data lacks a column {' or '.join(names)} (it has {', '.join(map(str, keys))})")
+
+
 def _as_data(data: Any) -> HstopData:
+    """Data as :class:`HstopData`: itself, a CSV path, a table with columns theta/H (a mapping, or
+    duck-typed: anything with ``.columns`` and ``[name]``, e.g. a pandas DataFrame -- pandas is
+    not imported), or a pair ``(theta_deg, hstop_over_d)`` of arrays."""
     if isinstance(data, HstopData):
         return data
     if isinstance(data, str | os.PathLike):
         return read_hstop_csv(data)
-    if isinstance(data, Mapping):
-        missing = [c for c in CSV_COLUMNS if c not in data]
-        if missing:
-            raise DataError(f"data lacks {', '.join(missing)}")
-        return hstop_data(data["theta_deg"], data["hstop_over_d"])
-    raise ValueError(f"data must be HstopData, a mapping with {', '.join(CSV_COLUMNS)}, or a CSV path; got {data!r}")
+    if isinstance(data, Mapping) or (hasattr(data, "columns") and hasattr(data, "__getitem__")):
+        return hstop_data(_column(data, _THETA_COLUMNS), _column(data, _H_COLUMNS),
+                          source="<table>" if not isinstance(data, Mapping) else "<arrays>")
+    if isinstance(data, tuple | list) and len(data) == 2:
+        return hstop_data(data[0], data[1])
+    raise ValueError(f"data must be HstopData, a table with columns {' or '.join(_THETA_COLUMNS)} and "
+                     f"{' or '.join(_H_COLUMNS)} (a mapping or a DataFrame), a pair (theta_deg, hstop_over_d) "
+                     f"of arrays, or a CSV path; got {check.show(data)}")
 
 
 def _fit_names(fit: Any, rheology: Rheology) -> list[str]:

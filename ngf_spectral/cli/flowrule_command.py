@@ -132,4 +132,7 @@ def run(args: argparse.Namespace) -> int:
     columns = {h: np.asarray(c, dtype=float) for h, c in zip(header, cols, strict=True)}
     rec = record("FlowRule", out, params, {"error_bound": "absolute, in the units of the result"}, profiles=columns)
     emit_table(args, rec, header)
+    if args.theta is not None and not args.json and args.csv != "-":
+        # the other commands default to z_top = d/2, which differs by ~z_top/H: say which this is
+        print("z_top = 0 (the closed-form rule's; incline, froude and the others default to 0.5 d)")
     return 0
