@@ -206,36 +206,64 @@ def test_threshold_tall_layers_agree_with_the_local_law() -> None:
 
 # -- the CLI ---------------------------------------------------------------------------------
 def _cli_json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict:
+    """``waves --json``: one record, the table as columns under ``profiles`` (every tabular command's shape)."""
     import json
 
     from ngf_spectral.cli.main import main
 
     assert main(["waves", *argv, "--json"]) == 0
-    return json.loads(capsys.readouterr().out)
+    rec = json.loads(capsys.readouterr().out)
+    assert set(rec) >= {"kind", "N", "error_estimate", "report", "version", "parameters", "units", "profiles"}
+    return rec
 
 
 def test_cli_dispersion_long_wave_newtonian(capsys: pytest.CaptureFixture[str]) -> None:
+    from ngf_spectral.io.export import record_rows
+
     rec = _cli_json(capsys, "--theta", "25", "--H", "20", "--k", "0.01", "0.1")
-    assert rec["k"] == [0.01, 0.1] and len(rec["growth_rate"]) == 2 and len(rec["phase_speed"]) == 2
-    assert rec["error_estimate"] < 1e-8 and rec["N"] > 0
-    lw = _cli_json(capsys, "--theta", "25", "--H", "20", "--long-wave")
-    assert lw["c1_over_mean_velocity"] == pytest.approx(lw["kinematic_speed_over_mean_velocity"], rel=1e-8)
-    assert lw["unstable"] is (lw["c2"] > 0)
+    cols = rec["profiles"]
+    assert cols["k"] == [0.01, 0.1] and len(cols["growth_rate"]) == 2 and len(cols["phase_speed"]) == 2
+    assert rec["error_estimate"] == max(cols["error_estimate"]) < 1e-8 and rec["N"] > 0
+    rows = record_rows(rec)
+    assert [r["k"] for r in rows] == [0.01, 0.1] and rows[0]["theta_deg"] == 25.0 and rows[0]["N"] == rec["N"]
+    lw = record_rows(_cli_json(capsys, "--theta", "25", "--H", "20", "--long-wave"))
+    assert len(lw) == 1
+    lw0 = lw[0]
+    assert lw0["c1_over_mean_velocity"] == pytest.approx(lw0["kinematic_speed_over_mean_velocity"], rel=1e-8)
+    assert lw0["unstable"] is (lw0["c2"] > 0)
     # the phase speed tends to c1 as k -> 0: c(0.01) lies between c1 and c(0.1)
-    c1 = lw["c1_over_mean_velocity"] * lw["mean_velocity"]
-    assert rec["phase_speed"][1] < rec["phase_speed"][0] < c1
-    nw = _cli_json(capsys, "--newtonian", "--theta", "10", "30")
+    c1 = lw0["c1_over_mean_velocity"] * lw0["mean_velocity"]
+    assert cols["phase_speed"][1] < cols["phase_speed"][0] < c1
+    nw = _cli_json(capsys, "--newtonian", "--theta", "10", "30")["profiles"]
     assert nw["Re_c"] == pytest.approx([5 / 6 / math.tan(math.radians(t)) for t in (10, 30)], rel=1e-10)
     assert nw["c1_over_mean_velocity"] == pytest.approx([3.0, 3.0], rel=1e-10)
 
 
-def test_cli_threshold_local(capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_threshold_local(capsys: pytest.CaptureFixture[str], tmp_path: object) -> None:
+    from pathlib import Path
+
+    from ngf_spectral.cli.main import main
+
     rec = _cli_json(capsys, "--theta", "25", "--threshold", "--local", "--H-max", "60")
-    assert set(rec) >= {"theta_deg", "Fr_c", "Fr_c_cos", "H_c_over_d", "neutral_H_over_d"}
-    H_c = rec["H_c_over_d"][0]
-    assert rec["neutral_H_over_d"][0][-1] == pytest.approx(H_c)
+    cols = rec["profiles"]
+    assert set(cols) >= {"theta_deg", "Fr_c", "Fr_c_cos", "H_c_over_d", "neutral_H_over_d", "error_estimate"}
+    H_c = cols["H_c_over_d"][0]
+    assert cols["neutral_H_over_d"][0][-1] == pytest.approx(H_c)  # a list per angle (a list-valued column)
     assert not aw.long_wave(GLASS_BEADS, 25.0, 0.99 * H_c, local=True).unstable
     assert aw.long_wave(GLASS_BEADS, 25.0, 1.01 * H_c, local=True).unstable
+    # the CSV: the columns, with the inputs and the columns' units as # lines; the list as a JSON cell
+    path = Path(str(tmp_path)) / "th.csv"
+    assert main(["waves", "--theta", "25", "--threshold", "--local", "--H-max", "60", "--csv", str(path)]) == 0
+    capsys.readouterr()
+    lines = path.read_text().splitlines()
+    assert lines[0] == "theta_deg,hstop_over_d,H_c_over_d,Fr_c,Fr_c_cos,neutral_H_over_d,error_estimate"
+    assert "# unit.H_c_over_d: d" in lines and "# local: True" in lines
+    import csv
+    import json
+
+    row = next(csv.DictReader(line for line in lines if not line.startswith("#")))
+    assert json.loads(row["neutral_H_over_d"]) == cols["neutral_H_over_d"][0]
+    assert float(row["H_c_over_d"]) == H_c
 
 
 @pytest.mark.parametrize(("argv", "flag"), [

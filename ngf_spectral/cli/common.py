@@ -21,7 +21,6 @@ import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import IO, Any
 
-from ngf_spectral._version import __version__
 from ngf_spectral.model.rheology import (
     GLASS_BEADS,
     RHEOLOGY_NAMES,
@@ -253,11 +252,6 @@ def check_consistent_only(rheology: str | None, beta: Any, B: Any) -> None:
         raise ValueError(f"{' and '.join(given)} {verb} only to --rheology consistent (got --rheology {rheology})")
 
 
-def material_parameters(args: argparse.Namespace) -> dict[str, Any]:
-    """``version`` and every material/rheology input of a command (flat keys, for ``waves``' rows)."""
-    return {"version": __version__, **describe_inputs(args)}
-
-
 def describe_inputs(args: argparse.Namespace) -> dict[str, Any]:
     """The rheology's name, every material parameter and the B choice (for ``parameters``)."""
     from ngf_spectral.io.export import describe_material
@@ -389,17 +383,6 @@ def rows_csv(fh: IO[str], rows: Sequence[Mapping[str, Any]], metadata: Mapping[s
     from ngf_spectral.io.export import rows_to_columns, write_table
 
     write_table(fh, rows_to_columns(rows), metadata)
-
-
-def flat_scalars(d: Mapping[str, Any]) -> dict[str, Any]:
-    """The scalar entries of a record, ``parameters`` flattened in (for CSV rows and metadata)."""
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        if k == "parameters" and isinstance(v, Mapping):
-            out.update({pk: pv for pk, pv in v.items() if pk not in d and not isinstance(pv, list | dict)})
-        elif k != "units" and not isinstance(v, list | dict):
-            out[k] = v
-    return out
 
 
 def progress_enabled(args: argparse.Namespace) -> bool:

@@ -14,14 +14,10 @@ from ngf_spectral.cli.common import (
     add_z_top_argument,
     check_degrees,
     check_outputs,
-    flat_scalars,
-    material_parameters,
-    print_json,
-    print_table,
+    describe_inputs,
+    emit_table,
     record,
     rheology_from_args,
-    rows_csv,
-    write_output,
 )
 from ngf_spectral.model.problem import parse_bc
 
@@ -88,20 +84,27 @@ WAVE_UNITS = {"k": "1/d", "growth_rate": "sqrt(G/d)", "growth_rate_errors": "sqr
               "most_unstable_frequency_hz": "Hz"}
 
 
-def _emit(args: argparse.Namespace, kind: str, out: dict[str, Any], inputs: dict[str, Any], result: Any,
-          columns: list[str], title: str) -> None:
-    units = {k: v for k, v in WAVE_UNITS.items() if k in out or k in inputs}
-    rec = record(kind, out, inputs, units, result=result)
-    n = len(out[columns[0]]) if isinstance(out[columns[0]], list) else 1
-    rows = [{c: (out[c][i] if isinstance(out[c], list) else out[c]) for c in columns} for i in range(n)]
-    if args.csv:
-        scalars = {k: v for k, v in flat_scalars(rec).items() if k != "kind" and k not in columns}
-        write_output(args.csv, lambda fh: rows_csv(fh, [{**scalars, **r} for r in rows]))
-    if args.json:
-        print_json(rec)
-    elif args.csv != "-":
+def _emit(args: argparse.Namespace, kind: str, result: Any, columns: dict[str, Any], inputs: dict[str, Any],
+          shown: list[str], title: str) -> None:
+    """The one shape of a tabular command (:func:`~ngf_spectral.cli.common.emit_table`): ``N`` and
+    the headline ``error_estimate`` (the largest of the rows') at the top, the inputs under
+    ``parameters``, the table as ``columns`` under ``profiles`` (one row per k / angle; the
+    long wave is one row)."""
+    import numpy as np
+
+    errors = [e for e in columns["error_estimate"] if e == e]  # a NaN row (no H_c found) has no estimate
+    scalars = {"N": result.N, "error_estimate": float(max(errors or [0.0]))}
+    units = {k: v for k, v in WAVE_UNITS.items() if k in columns or k in inputs}
+    profiles = {}
+    for name, col in columns.items():
+        if col and isinstance(col[0], list):  # a list per row (neutral_H_over_d): an object column
+            cells = np.empty(len(col), dtype=object)
+            cells[:] = col
+            col = cells
+        profiles[name] = col
+    if not args.json and args.csv != "-":
         print(title)
-        print_table(columns, [[r[c] for c in columns] for r in rows])
+    emit_table(args, record(kind, scalars, inputs, units, result=result, profiles=profiles), shown)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -114,28 +117,26 @@ def run(args: argparse.Namespace) -> int:
     check_degrees("--theta", args.theta)
     if args.newtonian:
         nt = aw.newtonian_threshold(args.theta)
-        out = {"theta_deg": nt.theta_deg.tolist(), "Re_c": nt.Re_c.tolist(), "Fr_c_cos": nt.Fr_c_cos.tolist(),
-               "c1_over_mean_velocity": nt.c1_over_mean_velocity.tolist(), "N": nt.N,
-               "error_estimate": float(max(nt.error_estimate))}
-        _emit(args, "NewtonianThreshold", out, {"theta_deg": args.theta}, nt,
+        cols = {"theta_deg": nt.theta_deg.tolist(), "Re_c": nt.Re_c.tolist(), "Fr_c_cos": nt.Fr_c_cos.tolist(),
+                "c1_over_mean_velocity": nt.c1_over_mean_velocity.tolist(),
+                "error_estimate": nt.error_estimate.tolist()}
+        _emit(args, "NewtonianThreshold", nt, cols, {"rheology": "newtonian"},
               ["theta_deg", "Re_c", "Fr_c_cos", "c1_over_mean_velocity"],
               "Newtonian film (Benjamin-Yih): Re_c = U_mean h / nu, Fr = U_mean / sqrt(G h cos theta)")
         return 0
     rheology = rheology_from_args(args)
     surface, base = parse_bc(args.surface), parse_bc(args.base)
     t0 = _t0(args)
-    params = material_parameters(args)
     common = {"rheology": rheology.name, "local": args.local, "t0": 0.0 if args.local else t0,
-              "z_top": args.z_top, "surface": surface.name, "base": base.name,
-              **{k: v for k, v in params.items() if k != "version"}}
+              "z_top": args.z_top, "surface": surface.name, "base": base.name, **describe_inputs(args)}
     if args.threshold:
         res = aw.wave_threshold(rheology, args.theta, z_top=args.z_top, surface=surface, base=base, t0=t0,
                                 local=args.local, H_max=args.H_max)
-        out = {"theta_deg": res.theta_deg.tolist(), "Fr_c": res.Fr_c.tolist(), "Fr_c_cos": res.Fr_c_cos.tolist(),
-               "H_c_over_d": res.H_c_over_d.tolist(), "hstop_over_d": res.hstop_over_d.tolist(),
-               "neutral_H_over_d": [v.tolist() for v in res.neutral_H_over_d], "N": res.N,
-               "error_estimate": float(max([e for e in res.error_estimate if e == e] or [0.0]))}
-        _emit(args, "WaveThreshold", out, {"theta_deg": args.theta, "H_max": args.H_max, **common}, res,
+        cols = {"theta_deg": res.theta_deg.tolist(), "hstop_over_d": res.hstop_over_d.tolist(),
+                "H_c_over_d": res.H_c_over_d.tolist(), "Fr_c": res.Fr_c.tolist(), "Fr_c_cos": res.Fr_c_cos.tolist(),
+                "neutral_H_over_d": [v.tolist() for v in res.neutral_H_over_d],
+                "error_estimate": [float(e) for e in res.error_estimate]}
+        _emit(args, "WaveThreshold", res, cols, {"H_max": args.H_max, **common},
               ["theta_deg", "hstop_over_d", "H_c_over_d", "Fr_c", "Fr_c_cos"],
               f"long-wave threshold ({'local mu(I)' if args.local else 'NGF'}); H_c = nan means stable up to "
               f"H_max = {args.H_max:g} d; neutral thicknesses: "
@@ -155,39 +156,38 @@ def run(args: argparse.Namespace) -> int:
     if args.long_wave:
         lw = aw.long_wave(rheology, theta, args.H, z_top=args.z_top, surface=surface, base=base, t0=t0,
                           local=args.local)
-        out = {"c1_over_mean_velocity": lw.c1 / lw.mean_velocity, "c2": lw.c2,
-               "kinematic_speed_over_mean_velocity": lw.kinematic_speed / lw.mean_velocity,
-               "kinematic_error": lw.kinematic_error, "unstable": lw.unstable, "c1": lw.c1,
-               "mean_velocity": lw.mean_velocity, "Fr": lw.Fr, "Fr_cos": lw.Fr_cos, "N": lw.N,
-               "error_estimate": lw.error_estimate}
+        row: dict[str, Any] = {
+            "c1_over_mean_velocity": lw.c1 / lw.mean_velocity, "c2": lw.c2,
+            "kinematic_speed_over_mean_velocity": lw.kinematic_speed / lw.mean_velocity,
+            "kinematic_error": lw.kinematic_error, "unstable": lw.unstable, "c1": lw.c1,
+            "mean_velocity": lw.mean_velocity, "Fr": lw.Fr, "Fr_cos": lw.Fr_cos, "error_estimate": lw.error_estimate}
         if lw.unstable:  # the band 0 < k < k_c and its fastest wave
             band = aw.unstable_band(rheology, theta, args.H, z_top=args.z_top, surface=surface, base=base, t0=t0,
                                     local=args.local)
-            out.update(cutoff_k=band.cutoff_k, most_unstable_k=band.most_unstable_k,
+            row.update(cutoff_k=band.cutoff_k, most_unstable_k=band.most_unstable_k,
                        max_growth_rate=band.max_growth_rate, most_unstable_phase_speed=band.phase_speed)
             if args.d_m is not None and args.G is not None:
-                out["most_unstable_frequency_hz"] = band.frequency(args.d_m, args.G)
-        _emit(args, "LongWave", out, inputs, lw,
+                row["most_unstable_frequency_hz"] = band.frequency(args.d_m, args.G)
+        _emit(args, "LongWave", lw, {k: [v] for k, v in row.items()}, inputs,
               ["c1_over_mean_velocity", "kinematic_speed_over_mean_velocity", "c2", "unstable", "Fr"],
               f"long waves at theta = {theta:g} deg, H = {args.H:g} d: lambda = -i c1 k + c2 k^2"
-              + (f"; unstable for 0 < k < {out['cutoff_k']:.6g}/d, fastest k = {out['most_unstable_k']:.6g}/d"
-                 if "cutoff_k" in out else "")
-              + (f" (f = {out['most_unstable_frequency_hz']:.4g} Hz)" if "most_unstable_frequency_hz" in out else ""))
+              + (f"; unstable for 0 < k < {row['cutoff_k']:.6g}/d, fastest k = {row['most_unstable_k']:.6g}/d"
+                 if "cutoff_k" in row else "")
+              + (f" (f = {row['most_unstable_frequency_hz']:.4g} Hz)" if "most_unstable_frequency_hz" in row else ""))
         return 0
     for kv in args.k:
         if not (math.isfinite(kv) and kv >= 0):
             raise ValueError(f"--k {kv!r} is outside the valid range [0, inf) (wavenumbers in 1/d)")
     d = aw.dispersion(rheology, theta, args.H, args.k, z_top=args.z_top, surface=surface, base=base, t0=t0,
                       local=args.local)
-    out = {"k": d.k.tolist(), "growth_rate": d.growth_rate.tolist(), "phase_speed": d.phase_speed.tolist(),
-           "growth_rate_errors": d.growth_rate_errors.tolist(), "error_estimates": d.error_estimate.tolist(),
-           "N": d.N, "error_estimate": float(max(d.error_estimate))}
-    cols = ["k", "growth_rate", "phase_speed", "error_estimates"]
+    cols = {"k": d.k.tolist(), "growth_rate": d.growth_rate.tolist(), "phase_speed": d.phase_speed.tolist(),
+            "growth_rate_errors": d.growth_rate_errors.tolist(), "error_estimate": d.error_estimate.tolist()}
+    shown = ["k", "growth_rate", "phase_speed", "error_estimate"]
     if args.d_m is not None:
         scale = math.sqrt(args.G / args.d_m)  # k c / 2 pi in sqrt(G/d) -> Hz
-        out["frequency_hz"] = [k * c / (2 * math.pi) * scale for k, c in zip(out["k"], out["phase_speed"], strict=True)]
-        cols.append("frequency_hz")
-    _emit(args, "Dispersion", out, inputs, d, cols,
+        cols["frequency_hz"] = [k * c / (2 * math.pi) * scale for k, c in zip(cols["k"], cols["phase_speed"], strict=True)]
+        shown.append("frequency_hz")
+    _emit(args, "Dispersion", d, cols, inputs, shown,
           f"surface mode at theta = {theta:g} deg, H = {args.H:g} d, N = {d.N} (growth rate in sqrt(G/d), "
           "phase speed in sqrt(G d))")
     return 0

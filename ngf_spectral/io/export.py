@@ -428,7 +428,7 @@ def flat_row(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 
 def record_rows(record: Mapping[str, Any]) -> list[dict[str, Any]]:
     """The rows of a tabular record (the CLI's ``hstop``, ``thetastop``, ``froude``, ``growth``,
-    ``flowrule``, ``hysteresis``, ``wellposed`` JSON): one flat dict per row of ``profiles``, holding that row's
+    ``flowrule``, ``hysteresis``, ``wellposed``, ``waves`` JSON): one flat dict per row of ``profiles``, holding that row's
     cells, the record's scalars and its parameters (for scripts that read row by row)."""
     cols = record.get("profiles") or {}
     scalars = {k: v for k, v in record.items() if k not in ("profiles", "units", "parameters", "report")
