@@ -145,6 +145,54 @@ def test_leading_eigenvalue_converges_spectrally() -> None:
     assert abs(d.growth_rate[0] - 1j * k * d.phase_speed[0] - lam_ref) <= max(d.error_estimate[0], 1e-13) * abs(lam_ref) * 10
 
 
+def test_surface_following_unknowns_give_the_eulerian_spectrum() -> None:
+    """q~ = q - h dQ0/dz (the default at z_top = 0) is the same problem: at z_top = 0.5 the
+    eigenvalue, the long-wave coefficients and the Eulerian eigenfunctions of both agree."""
+    wb = aw.wave_base(GLASS_BEADS, 25.0, 20.0)
+    euler, follow = sw.Pencil(wb, wb.grid), sw.Pencil(wb, wb.grid, surface_following=True)
+    assert not euler.surface_following and follow.surface_following
+    (a1, a2, _), (b1, b2, _) = sw.long_wave_pencil(euler), sw.long_wave_pencil(follow)
+    assert abs(b1 - a1) <= 1e-10 * abs(a1) and abs(b2 - a2) <= 1e-9 * abs(a2)
+    k = 0.1
+    d = aw.dispersion(GLASS_BEADS, 25.0, 20.0, [k])  # the surface mode, continued from k -> 0
+    guess = d.growth_rate[0] - 1j * k * d.phase_speed[0]
+    la, qa = euler.refine_mode(k, guess)
+    lb, qb = follow.refine_mode(k, guess)
+    assert abs(lb - la) <= 1e-10 * abs(la)
+    qa, qb = qa / qa[-1], follow.eulerian(qb / qb[-1])
+    S = wb.grid.S
+    for f in (0, 1, 2, 3, 4):  # u, v, T, N, g (the Eulerian w is not rebuilt: infinite at an exact surface)
+        block = slice(f * S, (f + 1) * S)
+        assert np.max(np.abs(qb[block] - qa[block])) <= 1e-7 * np.max(np.abs(qa[block])), sw.FIELDS[f]
+
+
+@pytest.mark.parametrize(("theta", "R", "bcs"), [(21.5, 1.5, {}), (28.0, 4.0, {}), (25.0, 3.0, {"surface": "robin:1"}),
+                                               (25.0, 3.0, {"base": "robin:1"})])
+def test_c1_is_the_kinematic_speed_ngf_exact_surface(theta: float, R: float, bcs: dict) -> None:
+    hs = float(make_rheology("jop", GLASS_BEADS).hstop(theta))
+    lw = aw.long_wave(GLASS_BEADS, theta, R * hs, z_top=0.0, **bcs)
+    assert lw.kinematic_error < 1e-9  # measured 1e-13 ... 1.5e-12
+    assert lw.error_estimate < 1e-6
+
+
+def test_ngf_at_the_exact_surface_converges() -> None:
+    """z_top = 0: the surface-following problem on the steady solver's sqrt map. c1 is the kinematic
+    speed d(U_mean H)/dH of the steady branch, and the surface mode converges geometrically."""
+    lw = aw.long_wave(GLASS_BEADS, 25.0, 20.0, z_top=0.0)
+    assert lw.kinematic_error < 1e-9  # measured 1.5e-13
+    assert lw.error_estimate < 1e-6 and lw.unstable
+    wb = aw.wave_base(GLASS_BEADS, 25.0, 20.0, z_top=0.0)
+    k = 0.1
+    d = aw.dispersion(GLASS_BEADS, 25.0, 20.0, [k], z_top=0.0)
+    assert d.report().converged and all(np.all(np.isfinite(v)) for v in d.eigenfunctions.values())
+    lam_ref = sw.Pencil(wb, wb.grid.refined(1.5)).refine_mode(k, d.growth_rate[0] - 1j * k * d.phase_speed[0])[0]
+    errs = [abs(sw.Pencil(wb, wb.grid.refined(f)).refine_mode(k, lam_ref)[0] - lam_ref) / abs(lam_ref)
+            for f in (0.5, 2 / 3, 1.0)]
+    # measured 1.6e-8, 8e-11, 7e-13 at N = 28, 38, 55 (ref N = 83)
+    assert np.all(np.diff(np.log10(errs)) < -1.5) and errs[-1] < 1e-11
+    assert abs(d.growth_rate[0] - 1j * k * d.phase_speed[0] - lam_ref) <= max(d.error_estimate[0], 1e-12) * abs(lam_ref) * 10
+
+
 def test_spurious_modes_are_filtered() -> None:
     wb = aw.wave_base(GLASS_BEADS, 25.0, 12.0)
     modes = aw.wave_modes(wb, 0.1)
@@ -177,7 +225,7 @@ def test_quasi_static_k0_recovers_fluidity_spectrum() -> None:
     ({"theta_deg": 40.0, "H_over_d": 20.0}, "theta_deg"),
     ({"theta_deg": 25.0, "H_over_d": 2.0}, "H_over_d"),
     ({"theta_deg": 25.0, "H_over_d": 20.0, "t0": -1.0}, "t0"),
-    ({"theta_deg": 25.0, "H_over_d": 20.0, "z_top": 0.0}, "z_top"),
+    ({"theta_deg": 25.0, "H_over_d": 20.0, "z_top": -0.1}, "z_top"),
 ])
 def test_bad_input_is_one_line(kwargs: dict, flag: str) -> None:
     with pytest.raises(ValueError) as e:

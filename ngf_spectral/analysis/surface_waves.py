@@ -76,7 +76,8 @@ def wave_base(
     ------
     ValueError
         ``theta_deg`` outside the flowing range, ``H_over_d <= H_stop`` (NGF: the layer is at
-        rest, there is no flow to destabilise), ``z_top = 0`` with NGF.
+        rest, there is no flow to destabilise).  ``z_top = 0`` is the exact surface (NGF: the
+        surface-following unknowns of :func:`~ngf_spectral.solvers.surface_waves.assemble`).
     """
     rh = resolve_rheology(material, rheology)
     theta = check.angle_deg("theta_deg", theta_deg)
@@ -93,9 +94,6 @@ def wave_base(
     if local:
         return local_base(rh, theta, H, z_top=check.in_range("z_top", z_top, 0.0, check.Z_TOP_MAX))
     zt = check.in_range("z_top", z_top, 0.0, check.Z_TOP_MAX)
-    if zt <= 0.0:
-        raise ValueError("z_top = 0.0 is outside the valid range (0, 1000] of the NGF wave problem (the viscosity "
-                         "p/g vanishes linearly at an exact surface); use z_top > 0 or local=True")
     flow = solve_incline(rh, theta, H, z_top=zt, surface=surface, base=base, tol=tol)
     if not flow.flowing or flow.state is None:
         raise ValueError(f"H_over_d = {H!r} is at or below H_stop = {flow.hstop_over_d:.6g} at theta_deg = "
@@ -372,7 +370,7 @@ def _eigenfunctions(pencil: Pencil, base: WaveBase, ks: np.ndarray, vecs: list[n
         eta_n = np.full_like(z, base.params["eta"])
     out: dict[str, list[np.ndarray]] = {"u": [], "w": [], "p": [], "g": [], "h": []}
     for k, q in zip(ks, vecs, strict=True):
-        q = q / q[-1]  # h = 1
+        q = pencil.eulerian(q / q[-1])  # h = 1; the Eulerian fields (surface-following at z_top = 0)
         u, v, N = q[:S], q[S:2 * S], q[3 * S:4 * S]
         out["u"].append(u)
         out["w"].append(-v)

@@ -50,7 +50,8 @@ at the displaced surface ::
     lambda h + i k U(0) h + v(0) = 0,           c_g (g - h G_z) - c_n (w - h G_zz) = 0 at z = 0,
 
 (the kinematic condition and the base-state gradient terms of the Taylor shift to
-``z = -h``).  ``symbolic/surface_waves.py`` derives the same rows from the full
+``z = -h``).  At ``z_top = 0`` (NGF) the unknowns are the surface-following ``q - h dQ0/dz``
+instead (:func:`translation_mode`; the Eulerian ``w`` is infinite at an exact surface).  ``symbolic/surface_waves.py`` derives the same rows from the full
 equations with SymPy and the tests compare them with these matrices.
 
 The discretisation
@@ -79,7 +80,7 @@ from ngf_spectral.model.rheology import Rheology
 from ngf_spectral.spectral.grid import DepthMap, LayerGrid
 from ngf_spectral.spectral.piecewise import PiecewiseChebyshev
 
-__all__ = ["WaveBase", "newtonian_base", "ngf_base", "local_base", "assemble", "Pencil", "long_wave_coefficients",
+__all__ = ["WaveBase", "newtonian_base", "ngf_base", "local_base", "assemble", "translation_mode", "Pencil", "long_wave_coefficients",
            "long_wave_pencil", "fluidity_source_coefficients", "rheology_derivative", "FIELDS"]
 
 #: The unknown fields of the first-order system, in the order of the unknown vector.
@@ -148,14 +149,15 @@ class WaveBase:
 
     # -- the base flow at any depths ---------------------------------------------------
     def fluidity(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``G, G_z, G_zz`` at depths ``z`` (NGF; G_zz from the steady equation)."""
+        """``G, G_z, G_zz`` at depths ``z`` (NGF; G_zz from the steady equation, inf at z = 0 if z_top = 0)."""
         assert self.base_g is not None and self.base_w is not None and self.problem is not None
         z = np.atleast_1d(np.asarray(z, dtype=float))
         G = self.grid.evaluate(self.base_g, z)
         Gz = self.grid.evaluate(self.base_w, z)
         s = np.sqrt(z + self.z_top)
         pr = self.problem
-        f = pr.local.value(G, s) if pr.local is not None else pr.a * G - pr.b * G * G / s
+        with np.errstate(divide="ignore"):  # G_zz ~ z^(-1/2) is infinite at an exact surface (z_top = 0)
+            f = pr.local.value(G, s) if pr.local is not None else pr.a * G - pr.b * G * G / s
         return G, Gz, -np.asarray(f, dtype=float)
 
     def velocity(self, z: np.ndarray) -> np.ndarray:
@@ -233,10 +235,6 @@ def ngf_base(rheology: Rheology, theta_deg: float, problem: FluidityProblem, gri
              g: np.ndarray, w: np.ndarray) -> WaveBase:
     """The NGF base state from the steady solver's state (nodal ``g``, ``g_z`` on ``grid``)."""
     theta = check.angle_deg("theta_deg", theta_deg)
-    if problem.z_top <= 0.0:
-        raise ValueError("z_top = 0 is not supported for the NGF wave problem: the viscosity p/g vanishes "
-                         "linearly at the surface (a log-singular shear mode); use z_top > 0 (default 0.5) "
-                         "or --local for the exact surface")
     mu = math.tan(math.radians(theta))
     k = float(rheology.k(mu))
     I_loc = float(rheology.I_loc(mu))
@@ -288,15 +286,52 @@ def fluidity_source_coefficients(base: WaveBase, G: np.ndarray, P: np.ndarray) -
             "p": pr["k"] * mu * G * G / (2.0 * P ** 1.5)}
 
 
-def assemble(base: WaveBase, grid: LayerGrid, k: float, *, t0: float = 1.0, inertia: float | None = None
-             ) -> tuple[np.ndarray, np.ndarray]:
+def translation_mode(base: WaveBase, grid: LayerGrid) -> np.ndarray:
+    """``d = dQ0/dz`` of the base state at the nodes of ``grid``, in the layout of the unknowns.
+
+    The base state moved down by ``h`` is ``Q0 + h d``; it solves the bulk equations at
+    ``k = 0`` exactly (they do not depend on ``z``), so ``q = q~ + h d`` is the perturbation
+    split into the translation and the part ``q~`` measured from the moved surface (the
+    surface-following unknowns of :func:`assemble`).  ``d_u = -mu G``, ``d_T = -phi sin
+    theta``, ``d_N = -phi cos theta``, ``d_g = G_z``; the ``w`` part ``G_zz`` is left 0 (it
+    enters no row that depends on ``k`` or ``lambda``; at ``z_top = 0`` it is infinite at
+    the surface, ``~ z^(-1/2)``), and so is ``h``'s.  NGF only.
+    """
+    assert base.base_g is not None and base.base_w is not None and base.kind == "ngf"
+    S = grid.S
+    th = math.radians(base.theta_deg)
+    z = np.asarray(grid.z)
+    d = np.zeros(6 * S + 1)
+    d[0:S] = -base.mu * base.grid.evaluate(base.base_g, z)
+    d[2 * S:3 * S] = -base.phi * math.sin(th)
+    d[3 * S:4 * S] = -base.phi * math.cos(th)
+    d[4 * S:5 * S] = base.grid.evaluate(base.base_w, z)
+    return d
+
+
+def assemble(base: WaveBase, grid: LayerGrid, k: float, *, t0: float = 1.0, inertia: float | None = None,
+             surface_following: bool | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(A, B)`` of ``A q = lambda B q`` at wavenumber ``k`` (units 1/d) on ``grid``.
 
     ``q`` holds the nodal values of the fields (:data:`FIELDS`: u, v, T, N, and g, w for
     NGF) piece after piece, then ``h``.  ``t0`` is ``T0 = t0/sqrt(d/G)`` (0: the fluidity
     slaved); ``inertia`` the density of the acceleration terms (default ``phi``; 0 is the
     quasi-static limit).
+
+    ``surface_following`` (NGF; default: at ``z_top = 0`` only) poses the problem for
+    ``q~ = q - h d`` (:func:`translation_mode`) instead of the Eulerian ``q``: the surface
+    conditions then hold at ``z = 0`` with no Taylor shift, and the bulk rows get the
+    ``h`` column ``(A(k) - A(0)) d`` and ``B d`` (``A(0) d = 0`` used exactly).  At an exact
+    surface the Eulerian ``w`` holds ``h G_zz ~ z^(-1/2)`` (the base state ``G0 + c z^(3/2)``
+    moved by ``h``) and the source rows terms ``~ z^(-3/2)`` that cancel only in the limit;
+    ``q~`` is regular (docs/design.md, section 7).
     """
+    if surface_following is None:
+        surface_following = base.kind == "ngf" and base.z_top == 0.0
+    if surface_following:
+        if base.kind != "ngf":
+            raise ValueError(f"surface_following applies to the NGF wave problem only, not {base.kind!r}")
+        return _assemble_following(base, grid, k, t0=t0, inertia=inertia)
     ngf = base.kind == "ngf"
     m = 6 if ngf else 4
     S, R = grid.S, grid.P.shape[0]
@@ -373,10 +408,11 @@ def assemble(base: WaveBase, grid: LayerGrid, k: float, *, t0: float = 1.0, iner
         A[row, ig.start + sH], A[row, iw.start + sH] = cg, cn
         row += 1
         # surface: c_g (g - h G_z) + c_n (-(w - h G_zz)) = 0 (outward normal -z), at the displaced surface
-        _, Gz0, Gzz0 = base.fluidity(np.array([0.0]))
         cg, cn = base.surface.coefficients
         A[row, ig.start + s0], A[row, iw.start + s0] = cg, -cn
-        A[row, ih] = -cg * float(Gz0[0]) + cn * float(Gzz0[0])
+        if base.z_top > 0.0:  # (the surface-following rows replace these at z_top = 0, where G_zz(0) = inf)
+            _, Gz0, Gzz0 = base.fluidity(np.array([0.0]))
+            A[row, ih] = -cg * float(Gz0[0]) + cn * float(Gzz0[0])
         row += 1
     # surface tractions: T(0) + h (phi sin - i k P_top) = 0, N(0) + h (phi cos - i k tan P_top) = 0
     A[row, iT.start + s0], A[row, ih] = 1.0, base.phi * math.sin(th) - ik * base.P_top
@@ -386,6 +422,38 @@ def assemble(base: WaveBase, grid: LayerGrid, k: float, *, t0: float = 1.0, iner
     A[row + 2, iv.start + s0], A[row + 2, ih] = 1.0, ik * U0
     B[row + 2, ih] = -1.0
     assert row + 3 == n_unk
+    return A, B
+
+
+def _assemble_following(base: WaveBase, grid: LayerGrid, k: float, *, t0: float, inertia: float | None
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`assemble` for the surface-following unknowns ``q~ = q - h d`` (NGF)."""
+    A, B = assemble(base, grid, k, t0=t0, inertia=inertia, surface_following=False)
+    A0, _ = assemble(base, grid, 0.0, t0=t0, inertia=inertia, surface_following=False)
+    d = translation_mode(base, grid)
+    S, R = grid.S, grid.P.shape[0]
+    ih = 6 * S
+    bulk = slice(0, 6 * R)
+    # the bulk rows: A(0) d = 0 exactly (translation invariance), so only the k and lambda parts act on h d;
+    # d's w part is left 0 -- the columns of w carry neither k nor lambda
+    A[bulk, ih] = (A[bulk] - A0[bulk]) @ d
+    B[bulk, ih] = B[bulk] @ d
+    # the interface rows: d is continuous, its rows stay; the base rows: u~ + h d_u = 0, and the
+    # fluidity condition c_g (g~ + h G_z) + c_n (w~ + h G_zz) = 0 at z = H
+    row = 6 * R + 6 * (len(grid.pieces) - 1)
+    sH = S - 1
+    G_H, Gz_H, Gzz_H = (float(a[0]) for a in base.fluidity(np.array([base.H])))
+    A[row, ih] = -base.mu * G_H
+    cg, cn = base.base.coefficients
+    A[row + 2, ih] = cg * Gz_H + cn * Gzz_H
+    assert A[row + 2, 4 * S + sH] == cg
+    # the surface rows: the fluidity condition c_g g~ - c_n w~ = 0 holds at z = 0 (no shift); the tractions
+    # T~(0) - i k P_top h = 0 and N~(0) - i k tan(theta) P_top h = 0 (d_T = -phi sin, d_N = -phi cos cancel
+    # the shift terms); the kinematic row has no d (d_v = 0)
+    th = math.radians(base.theta_deg)
+    A[row + 3, ih] = 0.0
+    A[row + 4, ih] = -1j * k * base.P_top
+    A[row + 5, ih] = -1j * k * math.tan(th) * base.P_top
     return A, B
 
 
@@ -453,16 +521,29 @@ def _long_wave(A0: np.ndarray, A1: np.ndarray, A2: np.ndarray, B: np.ndarray, N:
 class Pencil:
     """``A(k) = A0 + k A1 + k^2 A2`` and ``B`` of one base state on one grid (assembled once)."""
 
-    def __init__(self, base: WaveBase, grid: LayerGrid, *, t0: float = 1.0, inertia: float | None = None) -> None:
+    def __init__(self, base: WaveBase, grid: LayerGrid, *, t0: float = 1.0, inertia: float | None = None,
+                 surface_following: bool | None = None) -> None:
         self.base, self.grid = base, grid
-        A0, self.B = assemble(base, grid, 0.0, t0=t0, inertia=inertia)
-        Ap, _ = assemble(base, grid, 1.0, t0=t0, inertia=inertia)
-        Am, _ = assemble(base, grid, -1.0, t0=t0, inertia=inertia)
+        if surface_following is None:
+            surface_following = base.kind == "ngf" and base.z_top == 0.0
+        #: the unknowns are q~ = q - h d (:func:`translation_mode`); :meth:`eulerian` gives q back
+        self.surface_following = bool(surface_following)
+        kw: dict[str, Any] = {"t0": t0, "inertia": inertia, "surface_following": surface_following}
+        A0, self.B = assemble(base, grid, 0.0, **kw)
+        Ap, _ = assemble(base, grid, 1.0, **kw)
+        Am, _ = assemble(base, grid, -1.0, **kw)
         self.A0, self.A1, self.A2 = A0, 0.5 * (Ap - Am), 0.5 * (Ap + Am) - A0
         self.N = grid.N
 
     def A(self, k: float) -> np.ndarray:
         return self.A0 + k * self.A1 + (k * k) * self.A2
+
+    def eulerian(self, q: np.ndarray) -> np.ndarray:
+        """The Eulerian unknowns ``q = q~ + h d`` of an eigenvector (itself unless surface-following;
+        the ``w`` part stays ``w~``: the Eulerian ``w`` is infinite at an exact surface)."""
+        if not self.surface_following:
+            return q
+        return q + q[-1] * translation_mode(self.base, self.grid)
 
     def eigenvalues(self, k: float, vectors: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
         """All finite eigenvalues at ``k`` (dense QZ), decreasing real part."""
