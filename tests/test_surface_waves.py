@@ -193,6 +193,55 @@ def test_ngf_at_the_exact_surface_converges() -> None:
     assert abs(d.growth_rate[0] - 1j * k * d.phase_speed[0] - lam_ref) <= max(d.error_estimate[0], 1e-12) * abs(lam_ref) * 10
 
 
+def test_general_source_reproduces_the_k_law() -> None:
+    """The general source g sigma(mu, I) read from Jop's quadratic local term gives the closed-form
+    linearisation of k(mu) g (I_loc(mu) - I) (a second route: differences of local terms over angles)."""
+    import dataclasses
+
+    jop = make_rheology("jop", GLASS_BEADS)
+    wb = aw.wave_base(jop, 25.0, 20.0)
+    general = dataclasses.replace(wb, source=sw.SourceRate.of(jop, 25.0))
+    z = np.asarray(wb.grid.z_t)
+    G, P = wb.fluidity(z)[0], wb.pressure(z)
+    closed, other = sw.fluidity_source_coefficients(wb, G, P), sw.fluidity_source_coefficients(general, G, P)
+    for name in ("E", "g", "p"):  # measured 4e-12
+        assert np.max(np.abs(other[name] - closed[name])) <= 1e-10 * np.max(np.abs(closed[name])), name
+    c2 = sw.long_wave_pencil(sw.Pencil(wb, wb.grid))[1]
+    assert abs(sw.long_wave_pencil(sw.Pencil(general, wb.grid))[1] - c2) <= 1e-10 * abs(c2)
+
+
+def test_velocity_weakening_base_state() -> None:
+    """The velocity-weakening law (its stable flowing branch) as a base state: its source
+    sigma = b (I0 + I)(mu - mu_loc(I))/(mu2 - mu) and d sigma/d mu against the closed forms, the
+    quasi-static k = 0 spectrum against the fluidity-only spectrum, c1 against d(U_mean H)/dH, and
+    delta_mu -> 0 against Jop's law."""
+    from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
+
+    vw = VelocityWeakeningRheology(GLASS_BEADS, 0.05)
+    theta, H, t0 = 25.0, 12.0, 2.0
+    wb = aw.wave_base(vw, theta, H)
+    assert wb.source is not None
+    m, mu = GLASS_BEADS, wb.mu
+    I = np.array([0.0, 1e-3, 0.05, 0.3, 1.0])
+    mul = np.asarray(vw.mu_loc(I))
+    sigma = m.b * (m.I0 + I) * (mu - mul) / (m.mu2 - mu)
+    d_sigma = m.b * (m.I0 + I) / (m.mu2 - mu) * ((mu - mul) / (m.mu2 - mu) + 1.0)
+    assert np.max(np.abs(wb.source.value(mu, I) - sigma)) <= 1e-13 * np.max(np.abs(sigma))
+    assert np.max(np.abs(wb.source.d_mu(mu, I) - d_sigma)) <= 1e-9 * np.max(np.abs(d_sigma))  # measured 4e-12
+    flow = solve_incline(vw, theta, H)
+    ref = spectrum(flow, modes=3).growth_rates
+    assert np.all(ref < 0)  # the stable branch
+    modes = aw.wave_modes(wb, 0.0, t0=t0, inertia=0.0)
+    sig = np.sort((modes.eigenvalues * t0).real)[::-1]
+    sig = sig[np.abs(sig) > 1e-8]  # the neutral h-mode of k = 0
+    assert np.allclose(sig[:3], ref, rtol=1e-8)
+    lw = aw.long_wave(vw, theta, 20.0)
+    assert lw.kinematic_error < 1e-9 and lw.error_estimate < 1e-8  # measured 6e-13, 2e-10
+    jop = aw.long_wave(GLASS_BEADS, theta, 20.0)
+    near = aw.long_wave(VelocityWeakeningRheology(GLASS_BEADS, 1e-6), theta, 20.0)
+    assert near.c2 == pytest.approx(jop.c2, rel=1e-6) and near.c1 == pytest.approx(jop.c1, rel=1e-6)
+
+
 def test_spurious_modes_are_filtered() -> None:
     wb = aw.wave_base(GLASS_BEADS, 25.0, 12.0)
     modes = aw.wave_modes(wb, 0.1)

@@ -82,11 +82,6 @@ def wave_base(
     rh = resolve_rheology(material, rheology)
     theta = check.angle_deg("theta_deg", theta_deg)
     H = check.in_range("H_over_d", H_over_d, *check.H_OVER_D_RANGE)
-    if rh.local_term(theta) is not None:
-        # its dynamics is Pf(mu, I) g (mu - mu_loc(I)), not k(mu) g (I_loc(mu) - I): the linearised
-        # source of solvers/surface_waves.py does not cover it yet
-        raise ValueError(f"rheology = {rh.name!r} (a general local term) is not supported by the wave problem yet; "
-                         "use jop, linear, consistent or a Rheology subclass with I_loc and k")
     lo, hi = rh.theta_range_deg
     if not lo < theta < hi:
         raise ValueError(f"theta_deg = {theta!r} is outside the flowing range ({lo:.6g}, {hi:.6g}) deg of the "

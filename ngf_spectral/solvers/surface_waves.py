@@ -42,7 +42,8 @@ the normal stresses, the first-order system is ::
     A^2 w_z = T0 (lambda + i k U) g + T0 G_z v + A^2 k^2 g - F'
 
 with ``phi_i`` the inertial density (``phi``; 0 for the quasi-static limit) and ``F'`` the
-linearised source ``k(mu) g (I_loc(mu) - I)`` (:func:`fluidity_source_coefficients`).
+linearised source ``k(mu) g (I_loc(mu) - I)``, or the general ``g sigma(mu, I)`` of a rheology
+with its own local term (:class:`SourceRate`; :func:`fluidity_source_coefficients`).
 Boundary conditions: at the base ``u = v = 0`` and the problem's fluidity condition;
 at the displaced surface ::
 
@@ -67,6 +68,7 @@ keeps ``z_y/sqrt(P)`` finite, so the local law converges spectrally at ``z_top =
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -75,13 +77,14 @@ import scipy.linalg as sla
 
 from ngf_spectral import validation as check
 from ngf_spectral.errors import ConvergenceError
+from ngf_spectral.model.local_term import LocalTerm, QuadraticLocalTerm
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC
 from ngf_spectral.model.rheology import Rheology
 from ngf_spectral.spectral.grid import DepthMap, LayerGrid
 from ngf_spectral.spectral.piecewise import PiecewiseChebyshev
 
 __all__ = ["WaveBase", "newtonian_base", "ngf_base", "local_base", "assemble", "translation_mode", "Pencil", "long_wave_coefficients",
-           "long_wave_pencil", "fluidity_source_coefficients", "rheology_derivative", "FIELDS"]
+           "long_wave_pencil", "fluidity_source_coefficients", "rheology_derivative", "SourceRate", "FIELDS"]
 
 #: The unknown fields of the first-order system, in the order of the unknown vector.
 FIELDS: tuple[str, ...] = ("u", "v", "T", "N", "g", "w")
@@ -101,6 +104,79 @@ def rheology_derivative(f: Any, mu: float, lo: float, hi: float) -> float:
     return (vals[0] - 8.0 * vals[1] + 8.0 * vals[2] - vals[3]) / (12.0 * h)
 
 
+@dataclass(frozen=True, eq=False)
+class SourceRate:
+    """The fluidity source per unit fluidity, ``F = g sigma(mu, I)``, read from a rheology's steady
+    local term (the general form the wave problem linearises; docs/design.md, section 7).
+
+    A steady local term at angle ``theta`` is ``f(g, s) = F/A^2`` with ``I = c_I g/s``,
+    ``c_I = mu/sqrt(phi cos theta)`` (the stresses of Eq. 9), so ``sigma(mu, I) = A^2 f(I/c_I, 1)
+    / (I/c_I)`` (``A^2 df/dg (0, 1)`` at ``I = 0``) and ``I sigma_I = A^2 df/dg - sigma``.
+    ``sigma_mu`` at fixed ``I`` is the fourth-order difference over the terms of neighbouring
+    angles (step ``1e-3`` of the distance to 0 and ``mu_max``, as :func:`rheology_derivative`).
+    Jop's ``k(mu) (I_loc(mu) - I)`` and the velocity-weakening ``Pf(mu, I) (mu - mu_loc(I))`` are
+    both of this form.
+
+    Parameters
+    ----------
+    term_at : callable
+        ``theta_deg -> LocalTerm`` (``Rheology.local_term``, or the quadratic of
+        ``Rheology.steady_coefficients``).
+    A, phi, mu_max : float
+        The material's nonlocal amplitude and packing fraction; the largest friction of the law.
+    """
+
+    term_at: Callable[[float], LocalTerm]
+    A: float
+    phi: float
+    mu_max: float
+
+    @classmethod
+    def of(cls, rheology: Rheology, theta_deg: float) -> SourceRate:
+        """The rheology's local term (its own, or the quadratic ``a g - b g^2/s``), checked to be of the
+        form ``g sigma(mu, c_I g/s)`` at ``theta_deg`` (one-line ValueError otherwise)."""
+        def quadratic(th: float) -> LocalTerm:
+            return QuadraticLocalTerm(*rheology.steady_coefficients(th))
+
+        own = rheology.local_term(theta_deg)
+        m = rheology.material
+        src = cls(quadratic if own is None else rheology.local_term, m.A, m.phi, rheology.mu_max)  # type: ignore[arg-type]
+        term = src.term_at(theta_deg)
+        g = np.array([1e-3, 1e-1, 1.0])
+        one, two = np.asarray(term.value(g, np.ones(3))), 0.5 * np.asarray(term.value(2.0 * g, np.full(3, 2.0)))
+        if not np.allclose(one, two, rtol=1e-10, atol=1e-300):
+            raise ValueError(f"rheology = {rheology.name!r}: its local term is not of the form g sigma(mu, I) with "
+                             "I = mu g / sqrt(P), which the wave problem linearises")
+        return src
+
+    def _c_I(self, mu: float) -> float:
+        return mu / math.sqrt(self.phi * math.cos(math.atan(mu)))
+
+    def value(self, mu: float, I: np.ndarray) -> np.ndarray:
+        """``sigma(mu, I)`` at ``I >= 0``."""
+        term = self.term_at(math.degrees(math.atan(mu)))
+        I = np.asarray(I, dtype=float)
+        g = I / self._c_I(mu)
+        pos = g > 0
+        out = np.empty_like(g)
+        out[pos] = np.asarray(term.value(g[pos], np.ones(int(np.count_nonzero(pos))))) / g[pos]
+        rest = int(np.count_nonzero(~pos))
+        out[~pos] = np.asarray(term.dg(np.zeros(rest), np.ones(rest)))
+        return self.A**2 * out
+
+    def d_mu(self, mu: float, I: np.ndarray) -> np.ndarray:
+        """``d sigma/d mu`` at fixed ``I``."""
+        span = min(mu, self.mu_max - mu) if math.isfinite(self.mu_max) else mu
+        h = 1e-3 * min(span, max(abs(mu), 1e-3))
+        v = [self.value(mu + k * h, I) for k in (-2.0, -1.0, 1.0, 2.0)]
+        return (v[0] - 8.0 * v[1] + 8.0 * v[2] - v[3]) / (12.0 * h)
+
+    def I_d_I(self, mu: float, G: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """``I d sigma/d I`` at the base state ``(G, s)`` of the angle ``arctan mu``: ``A^2 df/dg - sigma``."""
+        term = self.term_at(math.degrees(math.atan(mu)))
+        return self.A**2 * np.asarray(term.dg(G, s)) - self.value(mu, self._c_I(mu) * G / s)
+
+
 @dataclass(frozen=True)
 class WaveBase:
     """The base state and closure of a wave problem, as functions of depth.
@@ -118,9 +194,13 @@ class WaveBase:
     surface, base : RobinBC
         Fluidity conditions (NGF only).
     params : dict
-        Closure constants: ``eta`` (Newtonian); ``A, k, I_loc, xi`` (NGF); ``I, mu_I`` (local).
+        Closure constants: ``eta`` (Newtonian); ``A, k, I_loc, dk, dI_loc`` (NGF with the source
+        ``k(mu) g (I_loc(mu) - I)``; ``A`` only with another local term); ``I, mu_I`` (local).
     base_g, base_w : ndarray or None
         The NGF base state's nodal ``g`` and ``g_z`` on ``grid``.
+    source : SourceRate or None
+        NGF with a rheology's own local term (e.g. velocity weakening): the general source
+        ``g sigma(mu, I)`` the linearisation reads instead of ``k, I_loc`` and their slopes.
     """
 
     kind: str
@@ -135,6 +215,7 @@ class WaveBase:
     base_g: np.ndarray | None = None
     base_w: np.ndarray | None = None
     problem: FluidityProblem | None = None
+    source: SourceRate | None = None
 
     @property
     def mu(self) -> float:
@@ -236,6 +317,11 @@ def ngf_base(rheology: Rheology, theta_deg: float, problem: FluidityProblem, gri
     """The NGF base state from the steady solver's state (nodal ``g``, ``g_z`` on ``grid``)."""
     theta = check.angle_deg("theta_deg", theta_deg)
     mu = math.tan(math.radians(theta))
+    if rheology.local_term(theta) is not None:  # not k(mu) g (I_loc - I): the general source g sigma(mu, I)
+        return WaveBase("ngf", theta, problem.H, problem.z_top, rheology.material.phi, grid,
+                        surface=problem.surface, base=problem.base, params={"A": rheology.material.A},
+                        base_g=np.asarray(g, dtype=float), base_w=np.asarray(w, dtype=float), problem=problem,
+                        source=SourceRate.of(rheology, theta))
     k = float(rheology.k(mu))
     I_loc = float(rheology.I_loc(mu))
     dk = rheology_derivative(rheology.k, mu, rheology.mu_min, rheology.mu_max)
@@ -272,7 +358,9 @@ def _coefficients(base: WaveBase, grid: LayerGrid) -> dict[str, np.ndarray]:
 
 
 def fluidity_source_coefficients(base: WaveBase, G: np.ndarray, P: np.ndarray) -> dict[str, np.ndarray]:
-    """``F' = c_E E + c_g g + c_p p`` of the source ``F = k(mu) g (I_loc(mu) - I)``.
+    """``F' = c_E E + c_g g + c_p p`` of the source ``F = k(mu) g (I_loc(mu) - I)`` (or of the general
+    ``g sigma(mu, I)`` of ``base.source``: ``c_E = -sigma_mu - G sigma_I/sqrt(P)``, ``c_g = sigma -
+    mu sigma_mu``, ``c_p = -mu G^2 sigma_I/(2 P^(3/2))``).
 
     ``mu' = (gammadot' - mu g)/G``, ``gammadot' = -E``, ``I' = gammadot'/sqrt(P) - mu G p/(2 P^(3/2))``,
     ``F_mu = G xi`` with ``xi = k'(I_loc - I) + k I_loc'``: the ``1/G`` of ``mu'`` cancels (G = 0 at a
@@ -280,6 +368,14 @@ def fluidity_source_coefficients(base: WaveBase, G: np.ndarray, P: np.ndarray) -
     """
     pr = base.params
     mu = base.mu
+    if base.source is not None:
+        # F = g sigma(mu, I): F' = sigma g + G (sigma_mu mu' + sigma_I I'); with I0 = mu G/sqrt(P),
+        # G sigma_I / sqrt(P) = (I sigma_I)/mu and G^2 mu sigma_I/(2 P^1.5) = (I sigma_I) G/(2P)
+        s = np.sqrt(P / (base.phi * math.cos(math.radians(base.theta_deg))))
+        sig = base.source.value(mu, mu * G / np.sqrt(P))
+        sig_mu = base.source.d_mu(mu, mu * G / np.sqrt(P))
+        i_sig_i = base.source.I_d_I(mu, G, s)
+        return {"E": -sig_mu - i_sig_i / mu, "g": sig - mu * sig_mu, "p": -i_sig_i * G / (2.0 * P)}
     I0 = mu * G / np.sqrt(P)
     xi = pr["dk"] * (pr["I_loc"] - I0) + pr["k"] * pr["dI_loc"]
     return {"E": -xi + pr["k"] * G / np.sqrt(P), "g": -xi * mu + pr["k"] * (pr["I_loc"] - I0),
