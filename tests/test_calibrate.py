@@ -487,3 +487,106 @@ def test_scattered_data_is_not_success() -> None:
     assert not res.success and "residual std" in res.message
     good = calibrate(hstop_data(th, hstop_true(th, M, "neumann", "dirichlet") * 1.01), space="H")
     assert good.success and "not sensible" not in good.message
+
+
+def test_unidentifiable_pair_is_a_failure_with_the_identified_combination() -> None:
+    """calibrate --rheology PowerLaw --fit A c returned A = 0.341 +- 2.4e9, success true: only
+    A c^((1/n - 1)/2) enters H_stop (H_stop ~ A/sqrt(c (mu - mu_s)^(1/n)) ... with k = c)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from user_rheology import PowerLawRheology
+
+    from ngf_spectral.analysis.calibrate import theta_stop
+
+    H = np.array([3.0, 4.0, 6.0, 8.0, 12.0, 20.0])
+    res = calibrate({"theta_deg": theta_stop(H, M), "hstop_over_d": H}, rheology=PowerLawRheology(M, n=0.5),
+                    fit=["A", "c"])
+    assert not res.success and "not identifiable" in res.message
+    n = 0.5
+    assert f"A * c^({(1 / n - 1) / 2:g})" in res.message
+
+
+def test_table_and_pair_inputs_fit_the_same() -> None:
+    class Frame:  # duck-typed DataFrame: columns and [name] with to_numpy()
+        def __init__(self, cols):
+            self._c = cols
+            self.columns = list(cols)
+
+        def __getitem__(self, k):
+            class Col:
+                def __init__(self, v):
+                    self.v = v
+
+                def to_numpy(self):
+                    return np.asarray(self.v)
+            return Col(self._c[k])
+
+    th, H = synthetic(sigma=0.0, seed=1)
+    a = calibrate(hstop_data(th, H), fit=["A"])
+    b = calibrate(Frame({"theta": th, "H": H}), fit=["A"])
+    c = calibrate((th, H), fit=["A"])
+    assert a.parameters == b.parameters == c.parameters
+
+
+def test_implausible_amplitude_is_flagged() -> None:
+    th, H = synthetic(sigma=0.0, seed=1)
+    res = calibrate(hstop_data(th, H * 20.0), fit=["A"])  # 20x thicker deposits: A ~ 10
+    assert not res.success and "plausible range" in res.message
+
+
+def test_theta_stop_of_a_non_monotone_source_is_the_lowest_flowing_angle() -> None:
+    """The default source_inverse bisected the whole range and picked an arbitrary crossing of a
+    non-monotone source; the physical root is the lowest angle at which the layer flows.
+    Reference: the first crossing on a dense grid (2e5 points) of the source itself."""
+    import warnings
+
+    from ngf_spectral.analysis.calibrate import theta_stop_of
+    from ngf_spectral.model.rheology import JopRheology, Rheology
+
+    class Bumpy(JopRheology):
+        name = "bumpy"
+
+        def source(self, mu):
+            m = np.asarray(mu, dtype=float)
+            base = np.asarray(super().source(m))
+            return base - 0.6 * np.exp(-(((m - 0.45) / 0.02) ** 2)) * np.maximum(base, 0)
+
+        def source_inverse(self, s):
+            return Rheology.source_inverse(self, s)
+
+    r = Bumpy(M)
+    H = np.array([3.0, 5.0, 10.0])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        th = theta_stop_of(r, H)
+    assert any("not increasing" in str(w.message) for w in caught)
+    mus = np.linspace(r.mu_min + 1e-12, r.mu_max - 1e-12, 200001)
+    S = np.asarray(r.source(mus))
+    for h, t in zip(H, th, strict=True):
+        s = M.A**2 * (math.pi / (2 * h)) ** 2
+        first = mus[np.argmax(S >= s)]
+        assert abs(math.tan(math.radians(t)) - first) <= 2 * (mus[1] - mus[0])
+
+
+def test_per_point_sigma_is_curve_fits_weighting() -> None:
+    """Per-point sigma weights each residual by 1/sigma_i (absolute, like curve_fit's
+    absolute_sigma=True): against scipy's curve_fit on the same model (theta_stop in closed form)."""
+    from scipy.optimize import curve_fit
+
+    from ngf_spectral.analysis.calibrate import theta_stop
+
+    th, H = synthetic(sigma=0.3, seed=7)
+    sig = np.linspace(0.1, 0.6, th.size)
+    res = calibrate(hstop_data(th, H), fit=["A"], sigma=sig)
+
+    def model(h, A):
+        return theta_stop(h, M.replace(A=float(A)))
+
+    p, cov = curve_fit(model, H, th, p0=[0.5], sigma=sig, absolute_sigma=True, epsfcn=1e-12)
+    assert abs(res.parameters["A"] - p[0]) <= 1e-7 * p[0]
+    assert abs(res.standard_errors["A"] - math.sqrt(cov[0, 0])) <= 1e-4 * math.sqrt(cov[0, 0])
+    assert res.sigma == 1.0 and np.allclose(res.point_sigma, sig, rtol=1e-15, atol=0)
+    with pytest.raises(ValueError, match="sigma has 2 values"):
+        calibrate(hstop_data(th, H), fit=["A"], sigma=[0.1, 0.2])

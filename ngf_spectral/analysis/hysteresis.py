@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -51,10 +52,14 @@ import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral.analysis.hstop import stopping_height
-from ngf_spectral.analysis.incline import (  # the upper branch's solvers live with the incline's
+from ngf_spectral.analysis.incline import (  # the upper branch's states live with the incline's
     coexisting_flow,
     incline_problem,
     upper_branch_state,
+)
+from ngf_spectral.analysis.weakening_branch import (
+    canonical_scale,
+    weakening_branch,
 )
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
@@ -63,18 +68,19 @@ from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
 from ngf_spectral.results import Result, relative_error
 from ngf_spectral.solvers.bvp import froude_number
 from ngf_spectral.solvers.eigen import leading_static_eigenvalue, spectrum
-from ngf_spectral.solvers.fold import BranchTrace, FoldPoint, locate_fold, trace_branch
+from ngf_spectral.solvers.fold import BranchTrace, FoldPoint, locate_fold
 from ngf_spectral.spectral.collocation import Mesh
 
 __all__ = ["NormalForm", "HysteresisPoint", "HysteresisCurves", "normal_form", "hstart", "hstop_fold",
            "hysteresis_point", "hysteresis_curves", "flowing_branch", "canonical_scale", "maxwell_angle",
            "branch_froude", "hysteresis_figure_data", "thick_layer_constant", "BranchFroude", "HysteresisFigureData",
            "coexisting_flow", "upper_branch_state",
-           "METHOD_FOLD", "METHOD_SUPERCRITICAL", "METHOD_NO_FLOW"]
+           "METHOD_FOLD", "METHOD_SUPERCRITICAL", "METHOD_NO_FLOW", "METHOD_UNKNOWN", "unknown_or_point"]
 
 METHOD_FOLD = "fold of the flowing branch (extended system)"
 METHOD_SUPERCRITICAL = "supercritical onset: H_stop = H_start (Eq. 11)"
-METHOD_NO_FLOW = "no flowing state up to H_max"
+METHOD_NO_FLOW = "no flowing state at any H"
+METHOD_UNKNOWN = "unknown: the flowing branch could not be constructed"
 
 _H_MAX = 2000.0
 
@@ -217,11 +223,6 @@ class HysteresisPoint(Result):
                 "converged": self.converged, "message": self.message}
 
 
-def _upper_state(rh: VelocityWeakeningRheology, theta_deg: float, H: float, z_top: float,
-                 surface: str | RobinBC, base: str | RobinBC) -> tuple[Mesh, np.ndarray] | None:
-    """A flowing state on the upper branch at H, by Newton from the local upper-branch profile; None if none."""
-    st = upper_branch_state(rh, theta_deg, H, z_top=z_top, surface=surface, base=base)
-    return None if st is None else (st.mesh, st.u)
 
 
 def flowing_branch(rheology: VelocityWeakeningRheology, theta_deg: float, *, H_top: float | None = None,
@@ -230,36 +231,31 @@ def flowing_branch(rheology: VelocityWeakeningRheology, theta_deg: float, *, H_t
     """The flowing branch from a thick layer ``H_top`` down through the fold (and, if ``full``, back along
     the unstable lower branch until it meets rest at H_start or returns above ``H_top``).
 
-    ``H_top`` defaults to ``3 H_start`` (or, below theta_1, to the first of
-    20, 40, 80, ... d with a flowing state).  Raises ConvergenceError if no
-    flowing state is found up to 2000 d.  Traced in the scaled form
-    (:func:`canonical_scale`) and returned in the units of ``rheology``.
+    ``H_top`` defaults to ``3 H_start`` (20 d below theta_1).  The branch is constructed
+    (:func:`ngf_spectral.analysis.weakening_branch.weakening_branch`: the tall-layer state by a
+    homotopy from Jop's law, then pseudo-arclength in H with a new mesh where the state
+    sharpens).  Raises ConvergenceError when it cannot be; returned in the units of ``rheology``.
     """
     rh = _check_rheology(rheology)
-    canon, c = canonical_scale(rh)
-    tr = _flowing_branch(canon, theta_deg, H_top=H_top, z_top=z_top, surface=surface, base=base, full=full,
-                         ds_max=ds_max)
-    return _rescaled_trace(tr, c, _problem(rh, theta_deg, 1.0, z_top, surface, base).with_H)
+    if rh.delta_mu == 0:
+        raise ValueError("delta_mu = 0 has no fold (the Jop law, supercritical): use ngf_spectral.analysis.incline")
+    ds_max = _check_ds_max(ds_max)
+    tr = weakening_branch(rh, theta_deg, z_top=z_top, surface=surface, base=base, ds_max=ds_max,
+                          H_top=H_top).trace
+    return tr if full else _through_fold(tr)
 
 
-def canonical_scale(rheology: VelocityWeakeningRheology) -> tuple[VelocityWeakeningRheology, float]:
-    """``(same law with glass beads' b and phi, c)``: a flowing state of ``rheology`` is ``c`` times its.
+def _through_fold(tr: BranchTrace) -> BranchTrace:
+    """The trace cut one point past its first turn (the stable branch and the fold)."""
+    if not tr.turning_points:
+        return tr
+    k = tr.turning_points[0] + 2
+    return dataclasses.replace(tr, points=tr.points[:k], turning_points=tr.turning_points[:1],
+                               stop_reason="past the fold", message="past the fold")
 
-    ``b`` and ``phi`` enter the steady problem only through ``I = c_I g/s`` measured in units of
-    ``I0 = Delta mu/b``, i.e. through ``g b/sqrt(phi)`` (the law depends on ``I/I0`` only, and
-    ``K (I0 + I) = Delta mu (1 + I/I0)/(A^2 (mu2 - mu))``): H_start, H_stop, the growth rates and
-    the fold's null vector are independent of them exactly, and ``g`` scales with
-    ``sqrt(phi)/b``.  The branch and the fold are therefore solved at glass beads' ``b, phi``
-    (g of order one): at ``phi = 1e-100`` (g ~ 1e-50) the extended systems had condition
-    numbers ~1e100 and at ``1e-300`` the trivial-state test failed.
-    """
-    m = rheology.material
-    if m.b == GLASS_BEADS.b and m.phi == GLASS_BEADS.phi:
-        return rheology, 1.0
-    canon = VelocityWeakeningRheology(m.replace(b=GLASS_BEADS.b, phi=GLASS_BEADS.phi), rheology.delta_mu,
-                                      rheology.width)
-    c = (GLASS_BEADS.b / math.sqrt(GLASS_BEADS.phi)) * (math.sqrt(m.phi) / m.b)
-    return canon, c
+
+def _check_ds_max(ds_max: float) -> float:
+    return check.in_range("ds_max", ds_max, 1e-4, 0.2)
 
 
 def _rescaled_trace(tr: BranchTrace, c: float, family: Callable[[float], FluidityProblem]) -> BranchTrace:
@@ -277,45 +273,20 @@ def _rescaled_fold(fold: FoldPoint, c: float, family: Callable[[float], Fluidity
     return dataclasses.replace(fold, u=fold.u * c, mesh=fold.mesh.with_problem(family(fold.H)))
 
 
-def _branch_start(rh: VelocityWeakeningRheology, theta_deg: float, H_top: float | None, z_top: float,
-                  surface: str | RobinBC, base: str | RobinBC) -> tuple[Mesh, np.ndarray, float]:
-    """``(mesh, u, H0)``: where a trace of the flowing branch starts (``3 H_start`` by default,
-    doubled until a flowing state is found); its mesh is kept along the trace and for the fold."""
-    Hs, _ = hstart(rh, theta_deg, surface=surface, base=base)
-    H0 = H_top if H_top is not None else (3.0 * Hs if math.isfinite(Hs) else 20.0)
-    start = _upper_state(rh, theta_deg, H0, z_top, surface, base)
-    while start is None and H_top is None and H0 < _H_MAX:
-        H0 *= 2.0
-        start = _upper_state(rh, theta_deg, H0, z_top, surface, base)
-    if start is None:
-        raise ConvergenceError(f"no flowing state found at theta = {theta_deg:g} deg up to H = {H0:g} d",
-                               suggestion="the angle may be below the thick-layer stopping angle (maxwell_angle)")
-    return start[0], start[1], H0
-
-
-def _flowing_branch(rh: VelocityWeakeningRheology, theta_deg: float, *, H_top: float | None, z_top: float,
-                    surface: str | RobinBC, base: str | RobinBC, full: bool, ds_max: float) -> BranchTrace:
-    """:func:`flowing_branch` without the scaling."""
-    if rh.delta_mu == 0:
-        raise ValueError("delta_mu = 0 has no fold (the Jop law, supercritical): use ngf_spectral.analysis.incline")
-    mesh, u, H0 = _branch_start(rh, theta_deg, H_top, z_top, surface, base)
-    family = _problem(rh, theta_deg, H0, z_top, surface, base).with_H
-    turned: list[int] = []
-
-    def stop(H: float, g: np.ndarray) -> str | None:
-        if H > 1.01 * H0:
-            return "returned above H_top"
-        if not full and turned:
-            return "past the fold"
-        return None
-
-    def stop_tracking(H: float, g: np.ndarray, _last: list[float] = [H0]) -> str | None:  # noqa: B006
-        if H > _last[0] and not turned:
-            turned.append(1)
-        _last[0] = H
-        return stop(H, g)
-
-    return trace_branch(family, mesh, u, H0, -1.0, stop=stop_tracking, ds_max=ds_max)
+def _fold_from_trace(tr: BranchTrace, i: int) -> tuple[float, float]:
+    """``(H, bound)`` of a fold from the trace alone: the vertex of the parabola ``H(g(0))``
+    through the turn's three points, with the distance to the lowest traced point as the bound."""
+    lo, hi = max(i - 1, 0), min(i + 2, len(tr.points))
+    H = tr.H[lo:hi]
+    g0 = np.array([p.g[0] for p in tr.points[lo:hi]])
+    h_min = float(np.min(tr.H))
+    if H.size == 3:
+        c = np.polyfit(g0, H, 2)
+        if c[0] > 0:
+            vertex = float(c[2] - c[1] ** 2 / (4 * c[0]))
+            if 0.0 < vertex <= h_min:
+                return vertex, h_min - vertex
+    return h_min, math.inf
 
 
 def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: float = 0.5,
@@ -323,11 +294,26 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
                full_branch: bool = False, ds_max: float = 0.04) -> HysteresisPoint:
     """H_start and H_stop at one angle (module notes); ``delta_mu = 0`` gives ``H_stop = H_start`` (Eq. 11).
 
-    ``full_branch`` keeps tracing the unstable lower branch to rest; ``ds_max`` is the largest
-    arclength step of the trace (:func:`flowing_branch`), which only affects the trace, not the fold.
+    H_stop is the thinnest layer on the branch of flowing states, constructed from the
+    tall layer down (:func:`ngf_spectral.analysis.weakening_branch.weakening_branch`): the
+    fold, solved for directly (:func:`ngf_spectral.solvers.fold.locate_fold`) from the
+    branch's turn, or -- when that solve fails -- the vertex through the traced turn,
+    reported not converged unless its bound meets 1e-6.  A branch that comes down to rest
+    without turning is the supercritical case: ``H_stop = H_start`` (METHOD_SUPERCRITICAL).
+    Below the Maxwell angle (:func:`maxwell_angle`, less its error) and below theta_1 no
+    layer flows: ``H_stop = inf``, an answer.  ``full_branch`` keeps the whole trace;
+    ``ds_max`` (in ``[1e-4, 0.2]``) is the trace's largest arclength step, which changes
+    the trace's points, not the fold (the fold is solved for).
+
+    Raises
+    ------
+    ConvergenceError
+        When the branch cannot be constructed (the reason says where it failed): an
+        unknown, never "no flow".
     """
     rh = _check_rheology(rheology)
     theta = check.angle_deg("theta_deg", theta_deg)
+    ds_max = _check_ds_max(ds_max)
     Hs, Hs_err = hstart(rh, theta, surface=surface, base=base)
     if rh.delta_mu == 0.0 or Hs == 0.0:
         return HysteresisPoint(theta, Hs, Hs, Hs_err, Hs_err, METHOD_SUPERCRITICAL, N=0, converged=True,
@@ -339,28 +325,32 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
         return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, N=0, converged=True,
                                message=f"tan theta <= mu_m = mu_s - delta_mu = {rh.mu_m:.6g}: no flowing state at any H",
                                error_estimate=relative_error(Hs_err, Hs))
+    tM, tM_err = maxwell_angle(rh)
+    if not math.isfinite(Hs) and theta < tM - tM_err:
+        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, N=0, converged=True,
+                               message=f"theta below the Maxwell angle {tM:.6g} deg and theta_1: no layer flows "
+                               "at any H", error_estimate=relative_error(Hs_err, Hs))
     canon, c = canonical_scale(rh)  # thresholds are independent of b and phi: solve where g ~ 1
-    try:
-        tr = _flowing_branch(canon, theta, H_top=None, z_top=z_top, surface=surface, base=base,
-                             full=full_branch, ds_max=ds_max)
-    except ConvergenceError as e:
-        if math.isfinite(Hs):
-            # rest is unstable above H_start and mu_loc -> mu2 > mu has a stable upper branch: the
-            # layer flows, so "no flowing state" would be a wrong answer -- the search failed
-            return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_NO_FLOW, N=0, converged=False,
-                                   message=f"no flowing state found although rest is unstable above H_start: {e}",
-                                   error_estimate=math.inf)
-        return HysteresisPoint(theta, Hs, math.inf, Hs_err, 0.0, METHOD_NO_FLOW, N=0, converged=True, message=str(e),
-                               error_estimate=relative_error(Hs_err, Hs))
+    br = weakening_branch(canon, theta, z_top=z_top, surface=surface, base=base, ds_max=ds_max, scaled=True)
+    if not br.converged:
+        raise ConvergenceError(f"H_stop at theta = {theta:g} deg is unknown: the flowing branch is {br.message}")
+    # the thinnest flowing layer lies on the trace that comes lowest (the tall layer's, or for a
+    # wide bump's S-shape possibly the one from onset)
+    turned = [t for t in br.traces if t.turning_points]
+    tr = min(turned, key=lambda t: float(np.min(t.H))) if turned else br.trace
     user_family = _problem(rh, theta, 1.0, z_top, surface, base).with_H
+    shown = _rescaled_trace(br.trace if full_branch else _through_fold(br.trace), c, user_family)
     if not tr.turning_points:
-        return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_FOLD, N=tr.N, converged=False,
-                               message=f"the branch did not turn: {tr.message}", error_estimate=math.inf, fold=None,
-                               trace=_rescaled_trace(tr, c, user_family))
-    i = tr.turning_points[0]
+        if br.reaches_rest:
+            return HysteresisPoint(theta, Hs, Hs, Hs_err, Hs_err, METHOD_SUPERCRITICAL, None, shown, N=tr.N,
+                                   converged=True, message="supercritical onset: the branch comes down to rest at "
+                                   "H_start without a fold", error_estimate=relative_error(Hs_err, Hs))
+        raise ConvergenceError(f"H_stop at theta = {theta:g} deg is unknown: the branch did not turn ({tr.message})")
+    i = tr.turning_points[int(np.argmin([tr.H[k] for k in tr.turning_points]))]  # the lowest fold
     pa, pb = tr.points[i], tr.points[i]
     sig = tr.sigma
     change = np.flatnonzero(np.sign(sig[1:]) != np.sign(sig[:-1]))
+    change = change[np.abs(change - i) <= 2]
     if change.size:
         # start where the leading eigenvalue, interpolated between the two points around its sign
         # change, vanishes: next to a fold that sits close to rest the turning point itself may lie
@@ -368,16 +358,26 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
         j = int(change[0])
         pa, pb = tr.points[j], tr.points[j + 1]
     t = pa.sigma / (pa.sigma - pb.sigma) if pa.sigma != pb.sigma else 0.0
+    if pa.u.size != pb.u.size or pa.mesh.N != pb.mesh.N:  # the two sides of a re-meshing
+        pb = dataclasses.replace(pb, u=pb.mesh.transfer(pb.u, pa.mesh), mesh=pa.mesh)
     u0, H0 = pa.u + t * (pb.u - pa.u), pa.H + t * (pb.H - pa.H)
     family = pa.mesh.problem.with_H
+    fold: FoldPoint | None
     try:
         fold = locate_fold(family, pa.mesh, u0, H0)
+        if not min(tr.H) * (1 - 0.05) <= fold.H <= min(tr.H) * (1 + 1e-9) + fold.H_error:
+            raise ConvergenceError(f"the fold solve landed at H = {fold.H:.6g}, away from the traced turn "
+                                   f"at {min(tr.H):.6g}")
     except ConvergenceError as e:
-        return HysteresisPoint(theta, Hs, math.nan, Hs_err, math.inf, METHOD_FOLD, N=tr.N, converged=False, message=str(e),
-                               error_estimate=math.inf, fold=None, trace=_rescaled_trace(tr, c, user_family))
-    return HysteresisPoint(theta, Hs, fold.H, Hs_err, fold.H_error, METHOD_FOLD, N=fold.N, converged=fold.converged,
-                           message=fold.message, error_estimate=_relative(Hs, Hs_err, fold.H, fold.H_error),
-                           fold=_rescaled_fold(fold, c, user_family), trace=_rescaled_trace(tr, c, user_family))
+        H, bound = _fold_from_trace(tr, i)
+        ok = bound <= 1e-6 * H
+        return HysteresisPoint(theta, Hs, H, Hs_err, bound, METHOD_FOLD, None, shown, N=tr.N, converged=ok,
+                               message=f"fold from the traced turn (the direct solve failed: {e})",
+                               error_estimate=_relative(Hs, Hs_err, H, bound))
+    H_stop = min(fold.H, Hs) if math.isfinite(Hs) else fold.H
+    return HysteresisPoint(theta, Hs, H_stop, Hs_err, fold.H_error, METHOD_FOLD, _rescaled_fold(fold, c, user_family),
+                           shown, N=fold.N, converged=fold.converged, message=fold.message,
+                           error_estimate=_relative(Hs, Hs_err, fold.H, fold.H_error))
 
 
 hysteresis_point = hstop_fold
@@ -400,7 +400,7 @@ def _continued_fold(rh: VelocityWeakeningRheology, theta: float, prev: Hysteresi
                     surface: str | RobinBC, base: str | RobinBC) -> HysteresisPoint | None:
     """:func:`hstop_fold` at ``theta`` without its branch trace, or None (then trace).
 
-    The fold Newton runs on the mesh the trace would keep (:func:`_branch_start`), started
+    The fold Newton runs on the previous fold's mesh, started
     from the fold ``prev`` found at a neighbouring angle instead of from the trace's turning
     point: the same regular point of the same discrete extended system, so the same H_stop
     to the Newton tolerance (measured on the main job's 40 angles: 2e-15 relative), without
@@ -412,12 +412,11 @@ def _continued_fold(rh: VelocityWeakeningRheology, theta: float, prev: Hysteresi
         return None
     canon, c = canonical_scale(rh)
     try:
-        mesh, _, H0 = _branch_start(canon, theta, None, z_top, surface, base)
-        family = _problem(canon, theta, H0, z_top, surface, base).with_H
+        family = _problem(canon, theta, prev.fold.H, z_top, surface, base).with_H
         H = prev.fold.H
-        m = mesh.with_problem(family(H))
-        fold = locate_fold(family, m, prev.fold.mesh.transfer(prev.fold.u / c, m), H,
-                           prev.fold.mesh.transfer(prev.fold.v, m))
+        # the previous fold's own mesh (the constructed branch re-meshes near the fold)
+        m = prev.fold.mesh.with_problem(family(H))
+        fold = locate_fold(family, m, prev.fold.u / c, H, prev.fold.v)
     except (ConvergenceError, ValueError):
         return None
     if not (fold.converged and 0.0 < fold.H < Hs):
@@ -432,9 +431,13 @@ def hysteresis_curves(rheology: VelocityWeakeningRheology, theta_deg: np.ndarray
                       base: str | RobinBC = "dirichlet") -> HysteresisCurves:
     """Both curves: :func:`hstop_fold` at every angle.
 
+    An angle whose branch cannot be constructed is kept as an *unknown* point
+    (``method = METHOD_UNKNOWN``, ``converged = False``, its H_stop ``nan`` with
+    ``error_estimate = inf``, the reason in its message), the other angles are
+    answered; the curves' ``error_estimate`` is the worst point's, unknowns included.
     From the second angle on, the fold is continued from the previous angle's
     (:func:`_continued_fold`: the same H_stop, ~8x faster, and no ``trace`` in the point);
-    where that fails the angle is traced like the first.
+    where that fails the angle is constructed like the first.
     """
     rh = _check_rheology(rheology)
     th = np.atleast_1d(check.real_array("theta_deg", theta_deg)).astype(float)
@@ -442,15 +445,26 @@ def hysteresis_curves(rheology: VelocityWeakeningRheology, theta_deg: np.ndarray
     for t in th:
         prev = next((p for p in reversed(pts) if p.fold is not None), None)
         pt = _continued_fold(rh, float(t), prev, z_top, surface, base) if prev is not None else None
-        pts.append(pt if pt is not None else hstop_fold(rh, float(t), z_top=z_top, surface=surface, base=base))
+        pts.append(pt if pt is not None else unknown_or_point(rh, float(t), z_top=z_top, surface=surface, base=base))
     ok = all(p.converged for p in pts)
-    errs = [p.error_estimate for p in pts if math.isfinite(p.error_estimate)]
+    bad = [f"{p.theta_deg:g}" for p in pts if not p.converged]
     return HysteresisCurves(th, np.array([p.hstart_over_d for p in pts]), np.array([p.hstop_over_d for p in pts]),
                             pts, {"delta_mu": rh.delta_mu, "width": rh.width, **{
                                 k: getattr(rh.material, k) for k in ("mu_s", "mu2", "b", "A", "phi")}},
                             N=max((p.N for p in pts), default=0), converged=ok,
-                            message="all angles converged" if ok else "some angles did not converge (see points)",
-                            error_estimate=max(errs, default=0.0))
+                            message="all angles converged" if ok else f"not converged at theta = {', '.join(bad)} "
+                            "deg (see points)", error_estimate=max((p.error_estimate for p in pts), default=0.0))
+
+
+def unknown_or_point(rheology: VelocityWeakeningRheology, theta_deg: float, **kwargs: object) -> HysteresisPoint:
+    """:func:`hstop_fold`, with a branch that cannot be constructed as an unknown point (not an error)."""
+    try:
+        return hstop_fold(rheology, theta_deg, **kwargs)  # type: ignore[arg-type]
+    except ConvergenceError as e:
+        Hs, Hs_err = hstart(rheology, theta_deg, surface=kwargs.get("surface", "neumann"),  # type: ignore[arg-type]
+                            base=kwargs.get("base", "dirichlet"))  # type: ignore[arg-type]
+        return HysteresisPoint(float(theta_deg), Hs, math.nan, Hs_err, math.inf, METHOD_UNKNOWN, N=0,
+                               converged=False, message=f"unknown: {e}", error_estimate=math.inf)
 
 
 def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[float, float] | None = None
@@ -463,7 +477,9 @@ def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[
     ``g'(H)^2/2 = int_0^{g_u} f dg``, which must be >= 0.  With ``g = s I/c_I``
     that is ``int_0^{I_u} I (I0 + I)(mu - mu_loc(I)) dI >= 0``, independent of
     the depth: the root in ``(mu_m, mu_s)`` is the thick-layer stopping
-    friction.  Adaptive quadrature (scipy quad, rtol 1e-13) and Brent's root.
+    friction.  Adaptive quadrature (scipy quad, rtol 1e-13) and Brent's root; the bound is the
+    spread of the roots at two quadrature tolerances (three, and ten times it, when quad reports
+    round-off, as it does for small ``delta_mu``).
     """
     from scipy.integrate import quad
     from scipy.optimize import brentq
@@ -488,9 +504,15 @@ def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[
 
     # the area is ~ I_u^3 I0 delta_mu; its quadrature error, at two tolerances, bounds the root's
     scale = rh.I_branches(m.mu_s * (1 - 1e-12))[1] ** 3 * m.I0 * rh.delta_mu
-    mu_M, mu_M2 = root(1e-14 * scale), root(1e-11 * scale)
+    with warnings.catch_warnings(record=True) as caught:
+        # quad's "roundoff error is detected" at small delta_mu (a tiny area against its
+        # integrand): restated in the bound below, not leaked as a bare IntegrationWarning
+        warnings.simplefilter("always")
+        mu_M, mu_M2 = root(1e-14 * scale), root(1e-11 * scale)
+        mu_M3 = root(1e-8 * scale) if caught else mu_M2
     theta = math.degrees(math.atan(mu_M))
-    return theta, abs(theta - math.degrees(math.atan(mu_M2))) + 1e-13 * theta
+    spread = max(abs(theta - math.degrees(math.atan(v))) for v in (mu_M2, mu_M3))
+    return theta, spread * (10.0 if caught else 1.0) + 1e-13 * theta
 
 
 @dataclass(frozen=True, repr=False, eq=False)
@@ -545,7 +567,6 @@ class HysteresisFigureData(Result):
 def hysteresis_figure_data(delta_mus: tuple[float, ...] = (0.01, 0.02), n_theta: int = 30,
                            theta_max: float = 31.0) -> HysteresisFigureData:
     """Both curves for each ``delta_mu`` on angles from just above its Maxwell angle to ``theta_max``."""
-    from ngf_spectral.model.rheology import GLASS_BEADS
 
     curves, tms, tis = [], [], []
     for dm in delta_mus:
