@@ -90,6 +90,12 @@ for th in (22.0, 28.0):
     lw = aw.long_wave(GLASS_BEADS, th, 30.0, local=True, z_top=0.0)
     print(f"local mu(I), z_top = 0, theta = {th:g}: c1/U = {lw.c1 / lw.mean_velocity:.14f} (exactly 5/2: U ~ H^(3/2))")
     assert abs(lw.c1 / lw.mean_velocity - 2.5) < 1e-10
+# NGF at the exact surface (z_top = 0): the perturbation is measured from the displaced surface,
+# q - h dQ0/dz (docs/design.md, section 7), and the identity holds there too
+lw = aw.long_wave(GLASS_BEADS, 25.0, 20.0, z_top=0.0)
+print(f"NGF, z_top = 0, theta = 25, H = 20 d: c1/U = {lw.c1 / lw.mean_velocity:.12f}, "
+      f"d(UH)/dH / U = {lw.kinematic_speed / lw.mean_velocity:.12f} (rel. diff {lw.kinematic_error:.1e})")
+assert lw.kinematic_error < 1e-8
 
 # %% [markdown]
 # ## 4. The threshold
