@@ -145,6 +145,103 @@ def test_leading_eigenvalue_converges_spectrally() -> None:
     assert abs(d.growth_rate[0] - 1j * k * d.phase_speed[0] - lam_ref) <= max(d.error_estimate[0], 1e-13) * abs(lam_ref) * 10
 
 
+def test_surface_following_unknowns_give_the_eulerian_spectrum() -> None:
+    """q~ = q - h dQ0/dz (the default at z_top = 0) is the same problem: at z_top = 0.5 the
+    eigenvalue, the long-wave coefficients and the Eulerian eigenfunctions of both agree."""
+    wb = aw.wave_base(GLASS_BEADS, 25.0, 20.0)
+    euler, follow = sw.Pencil(wb, wb.grid), sw.Pencil(wb, wb.grid, surface_following=True)
+    assert not euler.surface_following and follow.surface_following
+    (a1, a2, _), (b1, b2, _) = sw.long_wave_pencil(euler), sw.long_wave_pencil(follow)
+    assert abs(b1 - a1) <= 1e-10 * abs(a1) and abs(b2 - a2) <= 1e-9 * abs(a2)
+    k = 0.1
+    d = aw.dispersion(GLASS_BEADS, 25.0, 20.0, [k])  # the surface mode, continued from k -> 0
+    guess = d.growth_rate[0] - 1j * k * d.phase_speed[0]
+    la, qa = euler.refine_mode(k, guess)
+    lb, qb = follow.refine_mode(k, guess)
+    assert abs(lb - la) <= 1e-10 * abs(la)
+    qa, qb = qa / qa[-1], follow.eulerian(qb / qb[-1])
+    S = wb.grid.S
+    for f in (0, 1, 2, 3, 4):  # u, v, T, N, g (the Eulerian w is not rebuilt: infinite at an exact surface)
+        block = slice(f * S, (f + 1) * S)
+        assert np.max(np.abs(qb[block] - qa[block])) <= 1e-7 * np.max(np.abs(qa[block])), sw.FIELDS[f]
+
+
+@pytest.mark.parametrize(("theta", "R", "bcs"), [(21.5, 1.5, {}), (28.0, 4.0, {}), (25.0, 3.0, {"surface": "robin:1"}),
+                                               (25.0, 3.0, {"base": "robin:1"})])
+def test_c1_is_the_kinematic_speed_ngf_exact_surface(theta: float, R: float, bcs: dict) -> None:
+    hs = float(make_rheology("jop", GLASS_BEADS).hstop(theta))
+    lw = aw.long_wave(GLASS_BEADS, theta, R * hs, z_top=0.0, **bcs)
+    assert lw.kinematic_error < 1e-9  # measured 1e-13 ... 1.5e-12
+    assert lw.error_estimate < 1e-6
+
+
+def test_ngf_at_the_exact_surface_converges() -> None:
+    """z_top = 0: the surface-following problem on the steady solver's sqrt map. c1 is the kinematic
+    speed d(U_mean H)/dH of the steady branch, and the surface mode converges geometrically."""
+    lw = aw.long_wave(GLASS_BEADS, 25.0, 20.0, z_top=0.0)
+    assert lw.kinematic_error < 1e-9  # measured 1.5e-13
+    assert lw.error_estimate < 1e-6 and lw.unstable
+    wb = aw.wave_base(GLASS_BEADS, 25.0, 20.0, z_top=0.0)
+    k = 0.1
+    d = aw.dispersion(GLASS_BEADS, 25.0, 20.0, [k], z_top=0.0)
+    assert d.report().converged and all(np.all(np.isfinite(v)) for v in d.eigenfunctions.values())
+    lam_ref = sw.Pencil(wb, wb.grid.refined(1.5)).refine_mode(k, d.growth_rate[0] - 1j * k * d.phase_speed[0])[0]
+    errs = [abs(sw.Pencil(wb, wb.grid.refined(f)).refine_mode(k, lam_ref)[0] - lam_ref) / abs(lam_ref)
+            for f in (0.5, 2 / 3, 1.0)]
+    # measured 1.6e-8, 8e-11, 7e-13 at N = 28, 38, 55 (ref N = 83)
+    assert np.all(np.diff(np.log10(errs)) < -1.5) and errs[-1] < 1e-11
+    assert abs(d.growth_rate[0] - 1j * k * d.phase_speed[0] - lam_ref) <= max(d.error_estimate[0], 1e-12) * abs(lam_ref) * 10
+
+
+def test_general_source_reproduces_the_k_law() -> None:
+    """The general source g sigma(mu, I) read from Jop's quadratic local term gives the closed-form
+    linearisation of k(mu) g (I_loc(mu) - I) (a second route: differences of local terms over angles)."""
+    import dataclasses
+
+    jop = make_rheology("jop", GLASS_BEADS)
+    wb = aw.wave_base(jop, 25.0, 20.0)
+    general = dataclasses.replace(wb, source=sw.SourceRate.of(jop, 25.0))
+    z = np.asarray(wb.grid.z_t)
+    G, P = wb.fluidity(z)[0], wb.pressure(z)
+    closed, other = sw.fluidity_source_coefficients(wb, G, P), sw.fluidity_source_coefficients(general, G, P)
+    for name in ("E", "g", "p"):  # measured 4e-12
+        assert np.max(np.abs(other[name] - closed[name])) <= 1e-10 * np.max(np.abs(closed[name])), name
+    c2 = sw.long_wave_pencil(sw.Pencil(wb, wb.grid))[1]
+    assert abs(sw.long_wave_pencil(sw.Pencil(general, wb.grid))[1] - c2) <= 1e-10 * abs(c2)
+
+
+def test_velocity_weakening_base_state() -> None:
+    """The velocity-weakening law (its stable flowing branch) as a base state: its source
+    sigma = b (I0 + I)(mu - mu_loc(I))/(mu2 - mu) and d sigma/d mu against the closed forms, the
+    quasi-static k = 0 spectrum against the fluidity-only spectrum, c1 against d(U_mean H)/dH, and
+    delta_mu -> 0 against Jop's law."""
+    from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
+
+    vw = VelocityWeakeningRheology(GLASS_BEADS, 0.05)
+    theta, H, t0 = 25.0, 12.0, 2.0
+    wb = aw.wave_base(vw, theta, H)
+    assert wb.source is not None
+    m, mu = GLASS_BEADS, wb.mu
+    I = np.array([0.0, 1e-3, 0.05, 0.3, 1.0])
+    mul = np.asarray(vw.mu_loc(I))
+    sigma = m.b * (m.I0 + I) * (mu - mul) / (m.mu2 - mu)
+    d_sigma = m.b * (m.I0 + I) / (m.mu2 - mu) * ((mu - mul) / (m.mu2 - mu) + 1.0)
+    assert np.max(np.abs(wb.source.value(mu, I) - sigma)) <= 1e-13 * np.max(np.abs(sigma))
+    assert np.max(np.abs(wb.source.d_mu(mu, I) - d_sigma)) <= 1e-9 * np.max(np.abs(d_sigma))  # measured 4e-12
+    flow = solve_incline(vw, theta, H)
+    ref = spectrum(flow, modes=3).growth_rates
+    assert np.all(ref < 0)  # the stable branch
+    modes = aw.wave_modes(wb, 0.0, t0=t0, inertia=0.0)
+    sig = np.sort((modes.eigenvalues * t0).real)[::-1]
+    sig = sig[np.abs(sig) > 1e-8]  # the neutral h-mode of k = 0
+    assert np.allclose(sig[:3], ref, rtol=1e-8)
+    lw = aw.long_wave(vw, theta, 20.0)
+    assert lw.kinematic_error < 1e-9 and lw.error_estimate < 1e-8  # measured 6e-13, 2e-10
+    jop = aw.long_wave(GLASS_BEADS, theta, 20.0)
+    near = aw.long_wave(VelocityWeakeningRheology(GLASS_BEADS, 1e-6), theta, 20.0)
+    assert near.c2 == pytest.approx(jop.c2, rel=1e-6) and near.c1 == pytest.approx(jop.c1, rel=1e-6)
+
+
 def test_spurious_modes_are_filtered() -> None:
     wb = aw.wave_base(GLASS_BEADS, 25.0, 12.0)
     modes = aw.wave_modes(wb, 0.1)
@@ -177,7 +274,7 @@ def test_quasi_static_k0_recovers_fluidity_spectrum() -> None:
     ({"theta_deg": 40.0, "H_over_d": 20.0}, "theta_deg"),
     ({"theta_deg": 25.0, "H_over_d": 2.0}, "H_over_d"),
     ({"theta_deg": 25.0, "H_over_d": 20.0, "t0": -1.0}, "t0"),
-    ({"theta_deg": 25.0, "H_over_d": 20.0, "z_top": 0.0}, "z_top"),
+    ({"theta_deg": 25.0, "H_over_d": 20.0, "z_top": -0.1}, "z_top"),
 ])
 def test_bad_input_is_one_line(kwargs: dict, flag: str) -> None:
     with pytest.raises(ValueError) as e:
@@ -206,36 +303,64 @@ def test_threshold_tall_layers_agree_with_the_local_law() -> None:
 
 # -- the CLI ---------------------------------------------------------------------------------
 def _cli_json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict:
+    """``waves --json``: one record, the table as columns under ``profiles`` (every tabular command's shape)."""
     import json
 
     from ngf_spectral.cli.main import main
 
     assert main(["waves", *argv, "--json"]) == 0
-    return json.loads(capsys.readouterr().out)
+    rec = json.loads(capsys.readouterr().out)
+    assert set(rec) >= {"kind", "N", "error_estimate", "report", "version", "parameters", "units", "profiles"}
+    return rec
 
 
 def test_cli_dispersion_long_wave_newtonian(capsys: pytest.CaptureFixture[str]) -> None:
+    from ngf_spectral.io.export import record_rows
+
     rec = _cli_json(capsys, "--theta", "25", "--H", "20", "--k", "0.01", "0.1")
-    assert rec["k"] == [0.01, 0.1] and len(rec["growth_rate"]) == 2 and len(rec["phase_speed"]) == 2
-    assert rec["error_estimate"] < 1e-8 and rec["N"] > 0
-    lw = _cli_json(capsys, "--theta", "25", "--H", "20", "--long-wave")
-    assert lw["c1_over_mean_velocity"] == pytest.approx(lw["kinematic_speed_over_mean_velocity"], rel=1e-8)
-    assert lw["unstable"] is (lw["c2"] > 0)
+    cols = rec["profiles"]
+    assert cols["k"] == [0.01, 0.1] and len(cols["growth_rate"]) == 2 and len(cols["phase_speed"]) == 2
+    assert rec["error_estimate"] == max(cols["error_estimate"]) < 1e-8 and rec["N"] > 0
+    rows = record_rows(rec)
+    assert [r["k"] for r in rows] == [0.01, 0.1] and rows[0]["theta_deg"] == 25.0 and rows[0]["N"] == rec["N"]
+    lw = record_rows(_cli_json(capsys, "--theta", "25", "--H", "20", "--long-wave"))
+    assert len(lw) == 1
+    lw0 = lw[0]
+    assert lw0["c1_over_mean_velocity"] == pytest.approx(lw0["kinematic_speed_over_mean_velocity"], rel=1e-8)
+    assert lw0["unstable"] is (lw0["c2"] > 0)
     # the phase speed tends to c1 as k -> 0: c(0.01) lies between c1 and c(0.1)
-    c1 = lw["c1_over_mean_velocity"] * lw["mean_velocity"]
-    assert rec["phase_speed"][1] < rec["phase_speed"][0] < c1
-    nw = _cli_json(capsys, "--newtonian", "--theta", "10", "30")
+    c1 = lw0["c1_over_mean_velocity"] * lw0["mean_velocity"]
+    assert cols["phase_speed"][1] < cols["phase_speed"][0] < c1
+    nw = _cli_json(capsys, "--newtonian", "--theta", "10", "30")["profiles"]
     assert nw["Re_c"] == pytest.approx([5 / 6 / math.tan(math.radians(t)) for t in (10, 30)], rel=1e-10)
     assert nw["c1_over_mean_velocity"] == pytest.approx([3.0, 3.0], rel=1e-10)
 
 
-def test_cli_threshold_local(capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_threshold_local(capsys: pytest.CaptureFixture[str], tmp_path: object) -> None:
+    from pathlib import Path
+
+    from ngf_spectral.cli.main import main
+
     rec = _cli_json(capsys, "--theta", "25", "--threshold", "--local", "--H-max", "60")
-    assert set(rec) >= {"theta_deg", "Fr_c", "Fr_c_cos", "H_c_over_d", "neutral_H_over_d"}
-    H_c = rec["H_c_over_d"][0]
-    assert rec["neutral_H_over_d"][0][-1] == pytest.approx(H_c)
+    cols = rec["profiles"]
+    assert set(cols) >= {"theta_deg", "Fr_c", "Fr_c_cos", "H_c_over_d", "neutral_H_over_d", "error_estimate"}
+    H_c = cols["H_c_over_d"][0]
+    assert cols["neutral_H_over_d"][0][-1] == pytest.approx(H_c)  # a list per angle (a list-valued column)
     assert not aw.long_wave(GLASS_BEADS, 25.0, 0.99 * H_c, local=True).unstable
     assert aw.long_wave(GLASS_BEADS, 25.0, 1.01 * H_c, local=True).unstable
+    # the CSV: the columns, with the inputs and the columns' units as # lines; the list as a JSON cell
+    path = Path(str(tmp_path)) / "th.csv"
+    assert main(["waves", "--theta", "25", "--threshold", "--local", "--H-max", "60", "--csv", str(path)]) == 0
+    capsys.readouterr()
+    lines = path.read_text().splitlines()
+    assert lines[0] == "theta_deg,hstop_over_d,H_c_over_d,Fr_c,Fr_c_cos,neutral_H_over_d,error_estimate"
+    assert "# unit.H_c_over_d: d" in lines and "# local: True" in lines
+    import csv
+    import json
+
+    row = next(csv.DictReader(line for line in lines if not line.startswith("#")))
+    assert json.loads(row["neutral_H_over_d"]) == cols["neutral_H_over_d"][0]
+    assert float(row["H_c_over_d"]) == H_c
 
 
 @pytest.mark.parametrize(("argv", "flag"), [
