@@ -414,9 +414,12 @@ def _continued_fold(rh: VelocityWeakeningRheology, theta: float, prev: Hysteresi
     try:
         family = _problem(canon, theta, prev.fold.H, z_top, surface, base).with_H
         H = prev.fold.H
-        # the previous fold's own mesh (the constructed branch re-meshes near the fold)
-        m = prev.fold.mesh.with_problem(family(H))
-        fold = locate_fold(family, m, prev.fold.u / c, H, prev.fold.v)
+        # the previous fold's own layout (the constructed branch re-meshes near the fold) at the
+        # degree it was solved on before locate_fold's 1.5x check: starting from the checked
+        # (fine) mesh itself compounded 1.5x per angle (5526 unknowns and 15 GB by the 12th angle)
+        prev_mesh = prev.fold.mesh
+        m = prev_mesh.refined(1.0 / 1.5).with_problem(family(H))
+        fold = locate_fold(family, m, prev_mesh.transfer(prev.fold.u / c, m), H, prev_mesh.transfer(prev.fold.v, m))
     except (ConvergenceError, ValueError):
         return None
     if not (fold.converged and 0.0 < fold.H < Hs):
