@@ -433,8 +433,10 @@ def test_csv_to_a_full_disk_file_is_a_one_line_error(tmp_path: Path, capsys: pyt
 def test_ctrl_c_during_a_process_sweep_stops_at_once() -> None:
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     thetas = [str(t) for t in range(22, 30)]
-    args = ["sweep", "--theta", *thetas, "--H", "300", "400", "500", "600", "700", "800", "--executor", "process",
-            "--workers", "2", "--quiet"]
+    # 8 x 40 points: long enough (~10 s quiet) that the interrupt lands with points in flight, not
+    # while a sweep that already finished is exiting (48 points took under a second after issue 23)
+    heights = [str(h) for h in range(300, 4300, 100)]
+    args = ["sweep", "--theta", *thetas, "--H", *heights, "--executor", "process", "--workers", "2", "--quiet"]
     proc = subprocess.Popen([sys.executable, "-m", "ngf_spectral", *args], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     # Interrupt once the pool's workers exist (imports done, points in flight): a fixed sleep
@@ -446,7 +448,7 @@ def test_ctrl_c_during_a_process_sweep_stops_at_once() -> None:
             time.sleep(4.0)
             break
         if children.read_text().split():
-            time.sleep(0.5)
+            time.sleep(1.0)
             break
         time.sleep(0.05)
     if proc.poll() is not None:
