@@ -67,8 +67,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 DESCRIPTION = ("The main job: regenerate every figure of the paper that the toolkit reproduces (Fig. 2b, "
-                "4b, 5a-c) and nine more (phase diagram, branch stability, spectral convergence, transients, "
-                "asymptotics, the flow rule's error, three of hysteresis) as PNG and PDF, then print the headline "
+                "4b, 5a-c) and twelve more (phase diagram, branch stability, spectral convergence, transients, "
+                "asymptotics, the flow rule's error, three of hysteresis, the well-posedness of simple shear, "
+                "two of surface waves) as PNG and PDF, then print the headline "
                 "numbers: H_stop at the paper's "
                 "angles (Eq. 11 against Eq. 14), theta_stop at given H, Fr at the Fig. 4b heights, the "
                 "Froude-collapse metrics of Fig. 5, the dynamics checks and the closed-form flow rule's error. "
