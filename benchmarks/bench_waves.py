@@ -42,7 +42,10 @@ def main() -> int:
         sla.lu_factor(A)
     t_lu = (time.perf_counter() - t) / 10
     lw = aw.long_wave(GLASS_BEADS, 25.0, 20.0)
-    ok = float(np.max(d.error_estimate)) < 1e-8 and abs(d.phase_speed[0] - lw.c1) / lw.c1 < 1e-2
+    # the phase speed tends to c1 like k^2 (measured -2.5e-4 relative at k = 1e-4/d, -4.9e-2 at the
+    # curve's first k = 5e-3/d, where c2 k / c1 is already O(1)): check the limit at k = 1e-4/d
+    tiny = aw.dispersion(GLASS_BEADS, 25.0, 20.0, [1e-4], wave_base_state=wb)
+    ok = float(np.max(d.error_estimate)) < 1e-8 and abs(tiny.phase_speed[0] - lw.c1) / lw.c1 < 1e-3
     print(f"dispersion, 100 k, N = {d.N} (matrix {A.shape[0]}): {t_disp:.3f} s; "
           f"floor: one dense QZ {t_eig:.3f} s, one complex LU {t_lu * 1e3:.2f} ms; "
           f"largest error estimate {np.max(d.error_estimate):.1e}; {'ok' if ok else 'FAILED'}")
