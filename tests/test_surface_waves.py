@@ -423,3 +423,15 @@ def test_property_c1_is_the_kinematic_speed(theta: float, R: float, name: str) -
 def test_property_local_five_halves(theta: float, H: float) -> None:
     lw = aw.long_wave(GLASS_BEADS, theta, H, local=True, z_top=0.0)
     assert abs(lw.c1 / lw.mean_velocity - 2.5) < 1e-10
+
+
+def test_long_wave_is_converged_only_when_its_two_grids_agree_to_the_tolerance() -> None:
+    import dataclasses
+
+    from ngf_spectral.analysis import surface_waves as aw
+    from ngf_spectral.model.rheology import GLASS_BEADS
+
+    lw = aw.long_wave(GLASS_BEADS, 25.0, 20.0)
+    assert lw.converged and lw.error_estimate <= aw.WAVE_TOL
+    worse = dataclasses.replace(lw, error_estimate=2 * aw.WAVE_TOL)  # the report is derived again
+    assert not worse.converged and "not converged" in worse.message

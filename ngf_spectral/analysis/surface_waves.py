@@ -154,8 +154,13 @@ class LongWave(Result):
 
 
     def _derive_report(self) -> dict[str, Any]:
-        return {"converged": True, "message": (f"c1 = {self.c1 / self.mean_velocity:.10g} U_mean (kinematic {self.kinematic_speed / self.mean_velocity:.10g}), "
-                f"c2 = {self.c2:.6g}: long waves {'grow' if self.unstable else 'decay'}; N = {self.N}")}
+        # resolved means the two grids agree to WAVE_TOL (it said converged whatever they gave:
+        # consistent rheology, z_top = 0, 25 deg, H = 10 d had an estimate of 1.1e-6)
+        ok = bool(self.error_estimate <= WAVE_TOL)
+        shortfall = "" if ok else (f"; not converged: c1, c2 change by {self.error_estimate:.1e} between the two "
+                                   f"grids (> {WAVE_TOL:g})")
+        return {"converged": ok, "message": (f"c1 = {self.c1 / self.mean_velocity:.10g} U_mean (kinematic {self.kinematic_speed / self.mean_velocity:.10g}), "
+                f"c2 = {self.c2:.6g}: long waves {'grow' if self.unstable else 'decay'}; N = {self.N}{shortfall}")}
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
         scalars = {"c1": self.c1, "c2": self.c2, "c1_over_mean_velocity": self.c1 / self.mean_velocity,

@@ -19,6 +19,7 @@ from ngf_spectral.cli.common import (
     record,
     rheology_from_args,
 )
+from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import parse_bc
 
 
@@ -174,6 +175,9 @@ def run(args: argparse.Namespace) -> int:
               + (f"; unstable for 0 < k < {row['cutoff_k']:.6g}/d, fastest k = {row['most_unstable_k']:.6g}/d"
                  if "cutoff_k" in row else "")
               + (f" (f = {row['most_unstable_frequency_hz']:.4g} Hz)" if "most_unstable_frequency_hz" in row else ""))
+        if not lw.converged:  # shown (its record says converged = false), but not an answer: status 2
+            raise ConvergenceError(f"--long-wave at --theta {theta:g} --H {args.H:g}: c1, c2 change by "
+                                   f"{lw.error_estimate:.1e} between the two grids, above {aw.WAVE_TOL:g}")
         return 0
     for kv in args.k:
         if not (math.isfinite(kv) and kv >= 0):
