@@ -68,7 +68,7 @@ from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
 from ngf_spectral.results import Result, relative_error
 from ngf_spectral.solvers.bvp import froude_number
 from ngf_spectral.solvers.eigen import leading_static_eigenvalue, spectrum
-from ngf_spectral.solvers.fold import BranchTrace, FoldPoint, locate_fold
+from ngf_spectral.solvers.fold import FOLD_CHECK_REFINEMENT, BranchTrace, FoldPoint, locate_fold
 from ngf_spectral.spectral.collocation import Mesh
 
 __all__ = ["NormalForm", "HysteresisPoint", "HysteresisCurves", "normal_form", "hstart", "hstop_fold",
@@ -415,10 +415,10 @@ def _continued_fold(rh: VelocityWeakeningRheology, theta: float, prev: Hysteresi
         family = _problem(canon, theta, prev.fold.H, z_top, surface, base).with_H
         H = prev.fold.H
         # the previous fold's own layout (the constructed branch re-meshes near the fold) at the
-        # degree it was solved on before locate_fold's 1.5x check: starting from the checked
+        # degree it was solved on before locate_fold's check refinement: starting from the checked
         # (fine) mesh itself compounded 1.5x per angle (5526 unknowns and 15 GB by the 12th angle)
         prev_mesh = prev.fold.mesh
-        m = prev_mesh.refined(1.0 / 1.5).with_problem(family(H))
+        m = prev_mesh.refined(1.0 / FOLD_CHECK_REFINEMENT).with_problem(family(H))
         fold = locate_fold(family, m, prev_mesh.transfer(prev.fold.u / c, m), H, prev_mesh.transfer(prev.fold.v, m))
     except (ConvergenceError, ValueError):
         return None

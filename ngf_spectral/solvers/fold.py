@@ -55,7 +55,12 @@ from ngf_spectral.spectral.collocation import Mesh
 #: :func:`trace_branch`, :class:`BranchTrace`, :class:`TracePoint` and :func:`leading_eigenvalue`
 #: live in :mod:`ngf_spectral.solvers.continuation` and :mod:`ngf_spectral.solvers.eigen`; they
 #: are re-exported here under the names they always had.
-__all__ = ["FoldPoint", "BranchTrace", "TracePoint", "locate_fold", "trace_branch", "leading_eigenvalue"]
+__all__ = ["FoldPoint", "BranchTrace", "TracePoint", "locate_fold", "trace_branch", "leading_eigenvalue",
+           "FOLD_CHECK_REFINEMENT"]
+
+#: :func:`locate_fold` solves on the given mesh, then again on one with the degrees times this
+#: factor; the returned ``FoldPoint.mesh`` is that finer (check) mesh.
+FOLD_CHECK_REFINEMENT = 1.5
 
 _EPS = float(np.finfo(float).eps)
 Family = Callable[[float], FluidityProblem]
@@ -221,7 +226,7 @@ def locate_fold(family: Family, mesh: Mesh, u0: np.ndarray, H0: float, v0: np.nd
     if float(np.max(np.abs(mesh.split(u)[0]))) < 1e-8 * float(np.max(np.abs(mesh.split(u0)[0]))):
         raise ConvergenceError(f"fold Newton slid to the branch point g = 0 at H = {H:.6g}", H=H, N=mesh.N,
                                suggestion="start on the branch nearer the fold")
-    fine = mesh.refined(1.5)
+    fine = mesh.refined(FOLD_CHECK_REFINEMENT)
     uf = mesh.transfer(u, fine)
     vf = mesh.transfer(v, fine)
     u2, v2, H2, it2, res2, ok2 = _extended_newton(family, fine, uf, vf, H, tol, max_iter)
