@@ -23,7 +23,7 @@ eigenvalues that drift between them (spurious) are not reported.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -32,10 +32,11 @@ from scipy.optimize import brentq
 from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
 from ngf_spectral.analysis.incline import solve_incline
+from ngf_spectral.analysis.spec import Z_TOP_DEFAULT, Incline
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import RobinBC
-from ngf_spectral.model.rheology import Material, Rheology, resolve_rheology
-from ngf_spectral.results import Result, relative_error
+from ngf_spectral.model.rheology import Material, Rheology
+from ngf_spectral.results import Result, dataclass_parts, relative_error
 from ngf_spectral.solvers.surface_waves import (
     Pencil,
     WaveBase,
@@ -58,19 +59,37 @@ T0_DEFAULT = 1.0
 WAVE_TOL = 1e-6
 
 
+InclineLike = Material | Rheology | Incline
+
+
+def wave_incline(material: InclineLike | None, rheology: str | Rheology | None = None, *,
+                 z_top: float = Z_TOP_DEFAULT, surface: str | RobinBC = "neumann",
+                 base: str | RobinBC = "dirichlet") -> Incline:
+    """The :class:`~ngf_spectral.analysis.spec.Incline` of a wave question's first arguments: an
+    Incline as it is, or one built from the loose ``(material | rheology, rheology=, z_top,
+    surface, base)`` (:meth:`Incline.build <ngf_spectral.analysis.spec.Incline.build>`, the rule
+    of :func:`~ngf_spectral.analysis.incline.solve_incline`; ``None`` is ``GLASS_BEADS``)."""
+    return Incline.build(material, rheology, z_top=z_top, surface=surface, base=base)
+
+
 def wave_base(
-    material: Material | Rheology,
+    material: InclineLike,
     theta_deg: float,
     H_over_d: float,
     *,
     rheology: str | Rheology | None = None,
-    z_top: float = 0.5,
+    z_top: float = Z_TOP_DEFAULT,
     surface: str | RobinBC = "neumann",
     base: str | RobinBC = "dirichlet",
     local: bool = False,
     tol: float = 1e-10,
 ) -> WaveBase:
     """The base state of the wave problem: the toolkit's steady flow, or the local law's Bagnold flow.
+
+    ``material`` is an :class:`~ngf_spectral.analysis.spec.Incline` (rheology, ``z_top`` and
+    BCs in one value; give none of ``rheology``, ``z_top``, ``surface``, ``base`` then) or the
+    loose arguments of :func:`~ngf_spectral.analysis.incline.solve_incline`, which build one.
+    ``local=True`` uses the incline's rheology and ``z_top`` (its BCs do not enter).
 
     Raises
     ------
@@ -79,7 +98,8 @@ def wave_base(
         rest, there is no flow to destabilise).  ``z_top = 0`` is the exact surface (NGF: the
         surface-following unknowns of :func:`~ngf_spectral.solvers.surface_waves.assemble`).
     """
-    rh = resolve_rheology(material, rheology)
+    incline = wave_incline(material, rheology, z_top=z_top, surface=surface, base=base)
+    rh = incline.rheology
     theta = check.angle_deg("theta_deg", theta_deg)
     H = check.in_range("H_over_d", H_over_d, *check.H_OVER_D_RANGE)
     lo, hi = rh.theta_range_deg
@@ -87,9 +107,8 @@ def wave_base(
         raise ValueError(f"theta_deg = {theta!r} is outside the flowing range ({lo:.6g}, {hi:.6g}) deg of the "
                          f"{rh.name} rheology")
     if local:
-        return local_base(rh, theta, H, z_top=check.in_range("z_top", z_top, 0.0, check.Z_TOP_MAX))
-    zt = check.in_range("z_top", z_top, 0.0, check.Z_TOP_MAX)
-    flow = solve_incline(rh, theta, H, z_top=zt, surface=surface, base=base, tol=tol)
+        return local_base(rh, theta, H, z_top=incline.z_top)
+    flow = solve_incline(incline, theta, H, tol=tol)
     if not flow.flowing or flow.state is None:
         raise ValueError(f"H_over_d = {H!r} is at or below H_stop = {flow.hstop_over_d:.6g} at theta_deg = "
                          f"{theta!r}: the layer is at rest, there is no flow whose waves could grow")
@@ -115,6 +134,14 @@ def _check_t0(t0: float, kind: str) -> float:
     if kind != "ngf":
         return 0.0
     return check.in_range("t0", t0, 0.0, 1e6)
+
+
+def _question(base: dict[str, Any] | None, incline: Incline | None, **settings: Any) -> dict[str, Any]:
+    """A wave result's record parameters: its base state's description, the settings that define
+    it (``t0``, ``local``, ...) and, when it was asked of an incline, :meth:`Incline.describe`
+    (rheology, material, constants, ``z_top``, BCs): with those
+    :func:`~ngf_spectral.io.recompute.recompute` asks the question again."""
+    return {**(base or {}), **settings, **(incline.describe() if incline is not None else {})}
 
 
 # -- the long-wave expansion ------------------------------------------------------------------
@@ -151,7 +178,8 @@ class LongWave(Result):
     Fr_cos: float
     t0: float
     version: str = __version__
-
+    local: bool = False
+    incline: Incline | None = field(default=None, repr=False)
 
     def _derive_report(self) -> dict[str, Any]:
         # resolved means the two grids agree to WAVE_TOL (it said converged whatever they gave:
@@ -168,7 +196,7 @@ class LongWave(Result):
                    "kinematic_error": self.kinematic_error, "unstable": self.unstable, "Fr": self.Fr,
                    "Fr_cos": self.Fr_cos, "mean_velocity": self.mean_velocity, "N": self.N,
                    "error_estimate": self.error_estimate}
-        return {**dict(self.base), "t0": self.t0}, scalars, {}
+        return _question(dict(self.base), self.incline, t0=self.t0, local=self.local), scalars, {}
 
 
 def kinematic_speed(base: WaveBase, flux: Any = None) -> float:
@@ -184,7 +212,8 @@ def kinematic_speed(base: WaveBase, flux: Any = None) -> float:
     return (q[0] - 8.0 * q[1] + 8.0 * q[2] - q[3]) / (12.0 * e)
 
 
-def _long_wave_of(base: WaveBase, t0: float, inertia: float | None, flux: Any) -> LongWave:
+def _long_wave_of(base: WaveBase, t0: float, inertia: float | None, flux: Any, incline: Incline | None = None,
+                  local: bool = False) -> LongWave:
     p1, p2 = _pencils(base, t0, inertia)
     (l1a, l2a, _), (l1b, l2b, _) = long_wave_pencil(p1), long_wave_pencil(p2)
     c1, c2 = float((1j * l1b).real), float(l2b.real)
@@ -194,25 +223,24 @@ def _long_wave_of(base: WaveBase, t0: float, inertia: float | None, flux: Any) -
     c = math.cos(math.radians(base.theta_deg))
     return LongWave(base=base.describe(), c1=c1, c2=c2, mean_velocity=ub, kinematic_speed=kin,
                     kinematic_error=abs(c1 - kin) / abs(kin), unstable=c2 > 0, Fr=ub / math.sqrt(base.H),
-                    Fr_cos=ub / math.sqrt(base.H * c), N=p2.N, error_estimate=err, t0=t0)
+                    Fr_cos=ub / math.sqrt(base.H * c), N=p2.N, error_estimate=err, t0=t0, local=local,
+                    incline=incline)
 
 
-def _steady_flux(material: Material | Rheology, rheology: str | Rheology | None, theta: float, z_top: float,
-                 surface: str | RobinBC, base: str | RobinBC) -> Any:
+def _steady_flux(incline: Incline, theta: float) -> Any:
     def flux(H: float) -> float:
-        f = solve_incline(resolve_rheology(material, rheology), theta, H, z_top=z_top, surface=surface, base=base,
-                          tol=1e-12)
+        f = solve_incline(incline, theta, H, tol=1e-12)
         return f.Fr * H ** 1.5  # U_mean H = Fr sqrt(H) H (Eq. 20)
     return flux
 
 
 def long_wave(
-    material: Material | Rheology,
+    material: InclineLike,
     theta_deg: float,
     H_over_d: float,
     *,
     rheology: str | Rheology | None = None,
-    z_top: float = 0.5,
+    z_top: float = Z_TOP_DEFAULT,
     surface: str | RobinBC = "neumann",
     base: str | RobinBC = "dirichlet",
     t0: float = T0_DEFAULT,
@@ -220,13 +248,15 @@ def long_wave(
 ) -> LongWave:
     """The long-wave coefficients ``c1, c2`` at ``(theta, H)`` (module docstring).
 
-    ``t0 = 0`` is the slaved limit (the fluidity follows the flow instantly).
+    ``material``: an :class:`~ngf_spectral.analysis.spec.Incline`, or the loose arguments that
+    build one (:func:`wave_base`).  ``t0 = 0`` is the slaved limit (the fluidity follows the
+    flow instantly).  The result carries the incline, ``t0`` and ``local``: its record recomputes.
     """
-    wb = wave_base(material, theta_deg, H_over_d, rheology=rheology, z_top=z_top, surface=surface, base=base,
-                   local=local)
+    incline = wave_incline(material, rheology, z_top=z_top, surface=surface, base=base)
+    wb = wave_base(incline, theta_deg, H_over_d, local=local)
     T0 = _check_t0(t0, wb.kind)
-    flux = None if local else _steady_flux(material, rheology, wb.theta_deg, wb.z_top, surface, base)
-    return _long_wave_of(wb, T0, None, flux)
+    flux = None if local else _steady_flux(incline, wb.theta_deg)
+    return _long_wave_of(wb, T0, None, flux, incline, local)
 
 
 # -- the dispersion relation --------------------------------------------------------------------
@@ -263,6 +293,9 @@ class Dispersion(Result):
     t0: float
     tol: float = WAVE_TOL
     version: str = __version__
+    local: bool = False
+    inertia: float | None = None
+    incline: Incline | None = field(default=None, repr=False)
 
     def _derive_report(self) -> dict[str, Any]:
         worst = float(np.max(self.error_estimate))
@@ -276,7 +309,10 @@ class Dispersion(Result):
                    "error_estimates": self.error_estimate.tolist()}
         cols = {"k": self.k, "growth_rate": self.growth_rate, "phase_speed": self.phase_speed,
                 "growth_rate_errors": self.growth_rate_errors}
-        return {**dict(self.base), "t0": self.t0}, scalars, cols
+        settings: dict[str, Any] = {"t0": self.t0, "local": self.local}
+        if self.inertia is not None:
+            settings["inertia"] = self.inertia
+        return _question(dict(self.base), self.incline, **settings), scalars, cols
 
 
 def _continuation_path(ks: np.ndarray, H: float) -> np.ndarray:
@@ -312,13 +348,13 @@ def _track(pencil: Pencil, base: WaveBase, path: np.ndarray, lam1: complex, lam2
 
 
 def dispersion(
-    material: Material | Rheology,
+    material: InclineLike | None,
     theta_deg: float,
     H_over_d: float,
     k: Any,
     *,
     rheology: str | Rheology | None = None,
-    z_top: float = 0.5,
+    z_top: float = Z_TOP_DEFAULT,
     surface: str | RobinBC = "neumann",
     base: str | RobinBC = "dirichlet",
     t0: float = T0_DEFAULT,
@@ -326,13 +362,25 @@ def dispersion(
     wave_base_state: WaveBase | None = None,
     inertia: float | None = None,
 ) -> Dispersion:
-    """The dispersion relation of the surface mode at wavenumbers ``k`` (1/d, >= 0)."""
+    """The dispersion relation of the surface mode at wavenumbers ``k`` (1/d, >= 0).
+
+    ``material``: an :class:`~ngf_spectral.analysis.spec.Incline`, or the loose arguments that
+    build one (:func:`wave_base`).  ``wave_base_state`` (a base state solved already) replaces
+    the steady solve and ``material`` is not used: the result then records that base state
+    only, and its record cannot be recomputed (nothing checks that an incline given with it
+    is the one the state was solved on).  Otherwise the result carries the incline, ``t0``,
+    ``local`` and ``inertia``: its record recomputes.
+    """
     ks = np.atleast_1d(check.real_array("k", k))
     if ks.ndim != 1 or ks.size == 0 or np.any(ks < 0):
         bad = ks[ks < 0][0] if np.any(ks < 0) else ks
         raise ValueError(f"k = {check.show(bad)} is outside the valid range [0, inf) (wavenumbers in 1/d)")
-    wb = wave_base_state if wave_base_state is not None else wave_base(
-        material, theta_deg, H_over_d, rheology=rheology, z_top=z_top, surface=surface, base=base, local=local)
+    incline: Incline | None = None
+    if wave_base_state is not None:
+        wb = wave_base_state
+    else:
+        incline = wave_incline(material, rheology, z_top=z_top, surface=surface, base=base)
+        wb = wave_base(incline, theta_deg, H_over_d, local=local)
     T0 = _check_t0(t0, wb.kind)
     p1, p2 = _pencils(wb, T0, inertia)
     path = _continuation_path(ks, wb.H)
@@ -353,7 +401,7 @@ def dispersion(
         speed = np.where(ks == 0, c1, speed)
     return Dispersion(base=wb.describe(), k=ks, growth_rate=lam_f.real, phase_speed=speed,
                       growth_rate_errors=err_abs, error_estimate=np.asarray(rel, dtype=float), N=p2.N,
-                      eigenfunctions=funcs, t0=T0)
+                      eigenfunctions=funcs, t0=T0, local=wb.kind == "local", inertia=inertia, incline=incline)
 
 
 def _eigenfunctions(pencil: Pencil, base: WaveBase, ks: np.ndarray, vecs: list[np.ndarray]) -> dict[str, np.ndarray]:
@@ -527,7 +575,9 @@ class WaveThreshold(Result):
     local: bool
     t0: float
     version: str = __version__
-
+    H_min: float = 1.0
+    scan_points: int = 14
+    incline: Incline | None = field(default=None, repr=False)
 
     def _derive_report(self) -> dict[str, Any]:
         return {"converged": True, "message": (f"long-wave threshold at {self.theta_deg.size} angles ({'local mu(I)' if self.local else 'NGF'}, "
@@ -538,24 +588,23 @@ class WaveThreshold(Result):
                    "neutral_H_over_d": [v.tolist() for v in self.neutral_H_over_d]}
         cols = {"theta_deg": self.theta_deg, "hstop_over_d": self.hstop_over_d, "H_c_over_d": self.H_c_over_d,
                 "Fr_c": self.Fr_c, "Fr_c_cos": self.Fr_c_cos}
-        return {"H_max": self.H_max, "local": self.local, "t0": self.t0}, scalars, cols
+        return _question(None, self.incline, H_max=self.H_max, local=self.local, t0=self.t0, H_min=self.H_min,
+                         scan_points=self.scan_points), scalars, cols
 
 
-def _c2_at(material: Material | Rheology, rheology: str | Rheology | None, theta: float, H: float, z_top: float,
-           surface: str | RobinBC, base: str | RobinBC, local: bool, t0: float, fine: bool
-           ) -> tuple[float, WaveBase]:
-    wb = wave_base(material, theta, H, rheology=rheology, z_top=z_top, surface=surface, base=base, local=local)
+def _c2_at(incline: Incline, theta: float, H: float, local: bool, t0: float, fine: bool) -> tuple[float, WaveBase]:
+    wb = wave_base(incline, theta, H, local=local)
     grid = wb.grid if fine else _coarse_grid(wb)
     l1, l2, _ = long_wave_pencil(Pencil(wb, grid, t0=t0))
     return float(l2.real), wb
 
 
 def wave_threshold(
-    material: Material | Rheology,
+    material: InclineLike,
     theta_deg: Any,
     *,
     rheology: str | Rheology | None = None,
-    z_top: float = 0.5,
+    z_top: float = Z_TOP_DEFAULT,
     surface: str | RobinBC = "neumann",
     base: str | RobinBC = "dirichlet",
     t0: float = T0_DEFAULT,
@@ -569,13 +618,16 @@ def wave_threshold(
     The scan is geometric in ``H - H_low`` (``H_low = H_stop`` for NGF, ``H_min`` for the local
     law), so it resolves the onset region as well as tall layers.  A neutral thickness
     between two scan points of the same sign (an unstable band narrower than the scan) is
-    missed: ``scan_points`` sets that resolution.
+    missed: ``scan_points`` sets that resolution.  ``material``: an
+    :class:`~ngf_spectral.analysis.spec.Incline`, or the loose arguments that build one
+    (:func:`wave_base`); the result carries it with ``t0``, ``local`` and the scan's settings.
     """
     thetas = np.atleast_1d(check.real_array("theta_deg", theta_deg))
     H_max = check.in_range("H_max", H_max, *check.H_OVER_D_RANGE)
     H_min = check.in_range("H_min", H_min, *check.H_OVER_D_RANGE)
     scan_points = check.integer("scan_points", scan_points, 4, 200)
-    rh = resolve_rheology(material, rheology)
+    incline = wave_incline(material, rheology, z_top=z_top, surface=surface, base=base)
+    rh = incline.rheology
     T0 = 0.0 if local else check.in_range("t0", t0, 0.0, 1e6)
     out_hs, out_Hc, out_Fr, out_Frc, out_err, neutral = [], [], [], [], [], []
     N = 0
@@ -591,7 +643,7 @@ def wave_threshold(
             Hs = np.concatenate([[lo_H], Hs])
 
         def c2(H: float, fine: bool = True, th: float = th) -> float:
-            return _c2_at(rh, None, th, H, z_top, surface, base, local, T0, fine)[0]
+            return _c2_at(incline, th, H, local, T0, fine)[0]
 
         vals = np.array([c2(float(H), False) for H in Hs])
         roots, errs = [], []
@@ -616,7 +668,7 @@ def wave_threshold(
         if vals[-1] > 0:
             H_c = roots[-1] if roots else float(Hs[0])
             e = errs[-1] if roots else 0.0
-            _, wb = _c2_at(rh, None, th, H_c, z_top, surface, base, local, T0, True) if H_c > lo_H else (0.0, None)
+            _, wb = _c2_at(incline, th, H_c, local, T0, True) if H_c > lo_H else (0.0, None)
             ub = wb.mean_velocity() if wb is not None else 0.0
             N = max(N, int(wb.grid.N) if wb is not None else 0)
             out_Hc.append(H_c)
@@ -631,7 +683,8 @@ def wave_threshold(
         out_hs.append(hs)
     return WaveThreshold(theta_deg=thetas, hstop_over_d=np.array(out_hs), H_c_over_d=np.array(out_Hc),
                          Fr_c=np.array(out_Fr), Fr_c_cos=np.array(out_Frc), neutral_H_over_d=tuple(neutral),
-                         error_estimate=np.array(out_err), N=N, H_max=H_max, local=local, t0=T0)
+                         error_estimate=np.array(out_err), N=N, H_max=H_max, local=local, t0=T0, H_min=H_min,
+                         scan_points=scan_points, incline=incline)
 
 
 # -- figure data ---------------------------------------------------------------------------------
@@ -665,20 +718,23 @@ class WaveDiagram(Result):
         return {"converged": True, "message": f"wave thresholds at {self.theta_deg.size} angles for t0 = {self.t0_values} and the local law"}
 
 
-def wave_diagram(material: Material | Rheology = None, theta_deg: Any = None, *,  # type: ignore[assignment]
+def wave_diagram(material: InclineLike | None = None, theta_deg: Any = None, *,
                  t0_values: tuple[float, ...] = (T0_DEFAULT, 0.0, 5.0), H_max: float = 120.0,
                  scan_points: int = 8) -> WaveDiagram:
-    """The stability diagram's data: H_stop(theta) and, per t0 and for the local law, the thresholds."""
-    from ngf_spectral.model.rheology import GLASS_BEADS
+    """The stability diagram's data: H_stop(theta) and, per t0 and for the local law, the thresholds.
 
-    rh = resolve_rheology(GLASS_BEADS if material is None else material, None)
+    ``material``: an :class:`~ngf_spectral.analysis.spec.Incline`, a material or a rheology
+    (default ``GLASS_BEADS``, Jop's law, the paper's ``z_top`` and BCs).
+    """
+    incline = wave_incline(material)
+    rh = incline.rheology
     lo, hi = rh.theta_range_deg
     thetas = np.linspace(lo + 1.6, hi - 3.0, 5) if theta_deg is None else np.atleast_1d(
         check.real_array("theta_deg", theta_deg))
     ths = np.linspace(lo + 0.05, hi - 0.05, 120)
     hs = np.array([float(rh.hstop(t)) for t in ths])
-    res = [wave_threshold(rh, thetas, t0=t0, H_max=H_max, scan_points=scan_points) for t0 in t0_values]
-    res.append(wave_threshold(rh, thetas, local=True, H_max=H_max, scan_points=scan_points))
+    res = [wave_threshold(incline, thetas, t0=t0, H_max=H_max, scan_points=scan_points) for t0 in t0_values]
+    res.append(wave_threshold(incline, thetas, local=True, H_max=H_max, scan_points=scan_points))
     errs = [float(np.nanmax(r.error_estimate, initial=0.0)) for r in res]
     return WaveDiagram(theta_deg=thetas, hstop_theta_deg=ths, hstop_over_d=hs, t0_values=tuple(t0_values),
                        thresholds=tuple(res), H_max=H_max, N=max(r.N for r in res), error_estimate=max(errs))
@@ -704,21 +760,23 @@ class WaveDispersionSet(Result):
         return {"converged": True, "message": f"dispersion relations at theta = {self.theta_deg:g} deg, H/H_stop = {self.R.tolist()}"}
 
 
-def wave_dispersion_set(material: Material | Rheology = None, theta_deg: float = 25.0,  # type: ignore[assignment]
+def wave_dispersion_set(material: InclineLike | None = None, theta_deg: float = 25.0,
                         R: Any = (1.1, 4.0, 12.0, 30.0), *, t0: float = T0_DEFAULT, points: int = 40
                         ) -> WaveDispersionSet:
-    """The dispersion figure's data: growth rate against ``k H`` in ``[0.01, 3]`` at each ``H/H_stop``."""
-    from ngf_spectral.model.rheology import GLASS_BEADS
+    """The dispersion figure's data: growth rate against ``k H`` in ``[0.01, 3]`` at each ``H/H_stop``.
 
-    rh = resolve_rheology(GLASS_BEADS if material is None else material, None)
+    ``material`` as for :func:`wave_diagram`.
+    """
+    incline = wave_incline(material)
+    rh = incline.rheology
     Rs = np.atleast_1d(check.real_array("R", R))
     hs = float(rh.hstop(theta_deg))
     ngf, loc = [], []
     for r in Rs:
         H = float(r) * hs
         ks = np.geomspace(0.01, 3.0, points) / H
-        ngf.append(dispersion(rh, theta_deg, H, ks, t0=t0))
-        loc.append(dispersion(rh, theta_deg, H, ks, local=True))
+        ngf.append(dispersion(incline, theta_deg, H, ks, t0=t0))
+        loc.append(dispersion(incline, theta_deg, H, ks, local=True))
     allres = ngf + loc
     return WaveDispersionSet(theta_deg=float(theta_deg), R=Rs, hstop_over_d=hs, ngf=tuple(ngf), local=tuple(loc),
                              N=max(d.N for d in allres), t0=t0,
@@ -754,6 +812,9 @@ class UnstableBand(Result):
     phase_speed: float
     t0: float
     version: str = __version__
+    local: bool = False
+    points: int = 48
+    incline: Incline | None = field(default=None, repr=False)
 
     def _derive_report(self) -> dict[str, Any]:
         text = (f"unstable for 0 < k < {self.cutoff_k:.6g}/d, fastest at k = {self.most_unstable_k:.6g}/d "
@@ -764,25 +825,39 @@ class UnstableBand(Result):
         """``k c / (2 pi)`` at the most unstable ``k``, in 1/s for ``d`` in m and ``G`` in m/s^2."""
         return self.most_unstable_k * self.phase_speed / (2 * math.pi) * math.sqrt(G / d)
 
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        """The base state, ``t0``, ``local``, ``points`` and the incline; the band's scalars."""
+        _, scalars, cols = dataclass_parts(self)
+        for setting in ("local", "points"):  # inputs: under parameters
+            scalars.pop(setting, None)
+        return _question(dict(self.base), self.incline, t0=self.t0, local=self.local, points=self.points), \
+            scalars, cols
 
-def unstable_band(material: Material | Rheology, theta_deg: float, H_over_d: float, *,
-                  rheology: str | Rheology | None = None, z_top: float = 0.5, surface: str | RobinBC = "neumann",
-                  base: str | RobinBC = "dirichlet", t0: float = T0_DEFAULT, local: bool = False,
-                  points: int = 48) -> UnstableBand:
-    """Cut-off and most unstable wavenumber of the surface mode (``k H`` scanned in [1e-3, 10])."""
+
+def unstable_band(material: InclineLike, theta_deg: float, H_over_d: float, *,
+                  rheology: str | Rheology | None = None, z_top: float = Z_TOP_DEFAULT,
+                  surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet", t0: float = T0_DEFAULT,
+                  local: bool = False, points: int = 48) -> UnstableBand:
+    """Cut-off and most unstable wavenumber of the surface mode (``k H`` scanned in [1e-3, 10]).
+
+    ``material``: an :class:`~ngf_spectral.analysis.spec.Incline`, or the loose arguments that
+    build one (:func:`wave_base`); the result carries it with ``t0``, ``local`` and ``points``.
+    """
     from scipy.optimize import minimize_scalar
 
-    wb = wave_base(material, theta_deg, H_over_d, rheology=rheology, z_top=z_top, surface=surface, base=base,
-                   local=local)
+    incline = wave_incline(material, rheology, z_top=z_top, surface=surface, base=base)
+    wb = wave_base(incline, theta_deg, H_over_d, local=local)
     T0 = _check_t0(t0, wb.kind)
-    ks = np.geomspace(1e-3, 10.0, check.integer("points", points, 8, 1000)) / wb.H
+    points = check.integer("points", points, 8, 1000)
+    ks = np.geomspace(1e-3, 10.0, points) / wb.H
     d = dispersion(None, theta_deg, H_over_d, ks, wave_base_state=wb, t0=T0)  # type: ignore[arg-type]
     rate = np.asarray(d.growth_rate)
     pos = np.flatnonzero(rate > 0)
     if pos.size == 0:
         return UnstableBand(base=wb.describe(), unstable=False, cutoff_k=0.0, most_unstable_k=0.0,
                             max_growth_rate=0.0, phase_speed=0.0, t0=T0, N=d.N,
-                            error_estimate=float(np.max(d.error_estimate)))
+                            error_estimate=float(np.max(d.error_estimate)), local=local, points=points,
+                            incline=incline)
     fine = _pencils(wb, T0, None)[1]
     lam_of = dict(zip(ks.tolist(), (rate - 1j * ks * np.asarray(d.phase_speed)).tolist(), strict=True))
 
@@ -804,4 +879,5 @@ def unstable_band(material: Material | Rheology, theta_deg: float, H_over_d: flo
     lm = lam(k_max, near)
     return UnstableBand(base=wb.describe(), unstable=True, cutoff_k=float(cutoff), most_unstable_k=k_max,
                         max_growth_rate=float(lm.real), phase_speed=float(-lm.imag / k_max), t0=T0, N=d.N,
-                        error_estimate=float(np.max(d.error_estimate)))
+                        error_estimate=float(np.max(d.error_estimate)), local=local, points=points,
+                        incline=incline)

@@ -49,35 +49,20 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ngf_spectral.analysis.incline import solve_incline
-    from ngf_spectral.solvers.eigen import spectrum
+    from ngf_spectral.analysis.stability import NoFlowingStateError, growth_spectrum
 
     check_outputs(args, {"--csv": args.csv})
     check_degrees("--theta", [args.theta])
     incline = incline_from_args(args)
     si = si_from_args(args)
-    if args.state == "static":
-        spec = spectrum(incline.problem(args.theta, args.H), modes=args.modes, kx=args.kx)
-    else:
-        flow = solve_incline(incline, args.theta, args.H)
-        state = flow.state
-        if not flow.flowing and flow.coexisting_Fr is not None:
-            # bistable (velocity-weakening law, H_stop < H <= H_start): rest is stable and so is the
-            # flowing state beside it -- the flowing state asked for is that one
-            from ngf_spectral.analysis.incline import coexisting_flow
-
-            state = coexisting_flow(incline.rheology, args.theta, args.H, z_top=incline.z_top,
-                                    surface=incline.surface, base=incline.base)
-        elif not flow.flowing:
-            name = "H_start" if incline.rheology.name == "weakening" else "H_stop"
-            raise ValueError(f"--H {args.H:g} is not above {name} = {flow.hstop_over_d:.6g} d and no stable "
-                             "flowing state exists at this H (use --state static)")
-        assert state is not None
-        # The range is the steady solver's, H/H_stop <= 1e5 (solve_incline refuses beyond it): the
-        # spectrum reuses the state's a-priori mesh, N = 357 at 1e5, about 2 s (measured, 2 cores).
-        spec = spectrum(state, modes=args.modes, kx=args.kx)
+    try:
+        spec = growth_spectrum(incline, args.theta, args.H, state=args.state, modes=args.modes, kx=args.kx)
+    except NoFlowingStateError as exc:
+        raise ValueError(f"--H {args.H:g} is not above {exc.threshold} = {exc.hstop_over_d:.6g} d and no stable "
+                         "flowing state exists at this H (use --state static)") from None
+    assert spec.question is not None  # growth_spectrum says what was asked
     params = {"state": args.state, "theta_deg": args.theta, "H_over_d": args.H, "kx": args.kx,
-              "modes": args.modes, **incline.describe()}
+              "modes": args.modes, **incline.describe(), "tol": spec.question["tol"]}  # the question: recomputes
     # one row per mode: the rate, its absolute error and its relative estimate (as in Python)
     cols: dict[str, Any] = {"mode": np.arange(1, spec.growth_rates.size + 1), "growth_rates": spec.growth_rates,
                             "growth_rate_errors": spec.growth_rate_errors, "error_estimate": spec.error_estimate}

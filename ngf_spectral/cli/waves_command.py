@@ -16,11 +16,10 @@ from ngf_spectral.cli.common import (
     check_outputs,
     describe_inputs,
     emit_table,
+    incline_from_args,
     record,
-    rheology_from_args,
 )
 from ngf_spectral.errors import ConvergenceError
-from ngf_spectral.model.problem import parse_bc
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -125,14 +124,13 @@ def run(args: argparse.Namespace) -> int:
               ["theta_deg", "Re_c", "Fr_c_cos", "c1_over_mean_velocity"],
               "Newtonian film (Benjamin-Yih): Re_c = U_mean h / nu, Fr = U_mean / sqrt(G h cos theta)")
         return 0
-    rheology = rheology_from_args(args)
-    surface, base = parse_bc(args.surface), parse_bc(args.base)
+    incline = incline_from_args(args)  # the rheology, --z-top and the BCs: the one value every mode takes
     t0 = _t0(args)
-    common = {"rheology": rheology.name, "local": args.local, "t0": 0.0 if args.local else t0,
-              "z_top": args.z_top, "surface": surface.name, "base": base.name, **describe_inputs(args)}
+    common = {"rheology": incline.rheology.name, "local": args.local, "t0": 0.0 if args.local else t0,
+              "z_top": incline.z_top, "surface": incline.surface.name, "base": incline.base.name,
+              **describe_inputs(args)}
     if args.threshold:
-        res = aw.wave_threshold(rheology, args.theta, z_top=args.z_top, surface=surface, base=base, t0=t0,
-                                local=args.local, H_max=args.H_max)
+        res = aw.wave_threshold(incline, args.theta, t0=t0, local=args.local, H_max=args.H_max)
         cols = {"theta_deg": res.theta_deg.tolist(), "hstop_over_d": res.hstop_over_d.tolist(),
                 "H_c_over_d": res.H_c_over_d.tolist(), "Fr_c": res.Fr_c.tolist(), "Fr_c_cos": res.Fr_c_cos.tolist(),
                 "neutral_H_over_d": [v.tolist() for v in res.neutral_H_over_d],
@@ -155,16 +153,14 @@ def run(args: argparse.Namespace) -> int:
     if args.d_m is not None and not (args.d_m > 0 and args.G > 0 and math.isfinite(args.d_m) and math.isfinite(args.G)):
         raise ValueError(f"--d-m {args.d_m!r} and --G {args.G!r} must be positive and finite")
     if args.long_wave:
-        lw = aw.long_wave(rheology, theta, args.H, z_top=args.z_top, surface=surface, base=base, t0=t0,
-                          local=args.local)
+        lw = aw.long_wave(incline, theta, args.H, t0=t0, local=args.local)
         row: dict[str, Any] = {
             "c1_over_mean_velocity": lw.c1 / lw.mean_velocity, "c2": lw.c2,
             "kinematic_speed_over_mean_velocity": lw.kinematic_speed / lw.mean_velocity,
             "kinematic_error": lw.kinematic_error, "unstable": lw.unstable, "c1": lw.c1,
             "mean_velocity": lw.mean_velocity, "Fr": lw.Fr, "Fr_cos": lw.Fr_cos, "error_estimate": lw.error_estimate}
         if lw.unstable:  # the band 0 < k < k_c and its fastest wave
-            band = aw.unstable_band(rheology, theta, args.H, z_top=args.z_top, surface=surface, base=base, t0=t0,
-                                    local=args.local)
+            band = aw.unstable_band(incline, theta, args.H, t0=t0, local=args.local)
             row.update(cutoff_k=band.cutoff_k, most_unstable_k=band.most_unstable_k,
                        max_growth_rate=band.max_growth_rate, most_unstable_phase_speed=band.phase_speed)
             if args.d_m is not None and args.G is not None:
@@ -182,8 +178,7 @@ def run(args: argparse.Namespace) -> int:
     for kv in args.k:
         if not (math.isfinite(kv) and kv >= 0):
             raise ValueError(f"--k {kv!r} is outside the valid range [0, inf) (wavenumbers in 1/d)")
-    d = aw.dispersion(rheology, theta, args.H, args.k, z_top=args.z_top, surface=surface, base=base, t0=t0,
-                      local=args.local)
+    d = aw.dispersion(incline, theta, args.H, args.k, t0=t0, local=args.local)
     cols = {"k": d.k.tolist(), "growth_rate": d.growth_rate.tolist(), "phase_speed": d.phase_speed.tolist(),
             "growth_rate_errors": d.growth_rate_errors.tolist(), "error_estimate": d.error_estimate.tolist()}
     shown = ["k", "growth_rate", "phase_speed", "error_estimate"]

@@ -19,7 +19,7 @@ resolutions, and only eigenvalues that agree between them are returned.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -69,6 +69,12 @@ class Spectrum(Result):
     mesh : Mesh
     growth_rate_errors : ndarray
         The same estimates in absolute terms, ``|sigma_N - sigma_N'|`` (units of ``sigma``).
+    question : mapping or None
+        What was asked, when a caller above this layer says so (e.g.
+        :func:`ngf_spectral.analysis.stability.growth_spectrum`: the incline's description, the
+        angle, the thickness, the state, ``modes``, ``kx``, ``tol``): a record holding it can be
+        recomputed.  None for a spectrum of a bare problem (its record holds the problem's
+        numbers only).
     """
 
     growth_rates: np.ndarray
@@ -76,6 +82,7 @@ class Spectrum(Result):
     z: np.ndarray
     mesh: Mesh
     growth_rate_errors: np.ndarray
+    question: Mapping[str, Any] | None = None
 
     def _derive_report(self) -> dict[str, Any]:
         # converged: returned only when resolved
@@ -83,8 +90,9 @@ class Spectrum(Result):
                 "message": f"{self.growth_rates.size} eigenvalues resolved at N = {self.N}"}
 
     def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
-        """The problem, the growth rates with their errors, and the eigenfunctions as columns."""
-        params = self.mesh.problem.describe()
+        """The problem (and the question, when known), the growth rates with their errors, and the
+        eigenfunctions as columns."""
+        params: dict[str, Any] = {**self.mesh.problem.describe(), **(self.question or {})}
         # error_estimate as in Python: one relative estimate per rate (the largest is the report's)
         scalars = {"growth_rates": [float(s) for s in self.growth_rates], "N": self.N,
                    "error_estimate": [float(e) for e in self.error_estimate],
