@@ -66,6 +66,12 @@ def recompute(record: Mapping[str, Any]) -> Any:
         return froude_curve(R, beta=float(params["beta"]), tol=float(params.get("tol", 1e-10)))
     if kind == "NewtonianThreshold":
         return surface_waves.newtonian_threshold(_column(record, "theta_deg"))
+    if kind == "Spectrum" and "state" not in params:
+        raise ValueError("the Spectrum record holds no 'state': it is the spectrum of a bare problem (no incline "
+                         "question), which cannot be recomputed; ask growth_spectrum(incline, ...)")
+    if kind in _WAVES and "rheology" not in params:
+        raise ValueError(f"the {kind} record does not describe an incline (a result on a wave base state given "
+                         "by hand): it cannot be recomputed")
     incline = Incline.from_description(params)
     if kind == "Hstop":
         theta = params["theta_deg"] if "theta_deg" in params else _column(record, "theta_deg")
@@ -75,9 +81,6 @@ def recompute(record: Mapping[str, Any]) -> Any:
     theta = float(params["theta_deg"])
     tol = float(params.get("tol", 1e-10))
     if kind == "Spectrum":
-        if "state" not in params:
-            raise ValueError("the Spectrum record holds no 'state': it is the spectrum of a bare problem (no "
-                             "incline question), which cannot be recomputed; ask growth_spectrum(incline, ...)")
         return growth_spectrum(incline, theta, float(params["H_over_d"]), state=str(params["state"]),
                                modes=int(params["modes"]), kx=float(params["kx"]), tol=tol)
     if kind == "StabilityTable":
