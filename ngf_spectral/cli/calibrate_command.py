@@ -89,12 +89,15 @@ def run(args: argparse.Namespace) -> int:
         write_output(args.csv, lambda fh: to_csv(result, fh))
     if args.plot:
         from ngf_spectral.plotting.calibration_figure import plot_calibration
+        from ngf_spectral.plotting.style import close_figure
 
         fig = plot_calibration(result)
         try:
             fig.savefig(args.plot, dpi=120)
         except (OSError, ValueError) as exc:
             raise ValueError(f"cannot save --plot {args.plot!r}: {exc}") from None
+        finally:
+            close_figure(fig)
     if args.json:
         print_json(report)
     elif args.csv != "-":
