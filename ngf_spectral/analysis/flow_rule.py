@@ -598,9 +598,15 @@ class ImpliedLayer(Result):
 
 
 def _with_A(rheology: Rheology, A: float) -> Rheology:
-    """The same rheology (type, B choice) with the material's ``A`` replaced."""
+    """The same rheology (type, own constants, B choice) with the material's ``A`` replaced.
+
+    A fresh copy whose material is swapped, as before rheologies were read-only: not
+    ``with_parameters(A=A)``, which rebuilds from ``parameters()`` and so would drop the
+    constants of a user's class that does not return them.  The copy is this function's own
+    until returned, so writing past the seal (``object.__setattr__``) changes nothing anyone holds.
+    """
     rh = copy.copy(rheology)
-    rh.material = rheology.material.replace(A=A)
+    object.__setattr__(rh, "material", rheology.material.replace(A=A))
     return rh
 
 

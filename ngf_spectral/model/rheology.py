@@ -19,7 +19,7 @@ Units used throughout the toolkit: lengths in grain diameters ``d``, fluidity
 from __future__ import annotations
 
 import math
-from abc import ABC, abstractmethod
+from abc import ABCMeta, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
@@ -201,7 +201,26 @@ def _scalar_or_array(x: np.ndarray) -> float | np.ndarray:
     return float(x) if x.ndim == 0 else x
 
 
-class Rheology(ABC):
+class _ReadOnlyOnceBuilt(ABCMeta):
+    """The metaclass of :class:`Rheology`: an instance becomes read-only once its construction,
+    the outermost ``__init__`` (a user's subclass included), has returned.
+
+    A rheology is a value: inclines, problems and results hold it, records describe it and
+    ``==``/``hash`` compare its attributes, so a constant changed after the fact would change
+    every result that holds it and the hash of a dictionary key.  Sealing here, after
+    ``__init__``, keeps the subclassing contract (``self.c = c`` in ``__init__``, as a user
+    writes it) that a frozen dataclass would break.  Copies and unpickled instances carry the
+    seal with their ``__dict__``; ``functools.cached_property`` (which writes ``__dict__``
+    directly) still caches.
+    """
+
+    def __call__(cls, *args: Any, **kwargs: Any) -> Any:
+        obj = super().__call__(*args, **kwargs)
+        object.__setattr__(obj, "_built", True)
+        return obj
+
+
+class Rheology(metaclass=_ReadOnlyOnceBuilt):
     """A local rheology in the unified NGF form (docs/design.md, section 1).
 
     Every dynamical form of the paper (Eqs. 6, 7, 17) is
@@ -230,6 +249,10 @@ class Rheology(ABC):
 
     A rheology must be picklable (parallel sweeps send it to worker
     processes): define it at module level, not inside a function.
+
+    A rheology is read-only once built (its ``__init__`` has returned): assigning or
+    deleting an attribute then raises ``AttributeError``; :meth:`with_parameters` builds a
+    changed copy.
     """
 
     #: short name used by the CLI and in results (subclasses: default the class name in lower case)
@@ -277,6 +300,17 @@ class Rheology(ABC):
 
     def __eq__(self, other: object) -> bool:
         return type(self) is type(other) and self.__dict__ == other.__dict__
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if self.__dict__.get("_built"):
+            raise AttributeError(f"cannot set {name!r}: a {type(self).__name__} is read-only once built (results and "
+                                 "inclines hold it); build a changed one with rheology.with_parameters(...)")
+        object.__setattr__(self, name, value)
+
+    def __delattr__(self, name: str) -> None:
+        if self.__dict__.get("_built"):
+            raise AttributeError(f"cannot delete {name!r}: a {type(self).__name__} is read-only once built")
+        object.__delattr__(self, name)
 
     # -- branch behaviour the solvers ask the model about --------------------------------
     @property
