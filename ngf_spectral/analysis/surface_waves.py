@@ -627,13 +627,13 @@ def wave_threshold(
     H_min = check.in_range("H_min", H_min, *check.H_OVER_D_RANGE)
     scan_points = check.integer("scan_points", scan_points, 4, 200)
     incline = wave_incline(material, rheology, z_top=z_top, surface=surface, base=base)
-    rh = incline.rheology
     T0 = 0.0 if local else check.in_range("t0", t0, 0.0, 1e6)
     out_hs, out_Hc, out_Fr, out_Frc, out_err, neutral = [], [], [], [], [], []
     N = 0
     for th in thetas:
         th = check.angle_deg("theta_deg", th)
-        hs = 0.0 if local else float(rh.hstop(th))
+        # the incline's H_stop (Eq. 11 for the paper's BCs, bit for bit; the Robin root otherwise)
+        hs = 0.0 if local else float(incline.hstop(th).hstop_over_d)
         lo_H = H_min if local else hs
         if not H_max > lo_H:
             raise ValueError(f"H_max = {H_max!r} must exceed H_stop = {lo_H:.6g} at theta_deg = {th!r}")
@@ -732,7 +732,7 @@ def wave_diagram(material: InclineLike | None = None, theta_deg: Any = None, *,
     thetas = np.linspace(lo + 1.6, hi - 3.0, 5) if theta_deg is None else np.atleast_1d(
         check.real_array("theta_deg", theta_deg))
     ths = np.linspace(lo + 0.05, hi - 0.05, 120)
-    hs = np.array([float(rh.hstop(t)) for t in ths])
+    hs = np.asarray(incline.hstop(ths).hstop_over_d, dtype=float)
     res = [wave_threshold(incline, thetas, t0=t0, H_max=H_max, scan_points=scan_points) for t0 in t0_values]
     res.append(wave_threshold(incline, thetas, local=True, H_max=H_max, scan_points=scan_points))
     errs = [float(np.nanmax(r.error_estimate, initial=0.0)) for r in res]
@@ -768,9 +768,8 @@ def wave_dispersion_set(material: InclineLike | None = None, theta_deg: float = 
     ``material`` as for :func:`wave_diagram`.
     """
     incline = wave_incline(material)
-    rh = incline.rheology
     Rs = np.atleast_1d(check.real_array("R", R))
-    hs = float(rh.hstop(theta_deg))
+    hs = float(incline.hstop(theta_deg).hstop_over_d)
     ngf, loc = [], []
     for r in Rs:
         H = float(r) * hs
