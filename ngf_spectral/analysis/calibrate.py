@@ -59,7 +59,9 @@ known ``sigma`` the reduced chi^2 is below its 99.9% quantile.  Otherwise
 Data files
 ----------
 CSV with a header naming the columns ``theta_deg`` (degrees) and
-``hstop_over_d`` (H_stop in grain diameters); other columns are ignored;
+``hstop_over_d`` (H_stop in grain diameters); other columns are ignored unless one is named
+as the per-point measurement error (``read_hstop_csv(path, sigma_column="sigma_deg")``: degrees,
+or relative in H for ``space="H"``; each finite and in ``SIGMA_RANGE``);
 ``#`` starts a comment (whole line or end of line); blank lines are skipped.
 Every error names the file and the line (:class:`DataError`).
 """
@@ -141,12 +143,16 @@ class HstopData(FrozenResult):
     lines : ndarray of int
         Line of each point in ``source`` (0 when given as arrays).
     source : str
+    sigma : ndarray or None
+        Per-point measurement errors read with the data (:func:`read_hstop_csv`'s
+        ``sigma_column``); :func:`calibrate` uses them when its ``sigma`` is not given.
     """
 
     theta_deg: np.ndarray
     hstop_over_d: np.ndarray
     lines: np.ndarray
     source: str = "<arrays>"
+    sigma: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.theta_deg.size)
@@ -176,15 +182,19 @@ def _check_point(theta: float, h: float, source: str, line: int | None, prefix: 
         raise DataError(f"{prefix}hstop_over_d = {h!r} is outside the valid range (0, inf)", source=source, line=line)
 
 
-def read_hstop_csv(path_or_buffer: str | os.PathLike[str] | IO[str]) -> HstopData:
+def read_hstop_csv(path_or_buffer: str | os.PathLike[str] | IO[str], *,
+                   sigma_column: str | None = None) -> HstopData:
     """Read ``theta_deg, hstop_over_d`` data from a CSV file (see the module docstring).
+
+    ``sigma_column`` names a column of per-point measurement errors (in :func:`calibrate`'s
+    units: degrees, or relative in H for ``space="H"``), read into ``HstopData.sigma``.
 
     Raises
     ------
     DataError (a ValueError)
         Unreadable file, missing header or columns, a row with the wrong
         number of fields, text where a number goes, NaN/inf, an angle outside
-        (0, 90) or a height <= 0 -- always with the line number.
+        (0, 90), a height <= 0 or a sigma outside ``SIGMA_RANGE`` -- always with the line number.
     """
     if hasattr(path_or_buffer, "read"):
         source = str(getattr(path_or_buffer, "name", "<buffer>"))
@@ -206,8 +216,16 @@ def read_hstop_csv(path_or_buffer: str | os.PathLike[str] | IO[str]) -> HstopDat
     if not isinstance(text, str):
         raise DataError("expected text, got bytes (open the file in text mode)", source=source)
     header: list[str] | None = None
-    cols: tuple[int, int] = (0, 1)
-    thetas, heights, lines = [], [], []
+    names: tuple[str, ...] = CSV_COLUMNS
+    if sigma_column is not None:
+        if not isinstance(sigma_column, str) or not sigma_column.strip():
+            raise ValueError(f"sigma_column must be a column name, got {sigma_column!r}")
+        sigma_column = sigma_column.strip().lower()
+        if sigma_column in CSV_COLUMNS:
+            raise ValueError(f"sigma_column = {sigma_column!r} is one of the data columns {', '.join(CSV_COLUMNS)}")
+        names = (*CSV_COLUMNS, sigma_column)
+    cols: tuple[int, ...] = (0, 1)
+    thetas, heights, sigmas, lines = [], [], [], []
     for lineno, raw in enumerate(text.splitlines(), start=1):
         body = raw.split("#", 1)[0].strip()
         if not body:
@@ -215,20 +233,23 @@ def read_hstop_csv(path_or_buffer: str | os.PathLike[str] | IO[str]) -> HstopDat
         fields = [f.strip() for f in next(csv.reader(io.StringIO(body)))]
         if header is None:
             header = [f.lower() for f in fields]
+            if sigma_column is not None and sigma_column not in header:
+                raise DataError(f"the header {', '.join(fields)!s} has no column {sigma_column!r} for the per-point "
+                                "sigma", source=source, line=lineno)
             missing = [c for c in CSV_COLUMNS if c not in header]
             if missing:
                 raise DataError(f"the header {', '.join(fields)!s} lacks the column(s) {', '.join(missing)} "
                                 f"(need {', '.join(CSV_COLUMNS)})", source=source, line=lineno)
-            dup = sorted({c for c in header if header.count(c) > 1 and c in CSV_COLUMNS})
+            dup = sorted({c for c in header if header.count(c) > 1 and c in names})
             if dup:
                 raise DataError(f"column(s) {', '.join(dup)} appear twice in the header", source=source, line=lineno)
-            cols = (header.index(CSV_COLUMNS[0]), header.index(CSV_COLUMNS[1]))
+            cols = tuple(header.index(c) for c in names)
             continue
         if len(fields) != len(header):
             raise DataError(f"expected {len(header)} fields ({', '.join(header)}), found {len(fields)}",
                             source=source, line=lineno)
         vals = []
-        for name, j in zip(CSV_COLUMNS, cols, strict=True):
+        for name, j in zip(names, cols, strict=True):
             try:
                 v = float(fields[j])
             except ValueError:
@@ -237,6 +258,12 @@ def read_hstop_csv(path_or_buffer: str | os.PathLike[str] | IO[str]) -> HstopDat
                 raise DataError(f"{name} = {fields[j]!r} is not finite", source=source, line=lineno)
             vals.append(v)
         _check_point(vals[0], vals[1], source, lineno)
+        if sigma_column is not None:
+            lo, hi = SIGMA_RANGE
+            if not lo <= vals[2] <= hi:
+                raise DataError(f"{sigma_column} = {fields[cols[2]]!r} is outside the valid range [{lo:g}, {hi:g}]",
+                                source=source, line=lineno)
+            sigmas.append(vals[2])
         thetas.append(vals[0])
         heights.append(vals[1])
         lines.append(lineno)
@@ -244,7 +271,8 @@ def read_hstop_csv(path_or_buffer: str | os.PathLike[str] | IO[str]) -> HstopDat
         raise DataError(f"no header line (expected the columns {', '.join(CSV_COLUMNS)})", source=source)
     if not thetas:
         raise DataError("no data rows after the header", source=source)
-    return HstopData(np.array(thetas), np.array(heights), np.array(lines, dtype=int), source)
+    return HstopData(np.array(thetas), np.array(heights), np.array(lines, dtype=int), source,
+                     np.array(sigmas) if sigma_column is not None else None)
 
 
 # -- the model ------------------------------------------------------------------------
@@ -480,6 +508,8 @@ class CalibrationResult(Result):
     def summary(self) -> str:
         """A few lines: the fitted parameters with standard errors and the fit quality."""
         unit = "deg" if self.space == "theta" else "(relative, ln H)"
+        if self.point_sigma is not None:
+            unit = "(in units of each point's sigma)"
         rows = [f"calibration of {', '.join(self.fitted)} ({self.rheology} rheology, BCs {self.surface}/"
                 f"{self.base}) to {len(self.data)} points of {self.data.source}, residuals in "
                 f"{'theta at given H' if self.space == 'theta' else 'ln H at given theta'}"]
@@ -508,6 +538,8 @@ class CalibrationResult(Result):
         cols = {"line": self.data.lines, "theta_deg": th, "hstop_over_d": hs,
                 "theta_fit_deg": np.asarray(self.theta_stop(hs), dtype=float),
                 "hstop_fit_over_d": np.asarray(self.hstop(th), dtype=float), "residual": self.residuals}
+        if self.point_sigma is not None:  # the weights of the fit, beside the residuals they weight
+            cols["point_sigma"] = self.point_sigma
         return params, scalars, cols
 
 
@@ -557,6 +589,8 @@ def calibrate(
         per point (like ``scipy.optimize.curve_fit``'s ``sigma`` with ``absolute_sigma=True``)
         weights each residual by ``1/sigma_i``; the result's ``sigma`` is then 1 (the fit's
         units), ``residual_std`` is in units of sigma, ``point_sigma`` holds the values.
+        Default: the data's own per-point sigma (``HstopData.sigma``, e.g. a CSV column read by
+        :func:`read_hstop_csv`'s ``sigma_column``), else estimated from the residuals.
 
     Returns
     -------
@@ -621,6 +655,11 @@ def _fit_setup(data: Any, fit: Any, material: Any, rheology: Any, surface: str |
                space: str, sigma: Any) -> _FitSetup:
     """:func:`calibrate`'s arguments checked (the errors of its docstring) and resolved."""
     d = _as_data(data)
+    if d.sigma is not None:
+        if sigma is not None:
+            raise ValueError(f"sigma = {check.show(sigma)} is given, and the data carry their own per-point "
+                             "sigma: give one of them")
+        sigma = d.sigma
     if isinstance(rheology, Rheology):
         rh = rheology_or_jop(material, rheology)
     else:

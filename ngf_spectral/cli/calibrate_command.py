@@ -23,6 +23,8 @@ from ngf_spectral.io.export import UNITS
 
 #: the parameters --fit accepts (ngf_spectral.analysis.calibrate.FITTABLE, without its import cost)
 FITTABLE = ("A", "mu_s", "mu2")
+#: the data file's required columns (ngf_spectral.analysis.calibrate.CSV_COLUMNS)
+DATA_COLUMNS = ("theta_deg", "hstop_over_d")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,12 +32,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         sub, "calibrate",
         help="fit the nonlocal amplitude A (and optionally mu_s, mu2) to measured H_stop(theta) data",
         description="Least-squares fit of NGF parameters to H_stop(theta) data (CSV with the columns "
-        "theta_deg, hstop_over_d; '#' starts a comment). Residuals in theta at given H by default "
+        "theta_deg, hstop_over_d, and optionally a column of per-point errors named by --sigma; '#' starts "
+        "a comment). Residuals in theta at given H by default "
         "(well posed near theta_1, where H_stop diverges), or in ln H with --space H. Parameters not "
         "fitted keep the material values given (default glass beads), which also start the fit. "
         "Standard errors from the Jacobian, cov = s^2 (J^T J)^-1. An output file that is the data "
         "file is refused.",
         examples=["ngf-spectral calibrate hstop.csv",
+                  "ngf-spectral calibrate hstop.csv --sigma sigma_deg",
                   "ngf-spectral calibrate hstop.csv --fit A mu_s mu2 --plot fit.png --report fit.json --csv fit.csv"],
         units="theta_deg in degrees, hstop_over_d in grain diameters d; A, mu_s, mu2 dimensionless; "
               "residuals in degrees (or in ln H with --space H)",
@@ -46,8 +50,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "package.module:Class also its own parameters (e.g. c n)")
     p.add_argument("--space", choices=("theta", "H"), default="theta",
                    help="residuals in theta at given H (default) or in ln H at given theta")
-    p.add_argument("--sigma", type=float, default=None,
-                   help="known measurement error (degrees, or relative with --space H); default: from the residuals")
+    p.add_argument("--sigma", default=None, metavar="VALUE|COLUMN",
+                   help="known measurement error (degrees, or relative with --space H): one number for every "
+                        "point, or the name of a column of DATA.csv with one per point (weights 1/sigma_i, "
+                        "like scipy's curve_fit with absolute_sigma=True); default: from the residuals")
     add_material_arguments(p)
     add_bc_arguments(p)
     p.add_argument("--plot", metavar="FILE", help="save the fit plot (data, fitted curve, residuals) to FILE")
@@ -58,11 +64,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ngf_spectral.analysis.calibrate import calibrate, read_hstop_csv
+    from ngf_spectral.analysis.calibrate import DataError, calibrate, read_hstop_csv
     from ngf_spectral.io.export import to_csv, to_record
 
     check_outputs(args, {"--csv": args.csv, "--report": args.report, "--plot": args.plot}, inputs=[args.data])
-    data = read_hstop_csv(args.data)
+    sigma, column = _sigma_or_column(args.sigma)
+    try:
+        data = read_hstop_csv(args.data, sigma_column=column)
+    except DataError as exc:
+        if column is not None and "for the per-point sigma" in str(exc):
+            raise ValueError(f"--sigma {args.sigma!r} is neither a number nor a column of the data: {exc}") from None
+        raise
+    if column is None and _has_sigma_column(args.data):
+        warn(f"{args.data!r} has a column 'sigma' that is not used: pass --sigma sigma to weight each point by it")
     theta = [float(t) for t in data.theta_deg]
     if theta and max(theta) < RADIANS_SUSPECT_DEG:
         warn(f"every angle in {args.data!r} is below {RADIANS_SUSPECT_DEG:g} deg (largest {max(theta):g}): "
@@ -77,11 +91,18 @@ def run(args: argparse.Namespace) -> int:
     if bad:
         raise ValueError(f"--fit {bad[0]!r} is not one of {', '.join(allowed)}")
     result = calibrate(data, fit=args.fit, material=material_from_args(args), rheology=rheology,
-                       surface=args.surface, base=args.base, space=args.space, sigma=args.sigma)
+                       surface=args.surface, base=args.base, space=args.space, sigma=sigma)
     report = to_record(result)
     units = report.setdefault("units", {})
     for k in ("theta_deg", "hstop_over_d"):
         units.setdefault(k, UNITS[k])
+    # the export's generic unit of "sigma" is a growth rate's (1/t0); here it is the measurement error
+    error_unit = "degrees" if args.space == "theta" else "1 (relative, ln H)"
+    if result.point_sigma is not None:
+        units["sigma"] = "1 (residuals weighted by 1/point_sigma)"
+        units["point_sigma"] = error_unit
+    else:
+        units["sigma"] = error_unit
     if args.report:
         write_output(args.report, lambda fh: fh.write(json.dumps(report, indent=2, allow_nan=False) + "\n"),
                      "--report")
@@ -103,3 +124,28 @@ def run(args: argparse.Namespace) -> int:
     elif args.csv != "-":
         print(result.summary())
     return 0
+
+
+def _sigma_or_column(value: str | None) -> tuple[float | None, str | None]:
+    """``--sigma``: a number (one error for every point) or the name of the data's sigma column."""
+    if value is None:
+        return None, None
+    try:
+        return float(value), None  # nan, inf and non-positive values are refused by calibrate's range check
+    except ValueError:
+        if not value.strip():
+            raise ValueError("--sigma '' is neither a number nor a column name") from None
+        if value.strip().lower() in DATA_COLUMNS:
+            raise ValueError(f"--sigma {value!r} is a data column (theta_deg, hstop_over_d), not the errors' column") from None
+        return None, value
+
+
+def _has_sigma_column(path: str) -> bool:
+    """Whether the data file has a (valid) column named ``sigma``: the file read again with it."""
+    from ngf_spectral.analysis.calibrate import read_hstop_csv
+
+    try:
+        read_hstop_csv(path, sigma_column="sigma")
+    except ValueError:
+        return False
+    return True
