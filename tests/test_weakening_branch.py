@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from weakening_reference import Law, Layer
 
@@ -21,7 +21,11 @@ from ngf_spectral.analysis.weakening_branch import weakening_states
 from ngf_spectral.model.rheology import GLASS_BEADS as G
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
 
-#: the shooting reference is good to ~1e-10 (rtol 1e-12 over a few e-folds); the package to 1e-10
+#: Measured: the shooting reference's Fr moves by <= 2e-11 between DOP853 at rtol 1e-10 and 2.3e-14,
+#: Radau and LSODA (delta_mu 0.25, 24 deg, z_top 0, H = 0.97 H_start, the unstable state at Fr 1.4e-4);
+#: over 41 random layers of the fuzz's ranges, 58 of the reference's 60 states (stable and unstable,
+#: Fr 1e-4 to 2) are on the branch, within 1.1e-11 (the other two are not on it at all: a trace that
+#: ended after the fold, and a state at Fr 5e-6 beyond the trace's last point).  TOL leaves a factor 1e4.
 TOL = 1e-7
 DEEP = settings().max_examples > 50
 
@@ -93,6 +97,9 @@ def test_an_unknown_angle_is_not_an_answer(monkeypatch) -> None:
 @given(dm=st.floats(0.05, 0.25), theta=st.floats(24.0, 32.0), u=st.floats(0.6, 1.4),
        z_top=st.sampled_from([0.5, 0.0, 0.25]), ell=st.sampled_from([0.0, 0.0, 0.5]),
        width=st.sampled_from([1.0, 0.5, 2.0] + ([20.0] if DEEP else [])))
+# the unstable state near rest whose g the Chebyshev tail passed at N = 102 with Fr 1.3e-7 off (claimed
+# 5e-12); weakening_states now checks each state against a 1.5 times finer solve
+@example(dm=0.25, theta=24.0, u=0.97, z_top=0.0, ell=0.0, width=1.0)
 def test_states_match_the_shooting_reference(dm, theta, u, z_top, ell, width) -> None:
     """Every state the reference finds at H (stable or not) is on the constructed branch, with its
     stability, and solve_incline reports the stable one (as the flow or as the coexisting flow)."""
@@ -109,10 +116,7 @@ def test_states_match_the_shooting_reference(dm, theta, u, z_top, ell, width) ->
     for _, fr, stable in ref:
         if fr < 1e-6:  # a lower-branch state this close to rest lies beyond the trace's last point
             continue
-        # a lower-branch state within a few % of rest is ill-conditioned (the bifurcation's
-        # Jacobian is nearly singular): 1.1e-7 apart at delta_mu 0.25, 24 deg, z_top 0, H 0.97 H_start
-        tol = TOL if (stable or fr > 1e-3) else 1e-6
-        match = [s for s in got if abs(s.state.froude_number(mu) - fr) <= tol * fr]
+        match = [s for s in got if abs(s.state.froude_number(mu) - fr) <= TOL * fr]
         assert match, f"reference state Fr = {fr!r} not on the branch ({[s.state.froude_number(mu) for s in got]})"
         assert match[0].stable == stable
     stable_ref = sorted(fr for _, fr, ok in ref if ok)

@@ -446,6 +446,36 @@ def _user_state(st: SteadyState, c: float, problem: FluidityProblem) -> SteadySt
     return dataclasses.replace(st, problem=problem, mesh=st.mesh.with_problem(problem), u=st.u * c)
 
 
+#: The largest degree per piece :func:`_checked_by_refinement` goes to.
+_CHECK_MAX_N = 768
+
+
+def _checked_by_refinement(st: SteadyState, tol: float) -> SteadyState:
+    """``st`` re-solved on meshes 1.5 times finer until two successive ones agree to ``tol``.
+
+    :func:`ngf_spectral.solvers.bvp.solve_from` judges resolution by ``g``'s Chebyshev tail.  A
+    lower-branch state near rest at ``z_top = 0`` has a local term that is sharp at the surface
+    (``I = c_I g/sqrt(z)`` crosses the bump where ``sqrt(z) ~ c_I g/I_w``), and ``g``, two
+    integrations smoother, hides it: at delta_mu 0.25, 24 deg, z_top 0, H = 0.97 H_start the tail
+    was 5.4e-12 at N = 102 and g was wrong by 1.3e-7 (the shooting reference's and N = 300's
+    value agree to 1e-14).  The difference between two resolutions is the measured error: the
+    finer state is returned with it as its error estimate.  Raises ConvergenceError past
+    :data:`_CHECK_MAX_N` per piece.
+    """
+    while True:
+        finer = st.mesh.refined(1.5)
+        if max(p.n for p in finer.pieces) > _CHECK_MAX_N:
+            raise ConvergenceError(f"the state at H = {st.problem.H:.6g} d is not resolved to tol = {tol:g} by "
+                                   f"degree {_CHECK_MAX_N} per piece (two resolutions differ)")
+        fine = solve_from(finer, st.mesh.transfer(st.u, finer), tol=tol, max_n=_CHECK_MAX_N)
+        g_fine = fine.mesh.split(fine.u)[0]
+        g_coarse = fine.mesh.split(st.mesh.transfer(st.u, fine.mesh))[0]
+        change = float(np.max(np.abs(g_fine - g_coarse))) / float(np.max(np.abs(g_fine)))
+        if change <= tol:
+            return dataclasses.replace(fine, error_estimate=max(fine.error_estimate, change))
+        st = fine
+
+
 def _refined_at(family: Family, a: TracePoint, b: TracePoint, H: float, tol: float) -> SteadyState | None:
     guess = _between(a, b, H)
     mesh = b.mesh.with_problem(family(H))
@@ -496,7 +526,8 @@ def weakening_states(rheology: VelocityWeakeningRheology, theta_deg: float, H_ov
     hs = stopping_height(canon, theta_deg, surface=sb, base=bb).hstop_over_d
     out: list[BranchState] = []
     if H >= _default_top(hs):
-        st = tall_layer_state(_key(canon), theta_deg, H, z_top=z_top, surface=sb, base=bb, tol=tol)
+        st = _checked_by_refinement(tall_layer_state(_key(canon), theta_deg, H, z_top=z_top, surface=sb, base=bb,
+                                                     tol=tol), tol)
         out.append(BranchState(_user_state(st, c, user), spectrum(st.problem, st, modes=1).leading, "upper"))
         return out
     br = weakening_branch(canon, theta_deg, z_top=z_top, surface=sb, base=bb, scaled=True)
@@ -516,6 +547,7 @@ def weakening_states(rheology: VelocityWeakeningRheology, theta_deg: float, H_ov
             if found is None:
                 raise ConvergenceError(f"the branch crosses H = {H:.6g} d between {a.H:.6g} and {b.H:.6g} d "
                                        "(on the trace) but Newton did not refine the state there")
+            found = _checked_by_refinement(found, tol)
             mu = math.tan(math.radians(theta_deg))
             fr = found.froude_number(mu)
             if any(abs(o.state.froude_number(mu) / c - fr) <= 1e-8 * max(abs(fr), 1e-300) for o in out):
