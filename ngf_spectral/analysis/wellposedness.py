@@ -53,14 +53,15 @@ Growth rates are in units of ``gamma0``, wavenumbers in ``1/d``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
 from ngf_spectral.model.rheology import ArrayLike, Rheology
-from ngf_spectral.model.wellposedness import local_criterion
+from ngf_spectral.model.wellposedness import local_criterion, shear_record_parts
 from ngf_spectral.results import Result
 
 __all__ = ["ShearState", "shear_state", "reduced_symbol", "pencil", "primitive_symbol", "growth_rates",
@@ -281,6 +282,8 @@ class DispersionMap(Result):
         ``Im lambda`` of that branch (after the Doppler shift), units gamma0.
     I, A, t0 : float
         The base state (``t0`` in ``d sqrt(rho_s/p0)``).
+    rheology : Rheology or None
+        The law (its record describes it under ``parameters``, with ``I``, ``A``, ``t0``: it recomputes).
     N, converged, message, error_estimate :
         The report; ``N = 0`` (closed form); ``error_estimate`` a round-off bound relative to
         ``|Re lambda|`` (large where the rate nearly vanishes).
@@ -295,6 +298,11 @@ class DispersionMap(Result):
     A: float
     t0: float
     version: str = __version__
+    rheology: Rheology | None = field(default=None, repr=False)
+
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        """The generic split; ``parameters``: the question (:func:`~ngf_spectral.model.wellposedness.shear_record_parts`)."""
+        return shear_record_parts(self, self.rheology, I=self.I, A=self.A, t0=self.t0)
 
 
 def _wavenumbers(name: str, k: ArrayLike) -> np.ndarray:
@@ -320,7 +328,8 @@ def dispersion_map(rheology: Rheology, I: float, k: ArrayLike, phi: ArrayLike, *
     with np.errstate(divide="ignore"):
         err = np.where(lam.real == 0.0, np.inf, 64.0 * _EPS * scale / np.abs(lam.real))
     return DispersionMap(rheology.name, kk, pp, lam.real.copy(), lam.imag.copy(), state.I, state.A,
-                         t0, N=0, converged=True, message="closed form of the reduced symbol", error_estimate=err)
+                         float(t0), rheology=rheology, N=0, converged=True, message="closed form of the reduced symbol",
+                         error_estimate=err)
 
 
 @dataclass(frozen=True, repr=False, eq=False)
@@ -357,6 +366,9 @@ class WellPosedness(Result):
         ``A > 0, t0 = 0`` (:func:`nonlocal_bound`), else None.
     A, t0 : float
         The model (``A = 0, t0 = 0``: local mu(I); ``t0`` in ``d sqrt(rho_s/p0)``).
+    rheology : Rheology or None
+        The law; ``tol`` the tolerance asked.  The record describes both under ``parameters``
+        with ``I``, ``A``, ``t0`` (:func:`~ngf_spectral.model.wellposedness.describe_shear_question`): it recomputes.
     N : int
         Grid points of the search (k x phi).
     converged, message, error_estimate :
@@ -382,6 +394,12 @@ class WellPosedness(Result):
     A: float
     t0: float
     version: str = __version__
+    rheology: Rheology | None = field(default=None, repr=False)
+    tol: float = 1e-9
+
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        """The generic split (``tol`` under ``parameters`` only); ``parameters``: the question."""
+        return shear_record_parts(self, self.rheology, ("tol",), I=self.I, A=self.A, t0=self.t0, tol=self.tol)
 
 
 _PHI_GRID = np.linspace(0.0, math.pi, 181, endpoint=False)
@@ -443,7 +461,8 @@ def well_posedness(rheology: Rheology, I: float, *, A: float | None = None, t0: 
         0.0 if state.A > 0.0 and state.T == 0.0 else None)
     common = dict(rheology_name=state.rheology_name, I=state.I, mu=state.mu, nu=state.nu, C=state.C,
                   well_posed_local=bool(state.C <= 0.0), hadamard_rate=hadamard, short_wave_limit=short,
-                  bounded=bounded, long_wave_rate=long_wave, nonlocal_bound=bound, A=state.A, t0=float(t0))
+                  bounded=bounded, long_wave_rate=long_wave, nonlocal_bound=bound, A=state.A, t0=float(t0),
+                  rheology=rheology, tol=tol)
     if not bounded:
         return WellPosedness(**common, sup_growth_rate=math.inf, k_at_sup=math.inf,  # type: ignore[arg-type]
                              phi_at_sup_deg=math.degrees(phi_h), peak_growth_rate=None, k_at_peak=None, N=0, converged=True,

@@ -22,6 +22,9 @@ if TYPE_CHECKING:
 #: ``--rheology regularised`` is Barker & Gray's law, a Rheology class of the model layer.
 REGULARISED_CLASS = "ngf_spectral.model.barker_gray:RegularisedRheology"
 
+#: The relative tolerance of each supremum (well_posedness's default), recorded so that the record recomputes.
+TOL = 1e-9
+
 #: The columns of the table (one row per I) taken from each :class:`WellPosedness`; its report's
 #: N, converged, error_estimate and message follow them.
 ROW_FIELDS = ("I", "C", "well_posed_local", "sup_growth_rate", "k_at_sup", "bounded", "phi_at_sup_deg",
@@ -87,8 +90,10 @@ def run(args: argparse.Namespace) -> int:
     rheology = rheology_from_args(args)
     amplitude = rheology.material.A if A is None else A
     window = well_posed_window(rheology)
+    # A: the model's; the material's is material_A (as in the Python records: they recompute alike)
     params = {"A": amplitude, "t0": args.t0,
-              **{k: v for k, v in describe_inputs(args).items() if k != "A"}}  # A: the model's, not the material's
+              **{k: v for k, v in describe_inputs(args).items() if k != "A"},
+              "material_A": rheology.material.A, "tol": TOL}
     if amplitude == 0.0:
         model = "local mu(I)" if args.t0 == 0.0 else "local mu(I), relaxing fluidity (A = 0, t0 > 0)"
     else:
@@ -96,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     results: list[WellPosedness] = []
     for i in args.I_values:
         try:
-            results.append(well_posedness(rheology, i, A=amplitude, t0=args.t0))
+            results.append(well_posedness(rheology, i, A=amplitude, t0=args.t0, tol=TOL))
         except ValueError as exc:
             raise ValueError(f"--I {i:g}: {exc}") from None
     # one shape for every tabular command: one row per I, as columns under profiles
@@ -111,7 +116,8 @@ def run(args: argparse.Namespace) -> int:
     units = {"sup_growth_rate": "gamma0", "long_wave_rate": "gamma0", "peak_growth_rate": "gamma0",
              "nonlocal_bound": "gamma0",
              "k_at_sup": "1/d", "k_at_peak": "1/d", "phi_at_sup_deg": "degrees",
-             "hadamard_rate": "gamma0 d^2", "t0": "d sqrt(rho_s/p0)", "I": "1", "I_min": "1", "I_max": "1"}
+             "hadamard_rate": "gamma0 d^2", "t0": "d sqrt(rho_s/p0)", "I": "1", "I_min": "1", "I_max": "1",
+             "material_A": "1"}
     rec = make_record("WellPosedness", scalars, params, units=units, report=report, profiles=columns)
     if not args.json and args.csv != "-":
         lo = "none" if window.I_min is None else f"{window.I_min:.6g}"

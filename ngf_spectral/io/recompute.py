@@ -5,8 +5,10 @@ everything its result was computed from -- for an incline the rheology (its name
 or its ``module:Class`` and constants), every material constant, ``z_top``, the
 fluidity BCs, the angle, the thickness and ``tol``; for a wave result also ``t0``
 (in ``sqrt(d/G)``: the inertial problem depends on it), ``local`` and the scan's
-settings; for a spectrum the state, ``modes`` and ``kx``.  The CLI's records of
-``growth`` and ``waves`` hold the same keys, so they recompute too.  :func:`recompute` rebuilds the
+settings; for a spectrum the state, ``modes`` and ``kx``; for the simple-shear results of
+well-posedness the rheology with the material's amplitude as ``material_A`` and the model's
+``I``, ``A``, ``t0`` (and ``tol``).  The CLI's records of ``growth``, ``waves`` and ``wellposed``
+hold the same keys, so they recompute too (``wellposed``: one result per row's ``I``).  :func:`recompute` rebuilds the
 question from those and asks it again; :func:`headline` reads the one number a
 record is about, so that ``headline(recompute(rec))`` can be held against
 ``headline(rec)``.
@@ -29,6 +31,12 @@ from ngf_spectral.analysis.froude import froude_curve
 from ngf_spectral.analysis.incline import solve_incline
 from ngf_spectral.analysis.spec import Incline
 from ngf_spectral.analysis.stability import growth_spectrum, stability_exchange
+from ngf_spectral.analysis.wellposedness import dispersion_map, well_posedness
+from ngf_spectral.model.wellposedness import (
+    local_criterion,
+    shear_rheology_from_description,
+    well_posed_window,
+)
 
 __all__ = ["recompute", "headline", "RECOMPUTABLE"]
 
@@ -37,6 +45,8 @@ RECOMPUTABLE: dict[str, str] = {
     "InclineFlow": "Fr", "Hstop": "hstop_over_d", "FroudeCurve": "Fr", "Spectrum": "growth_rates",
     "StabilityTable": "static_growth_rate", "Dispersion": "growth_rate", "LongWave": "c2",
     "WaveThreshold": "H_c_over_d", "UnstableBand": "most_unstable_k", "NewtonianThreshold": "Re_c",
+    "WellPosedness": "sup_growth_rate", "DispersionMap": "growth_rate", "WellPosedWindow": "intervals",
+    "LocalCriterion": "C",
 }
 
 
@@ -66,6 +76,8 @@ def recompute(record: Mapping[str, Any]) -> Any:
         return froude_curve(R, beta=float(params["beta"]), tol=float(params.get("tol", 1e-10)))
     if kind == "NewtonianThreshold":
         return surface_waves.newtonian_threshold(_column(record, "theta_deg"))
+    if kind in _SHEAR:
+        return _SHEAR[kind](shear_rheology_from_description(params), params, record)
     if kind == "Spectrum" and "state" not in params:
         raise ValueError("the Spectrum record holds no 'state': it is the spectrum of a bare problem (no incline "
                          "question), which cannot be recomputed; ask growth_spectrum(incline, ...)")
@@ -115,6 +127,25 @@ def _wave_threshold(incline: Incline, params: Mapping[str, Any], record: Mapping
                                         scan_points=int(params.get("scan_points", 14)), **_wave_settings(params))
 
 
+def _well_posedness(rheology: Any, params: Mapping[str, Any], record: Mapping[str, Any]) -> Any:
+    settings = {"A": float(params["A"]), "t0": float(params["t0"]), "tol": float(params.get("tol", 1e-9))}
+    if "I" in params:
+        return well_posedness(rheology, float(params["I"]), **settings)
+    # the CLI's record: one row per inertial number
+    return [well_posedness(rheology, float(i), **settings) for i in _column(record, "I")]
+
+
+def _dispersion_map(rheology: Any, params: Mapping[str, Any], record: Mapping[str, Any]) -> Any:
+    return dispersion_map(rheology, float(params["I"]), _array(record, "k"), _array(record, "phi"),
+                          A=float(params["A"]), t0=float(params["t0"]))
+
+
+#: The simple-shear kinds (well-posedness): each asked again of the record's rheology and settings.
+_SHEAR = {"WellPosedness": _well_posedness, "DispersionMap": _dispersion_map,
+          "WellPosedWindow": lambda rheology, params, record: well_posed_window(rheology),
+          "LocalCriterion": lambda rheology, params, record: local_criterion(rheology, _column(record, "I"))}
+
+
 #: The wave kinds: each asked again of the record's incline, angle(s), thickness and settings.
 _WAVES = {"Dispersion": _dispersion, "LongWave": _long_wave, "UnstableBand": _unstable_band,
           "WaveThreshold": _wave_threshold}
@@ -131,12 +162,27 @@ def headline(result_or_record: Any) -> Any:
         if key in result_or_record:
             value = result_or_record[key]
             if isinstance(value, list):
-                return np.array([_number(v) for v in value], dtype=float)
+                return np.array(_numbers(value), dtype=float)
             return _number(value)
         return _column(result_or_record, key)
     key = RECOMPUTABLE[type(result_or_record).__name__]
     value = getattr(result_or_record, key)
     return float(value) if np.ndim(value) == 0 else np.asarray(value, dtype=float)
+
+
+def _numbers(value: Any) -> Any:
+    """Nested lists of a record (a 2-D table, a list of intervals) as floats."""
+    return [_numbers(v) for v in value] if isinstance(value, list | tuple) else _number(value)
+
+
+def _array(record: Mapping[str, Any], key: str) -> np.ndarray:
+    """A 1-D array of a record: a profile column, or a top-level list (one of another length)."""
+    cols = record.get("profiles")
+    if isinstance(cols, Mapping) and key in cols:
+        return _column(record, key)
+    if isinstance(record.get(key), list):
+        return np.array(_numbers(record[key]), dtype=float)
+    raise ValueError(f"the {record.get('kind')} record holds no {key!r} (export it with profiles=True)")
 
 
 def _column(record: Mapping[str, Any], key: str) -> np.ndarray:

@@ -23,15 +23,23 @@ found here as the roots of C on a logarithmic grid refined by Brent's method.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from ngf_spectral import validation as check
-from ngf_spectral.model.rheology import ArrayLike, Rheology
-from ngf_spectral.results import Result
+from ngf_spectral.model.rheology import (
+    ArrayLike,
+    Rheology,
+    describe_rheology,
+    rheology_from_description,
+)
+from ngf_spectral.results import Result, dataclass_parts
 
-__all__ = ["LocalCriterion", "WellPosedWindow", "local_criterion", "criterion_terms", "well_posed_window"]
+__all__ = ["LocalCriterion", "WellPosedWindow", "local_criterion", "criterion_terms", "well_posed_window",
+           "describe_shear_question", "shear_rheology_from_description", "shear_record_parts"]
 
 _EPS = float(np.finfo(float).eps)
 
@@ -39,6 +47,37 @@ _EPS = float(np.finfo(float).eps)
 #: than a fortieth of a decade would be missed; C of the built-in laws has two roots, decades apart).
 _GRID_DECADES = 12.0
 _POINTS_PER_DECADE = 40
+
+
+def describe_shear_question(rheology: Rheology, **settings: Any) -> dict[str, Any]:
+    """What a record of a simple-shear result holds under ``parameters``: the rheology
+    (:func:`~ngf_spectral.model.rheology.describe_rheology`: name, material, own constants) with
+    the material's amplitude as ``material_A`` -- ``A`` is the model's (0: local mu(I)), given in
+    ``settings`` with ``I``, ``t0``, ``tol`` where the result has them."""
+    out = describe_rheology(rheology)
+    out["material_A"] = out.pop("A")
+    out.update(settings)
+    return out
+
+
+def shear_rheology_from_description(params: Mapping[str, Any]) -> Rheology:
+    """The rheology a :func:`describe_shear_question` mapping names (the inverse)."""
+    if not isinstance(params, Mapping) or "material_A" not in params:
+        raise ValueError("the record's parameters hold no 'material_A': it does not describe the rheology of a "
+                         "simple-shear question")
+    return rheology_from_description({**params, "A": params["material_A"]})
+
+
+def shear_record_parts(result: Any, rheology: Rheology | None, parameters_only: tuple[str, ...] = (),
+                       **settings: Any) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+    """``result``'s generic record split (:func:`~ngf_spectral.results.dataclass_parts`) with its
+    question under ``parameters`` (:func:`describe_shear_question` of ``rheology`` and
+    ``settings``; none when the result was built without its rheology); the fields named in
+    ``parameters_only`` (e.g. ``tol``) are left out of the scalars."""
+    _, scalars, cols = dataclass_parts(result)
+    for key in parameters_only:
+        scalars.pop(key, None)
+    return ({} if rheology is None else describe_shear_question(rheology, **settings)), scalars, cols
 
 
 def criterion_terms(mu: ArrayLike, nu: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -66,6 +105,8 @@ class LocalCriterion(Result):
         Inertial number, ``mu_loc(I)``, ``nu = I mu'/mu`` and ``C(I)`` (Eq. 3.9).
     well_posed : ndarray of bool
         ``C <= 0`` (the local law's growth rates are bounded there).
+    rheology : Rheology or None
+        The law (its record describes it, so the record recomputes).
     N, converged, message, error_estimate :
         The report; ``N = 0`` (closed form), ``error_estimate`` the round-off bound on ``C``
         relative to ``|C|`` (infinite at a root, where its sign is not determined).
@@ -77,6 +118,11 @@ class LocalCriterion(Result):
     nu: np.ndarray
     C: np.ndarray
     well_posed: np.ndarray
+    rheology: Rheology | None = field(default=None, repr=False)
+
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        """The generic split, with the rheology described under ``parameters`` (it recomputes)."""
+        return shear_record_parts(self, self.rheology)
 
 
 def local_criterion(rheology: Rheology, I: ArrayLike) -> LocalCriterion:
@@ -95,7 +141,7 @@ def local_criterion(rheology: Rheology, I: ArrayLike) -> LocalCriterion:
     C, scale = criterion_terms(mu, nu)
     with np.errstate(divide="ignore", invalid="ignore"):
         err = np.where(C == 0.0, np.inf, 16.0 * _EPS * scale / np.abs(C))
-    return LocalCriterion(rheology.name, i, mu, nu, C, C <= 0.0, N=0, converged=True,
+    return LocalCriterion(rheology.name, i, mu, nu, C, C <= 0.0, rheology, N=0, converged=True,
                           message="Barker & Gray (2017) Eq. 3.9 in closed form", error_estimate=err)
 
 
@@ -117,6 +163,8 @@ class WellPosedWindow(Result):
         ``mu_loc`` at the ends.
     intervals : tuple of (float, float)
         Every interval with ``C <= 0``.
+    rheology : Rheology or None
+        The law (its record describes it, so the record recomputes).
     N : int
         Points of the search grid.
     converged, message :
@@ -131,6 +179,11 @@ class WellPosedWindow(Result):
     mu_at_I_min: float | None
     mu_at_I_max: float | None
     intervals: tuple[tuple[float, float], ...]
+    rheology: Rheology | None = field(default=None, repr=False)
+
+    def record_parts(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+        """The generic split, with the rheology described under ``parameters`` (it recomputes)."""
+        return shear_record_parts(self, self.rheology)
 
 
 def well_posed_window(rheology: Rheology) -> WellPosedWindow:
@@ -180,7 +233,7 @@ def well_posed_window(rheology: Rheology) -> WellPosedWindow:
     if len(intervals) > 1:
         message += f"; {len(intervals)} separate windows"
     if not intervals:
-        return WellPosedWindow(rheology.name, None, None, None, None, (), N=n, converged=True,
+        return WellPosedWindow(rheology.name, None, None, None, None, (), rheology, N=n, converged=True,
                                message=message + "; C > 0 at every I: ill-posed everywhere",
                                error_estimate=max(errors))
     lo, hi = intervals[0][0], intervals[-1][1]
@@ -188,5 +241,5 @@ def well_posed_window(rheology: Rheology) -> WellPosedWindow:
     def mu_at(i: float) -> float:
         return float(rheology.mu_loc(i)) if 0.0 < i < math.inf else (rheology.mu_min if i == 0.0 else rheology.mu_max)
 
-    return WellPosedWindow(rheology.name, lo, hi, mu_at(lo), mu_at(hi), intervals, N=n, converged=True,
+    return WellPosedWindow(rheology.name, lo, hi, mu_at(lo), mu_at(hi), intervals, rheology, N=n, converged=True,
                            message=message, error_estimate=max(errors))
