@@ -21,11 +21,11 @@ from ngf_spectral.analysis.weakening_branch import weakening_states
 from ngf_spectral.model.rheology import GLASS_BEADS as G
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
 
-#: Measured: the shooting reference's Fr moves by <= 2e-11 between DOP853 at rtol 1e-10 and 2.3e-14,
-#: Radau and LSODA (delta_mu 0.25, 24 deg, z_top 0, H = 0.97 H_start, the unstable state at Fr 1.4e-4);
-#: over 41 random layers of the fuzz's ranges, 58 of the reference's 60 states (stable and unstable,
-#: Fr 1e-4 to 2) are on the branch, within 1.1e-11 (the other two are not on it at all: a trace that
-#: ended after the fold, and a state at Fr 5e-6 beyond the trace's last point).  TOL leaves a factor 1e4.
+#: Measured: the shooting reference's Fr moves by <= 2.2e-11 between DOP853 at rtol 1e-10 and 2.3e-14,
+#: Radau and LSODA (delta_mu 0.25, 24 deg, z_top 0, H = 0.97 H_start, the unstable state at Fr 1.4e-4).
+#: Over that layer and 40 random ones of the fuzz's ranges, 57 of the reference's 59 states (19 unstable;
+#: Fr 9e-5 to 2.1) are on the branch, within 1.1e-11 (the other two are not on it at all: a trace that
+#: ended just after the fold, and a state at Fr 5e-6 beyond the trace's last point).  TOL leaves 1e4.
 TOL = 1e-7
 DEEP = settings().max_examples > 50
 
