@@ -54,17 +54,28 @@ def readonly(array: np.ndarray) -> np.ndarray:
     return view
 
 
+#: Types :func:`deep_readonly` returns as they are (immutable, nothing inside to freeze): checked
+#: first by exact type, since most fields of a result are such scalars (issue 23: the walk over
+#: every field of every result was ~14 % of a small solve).
+_IMMUTABLE_SCALARS = frozenset({float, int, bool, str, complex, type(None), np.float64, np.int64, np.bool_})
+
+
 def deep_readonly(value: Any) -> Any:
     """``value`` with every array read-only, lists as tuples and dicts as read-only mappings."""
+    kind = type(value)
+    if kind in _IMMUTABLE_SCALARS:
+        return value
     if isinstance(value, np.ndarray):
         return readonly(value)
     if isinstance(value, list | tuple) and not hasattr(value, "_fields"):  # named tuples keep their type
-        return tuple(deep_readonly(v) for v in value)
+        items = tuple(deep_readonly(v) for v in value)
+        # a tuple frozen already (a field of a result being replaced) is kept, not rebuilt
+        if kind is tuple and all(a is b for a, b in zip(items, value, strict=True)):
+            return value
+        return items
     if isinstance(value, dict | MappingProxyType):
         return MappingProxyType({k: deep_readonly(v) for k, v in value.items()})
-    if isinstance(value, Mapping):
-        return value
-    return value
+    return value  # anything else (a result, a mesh, a problem) freezes itself
 
 
 def thawed(value: Any) -> Any:
@@ -77,6 +88,13 @@ def thawed(value: Any) -> Any:
     return value
 
 
+@functools.lru_cache(maxsize=None)
+def _field_names(cls: type) -> tuple[str, ...]:
+    """The dataclass field names of ``cls``, once per class (``dataclasses.fields`` builds a
+    tuple of Field objects on every call)."""
+    return tuple(f.name for f in dataclasses.fields(cls))  # type: ignore[arg-type]
+
+
 class FrozenResult:
     """Mixin for frozen result dataclasses (declared ``@dataclass(frozen=True, eq=False)``): every
     field deeply read-only (see the module docstring), also after pickling and deep copying, and
@@ -86,11 +104,13 @@ class FrozenResult:
     """
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
-            value = getattr(self, f.name)
+        for name in _field_names(type(self)):
+            value = getattr(self, name)
+            if type(value) in _IMMUTABLE_SCALARS:  # most fields: nothing to freeze, no call
+                continue
             frozen = deep_readonly(value)
             if frozen is not value:
-                object.__setattr__(self, f.name, frozen)
+                object.__setattr__(self, name, frozen)
 
     # pickle and copy.deepcopy go through these two: a read-only mapping cannot be pickled, and
     # NumPy unpickles (and deep-copies) every array writeable, so the state is thawed on the way

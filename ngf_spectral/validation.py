@@ -82,6 +82,8 @@ def real_array(name: str, value: Any, *, allow_inf: bool = False) -> np.ndarray:
     arrays (the mask would be ignored) and other non-numeric objects are
     rejected; huge Python ints (``10**400``) are refused, not overflowed.
     """
+    if type(value) is float and (math.isfinite(value) or (allow_inf and not math.isnan(value))):
+        return np.array(value)  # the common case in one step: a rheology checks its mu several times a solve
     if isinstance(value, str | bytes | bytearray | memoryview | bool | np.bool_) or value is None:
         raise _refused(name, value, "a real number or an array of them")
     if isinstance(value, np.ma.MaskedArray):

@@ -332,6 +332,8 @@ class Rheology(ABC):
 
     def _check_mu(self, mu: ArrayLike) -> np.ndarray:
         m = check.real_array("mu", mu)
+        if m.ndim == 0 and self.mu_min < float(m) < self.mu_max and float(m) <= _MU_LIMIT:
+            return m  # one angle (every solve checks it several times): no array reductions
         ok = np.isfinite(m) & (m > self.mu_min) & (m < self.mu_max) & (m <= _MU_LIMIT)
         if not np.all(ok):
             bad = float(m[~ok].ravel()[0])
@@ -356,6 +358,8 @@ class Rheology(ABC):
 
     def _finite(self, what: str, mu: np.ndarray, out: ArrayLike) -> float | np.ndarray:
         """``out`` if finite, else a ValueError (the material's parameters make it overflow)."""
+        if type(out) in (float, np.float64) and math.isfinite(out):
+            return float(out)
         o = np.asarray(out, dtype=float)
         if not np.all(np.isfinite(o)):
             bad = float(np.broadcast_to(mu, o.shape)[~np.isfinite(o)].ravel()[0])

@@ -143,7 +143,7 @@ def dense_lu(jacobian: Callable[[np.ndarray], np.ndarray]) -> Factorize:
 
 def max_abs_scale(x: np.ndarray) -> float:
     """The default scale of relative corrections: ``max |x|`` (at least one ulp)."""
-    return max(float(np.max(np.abs(x))), _EPS)
+    return max(float(np.abs(x).max()), _EPS)
 
 
 def contraction_estimate(step: float, contraction: float) -> float:
@@ -171,7 +171,7 @@ def _chord_steps(
         d = -solve(residual(x))
         if on_chord_step is not None:
             on_chord_step()
-        if not np.all(np.isfinite(d)):
+        if not np.isfinite(d).all():
             return x, False, c
         rel = _relative_size(d, scale(x))
         if prev is not None:
@@ -189,8 +189,8 @@ def _chord_steps(
 def _relative_size(d: np.ndarray, s: float | np.ndarray) -> float:
     """``max |d|/s`` for one scale, ``max |d_i|/s_i`` for one scale per component."""
     if np.ndim(s) == 0:
-        return float(np.max(np.abs(d))) / float(s)
-    return float(np.max(np.abs(d) / s))
+        return float(np.abs(d).max()) / float(s)
+    return float((np.abs(d) / s).max())
 
 
 _P = ParamSpec("_P")
@@ -279,16 +279,17 @@ def damped_newton(
         if solve is None:
             return x, NewtonReport(False, it, steps, damping, c, math.inf)
         F = residual(x)
-        if not np.all(np.isfinite(F)):  # the iterate overflowed: diverged, not a crash
+        if not np.isfinite(F).all():  # the iterate overflowed: diverged, not a crash
             return x, NewtonReport(False, it, steps, damping, c, math.inf)
         dx = -solve(F)
-        if not np.all(np.isfinite(dx)):  # singular to working precision
+        if not np.isfinite(dx).all():  # singular to working precision
             return x, NewtonReport(False, it, steps, damping, c, math.inf)
-        if np.ndim(s) == 0:
-            size_dx = float(np.max(np.abs(dx)))
+        one_scale = np.ndim(s) == 0
+        if one_scale:
+            size_dx = float(np.abs(dx).max())
             rel = size_dx / float(s)
         else:
-            size_dx = rel = float(np.max(np.abs(dx) / s))
+            size_dx = rel = float((np.abs(dx) / s).max())
         if give_up_above < math.inf and _relative_size(dx, scale(x + dx)) > give_up_above:
             return x, NewtonReport(False, it, steps, damping, c, math.inf)
         lam = 1.0
@@ -296,9 +297,9 @@ def damped_newton(
         while rel > _DAMPING_THRESHOLD:
             trial = x + lam * dx
             F_trial = residual(trial)
-            dbar = -solve(F_trial) if np.all(np.isfinite(F_trial)) else F_trial
-            ok = bool(np.all(np.isfinite(dbar))) and (
-                (float(np.max(np.abs(dbar))) if np.ndim(s) == 0 else float(np.max(np.abs(dbar) / s)))
+            dbar = -solve(F_trial) if np.isfinite(F_trial).all() else F_trial
+            ok = bool(np.isfinite(dbar).all()) and (
+                (float(np.abs(dbar).max()) if one_scale else float((np.abs(dbar) / s).max()))
                 <= (1.0 - 0.25 * lam) * size_dx)
             if ok or lam < _LAMBDA_MIN:
                 break
