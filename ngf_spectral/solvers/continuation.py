@@ -1135,8 +1135,11 @@ def march(
 # -- one point without a march (issue 11, target 2) ----------------------------
 #: Below this R the weakly nonlinear one-mode state is the better start, above
 #: it the tall-layer composite (measured: Newton iterations from each, Eq. 18
-#: and the Jop layer at theta = 24 deg, z_top = 0.5 and 0, R = 1.001 ... 1e4).
-_ONSET_PREDICTOR_R = 1.5
+#: and the Jop layer at theta = 24 deg, z_top = 0.5 and 0, R = 1.001 ... 1e4;
+#: issue 23 counted factorisations: on 1.5 <= R < 2 the cosine needs 3-4 where the
+#: composite needs 4-5 -- Eq. 18, 24 deg at z_top = 0.5 and 0, 28 deg -- and from
+#: R = 2.1 on neither is better).
+_ONSET_PREDICTOR_R = 2.0
 #: ``f(0) = 0`` for ``f(X) = 1 - (3/2) sech^2(X/2 + c)``: ``cosh^2 c = 3/2``.
 _LAYER_SHIFT = math.acosh(math.sqrt(1.5))
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
@@ -1151,7 +1154,7 @@ def _wall_layer(X: np.ndarray) -> np.ndarray:
 def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.ndarray]:
     """A start for Newton at any height, from the leading terms of the two expansions.
 
-    * Near onset (``R = H/H_stop < 1.5``, paper BCs): the weakly nonlinear
+    * Near onset (``R = H/H_stop < 2``, paper BCs): the weakly nonlinear
       state ``c cos(pi z/2H)`` (docs/design.md, section 3; the leading term of
       ``ngf_spectral.analysis.asymptotics.onset_expansion``), with the
       projected amplitude ``c = lambda_1 int phi^2 / (b int phi^3/sqrt(z + z_top))``

@@ -94,8 +94,13 @@ class Mesh(ReadOnlyAttributes):
         n: int | Sequence[int] | np.ndarray,
         coordinate: str = "sqrt",
     ) -> None:
-        basis = PiecewiseChebyshev(breakpoints, n)
-        self._attach(problem, LayerGrid(basis, DepthMap(problem.H, problem.z_top, coordinate)))
+        bp = np.asarray(breakpoints, dtype=float)
+        if bp.ndim == 1 and isinstance(coordinate, str):
+            degrees = tuple(int(v) for v in n) if isinstance(n, Sequence | np.ndarray) else int(n)
+            grid = _shared_grid(tuple(bp.tolist()), degrees, problem.H, problem.z_top, coordinate)
+        else:  # not a layout: the constructors say why
+            grid = LayerGrid(PiecewiseChebyshev(bp, n), DepthMap(problem.H, problem.z_top, coordinate))
+        self._attach(problem, grid)
 
     @classmethod
     def on_grid(cls, problem: FluidityProblem, grid: LayerGrid) -> Mesh:
@@ -270,6 +275,17 @@ class Mesh(ReadOnlyAttributes):
     def diff_y(self, values: np.ndarray) -> np.ndarray:
         """``d/dy`` of nodal values (length S), piece by piece (spectral differentiation)."""
         return self.grid.basis.diff(values)
+
+
+@lru_cache(maxsize=128)
+def _shared_grid(breakpoints: tuple[float, ...], n: int | tuple[int, ...], H: float, z_top: float,
+                 coordinate: str) -> LayerGrid:
+    """The grid of a layout on a map, one per process (issue 23): a grid is immutable and
+    depends on nothing else, so the meshes of repeated solves -- a solve asked again, the
+    problems of one sweep in R (Eq. 18 has ``H = 1`` at every R) -- share it, and with it
+    the nodes, metric and quadrature it has computed (its cached properties)."""
+    return LayerGrid(PiecewiseChebyshev(breakpoints, list(n) if isinstance(n, tuple) else n),
+                     DepthMap(H, z_top, coordinate))
 
 
 def layer_breakpoints(problem: FluidityProblem, coordinate: str = "sqrt") -> np.ndarray:
