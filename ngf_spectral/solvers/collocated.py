@@ -43,6 +43,8 @@ __all__ = ["CollocatedEquation", "collocated", "system_matrix", "system_template
 #: Templates of :meth:`CollocatedEquation.system_matrix` shared by the meshes of one
 #: geometry.  Keyed by (layout, coordinate, H, z_top, surface, base).
 _TEMPLATES: dict[tuple[object, ...], np.ndarray] = {}
+#: Most bytes :data:`_TEMPLATES` holds (the templates of a sweep to R = 1e4 fit).
+_TEMPLATE_BYTES = 64 * 2**20
 
 #: The equation of every live mesh (a mesh is immutable, so its rows are too).
 _EQUATIONS: weakref.WeakKeyDictionary[Mesh, CollocatedEquation] = weakref.WeakKeyDictionary()
@@ -96,12 +98,16 @@ class CollocatedEquation:
         """:meth:`system_matrix` with no coefficient (read-only, shared by the meshes of one geometry)."""
         p = self.problem
         key = (self.grid.layout, self.grid.map.coordinate, p.H, p.z_top, p.surface, p.base)
-        A = _TEMPLATES.get(key)
+        A = _TEMPLATES.pop(key, None)
         if A is None:
-            if len(_TEMPLATES) >= 24:  # a template of 800 unknowns is 5 MB
-                _TEMPLATES.clear()
-            A = _TEMPLATES[key] = self._build_template()
+            A = self._build_template()
             A.setflags(write=False)
+        _TEMPLATES[key] = A  # (re)inserted last: the dict's order is least recently used first
+        # bounded in bytes, least recently used out first (a template of 800 unknowns is 5 MB);
+        # a count of 24 that cleared the cache when full rebuilt every template of a 200-point
+        # Fr curve (25 layouts) ~3 times per curve (issue 23)
+        while len(_TEMPLATES) > 1 and sum(t.nbytes for t in _TEMPLATES.values()) > _TEMPLATE_BYTES:
+            del _TEMPLATES[next(iter(_TEMPLATES))]
         return A
 
     def _build_template(self) -> np.ndarray:
