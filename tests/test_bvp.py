@@ -312,7 +312,12 @@ def test_random_guess_right_branch_or_error(R: float, amps: list[float], offset:
 def test_newton_report_quadratic(state_r5: SteadyState) -> None:
     """Newton from the R = 5 solution scaled by 1.3: converged, full steps at the end, every
     step s_{k+1} <= 10 s_k^2 once s_k < 0.1 and s_{k+1} is above round-off (1e-13)
-    (measured constant ~1), error_estimate <= 1e-13, and the result is the same solution."""
+    (measured constant ~1) -- or, for the chord steps that follow a step below
+    bvp._CHORD_SWITCH on the same factors, s_{k+1} <= bvp._CHORD_CONTRACTION s_k (their
+    refactoring rule; measured ~0.005) -- error_estimate <= 1e-13, and the result is the
+    same solution."""
+    from ngf_spectral.solvers import bvp
+
     st_ = state_r5
     u, rep = newton(st_.mesh, 1.3 * st_.u, tol=1e-13)
     assert rep.converged and rep.iterations == len(rep.step_history)
@@ -320,8 +325,11 @@ def test_newton_report_quadratic(state_r5: SteadyState) -> None:
     s = rep.step_history
     quadratic = [(a, b) for a, b in zip(s, s[1:], strict=False) if a < 0.1 and b > 1e-13]
     assert quadratic, s
+    chord = False  # once a full step is below the switch, the rest are chord steps
     for a, b in quadratic:
-        assert b <= 10 * a * a, s
+        chord = chord or a < bvp._CHORD_SWITCH
+        assert b <= (bvp._CHORD_CONTRACTION * a if chord else 10 * a * a), s
+    assert any(b <= 10 * a * a for a, b in quadratic), s  # at least one Newton step in the quadratic phase
     assert s[-1] < 1e-12
     assert rep.error_estimate <= 1e-13
     assert np.max(np.abs(u - st_.u)) <= 1e-11 * np.max(np.abs(st_.u))

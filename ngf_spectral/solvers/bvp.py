@@ -166,9 +166,15 @@ def residual(mesh: Mesh, u: np.ndarray) -> np.ndarray:
 
 
 #: Relative Newton step below which :func:`newton` continues with chord
-#: steps on the same factors (measured: saves 1-2 of 5-7 factorisations per
-#: solve from the leading-order predictor, same convergence test).
-_CHORD_SWITCH = 1e-3
+#: steps on the same factors, while each is at most :data:`_CHORD_CONTRACTION`
+#: times the one before (then it refactors).  Measured (issue 23: 23 single
+#: solves from the leading-order predictor, Eq. 18 at R = 1.0001 ... 1e4 and the
+#: Jop layer at 24 deg, H = 4 ... 3000 d, z_top = 0.5 and 0): 58 factorisations
+#: in all and at most 10 iterations, against 75 and 9 with the former 1e-3 and
+#: 1/2; 1/2 with 3e-2 took 51 but up to 17 iterations of slow chord steps.
+#: Same convergence test and error estimate.
+_CHORD_SWITCH = 3e-2
+_CHORD_CONTRACTION = 0.2
 
 
 def jacobian(mesh: Mesh, u: np.ndarray) -> np.ndarray:
@@ -233,7 +239,8 @@ def newton(
             cache.chord_solves += 1
 
     return damped_newton(equation.residual, factorize, u0, tol=tol, max_iter=max_iter, scale=max_abs_scale,
-                         chord_switch=_CHORD_SWITCH, chord_factors=chord_factors, on_chord_step=on_chord_step)
+                         chord_switch=_CHORD_SWITCH, chord_contraction=_CHORD_CONTRACTION,
+                         chord_factors=chord_factors, on_chord_step=on_chord_step)
 
 
 def resolution(mesh: Mesh, u: np.ndarray, tol: float) -> tuple[list[bool], float]:

@@ -44,8 +44,9 @@ Chord steps (optional, ``chord_switch``): once a full step is below
 ``chord_switch`` the method is in its quadratic phase, and simplified Newton
 steps with the same factors contract like the step itself, at the cost of one
 solve instead of a factorisation.  They continue while they contract by at
-least 1/2; otherwise the Jacobian is refactored.  Steps with factors kept from
-a neighbouring problem (``chord_factors``) may come first.
+least ``chord_contraction`` (default 1/2); otherwise the Jacobian is refactored.
+Steps with factors kept from a neighbouring problem (``chord_factors``) may come
+first; they continue while they contract by at least 1/2.
 """
 
 from __future__ import annotations
@@ -158,13 +159,14 @@ def contraction_estimate(step: float, contraction: float) -> float:
 def _chord_steps(
     residual: Callable[[np.ndarray], np.ndarray], solve: Solve, scale: Callable[[np.ndarray], float | np.ndarray],
     x: np.ndarray, tol: float, steps: list[float], max_steps: int, prev: float | None,
-    on_chord_step: Callable[[], None] | None,
+    on_chord_step: Callable[[], None] | None, max_contraction: float = _CHORD_CONTRACTION,
 ) -> tuple[np.ndarray, bool, float]:
     """Simplified Newton steps with fixed factors: ``(x, converged, contraction)``.
 
     ``prev`` is the size of the step that preceded them (a Newton step with the
     same factors), so that the first chord step already measures the
-    contraction; each step taken is appended to ``steps``.
+    contraction; each step taken is appended to ``steps``.  They stop (not
+    converged) at a step more than ``max_contraction`` times the one before.
     """
     c = 0.0
     for _ in range(max_steps):
@@ -176,7 +178,7 @@ def _chord_steps(
         rel = _relative_size(d, scale(x))
         if prev is not None:
             c = rel / prev if prev > 0 else 0.0
-            if c > _CHORD_CONTRACTION:
+            if c > max_contraction:
                 return x, False, c  # too slow (or diverging): refactor instead
         x = x + d
         steps.append(rel)
@@ -220,6 +222,7 @@ def damped_newton(
     max_iter: int = 40,
     scale: Callable[[np.ndarray], float | np.ndarray] = max_abs_scale,
     chord_switch: float = 0.0,
+    chord_contraction: float = _CHORD_CONTRACTION,
     chord_factors: Solve | None = None,
     on_chord_step: Callable[[], None] | None = None,
     give_up_above: float = math.inf,
@@ -244,6 +247,9 @@ def damped_newton(
     chord_switch : float
         Continue with chord steps on the same factors once a full step is
         below this (0: plain Newton).
+    chord_contraction : float
+        Those chord steps continue while each is at most this times the one
+        before; a slower one refactors instead.
     chord_factors : Solve, optional
         Factors from a neighbouring problem: chord steps with them come first.
     on_chord_step : callable, optional
@@ -320,7 +326,7 @@ def damped_newton(
             # cheaper than refactoring
             n0 = len(steps)
             x, done, c_chord = _chord_steps(residual, solve, scale, x, tol_eff, steps, max_iter - it, rel,
-                                            on_chord_step)
+                                            on_chord_step, chord_contraction)
             damping.extend([1.0] * (len(steps) - n0))
             it = len(steps)
             if len(steps) > n0:
