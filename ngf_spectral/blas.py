@@ -30,6 +30,7 @@ __all__ = ["BLAS_THREADS", "blas_capped"]
 BLAS_THREADS = int(os.environ.get("NGF_SPECTRAL_BLAS_THREADS", "1"))
 _F = TypeVar("_F", bound=Callable[..., Any])
 _controller: ThreadpoolController | None = None
+_blas_libraries: list[Any] = []  # the controller's BLAS libraries (threadpoolctl LibController)
 _controller_modules = -1  # len(sys.modules) when the controller was made
 _capped_depth = 0
 
@@ -41,8 +42,8 @@ def blas_capped(fn: _F) -> _F:
     and set again by a nested one only if modules were imported since (an
     import inside the capped region -- the CLI imports scipy lazily -- may load
     another BLAS, which the outer limit does not know: scipy ships its own
-    OpenBLAS).  One ``ThreadpoolController.limit`` costs ~30 us, making a
-    controller ~0.4 ms, a small Newton solve ~1 ms.
+    OpenBLAS).  Making a controller costs ~2 ms (7 ms the first time in a
+    process), setting and restoring the threads a few us.
     """
 
     @functools.wraps(fn)
@@ -55,12 +56,21 @@ def blas_capped(fn: _F) -> _F:
             return fn(*args, **kwargs)
         if stale:
             _controller, _controller_modules = ThreadpoolController(), len(sys.modules)
-        assert _controller is not None
+            _blas_libraries[:] = [lib for lib in _controller.lib_controllers if lib.user_api == "blas"]
+        # set and restored library by library (ThreadpoolController.limit builds the full
+        # info() of every library on the way in, ~30 us a call, issue 23); nothing to set
+        # when BLAS runs at the cap already (OPENBLAS_NUM_THREADS=1, say)
+        before = [lib.num_threads for lib in _blas_libraries]
+        changed = [(lib, n) for lib, n in zip(_blas_libraries, before, strict=True)
+                   if isinstance(n, int) and n != BLAS_THREADS]  # (None: a library that cannot tell)
         _capped_depth += 1
         try:
-            with _controller.limit(limits=BLAS_THREADS, user_api="blas"):
-                return fn(*args, **kwargs)
+            for lib, _ in changed:
+                lib.set_num_threads(BLAS_THREADS)
+            return fn(*args, **kwargs)
         finally:
+            for lib, n in changed:
+                lib.set_num_threads(n)
             _capped_depth -= 1
 
     return wrapper  # type: ignore[return-value]

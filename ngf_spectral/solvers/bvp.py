@@ -29,6 +29,7 @@ BLAS threads are capped in the public entry points (:data:`BLAS_THREADS`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -280,11 +281,18 @@ def rescaled_state(state: SteadyState, problem: FluidityProblem) -> SteadyState:
     """
     if state.problem == problem:
         return state
-    if (dataclasses.replace(state.problem, b=problem.b) != problem or not problem.b > 0
-            or type(problem.local_term) is not QuadraticLocalTerm):
+    old = state.problem
+    if (type(old) is not type(problem) or not problem.b > 0 or type(problem.local_term) is not QuadraticLocalTerm
+            or any(getattr(old, name) != getattr(problem, name) for name in _fields_but_b(type(problem)))):
         raise ValueError("rescaled_state: the problems must differ only in b > 0 (quadratic local term)")
-    c = state.problem.b / problem.b
+    c = old.b / problem.b
     return dataclasses.replace(state, problem=problem, mesh=state.mesh.with_problem(problem), u=state.u * c)
+
+
+@functools.lru_cache(maxsize=8)
+def _fields_but_b(cls: type) -> tuple[str, ...]:
+    """The fields of a problem class other than ``b`` (what :func:`rescaled_state` compares)."""
+    return tuple(f.name for f in dataclasses.fields(cls) if f.name != "b")  # type: ignore[arg-type]
 
 
 def check_flowing(mesh: Mesh, u: np.ndarray, tol: float) -> str | None:
