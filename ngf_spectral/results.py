@@ -67,6 +67,8 @@ def deep_readonly(value: Any) -> Any:
         return value
     if isinstance(value, np.ndarray):
         return readonly(value)
+    if (kind is list or kind is tuple) and all(type(v) in _IMMUTABLE_SCALARS for v in value):
+        return value if kind is tuple else tuple(value)  # a history of numbers: nothing inside to freeze
     if isinstance(value, list | tuple) and not hasattr(value, "_fields"):  # named tuples keep their type
         items = tuple(deep_readonly(v) for v in value)
         # a tuple frozen already (a field of a result being replaced) is kept, not rebuilt

@@ -277,8 +277,7 @@ def solve_incline(
     tol = check.tolerance("tol", tol)
     incline = Incline.build(material, rheology, beta=beta, B=B, z_top=z_top, surface=surface, base=base)
     rh = incline.rheology
-    problem = incline_problem(rh, theta_deg, H_over_d, z_top=incline.z_top, surface=incline.surface,
-                              base=incline.base)
+    problem = incline.problem(theta_deg, H_over_d)  # (incline_problem would build the Incline again)
     theta = float(theta_deg)
     mu = math.tan(math.radians(theta))
     hs = incline_hstop(problem)
@@ -458,8 +457,7 @@ def incline_curve(
         check.in_range("H_over_d", h, *check.H_OVER_D_RANGE)
     incline = Incline.build(material, rheology, beta=beta, B=B, z_top=z_top, surface=surface, base=base)
     rh = incline.rheology
-    problem = incline_problem(rh, theta_deg, float(np.max(Hs)), z_top=incline.z_top, surface=incline.surface,
-                              base=incline.base)
+    problem = incline.problem(theta_deg, float(np.max(Hs)))
     hs = incline_hstop(problem)
     mu = math.tan(math.radians(float(theta_deg)))
     out: list[InclineFlow | None] = [None] * Hs.size
@@ -549,7 +547,9 @@ def _with_coexisting_flow(rest: InclineFlow, rheology: Rheology, problem: Fluidi
 
 def _distinct_nodes(z: np.ndarray) -> np.ndarray:
     """Mask dropping the repeated interface node of neighbouring pieces (z strictly increasing)."""
-    return np.concatenate([[True], np.diff(z) > 0])
+    keep = np.ones(z.size, dtype=bool)
+    np.greater(z[1:], z[:-1], out=keep[1:])
+    return keep
 
 
 def _flow_from_state(st: SteadyState, mu: float, common: dict[str, object], tol: float) -> InclineFlow:
