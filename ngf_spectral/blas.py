@@ -31,17 +31,35 @@ BLAS_THREADS = int(os.environ.get("NGF_SPECTRAL_BLAS_THREADS", "1"))
 _F = TypeVar("_F", bound=Callable[..., Any])
 _controller: ThreadpoolController | None = None
 _blas_libraries: list[Any] = []  # the controller's BLAS libraries (threadpoolctl LibController)
-_controller_modules = -1  # len(sys.modules) when the controller was made
+_controller_modules = -1  # len(sys.modules) when sys.modules was last looked at
+_known_modules: set[str] = set()  # the names in sys.modules then
 _capped_depth = 0
+
+
+def _controller_stale() -> bool:
+    """Whether the BLAS libraries may have changed since the controller was made: it was not
+    made yet, or a compiled module was imported since (only a compiled module can load
+    another BLAS: scipy ships its own OpenBLAS; the package's own lazy imports are Python
+    and do not force a new ~2 ms scan, issue 23)."""
+    global _controller_modules
+    if _controller is None:
+        return True
+    if len(sys.modules) == _controller_modules:
+        return False
+    new = sys.modules.keys() - _known_modules
+    _known_modules.update(new)
+    _controller_modules = len(sys.modules)
+    return any(str(getattr(sys.modules.get(name), "__file__", None) or "").endswith((".so", ".pyd", ".dylib"))
+               for name in new)
 
 
 def blas_capped(fn: _F) -> _F:
     """Run ``fn`` with BLAS capped at :data:`BLAS_THREADS` threads (restored after).
 
     Nested calls pay almost nothing: the limit is set by the outermost call,
-    and set again by a nested one only if modules were imported since (an
-    import inside the capped region -- the CLI imports scipy lazily -- may load
-    another BLAS, which the outer limit does not know: scipy ships its own
+    and set again by a nested one only if compiled modules were imported since
+    (an import inside the capped region -- the CLI imports scipy lazily -- may
+    load another BLAS, which the outer limit does not know: scipy ships its own
     OpenBLAS).  Making a controller costs ~2 ms (7 ms the first time in a
     process), setting and restoring the threads a few us.
     """
@@ -51,10 +69,11 @@ def blas_capped(fn: _F) -> _F:
         global _controller, _controller_modules, _capped_depth
         if BLAS_THREADS <= 0:
             return fn(*args, **kwargs)
-        stale = _controller is None or len(sys.modules) != _controller_modules
+        stale = _controller_stale()
         if _capped_depth and not stale:
             return fn(*args, **kwargs)
         if stale:
+            _known_modules.update(sys.modules.keys())
             _controller, _controller_modules = ThreadpoolController(), len(sys.modules)
             _blas_libraries[:] = [lib for lib in _controller.lib_controllers if lib.user_api == "blas"]
         # set and restored library by library (ThreadpoolController.limit builds the full

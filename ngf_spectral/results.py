@@ -90,11 +90,16 @@ def thawed(value: Any) -> Any:
     return value
 
 
-@functools.lru_cache(maxsize=None)
+_FIELD_NAMES: dict[type, tuple[str, ...]] = {}
+
+
 def _field_names(cls: type) -> tuple[str, ...]:
     """The dataclass field names of ``cls``, once per class (``dataclasses.fields`` builds a
     tuple of Field objects on every call)."""
-    return tuple(f.name for f in dataclasses.fields(cls))  # type: ignore[arg-type]
+    names = _FIELD_NAMES.get(cls)
+    if names is None:
+        names = _FIELD_NAMES[cls] = tuple(f.name for f in dataclasses.fields(cls))  # type: ignore[arg-type]
+    return names
 
 
 class FrozenResult:

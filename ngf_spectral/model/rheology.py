@@ -358,7 +358,7 @@ class Rheology(ABC):
 
     def _finite(self, what: str, mu: np.ndarray, out: ArrayLike) -> float | np.ndarray:
         """``out`` if finite, else a ValueError (the material's parameters make it overflow)."""
-        if type(out) in (float, np.float64) and math.isfinite(out):
+        if isinstance(out, float) and math.isfinite(out):  # (np.float64 is a float)
             return float(out)
         o = np.asarray(out, dtype=float)
         if not np.all(np.isfinite(o)):

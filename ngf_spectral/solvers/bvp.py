@@ -29,7 +29,6 @@ BLAS threads are capped in the public entry points (:data:`BLAS_THREADS`).
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -289,10 +288,15 @@ def rescaled_state(state: SteadyState, problem: FluidityProblem) -> SteadyState:
     return dataclasses.replace(state, problem=problem, mesh=state.mesh.with_problem(problem), u=state.u * c)
 
 
-@functools.lru_cache(maxsize=8)
+_FIELDS_BUT_B: dict[type, tuple[str, ...]] = {}
+
+
 def _fields_but_b(cls: type) -> tuple[str, ...]:
     """The fields of a problem class other than ``b`` (what :func:`rescaled_state` compares)."""
-    return tuple(f.name for f in dataclasses.fields(cls) if f.name != "b")  # type: ignore[arg-type]
+    names = _FIELDS_BUT_B.get(cls)
+    if names is None:
+        names = _FIELDS_BUT_B[cls] = tuple(f.name for f in dataclasses.fields(cls) if f.name != "b")  # type: ignore[arg-type]
+    return names
 
 
 def check_flowing(mesh: Mesh, u: np.ndarray, tol: float) -> str | None:
