@@ -160,32 +160,40 @@ def _chord_steps(
     residual: Callable[[np.ndarray], np.ndarray], solve: Solve, scale: Callable[[np.ndarray], float | np.ndarray],
     x: np.ndarray, tol: float, steps: list[float], max_steps: int, prev: float | None,
     on_chord_step: Callable[[], None] | None, max_contraction: float = _CHORD_CONTRACTION,
-) -> tuple[np.ndarray, bool, float]:
-    """Simplified Newton steps with fixed factors: ``(x, converged, contraction)``.
+    first: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, bool, float, np.ndarray | None]:
+    """Simplified Newton steps with fixed factors: ``(x, converged, contraction, F)``.
 
     ``prev`` is the size of the step that preceded them (a Newton step with the
     same factors), so that the first chord step already measures the
     contraction; each step taken is appended to ``steps``.  They stop (not
     converged) at a step more than ``max_contraction`` times the one before.
+    ``first``: the residual at ``x`` and its correction with these factors, when
+    known already (the damping test computed them); ``F``: the residual at the
+    returned ``x`` when known (a refused step computed it), else None.
     """
     c = 0.0
-    for _ in range(max_steps):
-        d = -solve(residual(x))
+    for k in range(max_steps):
+        if k == 0 and first is not None:
+            F, d = first
+        else:
+            F = residual(x)
+            d = -solve(F)
         if on_chord_step is not None:
             on_chord_step()
         if not np.isfinite(d).all():
-            return x, False, c
+            return x, False, c, None
         rel = _relative_size(d, scale(x))
         if prev is not None:
             c = rel / prev if prev > 0 else 0.0
             if c > max_contraction:
-                return x, False, c  # too slow (or diverging): refactor instead
+                return x, False, c, F  # too slow (or diverging): refactor instead
         x = x + d
         steps.append(rel)
         if rel <= tol:
-            return x, True, c
+            return x, True, c, None
         prev = rel
-    return x, False, c
+    return x, False, c, None
 
 
 def _relative_size(d: np.ndarray, s: float | np.ndarray) -> float:
@@ -271,9 +279,12 @@ def damped_newton(
     steps: list[float] = []
     damping: list[float] = []
     c = 0.0
+    # the residual at x when a previous step computed it already (the damping test at the
+    # accepted point, a refused chord step): evaluated once, not again (issue 23)
+    F_known: np.ndarray | None = None
     if chord_factors is not None:
-        x, done, c = _chord_steps(residual, chord_factors, scale, x, tol_eff, steps, _CHORD_START_STEPS, None,
-                                  on_chord_step)
+        x, done, c, F_known = _chord_steps(residual, chord_factors, scale, x, tol_eff, steps, _CHORD_START_STEPS,
+                                           None, on_chord_step)
         damping.extend([1.0] * len(steps))
         if done:
             return x, NewtonReport(True, len(steps), steps, damping, c, contraction_estimate(steps[-1], c))
@@ -284,7 +295,8 @@ def damped_newton(
         solve = factorize(x)
         if solve is None:
             return x, NewtonReport(False, it, steps, damping, c, math.inf)
-        F = residual(x)
+        F = residual(x) if F_known is None else F_known
+        F_known = None
         if not np.isfinite(F).all():  # the iterate overflowed: diverged, not a crash
             return x, NewtonReport(False, it, steps, damping, c, math.inf)
         dx = -solve(F)
@@ -299,18 +311,23 @@ def damped_newton(
         if give_up_above < math.inf and _relative_size(dx, scale(x + dx)) > give_up_above:
             return x, NewtonReport(False, it, steps, damping, c, math.inf)
         lam = 1.0
+        tested: tuple[np.ndarray, np.ndarray] | None = None  # (F, dbar) at the accepted point
         # natural monotonicity test with the same factorisation
         while rel > _DAMPING_THRESHOLD:
             trial = x + lam * dx
             F_trial = residual(trial)
-            dbar = -solve(F_trial) if np.isfinite(F_trial).all() else F_trial
+            finite = bool(np.isfinite(F_trial).all())
+            dbar = -solve(F_trial) if finite else F_trial
             ok = bool(np.isfinite(dbar).all()) and (
                 (float(np.abs(dbar).max()) if one_scale else float((np.abs(dbar) / s).max()))
                 <= (1.0 - 0.25 * lam) * size_dx)
+            tested = (F_trial, dbar) if finite else None
             if ok or lam < _LAMBDA_MIN:
                 break
             lam *= 0.5
-        x = x + lam * dx
+        x = x + lam * dx  # (bit for bit the last trial point, whose residual is known)
+        if tested is not None:
+            F_known = tested[0]
         if steps:
             c = rel / steps[-1] if steps[-1] > 0 else 0.0
         steps.append(rel)
@@ -325,8 +342,8 @@ def damped_newton(
             # chord steps with them are as good as new Newton steps and much
             # cheaper than refactoring
             n0 = len(steps)
-            x, done, c_chord = _chord_steps(residual, solve, scale, x, tol_eff, steps, max_iter - it, rel,
-                                            on_chord_step, chord_contraction)
+            x, done, c_chord, F_known = _chord_steps(residual, solve, scale, x, tol_eff, steps, max_iter - it, rel,
+                                                     on_chord_step, chord_contraction, tested)
             damping.extend([1.0] * (len(steps) - n0))
             it = len(steps)
             if len(steps) > n0:
