@@ -307,6 +307,17 @@ def test_solve_direct_matches_reference(R: float) -> None:
     assert err <= max(10 * st.error_estimate, 1e-13)
 
 
+def test_surface_layer_constant_of_the_predictor() -> None:
+    """The composite predictor's surface value h0 is the free-surface inner problem's h(0),
+    solved again here (tall_layer.surface_layer, its own estimate ~1e-13): to 1e-10 relative."""
+    from ngf_spectral.analysis.asymptotics.tall_layer import surface_layer
+    from ngf_spectral.solvers.continuation import SURFACE_LAYER_H0
+
+    layer = surface_layer()
+    assert layer.error_estimate <= 1e-11
+    assert SURFACE_LAYER_H0 == pytest.approx(layer.h0, rel=1e-10)
+
+
 @pytest.mark.parametrize("R", [1.0001, 1.01, 1.3, 1.6, 3.0, 7.0, 30.0, 300.0, 3e3, 1e4])
 def test_leading_order_guess_converges_in_few_iterations(R: float) -> None:
     """From the predictor, damped Newton on the a-priori mesh reaches the flowing

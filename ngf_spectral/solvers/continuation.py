@@ -83,6 +83,7 @@ from ngf_spectral.spectral.collocation import (
 )
 
 __all__ = ["BranchPoint", "Branch", "onset_state", "follow_branch", "march", "leading_order_guess", "solve_direct",
+           "SURFACE_LAYER_H0",
            "ContinuationOptions", "LogParameter", "LinearParameter", "BranchSystem", "ArcPoint", "ContinuationRun",
            "continue_branch", "parameter_derivative", "Tangent", "QuadraticArclength", "ScaledArclength", "trace_branch", "BranchTrace", "TracePoint"]
 
@@ -1140,6 +1141,10 @@ def march(
 #: composite needs 4-5 -- Eq. 18, 24 deg at z_top = 0.5 and 0, 28 deg -- and from
 #: R = 2.1 on neither is better).
 _ONSET_PREDICTOR_R = 2.0
+#: ``h(0)`` of the free-surface inner problem ``h'' + h - zeta^(-1/2) h^2 = 0``, ``h'(0) = 0``,
+#: ``h ~ sqrt(zeta)`` (:func:`ngf_spectral.analysis.asymptotics.tall_layer.surface_layer`, to
+#: ~1e-13; tests/test_continuation.py solves it again): the composite's surface value.
+SURFACE_LAYER_H0 = 0.6750364514210201
 #: ``f(0) = 0`` for ``f(X) = 1 - (3/2) sech^2(X/2 + c)``: ``cosh^2 c = 3/2``.
 _LAYER_SHIFT = math.acosh(math.sqrt(1.5))
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
@@ -1167,6 +1172,14 @@ def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.n
       ``f'' + f - f^2 = 0``, ``f(0) = 0``, ``f(inf) = 1`` (the steady
       equation with ``z + z_top`` frozen at the wall); a Robin length ``ell``
       moves the wall's zero outside the layer by ``ell`` (leading order).
+      At a Neumann surface the outer solution's depth is shifted by
+      ``h0^2/sqrt(a)`` (``h0`` = :data:`SURFACE_LAYER_H0`), so that at
+      ``z_top = 0`` it starts at the surface layer's ``g(0) = (a/b) h0 a^(-1/4)``
+      with a finite slope: unshifted, ``sqrt(z)``'s infinite slope made the
+      first Newton step a wasted full-size correction of ``dg/dz``, and its
+      surface value 0 was the largest error.  (Issue 23, counted: 105 instead
+      of 132 factorisations over 50 solves -- Jop at 24 and 28 deg, H = 6 ... 3000 d,
+      z_top = 0.5 and 0, Dirichlet and Robin bases; Eq. 18 at R = 2 ... 1e4.)
 
     The steady operator is concave in ``g`` (``-b g^2``), so Newton from the
     composite, which lies above the flowing state in the interior, descends to
@@ -1185,10 +1198,11 @@ def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.n
         return lambda z: c * np.cos(k * np.asarray(z))
     ra = math.sqrt(a)
     ell_s, ell_b = problem.surface.ell, problem.base.ell
+    shift = zt if math.isfinite(ell_s) else zt + SURFACE_LAYER_H0**2 / ra
 
     def guess(z: np.ndarray) -> np.ndarray:
         z = np.asarray(z, dtype=float)
-        g = (a / b) * np.sqrt(z + zt)
+        g = (a / b) * np.sqrt(z + shift)
         if math.isfinite(ell_b):
             g = g * _wall_layer(ra * (H + ell_b - z))
         if math.isfinite(ell_s):
