@@ -32,7 +32,6 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import partial
 from typing import Any
 
 import numpy as np
@@ -43,6 +42,7 @@ from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.local_term import QuadraticLocalTerm, batch_weighted_value
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.results import Result
+from ngf_spectral.solvers.block_lu import LUFactors
 from ngf_spectral.solvers.collocated import collocated
 from ngf_spectral.solvers.newton import (
     NEWTON_TOL_FLOOR,
@@ -187,7 +187,8 @@ class FactorCache:
     """
 
     layout: tuple[tuple[int, float, float], ...] | None = None
-    lu: tuple[np.ndarray, np.ndarray] | None = None
+    #: the factors (:meth:`~ngf_spectral.solvers.collocated.CollocatedEquation.factor_jacobian`), a Solve
+    lu: LUFactors | None = None
     refactorisations: int = 0
     chord_solves: int = 0
 
@@ -215,19 +216,19 @@ def newton(
     equation = collocated(mesh)
 
     def factorize(u: np.ndarray) -> Solve | None:
-        lu = lu_factor(equation.jacobian(u))
+        lu = equation.factor_jacobian(u)
         if lu is None:
             return None
         if cache is not None:
             cache.layout, cache.lu = mesh.layout, lu
             cache.refactorisations += 1
-        return partial(lu_solve, lu)
+        return lu
 
-    chord_factors = None
+    chord_factors: Solve | None = None
     on_chord_step = None
     if cache is not None:
         if cache.lu is not None and cache.layout == mesh.layout:
-            chord_factors = partial(lu_solve, cache.lu)
+            chord_factors = cache.lu
 
         def on_chord_step() -> None:
             cache.chord_solves += 1
@@ -450,13 +451,14 @@ def chord_batch(
     m0 = meshes[0]
     K = len(meshes)
     tol_eff = max(newton_tolerance(tol), NEWTON_TOL_FLOOR)
-    if cache.lu is None or cache.layout != m0.layout:
-        lu = lu_factor(jacobian(m0, U[:, 0]))
-        if lu is None:
-            return [None] * K
-        cache.layout, cache.lu = m0.layout, lu
-        cache.refactorisations += 1
     eq0 = collocated(m0)
+    factors = cache.lu if cache.layout == m0.layout else None
+    if factors is None:
+        factors = eq0.factor_jacobian(U[:, 0])
+        if factors is None:
+            return [None] * K
+        cache.layout, cache.lu = m0.layout, factors
+        cache.refactorisations += 1
     T, P, S, points = eq0.template, m0.P, m0.S, eq0.points
     R = P.shape[0]
     terms = [m.problem.local_term for m in meshes]
@@ -472,7 +474,7 @@ def chord_batch(
         gt = P @ Ua[:S]
         F = T @ Ua
         F[R : 2 * R] += batch_weighted_value([terms[k] for k in act.tolist()], gt, points, Hs)
-        D = -lu_solve(cache.lu, F)
+        D = -factors(F)
         cache.chord_solves += 1
         with np.errstate(invalid="ignore", over="ignore"):
             rel = np.max(np.abs(D), axis=0) / np.maximum(np.max(np.abs(Ua), axis=0), _EPS)

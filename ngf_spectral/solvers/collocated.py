@@ -35,6 +35,13 @@ import scipy.linalg as sla
 
 from ngf_spectral.model.local_term import LocalTerm, WeightedPoints
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
+from ngf_spectral.solvers.block_lu import (
+    LUFactors,
+    PieceStructure,
+    factor_blocks,
+    factor_dense,
+    use_blocks,
+)
 from ngf_spectral.spectral.collocation import Mesh
 
 __all__ = ["CollocatedEquation", "collocated", "system_matrix", "system_template", "mass_matrix",
@@ -176,6 +183,41 @@ class CollocatedEquation:
         """Fréchet derivative of :meth:`residual` at ``u`` (exact, not differenced)."""
         gt = self.P @ u[: self.S]
         return self.system_matrix(self.term.weighted_dg(gt, self.points))
+
+    # -- its factors (the Newton's linear algebra) ----------------------------------------
+    @cached_property
+    def structure(self) -> PieceStructure:
+        """Where the blocks of the Jacobian are (:mod:`ngf_spectral.solvers.block_lu`)."""
+        return PieceStructure(self.grid.basis.offsets, self.grid.basis.row_offsets)
+
+    @cached_property
+    def _block_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        # the blocks of the template, and where in them the coefficient rows (coef * P) go:
+        # position in the blocks, collocation row of coef, value of P
+        st = self.structure
+        blocks = st.blocks_of(self.template)
+        old_row, old_col = np.divmod(st.gather, self.size)
+        R = self.P.shape[0]
+        at = np.flatnonzero((old_row >= R) & (old_row < 2 * R) & (old_col < self.S))
+        rows = old_row[at] - R
+        return blocks, at, rows, self.P[rows, old_col[at]]
+
+    def jacobian_blocks(self, u: np.ndarray) -> np.ndarray:
+        """The blocks of :meth:`jacobian` at ``u`` (:meth:`PieceStructure.blocks_of`, the same
+        numbers), built without the dense matrix."""
+        gt = self.P @ u[: self.S]
+        coef = self.term.weighted_dg(gt, self.points) * self.flux_scale
+        template, at, rows, p_values = self._block_rows
+        blocks = template.copy()
+        blocks[at] = coef[rows] * p_values
+        return blocks
+
+    def factor_jacobian(self, u: np.ndarray) -> LUFactors | None:
+        """LU factors of :meth:`jacobian` at ``u`` (block by block or dense, :func:`~ngf_spectral.solvers.block_lu.use_blocks`),
+        or None if it is singular or not finite."""
+        if use_blocks(self.structure):
+            return factor_blocks(self.structure, self.jacobian_blocks(u))
+        return factor_dense(self.jacobian(u))
 
 
 def collocated(mesh: Mesh) -> CollocatedEquation:

@@ -1,0 +1,220 @@
+"""LU factors of the piecewise collocation Jacobian, piece by piece.
+
+The structure
+    The collocated fluidity equation (:mod:`ngf_spectral.solvers.collocated`)
+    has ``2 S`` unknowns ``[g; H w]`` at the Lobatto nodes of ``p`` pieces
+    (``s_j = n_j + 1`` nodes each, ``S = sum s_j``) and ``2 S`` rows: the
+    ``g``-equation rows of every piece (``n_j`` first-kind points each), the
+    ``w``-equation rows, then ``2 p`` constraints: the surface condition,
+    continuity of ``g`` and of ``w`` at each of the ``p - 1`` interfaces,
+    the base condition.  The ``2 n_j`` equation rows of piece ``j`` involve
+    only its ``2 s_j`` unknowns; a continuity row involves the last node of
+    one piece and the first of the next; a boundary row one end node.  With
+    the unknowns ordered piece by piece, ``[g_j; w_j]``, and the rows
+    ``surface, piece 0, interface 0|1, piece 1, ..., piece p-1, base``, the
+    matrix is *almost block diagonal* (de Boor & Weiss 1980, SOLVEBLOK; the
+    structure of every collocation code for boundary-value problems): block
+    ``j`` is the ``2 s_j + 1`` rows from the last row of the block before to
+    the interface rows after, over the ``2 s_j`` columns of piece ``j`` plus
+    the two first-node columns of piece ``j + 1``; consecutive blocks overlap
+    in one row.
+
+The algorithm
+    Gaussian elimination with partial pivoting on that column-permuted
+    matrix, block by block: LAPACK ``getrf`` of the ``(2 s_j + 1) x
+    (2 s_j + 2)`` block eliminates the ``2 s_j`` columns of piece ``j``
+    (pivoting among all rows that have an entry in them: every row of the
+    block, and no other) and leaves one row, nonzero only in the two
+    first-node columns of piece ``j + 1``, which becomes the first row of the
+    next block; the last block is square.  The pivots are those partial
+    pivoting would choose on the whole permuted matrix (the rows outside a
+    block are zero in its columns), so this *is* dense ``getrf`` of the
+    permuted matrix with the zeros skipped, and as stable; an exactly zero
+    pivot (the only singularity ``getrf`` reports) gives None as it does.
+    The factors are written in ``getrf``'s own format (interchanges of a
+    later block applied to the multipliers of the row it carries), so a
+    solve is one ``getrs`` of the permuted right-hand side: the same O(n^2)
+    kernel as the dense solve.
+
+Cost
+    Factorisation ``sum_j (2/3)(2 s_j)^3`` flops instead of
+    ``(2/3)(2 S)^3``: at ``p`` equal pieces ``p^2`` times fewer, e.g. 8
+    pieces of 404 unknowns (``froude_curve([1e4])``) 0.7 M flops instead
+    of 44 M.  At these sizes the time is one ``getrf`` call per piece plus
+    a few small copies.  The solve is unchanged (``getrs``, ~2(2S)^2 flops).
+
+Crossover
+    :func:`use_blocks` decides: blocks for two or more pieces when the
+    system has at least :data:`BLOCK_MIN_SIZE` unknowns, dense ``getrf``
+    otherwise (a single piece is one dense block anyway).  Measured with
+    ``benchmarks/bench_cost_growth.py`` (the floor columns); see that
+    constant for the numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+__all__ = ["PieceStructure", "LUFactors", "BLOCK_MIN_SIZE", "use_blocks", "factor_dense", "factor_blocks"]
+
+from ngf_spectral.solvers.newton import lu_factor, lu_solve
+
+_GETRF = sla.lapack.get_lapack_funcs("getrf", (np.zeros((2, 2)),))
+
+#: Smallest system (unknowns) factored block by block when it has two or more pieces.
+BLOCK_MIN_SIZE = 0
+
+
+@dataclass(frozen=True, eq=False)
+class LUFactors:
+    """``getrf`` factors ``(lu, piv)`` of ``J[rows][:, cols]``; a :data:`~ngf_spectral.solvers.newton.Solve`.
+
+    ``rows``/``cols`` are None for the dense factors of ``J`` itself.
+    Calling it solves ``J x = b`` (``b`` a vector or a matrix of columns).
+    """
+
+    lu: np.ndarray
+    piv: np.ndarray
+    rows: np.ndarray | None = None
+    cols: np.ndarray | None = None
+
+    @property
+    def size(self) -> int:
+        return int(self.lu.shape[0])
+
+    def __call__(self, b: np.ndarray) -> np.ndarray:
+        if self.rows is None or self.cols is None:
+            return lu_solve((self.lu, self.piv), b)
+        xp = lu_solve((self.lu, self.piv), b[self.rows])
+        x = np.empty_like(xp)
+        x[self.cols] = xp
+        return x
+
+
+def factor_dense(J: np.ndarray) -> LUFactors | None:
+    """Dense ``getrf`` factors of ``J`` (:func:`~ngf_spectral.solvers.newton.lu_factor`; ``J``
+    is overwritten), or None if ``J`` is not finite or exactly singular."""
+    lu = lu_factor(J)
+    return None if lu is None else LUFactors(*lu)
+
+
+class PieceStructure:
+    """Where the blocks of the collocated Jacobian are (module notes).
+
+    Parameters
+    ----------
+    offsets : array of int
+        Start of every piece's nodes, and ``S`` last (``PiecewiseChebyshev.offsets``).
+    row_offsets : array of int
+        Start of every piece's collocation rows, and their total ``N`` last.
+    """
+
+    def __init__(self, offsets: np.ndarray, row_offsets: np.ndarray) -> None:
+        offsets = np.asarray(offsets, dtype=int)
+        row_offsets = np.asarray(row_offsets, dtype=int)
+        nodes = np.diff(offsets)
+        rows_per_piece = np.diff(row_offsets)
+        if np.any(rows_per_piece != nodes - 1):
+            raise ValueError("each piece needs one collocation row fewer than it has nodes")
+        p, S, N = nodes.size, int(offsets[-1]), int(row_offsets[-1])
+        self.pieces: int = int(p)
+        self.size: int = 2 * S
+        #: old column of every new column; old row of every new row
+        cols, rows = [], [np.array([2 * N])]
+        for j in range(p):
+            node = np.arange(offsets[j], offsets[j + 1])
+            cols += [node, S + node]
+            rw = np.arange(row_offsets[j], row_offsets[j + 1])
+            rows += [rw, N + rw]
+            rows.append(np.array([2 * N + 1 + 2 * j, 2 * N + 2 + 2 * j]) if j < p - 1 else np.array([2 * N + 2 * p - 1]))
+        self.cols: np.ndarray = np.concatenate(cols)
+        self.rows: np.ndarray = np.concatenate(rows)
+        #: first new column of every block, its width 2 s_j, and the column of w_j[0] inside it
+        self.start: list[int] = [int(2 * o) for o in offsets[:-1]]
+        self.width: list[int] = [int(2 * s) for s in nodes]
+        self.w_first: list[int] = [int(s) for s in nodes]
+        # one gather of all blocks out of the (old-order, C-contiguous) Jacobian, each block
+        # Fortran-ordered for getrf; the carried row (row 0 of blocks j >= 1) is filled in later
+        gathers, self.block_slices = [], []
+        at = 0
+        for j in range(p):
+            c0, m = self.start[j], self.width[j]
+            new_cols = list(range(c0, c0 + m))
+            new_rows = list(range(c0, c0 + m + (1 if j < p - 1 else 0)))
+            if j < p - 1:
+                c1 = self.start[j + 1]
+                new_cols += [c1, c1 + self.w_first[j + 1]]
+            old_r = self.rows[new_rows]
+            old_c = self.cols[new_cols]
+            if j > 0:
+                old_r = old_r.copy()
+                old_r[0] = self.rows[0]  # placeholder, overwritten by the carried row
+            flat = (old_r[None, :] * self.size + old_c[:, None]).ravel()  # column-major block
+            gathers.append(flat)
+            self.block_slices.append((at, at + flat.size, len(new_rows), len(new_cols)))
+            at += flat.size
+        self.gather: np.ndarray = np.concatenate(gathers)
+
+    def blocks_of(self, J: np.ndarray) -> np.ndarray:
+        """All blocks of ``J`` (old order), concatenated column-major (input of :func:`factor_blocks`)."""
+        return np.take(J, self.gather)
+
+
+def use_blocks(structure: PieceStructure) -> bool:
+    """Factor block by block (True) or dense (module notes, Crossover)."""
+    return structure.pieces >= 2 and structure.size >= BLOCK_MIN_SIZE
+
+
+def _final_position(piv: list[int]) -> int:
+    """Where row 0 of a block ends up after ``getrf``'s interchanges ``k <-> piv[k]``, in turn."""
+    pos, k, steps = 0, 0, len(piv)
+    while k < steps:
+        if k == pos:  # the row is the candidate at step k: it stays (a pivot) or moves down
+            if piv[k] == k:
+                return pos
+            pos, k = piv[k], k + 1
+            continue
+        try:  # an earlier step that takes it as its pivot fixes it there
+            return piv.index(pos, k, pos)
+        except ValueError:
+            k = pos
+    return pos
+
+
+def factor_blocks(structure: PieceStructure, blocks: np.ndarray) -> LUFactors | None:
+    """LU factors of the Jacobian whose blocks are ``blocks`` (:meth:`PieceStructure.blocks_of`),
+    or None if it is not finite or exactly singular (module notes)."""
+    if not np.isfinite(blocks).all():
+        return None
+    n = structure.size
+    G = np.zeros((n, n), order="F")
+    piv_all = np.empty(n, dtype=np.int32)
+    carry_g = carry_w = 0.0
+    carried_from = 0  # first column of the multipliers the carried row holds
+    last = structure.pieces - 1
+    for j, (a, b, nr, nc) in enumerate(structure.block_slices):
+        c0, m = structure.start[j], structure.width[j]
+        block = blocks[a:b].reshape(nc, nr).T  # Fortran-ordered view
+        if j > 0:
+            block[0, :] = 0.0
+            block[0, 0], block[0, structure.w_first[j]] = carry_g, carry_w
+        lu, piv, info = _GETRF(block, overwrite_a=True)
+        if 0 < info <= m:
+            return None
+        pos = _final_position(piv.tolist())
+        if pos and c0 > carried_from:  # the carried row's multipliers follow it (getrf's convention)
+            G[c0 + pos, carried_from:c0] = G[c0, carried_from:c0]
+            G[c0, carried_from:c0] = 0.0
+        G[c0 : c0 + nr, c0 : c0 + m] = lu[:, :m]
+        piv_all[c0 : c0 + m] = piv[:m] + c0
+        if j < last:
+            c1 = structure.start[j + 1]
+            G[c0 : c0 + m, c1] = lu[:m, m]
+            G[c0 : c0 + m, c1 + structure.w_first[j + 1]] = lu[:m, m + 1]
+            carry_g, carry_w = lu[m, m], lu[m, m + 1]
+            if pos != m:
+                carried_from = c0
+    return LUFactors(G, piv_all, structure.rows, structure.cols)
