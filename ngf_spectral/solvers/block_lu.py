@@ -65,7 +65,13 @@ from ngf_spectral.solvers.newton import lu_factor, lu_solve
 _GETRF = sla.lapack.get_lapack_funcs("getrf", (np.zeros((2, 2)),))
 
 #: Smallest system (unknowns) factored block by block when it has two or more pieces.
-BLOCK_MIN_SIZE = 0
+#: Measured (one BLAS thread, benchmarks/bench_cost_growth.py's kernel table and a sweep of
+#: 2-8 equal pieces): dense getrf is faster below ~80 unknowns (2 pieces of degree 14, 60
+#: unknowns: 29 us dense, 33 us blocks; 3 of degree 10, 66: 33 against 39), the blocks from
+#: ~85 (2 of degree 20, 84: 49 against 42 us; 8 of degree 6, 112: 80 against 74), and by
+#: 8x at 8 pieces of degree 20 (336 unknowns: 1.9 ms against 0.17 ms).  The blocks pay a
+#: fixed ~10 us per block of call and copying overhead; dense pays (2/3)(2S)^3 flops.
+BLOCK_MIN_SIZE = 80
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,7 +144,7 @@ class PieceStructure:
         self.w_first: list[int] = [int(s) for s in nodes]
         # one gather of all blocks out of the (old-order, C-contiguous) Jacobian, each block
         # Fortran-ordered for getrf; the carried row (row 0 of blocks j >= 1) is filled in later
-        gathers, self.block_slices = [], []
+        gathers, placeholders, self.block_slices = [], [], []
         at = 0
         for j in range(p):
             c0, m = self.start[j], self.width[j]
@@ -154,9 +160,21 @@ class PieceStructure:
                 old_r[0] = self.rows[0]  # placeholder, overwritten by the carried row
             flat = (old_r[None, :] * self.size + old_c[:, None]).ravel()  # column-major block
             gathers.append(flat)
+            placeholder = np.zeros((len(new_cols), len(new_rows)), dtype=bool)
+            placeholder[:, 0] = j > 0
+            placeholders.append(placeholder.ravel())
             self.block_slices.append((at, at + flat.size, len(new_rows), len(new_cols)))
             at += flat.size
         self.gather: np.ndarray = np.concatenate(gathers)
+        #: the entries of :meth:`blocks_of` that are the carried row (filled in by the factorisation), not J's
+        self.carried: np.ndarray = np.concatenate(placeholders)
+
+    @property
+    def pattern(self) -> np.ndarray:
+        """Where the Jacobian (old order) may have nonzeros: inside the blocks (boolean matrix)."""
+        mask = np.zeros((self.size, self.size), dtype=bool)
+        mask.ravel()[self.gather[~self.carried]] = True
+        return mask
 
     def blocks_of(self, J: np.ndarray) -> np.ndarray:
         """All blocks of ``J`` (old order), concatenated column-major (input of :func:`factor_blocks`)."""
