@@ -634,72 +634,93 @@ def bvp_single(a: float, b: float, H: float, z_top: float, *, tol: float, nodes:
 
 
 class LUCounter:
-    """Counts the package's dense LU kernels by system size while active.
+    """Counts the steady solvers' LU factorisations and solves while active.
 
-    Patches ``ngf_spectral.solvers.bvp.lu_factor`` / ``lu_solve`` (the only
-    dense factorisations of the steady solvers' Newton and chord steps;
-    ``follow_branch``'s bordered corrector is not used by the timed calls)."""
+    Patches ``CollocatedEquation.factor_jacobian`` (the one factorisation of the
+    steady solvers' Newton and chord steps, block by block or dense:
+    ``ngf_spectral.solvers.block_lu``; ``follow_branch``'s bordered corrector is not
+    used by the timed calls) and counts the solves made with the factors it returns.
+    :meth:`floor_s` replays the counted calls with the kernels alone."""
 
     def __init__(self) -> None:
         self.factor: dict[int, int] = {}
-        self.solve: dict[int, int] = {}
+        self.solve: dict[tuple[int, int], int] = {}
+        #: per structure (piece node counts): the structure, factorisations, solves by columns, blocks used
+        self.calls: dict[tuple[int, ...], dict] = {}
 
     def __enter__(self) -> LUCounter:
-        from ngf_spectral.solvers import bvp
+        from ngf_spectral.solvers.block_lu import use_blocks
+        from ngf_spectral.solvers.collocated import CollocatedEquation
 
-        self._bvp, self._f, self._s = bvp, bvp.lu_factor, bvp.lu_solve
-        f0, s0 = self._f, self._s
+        self._cls, self._f = CollocatedEquation, CollocatedEquation.factor_jacobian
+        f0, counter = self._f, self
 
-        def lf(J):
-            self.factor[J.shape[0]] = self.factor.get(J.shape[0], 0) + 1
-            return f0(J)
+        def factor_jacobian(eq, u):
+            st = eq.structure
+            key = tuple(int(w) // 2 for w in st.width)
+            rec = counter.calls.setdefault(key, dict(structure=st, factors=0, solves={}, blocks=use_blocks(st)))
+            rec["factors"] += 1
+            counter.factor[st.size] = counter.factor.get(st.size, 0) + 1
+            lu = f0(eq, u)
+            if lu is None:
+                return None
 
-        def ls(lu, rhs):
-            key = (rhs.shape[0], 1 if rhs.ndim == 1 else rhs.shape[1])  # batched sweeps solve matrices
-            self.solve[key] = self.solve.get(key, 0) + 1
-            return s0(lu, rhs)
+            def solve(rhs, lu=lu):
+                cols = 1 if rhs.ndim == 1 else rhs.shape[1]  # batched sweeps solve matrices
+                rec["solves"][cols] = rec["solves"].get(cols, 0) + 1
+                k = (rhs.shape[0], cols)
+                counter.solve[k] = counter.solve.get(k, 0) + 1
+                return lu(rhs)
 
-        bvp.lu_factor, bvp.lu_solve = lf, ls
+            return solve
+
+        CollocatedEquation.factor_jacobian = factor_jacobian
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self._bvp.lu_factor, self._bvp.lu_solve = self._f, self._s
+        self._cls.factor_jacobian = self._f
 
-    def floor_s(self) -> float:
-        """Seconds the counted getrf/getrs calls take alone (same sizes, same
-        LAPACK entry points, a well-conditioned random matrix; minimum over repeats)."""
+    def floor_s(self, kernels: str = "used") -> float:
+        """Seconds the counted factorisations and solves take with the kernels alone (same
+        sizes and structures, a random matrix of the structure with a dominant diagonal;
+        minimum over repeats): ``kernels`` "used" (those the solver chose), "dense" (getrf/getrs
+        at every call) or "blocks" (block LU at every call)."""
         from ngf_spectral.solvers.bvp import blas_capped
 
-        return blas_capped(self._floor)()  # under the solvers' own BLAS policy
+        return blas_capped(self._floor)(kernels)  # under the solvers' own BLAS policy
 
-    def _floor(self) -> float:
-        from ngf_spectral.solvers.bvp import lu_factor, lu_solve
+    def _floor(self, kernels: str) -> float:
+        from ngf_spectral.solvers.block_lu import factor_blocks, factor_dense
 
         rng = np.random.default_rng(0)
         total = 0.0
-        for n in sorted(set(self.factor) | {k[0] for k in self.solve}):
-            A = rng.standard_normal((n, n)) + n * np.eye(n)
+        for rec in self.calls.values():
+            st = rec["structure"]
+            n = st.size
+            A = np.where(st.pattern, rng.standard_normal((n, n)), 0.0) + n * np.eye(n)
+            blocks = kernels == "blocks" or (kernels == "used" and rec["blocks"])
+            B = st.blocks_of(A)
+            src = B if blocks else A
             reps = max(3, int(2e7 / n**3))
 
-            def fac(A=A, reps=reps):
+            def fac(src=src, reps=reps, blocks=blocks, st=st):
                 for _ in range(reps):
-                    lu_factor(A.copy())
+                    factor_blocks(st, src.copy()) if blocks else factor_dense(src.copy())
 
-            tc, _ = timed(lambda A=A, reps=reps: [A.copy() for _ in range(reps)], budget_s=0.2)
+            tc, _ = timed(lambda src=src, reps=reps: [src.copy() for _ in range(reps)], budget_s=0.2)
             tf, _ = timed(fac, budget_s=0.3)
-            total += self.factor.get(n, 0) * max(tf.wall - tc.wall, 0.0) / reps  # the copy is not the kernel
-            lu = lu_factor(A.copy())
-            for (m, cols), count in self.solve.items():
-                if m != n:
-                    continue
+            total += rec["factors"] * max(tf.wall - tc.wall, 0.0) / reps  # the copy is not the kernel
+            lu = factor_blocks(st, B.copy()) if blocks else factor_dense(A.copy())
+            for cols, count in rec["solves"].items():
                 rhs = rng.standard_normal(n) if cols == 1 else rng.standard_normal((n, cols))
+                sreps = max(3, int(2e5 / n**2))
 
-                def sol(lu=lu, rhs=rhs, reps=reps):
-                    for _ in range(reps):
-                        lu_solve(lu, rhs)
+                def sol(lu=lu, rhs=rhs, sreps=sreps):
+                    for _ in range(sreps):
+                        lu(rhs)
 
                 ts, _ = timed(sol, budget_s=0.2)
-                total += count * ts.wall / reps
+                total += count * ts.wall / sreps
         return total
 
     @property

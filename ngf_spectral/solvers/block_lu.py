@@ -26,11 +26,13 @@ The algorithm
     (pivoting among all rows that have an entry in them: every row of the
     block, and no other) and leaves one row, nonzero only in the two
     first-node columns of piece ``j + 1``, which becomes the first row of the
-    next block; the last block is square.  The pivots are those partial
-    pivoting would choose on the whole permuted matrix (the rows outside a
-    block are zero in its columns), so this *is* dense ``getrf`` of the
-    permuted matrix with the zeros skipped, and as stable; an exactly zero
-    pivot (the only singularity ``getrf`` reports) gives None as it does.
+    next block; the last block is square.  The candidates for every pivot
+    are those partial pivoting has on the whole permuted matrix (the rows
+    outside a block are zero in its columns), so this *is* dense ``getrf``
+    of the permuted matrix with the zeros skipped, and as stable (the
+    pivots can differ only where two candidates tie to round-off); an
+    exactly zero pivot (the only singularity ``getrf`` reports) gives None
+    as it does.
     The factors are written in ``getrf``'s own format (interchanges of a
     later block applied to the multipliers of the row it carries), so a
     solve is one ``getrs`` of the permuted right-hand side: the same O(n^2)
@@ -39,16 +41,31 @@ The algorithm
 Cost
     Factorisation ``sum_j (2/3)(2 s_j)^3`` flops instead of
     ``(2/3)(2 S)^3``: at ``p`` equal pieces ``p^2`` times fewer, e.g. 8
-    pieces of 404 unknowns (``froude_curve([1e4])``) 0.7 M flops instead
-    of 44 M.  At these sizes the time is one ``getrf`` call per piece plus
-    a few small copies.  The solve is unchanged (``getrs``, ~2(2S)^2 flops).
+    pieces of 404 unknowns (``froude_curve([1e4])``) 0.8 M flops instead
+    of 44 M.  At these sizes the time is one ``getrf`` call per piece
+    (~15 us for a 47 x 48 block) plus ~10 us per block of copies and
+    bookkeeping: 0.16-0.3 ms at 404 unknowns against 1.4-4 ms for dense
+    ``getrf`` (one BLAS thread; the range is the machine's load), so the
+    factorisation grows with the number of pieces, i.e. like the mesh,
+    O(log R).  The blocks are built from the system template directly
+    (:meth:`~ngf_spectral.solvers.collocated.CollocatedEquation.jacobian_blocks`),
+    without the dense Jacobian.  The solve is unchanged: ``getrs`` on the
+    dense factors, O((2S)^2), ~30 us at 404 unknowns, plus the two
+    permutations (~5 us); a solve block by block would save flops but pay
+    the per-block call overhead again at every chord step.
 
 Crossover
-    :func:`use_blocks` decides: blocks for two or more pieces when the
-    system has at least :data:`BLOCK_MIN_SIZE` unknowns, dense ``getrf``
-    otherwise (a single piece is one dense block anyway).  Measured with
-    ``benchmarks/bench_cost_growth.py`` (the floor columns); see that
-    constant for the numbers.
+    :func:`use_blocks`: blocks for two or more pieces and at least
+    :data:`BLOCK_MIN_SIZE` = 80 unknowns, dense ``getrf`` otherwise (a
+    single piece is one dense block anyway; below ~80 unknowns the
+    blocks' fixed cost per block exceeds the flops saved).  Measured with
+    one BLAS thread (the solvers' policy, :mod:`ngf_spectral.blas`) on
+    meshes of 2-8 equal pieces, Jacobian build and factorisation together:
+    60 unknowns in 2 pieces 29 us dense, 33 us blocks; 84 in 2: 49 against
+    42; 112 in 8: 80 against 74; 336 in 8: 1.9 ms against 0.17 ms; and on
+    the a-priori meshes of ``froude_curve([R])``: R = 10 (116 unknowns, 2
+    pieces) 99 against 76 us, R = 1e4 (404, 8) 4.0 ms against 0.32 ms
+    (benchmarks/README.md, "Block LU").
 """
 
 from __future__ import annotations
@@ -58,19 +75,15 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["PieceStructure", "LUFactors", "BLOCK_MIN_SIZE", "use_blocks", "factor_dense", "factor_blocks"]
-
 from ngf_spectral.solvers.newton import lu_factor, lu_solve
+
+__all__ = ["PieceStructure", "LUFactors", "BLOCK_MIN_SIZE", "use_blocks", "factor_dense", "factor_blocks"]
 
 _GETRF = sla.lapack.get_lapack_funcs("getrf", (np.zeros((2, 2)),))
 
-#: Smallest system (unknowns) factored block by block when it has two or more pieces.
-#: Measured (one BLAS thread, benchmarks/bench_cost_growth.py's kernel table and a sweep of
-#: 2-8 equal pieces): dense getrf is faster below ~80 unknowns (2 pieces of degree 14, 60
-#: unknowns: 29 us dense, 33 us blocks; 3 of degree 10, 66: 33 against 39), the blocks from
-#: ~85 (2 of degree 20, 84: 49 against 42 us; 8 of degree 6, 112: 80 against 74), and by
-#: 8x at 8 pieces of degree 20 (336 unknowns: 1.9 ms against 0.17 ms).  The blocks pay a
-#: fixed ~10 us per block of call and copying overhead; dense pays (2/3)(2S)^3 flops.
+#: Smallest system (unknowns) factored block by block when it has two or more pieces
+#: (module notes, Crossover: dense getrf is faster below ~80 unknowns, 2 pieces of degree 14
+#: 29 us against 33, 3 of degree 10 33 against 39; the blocks from ~85).
 BLOCK_MIN_SIZE = 80
 
 
