@@ -28,7 +28,7 @@ EPS = float(np.finfo(float).eps)
 #: forward-error constant: |x_blocks - x_dense| <= FORWARD * size * eps * cond(J) |x|
 FORWARD = 1.0
 #: backward-error constant of the factors: |P A' - L U| <= BACKWARD * eps * (|L| |U|), elementwise max
-BACKWARD = 64.0
+BACKWARD = 16.0
 
 
 def _structure(ns: list[int]) -> PieceStructure:
@@ -156,4 +156,34 @@ def test_crossover_and_newton_unchanged(monkeypatch: pytest.MonkeyPatch) -> None
     assert not use_blocks(collocated(mesh).structure)
     u_dense, rep_dense = newton(mesh, u0, tol=1e-13)
     assert rep_blocks.converged and rep_dense.converged and rep_blocks.iterations >= 3
-    assert np.max(np.abs(u_blocks - u_dense)) <= 1e-12 * np.max(np.abs(u_dense))
+    # here the corrections stop at the round-off floor eps cond ~ 1e-12 (the round-off exit), not
+    # at tol: the two states agree within the sum of the two Newtons' own error estimates
+    diff = np.max(np.abs(u_blocks - u_dense)) / np.max(np.abs(u_dense))
+    assert diff <= rep_blocks.error_estimate + rep_dense.error_estimate
+    assert rep_blocks.error_estimate <= 1e-11
+
+
+def test_near_hstop_jacobian_and_newton(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Eq. 18 at R = 1.0001: the flowing branch 1e-4 from its bifurcation at H_stop, where the
+    Jacobian's smallest eigenvalue is ~2(R - 1) of its scale (cond ~4e7 on this mesh).  On a
+    3-piece mesh (blocks): the factors pass the checks, and Newton converges to the dense
+    Newton's state within their error estimates."""
+    st = froude_curve([1.0001], tol=1e-10, profiles=True).states[0]
+    mesh = Mesh(st.mesh.problem, [0.0, 0.3, 0.6, 1.0], [14, 14, 14], st.mesh.coordinate)
+    eq = collocated(mesh)
+    assert use_blocks(eq.structure)
+    u = st.mesh.transfer(st.u, mesh)
+    J = eq.jacobian(u)
+    assert np.linalg.cond(J, np.inf) > 1e7
+    _check_factors(J, eq.structure)
+    g, w = mesh.split(u)
+    u0 = mesh.join(g * (1.0 + 0.05 * mesh.z / mesh.problem.H), w)  # 5% off: a few full steps
+    u_blocks, rep_blocks = newton(mesh, u0, tol=1e-13)
+    monkeypatch.setattr(block_lu, "BLOCK_MIN_SIZE", 10**9)
+    u_dense, rep_dense = newton(mesh, u0, tol=1e-13)
+    assert rep_blocks.converged and rep_dense.converged and rep_blocks.iterations >= 3
+    # here the corrections stop at the round-off floor eps cond ~ 1e-12 (the round-off exit), not
+    # at tol: the two states agree within the sum of the two Newtons' own error estimates
+    diff = np.max(np.abs(u_blocks - u_dense)) / np.max(np.abs(u_dense))
+    assert diff <= rep_blocks.error_estimate + rep_dense.error_estimate
+    assert rep_blocks.error_estimate <= 1e-11
