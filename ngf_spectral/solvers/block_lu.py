@@ -70,6 +70,7 @@ Crossover
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,7 +78,7 @@ import scipy.linalg as sla
 
 from ngf_spectral.solvers.newton import lu_factor, lu_solve
 
-__all__ = ["PieceStructure", "LUFactors", "BLOCK_MIN_SIZE", "use_blocks", "factor_dense", "factor_blocks"]
+__all__ = ["PieceStructure", "structure_of", "LUFactors", "BLOCK_MIN_SIZE", "use_blocks", "factor_dense", "factor_blocks"]
 
 _GETRF = sla.lapack.get_lapack_funcs("getrf", (np.zeros((2, 2)),))
 
@@ -181,6 +182,8 @@ class PieceStructure:
         self.gather: np.ndarray = np.concatenate(gathers)
         #: the entries of :meth:`blocks_of` that are the carried row (filled in by the factorisation), not J's
         self.carried: np.ndarray = np.concatenate(placeholders)
+        for a in (self.cols, self.rows, self.gather, self.carried):
+            a.setflags(write=False)  # shared by every mesh of these degrees (structure_of)
 
     @property
     def pattern(self) -> np.ndarray:
@@ -192,6 +195,14 @@ class PieceStructure:
     def blocks_of(self, J: np.ndarray) -> np.ndarray:
         """All blocks of ``J`` (old order), concatenated column-major (input of :func:`factor_blocks`)."""
         return np.take(J, self.gather)
+
+
+@functools.lru_cache(maxsize=64)
+def structure_of(degrees: tuple[int, ...]) -> PieceStructure:
+    """The :class:`PieceStructure` of pieces of these degrees (built once: ~0.25 ms at 8 pieces,
+    which a sweep that rebuilds its mesh at every point would otherwise pay every time)."""
+    offsets = np.concatenate([[0], np.cumsum([n + 1 for n in degrees])])
+    return PieceStructure(offsets, np.concatenate([[0], np.cumsum(degrees)]))
 
 
 def use_blocks(structure: PieceStructure) -> bool:

@@ -40,6 +40,7 @@ from ngf_spectral.solvers.block_lu import (
     PieceStructure,
     factor_blocks,
     factor_dense,
+    structure_of,
     use_blocks,
 )
 from ngf_spectral.spectral.collocation import Mesh
@@ -50,6 +51,9 @@ __all__ = ["CollocatedEquation", "collocated", "system_matrix", "system_template
 #: Templates of :meth:`CollocatedEquation.system_matrix` shared by the meshes of one
 #: geometry.  Keyed by (layout, coordinate, H, z_top, surface, base).
 _TEMPLATES: dict[tuple[object, ...], np.ndarray] = {}
+
+#: :attr:`CollocatedEquation._block_rows` of the templates in ``_TEMPLATES``, by the same key.
+_BLOCK_ROWS: dict[tuple[object, ...], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
 
 #: The equation of every live mesh (a mesh is immutable, so its rows are too).
 _EQUATIONS: weakref.WeakKeyDictionary[Mesh, CollocatedEquation] = weakref.WeakKeyDictionary()
@@ -99,14 +103,19 @@ class CollocatedEquation:
         return A
 
     @cached_property
+    def _template_key(self) -> tuple[object, ...]:
+        p = self.problem
+        return (self.grid.layout, self.grid.map.coordinate, p.H, p.z_top, p.surface, p.base)
+
+    @cached_property
     def template(self) -> np.ndarray:
         """:meth:`system_matrix` with no coefficient (read-only, shared by the meshes of one geometry)."""
-        p = self.problem
-        key = (self.grid.layout, self.grid.map.coordinate, p.H, p.z_top, p.surface, p.base)
+        key = self._template_key
         A = _TEMPLATES.get(key)
         if A is None:
             if len(_TEMPLATES) >= 24:  # a template of 800 unknowns is 5 MB
                 _TEMPLATES.clear()
+                _BLOCK_ROWS.clear()
             A = _TEMPLATES[key] = self._build_template()
             A.setflags(write=False)
         return A
@@ -188,19 +197,27 @@ class CollocatedEquation:
     @cached_property
     def structure(self) -> PieceStructure:
         """Where the blocks of the Jacobian are (:mod:`ngf_spectral.solvers.block_lu`)."""
-        return PieceStructure(self.grid.basis.offsets, self.grid.basis.row_offsets)
+        return structure_of(tuple(p.n for p in self.grid.basis.pieces))
 
     @cached_property
     def _block_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         # the blocks of the template, and where in them the coefficient rows (coef * P) go:
-        # position in the blocks, collocation row of coef, value of P
+        # position in the blocks, collocation row of coef, value of P (shared like the template)
+        template = self.template
+        found = _BLOCK_ROWS.get(self._template_key)
+        if found is not None:
+            return found
         st = self.structure
-        blocks = st.blocks_of(self.template)
+        blocks = st.blocks_of(template)
         old_row, old_col = np.divmod(st.gather, self.size)
         R = self.P.shape[0]
         at = np.flatnonzero((old_row >= R) & (old_row < 2 * R) & (old_col < self.S))
         rows = old_row[at] - R
-        return blocks, at, rows, self.P[rows, old_col[at]]
+        out = (blocks, at, rows, self.P[rows, old_col[at]])
+        for a in out:
+            a.setflags(write=False)
+        _BLOCK_ROWS[self._template_key] = out
+        return out
 
     def jacobian_blocks(self, u: np.ndarray) -> np.ndarray:
         """The blocks of :meth:`jacobian` at ``u`` (:meth:`PieceStructure.blocks_of`, the same
