@@ -21,7 +21,11 @@ meshes of one geometry: a sweep in R rebuilds the mesh at every point and only
 ``a`` and ``b`` change), the constraint rows and the elimination of the
 constraints, the mass matrix of the eigenproblem, and the residual and
 Jacobian that :mod:`ngf_spectral.solvers.bvp`, :mod:`~ngf_spectral.solvers.eigen`,
-:mod:`~ngf_spectral.solvers.dynamics`, continuation and the fold solve read.
+:mod:`~ngf_spectral.solvers.dynamics`, continuation and the fold solve read, and
+the LU factors of the Jacobian the steady Newton uses
+(:meth:`CollocatedEquation.factor_jacobian`: block by block on the
+almost-block-diagonal structure of the pieces, built from the template without
+the dense matrix, or dense below the crossover; :mod:`ngf_spectral.solvers.block_lu`).
 Another stability problem (other rows on the same mesh) would sit beside it.
 """
 
