@@ -138,6 +138,14 @@ def test_singular_and_not_finite_give_none() -> None:
         Z = J.copy()
         Z[st.pattern.nonzero()[0][5], st.pattern.nonzero()[1][5]] = bad
         assert factor_blocks(st, st.blocks_of(Z)) is None
+    # through the Newton's hook, on a block mesh and on a dense one: an iterate off the finite numbers
+    problem = FluidityProblem(a=1.2, b=0.9, H=30.0, z_top=0.5)
+    for mesh in (_mesh(problem, 4), _mesh(problem, 1)):
+        eq = collocated(mesh)
+        u = _state(mesh)
+        u[3] = np.nan
+        assert eq.factor_jacobian(u) is None
+        assert eq.factor_jacobian(_state(mesh)) is not None
 
 
 def test_crossover_and_newton_unchanged(monkeypatch: pytest.MonkeyPatch) -> None:
