@@ -227,8 +227,8 @@ def _final_position(piv: list[int]) -> int:
 
 
 def factor_blocks(structure: PieceStructure, blocks: np.ndarray) -> LUFactors | None:
-    """LU factors of the Jacobian whose blocks are ``blocks`` (:meth:`PieceStructure.blocks_of`),
-    or None if it is not finite or exactly singular (module notes)."""
+    """LU factors of the Jacobian whose blocks are ``blocks`` (:meth:`PieceStructure.blocks_of`;
+    overwritten), or None if it is not finite or exactly singular (module notes)."""
     if not np.isfinite(blocks).all():
         return None
     n = structure.size
