@@ -32,7 +32,6 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import partial
 from typing import Any
 
 import numpy as np
@@ -43,6 +42,7 @@ from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.local_term import QuadraticLocalTerm, batch_weighted_value
 from ngf_spectral.model.problem import FluidityProblem
 from ngf_spectral.results import Result
+from ngf_spectral.solvers.block_lu import LUFactors
 from ngf_spectral.solvers.collocated import collocated
 from ngf_spectral.solvers.newton import (
     NEWTON_TOL_FLOOR,
@@ -166,9 +166,15 @@ def residual(mesh: Mesh, u: np.ndarray) -> np.ndarray:
 
 
 #: Relative Newton step below which :func:`newton` continues with chord
-#: steps on the same factors (measured: saves 1-2 of 5-7 factorisations per
-#: solve from the leading-order predictor, same convergence test).
-_CHORD_SWITCH = 1e-3
+#: steps on the same factors, while each is at most :data:`_CHORD_CONTRACTION`
+#: times the one before (then it refactors).  Measured (issue 23: 23 single
+#: solves from the leading-order predictor, Eq. 18 at R = 1.0001 ... 1e4 and the
+#: Jop layer at 24 deg, H = 4 ... 3000 d, z_top = 0.5 and 0): 58 factorisations
+#: in all and at most 10 iterations, against 75 and 9 with the former 1e-3 and
+#: 1/2; 1/2 with 3e-2 took 51 but up to 17 iterations of slow chord steps.
+#: Same convergence test and error estimate.
+_CHORD_SWITCH = 3e-2
+_CHORD_CONTRACTION = 0.2
 
 
 def jacobian(mesh: Mesh, u: np.ndarray) -> np.ndarray:
@@ -187,7 +193,8 @@ class FactorCache:
     """
 
     layout: tuple[tuple[int, float, float], ...] | None = None
-    lu: tuple[np.ndarray, np.ndarray] | None = None
+    #: the factors (:meth:`~ngf_spectral.solvers.collocated.CollocatedEquation.factor_jacobian`), a Solve
+    lu: LUFactors | None = None
     refactorisations: int = 0
     chord_solves: int = 0
 
@@ -215,25 +222,26 @@ def newton(
     equation = collocated(mesh)
 
     def factorize(u: np.ndarray) -> Solve | None:
-        lu = lu_factor(equation.jacobian(u))
+        lu = equation.factor_jacobian(u)
         if lu is None:
             return None
         if cache is not None:
             cache.layout, cache.lu = mesh.layout, lu
             cache.refactorisations += 1
-        return partial(lu_solve, lu)
+        return lu
 
-    chord_factors = None
+    chord_factors: Solve | None = None
     on_chord_step = None
     if cache is not None:
         if cache.lu is not None and cache.layout == mesh.layout:
-            chord_factors = partial(lu_solve, cache.lu)
+            chord_factors = cache.lu
 
         def on_chord_step() -> None:
             cache.chord_solves += 1
 
     return damped_newton(equation.residual, factorize, u0, tol=tol, max_iter=max_iter, scale=max_abs_scale,
-                         chord_switch=_CHORD_SWITCH, chord_factors=chord_factors, on_chord_step=on_chord_step)
+                         chord_switch=_CHORD_SWITCH, chord_contraction=_CHORD_CONTRACTION,
+                         chord_factors=chord_factors, on_chord_step=on_chord_step)
 
 
 def resolution(mesh: Mesh, u: np.ndarray, tol: float) -> tuple[list[bool], float]:
@@ -273,11 +281,23 @@ def rescaled_state(state: SteadyState, problem: FluidityProblem) -> SteadyState:
     """
     if state.problem == problem:
         return state
-    if (dataclasses.replace(state.problem, b=problem.b) != problem or not problem.b > 0
-            or type(problem.local_term) is not QuadraticLocalTerm):
+    old = state.problem
+    if (type(old) is not type(problem) or not problem.b > 0 or type(problem.local_term) is not QuadraticLocalTerm
+            or any(getattr(old, name) != getattr(problem, name) for name in _fields_but_b(type(problem)))):
         raise ValueError("rescaled_state: the problems must differ only in b > 0 (quadratic local term)")
-    c = state.problem.b / problem.b
+    c = old.b / problem.b
     return dataclasses.replace(state, problem=problem, mesh=state.mesh.with_problem(problem), u=state.u * c)
+
+
+_FIELDS_BUT_B: dict[type, tuple[str, ...]] = {}
+
+
+def _fields_but_b(cls: type) -> tuple[str, ...]:
+    """The fields of a problem class other than ``b`` (what :func:`rescaled_state` compares)."""
+    names = _FIELDS_BUT_B.get(cls)
+    if names is None:
+        names = _FIELDS_BUT_B[cls] = tuple(f.name for f in dataclasses.fields(cls) if f.name != "b")  # type: ignore[arg-type]
+    return names
 
 
 def check_flowing(mesh: Mesh, u: np.ndarray, tol: float) -> str | None:
@@ -450,13 +470,14 @@ def chord_batch(
     m0 = meshes[0]
     K = len(meshes)
     tol_eff = max(newton_tolerance(tol), NEWTON_TOL_FLOOR)
-    if cache.lu is None or cache.layout != m0.layout:
-        lu = lu_factor(jacobian(m0, U[:, 0]))
-        if lu is None:
-            return [None] * K
-        cache.layout, cache.lu = m0.layout, lu
-        cache.refactorisations += 1
     eq0 = collocated(m0)
+    factors = cache.lu if cache.layout == m0.layout else None
+    if factors is None:
+        factors = eq0.factor_jacobian(U[:, 0])
+        if factors is None:
+            return [None] * K
+        cache.layout, cache.lu = m0.layout, factors
+        cache.refactorisations += 1
     T, P, S, points = eq0.template, m0.P, m0.S, eq0.points
     R = P.shape[0]
     terms = [m.problem.local_term for m in meshes]
@@ -472,7 +493,7 @@ def chord_batch(
         gt = P @ Ua[:S]
         F = T @ Ua
         F[R : 2 * R] += batch_weighted_value([terms[k] for k in act.tolist()], gt, points, Hs)
-        D = -lu_solve(cache.lu, F)
+        D = -factors(F)
         cache.chord_solves += 1
         with np.errstate(invalid="ignore", over="ignore"):
             rel = np.max(np.abs(D), axis=0) / np.maximum(np.max(np.abs(Ua), axis=0), _EPS)

@@ -44,8 +44,9 @@ Chord steps (optional, ``chord_switch``): once a full step is below
 ``chord_switch`` the method is in its quadratic phase, and simplified Newton
 steps with the same factors contract like the step itself, at the cost of one
 solve instead of a factorisation.  They continue while they contract by at
-least 1/2; otherwise the Jacobian is refactored.  Steps with factors kept from
-a neighbouring problem (``chord_factors``) may come first.
+least ``chord_contraction`` (default 1/2); otherwise the Jacobian is refactored.
+Steps with factors kept from a neighbouring problem (``chord_factors``) may come
+first; they continue while they contract by at least 1/2.
 """
 
 from __future__ import annotations
@@ -143,7 +144,7 @@ def dense_lu(jacobian: Callable[[np.ndarray], np.ndarray]) -> Factorize:
 
 def max_abs_scale(x: np.ndarray) -> float:
     """The default scale of relative corrections: ``max |x|`` (at least one ulp)."""
-    return max(float(np.max(np.abs(x))), _EPS)
+    return max(float(np.abs(x).max()), _EPS)
 
 
 def contraction_estimate(step: float, contraction: float) -> float:
@@ -158,39 +159,48 @@ def contraction_estimate(step: float, contraction: float) -> float:
 def _chord_steps(
     residual: Callable[[np.ndarray], np.ndarray], solve: Solve, scale: Callable[[np.ndarray], float | np.ndarray],
     x: np.ndarray, tol: float, steps: list[float], max_steps: int, prev: float | None,
-    on_chord_step: Callable[[], None] | None,
-) -> tuple[np.ndarray, bool, float]:
-    """Simplified Newton steps with fixed factors: ``(x, converged, contraction)``.
+    on_chord_step: Callable[[], None] | None, max_contraction: float = _CHORD_CONTRACTION,
+    first: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, bool, float, np.ndarray | None]:
+    """Simplified Newton steps with fixed factors: ``(x, converged, contraction, F)``.
 
     ``prev`` is the size of the step that preceded them (a Newton step with the
     same factors), so that the first chord step already measures the
-    contraction; each step taken is appended to ``steps``.
+    contraction; each step taken is appended to ``steps``.  They stop (not
+    converged) at a step more than ``max_contraction`` times the one before.
+    ``first``: the residual at ``x`` and its correction with these factors, when
+    known already (the damping test computed them); ``F``: the residual at the
+    returned ``x`` when known (a refused step computed it), else None.
     """
     c = 0.0
-    for _ in range(max_steps):
-        d = -solve(residual(x))
+    for k in range(max_steps):
+        if k == 0 and first is not None:
+            F, d = first
+        else:
+            F = residual(x)
+            d = -solve(F)
         if on_chord_step is not None:
             on_chord_step()
-        if not np.all(np.isfinite(d)):
-            return x, False, c
+        if not np.isfinite(d).all():
+            return x, False, c, None
         rel = _relative_size(d, scale(x))
         if prev is not None:
             c = rel / prev if prev > 0 else 0.0
-            if c > _CHORD_CONTRACTION:
-                return x, False, c  # too slow (or diverging): refactor instead
+            if c > max_contraction:
+                return x, False, c, F  # too slow (or diverging): refactor instead
         x = x + d
         steps.append(rel)
         if rel <= tol:
-            return x, True, c
+            return x, True, c, None
         prev = rel
-    return x, False, c
+    return x, False, c, None
 
 
 def _relative_size(d: np.ndarray, s: float | np.ndarray) -> float:
     """``max |d|/s`` for one scale, ``max |d_i|/s_i`` for one scale per component."""
     if np.ndim(s) == 0:
-        return float(np.max(np.abs(d))) / float(s)
-    return float(np.max(np.abs(d) / s))
+        return float(np.abs(d).max()) / float(s)
+    return float((np.abs(d) / s).max())
 
 
 _P = ParamSpec("_P")
@@ -220,6 +230,7 @@ def damped_newton(
     max_iter: int = 40,
     scale: Callable[[np.ndarray], float | np.ndarray] = max_abs_scale,
     chord_switch: float = 0.0,
+    chord_contraction: float = _CHORD_CONTRACTION,
     chord_factors: Solve | None = None,
     on_chord_step: Callable[[], None] | None = None,
     give_up_above: float = math.inf,
@@ -244,6 +255,9 @@ def damped_newton(
     chord_switch : float
         Continue with chord steps on the same factors once a full step is
         below this (0: plain Newton).
+    chord_contraction : float
+        Those chord steps continue while each is at most this times the one
+        before; a slower one refactors instead.
     chord_factors : Solve, optional
         Factors from a neighbouring problem: chord steps with them come first.
     on_chord_step : callable, optional
@@ -265,9 +279,12 @@ def damped_newton(
     steps: list[float] = []
     damping: list[float] = []
     c = 0.0
+    # the residual at x when a previous step computed it already (the damping test at the
+    # accepted point, a refused chord step): evaluated once, not again (issue 23)
+    F_known: np.ndarray | None = None
     if chord_factors is not None:
-        x, done, c = _chord_steps(residual, chord_factors, scale, x, tol_eff, steps, _CHORD_START_STEPS, None,
-                                  on_chord_step)
+        x, done, c, F_known = _chord_steps(residual, chord_factors, scale, x, tol_eff, steps, _CHORD_START_STEPS,
+                                           None, on_chord_step)
         damping.extend([1.0] * len(steps))
         if done:
             return x, NewtonReport(True, len(steps), steps, damping, c, contraction_estimate(steps[-1], c))
@@ -278,32 +295,39 @@ def damped_newton(
         solve = factorize(x)
         if solve is None:
             return x, NewtonReport(False, it, steps, damping, c, math.inf)
-        F = residual(x)
-        if not np.all(np.isfinite(F)):  # the iterate overflowed: diverged, not a crash
+        F = residual(x) if F_known is None else F_known
+        F_known = None
+        if not np.isfinite(F).all():  # the iterate overflowed: diverged, not a crash
             return x, NewtonReport(False, it, steps, damping, c, math.inf)
         dx = -solve(F)
-        if not np.all(np.isfinite(dx)):  # singular to working precision
+        if not np.isfinite(dx).all():  # singular to working precision
             return x, NewtonReport(False, it, steps, damping, c, math.inf)
-        if np.ndim(s) == 0:
-            size_dx = float(np.max(np.abs(dx)))
+        one_scale = np.ndim(s) == 0
+        if one_scale:
+            size_dx = float(np.abs(dx).max())
             rel = size_dx / float(s)
         else:
-            size_dx = rel = float(np.max(np.abs(dx) / s))
+            size_dx = rel = float((np.abs(dx) / s).max())
         if give_up_above < math.inf and _relative_size(dx, scale(x + dx)) > give_up_above:
             return x, NewtonReport(False, it, steps, damping, c, math.inf)
         lam = 1.0
+        tested: tuple[np.ndarray, np.ndarray] | None = None  # (F, dbar) at the accepted point
         # natural monotonicity test with the same factorisation
         while rel > _DAMPING_THRESHOLD:
             trial = x + lam * dx
             F_trial = residual(trial)
-            dbar = -solve(F_trial) if np.all(np.isfinite(F_trial)) else F_trial
-            ok = bool(np.all(np.isfinite(dbar))) and (
-                (float(np.max(np.abs(dbar))) if np.ndim(s) == 0 else float(np.max(np.abs(dbar) / s)))
+            finite = bool(np.isfinite(F_trial).all())
+            dbar = -solve(F_trial) if finite else F_trial
+            ok = bool(np.isfinite(dbar).all()) and (
+                (float(np.abs(dbar).max()) if one_scale else float((np.abs(dbar) / s).max()))
                 <= (1.0 - 0.25 * lam) * size_dx)
+            tested = (F_trial, dbar) if finite else None
             if ok or lam < _LAMBDA_MIN:
                 break
             lam *= 0.5
-        x = x + lam * dx
+        x = x + lam * dx  # (bit for bit the last trial point, whose residual is known)
+        if tested is not None:
+            F_known = tested[0]
         if steps:
             c = rel / steps[-1] if steps[-1] > 0 else 0.0
         steps.append(rel)
@@ -318,8 +342,8 @@ def damped_newton(
             # chord steps with them are as good as new Newton steps and much
             # cheaper than refactoring
             n0 = len(steps)
-            x, done, c_chord = _chord_steps(residual, solve, scale, x, tol_eff, steps, max_iter - it, rel,
-                                            on_chord_step)
+            x, done, c_chord, F_known = _chord_steps(residual, solve, scale, x, tol_eff, steps, max_iter - it, rel,
+                                                     on_chord_step, chord_contraction, tested)
             damping.extend([1.0] * (len(steps) - n0))
             it = len(steps)
             if len(steps) > n0:
