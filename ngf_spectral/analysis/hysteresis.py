@@ -348,8 +348,10 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
         raise ConvergenceError(f"H_stop at theta = {theta:g} deg is unknown: the branch did not turn ({tr.message})")
     i = tr.turning_points[int(np.argmin([tr.H[k] for k in tr.turning_points]))]  # the lowest fold
     pa, pb = tr.points[i], tr.points[i]
-    sig = tr.sigma
-    change = np.flatnonzero(np.sign(sig[1:]) != np.sign(sig[:-1]))
+    # the growth rates of the points around the turn only (each an eigen-solve, done on demand)
+    lo = max(i - 2, 0)
+    sig = np.array([p.sigma for p in tr.points[lo : i + 4]])
+    change = lo + np.flatnonzero(np.sign(sig[1:]) != np.sign(sig[:-1]))
     change = change[np.abs(change - i) <= 2]
     if change.size:
         # start where the leading eigenvalue, interpolated between the two points around its sign

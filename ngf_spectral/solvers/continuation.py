@@ -43,6 +43,7 @@ dimensional layer, ``p = R`` for the scaled Eq. (18).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -84,7 +85,8 @@ from ngf_spectral.spectral.collocation import (
 
 __all__ = ["BranchPoint", "Branch", "onset_state", "follow_branch", "march", "leading_order_guess", "solve_direct",
            "ContinuationOptions", "LogParameter", "LinearParameter", "BranchSystem", "ArcPoint", "ContinuationRun",
-           "continue_branch", "parameter_derivative", "Tangent", "QuadraticArclength", "ScaledArclength", "trace_branch", "BranchTrace", "TracePoint"]
+           "continue_branch", "parameter_derivative", "Tangent", "QuadraticArclength", "ScaledArclength", "trace_branch", "BranchTrace", "TracePoint",
+           "LeadingGrowthRate"]
 
 Family = Callable[[float], FluidityProblem]
 _EPS = np.finfo(float).eps
@@ -853,19 +855,44 @@ def follow_branch(
 
 
 # -- a branch through its folds, on one mesh ----------------------------------------------
+class LeadingGrowthRate:
+    """``kappa`` times the leading eigenvalue of the linearisation about ``u`` on ``mesh`` (1/t0),
+    solved at first use and kept.
+
+    A trace needs the rate only at a few of its points (the fold's neighbourhood, its last
+    point); a dense eigen-solve at each of its hundreds of points was half the cost of
+    constructing a branch (issue 23).  The rate is always that of the point as it was traced
+    (the mesh and state given here), also after the point is re-expressed in other units or
+    on another mesh: the same number, whenever it is asked for.
+    """
+
+    def __init__(self, mesh: Mesh, u: np.ndarray) -> None:
+        self.mesh, self.u = mesh, u
+
+    @functools.cached_property
+    def value(self) -> float:
+        return self.mesh.problem.kappa * leading_eigenvalue(self.mesh, self.u)
+
+
 @dataclass(frozen=True, eq=False)
 class TracePoint(FrozenResult):
-    """One point of :func:`trace_branch`: thickness, state, leading eigenvalue (times kappa: 1/t0)."""
+    """One point of :func:`trace_branch`: thickness, state, leading eigenvalue (times kappa: 1/t0),
+    the last solved when first asked for (:class:`LeadingGrowthRate`)."""
 
     H: float
     u: np.ndarray = field(repr=False)
     mesh: Mesh = field(repr=False)
-    sigma: float
+    leading_rate: LeadingGrowthRate = field(repr=False)
     newton_iterations: int
 
     @property
     def g(self) -> np.ndarray:
         return self.mesh.split(self.u)[0]
+
+    @property
+    def sigma(self) -> float:
+        """The leading growth rate (1/t0; > 0: unstable)."""
+        return self.leading_rate.value
 
 
 @dataclass(frozen=True, repr=False, eq=False)
@@ -917,7 +944,7 @@ def trace_branch(
     (:class:`LinearParameter`), the inner product of ``(g/g_scale, H/H0)`` (an RMS over the
     nodes), one mesh for the whole trace, the corrector to ``tol``, every point recorded with
     the leading eigenvalue of its linearisation (a fold shows as a turning point of ``H``
-    where it crosses zero), and the trace ending when it leaves the flowing branch.
+    where it crosses zero; solved when first asked for, :class:`LeadingGrowthRate`), and the trace ending when it leaves the flowing branch.
 
     Parameters
     ----------
@@ -949,8 +976,7 @@ def trace_branch(
 
     def record(pt: ArcPoint) -> str | None:
         nonlocal happy_all, worst_tail
-        pts.append(TracePoint(pt.parameter, pt.u, pt.mesh, pt.mesh.problem.kappa * leading_eigenvalue(pt.mesh, pt.u),
-                              pt.iterations))
+        pts.append(TracePoint(pt.parameter, pt.u, pt.mesh, LeadingGrowthRate(pt.mesh, pt.u), pt.iterations))
         if len(pts) == 1:
             return None
         happy, tail = resolution(pt.mesh, pt.u, 1e-9)
