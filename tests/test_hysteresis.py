@@ -251,15 +251,22 @@ def test_figures_draw(tmp_path) -> None:  # type: ignore[no-untyped-def]
 
 
 def test_thick_layer_asymptote_h_stop_times_distance_to_maxwell() -> None:
+    """H_stop (mu - mu_M)/C -> 1 as theta -> theta_M.  The fold is constructed at theta_M + 0.03
+    (the branch the test above built) and continued in the angle from there to theta_M + 0.01
+    (hysteresis_curves: the same H_stop as a constructed fold to 1e-13, as
+    test_curves_continue_the_fold_to_the_traced_values checks; a construction at + 0.01 was 3/4
+    of this test's time)."""
     mu_M, C = hy.thick_layer_constant(RH)
-    theta_M = math.degrees(math.atan(mu_M))
-    errs = []
-    for d in (0.03, 0.01):
-        p = hy.hstop_fold(RH, theta_M + d)
-        x = math.tan(math.radians(theta_M + d)) - mu_M
-        errs.append(p.hstop_over_d * x / C - 1)
+    theta_M, _ = hy.maxwell_angle(RH)
+    assert math.tan(math.radians(theta_M)) == mu_M  # the same Maxwell angle
+    ds = (0.03, 0.02, 0.014, 0.01)
+    curves = hy.hysteresis_curves(RH, [theta_M + d for d in ds])
+    assert curves.converged
+    errs = [float(h) * (math.tan(math.radians(theta_M + d)) - mu_M) / C - 1
+            for d, h in zip(ds, curves.hstop_over_d, strict=True)]
     # leading order only: the relative correction shrinks (measured 0.77 -> 0.30; 0.10 at d = 0.003)
-    assert 0 < errs[1] < 0.35 and errs[1] < 0.5 * errs[0]
+    assert 0 < errs[-1] < 0.35 and errs[-1] < 0.5 * errs[0]
+    assert all(a > b for a, b in zip(errs[:-1], errs[1:], strict=True))
 
 
 def test_solve_incline_above_hstart_finds_the_stable_upper_branch() -> None:

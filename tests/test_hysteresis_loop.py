@@ -21,8 +21,15 @@ def test_static_angles_invert_the_two_curves() -> None:
     assert abs(JopRheology(GLASS_BEADS).hstop(thr.theta_start_deg) - 3.0) <= 1e-13 * 3.0
     # the theta-fold at fixed H is a point of the H-fold curve: H_stop(theta_stop(H)) = H
     assert abs(hy.hstop_fold(RH, thr.theta_stop_deg).hstop_over_d - 3.0) <= 1e-9 * 3.0
-    # and Brent on H_stop(theta) - H, an independent root
-    ref = brentq(lambda t: hy.hstop_fold(RH, t).hstop_over_d - 3.0, 22.4, 22.8, xtol=1e-12)
+    # and Brent on H_stop(theta) - H, an independent root: H_stop by the H-fold continued in the
+    # angle from 22.6 deg (hysteresis_curves; the same H_stop as a constructed fold to 1e-13,
+    # tests/test_hysteresis.py), instead of a branch constructed at each of Brent's 7 angles (4x the time)
+    def gap(t: float) -> float:
+        curves = hy.hysteresis_curves(RH, [22.6, t])
+        assert curves.converged and curves.points[1].trace is None  # continued, not constructed
+        return float(curves.hstop_over_d[1]) - 3.0
+
+    ref = brentq(gap, 22.4, 22.8, xtol=1e-12)
     assert abs(thr.theta_stop_deg - ref) <= 1e-9
     assert thr.theta_stop_deg < thr.theta_start_deg
 
