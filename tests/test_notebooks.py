@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from scripts import run_as_main
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "derivations").glob("*.py"))
@@ -21,24 +22,8 @@ NOTEBOOKS = sorted((ROOT / "derivations").glob("*.py"))
 
 @pytest.mark.parametrize("path", NOTEBOOKS[1:], ids=[p.name for p in NOTEBOOKS[1:]])
 def test_notebook_runs(path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
-    """As a script, here; what a notebook may change globally (warnings filters, numpy's error
-    state, matplotlib's rc parameters, open figures) is restored afterwards."""
-    import runpy
-    import warnings
-
-    import matplotlib
-    import numpy as np
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    monkeypatch.chdir(ROOT)
-    monkeypatch.setattr(sys, "argv", [str(path)])
-    try:
-        with warnings.catch_warnings(), np.errstate(), matplotlib.rc_context():
-            runpy.run_path(str(path), run_name="__main__")
-    finally:
-        plt.close("all")
+    """As a script, here (tests/scripts.py: what a notebook may change globally is restored)."""
+    run_as_main(path, ROOT, monkeypatch)
     assert capsys.readouterr().out  # every notebook prints its results
 
 

@@ -1,6 +1,7 @@
 """The README's runnable Python examples: each is a file in ``docs_examples/``, included verbatim
 in the README after a marker line ``<!-- example: docs_examples/NAME.py -->``, and executed here
-as a script (in a temporary directory: the examples write their CSV/JSON/PNG outputs there).
+as a script (in a temporary directory: the examples write their CSV/JSON/PNG outputs there;
+in this interpreter, all but one, see ``test_example_runs``).
 Each example asserts its own results, so a run that exits 0 checks what the README claims."""
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from scripts import run_as_main
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = sorted((ROOT / "docs_examples").glob("*.py"))
@@ -21,10 +23,23 @@ def test_there_are_examples() -> None:
     assert {p.name for p in EXAMPLES} >= {"errors.py", "calibration.py", "sweeps.py", "export.py"}
 
 
+#: run in a fresh interpreter: its process pool needs the ``__main__`` guard it shows, and one
+#: example in its own interpreter proves that nothing the test session imported is needed
+FRESH_INTERPRETER = {"sweeps.py"}
+
+
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.name for p in EXAMPLES])
-def test_example_runs(path: Path, tmp_path: Path) -> None:
+def test_example_runs(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                      capsys: pytest.CaptureFixture[str]) -> None:
+    """Each example as ``__main__`` in its own temporary directory; all but FRESH_INTERPRETER in
+    this interpreter (tests/scripts.py: ~0.5 s of imports saved apiece), an exception or a
+    failed assertion of the example failing the test as a non-zero exit did."""
     if path.name == "dask_sweep.py":  # needs the dask extra and a cluster: run by tests/test_sweep.py
         pytest.skip("executed by tests/test_sweep.py::test_dask_local_cluster_runs_the_readme_example")
+    if path.name not in FRESH_INTERPRETER:
+        run_as_main(path, tmp_path, monkeypatch)
+        assert "Traceback" not in capsys.readouterr().err
+        return
     env = dict(os.environ, MPLBACKEND="Agg", MPLCONFIGDIR=str(tmp_path / "mpl"), OPENBLAS_NUM_THREADS="1")
     proc = subprocess.run([sys.executable, str(path)], cwd=tmp_path, env=env, capture_output=True, text=True,
                           timeout=300)
