@@ -13,6 +13,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+from source_tree import parsed
+
 PACKAGE = Path(__file__).resolve().parents[1] / "ngf_spectral"
 
 
@@ -29,7 +31,7 @@ def _edges(path: Path) -> tuple[set[str], set[str]]:
     here = _dotted(path).split(".")
     package = here if path.stem == "__init__" else here[:-1]
     inside, outside = set(), set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    for node in ast.walk(parsed(path)):
         if isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package[: len(package) - node.level + 1]

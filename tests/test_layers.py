@@ -14,6 +14,7 @@ import ast
 from pathlib import Path
 
 import pytest
+from source_tree import parsed
 
 PACKAGE = Path(__file__).resolve().parents[1] / "ngf_spectral"
 
@@ -51,7 +52,7 @@ def _layer(dotted: str) -> str:
 
 def _imports(path: Path) -> list[tuple[str, list[str], int]]:
     """(module, imported names, line) for every ngf_spectral import, resolved to absolute form."""
-    tree = ast.parse(path.read_text(), str(path))
+    tree = parsed(path)
     here = _dotted(path).split(".")
     package = here if path.stem == "__init__" else here[:-1]
     out = []
@@ -109,7 +110,7 @@ def test_no_private_names_across_modules(path: Path) -> None:
             f"{mine}:{line} imports the private module {module}"
         )
     # attribute access to a private name of an imported module alias (e.g. ``bvp._tail``)
-    tree = ast.parse(path.read_text())
+    tree = parsed(path)
     aliases = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("ngf_spectral"):
