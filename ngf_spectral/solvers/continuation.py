@@ -567,8 +567,13 @@ class BranchSystem:
             if not pmap.valid(lam):
                 return np.full((n + 1, n + 1), math.nan)
             m = self.on(mesh, lam)
-            return np.block([[jacobian(m, u), self.dF_dlam(m, u, lam)[:, None]],
-                             [row_u[None, :], np.array([[row_l]])]])
+            # filled in place: np.block's concatenations were a quarter of this function's time
+            bordered = np.empty((n + 1, n + 1))
+            bordered[:n, :n] = jacobian(m, u)
+            bordered[:n, n] = self.dF_dlam(m, u, lam)
+            bordered[n, :n] = row_u
+            bordered[n, n] = row_l
+            return bordered
 
         def scale(x: np.ndarray) -> np.ndarray:
             return np.concatenate([np.full(n, max_abs_scale(x[:n])), [lam_scale * pmap.scale(float(x[n]))]])
