@@ -3,7 +3,7 @@ notebook: jupytext (``derivations/jupytext.toml``) pairs each with an ``.ipynb``
 
 The scripts run in this interpreter (``runpy``, as ``__main__``, from the repository root): a fresh
 interpreter apiece spent ~1.5 s each importing numpy, scipy, sympy, matplotlib and the package
-(issue 23); the first script runs in a subprocess instead, from a clean interpreter."""
+(issue 23); one script (FRESH) runs in a subprocess instead, from a clean interpreter."""
 
 from __future__ import annotations
 
@@ -18,9 +18,14 @@ from scripts import run_as_main
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "derivations").glob("*.py"))
+#: the notebook run in a fresh interpreter: the one whose work the tests share least (the others'
+#: SymPy derivations are cached functions the symbolic tests call too: 01 took 3.2 s cold and
+#: 0.4 s after tests/test_symbolic.py in the same process, 04 2.8 s and 2.1 s)
+FRESH = ROOT / "derivations" / "04_flow_rule.py"
+IN_PROCESS = [p for p in NOTEBOOKS if p != FRESH]
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS[1:], ids=[p.name for p in NOTEBOOKS[1:]])
+@pytest.mark.parametrize("path", IN_PROCESS, ids=[p.name for p in IN_PROCESS])
 def test_notebook_runs(path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     """As a script, here (tests/scripts.py: what a notebook may change globally is restored)."""
     run_as_main(path, ROOT, monkeypatch)
@@ -28,9 +33,9 @@ def test_notebook_runs(path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pyte
 
 
 def test_a_notebook_runs_in_a_fresh_interpreter(tmp_path: Path) -> None:
-    """The first notebook (one of the quickest) as a subprocess: nothing the test session imported
-    or cached is needed."""
-    path = NOTEBOOKS[0]
+    """One notebook (FRESH) as a subprocess: nothing the test session imported or cached is needed."""
+    path = FRESH
+    assert path in NOTEBOOKS
     env = dict(os.environ, MPLBACKEND="Agg", MPLCONFIGDIR=str(tmp_path / "mpl"))
     proc = subprocess.run(
         [sys.executable, str(path)],
