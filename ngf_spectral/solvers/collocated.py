@@ -21,7 +21,11 @@ meshes of one geometry: a sweep in R rebuilds the mesh at every point and only
 ``a`` and ``b`` change), the constraint rows and the elimination of the
 constraints, the mass matrix of the eigenproblem, and the residual and
 Jacobian that :mod:`ngf_spectral.solvers.bvp`, :mod:`~ngf_spectral.solvers.eigen`,
-:mod:`~ngf_spectral.solvers.dynamics`, continuation and the fold solve read.
+:mod:`~ngf_spectral.solvers.dynamics`, continuation and the fold solve read, and
+the LU factors of the Jacobian the steady Newton uses
+(:meth:`CollocatedEquation.factor_jacobian`: block by block on the
+almost-block-diagonal structure of the pieces, built from the template without
+the dense matrix, or dense below the crossover; :mod:`ngf_spectral.solvers.block_lu`).
 Another stability problem (other rows on the same mesh) would sit beside it.
 """
 
@@ -35,6 +39,14 @@ import scipy.linalg as sla
 
 from ngf_spectral.model.local_term import LocalTerm, WeightedPoints
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
+from ngf_spectral.solvers.block_lu import (
+    LUFactors,
+    PieceStructure,
+    factor_blocks,
+    factor_dense,
+    structure_of,
+    use_blocks,
+)
 from ngf_spectral.spectral.collocation import Mesh
 
 __all__ = ["CollocatedEquation", "collocated", "system_matrix", "system_template", "mass_matrix",
@@ -43,6 +55,11 @@ __all__ = ["CollocatedEquation", "collocated", "system_matrix", "system_template
 #: Templates of :meth:`CollocatedEquation.system_matrix` shared by the meshes of one
 #: geometry.  Keyed by (layout, coordinate, H, z_top, surface, base).
 _TEMPLATES: dict[tuple[object, ...], np.ndarray] = {}
+#: Most bytes :data:`_TEMPLATES` holds (the templates of a sweep to R = 1e4 fit).
+_TEMPLATE_BYTES = 64 * 2**20
+
+#: :attr:`CollocatedEquation._block_rows` of the templates in ``_TEMPLATES``, by the same key.
+_BLOCK_ROWS: dict[tuple[object, ...], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
 
 #: The equation of every live mesh (a mesh is immutable, so its rows are too).
 _EQUATIONS: weakref.WeakKeyDictionary[Mesh, CollocatedEquation] = weakref.WeakKeyDictionary()
@@ -92,16 +109,26 @@ class CollocatedEquation:
         return A
 
     @cached_property
+    def _template_key(self) -> tuple[object, ...]:
+        p = self.problem
+        return (self.grid.layout, self.grid.map.coordinate, p.H, p.z_top, p.surface, p.base)
+
+    @cached_property
     def template(self) -> np.ndarray:
         """:meth:`system_matrix` with no coefficient (read-only, shared by the meshes of one geometry)."""
-        p = self.problem
-        key = (self.grid.layout, self.grid.map.coordinate, p.H, p.z_top, p.surface, p.base)
-        A = _TEMPLATES.get(key)
+        key = self._template_key
+        A = _TEMPLATES.pop(key, None)
         if A is None:
-            if len(_TEMPLATES) >= 24:  # a template of 800 unknowns is 5 MB
-                _TEMPLATES.clear()
-            A = _TEMPLATES[key] = self._build_template()
+            A = self._build_template()
             A.setflags(write=False)
+        _TEMPLATES[key] = A  # (re)inserted last: the dict's order is least recently used first
+        # bounded in bytes, least recently used out first (a template of 800 unknowns is 5 MB);
+        # a count of 24 that cleared the cache when full rebuilt every template of a 200-point
+        # Fr curve (25 layouts) ~3 times per curve (issue 23)
+        while len(_TEMPLATES) > 1 and sum(t.nbytes for t in _TEMPLATES.values()) > _TEMPLATE_BYTES:
+            oldest = next(iter(_TEMPLATES))
+            del _TEMPLATES[oldest]
+            _BLOCK_ROWS.pop(oldest, None)  # (its blocks go with it)
         return A
 
     def _build_template(self) -> np.ndarray:
@@ -176,6 +203,49 @@ class CollocatedEquation:
         """Fréchet derivative of :meth:`residual` at ``u`` (exact, not differenced)."""
         gt = self.P @ u[: self.S]
         return self.system_matrix(self.term.weighted_dg(gt, self.points))
+
+    # -- its factors (the Newton's linear algebra) ----------------------------------------
+    @cached_property
+    def structure(self) -> PieceStructure:
+        """Where the blocks of the Jacobian are (:mod:`ngf_spectral.solvers.block_lu`)."""
+        return structure_of(tuple(p.n for p in self.grid.basis.pieces))
+
+    @cached_property
+    def _block_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        # the blocks of the template, and where in them the coefficient rows (coef * P) go:
+        # position in the blocks, collocation row of coef, value of P (shared like the template)
+        template = self.template
+        found = _BLOCK_ROWS.get(self._template_key)
+        if found is not None:
+            return found
+        st = self.structure
+        blocks = st.blocks_of(template)
+        old_row, old_col = np.divmod(st.gather, self.size)
+        R = self.P.shape[0]
+        at = np.flatnonzero((old_row >= R) & (old_row < 2 * R) & (old_col < self.S))
+        rows = old_row[at] - R
+        out = (blocks, at, rows, self.P[rows, old_col[at]])
+        for a in out:
+            a.setflags(write=False)
+        _BLOCK_ROWS[self._template_key] = out
+        return out
+
+    def jacobian_blocks(self, u: np.ndarray) -> np.ndarray:
+        """The blocks of :meth:`jacobian` at ``u`` (:meth:`PieceStructure.blocks_of`, the same
+        numbers), built without the dense matrix."""
+        gt = self.P @ u[: self.S]
+        coef = self.term.weighted_dg(gt, self.points) * self.flux_scale
+        template, at, rows, p_values = self._block_rows
+        blocks = template.copy()
+        blocks[at] = coef[rows] * p_values
+        return blocks
+
+    def factor_jacobian(self, u: np.ndarray) -> LUFactors | None:
+        """LU factors of :meth:`jacobian` at ``u`` (block by block or dense, :func:`~ngf_spectral.solvers.block_lu.use_blocks`),
+        or None if it is singular or not finite."""
+        if use_blocks(self.structure):
+            return factor_blocks(self.structure, self.jacobian_blocks(u))
+        return factor_dense(self.jacobian(u))
 
 
 def collocated(mesh: Mesh) -> CollocatedEquation:
