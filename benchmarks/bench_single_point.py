@@ -129,9 +129,11 @@ def main() -> int:
             r["err_bvp_vs_ours"] = abs(r["Fr_bvp"] / r["Fr"] - 1.0) if r["Fr_bvp"] else None
             r["err_bvp_ref"] = abs(r["Fr_bvp"] / ref - 1.0) if ref and r["Fr_bvp"] else None
             met = r["ratio_wall"] is not None and r["ratio_wall"] >= TARGET
+            # where solve_bvp fails (R >= 10 of Eq. 18) there is no ratio to judge, not a miss
+            verdict = "no baseline" if r["ratio_wall"] is None else ("MET" if met else "NOT MET")
             table.append([rec["blas_threads"], r["label"], r["R"], r["first_wall_s"] * 1e3, r["ours_wall_s"] * 1e3,
                           r["floor_s"] * 1e3, r["factorisations"], r["bvp_wall_s"] * 1e3, r["bvp_tol"],
-                          r["ratio_wall"], "MET" if met else "NOT MET", r["err_ref"], src, r["err_bvp_vs_ours"]])
+                          r["ratio_wall"], verdict, r["err_ref"], src, r["err_bvp_vs_ours"]])
     print_table(f"One point, tol {TOL:g}, against solve_bvp from the Bagnold profile (ratio: warm)",
                 ["BLAS", "call", "R", "first [ms]", "warm [ms]", "floor [ms]", "LU", "solve_bvp [ms]", "bvp tol",
                  "ratio", f">= {TARGET:g}x", "err vs ref", "reference", "|bvp/ours - 1|"],
