@@ -119,6 +119,10 @@ def test_states_match_the_shooting_reference(dm, theta, u, z_top, ell, width) ->
         match = [s for s in got if abs(s.state.froude_number(mu) - fr) <= TOL * fr]
         assert match, f"reference state Fr = {fr!r} not on the branch ({[s.state.froude_number(mu) for s in got]})"
         assert match[0].stable == stable
+        # and its own error estimate owns up to the error: within 10x (Fr is an integral of g, whose
+        # relative error the estimate is), above the reference's own spread (2.2e-11, measured)
+        err = abs(match[0].state.froude_number(mu) / fr - 1.0)
+        assert err <= 10.0 * match[0].state.error_estimate + 1e-10, (err, match[0].state.error_estimate)
     stable_ref = sorted(fr for _, fr, ok in ref if ok)
     f = solve_incline(rh, theta, H, z_top=z_top, base=base)
     shown = f.Fr if f.flowing else f.coexisting_Fr

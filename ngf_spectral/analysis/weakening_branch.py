@@ -458,9 +458,12 @@ def _checked_by_refinement(st: SteadyState, tol: float) -> SteadyState:
     (``I = c_I g/sqrt(z)`` crosses the bump where ``sqrt(z) ~ c_I g/I_w``), and ``g``, two
     integrations smoother, hides it: at delta_mu 0.25, 24 deg, z_top 0, H = 0.97 H_start the tail
     was 5.4e-12 at N = 102 and g was wrong by 1.3e-7 (the shooting reference's and N = 300's
-    value agree to 1e-14).  The difference between two resolutions is the measured error: the
-    finer state is returned with it as its error estimate.  Raises ConvergenceError past
-    :data:`_CHECK_MAX_N` per piece.
+    value agree to 1e-14).  The difference between two resolutions is the measured error of the
+    coarser one, so the coarser of the two that agree is returned, with that difference as its
+    error estimate (returning the finer would carry a 1.5x larger mesh into every later
+    question -- spectra, the wave pencils, whose dense eigen-solves cost ~3.4x more -- for
+    digits the estimate does not claim).  Raises ConvergenceError past :data:`_CHECK_MAX_N`
+    per piece.
     """
     while True:
         finer = st.mesh.refined(1.5)
@@ -472,7 +475,7 @@ def _checked_by_refinement(st: SteadyState, tol: float) -> SteadyState:
         g_coarse = fine.mesh.split(st.mesh.transfer(st.u, fine.mesh))[0]
         change = float(np.max(np.abs(g_fine - g_coarse))) / float(np.max(np.abs(g_fine)))
         if change <= tol:
-            return dataclasses.replace(fine, error_estimate=max(fine.error_estimate, change))
+            return dataclasses.replace(st, error_estimate=max(st.error_estimate, change))
         st = fine
 
 
