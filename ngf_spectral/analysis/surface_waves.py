@@ -62,16 +62,6 @@ WAVE_TOL = 1e-6
 InclineLike = Material | Rheology | Incline
 
 
-def wave_incline(material: InclineLike | None, rheology: str | Rheology | None = None, *,
-                 z_top: float = Z_TOP_DEFAULT, surface: str | RobinBC = "neumann",
-                 base: str | RobinBC = "dirichlet") -> Incline:
-    """The :class:`~ngf_spectral.analysis.spec.Incline` of a wave question's first arguments: an
-    Incline as it is, or one built from the loose ``(material | rheology, rheology=, z_top,
-    surface, base)`` (:meth:`Incline.build <ngf_spectral.analysis.spec.Incline.build>`, the rule
-    of :func:`~ngf_spectral.analysis.incline.solve_incline`; ``None`` is ``GLASS_BEADS``)."""
-    return Incline.build(material, rheology, z_top=z_top, surface=surface, base=base)
-
-
 def wave_base(
     material: InclineLike,
     theta_deg: float,
@@ -98,7 +88,7 @@ def wave_base(
         rest, there is no flow to destabilise).  ``z_top = 0`` is the exact surface (NGF: the
         surface-following unknowns of :func:`~ngf_spectral.solvers.surface_waves.assemble`).
     """
-    incline = wave_incline(material, rheology, z_top=z_top, surface=surface, base=base)
+    incline = Incline.build(material, rheology, z_top=z_top, surface=surface, base=base)
     rh = incline.rheology
     theta = check.angle_deg("theta_deg", theta_deg)
     H = check.in_range("H_over_d", H_over_d, *check.H_OVER_D_RANGE)
@@ -252,7 +242,7 @@ def long_wave(
     build one (:func:`wave_base`).  ``t0 = 0`` is the slaved limit (the fluidity follows the
     flow instantly).  The result carries the incline, ``t0`` and ``local``: its record recomputes.
     """
-    incline = wave_incline(material, rheology, z_top=z_top, surface=surface, base=base)
+    incline = Incline.build(material, rheology, z_top=z_top, surface=surface, base=base)
     wb = wave_base(incline, theta_deg, H_over_d, local=local)
     T0 = _check_t0(t0, wb.kind)
     flux = None if local else _steady_flux(incline, wb.theta_deg)
@@ -379,7 +369,7 @@ def dispersion(
     if wave_base_state is not None:
         wb = wave_base_state
     else:
-        incline = wave_incline(material, rheology, z_top=z_top, surface=surface, base=base)
+        incline = Incline.build(material, rheology, z_top=z_top, surface=surface, base=base)
         wb = wave_base(incline, theta_deg, H_over_d, local=local)
     T0 = _check_t0(t0, wb.kind)
     p1, p2 = _pencils(wb, T0, inertia)
@@ -626,7 +616,7 @@ def wave_threshold(
     H_max = check.in_range("H_max", H_max, *check.H_OVER_D_RANGE)
     H_min = check.in_range("H_min", H_min, *check.H_OVER_D_RANGE)
     scan_points = check.integer("scan_points", scan_points, 4, 200)
-    incline = wave_incline(material, rheology, z_top=z_top, surface=surface, base=base)
+    incline = Incline.build(material, rheology, z_top=z_top, surface=surface, base=base)
     T0 = 0.0 if local else check.in_range("t0", t0, 0.0, 1e6)
     out_hs, out_Hc, out_Fr, out_Frc, out_err, neutral = [], [], [], [], [], []
     N = 0
@@ -726,7 +716,7 @@ def wave_diagram(material: InclineLike | None = None, theta_deg: Any = None, *,
     ``material``: an :class:`~ngf_spectral.analysis.spec.Incline`, a material or a rheology
     (default ``GLASS_BEADS``, Jop's law, the paper's ``z_top`` and BCs).
     """
-    incline = wave_incline(material)
+    incline = Incline.build(material)
     rh = incline.rheology
     lo, hi = rh.theta_range_deg
     thetas = np.linspace(lo + 1.6, hi - 3.0, 5) if theta_deg is None else np.atleast_1d(
@@ -767,7 +757,7 @@ def wave_dispersion_set(material: InclineLike | None = None, theta_deg: float = 
 
     ``material`` as for :func:`wave_diagram`.
     """
-    incline = wave_incline(material)
+    incline = Incline.build(material)
     Rs = np.atleast_1d(check.real_array("R", R))
     hs = float(incline.hstop(theta_deg).hstop_over_d)
     ngf, loc = [], []
@@ -844,7 +834,7 @@ def unstable_band(material: InclineLike, theta_deg: float, H_over_d: float, *,
     """
     from scipy.optimize import minimize_scalar
 
-    incline = wave_incline(material, rheology, z_top=z_top, surface=surface, base=base)
+    incline = Incline.build(material, rheology, z_top=z_top, surface=surface, base=base)
     wb = wave_base(incline, theta_deg, H_over_d, local=local)
     T0 = _check_t0(t0, wb.kind)
     points = check.integer("points", points, 8, 1000)
