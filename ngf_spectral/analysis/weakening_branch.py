@@ -525,14 +525,24 @@ def weakening_states(rheology: VelocityWeakeningRheology, theta_deg: float, H_ov
     canon, c = canonical_scale(rh)
     H = float(H_over_d)
     user = _layer_problem(rh, theta_deg, H, z_top=z_top, surface=surface, base=base)
-    sb, bb = parse_bc(surface), parse_bc(base)
+    found = _states_cached(_key(canon), float(theta_deg), H, float(z_top), parse_bc(surface), parse_bc(base),
+                           float(tol))
+    return [BranchState(_user_state(s.state, c, user), s.growth_rate, s.part) for s in found]
+
+
+@lru_cache(maxsize=64)
+def _states_cached(canon: VelocityWeakeningRheology, theta_deg: float, H: float, z_top: float, sb: RobinBC,
+                   bb: RobinBC, tol: float) -> tuple[BranchState, ...]:
+    """:func:`weakening_states` in the scaled units, cached like the branch it is read off: the
+    states' growth rates are dense eigen-solves (~0.1 s each at the lower branch's resolution),
+    and a state is asked for again, e.g. by ``solve_incline`` after ``weakening_states``."""
     hs = stopping_height(canon, theta_deg, surface=sb, base=bb).hstop_over_d
     out: list[BranchState] = []
     if H >= _default_top(hs):
-        st = _checked_by_refinement(tall_layer_state(_key(canon), theta_deg, H, z_top=z_top, surface=sb, base=bb,
+        st = _checked_by_refinement(tall_layer_state(canon, theta_deg, H, z_top=z_top, surface=sb, base=bb,
                                                      tol=tol), tol)
-        out.append(BranchState(_user_state(st, c, user), spectrum(st.problem, st, modes=1).leading, "upper"))
-        return out
+        out.append(BranchState(st, spectrum(st.problem, st, modes=1).leading, "upper"))
+        return tuple(out)
     br = weakening_branch(canon, theta_deg, z_top=z_top, surface=sb, base=bb, scaled=True)
     if not br.converged:
         raise ConvergenceError(f"the flowing branch at theta = {theta_deg:g} deg is {br.message}")
@@ -553,9 +563,9 @@ def weakening_states(rheology: VelocityWeakeningRheology, theta_deg: float, H_ov
             found = _checked_by_refinement(found, tol)
             mu = math.tan(math.radians(theta_deg))
             fr = found.froude_number(mu)
-            if any(abs(o.state.froude_number(mu) / c - fr) <= 1e-8 * max(abs(fr), 1e-300) for o in out):
+            if any(abs(o.state.froude_number(mu) - fr) <= 1e-8 * max(abs(fr), 1e-300) for o in out):
                 continue  # the same state on the other trace (the onset branch is the tall layer's)
             sigma = spectrum(found.problem, found, modes=1).leading
             part = ("from onset" if k else "upper") if turns % 2 == 0 else "lower"
-            out.append(BranchState(_user_state(found, c, user), sigma, part))
-    return out
+            out.append(BranchState(found, sigma, part))
+    return tuple(out)
