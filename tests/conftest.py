@@ -47,6 +47,21 @@ settings.register_profile(
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
+#: The test files whose tests are the longest (measured, issue 23: ~40% of the suite's time), run
+#: first: pytest-xdist hands out tests in collection order and never moves a handed-out test, so a
+#: multi-second test collected last kept one worker busy after the other had finished.  Files not
+#: listed keep their order, after these.
+LONGEST_FIRST = ("test_notebooks.py", "test_hysteresis.py", "test_fuzz.py", "test_weakening_branch.py",
+                 "test_surface_waves.py", "test_hysteresis_loop.py", "test_figures.py", "test_incline.py")
+
+
+def pytest_collection_modifyitems(session, config, items) -> None:  # noqa: ARG001
+    """Collected items reordered: :data:`LONGEST_FIRST`'s files first (a stable sort: each file's
+    tests stay together and in order, so module-scoped fixtures are still built once)."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
+
 def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:  # noqa: ARG001
     """Print the fuzz statistics collected by ``tests/test_fuzz.py``, if it ran."""
     stats = getattr(config, "ngf_fuzz_stats", None)

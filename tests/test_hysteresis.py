@@ -95,16 +95,19 @@ def test_fold_agrees_with_the_turning_point_of_the_continuation(point24: hy.Hyst
     assert tr is not None and len(tr.turning_points) == 1
     F = point24.hstop_over_d
     assert np.all(tr.H >= F * (1 - 1e-12))  # no point of the branch below the fold
-    # pseudo-arclength turning points converge to the fold as the step shrinks (like ds^2)
+    # pseudo-arclength turning points converge to the fold as the step shrinks (like ds^2: 6.25x
+    # for a 2.5x shorter step; measured 9x and 16x).  Steps 0.02 and 0.008 (0.01 and 0.004 before,
+    # twice the points: 1.9 s of trace, now 1.0 s): the coarse one's vertex bound, 2e-4 F at 0.01,
+    # is 5e-4 F at 0.02 (a ds^2 error would be 8e-4 F)
     errs = []
-    for ds_max in (0.01, 0.004):
+    for ds_max in (0.02, 0.008):
         t = hy.flowing_branch(RH, 24.0, full=False, ds_max=ds_max)
         i = t.turning_points[0]
         H = t.H
         g0 = np.array([p.g[0] for p in t.points[i - 1 : i + 2]])
         c = np.polyfit(g0, H[i - 1 : i + 2], 2)  # parabola H(g(0)) through the turn: vertex
         errs.append((float(H.min()) - F, abs(c[2] - c[1] ** 2 / (4 * c[0]) - F)))
-    assert 0 <= errs[0][0] <= 1e-3 * F and errs[0][1] <= 2e-4 * F
+    assert 0 <= errs[0][0] <= 1e-3 * F and errs[0][1] <= 5e-4 * F
     assert 0 <= errs[1][0] <= errs[0][0] / 4 and errs[1][1] <= errs[0][1] / 4
 
 

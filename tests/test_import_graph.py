@@ -11,6 +11,7 @@ public API) is the one exemption, as in the layer test.
 from __future__ import annotations
 
 import ast
+from functools import cache
 from pathlib import Path
 
 from source_tree import parsed
@@ -51,7 +52,11 @@ def _edges(path: Path) -> tuple[set[str], set[str]]:
     return {m for m in inside if m in MODULES and m != _dotted(path)}, outside
 
 
-GRAPH = {m: _edges(p)[0] - {"ngf_spectral"} for m, p in MODULES.items() if m != "ngf_spectral"}
+@cache
+def _graph() -> dict[str, set[str]]:
+    """The package's import graph (built when a test asks: parsing every module at import cost each
+    pytest-xdist worker ~1 s of collection)."""
+    return {m: _edges(p)[0] - {"ngf_spectral"} for m, p in MODULES.items() if m != "ngf_spectral"}
 
 
 def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
@@ -92,7 +97,7 @@ def test_function_level_imports_are_edges() -> None:
 
 
 def test_module_graph_is_acyclic() -> None:
-    cycle = _cycle(GRAPH)
+    cycle = _cycle(_graph())
     assert cycle is None, "import cycle (function-level imports included): " + " -> ".join(cycle or [])
 
 
