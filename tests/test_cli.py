@@ -433,9 +433,10 @@ def test_csv_to_a_full_disk_file_is_a_one_line_error(tmp_path: Path, capsys: pyt
 def test_ctrl_c_during_a_process_sweep_stops_at_once() -> None:
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     thetas = [str(t) for t in range(22, 30)]
-    # 8 x 40 points: long enough (~10 s quiet) that the interrupt lands with points in flight, not
-    # while a sweep that already finished is exiting (48 points took under a second after issue 23)
-    heights = [str(h) for h in range(300, 4300, 100)]
+    # 8 x 400 points, ~100 s quiet: the interrupt lands with points in flight however slow or fast
+    # the machine (48 points took under a second after issue 23; 8 x 40, ~10 s quiet, had finished
+    # before the signal twice under cProfile or `nice`).  Interrupted, the size costs nothing.
+    heights = [str(h) for h in range(300, 40300, 100)]
     args = ["sweep", "--theta", *thetas, "--H", *heights, "--executor", "process", "--workers", "2", "--quiet"]
     proc = subprocess.Popen([sys.executable, "-m", "ngf_spectral", *args], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
