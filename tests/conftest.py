@@ -47,18 +47,26 @@ settings.register_profile(
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
-#: The test files whose tests are the longest (measured, issue 23: ~40% of the suite's time), run
-#: first: pytest-xdist hands out tests in collection order and never moves a handed-out test, so a
-#: multi-second test collected last kept one worker busy after the other had finished.  Files not
-#: listed keep their order, after these.
-LONGEST_FIRST = ("test_notebooks.py", "test_hysteresis.py", "test_fuzz.py", "test_weakening_branch.py",
-                 "test_surface_waves.py", "test_hysteresis_loop.py", "test_figures.py", "test_incline.py")
+#: The order the test files run in, ahead of the others (issue 23).  pytest-xdist's worksteal
+#: scheduling (pyproject.toml) gives each worker half of the collection, in order, and an idle
+#: worker takes half of the other's queue from its end; so the front of the order runs on one
+#: worker, in this order, and the end is what gets shared out.  First the notebooks, with the
+#: files whose cached derivations and branches they compute too (the velocity-weakening and
+#: surface-wave SymPy checks, 4.3 and 4.6 s in notebooks 05 and 07, the equation checks of 01/02,
+#: the H_stop folds of 05): on one worker each is computed once, not once per worker; then the
+#: longest files (measured: ~40% of the suite's time), so that the cheap ones are what is left
+#: at the end and no multi-second test runs alone on one worker after the other has finished.
+#: Files not listed keep their order, after these.
+FRONT = ("test_notebooks.py", "test_velocity_weakening.py", "test_surface_waves_symbolic.py", "test_symbolic.py",
+         "test_hysteresis.py", "test_asymptotics.py", "test_wellposedness.py",
+         "test_fuzz.py", "test_weakening_branch.py", "test_surface_waves.py", "test_hysteresis_loop.py",
+         "test_figures.py", "test_incline.py")
 
 
 def pytest_collection_modifyitems(session, config, items) -> None:  # noqa: ARG001
-    """Collected items reordered: :data:`LONGEST_FIRST`'s files first (a stable sort: each file's
-    tests stay together and in order, so module-scoped fixtures are still built once)."""
-    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    """Collected items reordered: :data:`FRONT`'s files first (a stable sort: each file's tests
+    stay together and in order, so module-scoped fixtures are still built once)."""
+    rank = {name: i for i, name in enumerate(FRONT)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
 
 
