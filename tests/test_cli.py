@@ -194,6 +194,7 @@ def test_incline_and_froude_json(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 # -- one convention for every subcommand ---------------------------------------------------
+import contextlib  # noqa: E402
 import os  # noqa: E402
 import signal  # noqa: E402
 import subprocess  # noqa: E402
@@ -430,34 +431,48 @@ def test_csv_to_a_full_disk_file_is_a_one_line_error(tmp_path: Path, capsys: pyt
     assert err.count("\n") == 1 and "No space left" in err and "--csv" in err
 
 
+def _sigint_as_from_a_terminal() -> None:
+    """In the child before exec: SIGINT to its default, so that Python installs its Ctrl-C handler.
+    A signal ignored in the parent stays ignored through exec, and Python then leaves it ignored:
+    under a non-interactive shell's ``&`` (SIGINT ignored, POSIX), the sweep never saw the
+    interrupt and ran to its end (exit 0, as if it had finished before the signal)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_during_a_process_sweep_stops_at_once() -> None:
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     thetas = [str(t) for t in range(22, 30)]
-    # 8 x 400 points, ~100 s quiet: the interrupt lands with points in flight however slow or fast
-    # the machine (48 points took under a second after issue 23; 8 x 40, ~10 s quiet, had finished
-    # before the signal twice under cProfile or `nice`).  Interrupted, the size costs nothing.
+    # 8 x 400 points (24 s of CPU, ~12 s on the two workers, measured): still running when the
+    # interrupt lands, with points in flight (48 points took under a second after issue 23);
+    # interrupted, the size costs nothing
     heights = [str(h) for h in range(300, 40300, 100)]
     args = ["sweep", "--theta", *thetas, "--H", *heights, "--executor", "process", "--workers", "2", "--quiet"]
     proc = subprocess.Popen([sys.executable, "-m", "ngf_spectral", *args], cwd=ROOT, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    # Interrupt once the pool's workers exist (imports done, points in flight): a fixed sleep
-    # was too short on a loaded machine, where the imports alone took longer.
-    children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
-    deadline = time.perf_counter() + 60.0
-    while time.perf_counter() < deadline and proc.poll() is None:
-        if not children.exists():  # no procfs: fall back to the fixed wait
-            time.sleep(4.0)
-            break
-        if children.read_text().split():
-            time.sleep(1.0)
-            break
-        time.sleep(0.05)
-    if proc.poll() is not None:
-        pytest.skip("the sweep finished before the interrupt")
-    t0 = time.perf_counter()
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
-    waited = time.perf_counter() - t0
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_sigint_as_from_a_terminal, start_new_session=True)
+    try:
+        # Interrupt once the pool's workers exist (imports done, points in flight): a fixed sleep
+        # was too short on a loaded machine, where the imports alone took longer.
+        children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
+        deadline = time.perf_counter() + 60.0
+        while time.perf_counter() < deadline and proc.poll() is None:
+            if not children.exists():  # no procfs: fall back to the fixed wait
+                time.sleep(4.0)
+                break
+            if children.read_text().split():
+                time.sleep(1.0)
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the sweep ended before the interrupt"
+        t0 = time.perf_counter()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+        waited = time.perf_counter() - t0
+    finally:
+        if proc.poll() is None:  # not stopped: end it and its pool (its own session) here
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
     assert proc.returncode == 130, err
     assert err.strip() == "ngf-spectral: interrupted", err
     assert waited < 5.0, f"took {waited:.1f} s to stop"
