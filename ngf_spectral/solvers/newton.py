@@ -173,6 +173,7 @@ def _chord_steps(
     returned ``x`` when known (a refused step computed it), else None.
     """
     c = 0.0
+    one_scale = scale is max_abs_scale  # the steady solver's: inlined (these steps are most of a solve's)
     for k in range(max_steps):
         if k == 0 and first is not None:
             F, d = first
@@ -181,9 +182,16 @@ def _chord_steps(
             d = -solve(F)
         if on_chord_step is not None:
             on_chord_step()
-        if not np.isfinite(d).all():
-            return x, False, c, None
-        rel = _relative_size(d, scale(x))
+        if one_scale:
+            # max |d| is NaN or inf exactly when d is not finite: one reduction for both tests
+            size = float(np.abs(d).max())
+            if not math.isfinite(size):
+                return x, False, c, None
+            rel = size / max(float(np.abs(x).max()), _EPS)
+        else:
+            if not np.isfinite(d).all():
+                return x, False, c, None
+            rel = _relative_size(d, scale(x))
         if prev is not None:
             c = rel / prev if prev > 0 else 0.0
             if c > max_contraction:
@@ -300,32 +308,37 @@ def damped_newton(
         if not np.isfinite(F).all():  # the iterate overflowed: diverged, not a crash
             return x, NewtonReport(False, it, steps, damping, c, math.inf)
         dx = -solve(F)
-        if not np.isfinite(dx).all():  # singular to working precision
-            return x, NewtonReport(False, it, steps, damping, c, math.inf)
-        one_scale = np.ndim(s) == 0
+        one_scale = type(s) is float or np.ndim(s) == 0
         if one_scale:
+            # (max |dx| is NaN or inf exactly when dx is not finite: one reduction for both)
             size_dx = float(np.abs(dx).max())
+            if not math.isfinite(size_dx):  # singular to working precision
+                return x, NewtonReport(False, it, steps, damping, c, math.inf)
             rel = size_dx / float(s)
         else:
+            if not np.isfinite(dx).all():  # singular to working precision
+                return x, NewtonReport(False, it, steps, damping, c, math.inf)
             size_dx = rel = float((np.abs(dx) / s).max())
         if give_up_above < math.inf and _relative_size(dx, scale(x + dx)) > give_up_above:
             return x, NewtonReport(False, it, steps, damping, c, math.inf)
         lam = 1.0
+        trial: np.ndarray | None = None
         tested: tuple[np.ndarray, np.ndarray] | None = None  # (F, dbar) at the accepted point
         # natural monotonicity test with the same factorisation
         while rel > _DAMPING_THRESHOLD:
             trial = x + lam * dx
             F_trial = residual(trial)
-            finite = bool(np.isfinite(F_trial).all())
-            dbar = -solve(F_trial) if finite else F_trial
-            ok = bool(np.isfinite(dbar).all()) and (
-                (float(np.abs(dbar).max()) if one_scale else float((np.abs(dbar) / s).max()))
-                <= (1.0 - 0.25 * lam) * size_dx)
-            tested = (F_trial, dbar) if finite else None
+            # a residual that is not finite gives a correction that is not (LU solves propagate
+            # NaN and inf), so the correction's size alone decides: NaN/inf fail the test
+            dbar = -solve(F_trial)
+            size = float(np.abs(dbar).max()) if one_scale else float((np.abs(dbar) / s).max())
+            ok = size <= (1.0 - 0.25 * lam) * size_dx
+            tested = (F_trial, dbar) if math.isfinite(size) else None
             if ok or lam < _LAMBDA_MIN:
                 break
             lam *= 0.5
-        x = x + lam * dx  # (bit for bit the last trial point, whose residual is known)
+        # the last trial point, whose residual is known (x + 1.0 dx is x + dx bit for bit)
+        x = trial if trial is not None else x + dx
         if tested is not None:
             F_known = tested[0]
         if steps:
