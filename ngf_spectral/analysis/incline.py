@@ -70,7 +70,8 @@ def incline_problem(
         raise ValueError(f"rheology must be a Rheology (e.g. make_rheology('jop', material)), got {rheology!r}")
     theta = check.angle_deg("theta_deg", theta_deg)
     H = check.in_range("H_over_d", H_over_d, *check.H_OVER_D_RANGE)
-    return Incline(rheology, z_top, surface, base).problem(theta, H)  # type: ignore[arg-type]
+    # (Incline.problem would check theta and H again: a small angle warned twice)
+    return Incline(rheology, z_top, surface, base).problem_checked(theta, H)  # type: ignore[arg-type]
 
 
 def incline_hstop(problem: FluidityProblem) -> float:

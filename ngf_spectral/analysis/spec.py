@@ -51,8 +51,12 @@ import numpy as np
 from ngf_spectral import validation as check
 from ngf_spectral.errors import NoSteadyStateError
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC, parse_bc
+from ngf_spectral.model.local_term import LocalTerm
 from ngf_spectral.model.rheology import (
     GLASS_BEADS,
+    ConsistentRheology,
+    JopRheology,
+    LinearRheology,
     Material,
     Rheology,
     describe_rheology,
@@ -190,26 +194,18 @@ class Incline:
         NoSteadyStateError
             At or above ``theta_2`` for the Jop and consistent rheologies.
         """
-        rh = self.rheology
         theta = check.angle_deg("theta_deg", theta_deg)
         H = check.in_range("H_over_d", H_over_d, *check.H_OVER_D_RANGE)
-        mu = math.tan(math.radians(theta))
-        static, runaway = (bool(x) for x in rh.flow_masks(mu))
-        if runaway:
-            raise NoSteadyStateError(
-                f"theta = {theta:g} deg is at or above theta_2 = {rh.theta_range_deg[1]:.6g} deg: "
-                f"the {rh.name} rheology has no steady state there (every layer accelerates)"
-            )
-        A2 = rh.material.A ** 2
-        if static:
-            # at or below theta_1 (an angle a few ulps above arctan(mu_s) *is* theta_1, the one
-            # rule of Rheology.flow_masks): the static state is stable at every H, so the source
-            # must not be positive
-            a, b = min(float(rh.source(mu)) / A2, 0.0), 0.0
-        else:
-            a, b = rh.steady_coefficients(theta)
-        return FluidityProblem(a=a, b=b, H=H, z_top=self.z_top, surface=self.surface, base=self.base, kappa=A2,
-                               local=rh.local_term(theta))
+        return self.problem_checked(theta, H)
+
+    def problem_checked(self, theta_deg: float, H_over_d: float) -> FluidityProblem:
+        """:meth:`problem` of an angle and a thickness checked already (``check.angle_deg``,
+        ``check.in_range`` with ``H_OVER_D_RANGE``): for an entry point that checked them in the
+        order of its own arguments (checked twice, a small angle warned twice)."""
+        rh = self.rheology
+        a, b, local = _coefficients(rh, theta_deg)
+        return FluidityProblem(a=a, b=b, H=H_over_d, z_top=self.z_top, surface=self.surface, base=self.base,
+                               kappa=rh.material.A ** 2, local=local)
 
     def hstop(self, theta_deg: Any) -> Hstop:
         """H_stop/d at ``theta_deg`` (a number or an array of angles in degrees), by the one policy.
@@ -290,6 +286,53 @@ class Incline:
         from ngf_spectral.solvers.eigen import spectrum  # scipy: only when an eigen-solve is needed
 
         return float(spectrum(p, modes=1).leading)
+
+
+#: The built-in rheologies whose steady coefficients :func:`_coefficients` keeps: their
+#: values depend on the class and the attributes alone (what ``==`` and ``hash`` compare).
+#: A user's class may read anything else (a global, a class attribute changed later), so
+#: its coefficients are computed on every call.
+_CACHED_LAWS = (JopRheology, LinearRheology, ConsistentRheology)
+#: ``(rheology, theta) -> (a, b, local)``, least recently used first, at most this many.
+_COEFFICIENTS: dict[tuple[Rheology, float], tuple[float, float, LocalTerm | None]] = {}
+_COEFFICIENTS_MAX = 512
+
+
+def _coefficients(rheology: Rheology, theta_deg: float) -> tuple[float, float, LocalTerm | None]:
+    """``(a, b, local)`` of the steady problem at a checked angle (Eq. 7 with Eq. 9; module notes of
+    :meth:`Incline.problem`), kept per (rheology, angle) for the built-in laws: a single solve
+    spent ~25 us here, in the rheology's own checks of the same angle (issue 23).
+
+    NoSteadyStateError at or above theta_2 (never kept).
+    """
+    cacheable = type(rheology) in _CACHED_LAWS
+    key = (rheology, theta_deg)
+    if cacheable:
+        found = _COEFFICIENTS.pop(key, None)
+        if found is not None:
+            _COEFFICIENTS[key] = found  # (re)inserted last: most recently used
+            return found
+    rh = rheology
+    mu = math.tan(math.radians(theta_deg))
+    static, runaway = (bool(x) for x in rh.flow_masks(mu))
+    if runaway:
+        raise NoSteadyStateError(
+            f"theta = {theta_deg:g} deg is at or above theta_2 = {rh.theta_range_deg[1]:.6g} deg: "
+            f"the {rh.name} rheology has no steady state there (every layer accelerates)"
+        )
+    if static:
+        # at or below theta_1 (an angle a few ulps above arctan(mu_s) *is* theta_1, the one
+        # rule of Rheology.flow_masks): the static state is stable at every H, so the source
+        # must not be positive
+        a, b = min(float(rh.source(mu)) / rh.material.A ** 2, 0.0), 0.0
+    else:
+        a, b = rh.steady_coefficients(theta_deg)
+    out = (a, b, rh.local_term(theta_deg))
+    if cacheable:
+        _COEFFICIENTS[key] = out
+        while len(_COEFFICIENTS) > _COEFFICIENTS_MAX:
+            del _COEFFICIENTS[next(iter(_COEFFICIENTS))]
+    return out
 
 
 def _input_rounding(mu: float, rheology: Rheology) -> float:
