@@ -69,6 +69,9 @@ def deep_readonly(value: Any) -> Any:
         return readonly(value)
     if (kind is list or kind is tuple) and all(type(v) in _IMMUTABLE_SCALARS for v in value):
         return value if kind is tuple else tuple(value)  # a history of numbers: nothing inside to freeze
+    if (kind is list or kind is tuple) and all(type(v) is tuple and all(type(w) in _IMMUTABLE_SCALARS for w in v)
+                                               for v in value):
+        return value if kind is tuple else tuple(value)  # records of numbers (a resolution history)
     if isinstance(value, list | tuple) and not hasattr(value, "_fields"):  # named tuples keep their type
         items = tuple(deep_readonly(v) for v in value)
         # a tuple frozen already (a field of a result being replaced) is kept, not rebuilt
@@ -111,9 +114,20 @@ class FrozenResult:
     """
 
     def __post_init__(self) -> None:
+        fields_now = self.__dict__  # (the fields of a dataclass without slots, read without getattr)
         for name in _field_names(type(self)):
-            value = getattr(self, name)
-            if type(value) in _IMMUTABLE_SCALARS:  # most fields: nothing to freeze, no call
+            try:
+                value = fields_now[name]
+            except KeyError:  # a field a subclass has not set (init=False): getattr's own error
+                value = getattr(self, name)
+            kind = type(value)
+            if kind in _IMMUTABLE_SCALARS:  # most fields: nothing to freeze, no call
+                continue
+            if kind is np.ndarray:  # the next most common: deep_readonly's readonly, inline
+                if value.flags.writeable:
+                    view = value.view()
+                    view.flags.writeable = False
+                    object.__setattr__(self, name, view)
                 continue
             frozen = deep_readonly(value)
             if frozen is not value:

@@ -50,8 +50,8 @@ import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral.errors import NoSteadyStateError
-from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC, parse_bc
 from ngf_spectral.model.local_term import LocalTerm
+from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC, parse_bc
 from ngf_spectral.model.rheology import (
     GLASS_BEADS,
     ConsistentRheology,

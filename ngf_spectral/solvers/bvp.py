@@ -102,7 +102,7 @@ class SteadyState(Result):
     @property
     def g(self) -> np.ndarray:
         """Fluidity at the nodes ``z``."""
-        return self.mesh.split(self.u)[0]
+        return self.u[: self.mesh.S]  # (mesh.split's g, without computing w)
 
     @property
     def w(self) -> np.ndarray:
@@ -220,6 +220,9 @@ def newton(
     """
 
     equation = collocated(mesh)
+    if cache is None:  # (the single solve: no bookkeeping around the factors)
+        return damped_newton(equation.residual, equation.factor_jacobian, u0, tol=tol, max_iter=max_iter,
+                             scale=max_abs_scale, chord_switch=_CHORD_SWITCH, chord_contraction=_CHORD_CONTRACTION)
 
     def factorize(u: np.ndarray) -> Solve | None:
         lu = equation.factor_jacobian(u)
@@ -252,8 +255,8 @@ def resolution(mesh: Mesh, u: np.ndarray, tol: float) -> tuple[list[bool], float
     truncation error of the interpolant.  Tolerances below the round-off
     floor (~1e-13 relative) are met only up to it.
     """
-    g = mesh.split(u)[0]
-    return cheb.piecewise_resolution(mesh.coefficients(g), tol, max(float(np.max(np.abs(g))), _EPS))
+    g = u[: mesh.S]  # (mesh.split's g, without computing w)
+    return cheb.piecewise_resolution(mesh.coefficients(g), tol, max(float(np.abs(g).max()), _EPS))
 
 
 def froude_number(mesh: Mesh, g: np.ndarray, mu: float) -> float | np.ndarray:
@@ -282,7 +285,8 @@ def rescaled_state(state: SteadyState, problem: FluidityProblem) -> SteadyState:
     if state.problem == problem:
         return state
     old = state.problem
-    if (type(old) is not type(problem) or not problem.b > 0 or type(problem.local_term) is not QuadraticLocalTerm
+    local = problem.local  # (problem.local_term is this, or the QuadraticLocalTerm of a and b when None)
+    if (type(old) is not type(problem) or not problem.b > 0 or not (local is None or type(local) is QuadraticLocalTerm)
             or any(getattr(old, name) != getattr(problem, name) for name in _fields_but_b(type(problem)))):
         raise ValueError("rescaled_state: the problems must differ only in b > 0 (quadratic local term)")
     c = old.b / problem.b
@@ -307,19 +311,18 @@ def check_flowing(mesh: Mesh, u: np.ndarray, tol: float) -> str | None:
     (docs/design.md, section 3: sign-changing solutions exist and solvers do
     converge to them).
     """
-    g = mesh.split(u)[0]
-    gmax = float(np.max(np.abs(g)))
+    g = u[: mesh.S]  # (mesh.split's g, without computing w)
+    gmax = float(np.abs(g).max())
     p = mesh.problem
     # relative to the natural magnitude a sqrt(z)/b of the state: an absolute floor would call
     # a legal tiny-scale state (phi = 1e-100: g ~ 1e-50) trivial
     local = abs(p.a) / p.b * math.sqrt(p.H + p.z_top) if p.b > 0 else 1.0
     if gmax < 1e-8 * (local if local > 0 else 1.0):
         return f"converged to the trivial state g = 0 (max |g| = {gmax:.3g})"
-    inner = np.ones(mesh.S, dtype=bool)
-    inner[0] = p.surface.ell != 0      # a Dirichlet end is zero to round-off
-    inner[-1] = p.base.ell != 0
-    gmin = float(np.min(g[inner]))
-    if gmin <= -max(tol, 1e3 * _EPS) * gmax or float(np.max(g)) <= 0:
+    # the nodes inside, and the ends that are not Dirichlet (a Dirichlet end is zero to round-off)
+    inner = g[(0 if p.surface.ell != 0 else 1) : (g.size if p.base.ell != 0 else g.size - 1)]
+    gmin = float(inner.min())
+    if gmin <= -max(tol, 1e3 * _EPS) * gmax or float(g.max()) <= 0:
         return f"solution changes sign (min g = {gmin:.3g}, max |g| = {gmax:.3g}): not the physical branch"
     return None
 
@@ -411,7 +414,7 @@ def solve_from(
     max_n = check.integer("max_n", max_n, 4, 4096)
     history: list[tuple[int, bool, float]] = []
     newton_tol = newton_tolerance(tol)
-    report = NewtonReport(False, 0)
+    report = _NO_NEWTON
 
     def fail(message: str, suggestion: str) -> ConvergenceError:
         return ConvergenceError(message, best_iterate=mesh.split(u)[0], z=mesh.z, N=mesh.N,
@@ -441,6 +444,10 @@ def solve_from(
         mesh = finer
     err = max(tail, report.error_estimate)
     return SteadyState(mesh.problem, mesh, u, N=mesh.N, coefficient_tail=tail, error_estimate=err, newton=report, resolution_history=history)
+
+
+#: The report of a solve before its first Newton (what a failure then carries); immutable, shared.
+_NO_NEWTON = NewtonReport(False, 0)
 
 
 def newton_tolerance(tol: float) -> float:
