@@ -328,14 +328,14 @@ class Result(FrozenResult):
     report_defaults: ClassVar[Mapping[str, Any]] = MappingProxyType({})
 
     def __post_init__(self) -> None:
+        fields_now = self.__dict__  # (a dataclass without slots: its fields, read and set here directly)
         for name, value in self.report_defaults.items():
-            if getattr(self, name) is UNSET:
-                object.__setattr__(self, name, value)
-        derived = self._derive_report()
-        for name, value in derived.items():
-            object.__setattr__(self, name, value)
-        missing = [n for n in REPORT_FIELDS if getattr(self, n) is UNSET]
-        if missing:
+            if fields_now[name] is UNSET:
+                fields_now[name] = value
+        fields_now.update(self._derive_report())
+        if (fields_now["N"] is UNSET or fields_now["converged"] is UNSET or fields_now["message"] is UNSET
+                or fields_now["error_estimate"] is UNSET):
+            missing = [n for n in REPORT_FIELDS if fields_now[n] is UNSET]
             raise TypeError(f"{type(self).__name__} needs the report field(s) {', '.join(missing)}")
         super().__post_init__()
 

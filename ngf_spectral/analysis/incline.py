@@ -554,12 +554,13 @@ def _distinct_nodes(z: np.ndarray) -> np.ndarray:
 
 
 def _flow_from_state(st: SteadyState, mu: float, common: dict[str, object], tol: float) -> InclineFlow:
-    keep = _distinct_nodes(st.z)
-    v = (mu * st.integral_to_base())[keep]
-    g = st.g[keep]
+    z, g, v = st.z, st.g, mu * st.integral_to_base()
+    if len(st.mesh.pieces) > 1:  # one piece repeats no node: nothing to drop
+        keep = _distinct_nodes(z)
+        z, g, v = z[keep], g[keep], v[keep]
     Fr = st.froude_number(mu)
     err = float(st.error_estimate)
-    return InclineFlow(flowing=True, z=st.z[keep], g=g, shear_rate=mu * g, velocity=v,
+    return InclineFlow(flowing=True, z=z, g=g, shear_rate=mu * g, velocity=v,
                        surface_velocity=float(v[0]), Fr=float(Fr), N=st.N, error_estimate=err, state=st,
                        converged=err <= tol, shortfall=onset_shortfall(err, tol, float(common["H_over_d"]),  # type: ignore[arg-type]
                                                                         float(common["hstop_over_d"])),  # type: ignore[arg-type]

@@ -141,6 +141,13 @@ class FluidityProblem:
     local: LocalTerm | None = None
 
     def __post_init__(self) -> None:
+        d = self.__dict__
+        a, b, H, z_top, kappa = d["a"], d["b"], d["H"], d["z_top"], d["kappa"]
+        if (type(a) is float and type(b) is float and type(H) is float and type(z_top) is float
+                and type(kappa) is float and math.isfinite(a) and 0.0 <= b < math.inf and 0.0 < H < math.inf
+                and 0.0 <= z_top < math.inf and 0.0 < kappa < math.inf and type(d["surface"]) is RobinBC
+                and type(d["base"]) is RobinBC and (d["local"] is None or isinstance(d["local"], LocalTerm))):
+            return  # (the checks below would pass and convert nothing: a solve builds ~4 problems, issue 23)
         check.real_number("a", self.a)
         check.nonnegative("b", self.b)
         check.positive("H", self.H)

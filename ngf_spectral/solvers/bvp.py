@@ -290,7 +290,9 @@ def rescaled_state(state: SteadyState, problem: FluidityProblem) -> SteadyState:
             or any(getattr(old, name) != getattr(problem, name) for name in _fields_but_b(type(problem)))):
         raise ValueError("rescaled_state: the problems must differ only in b > 0 (quadratic local term)")
     c = old.b / problem.b
-    return dataclasses.replace(state, problem=problem, mesh=state.mesh.with_problem(problem), u=state.u * c)
+    # (dataclasses.replace, written out: the fields but the report, which is derived again)
+    return type(state)(problem, state.mesh.with_problem(problem), state.u * c, state.coefficient_tail, state.newton,
+                       state.resolution_history, N=state.N, error_estimate=state.error_estimate, status=state.status)
 
 
 _FIELDS_BUT_B: dict[type, tuple[str, ...]] = {}
