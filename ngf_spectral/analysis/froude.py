@@ -131,10 +131,14 @@ def froude_curve(
     err = np.zeros_like(Rv)
     states: list[SteadyState | None] = [None] * Rv.size
     flowing = Rv > 1.0
-    if np.any(flowing):
+    if Rv.size == 1:  # one point: nothing to sort or merge
+        order = np.flatnonzero(flowing)
+        uniq, inverse = Rv[order], np.zeros(order.size, dtype=int)
+    else:
         order = np.argsort(Rv)
         order = order[flowing[order]]
         uniq, inverse = np.unique(Rv[order], return_inverse=True)
+    if order.size:
         unit = lambda r: unit_scaled(scaled_problem(r, BETA_GLASS_BEADS))  # noqa: E731
         if uniq.size == 1:  # one point: Newton from the leading-order predictor, no march
             found = [solve_direct(unit, 1.0, float(uniq[0]), tol=tol)]
