@@ -193,6 +193,26 @@ def test_non_finite_jacobian_and_residual() -> None:
     assert not rep.converged and rep.iterations == 1
 
 
+@pytest.mark.parametrize("bad", [math.inf, -math.inf, math.nan])
+@pytest.mark.parametrize("per_component", [False, True])
+def test_one_non_finite_residual_entry_ends_the_solve(bad: float, per_component: bool) -> None:
+    """One entry of the residual not finite (the others finite, a coupled 3x3 Jacobian): not
+    converged, at the first iteration, x unchanged -- the LU solve carries NaN/inf into the
+    correction, and that test alone decides (damped_newton no longer tests F separately)."""
+    J = np.array([[4.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 2.0]])
+
+    def residual(v: np.ndarray) -> np.ndarray:
+        F = J @ v - 1.0
+        F[1] = bad
+        return F
+
+    scale = (lambda v: np.array([1.0, 2.0, math.inf])) if per_component else (lambda v: max(float(np.abs(v).max()), 1.0))
+    x0 = np.array([0.5, -0.25, 2.0])
+    out, rep = damped_newton(residual, dense_lu(lambda v: J.copy()), x0, scale=scale)
+    assert not rep.converged and rep.iterations == 1 and rep.step_history == ()
+    assert rep.error_estimate == math.inf and np.array_equal(out, x0)
+
+
 def test_max_iter_is_reported() -> None:
     """max_iter = 2 from a far start: not converged, two steps recorded, estimate = the last step."""
     _, rep = damped_newton(golden_residual, dense_lu(golden_jacobian), np.array([40.0, -30.0]), max_iter=2)

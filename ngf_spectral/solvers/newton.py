@@ -305,8 +305,8 @@ def damped_newton(
             return x, NewtonReport(False, it, steps, damping, c, math.inf)
         F = residual(x) if F_known is None else F_known
         F_known = None
-        if not np.isfinite(F).all():  # the iterate overflowed: diverged, not a crash
-            return x, NewtonReport(False, it, steps, damping, c, math.inf)
+        # a residual that is not finite (the iterate overflowed: diverged, not a crash) gives a
+        # correction that is not (LU solves propagate NaN and inf): the test of dx below ends it
         dx = -solve(F)
         one_scale = type(s) is float or np.ndim(s) == 0
         if one_scale:
