@@ -121,3 +121,71 @@ def test_bad_incline_inputs_name_the_parameter() -> None:
         Incline(M)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="H_over_d"):
         Incline(JopRheology(M)).theta_stop([10.0, -1.0])
+
+
+# -- the steady coefficients kept per (rheology, angle) (issue 23) ---------------------
+def _jop_coefficients(material, theta: float) -> tuple[float, float]:
+    """Eq. 7 with Eq. 9 written out for Jop's law: ``a = b I0 (mu - mu_s)/((mu2 - mu) A^2)``,
+    ``b_g = b mu/(A^2 sqrt(phi cos theta))`` (``I0 = (mu2 - mu_s)/b``, ``k = b``)."""
+    mu = math.tan(math.radians(theta))
+    I0 = (material.mu2 - material.mu_s) / material.b
+    a = material.b * I0 * (mu - material.mu_s) / ((material.mu2 - mu) * material.A ** 2)
+    return a, material.b * mu / (material.A ** 2 * math.sqrt(material.phi * math.cos(math.radians(theta))))
+
+
+def test_kept_coefficients_follow_the_rheology_and_the_angle() -> None:
+    """Interleaved materials, laws and angles: each problem has its own closed-form a and b
+    (a value kept for another rheology or angle would fail here), and the incline's z_top."""
+    other = M.replace(mu_s=M.mu_s * 1.01, A=M.A * 1.3)
+    for _ in range(2):  # the second round reads what the first kept
+        for mat in (M, other, M):
+            for theta in (24.0, 25.0, 24.0):
+                for z_top in (0.5, 0.0):
+                    p = Incline(JopRheology(mat), z_top).problem(theta, 7.0)
+                    a, b = _jop_coefficients(mat, theta)
+                    assert p.a == pytest.approx(a, rel=1e-13) and p.b == pytest.approx(b, rel=1e-13)
+                    assert p.z_top == z_top and p.kappa == mat.A ** 2
+    # another law of the same material: Eq. 6, a = (mu - mu_s)/A^2 (k = b, I_loc = (mu - mu_s)/b)
+    from ngf_spectral.model.rheology import LinearRheology
+
+    for rh in (JopRheology(M), LinearRheology(M), JopRheology(M)):
+        p = Incline(rh).problem(24.0, 7.0)
+        mu = math.tan(math.radians(24.0))
+        want = (mu - M.mu_s) / M.A ** 2 if isinstance(rh, LinearRheology) else _jop_coefficients(M, 24.0)[0]
+        assert p.a == pytest.approx(want, rel=1e-13)
+
+
+_K_FACTOR = [1.0]
+
+
+class _GlobalRateJop(JopRheology):
+    """Jop's law with ``k`` scaled by a module global: a user's class whose coefficients depend
+    on more than its attributes (so they must be computed on every call)."""
+
+    name = "global_rate_jop"
+
+    def k(self, mu):  # type: ignore[no-untyped-def]
+        return _K_FACTOR[0] * np.asarray(super().k(mu))
+
+
+def test_a_users_class_is_not_kept() -> None:
+    try:
+        first = Incline(_GlobalRateJop(M)).problem(24.0, 7.0)
+        _K_FACTOR[0] = 2.0
+        second = Incline(_GlobalRateJop(M)).problem(24.0, 7.0)
+    finally:
+        _K_FACTOR[0] = 1.0
+    # Jop's source k I_loc is its own closed form (a unchanged); b = k mu/(A^2 sqrt(phi cos)) doubles
+    a, b = _jop_coefficients(M, 24.0)
+    assert first.a == pytest.approx(a, rel=1e-13) and second.a == pytest.approx(a, rel=1e-13)
+    assert first.b == pytest.approx(b, rel=1e-13) and second.b == pytest.approx(2.0 * b, rel=1e-13)
+
+
+def test_a_small_angle_warns_once() -> None:
+    """incline_problem checks theta once (it warned twice: its own check and Incline.problem's)."""
+    from ngf_spectral.errors import AngleUnitWarning
+
+    with pytest.warns(AngleUnitWarning) as record:
+        p = incline_problem(JopRheology(M), 0.42, 10.0)
+    assert len([w for w in record if issubclass(w.category, AngleUnitWarning)]) == 1
+    assert p.a < 0 and p.b == 0.0  # below theta_1: rest, a = source/A^2 < 0
