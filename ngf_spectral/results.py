@@ -60,6 +60,13 @@ def readonly(array: np.ndarray) -> np.ndarray:
 _IMMUTABLE_SCALARS = frozenset({float, int, bool, str, complex, type(None), np.float64, np.int64, np.bool_})
 
 
+#: What :func:`deep_readonly` looks inside (anything else it returns as it is).
+_CONTAINER_KINDS = (np.ndarray, list, tuple, dict, MappingProxyType)
+#: Field types met that are none of those (a problem, a mesh, a nested result): passed over by
+#: type in :meth:`FrozenResult.__post_init__`, without the call.
+_OPAQUE_KINDS: set[type] = set()
+
+
 def deep_readonly(value: Any) -> Any:
     """``value`` with every array read-only, lists as tuples and dicts as read-only mappings."""
     kind = type(value)
@@ -121,13 +128,16 @@ class FrozenResult:
             except KeyError:  # a field a subclass has not set (init=False): getattr's own error
                 value = getattr(self, name)
             kind = type(value)
-            if kind in _IMMUTABLE_SCALARS:  # most fields: nothing to freeze, no call
+            if kind in _IMMUTABLE_SCALARS or kind in _OPAQUE_KINDS:  # most fields: nothing to freeze, no call
                 continue
             if kind is np.ndarray:  # the next most common: deep_readonly's readonly, inline
                 if value.flags.writeable:
                     view = value.view()
                     view.flags.writeable = False
                     object.__setattr__(self, name, view)
+                continue
+            if not issubclass(kind, _CONTAINER_KINDS):
+                _OPAQUE_KINDS.add(kind)  # deep_readonly returns it as it is (it freezes itself)
                 continue
             frozen = deep_readonly(value)
             if frozen is not value:
