@@ -146,11 +146,27 @@ class QuadraticLocalTerm(LocalTerm):
     def dgg(self, g: np.ndarray, s: np.ndarray) -> np.ndarray:
         return np.broadcast_to(-2.0 * self.b / np.asarray(s, dtype=float), np.broadcast(g, s).shape).copy()
 
+    def _weights(self, at: WeightedPoints) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(a z_y, b z_y/s, 2 b z_y/s)`` at ``at``, kept for the last points asked about: a Newton
+        solve evaluates the term ~10 times at one set of points (issue 23).  The products are
+        the ones the expressions below formed every call (left to right), so the numbers are
+        the same to the bit."""
+        kept = self.__dict__.get("_kept")
+        if kept is None or kept[0] is not at:
+            kept = (at, self.a * at.zy, self.b * at.zy_rsq, 2.0 * self.b * at.zy_rsq)
+            object.__setattr__(self, "_kept", kept)  # (not a field: eq, hash and repr ignore it)
+        return kept[1], kept[2], kept[3]
+
+    def __getstate__(self) -> dict[str, float]:
+        return {"a": self.a, "b": self.b}  # the fields, not the kept weights
+
     def weighted_value(self, g: np.ndarray, at: WeightedPoints, scale: float = 1.0) -> np.ndarray:
-        return scale * g * (self.a * at.zy - self.b * at.zy_rsq * g)
+        a_zy, b_zr, _ = self._weights(at)
+        return scale * g * (a_zy - b_zr * g)  # scale g (a z_y - b (z_y/s) g)
 
     def weighted_dg(self, g: np.ndarray, at: WeightedPoints) -> np.ndarray:
-        return self.a * at.zy - 2.0 * self.b * at.zy_rsq * g
+        a_zy, _, b2_zr = self._weights(at)
+        return a_zy - b2_zr * g  # a z_y - 2 b (z_y/s) g
 
     def weighted_dg_at_rest(self, at: WeightedPoints) -> np.ndarray:
         # not weighted_dg(0): b z_y/s may overflow where its product with g = 0 is 0
