@@ -159,3 +159,24 @@ def test_mesh_is_immutable() -> None:
     mesh = build_mesh(FluidityProblem(a=1.0, b=1.0, H=2.0), n=8)
     with pytest.raises(AttributeError, match="read-only"):
         mesh.problem = FluidityProblem(a=2.0, b=1.0, H=2.0)  # type: ignore[misc]
+
+
+def test_kept_weights_follow_the_points() -> None:
+    """The quadratic keeps its weights for the last points (issue 23): evaluated at two sets of
+    points in turn (A, B, A), every weighted value and derivative is the closed form
+    ``H g (a z_y - b (z_y/s) g)``, ``a z_y - 2 b (z_y/s) g`` at *those* points, to the bit
+    (the same products in the same order); and it pickles without them."""
+    import pickle
+
+    from ngf_spectral.model.local_term import WeightedPoints
+
+    rng = np.random.default_rng(7)
+    term = QuadraticLocalTerm(0.8, 2.5)
+    points = [WeightedPoints(s, zy, zy / s) for s, zy in ((rng.uniform(0.1, 2.0, 9), rng.uniform(0.5, 1.5, 9))
+                                                          for _ in range(2))]
+    for at in (points[0], points[1], points[0], points[1]):
+        g = rng.uniform(0.0, 1.0, 9)
+        assert np.array_equal(term.weighted_value(g, at, 3.0), 3.0 * g * (0.8 * at.zy - 2.5 * at.zy_rsq * g))
+        assert np.array_equal(term.weighted_dg(g, at), 0.8 * at.zy - 2.0 * 2.5 * at.zy_rsq * g)
+    copy = pickle.loads(pickle.dumps(term))
+    assert copy == term and "_kept" not in copy.__dict__ and "_kept" in term.__dict__
