@@ -477,3 +477,24 @@ def test_chord_batch_equals_one_by_one() -> None:
         assert rep is not None and rep.converged and rep.error_estimate <= newton_tolerance(1e-10)
         one = solve_from(meshes[k], base.u.copy(), tol=1e-10)
         assert np.max(np.abs(U[: one.mesh.S, k] - one.g)) <= 1e-12 * one.max_g
+
+
+def test_rescaled_state_scales_g_and_refuses_other_problems() -> None:
+    """rescaled_state: the same problem returns the state itself; b doubled halves u exactly
+    (``(g, b) -> (g/2, 2b)`` solves it, a power of two scales without rounding); a problem that
+    differs in anything but b is refused (issue 23: the comparison is one getter now)."""
+    import dataclasses
+
+    from ngf_spectral.analysis.incline import solve_incline
+    from ngf_spectral.solvers import bvp
+
+    st = solve_incline(GLASS_BEADS, 24.0, 8.0).state
+    assert bvp.rescaled_state(st, st.problem) is st
+    doubled = bvp.rescaled_state(st, dataclasses.replace(st.problem, b=2.0 * st.problem.b))
+    assert np.array_equal(doubled.u, 0.5 * st.u) and doubled.error_estimate == st.error_estimate
+    assert float(np.max(np.abs(bvp.residual(doubled.mesh, doubled.u)))) <= 1e-9 * float(np.max(np.abs(doubled.u)))
+    for other in (dataclasses.replace(st.problem, H=9.0), dataclasses.replace(st.problem, a=0.5),
+                  dataclasses.replace(st.problem, z_top=0.0),
+                  incline_problem(JopRheology(GLASS_BEADS), 24.0, 8.0, base="robin:1")):
+        with pytest.raises(ValueError, match="differ only in b"):
+            bvp.rescaled_state(st, other)

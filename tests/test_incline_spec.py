@@ -189,3 +189,31 @@ def test_a_small_angle_warns_once() -> None:
         p = incline_problem(JopRheology(M), 0.42, 10.0)
     assert len([w for w in record if issubclass(w.category, AngleUnitWarning)]) == 1
     assert p.a < 0 and p.b == 0.0  # below theta_1: rest, a = source/A^2 < 0
+
+
+def test_kept_inclines_follow_their_arguments() -> None:
+    """Incline.build keeps what it built by its arguments (issue 23): each build below equals the
+    incline constructed field by field from the same arguments, in any order of calls, and an
+    argument refused once (a bool z_top, beta with Jop) is refused every time."""
+    from ngf_spectral.model.problem import NEUMANN, parse_bc
+    from ngf_spectral.model.rheology import ConsistentRheology, LinearRheology
+
+    other = M.replace(A=M.A * 1.2)
+    cases = [(M, None, None, 0.5, "neumann", "dirichlet"), (other, None, None, 0.5, "neumann", "dirichlet"),
+             (M, "linear", None, 0.5, "neumann", "dirichlet"), (M, "consistent", 0.2, 0.5, "neumann", "dirichlet"),
+             (M, "consistent", 0.3, 0.5, "neumann", "dirichlet"), (M, None, None, 0.0, "neumann", "dirichlet"),
+             (M, None, None, -0.0, "neumann", "dirichlet"), (M, None, None, 1, "robin:2", "dirichlet"),
+             (M, None, None, 0.5, NEUMANN, "robin:0.5")]
+    laws = {None: JopRheology, "linear": LinearRheology}
+    for _ in range(2):
+        for mat, law, beta, z_top, surface, base in cases:
+            built = Incline.build(mat, law, beta=beta, z_top=z_top, surface=surface, base=base)
+            rh = ConsistentRheology(mat, beta=beta) if law == "consistent" else laws[law](mat)
+            assert built == Incline(rh, z_top, parse_bc(surface), parse_bc(base))
+            assert math.copysign(1.0, built.z_top) == math.copysign(1.0, z_top)
+    Incline.build(M, z_top=1), Incline.build(M, z_top=1.0)  # (True == 1 == 1.0 as keys)
+    with pytest.raises(ValueError, match="z_top"):
+        Incline.build(M, z_top=True)
+    for _ in range(2):
+        with pytest.raises(ValueError, match="beta"):
+            Incline.build(M, "jop", beta=0.2)

@@ -149,7 +149,18 @@ class Incline:
                 raise ValueError(f"{extra[0][0]} = {extra[0][1]!r} conflicts with the Incline given (it carries "
                                  f"its own rheology, z_top and BCs): use dataclasses.replace(incline, ...)")
             return material
-        return cls(resolve_rheology(material, rheology, beta=beta, B=B), z_top, parse_bc(surface), parse_bc(base))
+        key = _build_key(cls, material, rheology, beta, B, z_top, surface, base)
+        if key is not None:
+            found = _BUILT.pop(key, None)
+            if found is not None:
+                _BUILT[key] = found  # (re)inserted last: most recently used
+                return found
+        built = cls(resolve_rheology(material, rheology, beta=beta, B=B), z_top, parse_bc(surface), parse_bc(base))
+        if key is not None:
+            _BUILT[key] = built
+            while len(_BUILT) > _BUILT_MAX:
+                del _BUILT[next(iter(_BUILT))]
+        return built
 
     # -- what it is ----------------------------------------------------------------------
     @property
@@ -286,6 +297,38 @@ class Incline:
         from ngf_spectral.solvers.eigen import spectrum  # scipy: only when an eigen-solve is needed
 
         return float(spectrum(p, modes=1).leading)
+
+
+#: Inclines built from loose arguments (:meth:`Incline.build`) by those arguments, least recently
+#: used first: an incline is an immutable value, and a single solve spent ~8 us building the same
+#: one again (issue 23).  Only for a plain Material with a built-in law by name (a user's class
+#: named ``module:Class`` is imported and built every time).
+_BUILT: dict[tuple[Any, ...], Incline] = {}
+_BUILT_MAX = 256
+_BUILT_LAWS = (None, "jop", "linear", "consistent")
+
+
+def _build_key(cls: type, material: Any, rheology: Any, beta: Any, B: Any, z_top: Any, surface: Any,
+               base: Any) -> tuple[Any, ...] | None:
+    """The key of :data:`_BUILT` for these arguments, or None when they are not kept.
+
+    Every argument enters with its type, and ``z_top`` with its sign (``True == 1 == 1.0`` and
+    ``-0.0 == 0.0`` as keys, but a bool is refused and the sign is recorded)."""
+    if type(material) is not Material or not (rheology is None or type(rheology) is str) \
+            or rheology not in _BUILT_LAWS:
+        return None
+    parts: list[Any] = [cls, material, rheology]
+    for value in (beta, B, z_top, surface, base):
+        if value is not None and type(value) not in (float, int, str, RobinBC):
+            return None
+        parts += [type(value), value]
+    if type(z_top) is float:
+        parts.append(math.copysign(1.0, z_top))
+    try:
+        hash(tuple(parts))
+    except TypeError:
+        return None
+    return tuple(parts)
 
 
 #: The built-in rheologies whose steady coefficients :func:`_coefficients` keeps: their

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -282,12 +283,12 @@ def rescaled_state(state: SteadyState, problem: FluidityProblem) -> SteadyState:
     Solvers use it to work at ``b = a`` (``g`` of order one) whatever the
     material's scales, and report the answer for the problem asked.
     """
-    if state.problem == problem:
-        return state
     old = state.problem
+    same_but_b = type(old) is type(problem) and _fields_but_b(type(problem))(old) == _fields_but_b(type(problem))(problem)
+    if same_but_b and old.b == problem.b:  # (state.problem == problem)
+        return state
     local = problem.local  # (problem.local_term is this, or the QuadraticLocalTerm of a and b when None)
-    if (type(old) is not type(problem) or not problem.b > 0 or not (local is None or type(local) is QuadraticLocalTerm)
-            or any(getattr(old, name) != getattr(problem, name) for name in _fields_but_b(type(problem)))):
+    if not same_but_b or not problem.b > 0 or not (local is None or type(local) is QuadraticLocalTerm):
         raise ValueError("rescaled_state: the problems must differ only in b > 0 (quadratic local term)")
     c = old.b / problem.b
     # (dataclasses.replace, written out: the fields but the report, which is derived again)
@@ -295,15 +296,17 @@ def rescaled_state(state: SteadyState, problem: FluidityProblem) -> SteadyState:
                        state.resolution_history, N=state.N, error_estimate=state.error_estimate, status=state.status)
 
 
-_FIELDS_BUT_B: dict[type, tuple[str, ...]] = {}
+_FIELDS_BUT_B: dict[type, Callable[[Any], tuple[Any, ...]]] = {}
 
 
-def _fields_but_b(cls: type) -> tuple[str, ...]:
-    """The fields of a problem class other than ``b`` (what :func:`rescaled_state` compares)."""
-    names = _FIELDS_BUT_B.get(cls)
-    if names is None:
-        names = _FIELDS_BUT_B[cls] = tuple(f.name for f in dataclasses.fields(cls) if f.name != "b")  # type: ignore[arg-type]
-    return names
+def _fields_but_b(cls: type) -> Callable[[Any], tuple[Any, ...]]:
+    """The fields of a problem class other than ``b``, as one getter of their tuple (what
+    :func:`rescaled_state` compares)."""
+    getter = _FIELDS_BUT_B.get(cls)
+    if getter is None:
+        names = tuple(f.name for f in dataclasses.fields(cls) if f.name != "b")  # type: ignore[arg-type]
+        getter = _FIELDS_BUT_B[cls] = operator.attrgetter(*names)
+    return getter
 
 
 def check_flowing(mesh: Mesh, u: np.ndarray, tol: float) -> str | None:
