@@ -61,6 +61,9 @@ _TEMPLATE_BYTES = 64 * 2**20
 #: :attr:`CollocatedEquation._block_rows` of the templates in ``_TEMPLATES``, by the same key.
 _BLOCK_ROWS: dict[tuple[object, ...], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
 
+#: :attr:`CollocatedEquation.points` of every live grid, by z_top.
+_POINTS: weakref.WeakKeyDictionary[object, dict[float, WeightedPoints]] = weakref.WeakKeyDictionary()
+
 #: The equation of every live mesh (a mesh is immutable, so its rows are too).
 _EQUATIONS: weakref.WeakKeyDictionary[Mesh, CollocatedEquation] = weakref.WeakKeyDictionary()
 
@@ -89,9 +92,16 @@ class CollocatedEquation:
     # -- where the local term is evaluated ------------------------------------------
     @cached_property
     def points(self) -> WeightedPoints:
-        """The collocation points: ``s = sqrt(z + z_top)``, ``z_y`` and ``z_y/s``."""
-        g = self.grid
-        return WeightedPoints(np.sqrt(g.z_t + self.problem.z_top), g.zy_t, g.zy_rsq_t)
+        """The collocation points: ``s = sqrt(z + z_top)``, ``z_y`` and ``z_y/s`` (shared by the
+        equations on one grid with one z_top: a solve lays out a new mesh per problem)."""
+        g, z_top = self.grid, self.problem.z_top
+        by_z_top = _POINTS.get(g)
+        if by_z_top is None:
+            by_z_top = _POINTS[g] = {}
+        found = by_z_top.get(z_top)
+        if found is None:
+            found = by_z_top[z_top] = WeightedPoints(np.sqrt(g.z_t + z_top), g.zy_t, g.zy_rsq_t)
+        return found
 
     # -- the operator ------------------------------------------------------------------
     def system_matrix(self, coef_t: np.ndarray) -> np.ndarray:

@@ -1187,6 +1187,16 @@ def _wall_layer(X: np.ndarray) -> np.ndarray:
     return 1.0 - 1.5 / np.cosh(np.minimum(0.5 * np.maximum(X, 0.0) + _LAYER_SHIFT, 350.0)) ** 2
 
 
+@functools.lru_cache(maxsize=256)
+def _mode_cube_integral(H: float, z_top: float) -> float:
+    """``int_0^H cos^3(pi z/2H)/sqrt(z + z_top) dz`` by Gauss--Legendre in ``s = sqrt(z + z_top)``
+    (the onset predictor's projection; kept per (H, z_top): a single solve at one H repeats it)."""
+    k = 0.5 * math.pi / H
+    s0, s1 = math.sqrt(z_top), math.sqrt(H + z_top)
+    s = 0.5 * (s1 + s0) + 0.5 * (s1 - s0) * _GL_X
+    return 0.5 * (s1 - s0) * float(_GL_W @ (2.0 * np.cos(k * (s * s - z_top)) ** 3))  # dz/sqrt = 2 ds
+
+
 def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.ndarray]:
     """A start for Newton at any height, from the leading terms of the two expansions.
 
@@ -1220,9 +1230,7 @@ def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.n
     a, b, H, zt = problem.a, problem.b, problem.H, problem.z_top
     if problem.paper_bcs and problem.R < _ONSET_PREDICTOR_R:
         k = 0.5 * math.pi / H
-        s0, s1 = math.sqrt(zt), math.sqrt(H + zt)
-        s = 0.5 * (s1 + s0) + 0.5 * (s1 - s0) * _GL_X
-        i3 = 0.5 * (s1 - s0) * float(_GL_W @ (2.0 * np.cos(k * (s * s - zt)) ** 3))  # dz/sqrt = 2 ds
+        i3 = _mode_cube_integral(H, zt)
         # a - k^2 = problem.paper_static_rate / kappa, written with the mode's own k: the division
         # by kappa would round differently (the last bit of c at 7% of (theta, H) near onset)
         c = (a - k * k) * 0.5 * H / (b * i3)  # int_0^H cos^2 = H/2
