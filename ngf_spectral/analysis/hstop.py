@@ -29,7 +29,7 @@ from ngf_spectral.model.problem import FluidityProblem, RobinBC, parse_bc
 from ngf_spectral.model.rheology import Rheology
 from ngf_spectral.solvers.static_layer import HSTOP_RTOL, static_hstop
 
-__all__ = ["Hstop", "stopping_height", "problem_hstop", "METHOD_EQ11", "METHOD_ROBIN", "METHOD_STATIC",
+__all__ = ["Hstop", "stopping_height", "problem_hstop", "problem_hstop_over_d", "METHOD_EQ11", "METHOD_ROBIN", "METHOD_STATIC",
            "METHOD_RUNAWAY"]
 
 
@@ -64,12 +64,23 @@ def problem_hstop(problem: FluidityProblem) -> Hstop:
     otherwise :func:`~ngf_spectral.solvers.static_layer.static_hstop`.  The
     error estimate is the formula's rounding (``a`` is taken as exact).
     """
+    h, method, err, message = _problem_hstop_parts(problem)
+    return Hstop(h, method, error_estimate=err, message=message)
+
+
+def problem_hstop_over_d(problem: FluidityProblem) -> float:
+    """``problem_hstop(problem).hstop_over_d``, without building the result (a single solve asks
+    for the number only, issue 23)."""
+    return _problem_hstop_parts(problem)[0]
+
+
+def _problem_hstop_parts(problem: FluidityProblem) -> tuple[float, str, float, str]:
+    """``(hstop, method, error_estimate, message)`` of :func:`problem_hstop` (the one policy)."""
     if not isinstance(problem, FluidityProblem):
         raise ValueError(f"problem must be a FluidityProblem, got {problem!r}")
     if problem.a <= 0:
-        return Hstop(math.inf, METHOD_STATIC, error_estimate=0.0, message=f"a = {problem.a!r} <= 0: stable at every H")
+        return math.inf, METHOD_STATIC, 0.0, f"a = {problem.a!r} <= 0: stable at every H"
     if problem.paper_bcs:
-        h = problem.hstop_default
-        return Hstop(h, METHOD_EQ11, error_estimate=HSTOP_RTOL, message="H_stop = pi/(2 sqrt(a))")
+        return problem.hstop_default, METHOD_EQ11, HSTOP_RTOL, "H_stop = pi/(2 sqrt(a))"
     res = static_hstop(problem)
-    return Hstop(res.hstop, METHOD_ROBIN, error_estimate=res.error_estimate, message=res.message)
+    return res.hstop, METHOD_ROBIN, res.error_estimate, res.message

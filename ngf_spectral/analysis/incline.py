@@ -18,7 +18,7 @@ import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
-from ngf_spectral.analysis.hstop import problem_hstop
+from ngf_spectral.analysis.hstop import problem_hstop_over_d
 from ngf_spectral.analysis.spec import Incline
 from ngf_spectral.errors import ConvergenceError, NgfError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, scaled_problem
@@ -80,7 +80,7 @@ def incline_hstop(problem: FluidityProblem) -> float:
     The one policy of :func:`ngf_spectral.analysis.hstop.problem_hstop` (which
     also returns the error bound).
     """
-    return problem_hstop(problem).hstop_over_d
+    return problem_hstop_over_d(problem)
 
 
 @dataclass(frozen=True, repr=False, eq=False)
