@@ -122,7 +122,9 @@ def froude_curve(
     Rv = np.atleast_1d(check.real_array("R", R))
     if Rv.ndim != 1 or Rv.size == 0:
         raise ValueError(f"R must be a non-empty 1-D array, got shape {Rv.shape}")
-    if not np.all(np.isfinite(Rv)) or np.any(Rv < 1.0) or np.any(Rv > check.R_MAX):
+    inside = 1.0 <= float(Rv[0]) <= check.R_MAX if Rv.size == 1 else (  # (one R: no array reductions)
+        np.all(np.isfinite(Rv)) and not np.any(Rv < 1.0) and not np.any(Rv > check.R_MAX))
+    if not inside:
         bad = Rv[~(np.isfinite(Rv) & (Rv >= 1.0) & (Rv <= check.R_MAX))][0]
         raise ValueError(f"R = {bad!r} is outside the valid range [1, {check.R_MAX:g}]")
     Fr = np.zeros_like(Rv)

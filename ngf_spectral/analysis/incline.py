@@ -503,7 +503,12 @@ def unit_scaled(problem: FluidityProblem) -> FluidityProblem:
     """
     if problem.local is not None:  # a general local term carries its own scales
         return problem
-    return dataclasses.replace(problem, b=problem.a) if problem.a > 0 and problem.b > 0 else problem
+    if not (problem.a > 0 and problem.b > 0):
+        return problem
+    if type(problem) is FluidityProblem:  # (dataclasses.replace, written out: local is None here)
+        return FluidityProblem(problem.a, problem.a, problem.H, problem.z_top, problem.surface, problem.base,
+                               problem.kappa)
+    return dataclasses.replace(problem, b=problem.a)
 
 
 def _check_flowing_range(problem: FluidityProblem, hs: float, H: float) -> None:
