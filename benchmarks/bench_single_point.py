@@ -8,9 +8,9 @@ default thread count and at one thread; ratios are within one child.
   paper BCs) for H = 4, 20, 64, 300 d, and ``froude_curve([R])`` for R = 1.5,
   10, 100, 1000: a single call each, which solves by Newton from the
   leading-order predictor (no march from H_stop); minimum wall time over
-  repeated warm calls, and the first call (``first``: the very first call of
-  the process for the first case, the first of its case after the others for
-  the rest).
+  up to 39 warm calls (1 s budget; solve_bvp's over up to 9, 2 s), and the
+  first call (``first``: the very first call of the process for the first
+  case, the first of its case after the others for the rest).
 * **Baseline**: ``scipy.integrate.solve_bvp`` on the same a, b, H, z_top from
   the Bagnold profile (``_baselines.bvp_single``: smooth s form, analytic
   Jacobians, unknown scaled by the Bagnold amplitude) at tol 1e-10, or at
@@ -80,14 +80,17 @@ def child() -> dict:
         w0 = time.perf_counter()
         c["call"]()  # the first call of this case (of the process, for the first case)
         first = time.perf_counter() - w0
-        t, Fr = timed(c["call"], budget_s=1.0, max_runs=8)
+        # minima over up to 39 warm calls (1 s budget; 7 before issue 23's third step: too few for
+        # a 0.4 ms call, whose first repeats after another case are slower) and, below, over up to
+        # 9 solve_bvp calls (2 s budget; was 2)
+        t, Fr = timed(c["call"], budget_s=1.0, max_runs=40)
         with LUCounter() as lu:
             c["call"]()
         floor = lu.floor_s()
         bvp, t_b, tol_b = None, None, None
         for tol in (1e-10, 1e-9, 1e-8):
             t_b, bvp = timed(lambda tol=tol, c=c: bvp_single(c["a"], c["b"], c["H"], c["z_top"], tol=tol),
-                             budget_s=2.0, max_runs=3)
+                             budget_s=2.0, max_runs=10)
             if bvp.ok:
                 tol_b = tol
                 break
