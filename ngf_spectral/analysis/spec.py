@@ -150,16 +150,12 @@ class Incline:
                                  f"its own rheology, z_top and BCs): use dataclasses.replace(incline, ...)")
             return material
         key = _build_key(cls, material, rheology, beta, B, z_top, surface, base)
-        if key is not None:
-            found = _BUILT.pop(key, None)
-            if found is not None:
-                _BUILT[key] = found  # (re)inserted last: most recently used
-                return found
+        found = _recall(_BUILT, key) if key is not None else None
+        if found is not None:
+            return found
         built = cls(resolve_rheology(material, rheology, beta=beta, B=B), z_top, parse_bc(surface), parse_bc(base))
         if key is not None:
-            _BUILT[key] = built
-            while len(_BUILT) > _BUILT_MAX:
-                del _BUILT[next(iter(_BUILT))]
+            _keep(_BUILT, key, built, _BUILT_MAX)
         return built
 
     # -- what it is ----------------------------------------------------------------------
@@ -350,11 +346,9 @@ def _coefficients(rheology: Rheology, theta_deg: float) -> tuple[float, float, L
     """
     cacheable = type(rheology) in _CACHED_LAWS
     key = (rheology, theta_deg)
-    if cacheable:
-        found = _COEFFICIENTS.pop(key, None)
-        if found is not None:
-            _COEFFICIENTS[key] = found  # (re)inserted last: most recently used
-            return found
+    found = _recall(_COEFFICIENTS, key) if cacheable else None
+    if found is not None:
+        return found
     rh = rheology
     mu = math.tan(math.radians(theta_deg))
     static, runaway = (bool(x) for x in rh.flow_masks(mu))
@@ -372,10 +366,27 @@ def _coefficients(rheology: Rheology, theta_deg: float) -> tuple[float, float, L
         a, b = rh.steady_coefficients(theta_deg)
     out = (a, b, rh.local_term(theta_deg))
     if cacheable:
-        _COEFFICIENTS[key] = out
-        while len(_COEFFICIENTS) > _COEFFICIENTS_MAX:
-            del _COEFFICIENTS[next(iter(_COEFFICIENTS))]
+        _keep(_COEFFICIENTS, key, out, _COEFFICIENTS_MAX)
     return out
+
+
+def _recall(cache: dict[Any, Any], key: Any) -> Any:
+    """``cache[key]`` (None if absent), moved to the end: the dict's order is least recently used first."""
+    found = cache.pop(key, None)
+    if found is not None:
+        cache[key] = found
+    return found
+
+
+def _keep(cache: dict[Any, Any], key: Any, value: Any, most: int) -> None:
+    """``cache[key] = value``, the least recently used entries dropped beyond ``most`` (tolerant of
+    another thread evicting at the same time)."""
+    cache[key] = value
+    while len(cache) > most:
+        try:
+            del cache[next(iter(cache))]
+        except (KeyError, RuntimeError, StopIteration):
+            break
 
 
 def _input_rounding(mu: float, rheology: Rheology) -> float:
