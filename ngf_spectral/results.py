@@ -60,6 +60,13 @@ def readonly(array: np.ndarray) -> np.ndarray:
 _IMMUTABLE_SCALARS = frozenset({float, int, bool, str, complex, type(None), np.float64, np.int64, np.bool_})
 
 
+#: What :func:`deep_readonly` looks inside (anything else it returns as it is).
+_CONTAINER_KINDS = (np.ndarray, list, tuple, dict, MappingProxyType)
+#: Field types met that are none of those (a problem, a mesh, a nested result): passed over by
+#: type in :meth:`FrozenResult.__post_init__`, without the call.
+_OPAQUE_KINDS: set[type] = set()
+
+
 def deep_readonly(value: Any) -> Any:
     """``value`` with every array read-only, lists as tuples and dicts as read-only mappings."""
     kind = type(value)
@@ -69,6 +76,9 @@ def deep_readonly(value: Any) -> Any:
         return readonly(value)
     if (kind is list or kind is tuple) and all(type(v) in _IMMUTABLE_SCALARS for v in value):
         return value if kind is tuple else tuple(value)  # a history of numbers: nothing inside to freeze
+    if (kind is list or kind is tuple) and all(type(v) is tuple and all(type(w) in _IMMUTABLE_SCALARS for w in v)
+                                               for v in value):
+        return value if kind is tuple else tuple(value)  # records of numbers (a resolution history)
     if isinstance(value, list | tuple) and not hasattr(value, "_fields"):  # named tuples keep their type
         items = tuple(deep_readonly(v) for v in value)
         # a tuple frozen already (a field of a result being replaced) is kept, not rebuilt
@@ -111,9 +121,23 @@ class FrozenResult:
     """
 
     def __post_init__(self) -> None:
+        fields_now = self.__dict__  # (the fields of a dataclass without slots, read without getattr)
         for name in _field_names(type(self)):
-            value = getattr(self, name)
-            if type(value) in _IMMUTABLE_SCALARS:  # most fields: nothing to freeze, no call
+            try:
+                value = fields_now[name]
+            except KeyError:  # a field a subclass has not set (init=False): getattr's own error
+                value = getattr(self, name)
+            kind = type(value)
+            if kind in _IMMUTABLE_SCALARS or kind in _OPAQUE_KINDS:  # most fields: nothing to freeze, no call
+                continue
+            if kind is np.ndarray:  # the next most common: deep_readonly's readonly, inline
+                if value.flags.writeable:
+                    view = value.view()
+                    view.flags.writeable = False
+                    object.__setattr__(self, name, view)
+                continue
+            if not issubclass(kind, _CONTAINER_KINDS):
+                _OPAQUE_KINDS.add(kind)  # deep_readonly returns it as it is (it freezes itself)
                 continue
             frozen = deep_readonly(value)
             if frozen is not value:
@@ -314,14 +338,14 @@ class Result(FrozenResult):
     report_defaults: ClassVar[Mapping[str, Any]] = MappingProxyType({})
 
     def __post_init__(self) -> None:
+        fields_now = self.__dict__  # (a dataclass without slots: its fields, read and set here directly)
         for name, value in self.report_defaults.items():
-            if getattr(self, name) is UNSET:
-                object.__setattr__(self, name, value)
-        derived = self._derive_report()
-        for name, value in derived.items():
-            object.__setattr__(self, name, value)
-        missing = [n for n in REPORT_FIELDS if getattr(self, n) is UNSET]
-        if missing:
+            if fields_now[name] is UNSET:
+                fields_now[name] = value
+        fields_now.update(self._derive_report())
+        if (fields_now["N"] is UNSET or fields_now["converged"] is UNSET or fields_now["message"] is UNSET
+                or fields_now["error_estimate"] is UNSET):
+            missing = [n for n in REPORT_FIELDS if fields_now[n] is UNSET]
             raise TypeError(f"{type(self).__name__} needs the report field(s) {', '.join(missing)}")
         super().__post_init__()
 

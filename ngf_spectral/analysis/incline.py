@@ -18,7 +18,7 @@ import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral._version import __version__
-from ngf_spectral.analysis.hstop import problem_hstop
+from ngf_spectral.analysis.hstop import problem_hstop_over_d
 from ngf_spectral.analysis.spec import Incline
 from ngf_spectral.errors import ConvergenceError, NgfError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC, scaled_problem
@@ -70,7 +70,8 @@ def incline_problem(
         raise ValueError(f"rheology must be a Rheology (e.g. make_rheology('jop', material)), got {rheology!r}")
     theta = check.angle_deg("theta_deg", theta_deg)
     H = check.in_range("H_over_d", H_over_d, *check.H_OVER_D_RANGE)
-    return Incline(rheology, z_top, surface, base).problem(theta, H)  # type: ignore[arg-type]
+    # (Incline.problem would check theta and H again: a small angle warned twice)
+    return Incline(rheology, z_top, surface, base).problem_checked(theta, H)  # type: ignore[arg-type]
 
 
 def incline_hstop(problem: FluidityProblem) -> float:
@@ -79,7 +80,7 @@ def incline_hstop(problem: FluidityProblem) -> float:
     The one policy of :func:`ngf_spectral.analysis.hstop.problem_hstop` (which
     also returns the error bound).
     """
-    return problem_hstop(problem).hstop_over_d
+    return problem_hstop_over_d(problem)
 
 
 @dataclass(frozen=True, repr=False, eq=False)
@@ -502,7 +503,12 @@ def unit_scaled(problem: FluidityProblem) -> FluidityProblem:
     """
     if problem.local is not None:  # a general local term carries its own scales
         return problem
-    return dataclasses.replace(problem, b=problem.a) if problem.a > 0 and problem.b > 0 else problem
+    if not (problem.a > 0 and problem.b > 0):
+        return problem
+    if type(problem) is FluidityProblem:  # (dataclasses.replace, written out: local is None here)
+        return FluidityProblem(problem.a, problem.a, problem.H, problem.z_top, problem.surface, problem.base,
+                               problem.kappa)
+    return dataclasses.replace(problem, b=problem.a)
 
 
 def _check_flowing_range(problem: FluidityProblem, hs: float, H: float) -> None:
@@ -553,12 +559,13 @@ def _distinct_nodes(z: np.ndarray) -> np.ndarray:
 
 
 def _flow_from_state(st: SteadyState, mu: float, common: dict[str, object], tol: float) -> InclineFlow:
-    keep = _distinct_nodes(st.z)
-    v = (mu * st.integral_to_base())[keep]
-    g = st.g[keep]
+    z, g, v = st.z, st.g, mu * st.integral_to_base()
+    if len(st.mesh.pieces) > 1:  # one piece repeats no node: nothing to drop
+        keep = _distinct_nodes(z)
+        z, g, v = z[keep], g[keep], v[keep]
     Fr = st.froude_number(mu)
     err = float(st.error_estimate)
-    return InclineFlow(flowing=True, z=st.z[keep], g=g, shear_rate=mu * g, velocity=v,
+    return InclineFlow(flowing=True, z=z, g=g, shear_rate=mu * g, velocity=v,
                        surface_velocity=float(v[0]), Fr=float(Fr), N=st.N, error_estimate=err, state=st,
                        converged=err <= tol, shortfall=onset_shortfall(err, tol, float(common["H_over_d"]),  # type: ignore[arg-type]
                                                                         float(common["hstop_over_d"])),  # type: ignore[arg-type]
