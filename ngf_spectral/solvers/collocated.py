@@ -31,6 +31,7 @@ Another stability problem (other rows on the same mesh) would sit beside it.
 
 from __future__ import annotations
 
+import threading
 import weakref
 from functools import cached_property
 
@@ -57,10 +58,11 @@ __all__ = ["CollocatedEquation", "collocated", "system_matrix", "system_template
 _TEMPLATES: dict[tuple[object, ...], np.ndarray] = {}
 #: Most bytes :data:`_TEMPLATES` holds (the templates of a sweep to R = 1e4 fit).
 _TEMPLATE_BYTES = 64 * 2**20
-#: The bytes :data:`_TEMPLATES` holds, kept as templates come and go: summing them at every
-#: fetch cost O(templates held) per mesh, ~1/3 of a `hysteresis` run's time with ~1500 small
-#: templates cached (issue 23).
+#: The bytes :data:`_TEMPLATES` holds, kept as templates come and go (under the lock): summing
+#: them at every fetch (one per mesh) was ~1/4 of a `hysteresis` run's time, 3.9 s -> 3.0 s
+#: with 70 templates held (issue 23).
 _TEMPLATES_NBYTES = 0
+_TEMPLATES_LOCK = threading.Lock()
 
 #: :attr:`CollocatedEquation._block_rows` of the templates in ``_TEMPLATES``, by the same key.
 _BLOCK_ROWS: dict[tuple[object, ...], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
@@ -132,19 +134,20 @@ class CollocatedEquation:
         """:meth:`system_matrix` with no coefficient (read-only, shared by the meshes of one geometry)."""
         global _TEMPLATES_NBYTES
         key = self._template_key
-        A = _TEMPLATES.pop(key, None)
-        if A is None:
-            A = self._build_template()
-            A.setflags(write=False)
-            _TEMPLATES_NBYTES += A.nbytes
-        _TEMPLATES[key] = A  # (re)inserted last: the dict's order is least recently used first
-        # bounded in bytes, least recently used out first (a template of 800 unknowns is 5 MB);
-        # a count of 24 that cleared the cache when full rebuilt every template of a 200-point
-        # Fr curve (25 layouts) ~3 times per curve (issue 23)
-        while len(_TEMPLATES) > 1 and _TEMPLATES_NBYTES > _TEMPLATE_BYTES:
-            oldest = next(iter(_TEMPLATES))
-            _TEMPLATES_NBYTES -= _TEMPLATES.pop(oldest).nbytes
-            _BLOCK_ROWS.pop(oldest, None)  # (its blocks go with it)
+        with _TEMPLATES_LOCK:  # (the count and the dict change together, also under a thread pool)
+            A = _TEMPLATES.pop(key, None)
+            if A is None:
+                A = self._build_template()
+                A.setflags(write=False)
+                _TEMPLATES_NBYTES += A.nbytes
+            _TEMPLATES[key] = A  # (re)inserted last: the dict's order is least recently used first
+            # bounded in bytes, least recently used out first (a template of 800 unknowns is 5 MB);
+            # a count of 24 that cleared the cache when full rebuilt every template of a 200-point
+            # Fr curve (25 layouts) ~3 times per curve (issue 23)
+            while len(_TEMPLATES) > 1 and _TEMPLATES_NBYTES > _TEMPLATE_BYTES:
+                oldest = next(iter(_TEMPLATES))
+                _TEMPLATES_NBYTES -= _TEMPLATES.pop(oldest).nbytes
+                _BLOCK_ROWS.pop(oldest, None)  # (its blocks go with it)
         return A
 
     def _build_template(self) -> np.ndarray:
