@@ -185,7 +185,7 @@ def test_reproduce_help_lists_every_figure() -> None:
 
 def test_drawing_in_worker_processes_writes_the_same_files(tmp_path: Path) -> None:
     """make_all with a drawing process (fork) against drawing in line: the same PNG bytes, the
-    files in the same order; a failure inside the worker is raised here."""
+    files in the same order."""
     from ngf_spectral.plotting import reproduce as rp
 
     if rp.draw_workers(1) == 0:
@@ -197,6 +197,4 @@ def test_drawing_in_worker_processes_writes_the_same_files(tmp_path: Path) -> No
     for a, b in zip(serial.files, forked.files, strict=True):
         assert a.read_bytes() == b.read_bytes()
     assert list(forked.draw_seconds) == names and all(s > 0 for s in forked.draw_seconds.values())
-    broken = rp.FigureJob("fig2b_hstop", "x", lambda small: None, lambda result: 1 / 0)  # type: ignore[arg-type,return-value]
-    with pytest.raises(RuntimeError, match="ZeroDivisionError"):
-        rp._Drawing(broken, None, tmp_path, ("png",), forked=True).wait()
+    # (a failure inside a drawing process: tests/test_drawing.py)

@@ -31,9 +31,13 @@ wellposedness          C(I) window; Re lambda(k): local/reg./NGF   beyond (issue
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
+import pickle
+import shutil
 import sys
+import tempfile
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
@@ -81,7 +85,7 @@ from ngf_spectral.plotting.hysteresis_figure import (
 )
 from ngf_spectral.plotting.phase_diagram import plot_phase
 from ngf_spectral.plotting.spectral_convergence import plot_convergence
-from ngf_spectral.plotting.style import close_figure, save_figure
+from ngf_spectral.plotting.style import close_figure, save_figure, shared_mathtext_layouts
 from ngf_spectral.plotting.transients_figure import plot_transients
 from ngf_spectral.plotting.wave_figures import plot_wave_diagram, plot_wave_dispersion
 from ngf_spectral.plotting.wellposedness_figure import plot_wellposedness
@@ -267,48 +271,118 @@ def _draw_job(job: FigureJob, result: Any, out: Path, formats: Sequence[str]) ->
     return written, time.perf_counter() - t0
 
 
-def _draw_in_child(conn: Any, job: FigureJob, result: Any, out: Path, formats: Sequence[str]) -> None:
-    """Body of a drawing process (fork): one BLAS thread, the files and the time sent back."""
-    try:
-        from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
+def _drawing_process(conn: Any, jobs: Mapping[str, FigureJob], out: Path, formats: Sequence[str]) -> None:
+    """Body of a drawing process (fork): figures drawn one after another as their data arrive.
 
-        with threadpool_limits(limits=1):
-            written, seconds = _draw_job(job, result, out, formats)
-        conn.send(("ok", [str(p) for p in written], seconds))
-    except BaseException:  # reported to the parent, which raises
-        conn.send(("error", traceback.format_exc(), 0.0))
-    finally:
-        conn.close()
+    Each message is ``(name, path of the pickled result)``, or None to stop; each answer is
+    ``("ok", files, seconds)`` or ``("error", traceback, 0.0)``.  One BLAS thread; one process
+    for the whole job, so matplotlib's imports, fonts and mathtext layouts are paid for once.
+    """
+    from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
+
+    with threadpool_limits(limits=1), shared_mathtext_layouts():
+        while True:
+            try:
+                message = conn.recv()
+            except EOFError:  # the main process is gone
+                break
+            if message is None:
+                break
+            name, path = message
+            try:
+                with open(path, "rb") as f:
+                    result = pickle.load(f)
+                written, seconds = _draw_job(jobs[name], result, out, formats)
+                conn.send(("ok", [str(p) for p in written], seconds))
+            except BaseException:  # reported to the main process, which raises
+                conn.send(("error", traceback.format_exc(), 0.0))
+    conn.close()
 
 
-class _Drawing:
-    """A figure being drawn: in a forked process, or already drawn in line."""
+class _Drawings:
+    """The figures being drawn, in the order computed: in line, or by long-lived forked processes.
 
-    def __init__(self, job: FigureJob, result: Any, out: Path, formats: Sequence[str], forked: bool) -> None:
-        self.job = job
-        self.process: Any = None
-        if not forked:
-            self.files, self.seconds = _draw_job(job, result, out, formats)
+    ``submit`` hands a figure's data over (pickled to a private temporary file, so that the
+    message is small and sending never waits for a busy drawer) and returns at once; ``ready``
+    says whether the oldest figure not yet collected is drawn; ``collect`` waits for it.  With
+    ``workers`` processes figure i goes to process i mod ``workers``, each drawing its figures
+    in order, so the answers are collected in the figures' order.  A result that cannot be
+    pickled is drawn in line.
+    """
+
+    def __init__(self, jobs: Sequence[FigureJob], out: Path, formats: Sequence[str], workers: int) -> None:
+        self.jobs = {job.name: job for job in jobs}
+        self.out, self.formats = out, tuple(formats)
+        self.queue: list[tuple[FigureJob, Any]] = []  # (job, drawing process's connection or (files, seconds))
+        self.processes: list[tuple[Any, Any]] = []
+        self.tmp: str | None = None
+        self.inline = contextlib.ExitStack()
+        self.inline.enter_context(shared_mathtext_layouts())
+        if workers <= 0:
             return
         import multiprocessing
 
+        self.tmp = tempfile.mkdtemp(prefix="ngf-spectral-draw-")
         ctx = multiprocessing.get_context("fork")
-        self.conn, child = ctx.Pipe(duplex=False)
-        self.process = ctx.Process(target=_draw_in_child, args=(child, job, result, out, formats), daemon=True)
-        self.process.start()
-        child.close()
+        for _ in range(workers):
+            mine, theirs = ctx.Pipe()
+            proc = ctx.Process(target=_drawing_process, args=(theirs, self.jobs, out, self.formats), daemon=True)
+            proc.start()
+            theirs.close()
+            self.processes.append((proc, mine))
 
-    def wait(self) -> tuple[list[Path], float]:
-        if self.process is None:
-            return self.files, self.seconds
+    def submit(self, job: FigureJob, result: Any) -> None:
+        if self.processes:
+            try:
+                # results pickle read-only and back (results.FrozenResult.__getstate__)
+                data = pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL)
+            except (pickle.PicklingError, TypeError, AttributeError):
+                data = None
+            if data is not None:
+                assert self.tmp is not None
+                path = os.path.join(self.tmp, f"{len(self.queue)}.pickle")
+                with open(path, "wb") as f:
+                    f.write(data)
+                proc, conn = self.processes[len(self.queue) % len(self.processes)]
+                conn.send((job.name, path))
+                self.queue.append((job, (proc, conn)))
+                return
+        self.queue.append((job, _draw_job(job, result, self.out, self.formats)))
+
+    def ready(self) -> bool:
+        if not self.queue:
+            return False
+        handle = self.queue[0][1]
+        return isinstance(handle[0], list) or bool(handle[1].poll())
+
+    def collect(self) -> tuple[FigureJob, list[Path], float]:
+        job, handle = self.queue.pop(0)
+        if isinstance(handle[0], list):
+            return job, handle[0], handle[1]
+        proc, conn = handle
         try:
-            status, payload, seconds = self.conn.recv()
+            status, payload, seconds = conn.recv()
         except EOFError:
-            status, payload, seconds = "error", f"the drawing process died (exit code {self.process.exitcode})", 0.0
-        self.process.join()
+            status, payload, seconds = "error", f"the drawing process died (exit code {proc.exitcode})", 0.0
         if status != "ok":
-            raise RuntimeError(f"drawing {self.job.name} failed:\n{payload}")
-        return [Path(p) for p in payload], seconds
+            raise RuntimeError(f"drawing {job.name} failed:\n{payload}")
+        return job, [Path(p) for p in payload], seconds
+
+    def close(self) -> None:
+        """Stop the drawing processes (at once if figures are still queued: an error) and clean up."""
+        for _, conn in self.processes:
+            try:
+                conn.send(None)
+            except OSError:
+                pass
+        for proc, conn in self.processes:
+            if self.queue and proc.is_alive():
+                proc.terminate()
+            proc.join()
+            conn.close()
+        if self.tmp is not None:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+        self.inline.close()
 
 
 @blas_capped
@@ -357,15 +431,14 @@ def make_all(
     skipped: dict[str, str] = {}
     jobs = [job for job in FIGURE_JOBS if job.name in wanted]
     n_workers = draw_workers(workers) if len(jobs) > 1 else 0
-    pending: list[_Drawing] = []
+    drawings = _Drawings(jobs, out, formats, n_workers)
 
-    def collect(d: _Drawing) -> None:
-        written, seconds = d.wait()
+    def collect() -> None:
+        job, written, seconds = drawings.collect()
         files.extend(written)
-        name = d.job.name
-        draw_s[name] = seconds
-        say(f"[{len(draw_s)}] {name}: {d.job.what} -> {', '.join(str(p) for p in written)} "
-            f"(compute {compute_s[name]:.1f} s, draw {seconds:.1f} s)")
+        draw_s[job.name] = seconds
+        say(f"[{len(draw_s)}] {job.name}: {job.what} -> {', '.join(str(p) for p in written)} "
+            f"(compute {compute_s[job.name]:.1f} s, draw {seconds:.1f} s)")
 
     try:
         for job in jobs:
@@ -377,17 +450,12 @@ def make_all(
             compute_s[job.name] = time.perf_counter() - t0
             if on_result is not None:
                 on_result(job.name, results[job.name])
-            while len(pending) >= max(n_workers, 1):
-                collect(pending.pop(0))  # in order: the progress lines and files keep the figures' order
-            pending.append(_Drawing(job, results[job.name], out, formats, forked=n_workers > 0))
-            if n_workers == 0:
-                collect(pending.pop())
-        while pending:
-            collect(pending.pop(0))
+            drawings.submit(job, results[job.name])
+            while drawings.ready():  # in order: the progress lines and files keep the figures' order
+                collect()
+        while drawings.queue:
+            collect()
     finally:
-        for d in pending:  # an error above: do not leave drawing processes behind
-            if d.process is not None and d.process.is_alive():
-                d.process.terminate()
-                d.process.join()
+        drawings.close()  # an error above: no drawing process is left behind
     return Reproduction(MappingProxyType(results), tuple(files), MappingProxyType(compute_s),
                         MappingProxyType(draw_s), MappingProxyType(skipped))
