@@ -68,7 +68,7 @@ keeps ``z_y/sqrt(P)`` finite, so the local law converges spectrally at ``z_top =
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -333,13 +333,16 @@ def ngf_base(rheology: Rheology, theta_deg: float, problem: FluidityProblem, gri
 
 
 # -- the operator --------------------------------------------------------------------------
-def _coefficients(base: WaveBase, grid: LayerGrid) -> dict[str, np.ndarray]:
-    """The z_y-weighted coefficients of the first-order system at the collocation points."""
+def _coefficients(base: WaveBase, grid: LayerGrid) -> dict[str, Any]:
+    """The z_y-weighted coefficients of the first-order system at the collocation points, and the
+    other parts of :func:`assemble` that do not depend on ``k`` (the fluidity source's
+    linearisation, the base state at the surface): the same for every wavenumber, so that a
+    :class:`Pencil` evaluates them once for its three."""
     z = np.asarray(grid.z_t)
     zy = np.asarray(grid.zy_t)
     P = base.pressure(z)
     mu = base.mu
-    out: dict[str, np.ndarray] = {"zy": zy, "U": base.velocity(z), "Uz": base.shear(z)}
+    out: dict[str, Any] = {"zy": zy, "U": base.velocity(z), "Uz": base.shear(z)}
     if base.kind == "newtonian":
         eta = base.params["eta"]
         out.update(eta_n=np.full_like(z, eta), zy_eT=zy / eta, zy_ep=np.zeros_like(z), zy_eg=np.zeros_like(z))
@@ -354,6 +357,11 @@ def _coefficients(base: WaveBase, grid: LayerGrid) -> dict[str, np.ndarray]:
         G, Gz, _ = base.fluidity(z)
         out.update(eta_n=P / np.where(G > 0, G, np.inf), zy_eT=zy * G / P, zy_ep=zy * mu * G / P,
                    zy_eg=np.full_like(z, -mu) * zy, G=G, Gz=Gz, P=P)
+        out["source"] = fluidity_source_coefficients(base, G, P)
+        if base.z_top > 0.0:
+            _, Gz0, Gzz0 = base.fluidity(np.array([0.0]))
+            out["surface_Gz_Gzz"] = (float(Gz0[0]), float(Gzz0[0]))
+    out["U0"] = float(base.velocity(np.array([0.0]))[0])
     return out
 
 
@@ -406,7 +414,8 @@ def translation_mode(base: WaveBase, grid: LayerGrid) -> np.ndarray:
 
 
 def assemble(base: WaveBase, grid: LayerGrid, k: float, *, t0: float = 1.0, inertia: float | None = None,
-             surface_following: bool | None = None) -> tuple[np.ndarray, np.ndarray]:
+             surface_following: bool | None = None, coefficients: Mapping[str, Any] | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
     """``(A, B)`` of ``A q = lambda B q`` at wavenumber ``k`` (units 1/d) on ``grid``.
 
     ``q`` holds the nodal values of the fields (:data:`FIELDS`: u, v, T, N, and g, w for
@@ -421,13 +430,18 @@ def assemble(base: WaveBase, grid: LayerGrid, k: float, *, t0: float = 1.0, iner
     surface the Eulerian ``w`` holds ``h G_zz ~ z^(-1/2)`` (the base state ``G0 + c z^(3/2)``
     moved by ``h``) and the source rows terms ``~ z^(-3/2)`` that cancel only in the limit;
     ``q~`` is regular (docs/design.md, section 7).
+
+    ``coefficients``: the base state's parts on ``grid`` that do not depend on ``k``, from an
+    earlier call for the same ``base`` and ``grid`` (:class:`Pencil` passes them between its
+    three wavenumbers); computed here if not given.
     """
     if surface_following is None:
         surface_following = base.kind == "ngf" and base.z_top == 0.0
+    c = _coefficients(base, grid) if coefficients is None else coefficients
     if surface_following:
         if base.kind != "ngf":
             raise ValueError(f"surface_following applies to the NGF wave problem only, not {base.kind!r}")
-        return _assemble_following(base, grid, k, t0=t0, inertia=inertia)
+        return _assemble_following(base, grid, k, t0=t0, inertia=inertia, coefficients=c)
     ngf = base.kind == "ngf"
     m = 6 if ngf else 4
     S, R = grid.S, grid.P.shape[0]
@@ -435,7 +449,6 @@ def assemble(base: WaveBase, grid: LayerGrid, k: float, *, t0: float = 1.0, iner
     n_unk = m * S + 1
     A = np.zeros((n_unk, n_unk), dtype=complex)
     B = np.zeros((n_unk, n_unk), dtype=complex)
-    c = _coefficients(base, grid)
     zy = c["zy"]
     phi_i = base.phi if inertia is None else float(inertia)
     ik = 1j * k
@@ -475,7 +488,7 @@ def assemble(base: WaveBase, grid: LayerGrid, k: float, *, t0: float = 1.0, iner
         put(A, 4, ig, 1.0, PD)
         put(A, 4, iw, -zy)
         # row 5: A^2 w_y = z_y (T0 (lambda + i k U) g + T0 G_z v + A^2 k^2 g - F')
-        src = fluidity_source_coefficients(base, c["G"], c["P"])
+        src = c["source"]
         # E = e_T T + e_p p + e_g g with p = -N - 2 i k eta_n u (the z_y factor is in the e's)
         eT, ep, eg = c["zy_eT"], c["zy_ep"], c["zy_eg"]
         put(A, 5, iw, A2, PD)
@@ -507,25 +520,25 @@ def assemble(base: WaveBase, grid: LayerGrid, k: float, *, t0: float = 1.0, iner
         cg, cn = base.surface.coefficients
         A[row, ig.start + s0], A[row, iw.start + s0] = cg, -cn
         if base.z_top > 0.0:  # (the surface-following rows replace these at z_top = 0, where G_zz(0) = inf)
-            _, Gz0, Gzz0 = base.fluidity(np.array([0.0]))
-            A[row, ih] = -cg * float(Gz0[0]) + cn * float(Gzz0[0])
+            Gz0, Gzz0 = c["surface_Gz_Gzz"]
+            A[row, ih] = -cg * Gz0 + cn * Gzz0
         row += 1
     # surface tractions: T(0) + h (phi sin - i k P_top) = 0, N(0) + h (phi cos - i k tan P_top) = 0
     A[row, iT.start + s0], A[row, ih] = 1.0, base.phi * math.sin(th) - ik * base.P_top
     A[row + 1, iN.start + s0], A[row + 1, ih] = 1.0, base.phi * math.cos(th) - ik * math.tan(th) * base.P_top
     # kinematic: lambda h + i k U(0) h + v(0) = 0
-    U0 = float(base.velocity(np.array([0.0]))[0])
-    A[row + 2, iv.start + s0], A[row + 2, ih] = 1.0, ik * U0
+    A[row + 2, iv.start + s0], A[row + 2, ih] = 1.0, ik * c["U0"]
     B[row + 2, ih] = -1.0
     assert row + 3 == n_unk
     return A, B
 
 
-def _assemble_following(base: WaveBase, grid: LayerGrid, k: float, *, t0: float, inertia: float | None
-                        ) -> tuple[np.ndarray, np.ndarray]:
+def _assemble_following(base: WaveBase, grid: LayerGrid, k: float, *, t0: float, inertia: float | None,
+                        coefficients: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     """:func:`assemble` for the surface-following unknowns ``q~ = q - h d`` (NGF)."""
-    A, B = assemble(base, grid, k, t0=t0, inertia=inertia, surface_following=False)
-    A0, _ = assemble(base, grid, 0.0, t0=t0, inertia=inertia, surface_following=False)
+    kw: dict[str, Any] = {"t0": t0, "inertia": inertia, "surface_following": False, "coefficients": coefficients}
+    A, B = assemble(base, grid, k, **kw)
+    A0, _ = assemble(base, grid, 0.0, **kw)
     d = translation_mode(base, grid)
     S, R = grid.S, grid.P.shape[0]
     ih = 6 * S
@@ -624,7 +637,8 @@ class Pencil:
             surface_following = base.kind == "ngf" and base.z_top == 0.0
         #: the unknowns are q~ = q - h d (:func:`translation_mode`); :meth:`eulerian` gives q back
         self.surface_following = bool(surface_following)
-        kw: dict[str, Any] = {"t0": t0, "inertia": inertia, "surface_following": surface_following}
+        kw: dict[str, Any] = {"t0": t0, "inertia": inertia, "surface_following": surface_following,
+                              "coefficients": _coefficients(base, grid)}
         A0, self.B = assemble(base, grid, 0.0, **kw)
         Ap, _ = assemble(base, grid, 1.0, **kw)
         Am, _ = assemble(base, grid, -1.0, **kw)
