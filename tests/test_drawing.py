@@ -112,8 +112,10 @@ def test_drawing_processes_draw_in_order_and_the_same_bytes(tmp_path: Path) -> N
         drawings = rp._Drawings(jobs, out, ("png",), workers)
         got = []
         try:
-            for job, res in zip(jobs, results, strict=True):
+            for i, (job, res) in enumerate(zip(jobs, results, strict=True)):
                 drawings.submit(job, res)
+                if i % 2:  # collected while others are still queued, as make_all does
+                    got.append(drawings.collect())
             while drawings.queue:
                 got.append(drawings.collect())
         finally:

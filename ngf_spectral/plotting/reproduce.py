@@ -292,6 +292,7 @@ def _drawing_process(conn: Any, jobs: Mapping[str, FigureJob], out: Path, format
             try:
                 with open(path, "rb") as f:
                     result = pickle.load(f)
+                os.unlink(path)
                 written, seconds = _draw_job(jobs[name], result, out, formats)
                 conn.send(("ok", [str(p) for p in written], seconds))
             except BaseException:  # reported to the main process, which raises
@@ -315,6 +316,7 @@ class _Drawings:
         self.out, self.formats = out, tuple(formats)
         self.queue: list[tuple[FigureJob, Any]] = []  # (job, drawing process's connection or (files, seconds))
         self.processes: list[tuple[Any, Any]] = []
+        self.submitted = 0  # figures handed to the drawing processes
         self.tmp: str | None = None
         self.inline = contextlib.ExitStack()
         self.inline.enter_context(shared_mathtext_layouts())
@@ -340,10 +342,12 @@ class _Drawings:
                 data = None
             if data is not None:
                 assert self.tmp is not None
-                path = os.path.join(self.tmp, f"{len(self.queue)}.pickle")
+                # numbered by submission (the queue shrinks as figures are collected)
+                path = os.path.join(self.tmp, f"{self.submitted}.pickle")
                 with open(path, "wb") as f:
                     f.write(data)
-                proc, conn = self.processes[len(self.queue) % len(self.processes)]
+                proc, conn = self.processes[self.submitted % len(self.processes)]
+                self.submitted += 1
                 conn.send((job.name, path))
                 self.queue.append((job, (proc, conn)))
                 return
