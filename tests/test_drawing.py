@@ -150,3 +150,14 @@ def test_a_failure_in_a_drawing_process_is_raised_and_unpicklable_data_drawn_in_
         drawings.close()
     assert got == ["a", "b"] and (tmp_path / "b.png").stat().st_size > 1000
     plt.close("all")
+
+
+@pytest.mark.skipif(rp.draw_workers(1) == 0, reason="no fork start method: drawing is always in line")
+def test_draw_workers_one_drawer_on_two_cores_whatever_the_load(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("NGF_SPECTRAL_DRAW_WORKERS", raising=False)
+    monkeypatch.setattr(os, "getloadavg", lambda: (9.0, 9.0, 9.0))
+    for cores, expected in ((1, 0), (2, 1), (8, 1)):
+        monkeypatch.setattr(os, "sched_getaffinity", lambda pid, n=cores: set(range(n)))
+        assert rp.draw_workers() == expected
+    monkeypatch.setenv("NGF_SPECTRAL_DRAW_WORKERS", "0")
+    assert rp.draw_workers() == 0 and rp.draw_workers(3) == 3

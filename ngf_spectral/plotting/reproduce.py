@@ -243,10 +243,15 @@ def draw_workers(requested: int | None = None) -> int:
     """How many processes draw figures while the main process computes (0: draw in line).
 
     ``requested`` (or the environment variable ``NGF_SPECTRAL_DRAW_WORKERS``) wins.  By default
-    one per *spare* core, at most 4: the cores less the load average (at least 1, this process),
-    so that a busy machine draws in line -- measured on a 2-core machine at load 7-10, a drawing
-    worker made the main job slower, not faster.  Drawing in workers needs the ``fork`` start
-    method (the child inherits the computed result), so on other platforms it is always 0.
+    one when the process may use two cores or more, whatever the load: the computing is one
+    thread (BLAS capped) and the drawing about half of it, so one drawing process keeps up.
+    Measured on the shared 2-core machine at load average ~1.5 (issue 23, 2026-12-20; three
+    runs each, alternating): the whole job 29.5-32.7 s with one drawing process against
+    38.9-47.0 s in line.  (The earlier rule, one per core not busy by the load average,
+    dated from drawing processes forked per figure, each importing pyplot and loading fonts
+    again, with the computing waiting for each drawing: measured slower at load 7-10.)
+    Drawing in workers needs the ``fork`` start method (the child inherits the figure
+    functions), so on other platforms it is always 0.
     """
     import multiprocessing
 
@@ -258,9 +263,7 @@ def draw_workers(requested: int | None = None) -> int:
             requested = int(env)
     if requested is not None:
         return max(int(requested), 0)
-    cores = len(os.sched_getaffinity(0))
-    busy = max(round(os.getloadavg()[0]), 1)
-    return min(max(cores - busy, 0), 4)
+    return 1 if len(os.sched_getaffinity(0)) >= 2 else 0
 
 
 def _draw_job(job: FigureJob, result: Any, out: Path, formats: Sequence[str]) -> tuple[list[Path], float]:
@@ -419,7 +422,7 @@ def make_all(
         Called as soon as a figure's data exist (before it is drawn).
     workers : int, optional
         Processes that draw and save figures while this one computes the next
-        (:func:`draw_workers`: by default one per spare core; 0 draws in line).  The
+        (:func:`draw_workers`: by default one on two cores or more; 0 draws in line).  The
         figures, the results and the order of ``progress`` lines are the same either
         way; ``draw_seconds`` is then each figure's time in its worker.
     """
