@@ -281,8 +281,12 @@ def _drawing_process(conn: Any, jobs: Mapping[str, FigureJob], out: Path, format
     ``("ok", files, seconds)`` or ``("error", traceback, 0.0)``.  One BLAS thread; one process
     for the whole job, so matplotlib's imports, fonts and mathtext layouts are paid for once.
     """
+    import signal
+
     from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
+    # Ctrl-C reaches the whole process group: the main process answers it and stops this one
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     with threadpool_limits(limits=1), shared_mathtext_layouts():
         while True:
             try:
