@@ -55,12 +55,14 @@ def child() -> dict:
     from ngf_spectral.plotting.reproduce import draw_workers, make_all
 
     with tempfile.TemporaryDirectory() as out:
-        w0, c0 = time.perf_counter(), time.process_time()
+        w0, c0, k0 = time.perf_counter(), time.process_time(), os.times()
         t_gap = time.perf_counter()
         hstop_gap()
         t_gap = time.perf_counter() - t_gap
         rep = make_all(out, progress=lambda line: None)
-        job_wall, job_cpu = time.perf_counter() - w0, time.process_time() - c0
+        job_wall, job_cpu, k1 = time.perf_counter() - w0, time.process_time() - c0, os.times()
+        # the drawing (and computing-ahead) processes' CPU: the work the job did beside this process
+        job_cpu_children = k1.children_user + k1.children_system - k0.children_user - k0.children_system
     with tempfile.TemporaryDirectory() as out:
         w0 = time.perf_counter()
         hstop_gap()
@@ -71,7 +73,8 @@ def child() -> dict:
     c0, w0 = time.process_time(), time.perf_counter()
     cur = bvp_continuation(family, 1.0, R_CURVE, tol=BVP_TOL, form="s")
     bvp_cpu, bvp_wall = time.process_time() - c0, time.perf_counter() - w0
-    return dict(job_wall_s=job_wall, job_cpu_s=job_cpu, compute_s=compute, draw_s=draw,
+    return dict(job_wall_s=job_wall, job_cpu_s=job_cpu, job_cpu_children_s=job_cpu_children,
+                compute_s=compute, draw_s=draw,
                 draw_workers=draw_workers(), inline_job_wall_s=inline_wall,
                 per_figure_compute_s=dict(rep.compute_seconds), per_figure_draw_s=dict(rep.draw_seconds),
                 files=len(rep.files), bvp_wall_s=bvp_wall, bvp_cpu_s=bvp_cpu, bvp_points=len(cur.points),
@@ -86,12 +89,12 @@ def main() -> int:
     t0 = time.perf_counter()
     recs = thread_modes(os.path.abspath(__file__), [])
     rows = [[r["blas_threads"], r["compute_s"], r["draw_s"], r["draw_workers"], r["job_wall_s"],
-             r["inline_job_wall_s"], r["bvp_wall_s"], r["compute_ratio"], r["job_ratio"],
-             "MET" if r["job_ratio"] <= 6.0 else "NOT MET"] for r in recs]
+             r["job_cpu_s"] + r["job_cpu_children_s"], r["inline_job_wall_s"], r["bvp_wall_s"], r["compute_ratio"],
+             r["job_ratio"], "MET" if r["job_ratio"] <= 6.0 else "NOT MET"] for r in recs]
     print_table("The main job (make_all, every figure) against the solve_bvp Fr curve, same run",
-                ["BLAS", "compute [s]", "draw+save [s]", "draw workers", "job wall [s]", "in line [s]",
-                 "solve_bvp curve [s]", "compute/bvp", "job/bvp", "<= 6"],
-                rows, ["s", ".2f", ".2f", "d", ".2f", ".2f", ".2f", ".2f", ".2f", "s"])
+                ["BLAS", "compute [s]", "draw+save [s]", "draw workers", "job wall [s]", "job CPU, all [s]",
+                 "in line [s]", "solve_bvp curve [s]", "compute/bvp", "job/bvp", "<= 6"],
+                rows, ["s", ".2f", ".2f", "d", ".2f", ".2f", ".2f", ".2f", ".2f", ".2f", "s"])
     # the same runs without the three issue-13 (hysteresis) figures, which came after the target was set
     rows = []
     for r in recs:
