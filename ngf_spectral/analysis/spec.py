@@ -50,9 +50,13 @@ import numpy as np
 
 from ngf_spectral import validation as check
 from ngf_spectral.errors import NoSteadyStateError
+from ngf_spectral.model.local_term import LocalTerm
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC, parse_bc
 from ngf_spectral.model.rheology import (
     GLASS_BEADS,
+    ConsistentRheology,
+    JopRheology,
+    LinearRheology,
     Material,
     Rheology,
     describe_rheology,
@@ -145,7 +149,14 @@ class Incline:
                 raise ValueError(f"{extra[0][0]} = {extra[0][1]!r} conflicts with the Incline given (it carries "
                                  f"its own rheology, z_top and BCs): use dataclasses.replace(incline, ...)")
             return material
-        return cls(resolve_rheology(material, rheology, beta=beta, B=B), z_top, parse_bc(surface), parse_bc(base))
+        key = _build_key(cls, material, rheology, beta, B, z_top, surface, base)
+        found = _recall(_BUILT, key) if key is not None else None
+        if found is not None:
+            return found
+        built = cls(resolve_rheology(material, rheology, beta=beta, B=B), z_top, parse_bc(surface), parse_bc(base))
+        if key is not None:
+            _keep(_BUILT, key, built, _BUILT_MAX)
+        return built
 
     # -- what it is ----------------------------------------------------------------------
     @property
@@ -190,26 +201,18 @@ class Incline:
         NoSteadyStateError
             At or above ``theta_2`` for the Jop and consistent rheologies.
         """
-        rh = self.rheology
         theta = check.angle_deg("theta_deg", theta_deg)
         H = check.in_range("H_over_d", H_over_d, *check.H_OVER_D_RANGE)
-        mu = math.tan(math.radians(theta))
-        static, runaway = (bool(x) for x in rh.flow_masks(mu))
-        if runaway:
-            raise NoSteadyStateError(
-                f"theta = {theta:g} deg is at or above theta_2 = {rh.theta_range_deg[1]:.6g} deg: "
-                f"the {rh.name} rheology has no steady state there (every layer accelerates)"
-            )
-        A2 = rh.material.A ** 2
-        if static:
-            # at or below theta_1 (an angle a few ulps above arctan(mu_s) *is* theta_1, the one
-            # rule of Rheology.flow_masks): the static state is stable at every H, so the source
-            # must not be positive
-            a, b = min(float(rh.source(mu)) / A2, 0.0), 0.0
-        else:
-            a, b = rh.steady_coefficients(theta)
-        return FluidityProblem(a=a, b=b, H=H, z_top=self.z_top, surface=self.surface, base=self.base, kappa=A2,
-                               local=rh.local_term(theta))
+        return self.problem_checked(theta, H)
+
+    def problem_checked(self, theta_deg: float, H_over_d: float) -> FluidityProblem:
+        """:meth:`problem` of an angle and a thickness checked already (``check.angle_deg``,
+        ``check.in_range`` with ``H_OVER_D_RANGE``): for an entry point that checked them in the
+        order of its own arguments (checked twice, a small angle warned twice)."""
+        rh = self.rheology
+        a, b, local = _coefficients(rh, theta_deg)
+        return FluidityProblem(a=a, b=b, H=H_over_d, z_top=self.z_top, surface=self.surface, base=self.base,
+                               kappa=rh.material.A ** 2, local=local)
 
     def hstop(self, theta_deg: Any) -> Hstop:
         """H_stop/d at ``theta_deg`` (a number or an array of angles in degrees), by the one policy.
@@ -290,6 +293,100 @@ class Incline:
         from ngf_spectral.solvers.eigen import spectrum  # scipy: only when an eigen-solve is needed
 
         return float(spectrum(p, modes=1).leading)
+
+
+#: Inclines built from loose arguments (:meth:`Incline.build`) by those arguments, least recently
+#: used first: an incline is an immutable value, and a single solve spent ~8 us building the same
+#: one again (issue 23).  Only for a plain Material with a built-in law by name (a user's class
+#: named ``module:Class`` is imported and built every time).
+_BUILT: dict[tuple[Any, ...], Incline] = {}
+_BUILT_MAX = 256
+_BUILT_LAWS = (None, "jop", "linear", "consistent")
+
+
+def _build_key(cls: type, material: Any, rheology: Any, beta: Any, B: Any, z_top: Any, surface: Any,
+               base: Any) -> tuple[Any, ...] | None:
+    """The key of :data:`_BUILT` for these arguments, or None when they are not kept.
+
+    Every argument enters with its type, and ``z_top`` with its sign (``True == 1 == 1.0`` and
+    ``-0.0 == 0.0`` as keys, but a bool is refused and the sign is recorded)."""
+    if type(material) is not Material or not (rheology is None or type(rheology) is str) \
+            or rheology not in _BUILT_LAWS:
+        return None
+    parts: list[Any] = [cls, material, rheology]
+    for value in (beta, B, z_top, surface, base):
+        if value is not None and type(value) not in (float, int, str, RobinBC):
+            return None
+        parts += [type(value), value]
+    if type(z_top) is float:
+        parts.append(math.copysign(1.0, z_top))
+    try:
+        hash(tuple(parts))
+    except TypeError:
+        return None
+    return tuple(parts)
+
+
+#: The built-in rheologies whose steady coefficients :func:`_coefficients` keeps: their
+#: values depend on the class and the attributes alone (what ``==`` and ``hash`` compare).
+#: A user's class may read anything else (a global, a class attribute changed later), so
+#: its coefficients are computed on every call.
+_CACHED_LAWS = (JopRheology, LinearRheology, ConsistentRheology)
+#: ``(rheology, theta) -> (a, b, local)``, least recently used first, at most this many.
+_COEFFICIENTS: dict[tuple[Rheology, float], tuple[float, float, LocalTerm | None]] = {}
+_COEFFICIENTS_MAX = 512
+
+
+def _coefficients(rheology: Rheology, theta_deg: float) -> tuple[float, float, LocalTerm | None]:
+    """``(a, b, local)`` of the steady problem at a checked angle (Eq. 7 with Eq. 9; module notes of
+    :meth:`Incline.problem`), kept per (rheology, angle) for the built-in laws: a single solve
+    spent ~25 us here, in the rheology's own checks of the same angle (issue 23).
+
+    NoSteadyStateError at or above theta_2 (never kept).
+    """
+    cacheable = type(rheology) in _CACHED_LAWS
+    key = (rheology, theta_deg)
+    found = _recall(_COEFFICIENTS, key) if cacheable else None
+    if found is not None:
+        return found
+    rh = rheology
+    mu = math.tan(math.radians(theta_deg))
+    static, runaway = (bool(x) for x in rh.flow_masks(mu))
+    if runaway:
+        raise NoSteadyStateError(
+            f"theta = {theta_deg:g} deg is at or above theta_2 = {rh.theta_range_deg[1]:.6g} deg: "
+            f"the {rh.name} rheology has no steady state there (every layer accelerates)"
+        )
+    if static:
+        # at or below theta_1 (an angle a few ulps above arctan(mu_s) *is* theta_1, the one
+        # rule of Rheology.flow_masks): the static state is stable at every H, so the source
+        # must not be positive
+        a, b = min(float(rh.source(mu)) / rh.material.A ** 2, 0.0), 0.0
+    else:
+        a, b = rh.steady_coefficients(theta_deg)
+    out = (a, b, rh.local_term(theta_deg))
+    if cacheable:
+        _keep(_COEFFICIENTS, key, out, _COEFFICIENTS_MAX)
+    return out
+
+
+def _recall(cache: dict[Any, Any], key: Any) -> Any:
+    """``cache[key]`` (None if absent), moved to the end: the dict's order is least recently used first."""
+    found = cache.pop(key, None)
+    if found is not None:
+        cache[key] = found
+    return found
+
+
+def _keep(cache: dict[Any, Any], key: Any, value: Any, most: int) -> None:
+    """``cache[key] = value``, the least recently used entries dropped beyond ``most`` (tolerant of
+    another thread evicting at the same time)."""
+    cache[key] = value
+    while len(cache) > most:
+        try:
+            del cache[next(iter(cache))]
+        except (KeyError, RuntimeError, StopIteration):
+            break
 
 
 def _input_rounding(mu: float, rheology: Rheology) -> float:
