@@ -7,10 +7,9 @@ ratios are taken within one child (same run, same load).
 * **Ours**: ``make_all`` of ``ngf-spectral reproduce`` (every figure, PNG and
   PDF, into a temporary directory), with the time spent computing the
   figures' data and the time spent drawing and saving them reported apart
-  (``Reproduction.compute_seconds`` / ``draw_seconds``; drawing runs in one
-  long-lived forked drawing process on two cores or more,
-  ``plotting.reproduce.draw_workers``, so the job's wall time is less than their
-  sum); the headline H_stop table
+  (``Reproduction.compute_seconds`` / ``draw_seconds``; drawing runs in forked
+  worker processes when there are spare cores, ``plotting.reproduce.draw_workers``,
+  so the job's wall time is less than their sum); the headline H_stop table
   (``hstop_gap``) is computed too, as the command does.  Also timed: the same
   job with drawing in line (``workers=0``).
 * **Baseline**: scipy's ``solve_bvp`` Froude curve of target 1 (200 values of

@@ -161,35 +161,3 @@ def test_draw_workers_one_drawer_on_two_cores_whatever_the_load(monkeypatch: pyt
         assert rp.draw_workers() == expected
     monkeypatch.setenv("NGF_SPECTRAL_DRAW_WORKERS", "0")
     assert rp.draw_workers() == 0 and rp.draw_workers(3) == 3
-
-
-def _pid_job(name: str, fail: bool = False) -> rp.FigureJob:
-    def compute(small: bool) -> dict[str, Any]:
-        if fail and os.getpid() != MAIN_PID:
-            raise RuntimeError("only in the other process")
-        return {"x": np.arange(1.0, 6.0), "y": np.arange(1.0, 6.0) ** 2, "pid": os.getpid()}
-
-    return rp.FigureJob(name, f"test figure {name}", compute, _job(name).draw)
-
-
-MAIN_PID = os.getpid()
-
-
-@pytest.mark.skipif(rp.draw_workers(1) == 0, reason="no fork start method: drawing is always in line")
-def test_computed_ahead_in_another_process_and_taken_in_turn(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    jobs = (_pid_job("a"), _pid_job("w1"), _pid_job("b"), _pid_job("w2", fail=True))
-    monkeypatch.setattr(rp, "FIGURE_JOBS", jobs)
-    monkeypatch.setattr(rp, "FIGURE_NAMES", tuple(j.name for j in jobs))
-    monkeypatch.setattr(rp, "COMPUTED_AHEAD", ("w1", "w2"))
-    seen: list[str] = []
-    rep = rp.make_all(tmp_path, formats=("png",), workers=1, on_result=lambda name, r: seen.append(name))
-    assert seen == ["a", "w1", "b", "w2"] and list(rep.compute_seconds) == seen   # the figures' order
-    pids = {name: r["pid"] for name, r in rep.results.items()}
-    assert pids["a"] == pids["b"] == MAIN_PID != pids["w1"]   # w1 computed by the other process
-    assert pids["w2"] == MAIN_PID                             # failed there: computed here instead
-    assert [p.name for p in rep.files] == [f"{n}.png" for n in seen]
-    # in line (one core): nothing computed ahead
-    rep0 = rp.make_all(tmp_path / "inline", formats=("png",), workers=0)
-    assert all(r["pid"] == MAIN_PID for r in rep0.results.values())
-    assert [(tmp_path / "inline" / p.name).read_bytes() for p in rep.files] == [p.read_bytes() for p in rep.files]
-    plt.close("all")

@@ -203,8 +203,7 @@ class Reproduction(FrozenResult):
         The computed data of every figure made (see :data:`FIGURE_JOBS`).
     files : tuple of Path
     compute_seconds, draw_seconds : mapping name -> float
-        Wall time of computing the data, and of drawing and saving the figure, each in the
-        process that did it (:data:`COMPUTED_AHEAD`'s data and the drawing may be another's).
+        Wall time of computing the data, and of drawing and saving the figure.
     skipped : mapping name -> str
         Figures asked for but not made, and why.
     """
@@ -397,88 +396,6 @@ class _Drawings:
         self.inline.close()
 
 
-#: Figures whose data a second process computes from the start of the job while this one computes
-#: the others (when a drawing process is used too: two cores or more).  The two surface-wave
-#: figures: independent of every other figure's data and caches, and ~6 s of the job's ~18 s of
-#: computing, done by the time this process reaches them (issue 23, measured).
-COMPUTED_AHEAD: tuple[str, ...] = ("wave_stability", "wave_dispersion")
-
-
-def _compute_ahead_process(conn: Any, jobs: Sequence[FigureJob], small: bool, tmp: str) -> None:
-    """Body of the computing-ahead process (fork): each job's data pickled to ``tmp``, in order.
-
-    Sends ``(name, path, seconds)`` per job, or ``(name, None, 0.0)`` if computing it failed:
-    the main process then computes it itself (and meets the error there, as without this process).
-    """
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C: the main process stops this one
-    for job in jobs:
-        t0 = time.perf_counter()
-        try:
-            result = job.compute(small)
-            path = os.path.join(tmp, f"{job.name}.pickle")
-            with open(path, "wb") as f:
-                pickle.dump(result, f, protocol=pickle.HIGHEST_PROTOCOL)
-            conn.send((job.name, path, time.perf_counter() - t0))
-        except BaseException:
-            conn.send((job.name, None, 0.0))
-    conn.close()
-
-
-class _ComputedAhead:
-    """The figures' data a forked process computes ahead (:data:`COMPUTED_AHEAD`), taken in turn.
-
-    The process is forked before anything is computed here (BLAS capped as in this process, so
-    the same data to the last bit); :meth:`take` waits for a figure's data and returns it with
-    the time its computing took there, or None when this process is to compute it itself.
-    """
-
-    def __init__(self, jobs: Sequence[FigureJob], small: bool) -> None:
-        self.names = {job.name for job in jobs}
-        self.arrived: dict[str, tuple[str | None, float]] = {}
-        self.process: Any = None
-        self.tmp: str | None = None
-        if not jobs:
-            return
-        import multiprocessing
-
-        self.tmp = tempfile.mkdtemp(prefix="ngf-spectral-ahead-")
-        ctx = multiprocessing.get_context("fork")
-        self.conn, theirs = ctx.Pipe(duplex=False)
-        self.process = ctx.Process(target=_compute_ahead_process, args=(theirs, list(jobs), small, self.tmp),
-                                   daemon=True)
-        self.process.start()
-        theirs.close()
-
-    def take(self, job: FigureJob) -> tuple[Any, float] | None:
-        if job.name not in self.names or self.process is None:
-            return None
-        while job.name not in self.arrived:
-            try:
-                name, path, seconds = self.conn.recv()
-            except EOFError:  # the process died: the rest is computed here
-                self.names.clear()
-                return None
-            self.arrived[name] = (path, seconds)
-        path, seconds = self.arrived.pop(job.name)
-        if path is None:
-            return None
-        with open(path, "rb") as f:
-            result = pickle.load(f)
-        os.unlink(path)
-        return result, seconds
-
-    def close(self) -> None:
-        if self.process is not None:
-            if self.process.is_alive():
-                self.process.terminate()
-            self.process.join()
-            self.conn.close()
-        if self.tmp is not None:
-            shutil.rmtree(self.tmp, ignore_errors=True)
-
-
 @blas_capped
 def make_all(
     out_dir: str | Path = "figures",
@@ -509,11 +426,9 @@ def make_all(
         Called as soon as a figure's data exist (before it is drawn).
     workers : int, optional
         Processes that draw and save figures while this one computes the next
-        (:func:`draw_workers`: by default one on two cores or more; 0 draws in line).  With
-        one or more, a further process computes the :data:`COMPUTED_AHEAD` figures' data
-        from the start.  The figures, the results and the order of ``progress`` lines and
-        ``on_result`` calls are the same either way; ``draw_seconds`` is then each figure's
-        time in its worker.
+        (:func:`draw_workers`: by default one on two cores or more; 0 draws in line).  The
+        figures, the results and the order of ``progress`` lines are the same either
+        way; ``draw_seconds`` is then each figure's time in its worker.
     """
     _check_request(formats, only)
     out = Path(out_dir)
@@ -527,15 +442,7 @@ def make_all(
     skipped: dict[str, str] = {}
     jobs = [job for job in FIGURE_JOBS if job.name in wanted]
     n_workers = draw_workers(workers) if len(jobs) > 1 else 0
-    ahead = [job for job in jobs if job.name in COMPUTED_AHEAD and (job.in_small_run or not small)]
-    if n_workers == 0 or len(ahead) == len(jobs):  # one core, or nothing else to compute meanwhile
-        ahead = []
-    computed_ahead = _ComputedAhead(ahead, small)
-    try:
-        drawings = _Drawings(jobs, out, formats, n_workers)
-    except BaseException:
-        computed_ahead.close()
-        raise
+    drawings = _Drawings(jobs, out, formats, n_workers)
 
     def collect() -> None:
         job, written, seconds = drawings.collect()
@@ -550,12 +457,8 @@ def make_all(
                 skipped[job.name] = "not in --small mode"
                 continue
             t0 = time.perf_counter()
-            taken = computed_ahead.take(job)
-            if taken is None:
-                results[job.name] = job.compute(small)
-                compute_s[job.name] = time.perf_counter() - t0
-            else:
-                results[job.name], compute_s[job.name] = taken
+            results[job.name] = job.compute(small)
+            compute_s[job.name] = time.perf_counter() - t0
             if on_result is not None:
                 on_result(job.name, results[job.name])
             drawings.submit(job, results[job.name])
@@ -564,7 +467,6 @@ def make_all(
         while drawings.queue:
             collect()
     finally:
-        computed_ahead.close()
-        drawings.close()  # an error above: no drawing or computing process is left behind
+        drawings.close()  # an error above: no drawing process is left behind
     return Reproduction(MappingProxyType(results), tuple(files), MappingProxyType(compute_s),
                         MappingProxyType(draw_s), MappingProxyType(skipped))
