@@ -53,6 +53,7 @@ __all__ = [
     "coeffs2vals",
     "bary_interp",
     "interp_matrix",
+    "barycentric_matrix",
     "cheb_eval",
     "chebyshev_tail",
     "standard_chop",
@@ -530,17 +531,44 @@ def interp_matrix(n: int, x_eval: npt.ArrayLike, a: float = -1.0, b: float = 1.0
     n = _resolution("n", n)
     a, b = _interval(a, b)
     x = _eval_points(x_eval).ravel()
-    nodes = cheb_points(n, a, b)
-    w = barycentric_weights(n)
+    return barycentric_matrix(cheb_points(n, a, b), barycentric_weights(n), x)
+
+
+def barycentric_matrix(nodes: np.ndarray, weights: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The arithmetic of :func:`interp_matrix`, for nodes and weights the caller already has.
+
+    Parameters
+    ----------
+    nodes : numpy.ndarray
+        The ``n + 1`` interpolation nodes (:func:`cheb_points`).
+    weights : numpy.ndarray
+        Their barycentric weights (:func:`barycentric_weights`).
+    x : numpy.ndarray
+        1-D evaluation points (finite; not checked).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``len(x) x (n + 1)``: row ``i`` is ``(w_j / (x_i - x_j)) / sum_k w_k / (x_i - x_k)``, an
+        exact unit row where ``x_i`` is a node (the same numbers as :func:`interp_matrix`).
+
+    Notes
+    -----
+    No validation and no node construction: a transfer between two piecewise layouts
+    (:mod:`ngf_spectral.spectral.piecewise`) calls this once per source piece with the
+    piece's cached nodes (issue 23: the checks and the node construction were most of
+    the cost of the ~100 small matrices a first sweep builds).
+    """
     diff = x[:, None] - nodes[None, :]
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        p = w / diff
+        p = weights / diff
         p /= p.sum(axis=1, keepdims=True)
     # At a node the formula is inf/inf (likewise, through overflow, within
     # ~1e-308 of one); the interpolant there is the nodal value itself.
     rows = np.flatnonzero(~np.isfinite(p).all(axis=1))
-    p[rows] = 0.0
-    p[rows, np.argmin(np.abs(diff[rows]), axis=1)] = 1.0
+    if rows.size:
+        p[rows] = 0.0
+        p[rows, np.argmin(np.abs(diff[rows]), axis=1)] = 1.0
     return p
 
 

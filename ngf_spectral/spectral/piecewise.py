@@ -48,17 +48,31 @@ def _reference_matrices(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.
     return y, t, P, PD
 
 
+@lru_cache(maxsize=256)
+def _reference_weights(n: int) -> np.ndarray:
+    """Barycentric weights of the ``n + 1`` Lobatto points (read-only; they do not depend on the interval)."""
+    w = cheb.barycentric_weights(n)
+    w.setflags(write=False)
+    return w
+
+
+def _piece_nodes(n: int, y0: float, y1: float) -> np.ndarray:
+    """The Lobatto points of the piece ``[y0, y1]`` (the numbers of ``cheb.cheb_points(n, y0, y1)``)."""
+    half, mid = 0.5 * (y1 - y0), 0.5 * (y1 + y0)
+    yy = mid + half * _reference_matrices(n)[0]
+    yy[0], yy[-1] = y0, y1  # the ends exactly, so that interfaces match bit for bit
+    return yy
+
+
 def _piece_matrices(n: int, y0: float, y1: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(Lobatto points, collocation points, P, P @ D) of the piece ``[y0, y1]``.
 
     Resampling does not depend on the interval and differentiation only
     scales, so all pieces of degree ``n`` share one set of reference matrices.
     """
-    y, t, P, PD = _reference_matrices(n)
+    _, t, P, PD = _reference_matrices(n)
     half, mid = 0.5 * (y1 - y0), 0.5 * (y1 + y0)
-    yy = mid + half * y
-    yy[0], yy[-1] = y0, y1  # the ends exactly, so that interfaces match bit for bit
-    return yy, mid + half * t, P, PD / half
+    return _piece_nodes(n, y0, y1), mid + half * t, P, PD / half
 
 
 def _block_diagonal(blocks: Sequence[np.ndarray]) -> np.ndarray:
@@ -90,14 +104,20 @@ def _transfer_matrix(source: Layout, target: Layout) -> np.ndarray:
     (the matrix of :meth:`PiecewiseChebyshev.evaluate`, row for row): a sweep
     transfers between the same two layouts many times."""
     bp = np.array([y0 for _, y0, _ in source] + [source[-1][2]])
-    y = np.clip(np.concatenate([_piece_matrices(*key)[0] for key in target]), 0.0, 1.0)
-    offsets = np.concatenate([[0], np.cumsum([n + 1 for n, _, _ in source])]).astype(int)
-    T = np.zeros((y.size, int(offsets[-1])))
-    idx = np.clip(np.searchsorted(bp, y, side="right") - 1, 0, len(source) - 1)
+    y = np.concatenate([_piece_nodes(*key) for key in target])
+    np.clip(y, 0.0, 1.0, out=y)
+    T = np.zeros((y.size, sum(n + 1 for n, _, _ in source)))
+    idx = np.searchsorted(bp, y, side="right") - 1
+    np.clip(idx, 0, len(source) - 1, out=idx)
+    col = 0
     for j, (n, y0, y1) in enumerate(source):
         sel = np.flatnonzero(idx == j)
         if sel.size:
-            T[sel, offsets[j] : offsets[j + 1]] = cheb.interp_matrix(n, y[sel], y0, y1)
+            # cheb.interp_matrix(n, y[sel], y0, y1), number for number, with the piece's nodes
+            # and weights cached (issue 23: a first Fr curve builds 35 of these matrices; the
+            # checks and node construction of ~100 interp_matrix calls were half their cost)
+            T[sel, col : col + n + 1] = cheb.barycentric_matrix(_piece_nodes(n, y0, y1), _reference_weights(n), y[sel])
+        col += n + 1
     T.setflags(write=False)
     return T
 
@@ -112,9 +132,20 @@ def _piece_operator(kind: str, n: int, y0: float, y1: float) -> np.ndarray:
 
 
 @lru_cache(maxsize=256)
+def _reference_quadrature(n: int) -> np.ndarray:
+    """Clenshaw--Curtis weights of degree ``n`` on [-1, 1] (read-only)."""
+    w = cheb.clenshaw_curtis_weights(n)
+    w.setflags(write=False)
+    return w
+
+
+@lru_cache(maxsize=256)
 def _quadrature_y(layout: Layout) -> np.ndarray:
-    """Clenshaw--Curtis weights in ``y`` over all pieces of a layout."""
-    w = np.concatenate([cheb.clenshaw_curtis_weights(n, y0, y1) for n, y0, y1 in layout])
+    """Clenshaw--Curtis weights in ``y`` over all pieces of a layout: the reference weights
+    of each degree times the half-width, the numbers of ``cheb.clenshaw_curtis_weights(n, y0,
+    y1)`` (which scales the same reference weights last) with one DCT per degree, not per
+    piece (issue 23: a first Fr curve has 24 layouts but 15 degrees)."""
+    w = np.concatenate([_reference_quadrature(n) * (0.5 * (y1 - y0)) for n, y0, y1 in layout])
     w.setflags(write=False)
     return w
 
