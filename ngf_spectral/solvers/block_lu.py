@@ -142,6 +142,8 @@ class PieceStructure:
         p, S, N = nodes.size, int(offsets[-1]), int(row_offsets[-1])
         self.pieces: int = int(p)
         self.size: int = 2 * S
+        #: nodes per unknown field (S) and collocation rows per equation (N)
+        self.S, self.N = S, N
         #: old column of every new column; old row of every new row
         cols, rows = [], [np.array([2 * N])]
         for j in range(p):
@@ -195,6 +197,21 @@ class PieceStructure:
     def blocks_of(self, J: np.ndarray) -> np.ndarray:
         """All blocks of ``J`` (old order), concatenated column-major (input of :func:`factor_blocks`)."""
         return np.take(J, self.gather)
+
+    @functools.cached_property
+    def coefficient_entries(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(at, row, col)``: the entries ``at`` of :meth:`blocks_of` that lie in the second
+        equation's rows (``N <= old row < 2 N``) and the first field's columns (``old column
+        < S``), and their old row minus ``N`` and old column: where a coefficient times the
+        resampling goes (:meth:`~ngf_spectral.solvers.collocated.CollocatedEquation.jacobian_blocks`).
+        Read-only; they depend on the degrees alone, so the layouts of one set of degrees
+        share them (issue 23)."""
+        old_row, old_col = np.divmod(self.gather, self.size)
+        at = np.flatnonzero((old_row >= self.N) & (old_row < 2 * self.N) & (old_col < self.S))
+        out = (at, old_row[at] - self.N, old_col[at])
+        for a in out:
+            a.setflags(write=False)
+        return out
 
 
 @functools.lru_cache(maxsize=64)

@@ -219,13 +219,9 @@ class CollocatedEquation:
         if found is not None:
             return found
         st = self.structure
-        blocks = st.blocks_of(template)
-        old_row, old_col = np.divmod(st.gather, self.size)
-        R = self.P.shape[0]
-        at = np.flatnonzero((old_row >= R) & (old_row < 2 * R) & (old_col < self.S))
-        rows = old_row[at] - R
-        out = (blocks, at, rows, self.P[rows, old_col[at]])
-        for a in out:
+        at, rows, cols = st.coefficient_entries  # (shared by the layouts of these degrees)
+        out = (st.blocks_of(template), at, rows, self.P[rows, cols])
+        for a in (out[0], out[3]):
             a.setflags(write=False)
         _BLOCK_ROWS[self._template_key] = out
         return out

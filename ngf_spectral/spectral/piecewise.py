@@ -87,13 +87,23 @@ def _block_diagonal(blocks: Sequence[np.ndarray]) -> np.ndarray:
 
 
 @lru_cache(maxsize=256)
+def _block_resampling(degrees: tuple[int, ...]) -> np.ndarray:
+    """P assembled over pieces of these degrees (read-only): resampling does not depend on the
+    pieces' ends, so the layouts of one set of degrees share it (a first Fr curve has 25
+    layouts but 14 sets of degrees: less to build, less fresh memory to touch, issue 23)."""
+    P = _block_diagonal([_reference_matrices(n)[2] for n in degrees])
+    P.setflags(write=False)
+    return P
+
+
+@lru_cache(maxsize=256)
 def _block_operators(layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(P, PD, t) assembled over all pieces of a layout (read-only, shared)."""
     mats = [_piece_matrices(*key) for key in layout]
-    P = _block_diagonal([m[2] for m in mats])
+    P = _block_resampling(tuple(n for n, _, _ in layout))
     PD = _block_diagonal([m[3] for m in mats])
     t = np.concatenate([m[1] for m in mats])
-    for arr in (P, PD, t):
+    for arr in (PD, t):
         arr.setflags(write=False)
     return P, PD, t
 
@@ -160,7 +170,7 @@ class Piece:
 
     @property
     def y(self) -> np.ndarray:
-        return _piece_matrices(self.n, self.y0, self.y1)[0]
+        return _piece_nodes(self.n, self.y0, self.y1)
 
     @property
     def t(self) -> np.ndarray:
