@@ -578,3 +578,33 @@ def test_public_api() -> None:
     assert expected <= set(cb.__all__)
     for name in cb.__all__:
         assert hasattr(cb, name)
+
+
+# ---------------------------------------------------------------------------
+# barycentric_matrix: interp_matrix's arithmetic on nodes the caller has (issue 23)
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize("n", [4, 17, 33])
+def test_barycentric_matrix_is_interp_matrix_and_lagrange(n: int) -> None:
+    """Bit for bit the matrix of :func:`interp_matrix` (nodes included: exact unit rows), and
+    each row the Lagrange basis at the point, checked against mpmath at 30 digits (the
+    barycentric formula is forward stable: rows to ~1e-15 times the Lebesgue constant)."""
+    import mpmath as mp
+
+    a, b = 0.125, 0.75
+    nodes = cb.cheb_points(n, a, b)
+    rng = np.random.default_rng(n)
+    x = np.concatenate([rng.uniform(a, b, 9), nodes[[0, 1, n // 2, n]], [a, b]])
+    M = cb.barycentric_matrix(nodes, cb.barycentric_weights(n), x)
+    assert np.array_equal(M, cb.interp_matrix(n, x, a, b))
+    mp.mp.dps = 30
+    xs = [mp.mpf(float(v)) for v in nodes]  # the double nodes, exactly
+    for i, xi in enumerate(x):
+        X = mp.mpf(float(xi))
+        exact = []
+        for j in range(n + 1):
+            lj = mp.mpf(1)
+            for k in range(n + 1):
+                if k != j:
+                    lj *= (X - xs[k]) / (xs[j] - xs[k])
+            exact.append(float(lj))
+        assert np.max(np.abs(M[i] - np.array(exact))) <= 1e-14 * (1.0 + math.log(n + 1))

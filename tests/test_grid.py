@@ -17,6 +17,7 @@ import pytest
 
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC
 from ngf_spectral.solvers.collocated import constraint_rows, system_matrix
+from ngf_spectral.spectral import chebyshev as cb
 from ngf_spectral.spectral.collocation import Mesh
 from ngf_spectral.spectral.grid import DepthMap, LayerGrid
 from ngf_spectral.spectral.piecewise import PiecewiseChebyshev
@@ -91,6 +92,51 @@ def test_basis_transfer_and_refine() -> None:
     assert np.max(np.abs(T @ p(src.y) - p(dst.y))) < 1e-13
     fine = src.refined(1.5, [True, False, True])
     assert [q.n for q in fine.pieces] == [18, 20, 14] and np.array_equal(fine.breakpoints, src.breakpoints)
+
+
+def _transfer_by_interp_matrix(src: PiecewiseChebyshev, dst: PiecewiseChebyshev) -> np.ndarray:
+    """The transfer matrix as it was built before issue 23: ``interp_matrix`` of every source
+    piece at the target nodes that fall in it (its right end in the next piece, 1 in the last)."""
+    y = dst.y
+    idx = np.clip(np.searchsorted(src.breakpoints, y, side="right") - 1, 0, len(src.pieces) - 1)
+    T = np.zeros((y.size, src.S))
+    for j, p in enumerate(src.pieces):
+        sel = np.flatnonzero(idx == j)
+        if sel.size:
+            T[sel, src.offsets[j] : src.offsets[j + 1]] = cb.interp_matrix(p.n, y[sel], p.y0, p.y1)
+    return T
+
+
+@pytest.mark.parametrize("k_src", range(len(LAYOUTS)))
+@pytest.mark.parametrize("k_dst", range(len(LAYOUTS)))
+def test_transfer_matrix_is_the_per_piece_interp_matrix(k_src: int, k_dst: int) -> None:
+    """The cached transfer (nodes and weights reused, one call per source piece) is the old
+    per-piece ``interp_matrix`` assembly bit for bit, shared breakpoints and equal layouts
+    included (exact unit rows where a target node is a source node)."""
+    src, dst = PiecewiseChebyshev(*LAYOUTS[k_src]), PiecewiseChebyshev(*LAYOUTS[k_dst])
+    T = src.transfer_matrix(dst)
+    assert np.array_equal(T, _transfer_by_interp_matrix(src, dst))
+    if k_src == k_dst:  # every target node is a source node: unit rows (an interface's from the right piece)
+        assert np.all((T == 0.0) | (T == 1.0)) and np.all(T.sum(axis=1) == 1.0)
+        assert np.array_equal(T @ src.y, dst.y)
+
+
+def test_quadrature_and_resampling_shared_per_degree() -> None:
+    """Weights per piece are ``clenshaw_curtis_weights(n, y0, y1)`` bit for bit (one reference
+    vector per degree, scaled); layouts with the same degrees share one resampling matrix,
+    the block-diagonal of ``interp_matrix`` to the first-kind points."""
+    a = PiecewiseChebyshev([0.0, 0.3, 1.0], [9, 14])
+    b = PiecewiseChebyshev([0.0, 0.55, 1.0], [9, 14])
+    for basis in (a, b):
+        ref = np.concatenate([cb.clenshaw_curtis_weights(p.n, p.y0, p.y1) for p in basis.pieces])
+        assert np.array_equal(basis.quadrature_weights, ref)
+    assert a.P is b.P and not a.P.flags.writeable
+    P = np.zeros((a.N, a.S))
+    for j, p in enumerate(a.pieces):
+        P[a.row_offsets[j] : a.row_offsets[j + 1], a.offsets[j] : a.offsets[j + 1]] = cb.interp_matrix(
+            p.n, cb.cheb_points_first_kind(p.n))
+    assert np.array_equal(a.P, P)
+    assert not np.array_equal(a.PD, b.PD)  # (differentiation scales with the widths)
 
 
 # ---------------------------------------------------------------------------
