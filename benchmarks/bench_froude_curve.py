@@ -9,7 +9,10 @@ same load).
   R = linspace(1.001, 200, 200).
 * **Ours**: ``froude_curve(R, tol=1e-10)``: the first call of the process
   (what a user meets: every cache cold, the package's import timed apart) and
-  the minimum wall time over repeated calls after it (warm).
+  the minimum wall time over repeated calls after it (warm); first/warm in wall
+  and in CPU time, and the page faults (fresh memory touched) of the first and
+  of a warm call: what the first call builds and keeps costs ~1-4 us per 4 KB
+  page on this machine (issue 23).
 * **Baseline**: ``scipy.integrate.solve_bvp`` with continuation in the smooth
   ``s = sqrt z`` form, analytic Jacobians and the amplitude predictor
   (``_baselines.bvp_continuation``), at tol 1e-8: the tightest tolerance at
@@ -66,11 +69,23 @@ def family(r: float) -> tuple[float, float, float, float]:
     return a, a * 2.0 / (5.0 * 0.136), 1.0, 0.0
 
 
+def _minor_faults() -> int:
+    """Page faults of this process so far (fresh memory touched: ~1-4 us each here, issue 23)."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+
+
 def child() -> dict:
+    f0 = _minor_faults()
     c0, w0 = time.process_time(), time.perf_counter()
     froude_curve(R_CURVE, tol=TOL)  # the first curve of this process: nothing cached
     first_cpu, first_wall = time.process_time() - c0, time.perf_counter() - w0
+    first_faults = _minor_faults() - f0
     t_ours, fc = timed(lambda: froude_curve(R_CURVE, tol=TOL), budget_s=3.0, max_runs=6)
+    f0 = _minor_faults()
+    froude_curve(R_CURVE, tol=TOL)
+    warm_faults = _minor_faults() - f0
     with LUCounter() as lu:
         froude_curve(R_CURVE, tol=TOL)
     floor = lu.floor_s()
@@ -80,6 +95,7 @@ def child() -> dict:
     Fr_bvp = [float(R * p.moment) for R, p in zip(R_CURVE, cur.points, strict=False)]
     return dict(import_s=T_IMPORT, first_wall_s=first_wall, first_cpu_s=first_cpu,
                 ratio_first_wall=bvp_wall / first_wall, first_over_warm=first_wall / t_ours.wall,
+                first_over_warm_cpu=first_cpu / t_ours.cpu, first_faults=first_faults, warm_faults=warm_faults,
                 ours_wall_s=t_ours.wall, ours_cpu_s=t_ours.cpu, ours_runs=t_ours.runs,
                 bvp_wall_s=bvp_wall, bvp_cpu_s=bvp_cpu, bvp_failure=cur.failure, bvp_points=len(cur.points),
                 bvp_max_nodes=cur.max_nodes_used, ratio_wall=bvp_wall / t_ours.wall,
@@ -121,14 +137,16 @@ def main() -> int:
         r["agreement_with_solve_bvp"] = agree
         met = r["ratio_first_wall"] >= TARGET and r["first_over_warm"] <= 1.2
         rows.append([r["blas_threads"], r["import_s"], r["first_wall_s"], r["ours_wall_s"], r["first_over_warm"],
-                     r["floor_s"], r["factorisations"], r["lu_solves"], r["N_max"], r["bvp_wall_s"],
+                     r["first_over_warm_cpu"], r["first_faults"], r["warm_faults"], r["floor_s"], r["factorisations"], r["lu_solves"], r["N_max"], r["bvp_wall_s"],
                      r["ratio_first_wall"], r["ratio_wall"], "MET" if met else "NOT MET", agree])
     print_table(f"Fr curve, 200 R in [1.001, 200], tol {TOL:g} (solve_bvp at {BVP_TOL:g}); first = first call "
                 "of the process",
-                ["BLAS", "import [s]", "first [s]", "warm [s]", "first/warm", "floor [s]", "LU", "solves",
+                ["BLAS", "import [s]", "first [s]", "warm [s]", "first/warm", "first/warm CPU", "faults first",
+                 "faults warm", "floor [s]", "LU", "solves",
                  "N max", "solve_bvp wall [s]", "ratio first", "ratio warm", f">= {TARGET:g}x, <= 1.2",
                  "|ours/bvp - 1|"],
-                rows, ["s", ".2f", ".3f", ".3f", ".2f", ".3f", "d", "d", "d", ".2f", ".1f", ".1f", "s", ".1e"])
+                rows, ["s", ".2f", ".3f", ".3f", ".2f", ".2f", "d", "d", ".3f", "d", "d", "d", ".2f", ".1f", ".1f", "s",
+                       ".1e"])
     print_table("Accuracy against the independent mpmath reference (tests/reference.py)",
                 ["R", "source", "rel err Fr"], [[p["R"], p["source"], p["err"]] for p in acc["points"]],
                 [".6g", "s", ".1e"])
