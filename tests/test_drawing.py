@@ -1,4 +1,4 @@
-"""How the main job draws: one layout per figure, mathtext layouts shared, long-lived drawing processes.
+"""How the main job draws: one layout per figure, long-lived drawing processes.
 
 References: matplotlib's own drawing of the same figure (the files' bytes, or for the PDF its
 panels' positions), and the order and content of what ``make_all`` reports.
@@ -18,11 +18,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from matplotlib import mathtext  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from ngf_spectral.plotting import reproduce as rp  # noqa: E402
-from ngf_spectral.plotting.style import save_figure, shared_mathtext_layouts  # noqa: E402
+from ngf_spectral.plotting.style import save_figure  # noqa: E402
 
 
 def _math_figure(title: str = "(a) $\\sigma t_0$ and $e^{\\sigma t}$") -> Figure:
@@ -41,33 +40,6 @@ def _png(fig: Figure) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=80)
     return buf.getvalue()
-
-
-def test_shared_mathtext_layouts_change_no_pixel_and_parse_each_string_once(monkeypatch: pytest.MonkeyPatch) -> None:
-    plain = [_png(_math_figure()), _png(_math_figure())]
-    calls: list[str] = []
-    inner = mathtext.MathTextParser._parse_cached.__wrapped__  # type: ignore[attr-defined]
-    original = mathtext.MathTextParser.__dict__["_parse_cached"]
-
-    def counting(self: Any, s: str, *args: Any) -> Any:
-        calls.append(s)
-        return inner(self, s, *args)
-
-    # count the parses that reach matplotlib's parser (its own 50-entry cache replaced by the count)
-    counting.__wrapped__ = counting  # type: ignore[attr-defined]
-    monkeypatch.setattr(mathtext.MathTextParser, "_parse_cached", counting)
-    [_png(_math_figure()), _png(_math_figure())]
-    unshared = len(calls)
-    calls.clear()
-    with shared_mathtext_layouts():
-        shared = [_png(_math_figure()), _png(_math_figure())]
-    assert mathtext.MathTextParser.__dict__["_parse_cached"] is counting  # restored on exit
-    monkeypatch.undo()
-    assert mathtext.MathTextParser.__dict__["_parse_cached"] is original
-    assert shared == plain                        # not a pixel changed
-    assert len(calls) == len(set(calls)) > 0      # each string laid out once for the two figures
-    assert unshared >= 2 * len(calls)             # each renderer had parsed them all again
-    plt.close("all")
 
 
 def test_save_figure_lays_out_once_and_keeps_the_layout_engine(tmp_path: Path) -> None:

@@ -31,7 +31,6 @@ wellposedness          C(I) window; Re lambda(k): local/reg./NGF   beyond (issue
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import os
 import pickle
@@ -85,7 +84,7 @@ from ngf_spectral.plotting.hysteresis_figure import (
 )
 from ngf_spectral.plotting.phase_diagram import plot_phase
 from ngf_spectral.plotting.spectral_convergence import plot_convergence
-from ngf_spectral.plotting.style import close_figure, save_figure, shared_mathtext_layouts
+from ngf_spectral.plotting.style import close_figure, save_figure
 from ngf_spectral.plotting.transients_figure import plot_transients
 from ngf_spectral.plotting.wave_figures import plot_wave_diagram, plot_wave_dispersion
 from ngf_spectral.plotting.wellposedness_figure import plot_wellposedness
@@ -279,7 +278,7 @@ def _drawing_process(conn: Any, jobs: Mapping[str, FigureJob], out: Path, format
 
     Each message is ``(name, path of the pickled result)``, or None to stop; each answer is
     ``("ok", files, seconds)`` or ``("error", traceback, 0.0)``.  One BLAS thread; one process
-    for the whole job, so matplotlib's imports, fonts and mathtext layouts are paid for once.
+    for the whole job, so matplotlib's imports and fonts are paid for once.
     """
     import signal
 
@@ -287,7 +286,7 @@ def _drawing_process(conn: Any, jobs: Mapping[str, FigureJob], out: Path, format
 
     # Ctrl-C reaches the whole process group: the main process answers it and stops this one
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    with threadpool_limits(limits=1), shared_mathtext_layouts():
+    with threadpool_limits(limits=1):
         while True:
             try:
                 message = conn.recv()
@@ -325,8 +324,6 @@ class _Drawings:
         self.processes: list[tuple[Any, Any]] = []
         self.submitted = 0  # figures handed to the drawing processes
         self.tmp: str | None = None
-        self.inline = contextlib.ExitStack()
-        self.inline.enter_context(shared_mathtext_layouts())
         if workers <= 0:
             return
         import multiprocessing
@@ -393,7 +390,6 @@ class _Drawings:
             conn.close()
         if self.tmp is not None:
             shutil.rmtree(self.tmp, ignore_errors=True)
-        self.inline.close()
 
 
 @blas_capped

@@ -9,9 +9,7 @@ keeps a figure until ``plt.close(fig)``: the main job closes each one once saved
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +18,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 __all__ = ["MARKERS", "new_figure", "panels", "close_figure", "angle_colors", "sequence_colors",
-           "marker_kwargs", "save_figure", "shared_mathtext_layouts"]
+           "marker_kwargs", "save_figure"]
 
 #: Fig. 5 markers, as in the paper: 22.5 (+), 24 (square), 25.5 (circle),
 #: 27 (triangle up), 28.5 (triangle down), 30 (*).
@@ -109,39 +107,3 @@ def save_figure(fig: Figure, out: Path, name: str, formats: Sequence[str]) -> li
         if engine is not None:
             fig.set_layout_engine(engine)
     return paths
-
-
-@contextmanager
-def shared_mathtext_layouts() -> Iterator[None]:
-    """Within the block, every renderer shares one cache of laid-out mathtext (``$...$``).
-
-    Matplotlib caches a mathtext layout per parser, and each renderer (one per figure and file
-    format) has its own parser, in one cache of 50 entries for all: the main job parsed ~700
-    strings for 15 figures -- the same log-axis tick labels (``$10^{-2}$``) and titles again
-    in every figure and format -- and parsing was about a quarter of its drawing time.  A
-    layout depends only on the parser's output kind (raster or vector) and the arguments
-    that key matplotlib's own cache, so sharing it changes no pixel (tests/test_figures.py
-    compares the files' bytes).  Restored on exit; if matplotlib's internals differ from what
-    this expects, it does nothing.
-    """
-    from matplotlib import mathtext
-
-    original = mathtext.MathTextParser.__dict__.get("_parse_cached")
-    parse = getattr(original, "__wrapped__", None)  # the uncached method under matplotlib's lru_cache
-    if parse is None or not callable(parse):
-        yield
-        return
-    cache: dict[tuple[Any, ...], Any] = {}
-
-    @functools.wraps(parse)
-    def parse_shared(self: Any, s: str, dpi: float, prop: Any, antialiased: Any, load_glyph_flags: Any) -> Any:
-        key = (getattr(self, "_output_type", None), s, dpi, prop, antialiased, load_glyph_flags)
-        if key not in cache:
-            cache[key] = parse(self, s, dpi, prop, antialiased, load_glyph_flags)
-        return cache[key]
-
-    setattr(mathtext.MathTextParser, "_parse_cached", parse_shared)  # noqa: B010 (a private name)
-    try:
-        yield
-    finally:
-        setattr(mathtext.MathTextParser, "_parse_cached", original)  # noqa: B010
