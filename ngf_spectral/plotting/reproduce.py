@@ -33,7 +33,10 @@ from __future__ import annotations
 
 import logging
 import os
+import pickle
+import shutil
 import sys
+import tempfile
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
@@ -239,10 +242,15 @@ def draw_workers(requested: int | None = None) -> int:
     """How many processes draw figures while the main process computes (0: draw in line).
 
     ``requested`` (or the environment variable ``NGF_SPECTRAL_DRAW_WORKERS``) wins.  By default
-    one per *spare* core, at most 4: the cores less the load average (at least 1, this process),
-    so that a busy machine draws in line -- measured on a 2-core machine at load 7-10, a drawing
-    worker made the main job slower, not faster.  Drawing in workers needs the ``fork`` start
-    method (the child inherits the computed result), so on other platforms it is always 0.
+    one when the process may use two cores or more, whatever the load: the computing is one
+    thread (BLAS capped) and the drawing about half of it, so one drawing process keeps up.
+    Measured on the shared 2-core machine at load average ~1.5 (issue 23, 2026-12-20; three
+    runs each, alternating): the whole job 29.5-32.7 s with one drawing process against
+    38.9-47.0 s in line.  (The earlier rule, one per core not busy by the load average,
+    dated from drawing processes forked per figure, each importing pyplot and loading fonts
+    again, with the computing waiting for each drawing: measured slower at load 7-10.)
+    Drawing in workers needs the ``fork`` start method (the child inherits the figure
+    functions), so on other platforms it is always 0.
     """
     import multiprocessing
 
@@ -254,9 +262,7 @@ def draw_workers(requested: int | None = None) -> int:
             requested = int(env)
     if requested is not None:
         return max(int(requested), 0)
-    cores = len(os.sched_getaffinity(0))
-    busy = max(round(os.getloadavg()[0]), 1)
-    return min(max(cores - busy, 0), 4)
+    return 1 if len(os.sched_getaffinity(0)) >= 2 else 0
 
 
 def _draw_job(job: FigureJob, result: Any, out: Path, formats: Sequence[str]) -> tuple[list[Path], float]:
@@ -267,48 +273,123 @@ def _draw_job(job: FigureJob, result: Any, out: Path, formats: Sequence[str]) ->
     return written, time.perf_counter() - t0
 
 
-def _draw_in_child(conn: Any, job: FigureJob, result: Any, out: Path, formats: Sequence[str]) -> None:
-    """Body of a drawing process (fork): one BLAS thread, the files and the time sent back."""
-    try:
-        from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
+def _drawing_process(conn: Any, jobs: Mapping[str, FigureJob], out: Path, formats: Sequence[str]) -> None:
+    """Body of a drawing process (fork): figures drawn one after another as their data arrive.
 
-        with threadpool_limits(limits=1):
-            written, seconds = _draw_job(job, result, out, formats)
-        conn.send(("ok", [str(p) for p in written], seconds))
-    except BaseException:  # reported to the parent, which raises
-        conn.send(("error", traceback.format_exc(), 0.0))
-    finally:
-        conn.close()
+    Each message is ``(name, path of the pickled result)``, or None to stop; each answer is
+    ``("ok", files, seconds)`` or ``("error", traceback, 0.0)``.  One BLAS thread; one process
+    for the whole job, so matplotlib's imports and fonts are paid for once.
+    """
+    import signal
+
+    from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
+
+    # Ctrl-C reaches the whole process group: the main process answers it and stops this one
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with threadpool_limits(limits=1):
+        while True:
+            try:
+                message = conn.recv()
+            except EOFError:  # the main process is gone
+                break
+            if message is None:
+                break
+            name, path = message
+            try:
+                with open(path, "rb") as f:
+                    result = pickle.load(f)
+                os.unlink(path)
+                written, seconds = _draw_job(jobs[name], result, out, formats)
+                conn.send(("ok", [str(p) for p in written], seconds))
+            except BaseException:  # reported to the main process, which raises
+                conn.send(("error", traceback.format_exc(), 0.0))
+    conn.close()
 
 
-class _Drawing:
-    """A figure being drawn: in a forked process, or already drawn in line."""
+class _Drawings:
+    """The figures being drawn, in the order computed: in line, or by long-lived forked processes.
 
-    def __init__(self, job: FigureJob, result: Any, out: Path, formats: Sequence[str], forked: bool) -> None:
-        self.job = job
-        self.process: Any = None
-        if not forked:
-            self.files, self.seconds = _draw_job(job, result, out, formats)
+    ``submit`` hands a figure's data over (pickled to a private temporary file, so that the
+    message is small and sending never waits for a busy drawer) and returns at once; ``ready``
+    says whether the oldest figure not yet collected is drawn; ``collect`` waits for it.  With
+    ``workers`` processes figure i goes to process i mod ``workers``, each drawing its figures
+    in order, so the answers are collected in the figures' order.  A result that cannot be
+    pickled is drawn in line.
+    """
+
+    def __init__(self, jobs: Sequence[FigureJob], out: Path, formats: Sequence[str], workers: int) -> None:
+        self.jobs = {job.name: job for job in jobs}
+        self.out, self.formats = out, tuple(formats)
+        self.queue: list[tuple[FigureJob, Any]] = []  # (job, drawing process's connection or (files, seconds))
+        self.processes: list[tuple[Any, Any]] = []
+        self.submitted = 0  # figures handed to the drawing processes
+        self.tmp: str | None = None
+        if workers <= 0:
             return
         import multiprocessing
 
+        self.tmp = tempfile.mkdtemp(prefix="ngf-spectral-draw-")
         ctx = multiprocessing.get_context("fork")
-        self.conn, child = ctx.Pipe(duplex=False)
-        self.process = ctx.Process(target=_draw_in_child, args=(child, job, result, out, formats), daemon=True)
-        self.process.start()
-        child.close()
+        for _ in range(workers):
+            mine, theirs = ctx.Pipe()
+            proc = ctx.Process(target=_drawing_process, args=(theirs, self.jobs, out, self.formats), daemon=True)
+            proc.start()
+            theirs.close()
+            self.processes.append((proc, mine))
 
-    def wait(self) -> tuple[list[Path], float]:
-        if self.process is None:
-            return self.files, self.seconds
+    def submit(self, job: FigureJob, result: Any) -> None:
+        if self.processes:
+            try:
+                # results pickle read-only and back (results.FrozenResult.__getstate__)
+                data = pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL)
+            except (pickle.PicklingError, TypeError, AttributeError):
+                data = None
+            if data is not None:
+                assert self.tmp is not None
+                # numbered by submission (the queue shrinks as figures are collected)
+                path = os.path.join(self.tmp, f"{self.submitted}.pickle")
+                with open(path, "wb") as f:
+                    f.write(data)
+                proc, conn = self.processes[self.submitted % len(self.processes)]
+                self.submitted += 1
+                conn.send((job.name, path))
+                self.queue.append((job, (proc, conn)))
+                return
+        self.queue.append((job, _draw_job(job, result, self.out, self.formats)))
+
+    def ready(self) -> bool:
+        if not self.queue:
+            return False
+        handle = self.queue[0][1]
+        return isinstance(handle[0], list) or bool(handle[1].poll())
+
+    def collect(self) -> tuple[FigureJob, list[Path], float]:
+        job, handle = self.queue.pop(0)
+        if isinstance(handle[0], list):
+            return job, handle[0], handle[1]
+        proc, conn = handle
         try:
-            status, payload, seconds = self.conn.recv()
+            status, payload, seconds = conn.recv()
         except EOFError:
-            status, payload, seconds = "error", f"the drawing process died (exit code {self.process.exitcode})", 0.0
-        self.process.join()
+            status, payload, seconds = "error", f"the drawing process died (exit code {proc.exitcode})", 0.0
         if status != "ok":
-            raise RuntimeError(f"drawing {self.job.name} failed:\n{payload}")
-        return [Path(p) for p in payload], seconds
+            raise RuntimeError(f"drawing {job.name} failed:\n{payload}")
+        return job, [Path(p) for p in payload], seconds
+
+    def close(self) -> None:
+        """Stop the drawing processes (at once if figures are still queued: an error) and clean up."""
+        for _, conn in self.processes:
+            try:
+                conn.send(None)
+            except OSError:
+                pass
+        for proc, conn in self.processes:
+            if self.queue and proc.is_alive():
+                proc.terminate()
+            proc.join()
+            conn.close()
+        if self.tmp is not None:
+            shutil.rmtree(self.tmp, ignore_errors=True)
 
 
 @blas_capped
@@ -341,7 +422,7 @@ def make_all(
         Called as soon as a figure's data exist (before it is drawn).
     workers : int, optional
         Processes that draw and save figures while this one computes the next
-        (:func:`draw_workers`: by default one per spare core; 0 draws in line).  The
+        (:func:`draw_workers`: by default one on two cores or more; 0 draws in line).  The
         figures, the results and the order of ``progress`` lines are the same either
         way; ``draw_seconds`` is then each figure's time in its worker.
     """
@@ -357,15 +438,14 @@ def make_all(
     skipped: dict[str, str] = {}
     jobs = [job for job in FIGURE_JOBS if job.name in wanted]
     n_workers = draw_workers(workers) if len(jobs) > 1 else 0
-    pending: list[_Drawing] = []
+    drawings = _Drawings(jobs, out, formats, n_workers)
 
-    def collect(d: _Drawing) -> None:
-        written, seconds = d.wait()
+    def collect() -> None:
+        job, written, seconds = drawings.collect()
         files.extend(written)
-        name = d.job.name
-        draw_s[name] = seconds
-        say(f"[{len(draw_s)}] {name}: {d.job.what} -> {', '.join(str(p) for p in written)} "
-            f"(compute {compute_s[name]:.1f} s, draw {seconds:.1f} s)")
+        draw_s[job.name] = seconds
+        say(f"[{len(draw_s)}] {job.name}: {job.what} -> {', '.join(str(p) for p in written)} "
+            f"(compute {compute_s[job.name]:.1f} s, draw {seconds:.1f} s)")
 
     try:
         for job in jobs:
@@ -377,17 +457,12 @@ def make_all(
             compute_s[job.name] = time.perf_counter() - t0
             if on_result is not None:
                 on_result(job.name, results[job.name])
-            while len(pending) >= max(n_workers, 1):
-                collect(pending.pop(0))  # in order: the progress lines and files keep the figures' order
-            pending.append(_Drawing(job, results[job.name], out, formats, forked=n_workers > 0))
-            if n_workers == 0:
-                collect(pending.pop())
-        while pending:
-            collect(pending.pop(0))
+            drawings.submit(job, results[job.name])
+            while drawings.ready():  # in order: the progress lines and files keep the figures' order
+                collect()
+        while drawings.queue:
+            collect()
     finally:
-        for d in pending:  # an error above: do not leave drawing processes behind
-            if d.process is not None and d.process.is_alive():
-                d.process.terminate()
-                d.process.join()
+        drawings.close()  # an error above: no drawing process is left behind
     return Reproduction(MappingProxyType(results), tuple(files), MappingProxyType(compute_s),
                         MappingProxyType(draw_s), MappingProxyType(skipped))
