@@ -152,10 +152,10 @@ def test_growth_flowing_state_over_the_whole_range(capsys: pytest.CaptureFixture
     from ngf_spectral.solvers.eigen import spectrum
 
     hs = JopRheology(GLASS_BEADS).hstop(24.0)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     out = run_json(capsys, ["growth", "--theta", "24", "--H", "261000", "--state", "flowing", "--modes", "1",
                             "--json"])
-    assert time.perf_counter() - t0 < 20  # ~2 s on 2 cores
+    assert time.process_time() - t0 < 20  # CPU (a wall bound failed under load): ~2 s
     flow = solve_incline(GLASS_BEADS, 24.0, 1e4 * hs)
     assert flow.state is not None
     p = flow.state.problem
@@ -369,11 +369,11 @@ def test_calibration_file_in_radians_warns(tmp_path: Path, capsys: pytest.Captur
     (["figures", "--out", "/proc/x", "--only", "fig2b_hstop"], "/proc/x"),
 ])
 def test_cli_failures_are_one_line(argv: list[str], fragment: str, capsys: pytest.CaptureFixture[str]) -> None:
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert fragment in err and err.count("\n") == 1 and "Traceback" not in err
-    assert time.perf_counter() - t0 < 20  # refused before any figure is computed
+    assert time.process_time() - t0 < 20  # refused before any figure is computed
     assert not Path("IGNORED").exists()
 
 
@@ -501,11 +501,11 @@ def test_help_and_hstop_import_no_solver_stack() -> None:
 ])
 def test_flags_that_do_not_apply_or_are_out_of_range(argv: list[str], fragment: str,
                                                      capsys: pytest.CaptureFixture[str]) -> None:
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert fragment in err and err.count("\n") == 1 and "np.float64" not in err
-    assert time.perf_counter() - t0 < 10
+    assert time.process_time() - t0 < 10
 
 
 def test_consistent_rheology_flags_are_used(capsys: pytest.CaptureFixture[str]) -> None:

@@ -883,10 +883,10 @@ def test_flowing_spectrum_gives_up_fast_on_unresolvable_modes() -> None:
     hs = float(make_rheology("jop", M).hstop(24.0))
     flow = inc.solve_incline(M, 24.0, 1e4 * hs)
     assert flow.state is not None
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     with pytest.raises(ConvergenceError) as exc:
         spectrum(flow.state.problem, flow.state, modes=40, max_n=300)
-    assert time.perf_counter() - t0 < 10
+    assert time.process_time() - t0 < 10
     d = exc.value.diagnostics
     assert 3 <= d["resolved"] < 40 and d["N"] <= 300
     assert "ask for at most" in str(exc.value)

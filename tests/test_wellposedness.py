@@ -64,9 +64,9 @@ def test_window_against_mpmath_root(material: Material) -> None:
 
 def test_glass_bead_window_and_speed() -> None:
     well_posed_window(JOP)  # imports
-    t = time.perf_counter()
+    t = time.process_time()  # CPU, not wall: a guard against a slow path, not a benchmark
     w = well_posed_window(JOP)
-    elapsed = time.perf_counter() - t
+    elapsed = time.process_time() - t
     assert 0.0193 < w.I_min < 0.0194 and 0.849 < w.I_max < 0.850  # the "roughly 0.019 < I < 0.85"
     assert elapsed < 0.05  # milliseconds (generous for a loaded machine)
 
@@ -186,9 +186,9 @@ def test_regularised_law() -> None:
 def test_dispersion_map_speed_and_shape() -> None:
     k, phi = np.geomspace(1e-3, 1e3, 200), np.linspace(0, math.pi, 90, endpoint=False)
     dispersion_map(JOP, 0.005, k, phi)
-    t = time.perf_counter()
+    t = time.process_time()
     m = dispersion_map(JOP, 0.005, k, phi, t0=1.0)
-    assert time.perf_counter() - t < 1.0
+    assert time.process_time() - t < 1.0
     assert m.growth_rate.shape == (200, 90) and np.all(np.isfinite(m.growth_rate))
 
 
