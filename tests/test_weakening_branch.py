@@ -130,3 +130,26 @@ def test_states_match_the_shooting_reference(dm, theta, u, z_top, ell, width) ->
         assert shown is None
     else:
         assert shown is not None and any(abs(shown - fr) <= TOL * fr for fr in stable_ref)
+
+
+# The two states the deep fuzz missed (issue 20's rule: never the wrong branch silently).
+# (a) delta_mu 0.09665, 25.845 deg, z_top 0: the trace's step after the fold jumped to a sign-changing
+#     solution at H = 2.65 d and the trace, ending at the fold (H = 1.28 d, far from H_start = 1.84 d),
+#     was taken for one that met rest: the unstable lower state at 0.8 H_start was missing.
+# (b) delta_mu 0.107, 31.79 deg, z_top 0.25, width 2: the lower state at 0.995 H_start (Fr 5.4e-5)
+#     lies between the trace's last point (0.986 H_start) and rest, and before the onset trace's first
+#     point (0.99 H_start): on neither trace.
+@pytest.mark.parametrize("dm, width, theta, z_top, u", [(0.09665, 1.0, 25.845, 0.0, 0.8),
+                                                        (0.107, 2.0, 31.79, 0.25, 0.995)])
+@pytest.mark.xfail(strict=True, reason="(a) a jump after the fold taken for rest; (b) the gap between the last point and rest")
+def test_lower_states_near_the_fold_and_near_rest_are_found(dm, width, theta, z_top, u) -> None:
+    rh = VelocityWeakeningRheology(G, dm, width)
+    H = u * hy.hstart(rh, theta)[0]
+    ref = _layer(dm, width, theta, z_top).states(H, n=60)
+    assert len(ref) == 2 and sum(ok for _, _, ok in ref) == 1  # a stable upper and an unstable lower state
+    mu = math.tan(math.radians(theta))
+    got = weakening_states(rh, theta, H, z_top=z_top)
+    assert len(got) == 2
+    for _, fr, stable in ref:
+        match = [s for s in got if abs(s.state.froude_number(mu) - fr) <= TOL * fr]
+        assert match and match[0].stable == stable, (fr, [s.state.froude_number(mu) for s in got])
