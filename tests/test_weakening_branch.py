@@ -141,7 +141,7 @@ def test_states_match_the_shooting_reference(dm, theta, u, z_top, ell, width) ->
 #     point (0.99 H_start): on neither trace.
 @pytest.mark.parametrize("dm, width, theta, z_top, u", [(0.09665, 1.0, 25.845, 0.0, 0.8),
                                                         (0.107, 2.0, 31.79, 0.25, 0.995)])
-@pytest.mark.xfail(strict=True, reason="(a) a jump after the fold taken for rest; (b) the gap between the last point and rest")
+
 def test_lower_states_near_the_fold_and_near_rest_are_found(dm, width, theta, z_top, u) -> None:
     rh = VelocityWeakeningRheology(G, dm, width)
     H = u * hy.hstart(rh, theta)[0]

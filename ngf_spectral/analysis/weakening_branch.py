@@ -57,7 +57,7 @@ from ngf_spectral.solvers.bvp import (
     resolution,
     solve_from,
 )
-from ngf_spectral.solvers.continuation import solve_direct
+from ngf_spectral.solvers.continuation import LeadingGrowthRate, solve_direct
 from ngf_spectral.solvers.eigen import spectrum
 from ngf_spectral.solvers.fold import BranchTrace, TracePoint, trace_branch
 from ngf_spectral.spectral.collocation import Mesh
@@ -70,6 +70,8 @@ H_MAX = 2000.0
 #: The default starting thickness in units of H_start (and at least _H_TOP_MIN d).
 _H_TOP_FACTOR = 3.0
 _H_TOP_MIN = 20.0
+#: How often a trace that left the branch away from rest is retried at a quarter of the step.
+_JUMP_RETRIES = 4
 Family = Callable[[float], FluidityProblem]
 
 
@@ -111,19 +113,28 @@ def _layer_problem(rheology: VelocityWeakeningRheology | JopRheology, theta_deg:
 
 def _remeshed_trace(family: Family, state: SteadyState, p0: float, direction: float,
                     stop: Callable[[float, np.ndarray], str | None], *, ds: float = 0.02, ds_max: float = 0.04,
-                    max_points: int = 600, g_scale: float | None = None) -> BranchTrace:
+                    max_points: int = 600, g_scale: float | None = None,
+                    leaves_at_rest: Callable[[TracePoint, TracePoint], bool] | None = None) -> BranchTrace:
     """:func:`ngf_spectral.solvers.fold.trace_branch` with a new mesh whenever a point is under-resolved.
 
     The trace keeps one mesh; a branch whose base layer sharpens (a thinner layer, a deeper dip)
     outruns it.  Here the trace stops at the first point whose tail exceeds 1e-9, that point is
     re-solved on an adapted mesh (:func:`ngf_spectral.solvers.bvp.solve_from`), and the trace goes
     on from it in the same direction; the pieces are joined into one trace.
+
+    ``leaves_at_rest(prev, last)`` (optional) judges a trace that left the flowing branch: after a
+    fold the continuation takes a step that lands off the branch as its end, which is right where
+    the branch crosses rest and wrong where a long step jumped to a sign-changing solution (delta_mu
+    0.09665, 25.845 deg, z_top 0: from the fold at 1.28 d to 2.65 d, H_start 1.84 d).  Where it
+    says no, the trace goes on from its last point at a quarter of the last step, up to
+    :data:`_JUMP_RETRIES` times; then it ends as not converged ("jumped off the branch").
     """
     points: list[TracePoint] = []
     turning: list[int] = []
     mesh, u, p, sign = state.mesh, state.u, p0, direction
-    reason, worst = "max_steps", 0.0
-    for _ in range(12):
+    reason, worst, retries = "max_steps", 0.0, 0
+    gs = g_scale if g_scale is not None else float(np.max(np.abs(state.g)))
+    for _ in range(12 + _JUMP_RETRIES):
         def seg_stop(q: float, g: np.ndarray, seg_mesh: Mesh = mesh) -> str | None:
             why = stop(q, g)
             if why is not None:
@@ -145,10 +156,25 @@ def _remeshed_trace(family: Family, state: SteadyState, p0: float, direction: fl
         points += tr.points[1:] if points else tr.points
         worst = max(worst, tr.error_estimate)
         reason = tr.stop_reason
-        if reason != "remesh" or len(tr.points) < 2:
+        jumped = (leaves_at_rest is not None and reason.startswith("left the flowing branch")
+                  and len(points) >= 2 and not leaves_at_rest(points[-2], points[-1]))
+        if jumped:
+            retries += 1
+            if retries > _JUMP_RETRIES:
+                reason = (f"jumped off the branch after H = {points[-1].H:.6g}, away from rest also at "
+                          f"{4.0**-_JUMP_RETRIES:g} of the step ({reason})")
+                break
+        elif reason != "remesh" or len(tr.points) < 2:
             break
-        last, prev = tr.points[-1], tr.points[-2]
+        last, prev = points[-1], points[-2]
+        step = math.hypot((last.H - prev.H) / max(abs(last.H), 1e-300),
+                          (float(np.max(last.g)) - float(np.max(prev.g))) / gs)
         sign = 1.0 if last.H > prev.H else -1.0
+        if jumped:
+            # on from the last good point, shorter (its own mesh: it is a converged state on it)
+            mesh, u, p = last.mesh, last.u, last.H
+            ds = max(0.25 * step, 1e-5) if len(tr.points) >= 2 else 0.25 * ds
+            continue
         try:
             st = solve_from(last.mesh, last.u, tol=1e-11, max_n=384)
         except ConvergenceError as e:
@@ -161,7 +187,7 @@ def _remeshed_trace(family: Family, state: SteadyState, p0: float, direction: fl
         reason = "too many re-meshings"
     if reason == "remesh":
         reason = "max_steps"
-    done = reason != "max_steps" and not reason.startswith(("step fell", "re-meshing", "too many"))
+    done = reason != "max_steps" and not reason.startswith(("step fell", "re-meshing", "too many", "jumped"))
     return BranchTrace(points, sorted(turning), reason, N=max(pt.mesh.N for pt in points), converged=done,
                        message=reason, error_estimate=worst)
 
@@ -316,9 +342,15 @@ def _branch_cached(rh: VelocityWeakeningRheology, theta: float, z_top: float, su
     def stop(H: float, g: np.ndarray) -> str | None:
         return "returned above H_top" if H > 1.01 * H0 else None
 
-    tr = _remeshed_trace(family, start, H0, -1.0, stop, ds_max=ds_max)
+    def at_rest(prev: TracePoint, last: TracePoint) -> bool:
+        return _approaches_rest(prev, last, hs)
+
+    tr = _remeshed_trace(family, start, H0, -1.0, stop, ds_max=ds_max, leaves_at_rest=at_rest)
     returned = tr.stop_reason == "returned above H_top"
-    rest = tr.stop_reason.startswith("left the flowing branch") and math.isfinite(hs) and tr.H[-1] <= 1.2 * hs
+    # met rest only where its last points approach it (H <= 1.2 H_start alone let a trace that
+    # jumped off at the fold pass: its lower branch was missing)
+    rest = (tr.stop_reason.startswith("left the flowing branch") and len(tr.points) >= 2
+            and _approaches_rest(tr.points[-2], tr.points[-1], hs))
     # one fold and an unstable branch after it: every stable state is on the traced part even if
     # the lower branch's far end was lost (below theta_1 it runs back up to thick layers)
     through_fold = bool(tr.turning_points) and tr.points[-1].sigma > 0.0
@@ -343,6 +375,28 @@ def _branch_cached(rh: VelocityWeakeningRheology, theta: float, z_top: float, su
     return WeakeningBranch(theta, H0, hs, tr, rest, returned, onset, N=max(tr.N, onset.N if onset else 0),
                            converged=ok, message=why if ok else f"incomplete: {why}",
                            error_estimate=max(tr.error_estimate, onset.error_estimate if onset else 0.0))
+
+
+#: How far from H_start (relative) and from the linear approach to rest (relative, in the ratio
+#: below) a trace's last two points may lie and still count as meeting rest.  Measured over the
+#: fuzz's ranges (40 random layers): the traces that met rest ended within 0.034 H_start with the
+#: ratio within 0.32 of 1; the five that had jumped ended 0.69-0.83 H_start away, ratio off by 0.44-0.63.
+_REST_H_TOL, _REST_LINEAR_TOL = 0.05, 0.5
+
+
+def _approaches_rest(prev: TracePoint, last: TracePoint, hs: float) -> bool:
+    """Whether the trace's last two points lie on the branch's approach to rest at ``hs``.
+
+    Near the bifurcation from rest the flowing state is ``g ~ c (H_start - H) phi`` (the weakly
+    nonlinear state of :func:`_onset_trace`): the last point must lie within ``_REST_H_TOL H_start``
+    of H_start, on the same side as the one before and nearer, with ``max g`` shrinking in the ratio
+    of the two distances to within ``_REST_LINEAR_TOL``.
+    """
+    if not math.isfinite(hs) or prev.H == hs:
+        return False
+    r_H = (hs - last.H) / (hs - prev.H)
+    r_g = float(np.max(last.g)) / float(np.max(prev.g))
+    return 0.0 < r_H < 1.0 and abs(r_g / r_H - 1.0) <= _REST_LINEAR_TOL and abs(hs - last.H) <= _REST_H_TOL * hs
 
 
 def _onset_trace(rh: VelocityWeakeningRheology, theta: float, hs: float, H_top: float, z_top: float,
@@ -511,6 +565,29 @@ def _retraced_at(family: Family, a: TracePoint, b: TracePoint, H: float, tol: fl
     return _refined_at(family, tr.points[-2], tr.points[-1], H, tol)
 
 
+def _closed_at_rest(br: WeakeningBranch, k: int) -> tuple[list[TracePoint], list[int]]:
+    """The points of ``br.traces[k]`` (and its turning points) with the bifurcation from rest at
+    H_start, ``g = 0``, added where the trace meets it: after the tall layer's last point when it
+    reached rest, before the onset trace's first.  A trace's end lies a step short of rest (the step
+    past it lands on the sign-changing side) and the onset trace starts 1% from H_start, so the
+    states nearest rest lay on neither (delta_mu 0.107, 31.79 deg, z_top 0.25, width 2: the lower
+    state at 0.995 H_start, Fr 5.4e-5, between the last point at 0.986 H_start and rest).  Between a
+    point and rest the state is interpolated towards zero, the weakly nonlinear approach ``g ~
+    (H_start - H)`` of :func:`_onset_trace`, and refined by Newton as every crossing is.
+    """
+    tr = br.traces[k]
+    pts, turning = list(tr.points), list(tr.turning_points)
+    if k == 0 and not br.reaches_rest:
+        return pts, turning
+    near = pts[-1] if k == 0 else pts[0]
+    mesh = near.mesh.with_problem(near.mesh.problem.with_H(br.hstart_over_d))
+    zero = np.zeros_like(near.u)
+    rest = TracePoint(br.hstart_over_d, zero, mesh, LeadingGrowthRate(mesh, zero), 0)
+    if k == 0:
+        return pts + [rest], turning
+    return [rest] + pts, [i + 1 for i in turning]
+
+
 def weakening_states(rheology: VelocityWeakeningRheology, theta_deg: float, H_over_d: float, *,
                      z_top: float = 0.5, surface: str | RobinBC = "neumann", base: str | RobinBC = "dirichlet",
                      tol: float = 1e-10) -> list[BranchState]:
@@ -536,13 +613,14 @@ def weakening_states(rheology: VelocityWeakeningRheology, theta_deg: float, H_ov
     br = weakening_branch(canon, theta_deg, z_top=z_top, surface=sb, base=bb, scaled=True)
     if not br.converged:
         raise ConvergenceError(f"the flowing branch at theta = {theta_deg:g} deg is {br.message}")
-    for k, tr in enumerate(br.traces):
-        pts = tr.points
+    for k in range(len(br.traces)):
+        pts, turning = _closed_at_rest(br, k)
         family = pts[0].mesh.problem.with_H
         turns = 0
         for i, (a, b) in enumerate(zip(pts[:-1], pts[1:], strict=True)):
-            turns += i in tr.turning_points
-            if not (a.H - H) * (b.H - H) <= 0.0 or b.H == H:
+            turns += i in turning
+            # (a the rest state at H = H_start: the state there is rest itself)
+            if not (a.H - H) * (b.H - H) <= 0.0 or b.H == H or (a.H == H and not a.u.any()):
                 continue
             found = _refined_at(family, a, b, H, tol)
             if found is None:
