@@ -114,7 +114,7 @@ def test_states_match_the_shooting_reference(dm, theta, u, z_top, ell, width) ->
     mu = math.tan(math.radians(theta))
     got = weakening_states(rh, theta, H, z_top=z_top, base=base)
     for _, fr, stable in ref:
-        if fr < 1e-6:  # a lower-branch state this close to rest lies beyond the trace's last point
+        if fr < 1e-6:  # this close to rest (< ~1e-4 H_start away) the reference's g0 grid ends
             continue
         match = [s for s in got if abs(s.state.froude_number(mu) - fr) <= TOL * fr]
         assert match, f"reference state Fr = {fr!r} not on the branch ({[s.state.froude_number(mu) for s in got]})"
@@ -136,16 +136,15 @@ def test_states_match_the_shooting_reference(dm, theta, u, z_top, ell, width) ->
 # (a) delta_mu 0.09665, 25.845 deg, z_top 0: the trace's step after the fold jumped to a sign-changing
 #     solution at H = 2.65 d and the trace, ending at the fold (H = 1.28 d, far from H_start = 1.84 d),
 #     was taken for one that met rest: the unstable lower state at 0.8 H_start was missing.
-# (b) delta_mu 0.107, 31.79 deg, z_top 0.25, width 2: the lower state at 0.995 H_start (Fr 5.4e-5)
+# (b) delta_mu 0.107, 31.79 deg, z_top 0.25, width 2: the lower state at 0.9995 H_start (Fr 5.3e-6)
 #     lies between the trace's last point (0.986 H_start) and rest, and before the onset trace's first
 #     point (0.99 H_start): on neither trace.
 @pytest.mark.parametrize("dm, width, theta, z_top, u", [(0.09665, 1.0, 25.845, 0.0, 0.8),
-                                                        (0.107, 2.0, 31.79, 0.25, 0.995)])
-
+                                                        (0.107, 2.0, 31.79, 0.25, 0.9995)])
 def test_lower_states_near_the_fold_and_near_rest_are_found(dm, width, theta, z_top, u) -> None:
     rh = VelocityWeakeningRheology(G, dm, width)
     H = u * hy.hstart(rh, theta)[0]
-    ref = _layer(dm, width, theta, z_top).states(H, n=60)
+    ref = _layer(dm, width, theta, z_top).states(H, n=30)  # the same two states as n = 60 to 12 digits
     assert len(ref) == 2 and sum(ok for _, _, ok in ref) == 1  # a stable upper and an unstable lower state
     mu = math.tan(math.radians(theta))
     got = weakening_states(rh, theta, H, z_top=z_top)
