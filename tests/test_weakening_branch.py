@@ -120,9 +120,12 @@ def test_states_match_the_shooting_reference(dm, theta, u, z_top, ell, width) ->
         assert match, f"reference state Fr = {fr!r} not on the branch ({[s.state.froude_number(mu) for s in got]})"
         assert match[0].stable == stable
         # and its own error estimate owns up to the error: within 10x (Fr is an integral of g, whose
-        # relative error the estimate is), above the reference's own spread (2.2e-11, measured)
+        # relative error the estimate is), above the reference's own spread (2.2e-11, measured), which
+        # grows near rest like DOP853's rtol 1e-12 over H_start/|H_start - H| (depth(g0) flattens there):
+        # delta_mu 0.0664, 24 deg, u = 0.998, the lower state, 2.8e-10 at rtol 1e-12 but 1.7e-13 at 2.3e-14
         err = abs(match[0].state.froude_number(mu) / fr - 1.0)
-        assert err <= 10.0 * match[0].state.error_estimate + 1e-10, (err, match[0].state.error_estimate)
+        spread = max(1e-10, 1e-12 / abs(1.0 - u)) if u != 1.0 else 1e-10
+        assert err <= 10.0 * match[0].state.error_estimate + spread, (err, match[0].state.error_estimate)
     stable_ref = sorted(fr for _, fr, ok in ref if ok)
     f = solve_incline(rh, theta, H, z_top=z_top, base=base)
     shown = f.Fr if f.flowing else f.coexisting_Fr
