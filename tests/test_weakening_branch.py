@@ -114,15 +114,18 @@ def test_states_match_the_shooting_reference(dm, theta, u, z_top, ell, width) ->
     mu = math.tan(math.radians(theta))
     got = weakening_states(rh, theta, H, z_top=z_top, base=base)
     for _, fr, stable in ref:
-        if fr < 1e-6:  # a lower-branch state this close to rest lies beyond the trace's last point
+        if fr < 1e-6:  # this close to rest (< ~1e-4 H_start away) the reference's g0 grid ends
             continue
         match = [s for s in got if abs(s.state.froude_number(mu) - fr) <= TOL * fr]
         assert match, f"reference state Fr = {fr!r} not on the branch ({[s.state.froude_number(mu) for s in got]})"
         assert match[0].stable == stable
         # and its own error estimate owns up to the error: within 10x (Fr is an integral of g, whose
-        # relative error the estimate is), above the reference's own spread (2.2e-11, measured)
+        # relative error the estimate is), above the reference's own spread (2.2e-11, measured), which
+        # grows near rest like DOP853's rtol 1e-12 over H_start/|H_start - H| (depth(g0) flattens there):
+        # delta_mu 0.0664, 24 deg, u = 0.998, the lower state, 2.8e-10 at rtol 1e-12 but 1.7e-13 at 2.3e-14
         err = abs(match[0].state.froude_number(mu) / fr - 1.0)
-        assert err <= 10.0 * match[0].state.error_estimate + 1e-10, (err, match[0].state.error_estimate)
+        spread = max(1e-10, 1e-12 / abs(1.0 - u)) if u != 1.0 else 1e-10
+        assert err <= 10.0 * match[0].state.error_estimate + spread, (err, match[0].state.error_estimate)
     stable_ref = sorted(fr for _, fr, ok in ref if ok)
     f = solve_incline(rh, theta, H, z_top=z_top, base=base)
     shown = f.Fr if f.flowing else f.coexisting_Fr
@@ -130,3 +133,25 @@ def test_states_match_the_shooting_reference(dm, theta, u, z_top, ell, width) ->
         assert shown is None
     else:
         assert shown is not None and any(abs(shown - fr) <= TOL * fr for fr in stable_ref)
+
+
+# The two states the deep fuzz missed (issue 20's rule: never the wrong branch silently).
+# (a) delta_mu 0.09665, 25.845 deg, z_top 0: the trace's step after the fold jumped to a sign-changing
+#     solution at H = 2.65 d and the trace, ending at the fold (H = 1.28 d, far from H_start = 1.84 d),
+#     was taken for one that met rest: the unstable lower state at 0.8 H_start was missing.
+# (b) delta_mu 0.107, 31.79 deg, z_top 0.25, width 2: the lower state at 0.9995 H_start (Fr 5.3e-6)
+#     lies between the trace's last point (0.986 H_start) and rest, and before the onset trace's first
+#     point (0.99 H_start): on neither trace.
+@pytest.mark.parametrize("dm, width, theta, z_top, u", [(0.09665, 1.0, 25.845, 0.0, 0.8),
+                                                        (0.107, 2.0, 31.79, 0.25, 0.9995)])
+def test_lower_states_near_the_fold_and_near_rest_are_found(dm, width, theta, z_top, u) -> None:
+    rh = VelocityWeakeningRheology(G, dm, width)
+    H = u * hy.hstart(rh, theta)[0]
+    ref = _layer(dm, width, theta, z_top).states(H, n=30)  # the same two states as n = 60 to 12 digits
+    assert len(ref) == 2 and sum(ok for _, _, ok in ref) == 1  # a stable upper and an unstable lower state
+    mu = math.tan(math.radians(theta))
+    got = weakening_states(rh, theta, H, z_top=z_top)
+    assert len(got) == 2
+    for _, fr, stable in ref:
+        match = [s for s in got if abs(s.state.froude_number(mu) - fr) <= TOL * fr]
+        assert match and match[0].stable == stable, (fr, [s.state.froude_number(mu) for s in got])
