@@ -10,14 +10,16 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
-from weakening_reference import Law, Layer
+from scipy.optimize import brentq
+from weakening_reference import RTOL, Law, Layer
 
 from ngf_spectral.analysis import hysteresis as hy
 from ngf_spectral.analysis.incline import solve_incline
-from ngf_spectral.analysis.weakening_branch import weakening_states
+from ngf_spectral.analysis.weakening_branch import tall_layer_state, weakening_states
 from ngf_spectral.model.rheology import GLASS_BEADS as G
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
 
@@ -113,20 +115,36 @@ def test_states_match_the_shooting_reference(dm, theta, u, z_top, ell, width) ->
     ref = L.states(H, n=60)
     mu = math.tan(math.radians(theta))
     got = weakening_states(rh, theta, H, z_top=z_top, base=base)
-    for _, fr, stable in ref:
+    stable_fr = [fr for _, fr, ok in ref if ok and fr < 1e-6]  # the stable Fr, trusted (see below)
+    for g0, fr, stable in ref:
         if fr < 1e-6:  # this close to rest (< ~1e-4 H_start away) the reference's g0 grid ends
             continue
-        match = [s for s in got if abs(s.state.froude_number(mu) - fr) <= TOL * fr]
-        assert match, f"reference state Fr = {fr!r} not on the branch ({[s.state.froude_number(mu) for s in got]})"
+        # One shot from the surface amplifies DOP853's local errors into the profile by up to
+        # L.amplification (1.2e12 for the upper state at delta_mu 0.25, width 20, u = 1: its Fr was
+        # 0.2 % off, 33.896 against 33.975 from the package, from solve_bvp with 1.7e5 nodes and from
+        # multiple shooting, to 1e-15).  The root g0 stays good (2e-14 there: depth(g0) is as steep),
+        # so where Fr cannot be trusted to TOL/10 the state is matched by its surface fluidity instead.
+        kappa = L.amplification(g0, H)
+        trusted = kappa * RTOL <= 0.1 * TOL
+        if trusted:
+            value, ref_value = (lambda s: s.state.froude_number(mu)), fr
+        else:
+            value, ref_value = (lambda s: s.state.g_surface), g0
+        match = [s for s in got if abs(value(s) - ref_value) <= TOL * ref_value]
+        assert match, f"reference state Fr = {fr!r}, g0 = {g0!r} not on the branch ({[value(s) for s in got]})"
         assert match[0].stable == stable
         # and its own error estimate owns up to the error: within 10x (Fr is an integral of g, whose
-        # relative error the estimate is), above the reference's own spread (2.2e-11, measured), which
-        # grows near rest like DOP853's rtol 1e-12 over H_start/|H_start - H| (depth(g0) flattens there):
-        # delta_mu 0.0664, 24 deg, u = 0.998, the lower state, 2.8e-10 at rtol 1e-12 but 1.7e-13 at 2.3e-14
-        err = abs(match[0].state.froude_number(mu) / fr - 1.0)
+        # relative error the estimate is; g0's error is taken relative to max g, like the estimate), above the reference's own spread (2.2e-11,
+        # measured), which grows near rest like DOP853's rtol 1e-12 over H_start/|H_start - H|
+        # (depth(g0) flattens there): delta_mu 0.0664, 24 deg, u = 0.998, the lower state, 2.8e-10 at
+        # rtol 1e-12 but 1.7e-13 at 2.3e-14; and with the amplification (5e-11 at width 1)
+        err = abs(value(match[0]) - ref_value) / (ref_value if trusted else match[0].state.max_g)
         spread = max(1e-10, 1e-12 / abs(1.0 - u)) if u != 1.0 else 1e-10
+        spread = max(spread, kappa * RTOL if trusted else 0.0)
         assert err <= 10.0 * match[0].state.error_estimate + spread, (err, match[0].state.error_estimate)
-    stable_ref = sorted(fr for _, fr, ok in ref if ok)
+        if stable:  # where the reference's Fr is not good to TOL, that of the state matched by its g0
+            stable_fr.append(fr if trusted else match[0].state.froude_number(mu))
+    stable_ref = sorted(stable_fr)
     f = solve_incline(rh, theta, H, z_top=z_top, base=base)
     shown = f.Fr if f.flowing else f.coexisting_Fr
     if not stable_ref:
@@ -155,3 +173,32 @@ def test_lower_states_near_the_fold_and_near_rest_are_found(dm, width, theta, z_
     for _, fr, stable in ref:
         match = [s for s in got if abs(s.state.froude_number(mu) - fr) <= TOL * fr]
         assert match and match[0].stable == stable, (fr, [s.state.froude_number(mu) for s in got])
+
+
+# The deep fuzz's two width-20 failures (delta_mu 0.25 and 0.132, 24 deg, z_top 0.5, H = H_start) were
+# the reference's: its one shot from the surface amplifies local errors by 1.2e12 and 2.3e6 (v = dg/dg0
+# grows that much), so its upper-state Fr was 0.2 % and 1.6e-9 off.  A third method settles it: multiple
+# shooting of the package's profile (10 DOP853 shots at rtol 1e-13, each short enough to amplify little)
+# closes to 1e-13 of max g and gives its Fr to 2e-15; scipy's solve_bvp (1.7e5 nodes, tol 1e-11) to 1e-15.
+def test_the_ill_conditioned_upper_state_at_width_20() -> None:
+    """The package's upper state (tall_layer_state: weakening_states' upper state at this H to 4e-16,
+    measured, at ~6 s for the whole branch) against the reference's root g0 and multiple shooting."""
+    dm, theta, z_top = 0.25, 24.0, 0.5
+    rh = VelocityWeakeningRheology(G, dm, 20.0)
+    H = hy.hstart(rh, theta)[0]
+    L = _layer(dm, 20.0, theta, z_top)
+    mu = math.tan(math.radians(theta))
+    g = tall_layer_state(rh, theta, H, z_top=z_top)
+    assert g.converged and g.error_estimate <= 1e-12
+    # the reference's root g0 is good (a relative 2e-14), its Fr is not: it says so itself.  (The
+    # bracket, 1e-8 about the package's g0, only spares the 30-shot grid of L.states, which finds
+    # the same root, 54.2137061079928, the package's 54.2137061079938.)
+    z_max = 1.5 * H + 5.0
+    g0 = brentq(lambda g: min(L.shoot(g, z_max).depth, z_max) - H, g.g_surface * (1 - 1e-8),
+                g.g_surface * (1 + 1e-8), xtol=1e-14 * g.g_surface, rtol=1e-13)
+    assert abs(g.g_surface / g0 - 1.0) <= 1e-12
+    assert L.amplification(g0, H) * RTOL > 1e-3
+    z = np.linspace(0.0, H, 11)
+    defect, moment = L.segment_shots(z, g(z), g.mesh.evaluate(g.w, z))
+    assert defect <= 1e-11
+    assert abs(g.froude_number(mu) / (mu * moment / H**1.5) - 1.0) <= 1e-12

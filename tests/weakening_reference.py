@@ -21,6 +21,12 @@ the deepest, then Brent); H_stop is the minimum of
 ``depth`` (bounded Brent around the grid's minimum).  Stability by Sturm's comparison:
 the state is stable (leading growth rate < 0) iff ``v`` has no zero in ``[0, H)`` and
 ``v + ell v'`` is positive at the base.
+
+Its limit: one shot from the surface amplifies its local errors into the profile by up to
+``max |v| g0/max |g|`` (:attr:`Shot.amplification`), 1.2e12 for the upper state of a wide bump
+(delta_mu 0.25, width 20, 24 deg, z_top 0.5, H = H_start), whose Fr is then 0.2 % off; the root
+g0 stays good to ~rtol.  :meth:`Layer.segment_shots` (multiple shooting of a given profile) checks
+such a state instead.
 """
 
 from __future__ import annotations
@@ -31,6 +37,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, minimize_scalar
+
+#: DOP853's relative tolerance of every shot.
+RTOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -81,6 +90,11 @@ class Shot:
     moment: float
     v_zero_inside: bool
     base_v: float
+    #: ``max |v| g0 / max |g|`` over the shot: how much a relative error (a perturbation of g0, or
+    #: DOP853's local error of relative size rtol) can grow into the profile and its moment.  The
+    #: root g0 stays good to about rtol whatever this is (depth(g0) steepens with it), but Fr is only
+    #: good to about ``amplification * rtol`` (rtol = 1e-12 here).
+    amplification: float = math.nan
 
 
 class Layer:
@@ -130,15 +144,17 @@ class Layer:
         runaway.terminal = True  # type: ignore[attr-defined]
 
         x0, x1 = math.sqrt(zt), math.sqrt(z_max + zt)
-        sol = solve_ivp(rhs, (x0, x1), [g0, 0.0, 0.0, 1.0, 0.0], method="DOP853", rtol=1e-12, atol=1e-14 * g0,
+        sol = solve_ivp(rhs, (x0, x1), [g0, 0.0, 0.0, 1.0, 0.0], method="DOP853", rtol=RTOL, atol=1e-14 * g0,
                         events=(base, runaway), dense_output=True)
         if not sol.t_events[0].size:
             return Shot(math.inf, math.nan, False, math.nan)
         xb = float(sol.t_events[0][0])
         y = sol.y_events[0][0]
         xs = np.linspace(x0, xb, 400)
-        v = sol.sol(xs)[3]
-        return Shot(xb * xb - zt, float(y[2]), bool(np.any(v[:-1] <= 0.0)), float(y[3] + ell * y[4]))
+        g_v = sol.sol(xs)
+        v = g_v[3]
+        amplification = float(np.max(np.abs(v)) * g0 / np.max(np.abs(g_v[0])))
+        return Shot(xb * xb - zt, float(y[2]), bool(np.any(v[:-1] <= 0.0)), float(y[3] + ell * y[4]), amplification)
 
     def g_scale(self) -> float:
         """g of the homogeneous upper state at the base of a unit layer (sets the g0 grid)."""
@@ -165,6 +181,35 @@ class Layer:
                 fr = self.mu * s.moment / H**1.5
                 out.append((g0, fr, (not s.v_zero_inside) and s.base_v > 0))
         return out
+
+    def amplification(self, g0: float, H: float) -> float:
+        """:attr:`Shot.amplification` of the state at ``g0`` of the layer H (``RTOL`` times it bounds
+        the relative error of its Fr)."""
+        return self.shoot(g0, 1.5 * H + 5.0).amplification
+
+    def segment_shots(self, z: np.ndarray, g: np.ndarray, w: np.ndarray) -> tuple[float, float]:
+        """A state given at depths ``z[0] = 0 < ... < z[-1] = H`` (``g``, ``w = dg/dz`` there), checked
+        by multiple shooting: from each ``(g_i, w_i)`` a DOP853 shot (rtol 1e-13) to ``z_{i+1}``.
+        Returns ``(defect, moment)``: the largest mismatch of a shot's ``g`` or ``w`` with the next
+        point's (relative to ``max |g|``, and to ``max |w|``), and ``int_0^H z g dz`` summed over the
+        shots.  Short segments keep each shot's amplification small where one shot from the surface
+        amplifies its local errors by :attr:`Shot.amplification` (1e12 at delta_mu 0.25, width 20).
+        """
+        zt = self.z_top
+
+        def rhs(x: float, y: np.ndarray) -> list[float]:
+            xf, _ = self._xf(y[0], x)
+            return [2 * x * y[1], -2 * xf, 2 * x * (x * x - zt) * y[0]]
+
+        defect, moment = 0.0, 0.0
+        g_scale, w_scale = float(np.max(np.abs(g))), float(np.max(np.abs(w)))
+        for k in range(len(z) - 1):
+            x0, x1 = math.sqrt(z[k] + zt), math.sqrt(z[k + 1] + zt)
+            sol = solve_ivp(rhs, (x0, x1), [g[k], w[k], 0.0], method="DOP853", rtol=1e-13, atol=1e-16 * g_scale)
+            end = sol.y[:, -1]
+            defect = max(defect, abs(end[0] - g[k + 1]) / g_scale, abs(end[1] - w[k + 1]) / w_scale)
+            moment += float(end[2])
+        return defect, moment
 
     def fold_between(self, g_lo: float, g_hi: float, z_max: float) -> float:
         """The minimum of depth(g0) for g0 between two states of one layer (lower and upper branch)."""
