@@ -160,8 +160,13 @@ def test_states_match_the_shooting_reference(dm, theta, u, z_top, ell, width) ->
 # (b) delta_mu 0.107, 31.79 deg, z_top 0.25, width 2: the lower state at 0.9995 H_start (Fr 5.3e-6)
 #     lies between the trace's last point (0.986 H_start) and rest, and before the onset trace's first
 #     point (0.99 H_start): on neither trace.
-@pytest.mark.parametrize("dm, width, theta, z_top, u", [(0.09665, 1.0, 25.845, 0.0, 0.8),
-                                                        (0.107, 2.0, 31.79, 0.25, 0.9995)])
+# (c) delta_mu 0.10792, 25.154 deg, z_top 0, width 20: after a second fold the trace came back down to
+#     rest from above H_start and its steps collapsed 1e-5 H_start from it (not a jump): the branch was
+#     "incomplete" and weakening_states raised.  A width-20 branch costs seconds: deep profile only.
+@pytest.mark.parametrize("dm, width, theta, z_top, u", [
+    (0.09665, 1.0, 25.845, 0.0, 0.8), (0.107, 2.0, 31.79, 0.25, 0.9995),
+    pytest.param(0.10792185726633526, 20.0, 25.1540406668595, 0.0, 0.6942337904626946,
+                 marks=pytest.mark.skipif(not DEEP, reason="a width-20 branch: HYPOTHESIS_PROFILE=deep"))])
 def test_lower_states_near_the_fold_and_near_rest_are_found(dm, width, theta, z_top, u) -> None:
     rh = VelocityWeakeningRheology(G, dm, width)
     H = u * hy.hstart(rh, theta)[0]

@@ -349,7 +349,11 @@ def _branch_cached(rh: VelocityWeakeningRheology, theta: float, z_top: float, su
     returned = tr.stop_reason == "returned above H_top"
     # met rest only where its last points approach it (H <= 1.2 H_start alone let a trace that
     # jumped off at the fold pass: its lower branch was missing)
-    rest = (tr.stop_reason.startswith("left the flowing branch") and len(tr.points) >= 2
+    # A collapsed step counts too where the last points approach rest: there the branch crosses the
+    # rest state (a bifurcation, where continuation's steps shrink); the deep fuzz's delta_mu 0.1079,
+    # 25.154 deg, width 20, z_top 0 came back down to rest from above H_start after a second fold and
+    # stalled 1e-5 H_start from it, max g 2e-5, its last two points in the ratio 0.50 (H) and 0.50 (g).
+    rest = (tr.stop_reason.startswith(("left the flowing branch", "step fell below ds_min")) and len(tr.points) >= 2
             and _approaches_rest(tr.points[-2], tr.points[-1], hs))
     # one fold and an unstable branch after it: every stable state is on the traced part even if
     # the lower branch's far end was lost (below theta_1 it runs back up to thick layers)
