@@ -60,6 +60,11 @@ def test_messages_show_plain_numbers() -> None:
     with pytest.raises(ValueError) as exc:
         fr_onset([np.float64(-1.0)])
     assert "np.float64" not in str(exc.value)
+    for R in ([0.5], [2.0, 0.5], np.array([3.0, 2e5])):  # one R and an array: the same plain message
+        with pytest.raises(ValueError) as exc:
+            froude_curve(R)
+        bad = float(np.asarray(R)[-1])
+        assert str(exc.value) == f"R = {bad!r} is outside the valid range [1, 100000]"
 
 
 def test_asymptotic_helpers_inside_their_range() -> None:

@@ -126,7 +126,7 @@ def froude_curve(
         np.all(np.isfinite(Rv)) and not np.any(Rv < 1.0) and not np.any(Rv > check.R_MAX))
     if not inside:
         bad = Rv[~(np.isfinite(Rv) & (Rv >= 1.0) & (Rv <= check.R_MAX))][0]
-        raise ValueError(f"R = {bad!r} is outside the valid range [1, {check.R_MAX:g}]")
+        raise ValueError(f"R = {check.show(bad)} is outside the valid range [1, {check.R_MAX:g}]")
     Fr = np.zeros_like(Rv)
     gs = np.zeros_like(Rv)
     N = np.zeros(Rv.size, dtype=int)
