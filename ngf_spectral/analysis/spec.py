@@ -41,6 +41,7 @@ is the independent check in the tests.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -149,14 +150,10 @@ class Incline:
                 raise ValueError(f"{extra[0][0]} = {extra[0][1]!r} conflicts with the Incline given (it carries "
                                  f"its own rheology, z_top and BCs): use dataclasses.replace(incline, ...)")
             return material
-        key = _build_key(cls, material, rheology, beta, B, z_top, surface, base)
-        found = _recall(_BUILT, key) if key is not None else None
-        if found is not None:
-            return found
-        built = cls(resolve_rheology(material, rheology, beta=beta, B=B), z_top, parse_bc(surface), parse_bc(base))
-        if key is not None:
-            _keep(_BUILT, key, built, _BUILT_MAX)
-        return built
+        if _keepable(material, rheology, beta, B, z_top, surface, base):
+            sign = math.copysign(1.0, z_top) if type(z_top) is float else None
+            return _built(cls, material, rheology, beta, B, z_top, surface, base, sign)  # type: ignore[arg-type]  # a class is hashable
+        return _build_new(cls, material, rheology, beta, B, z_top, surface, base)
 
     # -- what it is ----------------------------------------------------------------------
     @property
@@ -295,36 +292,34 @@ class Incline:
         return float(spectrum(p, modes=1).leading)
 
 
-#: Inclines built from loose arguments (:meth:`Incline.build`) by those arguments, least recently
-#: used first: an incline is an immutable value, and a single solve spent ~8 us building the same
-#: one again (issue 23).  Only for a plain Material with a built-in law by name (a user's class
-#: named ``module:Class`` is imported and built every time).
-_BUILT: dict[tuple[Any, ...], Incline] = {}
-_BUILT_MAX = 256
+def _build_new(cls: type, material: Any, rheology: Any, beta: Any, B: Any, z_top: Any, surface: Any,
+               base: Any, z_sign: float | None = None) -> Incline:
+    """The incline of :meth:`Incline.build`'s loose arguments, built (``z_sign`` only keys :func:`_built`)."""
+    return cls(resolve_rheology(material, rheology, beta=beta, B=B), z_top, parse_bc(surface), parse_bc(base))
+
+
+#: Inclines built from loose arguments (:meth:`Incline.build`), kept by those arguments: an
+#: incline is an immutable value, and a single solve spent ~8 us building the same one again
+#: (issue 23).  ``typed``: every argument enters with its type (``True == 1 == 1.0`` as plain
+#: keys, but a bool z_top is refused), and z_top with its sign (``-0.0 == 0.0``).
+_built = functools.lru_cache(maxsize=256, typed=True)(_build_new)
 _BUILT_LAWS = (None, "jop", "linear", "consistent")
 
 
-def _build_key(cls: type, material: Any, rheology: Any, beta: Any, B: Any, z_top: Any, surface: Any,
-               base: Any) -> tuple[Any, ...] | None:
-    """The key of :data:`_BUILT` for these arguments, or None when they are not kept.
-
-    Every argument enters with its type, and ``z_top`` with its sign (``True == 1 == 1.0`` and
-    ``-0.0 == 0.0`` as keys, but a bool is refused and the sign is recorded)."""
+def _keepable(material: Any, rheology: Any, beta: Any, B: Any, z_top: Any, surface: Any, base: Any) -> bool:
+    """Whether :func:`_built` may keep these arguments: a plain Material with a built-in law by name
+    (a user's class named ``module:Class`` is imported and built every time), hashable values."""
     if type(material) is not Material or not (rheology is None or type(rheology) is str) \
             or rheology not in _BUILT_LAWS:
-        return None
-    parts: list[Any] = [cls, material, rheology]
-    for value in (beta, B, z_top, surface, base):
-        if value is not None and type(value) not in (float, int, str, RobinBC):
-            return None
-        parts += [type(value), value]
-    if type(z_top) is float:
-        parts.append(math.copysign(1.0, z_top))
+        return False
+    values = (beta, B, z_top, surface, base)
+    if any(v is not None and type(v) not in (float, int, str, RobinBC) for v in values):
+        return False
     try:
-        hash(tuple(parts))
+        hash((material, *values))
     except TypeError:
-        return None
-    return tuple(parts)
+        return False
+    return True
 
 
 #: The built-in rheologies whose steady coefficients :func:`_coefficients` keeps: their
@@ -332,9 +327,6 @@ def _build_key(cls: type, material: Any, rheology: Any, beta: Any, B: Any, z_top
 #: A user's class may read anything else (a global, a class attribute changed later), so
 #: its coefficients are computed on every call.
 _CACHED_LAWS = (JopRheology, LinearRheology, ConsistentRheology)
-#: ``(rheology, theta) -> (a, b, local)``, least recently used first, at most this many.
-_COEFFICIENTS: dict[tuple[Rheology, float], tuple[float, float, LocalTerm | None]] = {}
-_COEFFICIENTS_MAX = 512
 
 
 def _coefficients(rheology: Rheology, theta_deg: float) -> tuple[float, float, LocalTerm | None]:
@@ -344,12 +336,13 @@ def _coefficients(rheology: Rheology, theta_deg: float) -> tuple[float, float, L
 
     NoSteadyStateError at or above theta_2 (never kept).
     """
-    cacheable = type(rheology) in _CACHED_LAWS
-    key = (rheology, theta_deg)
-    found = _recall(_COEFFICIENTS, key) if cacheable else None
-    if found is not None:
-        return found
-    rh = rheology
+    if type(rheology) in _CACHED_LAWS:
+        return _kept_coefficients(rheology, theta_deg)
+    return _coefficients_of(rheology, theta_deg)
+
+
+def _coefficients_of(rh: Rheology, theta_deg: float) -> tuple[float, float, LocalTerm | None]:
+    """:func:`_coefficients`, computed."""
     mu = math.tan(math.radians(theta_deg))
     static, runaway = (bool(x) for x in rh.flow_masks(mu))
     if runaway:
@@ -364,29 +357,11 @@ def _coefficients(rheology: Rheology, theta_deg: float) -> tuple[float, float, L
         a, b = min(float(rh.source(mu)) / rh.material.A ** 2, 0.0), 0.0
     else:
         a, b = rh.steady_coefficients(theta_deg)
-    out = (a, b, rh.local_term(theta_deg))
-    if cacheable:
-        _keep(_COEFFICIENTS, key, out, _COEFFICIENTS_MAX)
-    return out
+    return a, b, rh.local_term(theta_deg)
 
 
-def _recall(cache: dict[Any, Any], key: Any) -> Any:
-    """``cache[key]`` (None if absent), moved to the end: the dict's order is least recently used first."""
-    found = cache.pop(key, None)
-    if found is not None:
-        cache[key] = found
-    return found
-
-
-def _keep(cache: dict[Any, Any], key: Any, value: Any, most: int) -> None:
-    """``cache[key] = value``, the least recently used entries dropped beyond ``most`` (tolerant of
-    another thread evicting at the same time)."""
-    cache[key] = value
-    while len(cache) > most:
-        try:
-            del cache[next(iter(cache))]
-        except (KeyError, RuntimeError, StopIteration):
-            break
+#: ``(rheology, theta) -> (a, b, local)`` of the built-in laws, at most 512 (an exception is not kept).
+_kept_coefficients = functools.lru_cache(maxsize=512)(_coefficients_of)
 
 
 def _input_rounding(mu: float, rheology: Rheology) -> float:
