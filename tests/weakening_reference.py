@@ -33,10 +33,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
+from typing import TypeVar
 
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, minimize_scalar
+
+#: a float or an array of them: the law's formulas are plain arithmetic and take either
+FloatOrArray = TypeVar("FloatOrArray", float, np.ndarray)
 
 #: DOP853's relative tolerance of every shot.
 RTOL = 1e-12
@@ -52,19 +57,22 @@ class Law:
     delta_mu: float
     width: float
 
-    @property
+    # cached: read at every step of every shot (a frozen dataclass still takes cached_property)
+    @cached_property
     def I0(self) -> float:
         return (self.mu2 - self.mu_s) / self.b
 
-    @property
+    @cached_property
     def Iw(self) -> float:
         return self.width * self.delta_mu / self.b
 
-    def mu_loc(self, I: np.ndarray, alpha: float) -> np.ndarray:
+    # Plain arithmetic: a float gives a float (a shot's right-hand side: faster than through 0-d
+    # arrays), an array gives an array (bump's grid).
+    def mu_loc(self, I: FloatOrArray, alpha: float) -> FloatOrArray:
         x = I / self.Iw
         return self.mu_s + (self.mu2 - self.mu_s) * I / (self.I0 + I) - alpha * x / (1.0 + x) ** 2
 
-    def dmu_loc(self, I: np.ndarray, alpha: float) -> np.ndarray:
+    def dmu_loc(self, I: FloatOrArray, alpha: float) -> FloatOrArray:
         x = I / self.Iw
         return (self.mu2 - self.mu_s) * self.I0 / (self.I0 + I) ** 2 - alpha * (1.0 - x) / (1.0 + x) ** 3 / self.Iw
 
@@ -120,8 +128,8 @@ class Layer:
             xf = self.K * g * self.c * gp * h_over_I
             xfg = self.K * 2.0 * self.c * gp * h_over_I
             return xf, xfg
-        m = float(law.mu_loc(np.array(I), a))
-        dm = float(law.dmu_loc(np.array(I), a))
+        m = law.mu_loc(I, a)
+        dm = law.dmu_loc(I, a)
         h = (law.I0 + I) * (self.mu - m)
         dh = (self.mu - m) - (law.I0 + I) * dm
         return self.K * g * h * x, self.K * (h + I * dh) * x
