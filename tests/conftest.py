@@ -17,6 +17,7 @@ they tried; the count is printed in the terminal summary.
 
 from __future__ import annotations
 
+import gc
 import os
 
 # The toolkit's linear algebra is many small dense solves; with OpenBLAS's
@@ -25,7 +26,17 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from hypothesis import HealthCheck, Phase, settings
+# The cyclic garbage collector, tuned for a test process (issue 23): with numpy, scipy, sympy,
+# matplotlib and the package loaded, a process holds ~210 000 long-lived objects the collector tracks, and
+# CPython 3.11's default thresholds (700, 10, 10) traverse them again and again while the
+# tests (SymPy above all) allocate: measured on the notebook and symbolic tests, 10 % of their
+# CPU, and 1.9 of the 8 s a process spends collecting the suite.  A larger first threshold
+# collects young cycles less often (collection is the same, later); what exists once the tests
+# are collected (modules, fixtures' code, the items) is frozen out of every later pass
+# (pytest_collection_finish).  Subprocesses the tests start keep the defaults.
+gc.set_threshold(100_000, 50, 100)
+
+from hypothesis import HealthCheck, Phase, settings  # noqa: E402  (imported under the threshold above)
 
 settings.register_profile(
     "ci",
@@ -68,6 +79,12 @@ def pytest_collection_modifyitems(session, config, items) -> None:  # noqa: ARG0
     stay together and in order, so module-scoped fixtures are still built once)."""
     rank = {name: i for i, name in enumerate(FRONT)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
+
+def pytest_collection_finish(session) -> None:  # noqa: ARG001
+    """Everything alive after collection moved to the collector's permanent generation."""
+    gc.collect()
+    gc.freeze()
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:  # noqa: ARG001
