@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -134,7 +134,10 @@ class Layer:
         dh = (self.mu - m) - (law.I0 + I) * dm
         return self.K * g * h * x, self.K * (h + I * dh) * x
 
-    def shoot(self, g0: float, z_max: float) -> Shot:
+    def _integrate(self, g0: float, z_max: float, dense: bool) -> Any:  # scipy's OdeResult
+        """The DOP853 shot from the surface with ``g(0) = g0`` (scipy's result, stopped at the base
+        or at a runaway); ``dense``: with its interpolant (only :meth:`shoot` samples the profile:
+        the steps, and so the depth and moment, are the same either way)."""
         zt, ell = self.z_top, self.ell
 
         def rhs(x: float, y: np.ndarray) -> list[float]:
@@ -152,13 +155,25 @@ class Layer:
         runaway.terminal = True  # type: ignore[attr-defined]
 
         x0, x1 = math.sqrt(zt), math.sqrt(z_max + zt)
-        sol = solve_ivp(rhs, (x0, x1), [g0, 0.0, 0.0, 1.0, 0.0], method="DOP853", rtol=RTOL, atol=1e-14 * g0,
-                        events=(base, runaway), dense_output=True)
+        return solve_ivp(rhs, (x0, x1), [g0, 0.0, 0.0, 1.0, 0.0], method="DOP853", rtol=RTOL, atol=1e-14 * g0,
+                         events=(base, runaway), dense_output=dense)
+
+    def depth(self, g0: float, z_max: float) -> float:
+        """:attr:`Shot.depth` of :meth:`shoot` alone (what the root and fold searches need)."""
+        sol = self._integrate(g0, z_max, dense=False)
+        if not sol.t_events[0].size:
+            return math.inf
+        xb = float(sol.t_events[0][0])
+        return xb * xb - self.z_top
+
+    def shoot(self, g0: float, z_max: float) -> Shot:
+        zt, ell = self.z_top, self.ell
+        sol = self._integrate(g0, z_max, dense=True)
         if not sol.t_events[0].size:
             return Shot(math.inf, math.nan, False, math.nan)
         xb = float(sol.t_events[0][0])
         y = sol.y_events[0][0]
-        xs = np.linspace(x0, xb, 400)
+        xs = np.linspace(math.sqrt(zt), xb, 400)
         g_v = sol.sol(xs)
         v = g_v[3]
         amplification = float(np.max(np.abs(v)) * g0 / np.max(np.abs(g_v[0])))
@@ -177,7 +192,7 @@ class Layer:
         z_max = 1.5 * H + 5.0
 
         def excess(g: float) -> float:  # depth - H, capped: a shot that never meets the base counts as z_max
-            return min(self.shoot(g, z_max).depth, z_max) - H
+            return min(self.depth(g, z_max), z_max) - H
 
         d = np.array([excess(float(g)) for g in g0s])
         out = []
@@ -221,7 +236,7 @@ class Layer:
 
     def fold_between(self, g_lo: float, g_hi: float, z_max: float) -> float:
         """The minimum of depth(g0) for g0 between two states of one layer (lower and upper branch)."""
-        r = minimize_scalar(lambda lg: self.shoot(math.exp(lg), z_max).depth, bounds=(math.log(g_lo), math.log(g_hi)),
+        r = minimize_scalar(lambda lg: self.depth(math.exp(lg), z_max), bounds=(math.log(g_lo), math.log(g_hi)),
                             method="bounded", options={"xatol": 1e-11})
         return float(r.fun)
 
@@ -229,9 +244,9 @@ class Layer:
         """The minimum of depth(g0) (the fold), from a grid around the branch of a layer ~H_guess."""
         gs = self.g_scale() * math.sqrt(H_guess + self.z_top)
         g0s = gs * np.logspace(-6, 1.5, 200)
-        d = np.array([self.shoot(float(g), 50.0 * H_guess + 50.0).depth for g in g0s])
+        d = np.array([self.depth(float(g), 50.0 * H_guess + 50.0) for g in g0s])
         k = int(np.argmin(d))
         lo, hi = math.log(g0s[max(k - 1, 0)]), math.log(g0s[min(k + 1, g0s.size - 1)])
-        r = minimize_scalar(lambda lg: self.shoot(math.exp(lg), 50.0 * H_guess + 50.0).depth, bounds=(lo, hi),
+        r = minimize_scalar(lambda lg: self.depth(math.exp(lg), 50.0 * H_guess + 50.0), bounds=(lo, hi),
                             method="bounded", options={"xatol": 1e-10})
         return float(r.fun)
