@@ -218,6 +218,27 @@ class CollocatedEquation:
         F[R : 2 * R] += self.term.weighted_value(gt, self.points, self.flux_scale)
         return F
 
+    def residual_change(self, other: CollocatedEquation, u: np.ndarray) -> np.ndarray:
+        """``residual(u) - other.residual(u)``, for ``other`` on the same pieces (another H or
+        other coefficients: a parameter derivative's difference), without either template.
+
+        The rows that do not depend on the map or the coefficients (``g_y``, ``w_y``) cancel
+        exactly and are not formed; what remains is the metric term of the first rows, the
+        local term and the constraints.  A continuation step in H built two templates per
+        Newton iteration for this difference alone (issue 23).
+        """
+        if other.grid.basis is not self.grid.basis:
+            return self.residual(u) - other.residual(u)
+        S = self.S
+        gt = self.P @ u[:S]
+        R = gt.size
+        change = np.empty(self.size)
+        change[:R] = (other.zy_t / other.flux_scale - self.zy_t / self.flux_scale) * (self.P @ u[S:])
+        change[R : 2 * R] = (self.term.weighted_value(gt, self.points, self.flux_scale)
+                             - other.term.weighted_value(gt, other.points, other.flux_scale))
+        change[2 * R :] = (self.constraint_rows - other.constraint_rows) @ u
+        return change
+
     def jacobian(self, u: np.ndarray) -> np.ndarray:
         """Fréchet derivative of :meth:`residual` at ``u`` (exact, not differenced)."""
         gt = self.P @ u[: self.S]

@@ -68,6 +68,7 @@ from ngf_spectral.solvers.bvp import (
     resolution,
     solve_from,
 )
+from ngf_spectral.solvers.collocated import collocated
 from ngf_spectral.solvers.eigen import (
     growth_rate,
     leading_eigenvalue,
@@ -494,7 +495,7 @@ def parameter_derivative(family: Family, parameter_map: ParameterMap, mesh: Mesh
     h = parameter_map.difference_step(lam)
     plus = mesh.with_problem(family(parameter_map.parameter(lam + h)))
     minus = mesh.with_problem(family(parameter_map.parameter(lam - h)))
-    return (residual(plus, u) - residual(minus, u)) / (2 * h)
+    return collocated(plus).residual_change(collocated(minus), u) / (2 * h)
 
 
 @dataclass(frozen=True, eq=False)
