@@ -207,3 +207,40 @@ def test_the_ill_conditioned_upper_state_at_width_20() -> None:
     defect, moment = L.segment_shots(z, g(z), g.mesh.evaluate(g.w, z))
     assert defect <= 1e-11
     assert abs(g.froude_number(mu) / (mu * moment / H**1.5) - 1.0) <= 1e-12
+
+
+def test_a_branch_that_meets_rest_is_the_onset_branch() -> None:
+    """Where the tall layer's trace meets rest, the branch from onset is not traced again (issue 23:
+    it was the same curve backwards, the larger half of a branch's cost): the onset state lies on
+    the trace.  Checked against the onset branch traced in full as before (white-box: the module's
+    own onset start and trace): at every 6th of its points below the trace's top, its state is one
+    of weakening_states' there (Fr to 1e-9; both solved to 1e-10 or better)."""
+    import dataclasses
+
+    from ngf_spectral.analysis import weakening_branch as wb
+    from ngf_spectral.model.problem import parse_bc
+    from ngf_spectral.solvers.bvp import solve_from
+
+    dm, theta = 0.02, 24.0
+    rh = VelocityWeakeningRheology(G, dm)  # glass beads' b and phi: the scaled units are the user's
+    br = wb.weakening_branch(rh, theta)
+    assert br.converged and br.reaches_rest and br.onset_trace is None and "is this one" in br.message
+    hs = br.hstart_over_d
+    first, direction = wb._onset_start(rh, theta, hs, 0.5, parse_bc("neumann"), parse_bc("dirichlet"))
+    full = wb._onset_trace(first, direction, hs, br.H_top, 0.04, float(np.max(br.trace.points[0].g)))
+    assert full.converged and full.turning_points  # through the fold, up to the tall layer
+    mu = math.tan(math.radians(theta))
+    checked = 0
+    for p in full.points[::6]:
+        if p.H >= br.H_top:
+            continue
+        fr = solve_from(p.mesh, p.u, tol=1e-11, max_n=384).froude_number(mu)
+        got = [s.state.froude_number(mu) for s in weakening_states(rh, theta, p.H)]
+        assert any(abs(f - fr) <= 1e-9 * fr for f in got), (p.H, fr, got)
+        checked += 1
+    assert checked >= 8
+    # the comparison of the onset state with the trace tells another state from it
+    pts = [*br.trace.points, wb._rest_point(br.trace.points[-1], hs)]
+    family = br.trace.points[0].mesh.problem.with_H
+    assert wb._carries(pts, family, first) is not None
+    assert wb._carries(pts, family, dataclasses.replace(first, u=1.001 * first.u)) is None

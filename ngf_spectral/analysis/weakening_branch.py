@@ -370,9 +370,20 @@ def _branch_cached(rh: VelocityWeakeningRheology, theta: float, z_top: float, su
         # delta_mu 0.19, 24 deg had a flow at H_start on it).  Needed only where the tall layer's
         # branch missed rest; elsewhere a failure to start it is noted, not fatal.
         try:
-            onset = _onset_trace(rh, theta, hs, H0, z_top, surface, base, ds_max, float(np.max(start.g)))
-            why += f"; the branch from onset at H_start = {hs:.6g} d: {onset.message}"
-            ok = onset.converged or rest
+            first, direction = _onset_start(rh, theta, hs, z_top, surface, base)
+            # (the trace's end lies a step short of rest: between it and rest the state is read
+            # off the approach to rest, as weakening_states reads it)
+            joined = _carries([*tr.points, _rest_point(tr.points[-1], hs)], family, first) if rest else None
+            if joined is not None:
+                # the onset branch passes through a state of the tall layer's: it is that branch
+                # (one solution curve through a regular point), traced again backwards it added
+                # no state and cost more than the tall layer's trace itself (issue 23)
+                why += (f"; the branch from onset at H_start = {hs:.6g} d is this one (its state at "
+                        f"H = {first.problem.H:.6g} d lies on it to {joined:.1g})")
+            else:
+                onset = _onset_trace(first, direction, hs, H0, ds_max, float(np.max(start.g)))
+                why += f"; the branch from onset at H_start = {hs:.6g} d: {onset.message}"
+                ok = onset.converged or rest
         except ConvergenceError as e:
             ok = rest
             why = f"{why}; the branch from onset at H_start could not be started: {e}"
@@ -403,9 +414,10 @@ def _approaches_rest(prev: TracePoint, last: TracePoint, hs: float) -> bool:
     return 0.0 < r_H < 1.0 and abs(r_g / r_H - 1.0) <= _REST_LINEAR_TOL and abs(hs - last.H) <= _REST_H_TOL * hs
 
 
-def _onset_trace(rh: VelocityWeakeningRheology, theta: float, hs: float, H_top: float, z_top: float,
-                 surface: RobinBC, base: RobinBC, ds_max: float, g_scale: float) -> BranchTrace:
-    """The branch that leaves rest at H_start, from the weakly nonlinear state ``c phi``.
+def _onset_start(rh: VelocityWeakeningRheology, theta: float, hs: float, z_top: float, surface: RobinBC,
+                 base: RobinBC) -> tuple[SteadyState, float]:
+    """The state on the branch that leaves rest at H_start, 1% from it, from the weakly nonlinear
+    state ``c phi``, and the direction of H in which the branch leaves rest there.
 
     ``phi`` is the critical mode (max 1) and ``c = -lambda_1 int phi^2 / int f2 phi^3`` the
     steady equation projected on it, with ``f2 = (1/2) f_gg(0, s) = K c_I h'(0)/s`` of this law
@@ -428,14 +440,46 @@ def _onset_trace(rh: VelocityWeakeningRheology, theta: float, hs: float, H_top: 
     if not amp > 0:
         raise ConvergenceError(f"the weakly nonlinear amplitude at H = {H:.6g} d is {amp:.3g}, not > 0")
     u = initial_state(mesh, lambda z: amp * mesh.evaluate(phi, z))
-    start = solve_from(mesh, u, tol=1e-11, max_n=384)
+    return solve_from(mesh, u, tol=1e-11, max_n=384), 1.0 if f2 < 0 else -1.0
+
+
+#: How close (in max |g|, relative) the onset state and a state of the tall layer's trace at the
+#: same H must be to be one state.  Both are solved to 1e-11 (on their own meshes); measured: they
+#: agree to <= 2e-12 where the traces coincide, and a different state at the same H differs in
+#: max g by O(1) relative (the onset state is 1% from rest, g ~ 1e-2 of the tall layer's).
+_SAME_STATE = 1e-8
+
+
+def _carries(pts: list[TracePoint], family: Family, state: SteadyState) -> float | None:
+    """The relative distance (max |g|) of ``state`` to the traced state at the same H, refined by
+    Newton between the two points around it (the crossings nearest the trace's end first), where
+    it is within :data:`_SAME_STATE`; None if no crossing of the points is that state."""
+    H = state.problem.H
+    g = state.g
+    scale = float(np.max(np.abs(g)))
+    for a, b in reversed(list(zip(pts[:-1], pts[1:], strict=True))):
+        if not (a.H - H) * (b.H - H) <= 0.0 or a.H == b.H:
+            continue
+        found = _refined_at(family, a, b, H, 1e-11)
+        if found is None:
+            continue
+        # (at the state's depths: the two meshes may map y to z differently)
+        distance = float(np.max(np.abs(found.mesh.evaluate(found.g, state.mesh.z) - g))) / scale
+        if distance <= _SAME_STATE:
+            return distance
+    return None
+
+
+def _onset_trace(start: SteadyState, direction: float, hs: float, H_top: float, ds_max: float,
+                 g_scale: float) -> BranchTrace:
+    """The branch that leaves rest at H_start, traced from :func:`_onset_start`'s state."""
     top = max(H_top, 2.0 * hs)
 
     def stop(h: float, g: np.ndarray) -> str | None:
         return "reached H_top" if h > top else None
 
     # steps measured against the flowing states' scale (the tall layer's), not the tiny onset amplitude
-    tr = _remeshed_trace(start.problem.with_H, start, H, 1.0 if f2 < 0 else -1.0, stop, ds_max=ds_max,
+    tr = _remeshed_trace(start.problem.with_H, start, start.problem.H, direction, stop, ds_max=ds_max,
                          g_scale=g_scale)
     done = tr.stop_reason == "reached H_top" or (bool(tr.turning_points) and tr.points[-1].sigma > 0.0)
     return dataclasses.replace(tr, converged=done,
@@ -569,6 +613,13 @@ def _retraced_at(family: Family, a: TracePoint, b: TracePoint, H: float, tol: fl
     return _refined_at(family, tr.points[-2], tr.points[-1], H, tol)
 
 
+def _rest_point(near: TracePoint, hs: float) -> TracePoint:
+    """The rest state ``g = 0`` at H_start as a point on ``near``'s mesh (where a trace meets rest)."""
+    mesh = near.mesh.with_problem(near.mesh.problem.with_H(hs))
+    zero = np.zeros_like(near.u)
+    return TracePoint(hs, zero, mesh, LeadingGrowthRate(mesh, zero), 0)
+
+
 def _closed_at_rest(br: WeakeningBranch, k: int) -> tuple[list[TracePoint], list[int]]:
     """The points of ``br.traces[k]`` (and its turning points) with the bifurcation from rest at
     H_start, ``g = 0``, added where the trace meets it: after the tall layer's last point when it
@@ -583,10 +634,7 @@ def _closed_at_rest(br: WeakeningBranch, k: int) -> tuple[list[TracePoint], list
     pts, turning = list(tr.points), list(tr.turning_points)
     if k == 0 and not br.reaches_rest:
         return pts, turning
-    near = pts[-1] if k == 0 else pts[0]
-    mesh = near.mesh.with_problem(near.mesh.problem.with_H(br.hstart_over_d))
-    zero = np.zeros_like(near.u)
-    rest = TracePoint(br.hstart_over_d, zero, mesh, LeadingGrowthRate(mesh, zero), 0)
+    rest = _rest_point(pts[-1] if k == 0 else pts[0], br.hstart_over_d)
     if k == 0:
         return pts + [rest], turning
     return [rest] + pts, [i + 1 for i in turning]
