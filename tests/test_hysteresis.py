@@ -288,3 +288,16 @@ def test_solve_incline_above_hstart_finds_the_stable_upper_branch() -> None:
     assert sigma == pytest.approx(top.sigma, rel=1e-9)
     g_trace = top.mesh.evaluate(top.g, f.z)
     assert np.max(np.abs(g_trace - f.g)) <= 1e-8 * np.max(np.abs(f.g))
+
+
+def test_maxwell_angle_is_kept_per_law() -> None:
+    """maxwell_angle is kept per law (issue 23: every hstop_fold asked for it again): the kept value
+    is the computed one, for a law with other b and phi too (theta_M does not depend on them), and
+    laws that differ in delta_mu or width alone are told apart."""
+    from ngf_spectral.analysis.hysteresis import _maxwell_angle_of
+
+    other = VelocityWeakeningRheology(GLASS_BEADS.replace(b=0.5, phi=0.4), 0.02)
+    assert hy.maxwell_angle(other) == hy.maxwell_angle(RH) == _maxwell_angle_of.__wrapped__(GLASS_BEADS, 0.02, 1.0)
+    wide = hy.maxwell_angle(VelocityWeakeningRheology(GLASS_BEADS, 0.02, 2.0))
+    deeper = hy.maxwell_angle(VelocityWeakeningRheology(GLASS_BEADS, 0.03))
+    assert len({hy.maxwell_angle(RH)[0], wide[0], deeper[0]}) == 3

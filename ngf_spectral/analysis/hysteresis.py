@@ -43,6 +43,7 @@ an energy balance across the base front; notebook derivations/05_hysteresis.py).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import warnings
 from collections.abc import Callable
@@ -63,7 +64,7 @@ from ngf_spectral.analysis.weakening_branch import (
 )
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
-from ngf_spectral.model.rheology import GLASS_BEADS
+from ngf_spectral.model.rheology import GLASS_BEADS, Material
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
 from ngf_spectral.results import Result, relative_error
 from ngf_spectral.solvers.bvp import froude_number
@@ -486,10 +487,19 @@ def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[
     spread of the roots at two quadrature tolerances (three, and ten times it, when quad reports
     round-off, as it does for small ``delta_mu``).
     """
+    rh = canonical_scale(_check_rheology(rheology))[0]  # theta_M is independent of b and phi
+    return _maxwell_angle_of(rh.material, rh.delta_mu, rh.width)
+
+
+@functools.lru_cache(maxsize=64)
+def _maxwell_angle_of(material: Material, delta_mu: float, width: float) -> tuple[float, float]:
+    """:func:`maxwell_angle` of the law with these parameters, kept per law: every
+    :func:`hstop_fold` asks for it (three Brent roots of adaptive quadratures, ~0.1 s), and the
+    angles of one curve share one law (issue 23)."""
     from scipy.integrate import quad
     from scipy.optimize import brentq
 
-    rh = canonical_scale(_check_rheology(rheology))[0]  # theta_M is independent of b and phi
+    rh = VelocityWeakeningRheology(material, delta_mu, width)
     if rh.delta_mu == 0:
         return rh.theta_range_deg[0], 0.0
     m = rh.material
