@@ -556,19 +556,30 @@ class BranchSystem:
         arclength, pmap = self.arclength, self.parameter_map
         row_u, row_l = arclength.row(mesh, t)
         lam_scale = options.parameter_tol / options.tol_u
+        # the meshes of the last few lambdas: Newton factors at the point whose residual the
+        # damping test evaluated, at the same lambda (one mesh, grid and equation, not two)
+        meshes: dict[float, Mesh] = {}
+
+        def on(lam: float) -> Mesh:
+            m = meshes.get(lam)
+            if m is None:
+                if len(meshes) >= 4:
+                    meshes.clear()
+                m = meshes[lam] = self.on(mesh, lam)
+            return m
 
         def bordered_residual(x: np.ndarray) -> np.ndarray:
             u, lam = x[:n], float(x[n])
             if not pmap.valid(lam):  # outside the family: the damping backs off
                 return np.full(n + 1, math.nan)
             arc = arclength.condition(mesh, t, u - u_pred, lam - lam_pred)
-            return np.concatenate([residual(self.on(mesh, lam), u), [arc]])
+            return np.concatenate([residual(on(lam), u), [arc]])
 
         def bordered_jacobian(x: np.ndarray) -> np.ndarray:
             u, lam = x[:n], float(x[n])
             if not pmap.valid(lam):
                 return np.full((n + 1, n + 1), math.nan)
-            m = self.on(mesh, lam)
+            m = on(lam)
             # filled in place: np.block's concatenations were a quarter of this function's time
             bordered = np.empty((n + 1, n + 1))
             bordered[:n, :n] = jacobian(m, u)
