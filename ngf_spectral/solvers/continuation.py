@@ -498,6 +498,21 @@ def parameter_derivative(family: Family, parameter_map: ParameterMap, mesh: Mesh
     return collocated(plus).residual_change(collocated(minus), u) / (2 * h)
 
 
+#: The corrector's Newton goes on with chord steps (its last factors) once a full step is below
+#: this: one chord step then usually meets the corrector's tolerance as the next Newton step
+#: would, at one dense factorisation fewer.  Issue 23, counted on the width-20 hysteresis case
+#: (delta_mu 0.2, 24 deg) and nine more weakening branches with their hstop_fold (delta_mu
+#: 0.01-0.25, widths 0.5-20, z_top 0-0.5): factorisations -18 to -24 % (1802 -> 1364 on the
+#: width-20 branch, 463 unknowns); H_stop the same to 2e-15 and its bound to 0.5 %; the same
+#: steps and points (to <= 1e-13) but on one branch (delta_mu 0.09665, 25.845 deg, z_top 0:
+#: Newton counts 316 -> 319 shifted its steps, same 60 points, H by <= 1.2e-5 relative; the
+#: states read off it are refined by Newton at fixed H, the same).  1e-8 saved less (-16 % at
+#: width 20) and moved the width-20 branch's steps instead; 1e-4 added points (272 for 270).
+_CORRECTOR_CHORD_SWITCH = 1e-6
+#: A chord step more than this times the one before refactors (as the steady solver's).
+_CORRECTOR_CHORD_CONTRACTION = 0.2
+
+
 @dataclass(frozen=True, eq=False)
 class BranchSystem:
     """``F(u; p(lambda)) = 0`` for a family of problems, as the engine sees it (after pacopy's
@@ -593,7 +608,8 @@ class BranchSystem:
 
         x, report = damped_newton(bordered_residual, dense_lu(bordered_jacobian), np.concatenate([u_pred, [lam_pred]]),
                                   tol=options.tol_u, max_iter=options.corrector_iterations, scale=scale,
-                                  give_up_above=10.0)
+                                  give_up_above=10.0, chord_switch=_CORRECTOR_CHORD_SWITCH,
+                                  chord_contraction=_CORRECTOR_CHORD_CONTRACTION)
         if not report.converged:
             return None
         return x[:n], float(x[n]), report.iterations

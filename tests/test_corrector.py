@@ -1,10 +1,13 @@
-"""The continuation's parameter derivative ``dF/dlambda`` without templates (issue 23).
+"""The continuation corrector's costs (issue 23): the parameter derivative without templates, and
+chord steps once Newton's steps are small.
 
 :func:`ngf_spectral.solvers.continuation.parameter_derivative` differences the collocated
 residual at ``lambda +- h`` through :meth:`CollocatedEquation.residual_change`, which forms
 only the rows that depend on the map or the coefficients.  Checked against the residuals
 themselves (each with its full system template, as before), and the derivative against an
-independent Richardson-extrapolated central difference at steps 1e3 times larger.
+independent Richardson-extrapolated central difference at steps 1e3 times larger.  The chord
+steps must leave a trace through a fold as it was (the same steps, points to the corrector's
+tolerance) with fewer factorisations.
 """
 
 from __future__ import annotations
@@ -82,3 +85,41 @@ def test_parameter_derivative_against_richardson(family, pmap, lam, bp, n) -> No
     got = parameter_derivative(family, pmap, mesh, u, lam)
     # the package's step 1e-6: truncation ~1e-12, round-off ~eps/1e-6 ~ 1e-10 of the residual's terms
     assert np.max(np.abs(got - reference)) <= 1e-8 * np.max(np.abs(reference))
+
+
+def test_chord_steps_keep_the_trace_with_fewer_factorisations(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A velocity-weakening branch (delta_mu 0.02, 24 deg) from the tall layer down through its fold:
+    the same points (H and g to 1e-11 of the pure-Newton trace's) at fewer dense factorisations."""
+    from ngf_spectral.analysis.weakening_branch import tall_layer_state
+    from ngf_spectral.solvers import continuation, newton
+    from ngf_spectral.solvers.continuation import trace_branch
+
+    rh = VelocityWeakeningRheology(GLASS_BEADS, 0.02)
+    H0 = 7.8
+    start = tall_layer_state(rh, 24.0, H0)
+    family = start.problem.with_H
+    count = {"lu": 0}
+    lu_factor = newton.lu_factor
+
+    def counted(J: np.ndarray):  # type: ignore[no-untyped-def]
+        count["lu"] += 1
+        return lu_factor(J)
+
+    monkeypatch.setattr(newton, "lu_factor", counted)
+
+    def trace():  # type: ignore[no-untyped-def]
+        count["lu"] = 0
+        tr = trace_branch(family, start.mesh, start.u, H0, -1.0, stop=lambda H, g: None, ds_max=0.04,
+                          max_steps=40)
+        return tr, count["lu"]
+
+    chord, n_chord = trace()
+    monkeypatch.setattr(continuation, "_CORRECTOR_CHORD_SWITCH", 0.0)
+    plain, n_plain = trace()
+    assert chord.turning_points and chord.turning_points == plain.turning_points  # through the fold
+    assert len(chord.points) == len(plain.points)
+    assert np.max(np.abs(chord.H - plain.H) / plain.H) <= 1e-11
+    g_scale = float(np.max(start.g))
+    assert max(float(np.max(np.abs(a.g - b.g))) for a, b in zip(chord.points, plain.points, strict=True)) <= 1e-11 * g_scale
+    assert [p.newton_iterations for p in chord.points] == [p.newton_iterations for p in plain.points]
+    assert n_chord < 0.9 * n_plain, (n_chord, n_plain)
