@@ -435,3 +435,22 @@ def test_long_wave_is_converged_only_when_its_two_grids_agree_to_the_tolerance()
     assert lw.converged and lw.error_estimate <= aw.WAVE_TOL
     worse = dataclasses.replace(lw, error_estimate=2 * aw.WAVE_TOL)  # the report is derived again
     assert not worse.converged and "not converged" in worse.message
+
+
+def test_threshold_evaluates_each_thickness_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    """wave_threshold's c2(H) -- a steady solve and three pencil assemblies each -- is evaluated once
+    per thickness and grid (issue 23: brentq re-evaluated its bracket's ends, and H_c's base state was
+    solved again), and the threshold is that of the evaluations themselves (scan, then roots)."""
+    calls: list[tuple[float, bool]] = []
+    c2_at = aw._c2_at
+
+    def counted(incline, theta, H, local, t0, fine):  # type: ignore[no-untyped-def]
+        calls.append((H, fine))
+        return c2_at(incline, theta, H, local, t0, fine)
+
+    monkeypatch.setattr(aw, "_c2_at", counted)
+    thr = aw.wave_threshold(GLASS_BEADS, 26.0, H_max=40.0, scan_points=6)
+    assert len(calls) == len(set(calls)) and len(calls) > 6
+    assert math.isfinite(thr.H_c_over_d[0])
+    # the neutral thickness is a root of the fine grid's c2, evaluated there
+    assert (float(thr.H_c_over_d[0]), True) in calls

@@ -632,8 +632,20 @@ def wave_threshold(
         if local:
             Hs = np.concatenate([[lo_H], Hs])
 
-        def c2(H: float, fine: bool = True, th: float = th) -> float:
-            return _c2_at(incline, th, H, local, T0, fine)[0]
+        # each value is a steady solve and three pencil assemblies: kept per (H, grid), since
+        # brentq evaluates its bracket's ends again (the scan's points, the narrow bracket's ends)
+        # and H_c's base state is that of the fine root's last evaluation (issue 23)
+        seen: dict[tuple[float, bool], tuple[float, WaveBase]] = {}
+
+        def c2_at(H: float, fine: bool, th: float = th,
+                  seen: dict[tuple[float, bool], tuple[float, WaveBase]] = seen) -> tuple[float, WaveBase]:
+            found = seen.get((H, fine))
+            if found is None:
+                found = seen[(H, fine)] = _c2_at(incline, th, H, local, T0, fine)
+            return found
+
+        def c2(H: float, fine: bool = True) -> float:
+            return c2_at(H, fine)[0]
 
         vals = np.array([c2(float(H), False) for H in Hs])
         roots, errs = [], []
@@ -658,7 +670,7 @@ def wave_threshold(
         if vals[-1] > 0:
             H_c = roots[-1] if roots else float(Hs[0])
             e = errs[-1] if roots else 0.0
-            _, wb = _c2_at(incline, th, H_c, local, T0, True) if H_c > lo_H else (0.0, None)
+            _, wb = c2_at(H_c, True) if H_c > lo_H else (0.0, None)
             ub = wb.mean_velocity() if wb is not None else 0.0
             N = max(N, int(wb.grid.N) if wb is not None else 0)
             out_Hc.append(H_c)
