@@ -301,3 +301,22 @@ def test_maxwell_angle_is_kept_per_law() -> None:
     wide = hy.maxwell_angle(VelocityWeakeningRheology(GLASS_BEADS, 0.02, 2.0))
     deeper = hy.maxwell_angle(VelocityWeakeningRheology(GLASS_BEADS, 0.03))
     assert len({hy.maxwell_angle(RH)[0], wide[0], deeper[0]}) == 3
+
+
+def test_hstop_fold_solves_growth_rates_only_up_to_their_sign_change() -> None:
+    """Each growth rate on the trace is a dense eigen-solve (issue 23): hstop_fold asks for those
+    around the fold in order and stops at the first sign change, and a branch that meets rest does
+    not ask for its last point's; the fold is the one the independent shooting gives (the
+    neighbouring tests), its start between the two points whose rates change sign."""
+    from ngf_spectral.analysis.weakening_branch import weakening_branch
+
+    rh = VelocityWeakeningRheology(GLASS_BEADS, 0.03)
+    p = hy.hstop_fold(rh, 24.0)
+    br = weakening_branch(rh, 24.0, scaled=True)
+    (i,) = br.trace.turning_points
+    solved = [k for k, q in enumerate(br.trace.points) if "value" in q.leading_rate.__dict__]
+    assert br.reaches_rest and p.converged and p.hstop_over_d < p.hstart_over_d
+    assert solved == list(range(i - 2, solved[-1] + 1)) and solved[-1] <= i + 3
+    last = [br.trace.points[k].sigma for k in solved[-2:]]
+    assert np.sign(last[0]) != np.sign(last[1])  # the first sign change ends the solves
+    assert all(np.sign(br.trace.points[k].sigma) == np.sign(br.trace.points[i - 2].sigma) for k in solved[:-1])

@@ -350,16 +350,14 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
     i = tr.turning_points[int(np.argmin([tr.H[k] for k in tr.turning_points]))]  # the lowest fold
     pa, pb = tr.points[i], tr.points[i]
     # the growth rates of the points around the turn only (each an eigen-solve, done on demand)
-    lo = max(i - 2, 0)
-    sig = np.array([p.sigma for p in tr.points[lo : i + 4]])
-    change = lo + np.flatnonzero(np.sign(sig[1:]) != np.sign(sig[:-1]))
-    change = change[np.abs(change - i) <= 2]
-    if change.size:
+    # (in order, up to the first sign change: each is a dense eigen-solve, the later ones unused)
+    near = tr.points[max(i - 2, 0) : i + 4]
+    change = next((k for k in range(len(near) - 1) if np.sign(near[k + 1].sigma) != np.sign(near[k].sigma)), None)
+    if change is not None:
         # start where the leading eigenvalue, interpolated between the two points around its sign
         # change, vanishes: next to a fold that sits close to rest the turning point itself may lie
         # on the lower branch, from which Newton can slide to the branch point at H_start
-        j = int(change[0])
-        pa, pb = tr.points[j], tr.points[j + 1]
+        pa, pb = near[change], near[change + 1]
     t = pa.sigma / (pa.sigma - pb.sigma) if pa.sigma != pb.sigma else 0.0
     if pa.u.size != pb.u.size or pa.mesh.N != pb.mesh.N:  # the two sides of a re-meshing
         pb = dataclasses.replace(pb, u=pb.mesh.transfer(pb.u, pa.mesh), mesh=pa.mesh)

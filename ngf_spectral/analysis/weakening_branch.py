@@ -357,8 +357,9 @@ def _branch_cached(rh: VelocityWeakeningRheology, theta: float, z_top: float, su
             and _approaches_rest(tr.points[-2], tr.points[-1], hs))
     # one fold and an unstable branch after it: every stable state is on the traced part even if
     # the lower branch's far end was lost (below theta_1 it runs back up to thick layers)
-    through_fold = bool(tr.turning_points) and tr.points[-1].sigma > 0.0
-    ok = returned or rest or through_fold
+    # (asked only when needed: the last point's growth rate is a dense eigen-solve, ~0.2 s at the
+    # width-20 branch's 462 unknowns)
+    ok = returned or rest or (bool(tr.turning_points) and tr.points[-1].sigma > 0.0)
     why = f"branch traced from H_top = {H0:g} d to " + ("rest near H_start" if rest else tr.message)
     if ok and not (returned or rest):
         why += " (after the fold, on the unstable lower branch: every stable state is on the traced part)"
