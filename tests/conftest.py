@@ -36,6 +36,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 # (pytest_collection_finish).  Subprocesses the tests start keep the defaults.
 gc.set_threshold(100_000, 50, 100)
 
+import mpmath  # noqa: E402
+import pytest  # noqa: E402
 from hypothesis import HealthCheck, Phase, settings  # noqa: E402  (imported under the threshold above)
 
 settings.register_profile(
@@ -81,6 +83,15 @@ def pytest_collection_modifyitems(session, config, items) -> None:  # noqa: ARG0
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
 
 
+@pytest.fixture(autouse=True)
+def _mpmath_precision_restored():
+    """mpmath's global precision put back after every test: several tests and notebooks set
+    ``mp.dps`` for their references, and a later test on the same worker must not inherit it."""
+    dps = mpmath.mp.dps
+    yield
+    mpmath.mp.dps = dps
+
+
 def pytest_collection_finish(session) -> None:  # noqa: ARG001
     """Everything alive after collection moved to the collector's permanent generation."""
     gc.collect()
@@ -100,4 +111,5 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:  # no
 
 
 def _profile() -> str:
-    return os.environ.get("HYPOTHESIS_PROFILE", "ci")
+    # the profile in force (``--hypothesis-profile`` loads one after this file's HYPOTHESIS_PROFILE)
+    return settings.get_current_profile_name()

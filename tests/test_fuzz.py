@@ -92,6 +92,9 @@ def budget(factor: float) -> settings:
 
 @pytest.fixture(scope="module", autouse=True)
 def _publish_stats(request: pytest.FixtureRequest):
+    # (made again at every setup: with --dist worksteal a worker may run this module's tests in
+    # two runs with other modules between them, and the teardown of the first removed it)
+    os.makedirs(_TMP, exist_ok=True)
     yield
     stats = {k: dict(v) for k, v in STATS.items()}
     if VIOLATIONS:
