@@ -47,9 +47,11 @@ Cost
     bookkeeping: 0.16-0.3 ms at 404 unknowns against 1.4-4 ms for dense
     ``getrf`` (one BLAS thread; the range is the machine's load), so the
     factorisation grows with the number of pieces, i.e. like the mesh,
-    O(log R).  The blocks are built from the system template directly
-    (:meth:`~ngf_spectral.solvers.collocated.CollocatedEquation.jacobian_blocks`),
-    without the dense Jacobian.  The solve is unchanged: ``getrs`` on the
+    O(log R).  The blocks are filled from the piece operators directly
+    (:meth:`PieceStructure.assemble`,
+    :meth:`~ngf_spectral.solvers.collocated.CollocatedEquation.jacobian_blocks`),
+    without the dense Jacobian or the dense system template.  The solve is
+    unchanged: ``getrs`` on the
     dense factors, O((2S)^2), ~30 us at 404 unknowns, plus the two
     permutations (~5 us); a solve block by block would save flops but pay
     the per-block call overhead again at every chord step.
@@ -71,6 +73,7 @@ Crossover
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -158,34 +161,51 @@ class PieceStructure:
         self.start: list[int] = [int(2 * o) for o in offsets[:-1]]
         self.width: list[int] = [int(2 * s) for s in nodes]
         self.w_first: list[int] = [int(s) for s in nodes]
-        # one gather of all blocks out of the (old-order, C-contiguous) Jacobian, each block
-        # Fortran-ordered for getrf; the carried row (row 0 of blocks j >= 1) is filled in later
-        gathers, placeholders, self.block_slices = [], [], []
+        #: collocation rows (n_j) and first node and row of every piece
+        self._piece_rows = [int(n) for n in rows_per_piece]
+        self._offsets, self._row_offsets = offsets, row_offsets
+        # every block's old rows and old columns (its carried row, row 0 of blocks j >= 1, reads
+        # the surface row as a placeholder: the factorisation fills it in), and where the block
+        # sits in the concatenated blocks, each Fortran-ordered for getrf
+        self._block_old: list[tuple[np.ndarray, np.ndarray]] = []
+        self.block_slices: list[tuple[int, int, int, int]] = []
         at = 0
         for j in range(p):
             c0, m = self.start[j], self.width[j]
-            new_cols = list(range(c0, c0 + m))
-            new_rows = list(range(c0, c0 + m + (1 if j < p - 1 else 0)))
+            old_r = self.rows[c0 : c0 + m + (1 if j < p - 1 else 0)].copy()
+            old_c = self.cols[c0 : c0 + m]
             if j < p - 1:
                 c1 = self.start[j + 1]
-                new_cols += [c1, c1 + self.w_first[j + 1]]
-            old_r = self.rows[new_rows]
-            old_c = self.cols[new_cols]
+                old_c = np.concatenate([old_c, self.cols[[c1, c1 + self.w_first[j + 1]]]])
             if j > 0:
-                old_r = old_r.copy()
                 old_r[0] = self.rows[0]  # placeholder, overwritten by the carried row
-            flat = (old_r[None, :] * self.size + old_c[:, None]).ravel()  # column-major block
-            gathers.append(flat)
-            placeholder = np.zeros((len(new_cols), len(new_rows)), dtype=bool)
-            placeholder[:, 0] = j > 0
-            placeholders.append(placeholder.ravel())
-            self.block_slices.append((at, at + flat.size, len(new_rows), len(new_cols)))
-            at += flat.size
-        self.gather: np.ndarray = np.concatenate(gathers)
-        #: the entries of :meth:`blocks_of` that are the carried row (filled in by the factorisation), not J's
-        self.carried: np.ndarray = np.concatenate(placeholders)
-        for a in (self.cols, self.rows, self.gather, self.carried):
+            self._block_old.append((old_r, old_c))
+            self.block_slices.append((at, at + old_r.size * old_c.size, old_r.size, old_c.size))
+            at += old_r.size * old_c.size
+        #: the number of entries of all blocks together (the length of :meth:`blocks_of`)
+        self.entries: int = at
+        for a in (self.cols, self.rows):
             a.setflags(write=False)  # shared by every mesh of these degrees (structure_of)
+
+    @functools.cached_property
+    def gather(self) -> np.ndarray:
+        """The flat (old-order, C-contiguous) index into the Jacobian of every entry of
+        :meth:`blocks_of` (read-only; made on demand: the steady Newton assembles its blocks
+        from the pieces, :meth:`assemble`, and never gathers them)."""
+        out = np.concatenate([(old_r[None, :] * self.size + old_c[:, None]).ravel()  # column-major block
+                              for old_r, old_c in self._block_old])
+        out.setflags(write=False)
+        return out
+
+    @functools.cached_property
+    def carried(self) -> np.ndarray:
+        """The entries of :meth:`blocks_of` that are the carried row (filled in by the
+        factorisation), not J's (read-only)."""
+        out = np.zeros(self.entries, dtype=bool)
+        for a, b, nr, _ in self.block_slices[1:]:
+            out[a:b:nr] = True  # row 0 of the column-major block
+        out.setflags(write=False)
+        return out
 
     @property
     def pattern(self) -> np.ndarray:
@@ -198,19 +218,54 @@ class PieceStructure:
         """All blocks of ``J`` (old order), concatenated column-major (input of :func:`factor_blocks`)."""
         return np.take(J, self.gather)
 
+    def assemble(self, pieces: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]],
+                 constraints: np.ndarray) -> np.ndarray:
+        """:meth:`blocks_of` of the matrix given by its pieces, without the matrix.
+
+        ``pieces[j]`` holds the four ``n_j x s_j`` quadrants ``(A00, A01, A10, A11)`` of piece
+        ``j``'s rows: equation ``e``'s rows (old rows ``row_offsets[j] + e N + i``) over field
+        ``f``'s nodes (old columns ``offsets[j] + f S + k``) -- every other entry of those rows is
+        zero; ``A10`` may be None (zero).  ``constraints`` is the ``2 p x 2 S`` matrix of the
+        constraint rows (old rows from ``2 N``).  The same numbers as ``blocks_of`` of the
+        assembled matrix, bit for bit, the carried row's placeholder included (issue 23: the
+        blocks of a layout from its piece operators, instead of a gather out of a dense
+        system template that a first sweep had to build and page in for every layout).
+        """
+        out = np.zeros(self.entries)
+        for j, ((a, b, nr, nc), (old_r, old_c)) in enumerate(zip(self.block_slices, self._block_old, strict=True)):
+            n, s = self._piece_rows[j], self.w_first[j]
+            block = out[a:b].reshape(nc, nr).T  # the Fortran-ordered block (a view)
+            a00, a01, a10, a11 = pieces[j]
+            block[1 : 1 + n, :s] = a00
+            block[1 : 1 + n, s : 2 * s] = a01
+            if a10 is not None:
+                block[1 + n : 1 + 2 * n, :s] = a10
+            block[1 + n : 1 + 2 * n, s : 2 * s] = a11
+            # its constraint rows: row 0 (the surface's, or the carried placeholder) and the
+            # interface (or base) rows after the equations
+            for i in (0, *range(1 + 2 * n, nr)):
+                block[i] = constraints[old_r[i] - 2 * self.N, old_c]
+        return out
+
     @functools.cached_property
     def coefficient_entries(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(at, row, col)``: the entries ``at`` of :meth:`blocks_of` that lie in the second
-        equation's rows (``N <= old row < 2 N``) and the first field's columns (``old column
-        < S``), and their old row minus ``N`` and old column: where a coefficient times the
-        resampling goes (:meth:`~ngf_spectral.solvers.collocated.CollocatedEquation.jacobian_blocks`).
+        equation's rows (``N <= old row < 2 N``) and the first field's columns of their own
+        piece (``old column < S``), and their old row minus ``N`` and old column: where a
+        coefficient times the resampling goes (:meth:`~ngf_spectral.solvers.collocated.CollocatedEquation.jacobian_blocks`).
         Read-only; they depend on the degrees alone, so the layouts of one set of degrees
         share them (issue 23)."""
-        old_row, old_col = np.divmod(self.gather, self.size)
-        at = np.flatnonzero((old_row >= self.N) & (old_row < 2 * self.N) & (old_col < self.S))
-        out = (at, old_row[at] - self.N, old_col[at])
-        for a in out:
-            a.setflags(write=False)
+        ats, rows, cols = [], [], []
+        for j, (a, _, nr, _) in enumerate(self.block_slices):
+            n, s = self._piece_rows[j], self.w_first[j]
+            i = np.arange(1 + n, 1 + 2 * n)  # the block's rows of the second equation
+            k = np.arange(s)  # and its columns of the first field
+            ats.append((a + k[:, None] * nr + i[None, :]).ravel())
+            rows.append(np.broadcast_to(self._row_offsets[j] + i - 1 - n, (s, n)).ravel())
+            cols.append(np.repeat(self._offsets[j] + k, n))
+        out = (np.concatenate(ats), np.concatenate(rows), np.concatenate(cols))
+        for arr in out:
+            arr.setflags(write=False)
         return out
 
 

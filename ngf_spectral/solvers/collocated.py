@@ -18,14 +18,16 @@ local term ``f`` is the problem's :class:`~ngf_spectral.model.local_term.LocalTe
 :class:`CollocatedEquation` holds these rows for one mesh (built once and
 shared, :func:`collocated`): the coefficient-free template (shared by all
 meshes of one geometry: a sweep in R rebuilds the mesh at every point and only
-``a`` and ``b`` change), the constraint rows and the elimination of the
+``a`` and ``b`` change; dense, built only for the dense Jacobian: the residual
+takes its linear rows from the stacked piece operators, :meth:`CollocatedEquation.linear_rows`),
+the constraint rows and the elimination of the
 constraints, the mass matrix of the eigenproblem, and the residual and
 Jacobian that :mod:`ngf_spectral.solvers.bvp`, :mod:`~ngf_spectral.solvers.eigen`,
 :mod:`~ngf_spectral.solvers.dynamics`, continuation and the fold solve read, and
 the LU factors of the Jacobian the steady Newton uses
 (:meth:`CollocatedEquation.factor_jacobian`: block by block on the
-almost-block-diagonal structure of the pieces, built from the template without
-the dense matrix, or dense below the crossover; :mod:`ngf_spectral.solvers.block_lu`).
+almost-block-diagonal structure of the pieces, filled from the piece operators
+without any dense matrix, or dense below the crossover; :mod:`ngf_spectral.solvers.block_lu`).
 Another stability problem (other rows on the same mesh) would sit beside it.
 """
 
@@ -33,7 +35,9 @@ from __future__ import annotations
 
 import threading
 import weakref
+from collections.abc import Callable
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
@@ -53,19 +57,44 @@ from ngf_spectral.spectral.collocation import Mesh
 __all__ = ["CollocatedEquation", "collocated", "system_matrix", "system_template", "mass_matrix",
            "constraint_rows", "elimination"]
 
-#: Templates of :meth:`CollocatedEquation.system_matrix` shared by the meshes of one
-#: geometry.  Keyed by (layout, coordinate, H, z_top, surface, base).
-_TEMPLATES: dict[tuple[object, ...], np.ndarray] = {}
-#: Most bytes :data:`_TEMPLATES` holds (the templates of a sweep to R = 1e4 fit).
-_TEMPLATE_BYTES = 64 * 2**20
-#: The bytes :data:`_TEMPLATES` holds, kept as templates come and go (under the lock): summing
-#: them at every fetch (one per mesh) was ~1/4 of a `hysteresis` run's time, 3.9 s -> 3.0 s
-#: with 70 templates held (issue 23).
-_TEMPLATES_NBYTES = 0
-_TEMPLATES_LOCK = threading.Lock()
+class _BytesLRU:
+    """Read-only arrays (or tuples of them) by key, the least recently used dropped first once
+    they hold more than ``max_bytes`` (thread-safe: the count and the dict change together,
+    also under a thread pool).  Bounded in bytes, not in count: a count of 24 that cleared
+    the cache when full rebuilt every template of a 200-point Fr curve (25 layouts) ~3 times
+    per curve; the byte count is kept as items come and go (summing it at every fetch was
+    ~1/4 of a `hysteresis` run's time, issue 23)."""
 
-#: :attr:`CollocatedEquation._block_rows` of the templates in ``_TEMPLATES``, by the same key.
-_BLOCK_ROWS: dict[tuple[object, ...], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+    def __init__(self, max_bytes: int) -> None:
+        self.max_bytes = max_bytes
+        self.items: dict[tuple[object, ...], Any] = {}
+        self.nbytes = 0
+        self.lock = threading.Lock()
+
+    @staticmethod
+    def _size(value: Any) -> int:
+        return sum(a.nbytes for a in value) if isinstance(value, tuple) else int(value.nbytes)
+
+    def get(self, key: tuple[object, ...], build: Callable[[], Any]) -> Any:
+        """The item of ``key``, built by ``build()`` if it is not held (and then held)."""
+        with self.lock:
+            value = self.items.pop(key, None)
+            if value is None:
+                value = build()
+                self.nbytes += self._size(value)
+            self.items[key] = value  # (re)inserted last: the dict's order is least recently used first
+            while len(self.items) > 1 and self.nbytes > self.max_bytes:
+                self.nbytes -= self._size(self.items.pop(next(iter(self.items))))
+        return value
+
+
+#: Dense templates of :meth:`CollocatedEquation.system_matrix` shared by the meshes of one
+#: geometry, keyed by (layout, coordinate, H, z_top, surface, base): the dense Jacobian's
+#: (small meshes, the eigenproblem, the method of lines); the steady Newton on two or more
+#: pieces never builds them (a template of 800 unknowns is 5 MB).
+_TEMPLATES = _BytesLRU(64 * 2**20)
+#: :attr:`CollocatedEquation._block_rows` by the same key (the templates of a sweep to R = 1e4 fit).
+_BLOCK_ROWS = _BytesLRU(64 * 2**20)
 
 #: :attr:`CollocatedEquation.points` of every live grid, by z_top.
 _POINTS: weakref.WeakKeyDictionary[object, dict[float, WeightedPoints]] = weakref.WeakKeyDictionary()
@@ -93,6 +122,7 @@ class CollocatedEquation:
         basis = mesh.grid.basis
         self.P: np.ndarray = basis.P
         self.PD: np.ndarray = basis.PD
+        self.P_PD: np.ndarray = basis.P_PD
         self.zy_t: np.ndarray = mesh.grid.zy_t
 
     # -- where the local term is evaluated ------------------------------------------
@@ -132,23 +162,7 @@ class CollocatedEquation:
     @cached_property
     def template(self) -> np.ndarray:
         """:meth:`system_matrix` with no coefficient (read-only, shared by the meshes of one geometry)."""
-        global _TEMPLATES_NBYTES
-        key = self._template_key
-        with _TEMPLATES_LOCK:  # (the count and the dict change together, also under a thread pool)
-            A = _TEMPLATES.pop(key, None)
-            if A is None:
-                A = self._build_template()
-                A.setflags(write=False)
-                _TEMPLATES_NBYTES += A.nbytes
-            _TEMPLATES[key] = A  # (re)inserted last: the dict's order is least recently used first
-            # bounded in bytes, least recently used out first (a template of 800 unknowns is 5 MB);
-            # a count of 24 that cleared the cache when full rebuilt every template of a 200-point
-            # Fr curve (25 layouts) ~3 times per curve (issue 23)
-            while len(_TEMPLATES) > 1 and _TEMPLATES_NBYTES > _TEMPLATE_BYTES:
-                oldest = next(iter(_TEMPLATES))
-                _TEMPLATES_NBYTES -= _TEMPLATES.pop(oldest).nbytes
-                _BLOCK_ROWS.pop(oldest, None)  # (its blocks go with it)
-        return A
+        return _TEMPLATES.get(self._template_key, self._build_template)
 
     def _build_template(self) -> np.ndarray:
         R, S = self.P.shape
@@ -157,6 +171,7 @@ class CollocatedEquation:
         A[:R, S:] = -(self.zy_t / self.flux_scale)[:, None] * self.P
         A[R : 2 * R, S:] = self.PD
         A[2 * R :] = self.constraint_rows
+        A.setflags(write=False)
         return A
 
     @cached_property
@@ -208,12 +223,38 @@ class CollocatedEquation:
         return E
 
     # -- the steady equation -------------------------------------------------------------
+    @cached_property
+    def _flux_metric(self) -> np.ndarray:
+        # z_y / H at the collocation points: the first equation's coefficient of H w
+        return self.zy_t / self.flux_scale
+
+    def linear_rows(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(template @ U, P @ g)`` for a state ``U = [g; H w]`` or a matrix of them (columns),
+        without the dense template: the values and ``d/dy`` of both fields at the collocation
+        points come from one product with :attr:`P_PD` (half the template's entries,
+        no template to build and page in for every layout of a sweep: issue 23), the
+        constraint rows from their own small matrix.  The same rows as the template's product
+        up to round-off (the sums run in another order)."""
+        S, R = self.S, self.P.shape[0]
+        if U.ndim == 1:
+            X = U.reshape(2, S) @ self.P_PD.T  # row k: field k's values, then its d/dy
+            F = np.empty(self.size)
+            np.subtract(X[0, R:], self._flux_metric * X[1, :R], out=F[:R])  # g_y - z_y w
+            F[R : 2 * R] = X[1, R:]  # w_y
+            F[2 * R :] = self.constraint_rows @ U
+            return F, X[0, :R]
+        Y = self.P_PD @ U.reshape(2, S, -1)  # (field, values then d/dy, column)
+        G = np.empty((self.size, U.shape[1]))
+        np.subtract(Y[0, R:], self._flux_metric[:, None] * Y[1, :R], out=G[:R])
+        G[R : 2 * R] = Y[1, R:]
+        G[2 * R :] = self.constraint_rows @ U
+        return G, Y[0, :R]
+
     def residual(self, u: np.ndarray) -> np.ndarray:
-        """The rows at ``u = [g; H w]``: one product with the template, plus
-        ``H z_y f(g, s)`` on the flux rows (two matrix-vector products instead
-        of six: the residual is evaluated several times per Newton solve)."""
-        gt = self.P @ u[: self.S]
-        F = self.template @ u
+        """The rows at ``u = [g; H w]``: the linear rows (:meth:`linear_rows`) plus
+        ``H z_y f(g, s)`` on the flux rows (the residual is evaluated several times per
+        Newton solve)."""
+        F, gt = self.linear_rows(u)
         R = gt.size
         F[R : 2 * R] += self.term.weighted_value(gt, self.points, self.flux_scale)
         return F
@@ -233,16 +274,24 @@ class CollocatedEquation:
     def _block_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         # the blocks of the template, and where in them the coefficient rows (coef * P) go:
         # position in the blocks, collocation row of coef, value of P (shared like the template)
-        template = self.template
-        found = _BLOCK_ROWS.get(self._template_key)
-        if found is not None:
-            return found
-        st = self.structure
-        at, rows, cols = st.coefficient_entries  # (shared by the layouts of these degrees)
-        out = (st.blocks_of(template), at, rows, self.P[rows, cols])
+        return _BLOCK_ROWS.get(self._template_key, self._build_block_rows)
+
+    def _build_block_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        # the template's entries inside the blocks, from the piece operators (the numbers of
+        # blocks_of(template), bit for bit, without the dense template: issue 23, a first Fr
+        # curve built and paged in 25 of them)
+        basis, flux = self.grid.basis, -self._flux_metric
+        pieces = []
+        for j in range(len(basis.pieces)):
+            rows = slice(basis.row_offsets[j], basis.row_offsets[j + 1])
+            nodes = slice(basis.offsets[j], basis.offsets[j + 1])
+            PD_j = self.PD[rows, nodes]
+            pieces.append((PD_j, flux[rows, None] * self.P[rows, nodes], None, PD_j))
+        blocks = self.structure.assemble(pieces, self.constraint_rows)
+        at, rows_at, cols_at = self.structure.coefficient_entries  # (shared by the layouts of these degrees)
+        out = (blocks, at, rows_at, self.P[rows_at, cols_at])
         for a in (out[0], out[3]):
             a.setflags(write=False)
-        _BLOCK_ROWS[self._template_key] = out
         return out
 
     def jacobian_blocks(self, u: np.ndarray) -> np.ndarray:
@@ -250,8 +299,8 @@ class CollocatedEquation:
         numbers), built without the dense matrix."""
         gt = self.P @ u[: self.S]
         coef = self.term.weighted_dg(gt, self.points) * self.flux_scale
-        template, at, rows, p_values = self._block_rows
-        blocks = template.copy()
+        base, at, rows, p_values = self._block_rows
+        blocks = base.copy()
         blocks[at] = coef[rows] * p_values
         return blocks
 

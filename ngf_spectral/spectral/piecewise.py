@@ -75,37 +75,26 @@ def _piece_matrices(n: int, y0: float, y1: float) -> tuple[np.ndarray, np.ndarra
     return _piece_nodes(n, y0, y1), mid + half * t, P, PD / half
 
 
-def _block_diagonal(blocks: Sequence[np.ndarray]) -> np.ndarray:
-    """``scipy.linalg.block_diag`` of 2-D float blocks, without its generic checks (~10x faster
-    here: a first sweep assembles some 40 layouts, issue 23)."""
-    out = np.zeros((sum(b.shape[0] for b in blocks), sum(b.shape[1] for b in blocks)))
-    i = j = 0
-    for b in blocks:
-        out[i : i + b.shape[0], j : j + b.shape[1]] = b
-        i, j = i + b.shape[0], j + b.shape[1]
-    return out
-
-
 @lru_cache(maxsize=256)
-def _block_resampling(degrees: tuple[int, ...]) -> np.ndarray:
-    """P assembled over pieces of these degrees (read-only): resampling does not depend on the
-    pieces' ends, so the layouts of one set of degrees share it (a first Fr curve has 25
-    layouts but 14 sets of degrees: less to build, less fresh memory to touch, issue 23)."""
-    P = _block_diagonal([_reference_matrices(n)[2] for n in degrees])
-    P.setflags(write=False)
-    return P
+def _block_operators(layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(P, PD, t, [P; PD]) assembled over all pieces of a layout (read-only, shared).
 
-
-@lru_cache(maxsize=256)
-def _block_operators(layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(P, PD, t) assembled over all pieces of a layout (read-only, shared)."""
+    P and PD are the two halves of one stacked matrix (views), so that a residual gets the
+    values and the derivatives of both fields in one product (issue 23: it replaces the
+    product with the dense system template, which a first sweep had to build and page in
+    for every layout)."""
     mats = [_piece_matrices(*key) for key in layout]
-    P = _block_resampling(tuple(n for n, _, _ in layout))
-    PD = _block_diagonal([m[3] for m in mats])
+    N, S = sum(n for n, _, _ in layout), sum(n + 1 for n, _, _ in layout)
+    stacked = np.zeros((2 * N, S))
+    i = j = 0
+    for (n, _, _), (_, _, P, PD) in zip(layout, mats, strict=True):
+        stacked[i : i + n, j : j + n + 1] = P
+        stacked[N + i : N + i + n, j : j + n + 1] = PD
+        i, j = i + n, j + n + 1
     t = np.concatenate([m[1] for m in mats])
-    for arr in (PD, t):
+    for arr in (stacked, t):
         arr.setflags(write=False)
-    return P, PD, t
+    return stacked[:N], stacked[N:], t, stacked
 
 
 @lru_cache(maxsize=64)  # a few MB at most for the largest layouts
@@ -264,6 +253,12 @@ class PiecewiseChebyshev(ReadOnlyAttributes):
     def PD(self) -> np.ndarray:
         """Block-diagonal: nodal values -> ``d/dy`` at the collocation points."""
         return _block_operators(self.layout)[1]
+
+    @cached_property
+    def P_PD(self) -> np.ndarray:
+        """:attr:`P` stacked on :attr:`PD` (``2 N x S``; the two are its halves): values and
+        ``d/dy`` at the collocation points from one product."""
+        return _block_operators(self.layout)[3]
 
     # -- values on the pieces ---------------------------------------------------
     def piece_values(self, values: np.ndarray) -> list[np.ndarray]:
