@@ -102,20 +102,21 @@ def _transfer_matrix(source: Layout, target: Layout) -> np.ndarray:
     """Interpolation from the nodes of layout ``source`` to those of ``target``
     (the matrix of :meth:`PiecewiseChebyshev.evaluate`, row for row): a sweep
     transfers between the same two layouts many times."""
-    bp = np.array([y0 for _, y0, _ in source] + [source[-1][2]])
     y = np.concatenate([_piece_nodes(*key) for key in target])
     np.clip(y, 0.0, 1.0, out=y)
     T = np.zeros((y.size, sum(n + 1 for n, _, _ in source)))
-    idx = np.searchsorted(bp, y, side="right") - 1
-    np.clip(idx, 0, len(source) - 1, out=idx)
+    # y is sorted (every piece's nodes ascend, the pieces follow each other), so the points
+    # each source piece takes -- those from its left end to before the next piece's, the
+    # pieces' ends clipped to [0, 1] as in evaluate -- are one slice of y
+    starts = [0, *np.searchsorted(y, [y0 for _, y0, _ in source[1:]], side="left").tolist(), y.size]
     col = 0
     for j, (n, y0, y1) in enumerate(source):
-        sel = np.flatnonzero(idx == j)
-        if sel.size:
-            # cheb.interp_matrix(n, y[sel], y0, y1), number for number, with the piece's nodes
+        lo, hi = starts[j], starts[j + 1]
+        if hi > lo:
+            # cheb.interp_matrix(n, y[lo:hi], y0, y1), number for number, with the piece's nodes
             # and weights cached (issue 23: a first Fr curve builds 35 of these matrices; the
             # checks and node construction of ~100 interp_matrix calls were half their cost)
-            T[sel, col : col + n + 1] = cheb.barycentric_matrix(_piece_nodes(n, y0, y1), _reference_weights(n), y[sel])
+            T[lo:hi, col : col + n + 1] = cheb.barycentric_matrix(_piece_nodes(n, y0, y1), _reference_weights(n), y[lo:hi])
         col += n + 1
     T.setflags(write=False)
     return T
