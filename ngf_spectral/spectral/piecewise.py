@@ -41,7 +41,7 @@ def _reference_matrices(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.
     """(Lobatto points, first-kind points, P, P @ D) on [-1, 1]; every piece is an affine image."""
     y = cheb.cheb_points(n)
     t = cheb.cheb_points_first_kind(n)
-    P = cheb.interp_matrix(n, t)
+    P = cheb.barycentric_matrix(y, _reference_weights(n), t)  # cheb.interp_matrix(n, t), number for number
     PD = P @ cheb.diff_matrix(n)
     for arr in (y, t, P, PD):
         arr.setflags(write=False)
