@@ -229,13 +229,20 @@ class CollocatedEquation:
         return self.zy_t / self.flux_scale
 
     def linear_rows(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(template @ U, P @ g)`` for a state ``U = [g; H w]`` or a matrix of them (columns),
-        without the dense template: the values and ``d/dy`` of both fields at the collocation
-        points come from one product with :attr:`P_PD` (half the template's entries,
-        no template to build and page in for every layout of a sweep: issue 23), the
-        constraint rows from their own small matrix.  The same rows as the template's product
-        up to round-off (the sums run in another order)."""
+        """``(template @ U, P @ g)`` for a state ``U = [g; H w]`` or a matrix of them (columns);
+        on a mesh factored block by block without the dense template: the values and ``d/dy`` of both fields at the collocation
+        points come from one product with :attr:`P_PD` (half the template's entries, and no
+        template to build and page in for every layout of a sweep: issue 23), the constraint
+        rows from their own small matrix.  The same rows as the template's product up to
+        round-off (the sums run in another order).  For a matrix the results are views of
+        column-major arrays (the chord steps' iterates are columns picked out of a matrix:
+        column-major already, so that no copy is made)."""
         S, R = self.S, self.P.shape[0]
+        if not self._blocked:
+            # a mesh whose Jacobian is factored dense has the template anyway (system_matrix),
+            # and at these sizes (< 80 unknowns, or one piece) two products beat the six
+            # operations below
+            return self.template @ U, self.P @ U[:S]
         if U.ndim == 1:
             X = U.reshape(2, S) @ self.P_PD.T  # row k: field k's values, then its d/dy
             F = np.empty(self.size)
@@ -243,12 +250,14 @@ class CollocatedEquation:
             F[R : 2 * R] = X[1, R:]  # w_y
             F[2 * R :] = self.constraint_rows @ U
             return F, X[0, :R]
-        Y = self.P_PD @ U.reshape(2, S, -1)  # (field, values then d/dy, column)
-        G = np.empty((self.size, U.shape[1]))
-        np.subtract(Y[0, R:], self._flux_metric[:, None] * Y[1, :R], out=G[:R])
-        G[R : 2 * R] = Y[1, R:]
-        G[2 * R :] = self.constraint_rows @ U
-        return G, Y[0, :R]
+        K = U.shape[1]
+        Ut = U.T  # (K, 2S), a view: C-contiguous when U is column-major
+        Y = (Ut.reshape(2 * K, S) @ self.P_PD.T).reshape(K, 2, 2 * R)  # (column, field, values then d/dy)
+        G = np.empty((K, self.size))
+        np.subtract(Y[:, 0, R:], self._flux_metric * Y[:, 1, :R], out=G[:, :R])
+        G[:, R : 2 * R] = Y[:, 1, R:]
+        G[:, 2 * R :] = Ut @ self.constraint_rows.T
+        return G.T, Y[:, 0, :R].T
 
     def residual(self, u: np.ndarray) -> np.ndarray:
         """The rows at ``u = [g; H w]``: the linear rows (:meth:`linear_rows`) plus
@@ -304,10 +313,15 @@ class CollocatedEquation:
         blocks[at] = coef[rows] * p_values
         return blocks
 
+    @cached_property
+    def _blocked(self) -> bool:
+        # the Jacobian is factored block by block (use_blocks), not dense
+        return use_blocks(self.structure)
+
     def factor_jacobian(self, u: np.ndarray) -> LUFactors | None:
         """LU factors of :meth:`jacobian` at ``u`` (block by block or dense, :func:`~ngf_spectral.solvers.block_lu.use_blocks`),
         or None if it is singular or not finite."""
-        if use_blocks(self.structure):
+        if self._blocked:
             return factor_blocks(self.structure, self.jacobian_blocks(u))
         return factor_dense(self.jacobian(u))
 
