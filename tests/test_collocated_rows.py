@@ -135,3 +135,24 @@ def test_assemble_is_blocks_of_the_assembled_matrix(ns: list[int]) -> None:
     at, row, col = st.coefficient_entries
     blocks[at] = J[N + row, col]
     assert np.array_equal(blocks, st.blocks_of(J))
+
+
+def test_solve_by_gather_is_the_scatter() -> None:
+    """The block factors' solve puts the permuted solution back by one gather through the
+    inverse column permutation: the numbers of the scatter through ``cols``, bit for bit, for
+    one right-hand side and several (and the dense solve's to its forward error)."""
+    from ngf_spectral.solvers.block_lu import LUFactors
+
+    mesh = MESHES[-2]  # the Fr curve's mesh at R = 50 (4 pieces, factored block by block)
+    eq = collocated(mesh)
+    assert eq.structure.pieces > 1
+    u = _state(mesh)
+    f = eq.factor_jacobian(u)
+    assert f is not None and f.cols_inverse is not None
+    scatter = LUFactors(f.lu, f.piv, f.rows, f.cols)
+    rng = np.random.default_rng(3)
+    for b in (rng.standard_normal(mesh.size), rng.standard_normal((mesh.size, 5))):
+        x = f(b)
+        assert np.array_equal(x, scatter(b))
+        J = eq.jacobian(u)
+        assert np.max(np.abs(J @ x - b)) <= 1e3 * mesh.size * EPS * np.max(np.abs(J)) * np.max(np.abs(x))

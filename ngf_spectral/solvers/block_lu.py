@@ -103,6 +103,10 @@ class LUFactors:
     piv: np.ndarray
     rows: np.ndarray | None = None
     cols: np.ndarray | None = None
+    #: the new column of every old one (the inverse of ``cols``): the solution is one gather
+    #: of the permuted one (the same numbers as scattering it through ``cols``, one array
+    #: operation fewer at every one of a sweep's ~800 solves)
+    cols_inverse: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -112,6 +116,8 @@ class LUFactors:
         if self.rows is None or self.cols is None:
             return lu_solve((self.lu, self.piv), b)
         xp = lu_solve((self.lu, self.piv), b[self.rows])
+        if self.cols_inverse is not None:
+            return xp[self.cols_inverse]
         x = np.empty_like(xp)
         x[self.cols] = xp
         return x
@@ -157,6 +163,9 @@ class PieceStructure:
             rows.append(np.array([2 * N + 1 + 2 * j, 2 * N + 2 + 2 * j]) if j < p - 1 else np.array([2 * N + 2 * p - 1]))
         self.cols: np.ndarray = np.concatenate(cols)
         self.rows: np.ndarray = np.concatenate(rows)
+        #: new column of every old column (``cols_inverse[cols] = arange``)
+        self.cols_inverse: np.ndarray = np.empty_like(self.cols)
+        self.cols_inverse[self.cols] = np.arange(self.cols.size)
         #: first new column of every block, its width 2 s_j, and the column of w_j[0] inside it
         self.start: list[int] = [int(2 * o) for o in offsets[:-1]]
         self.width: list[int] = [int(2 * s) for s in nodes]
@@ -184,7 +193,7 @@ class PieceStructure:
             at += old_r.size * old_c.size
         #: the number of entries of all blocks together (the length of :meth:`blocks_of`)
         self.entries: int = at
-        for a in (self.cols, self.rows):
+        for a in (self.cols, self.rows, self.cols_inverse):
             a.setflags(write=False)  # shared by every mesh of these degrees (structure_of)
 
     @functools.cached_property
@@ -331,4 +340,4 @@ def factor_blocks(structure: PieceStructure, blocks: np.ndarray) -> LUFactors | 
             carry_g, carry_w = lu[m, m], lu[m, m + 1]
             if pos != m:
                 carried_from = c0
-    return LUFactors(G, piv_all, structure.rows, structure.cols)
+    return LUFactors(G, piv_all, structure.rows, structure.cols, structure.cols_inverse)
