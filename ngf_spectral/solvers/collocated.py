@@ -121,9 +121,16 @@ class CollocatedEquation:
         self.flux_scale: float = mesh.flux_scale
         basis = mesh.grid.basis
         self.P: np.ndarray = basis.P
-        self.PD: np.ndarray = basis.PD
-        self.P_PD: np.ndarray = basis.P_PD
+        self.P_D: np.ndarray = basis.P_D
+        self.half_width: np.ndarray = basis.half_width
         self.zy_t: np.ndarray = mesh.grid.zy_t
+        self._basis = basis
+
+    @cached_property
+    def PD(self) -> np.ndarray:
+        """The dense ``d/dy`` at the collocation points (the template's; the steady Newton on
+        two or more pieces does without it)."""
+        return self._basis.PD
 
     # -- where the local term is evaluated ------------------------------------------
     @cached_property
@@ -230,13 +237,15 @@ class CollocatedEquation:
 
     def linear_rows(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(template @ U, P @ g)`` for a state ``U = [g; H w]`` or a matrix of them (columns);
-        on a mesh factored block by block without the dense template: the values and ``d/dy`` of both fields at the collocation
-        points come from one product with :attr:`P_PD` (half the template's entries, and no
-        template to build and page in for every layout of a sweep: issue 23), the constraint
-        rows from their own small matrix.  The same rows as the template's product up to
-        round-off (the sums run in another order).  For a matrix the results are views of
-        column-major arrays (the chord steps' iterates are columns picked out of a matrix:
-        column-major already, so that no copy is made)."""
+        on a mesh factored block by block without the dense template: the values and reference
+        derivatives of both fields at the collocation points come from one product with
+        :attr:`P_D` (half the template's entries, shared by the layouts of one set of degrees;
+        no template to build and page in for every layout of a sweep: issue 23), the derivative
+        is the reference one over the piece's half-width, and the constraint rows come from
+        their own small matrix.  The same rows as the template's product up to round-off (the
+        sums run in another order).  For a matrix the results are views of column-major arrays
+        (the chord steps' iterates are columns picked out of a matrix: column-major already,
+        so that no copy is made)."""
         S, R = self.S, self.P.shape[0]
         if not self._blocked:
             # a mesh whose Jacobian is factored dense has the template anyway (system_matrix),
@@ -244,18 +253,20 @@ class CollocatedEquation:
             # operations below
             return self.template @ U, self.P @ U[:S]
         if U.ndim == 1:
-            X = U.reshape(2, S) @ self.P_PD.T  # row k: field k's values, then its d/dy
+            X = U.reshape(2, S) @ self.P_D.T  # row k: field k's values, then its reference derivative
             F = np.empty(self.size)
-            np.subtract(X[0, R:], self._flux_metric * X[1, :R], out=F[:R])  # g_y - z_y w
-            F[R : 2 * R] = X[1, R:]  # w_y
+            np.divide(X[0, R:], self.half_width, out=F[:R])  # g_y
+            F[:R] -= self._flux_metric * X[1, :R]  # - z_y w
+            np.divide(X[1, R:], self.half_width, out=F[R : 2 * R])  # w_y
             F[2 * R :] = self.constraint_rows @ U
             return F, X[0, :R]
         K = U.shape[1]
         Ut = U.T  # (K, 2S), a view: C-contiguous when U is column-major
-        Y = (Ut.reshape(2 * K, S) @ self.P_PD.T).reshape(K, 2, 2 * R)  # (column, field, values then d/dy)
+        Y = (Ut.reshape(2 * K, S) @ self.P_D.T).reshape(K, 2, 2 * R)  # (column, field, values then derivative)
         G = np.empty((K, self.size))
-        np.subtract(Y[:, 0, R:], self._flux_metric * Y[:, 1, :R], out=G[:, :R])
-        G[:, R : 2 * R] = Y[:, 1, R:]
+        np.divide(Y[:, 0, R:], self.half_width, out=G[:, :R])
+        G[:, :R] -= self._flux_metric * Y[:, 1, :R]
+        np.divide(Y[:, 1, R:], self.half_width, out=G[:, R : 2 * R])
         G[:, 2 * R :] = Ut @ self.constraint_rows.T
         return G.T, Y[:, 0, :R].T
 
@@ -291,11 +302,10 @@ class CollocatedEquation:
         # curve built and paged in 25 of them)
         basis, flux = self.grid.basis, -self._flux_metric
         pieces = []
-        for j in range(len(basis.pieces)):
+        for j, piece in enumerate(basis.pieces):
             rows = slice(basis.row_offsets[j], basis.row_offsets[j + 1])
-            nodes = slice(basis.offsets[j], basis.offsets[j + 1])
-            PD_j = self.PD[rows, nodes]
-            pieces.append((PD_j, flux[rows, None] * self.P[rows, nodes], None, PD_j))
+            PD_j = piece.PD  # (the dense PD's block, the piece's own matrix)
+            pieces.append((PD_j, flux[rows, None] * piece.P, None, PD_j))
         blocks = self.structure.assemble(pieces, self.constraint_rows)
         at, rows_at, cols_at = self.structure.coefficient_entries  # (shared by the layouts of these degrees)
         out = (blocks, at, rows_at, self.P[rows_at, cols_at])

@@ -76,25 +76,48 @@ def _piece_matrices(n: int, y0: float, y1: float) -> tuple[np.ndarray, np.ndarra
 
 
 @lru_cache(maxsize=256)
-def _block_operators(layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(P, PD, t, [P; PD]) assembled over all pieces of a layout (read-only, shared).
-
-    P and PD are the two halves of one stacked matrix (views), so that a residual gets the
-    values and the derivatives of both fields in one product (issue 23: it replaces the
-    product with the dense system template, which a first sweep had to build and page in
-    for every layout)."""
-    mats = [_piece_matrices(*key) for key in layout]
-    N, S = sum(n for n, _, _ in layout), sum(n + 1 for n, _, _ in layout)
+def _block_reference(degrees: tuple[int, ...]) -> np.ndarray:
+    """``[P; D]`` over pieces of these degrees (read-only): the block-diagonal resampling P
+    stacked on the block-diagonal *reference* derivative ``D`` (``P @ D`` of each piece on
+    [-1, 1]; a piece's ``d/dy`` is its reference derivative over its half-width).  Neither
+    depends on the pieces' ends, so the layouts of one set of degrees share it (a first Fr
+    curve has 25 layouts but 14 sets of degrees: less to build and page in, issue 23), and a
+    residual gets the values and reference derivatives of both fields in one product."""
+    N, S = sum(degrees), sum(n + 1 for n in degrees)
     stacked = np.zeros((2 * N, S))
     i = j = 0
-    for (n, _, _), (_, _, P, PD) in zip(layout, mats, strict=True):
+    for n in degrees:
+        _, _, P, PD = _reference_matrices(n)
         stacked[i : i + n, j : j + n + 1] = P
         stacked[N + i : N + i + n, j : j + n + 1] = PD
         i, j = i + n, j + n + 1
-    t = np.concatenate([m[1] for m in mats])
-    for arr in (stacked, t):
+    stacked.setflags(write=False)
+    return stacked
+
+
+@lru_cache(maxsize=256)
+def _block_operators(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+    """(t, the half-width of its piece at every collocation point) over a layout (read-only)."""
+    t = np.concatenate([_piece_matrices(*key)[1] for key in layout])
+    half = np.concatenate([np.full(n, 0.5 * (y1 - y0)) for n, y0, y1 in layout])
+    for arr in (t, half):
         arr.setflags(write=False)
-    return stacked[:N], stacked[N:], t, stacked
+    return t, half
+
+
+@lru_cache(maxsize=64)
+def _block_derivative(layout: Layout) -> np.ndarray:
+    """PD assembled over all pieces of a layout (read-only; the dense operator, built only
+    where it is asked for: the steady solver reads the pieces' own, :meth:`Piece.PD`)."""
+    N, S = sum(n for n, _, _ in layout), sum(n + 1 for n, _, _ in layout)
+    PD = np.zeros((N, S))
+    i = j = 0
+    for key in layout:
+        n = key[0]
+        PD[i : i + n, j : j + n + 1] = _piece_matrices(*key)[3]
+        i, j = i + n, j + n + 1
+    PD.setflags(write=False)
+    return PD
 
 
 @lru_cache(maxsize=64)  # a few MB at most for the largest layouts
@@ -243,23 +266,32 @@ class PiecewiseChebyshev(ReadOnlyAttributes):
     @cached_property
     def t(self) -> np.ndarray:
         """All collocation points (first kind, ``n_j`` per piece)."""
-        return _block_operators(self.layout)[2]
+        return _block_operators(self.layout)[0]
 
     @cached_property
     def P(self) -> np.ndarray:
-        """Block-diagonal resampling: nodal values -> values at the collocation points."""
-        return _block_operators(self.layout)[0]
+        """Block-diagonal resampling: nodal values -> values at the collocation points
+        (shared by the layouts of these degrees: the upper half of :attr:`P_D`)."""
+        N = self.N
+        return self.P_D[:N]
 
     @cached_property
     def PD(self) -> np.ndarray:
         """Block-diagonal: nodal values -> ``d/dy`` at the collocation points."""
-        return _block_operators(self.layout)[1]
+        return _block_derivative(self.layout)
 
     @cached_property
-    def P_PD(self) -> np.ndarray:
-        """:attr:`P` stacked on :attr:`PD` (``2 N x S``; the two are its halves): values and
-        ``d/dy`` at the collocation points from one product."""
-        return _block_operators(self.layout)[3]
+    def P_D(self) -> np.ndarray:
+        """``[P; D]``: :attr:`P` stacked on the reference derivative ``D`` (``2 N x S``), so that
+        ``PD = D / half_width[:, None]`` (the numbers of :attr:`PD` up to one rounding).  One
+        product gives the values and derivatives of a field at the collocation points; shared
+        by the layouts of these degrees."""
+        return _block_reference(tuple(p.n for p in self.pieces))
+
+    @cached_property
+    def half_width(self) -> np.ndarray:
+        """The half-width in ``y`` of its piece at every collocation point (read-only)."""
+        return _block_operators(self.layout)[1]
 
     # -- values on the pieces ---------------------------------------------------
     def piece_values(self, values: np.ndarray) -> list[np.ndarray]:
