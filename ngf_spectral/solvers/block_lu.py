@@ -153,16 +153,19 @@ class PieceStructure:
         self.size: int = 2 * S
         #: nodes per unknown field (S) and collocation rows per equation (N)
         self.S, self.N = S, N
-        #: old column of every new column; old row of every new row
-        cols, rows = [], [np.array([2 * N])]
+        #: old column of every new column; old row of every new row (built as lists of ints:
+        #: a sweep's first pass makes ~15 of these, and a dozen small arrays per piece cost more
+        #: than the numbers, issue 23)
+        starts, row_starts = offsets.tolist(), row_offsets.tolist()
+        cols: list[int] = []
+        rows: list[int] = [2 * N]
         for j in range(p):
-            node = np.arange(offsets[j], offsets[j + 1])
-            cols += [node, S + node]
-            rw = np.arange(row_offsets[j], row_offsets[j + 1])
-            rows += [rw, N + rw]
-            rows.append(np.array([2 * N + 1 + 2 * j, 2 * N + 2 + 2 * j]) if j < p - 1 else np.array([2 * N + 2 * p - 1]))
-        self.cols: np.ndarray = np.concatenate(cols)
-        self.rows: np.ndarray = np.concatenate(rows)
+            o0, o1, r0, r1 = starts[j], starts[j + 1], row_starts[j], row_starts[j + 1]
+            cols += [*range(o0, o1), *range(S + o0, S + o1)]
+            rows += [*range(r0, r1), *range(N + r0, N + r1)]
+            rows += [2 * N + 1 + 2 * j, 2 * N + 2 + 2 * j] if j < p - 1 else [2 * N + 2 * p - 1]
+        self.cols: np.ndarray = np.array(cols)
+        self.rows: np.ndarray = np.array(rows)
         #: new column of every old column (``cols_inverse[cols] = arange``)
         self.cols_inverse: np.ndarray = np.empty_like(self.cols)
         self.cols_inverse[self.cols] = np.arange(self.cols.size)
@@ -181,16 +184,17 @@ class PieceStructure:
         at = 0
         for j in range(p):
             c0, m = self.start[j], self.width[j]
-            old_r = self.rows[c0 : c0 + m + (1 if j < p - 1 else 0)].copy()
-            old_c = self.cols[c0 : c0 + m]
+            block_rows = rows[c0 : c0 + m + (1 if j < p - 1 else 0)]
+            block_cols = cols[c0 : c0 + m]
             if j < p - 1:
                 c1 = self.start[j + 1]
-                old_c = np.concatenate([old_c, self.cols[[c1, c1 + self.w_first[j + 1]]]])
+                block_cols += [cols[c1], cols[c1 + self.w_first[j + 1]]]
             if j > 0:
-                old_r[0] = self.rows[0]  # placeholder, overwritten by the carried row
-            self._block_old.append((old_r, old_c))
-            self.block_slices.append((at, at + old_r.size * old_c.size, old_r.size, old_c.size))
-            at += old_r.size * old_c.size
+                block_rows[0] = rows[0]  # placeholder, overwritten by the carried row
+            nr, nc = len(block_rows), len(block_cols)
+            self._block_old.append((np.array(block_rows), np.array(block_cols)))
+            self.block_slices.append((at, at + nr * nc, nr, nc))
+            at += nr * nc
         #: the number of entries of all blocks together (the length of :meth:`blocks_of`)
         self.entries: int = at
         for a in (self.cols, self.rows, self.cols_inverse):
