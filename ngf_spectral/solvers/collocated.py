@@ -95,6 +95,8 @@ class _BytesLRU:
 _TEMPLATES = _BytesLRU(64 * 2**20)
 #: :attr:`CollocatedEquation._block_rows` by the same key (the templates of a sweep to R = 1e4 fit).
 _BLOCK_ROWS = _BytesLRU(64 * 2**20)
+#: :attr:`CollocatedEquation.constraint_rows` by the same key.
+_CONSTRAINTS = _BytesLRU(16 * 2**20)
 
 #: :attr:`CollocatedEquation.points` of every live grid, by z_top.
 _POINTS: weakref.WeakKeyDictionary[object, dict[float, WeightedPoints]] = weakref.WeakKeyDictionary()
@@ -201,7 +203,12 @@ class CollocatedEquation:
 
     @cached_property
     def constraint_rows(self) -> np.ndarray:
-        """BCs at both ends and continuity of g and w across every interface."""
+        """BCs at both ends and continuity of g and w across every interface (read-only, shared
+        by the meshes of one geometry like the template: the residual reads them at every
+        evaluation, and a sweep builds a new mesh at every point)."""
+        return _CONSTRAINTS.get(self._template_key, self._build_constraint_rows)
+
+    def _build_constraint_rows(self) -> np.ndarray:
         rows = [self._bc_row(self.problem.surface, "surface")]
         offsets = self.grid.basis.offsets
         for j in range(len(self.grid.basis.pieces) - 1):
@@ -211,7 +218,9 @@ class CollocatedEquation:
                 r[shift + i_end], r[shift + i_start] = 1.0, -1.0
                 rows.append(r)
         rows.append(self._bc_row(self.problem.base, "base"))
-        return np.array(rows)
+        C = np.array(rows)
+        C.setflags(write=False)
+        return C
 
     @cached_property
     def elimination(self) -> np.ndarray:
