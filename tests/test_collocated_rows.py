@@ -1,15 +1,11 @@
-"""The collocated rows without the dense template (solvers/collocated.py) against the template.
+"""The Jacobian's blocks from the piece operators (solvers/collocated.py, solvers/block_lu.py).
 
-The steady Newton and the chord steps take the linear rows of the residual from one product
-with the stacked piece operators ``[P; PD]`` and the small constraint matrix
-(``CollocatedEquation.linear_rows``), and the Jacobian's blocks from the operators piece by
-piece (``PieceStructure.assemble``); neither builds the dense system template.  Reference: the
-dense template itself (``system_template``: ``[PD, -z_y/H P; 0, PD; constraints]`` assembled
-entry by entry) multiplied in one product -- the same rows summed in another order.  Two such
-dot products of length ``m`` each carry at most ``m eps |T| |u|`` of round-off (Higham,
-*Accuracy and Stability of Numerical Algorithms*, 2nd ed., Eq. 3.5), so they must agree to
-``2 m eps (|T| |u|)`` row by row; the blocks must be the template's entries bit for bit, and
-``assemble`` must give ``blocks_of`` of the matrix assembled densely from the same pieces.
+The steady Newton fills the blocks its block LU factors from the pieces' own matrices
+(``PieceStructure.assemble``), not by a gather out of the dense matrix.  References: the dense
+Jacobian (``CollocatedEquation.jacobian``: the template plus the coefficient rows) and
+``blocks_of`` of it -- the blocks must be its entries bit for bit -- and, for ``assemble``
+alone, ``blocks_of`` of the matrix assembled densely from the same random pieces; the solve of
+the block factors against the scatter it replaced (bit for bit) and the dense residual.
 Meshes: 1 to 8 pieces with Neumann/Dirichlet, Robin and Dirichlet/Neumann conditions, and the
 a-priori meshes of the Fr curve at R = 3, 50 and 1e4.
 """
@@ -23,7 +19,7 @@ import pytest
 
 from ngf_spectral.model.problem import DIRICHLET, NEUMANN, FluidityProblem, RobinBC
 from ngf_spectral.solvers.block_lu import PieceStructure
-from ngf_spectral.solvers.collocated import collocated, system_template
+from ngf_spectral.solvers.collocated import collocated
 from ngf_spectral.spectral.collocation import Mesh, apriori_mesh
 
 EPS = float(np.finfo(float).eps)
@@ -50,37 +46,6 @@ def _state(mesh: Mesh, phase: float = 0.0) -> np.ndarray:
     H = mesh.problem.H
     arg = 0.5 * math.pi * mesh.z / H + phase
     return mesh.join(0.3 * np.cos(arg), -0.3 * 0.5 * math.pi / H * np.sin(arg))
-
-
-def _assert_round_off(F: np.ndarray, T: np.ndarray, U: np.ndarray) -> None:
-    ref = T @ U
-    bound = 2.0 * T.shape[1] * EPS * (np.abs(T) @ np.abs(U))
-    assert np.all(np.abs(F - ref) <= bound + 1e-300)
-
-
-@pytest.mark.parametrize("mesh", MESHES, ids=lambda m: f"{len(m.pieces)}p-{m.size}")
-def test_linear_rows_are_the_template_product(mesh: Mesh) -> None:
-    eq = collocated(mesh)
-    T = np.array(system_template(mesh))
-    u = _state(mesh)
-    F, gt = eq.linear_rows(u)
-    assert F.shape == (mesh.size,)
-    _assert_round_off(F, T, u)
-    _assert_round_off(gt, np.array(mesh.P), u[: mesh.S])
-    U = np.column_stack([_state(mesh, ph) for ph in (0.0, 0.1, 0.7)])  # the chord steps' matrix form
-    G, GT = eq.linear_rows(U)
-    assert G.shape == U.shape
-    _assert_round_off(G, T, U)
-    _assert_round_off(GT, np.array(mesh.P), U[: mesh.S])
-    # and the residual adds the local term on the flux rows, as the template's product would
-    R = mesh.P.shape[0]
-    local = eq.term.weighted_value(mesh.P @ u[: mesh.S], eq.points, eq.flux_scale)
-    res = eq.residual(u)
-    ref = T @ u
-    ref[R : 2 * R] += local
-    scale = np.abs(T) @ np.abs(u)
-    scale[R : 2 * R] += np.abs(local)
-    assert np.all(np.abs(res - ref) <= 4.0 * mesh.size * EPS * scale + 1e-300)
 
 
 @pytest.mark.parametrize("mesh", [m for m in MESHES if len(m.pieces) > 1], ids=lambda m: f"{len(m.pieces)}p-{m.size}")

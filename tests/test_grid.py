@@ -123,18 +123,14 @@ def test_transfer_matrix_is_the_per_piece_interp_matrix(k_src: int, k_dst: int) 
 
 def test_quadrature_and_resampling_shared_per_degree() -> None:
     """Weights per piece are ``clenshaw_curtis_weights(n, y0, y1)`` bit for bit (one reference
-    vector per degree, scaled); layouts with the same degrees have the same resampling matrix,
-    the block-diagonal of ``interp_matrix`` to the first-kind points (the upper half of the
-    degrees' stacked [P; D], D the reference derivative, which the residual multiplies in one
-    product)."""
+    vector per degree, scaled); layouts with the same degrees share one resampling matrix,
+    the block-diagonal of ``interp_matrix`` to the first-kind points."""
     a = PiecewiseChebyshev([0.0, 0.3, 1.0], [9, 14])
     b = PiecewiseChebyshev([0.0, 0.55, 1.0], [9, 14])
     for basis in (a, b):
         ref = np.concatenate([cb.clenshaw_curtis_weights(p.n, p.y0, p.y1) for p in basis.pieces])
         assert np.array_equal(basis.quadrature_weights, ref)
-    assert a.P_D is b.P_D and np.array_equal(a.P, b.P) and not a.P.flags.writeable
-    assert np.array_equal(a.P_D[: a.N], a.P) and not a.P_D.flags.writeable
-    assert np.array_equal(a.P_D[a.N :] / a.half_width[:, None], a.PD)  # d/dy: the reference one over the half-width
+    assert a.P is b.P and not a.P.flags.writeable
     P = np.zeros((a.N, a.S))
     for j, p in enumerate(a.pieces):
         P[a.row_offsets[j] : a.row_offsets[j + 1], a.offsets[j] : a.offsets[j + 1]] = cb.interp_matrix(

@@ -470,9 +470,8 @@ def chord_batch(
     ``meshes`` share one layout and one system template (e.g. Eq. 18 at
     neighbouring R: only ``a`` and ``b`` differ); ``U`` holds their iterates as
     columns and is updated in place.  Every iteration is one product with the
-    operators (``CollocatedEquation.linear_rows``) and one LAPACK solve with all
-    columns as right-hand sides -- the per-point Python cost of a sweep is what
-    this removes.  Each column obeys
+    template and one LAPACK solve with all columns as right-hand sides -- the
+    per-point Python cost of a sweep is what this removes.  Each column obeys
     the rules of the chord steps in :func:`newton`: it stops when its
     relative step is below :func:`newton_tolerance` (report: converged, with
     the contraction-based error estimate), and it is abandoned (None) as soon
@@ -491,8 +490,8 @@ def chord_batch(
             return [None] * K
         cache.layout, cache.lu = m0.layout, factors
         cache.refactorisations += 1
-    points = eq0.points
-    R = m0.P.shape[0]
+    T, P, S, points = eq0.template, m0.P, m0.S, eq0.points
+    R = P.shape[0]
     terms = [m.problem.local_term for m in meshes]
     Hs = m0.flux_scale
     steps: list[list[float]] = [[] for _ in range(K)]
@@ -503,7 +502,8 @@ def chord_batch(
         if act.size == 0:
             break
         Ua = U[:, act]
-        F, gt = eq0.linear_rows(Ua)
+        gt = P @ Ua[:S]
+        F = T @ Ua
         F[R : 2 * R] += batch_weighted_value([terms[k] for k in act.tolist()], gt, points, Hs)
         D = -factors(F)
         cache.chord_solves += 1

@@ -18,9 +18,7 @@ local term ``f`` is the problem's :class:`~ngf_spectral.model.local_term.LocalTe
 :class:`CollocatedEquation` holds these rows for one mesh (built once and
 shared, :func:`collocated`): the coefficient-free template (shared by all
 meshes of one geometry: a sweep in R rebuilds the mesh at every point and only
-``a`` and ``b`` change; dense, built only for the dense Jacobian: the residual
-takes its linear rows from the stacked piece operators, :meth:`CollocatedEquation.linear_rows`),
-the constraint rows and the elimination of the
+``a`` and ``b`` change), the constraint rows and the elimination of the
 constraints, the mass matrix of the eigenproblem, and the residual and
 Jacobian that :mod:`ngf_spectral.solvers.bvp`, :mod:`~ngf_spectral.solvers.eigen`,
 :mod:`~ngf_spectral.solvers.dynamics`, continuation and the fold solve read, and
@@ -88,10 +86,9 @@ class _BytesLRU:
         return value
 
 
-#: Dense templates of :meth:`CollocatedEquation.system_matrix` shared by the meshes of one
-#: geometry, keyed by (layout, coordinate, H, z_top, surface, base): the dense Jacobian's
-#: (small meshes, the eigenproblem, the method of lines); the steady Newton on two or more
-#: pieces never builds them (a template of 800 unknowns is 5 MB).
+#: Templates of :meth:`CollocatedEquation.system_matrix` shared by the meshes of one
+#: geometry, keyed by (layout, coordinate, H, z_top, surface, base) (a template of 800
+#: unknowns is 5 MB).
 _TEMPLATES = _BytesLRU(64 * 2**20)
 #: :attr:`CollocatedEquation._block_rows` by the same key (the templates of a sweep to R = 1e4 fit).
 _BLOCK_ROWS = _BytesLRU(64 * 2**20)
@@ -123,16 +120,8 @@ class CollocatedEquation:
         self.flux_scale: float = mesh.flux_scale
         basis = mesh.grid.basis
         self.P: np.ndarray = basis.P
-        self.P_D: np.ndarray = basis.P_D
-        self.half_width: np.ndarray = basis.half_width
+        self.PD: np.ndarray = basis.PD
         self.zy_t: np.ndarray = mesh.grid.zy_t
-        self._basis = basis
-
-    @cached_property
-    def PD(self) -> np.ndarray:
-        """The dense ``d/dy`` at the collocation points (the template's; the steady Newton on
-        two or more pieces does without it)."""
-        return self._basis.PD
 
     # -- where the local term is evaluated ------------------------------------------
     @cached_property
@@ -204,8 +193,8 @@ class CollocatedEquation:
     @cached_property
     def constraint_rows(self) -> np.ndarray:
         """BCs at both ends and continuity of g and w across every interface (read-only, shared
-        by the meshes of one geometry like the template: the residual reads them at every
-        evaluation, and a sweep builds a new mesh at every point)."""
+        by the meshes of one geometry like the template: a sweep builds a new mesh at every
+        point, and the Jacobian's blocks read them)."""
         return _CONSTRAINTS.get(self._template_key, self._build_constraint_rows)
 
     def _build_constraint_rows(self) -> np.ndarray:
@@ -244,46 +233,17 @@ class CollocatedEquation:
         # z_y / H at the collocation points: the first equation's coefficient of H w
         return self.zy_t / self.flux_scale
 
-    def linear_rows(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(template @ U, P @ g)`` for a state ``U = [g; H w]`` or a matrix of them (columns);
-        on a mesh factored block by block without the dense template: the values and reference
-        derivatives of both fields at the collocation points come from one product with
-        :attr:`P_D` (half the template's entries, shared by the layouts of one set of degrees;
-        no template to build and page in for every layout of a sweep: issue 23), the derivative
-        is the reference one over the piece's half-width, and the constraint rows come from
-        their own small matrix.  The same rows as the template's product up to round-off (the
-        sums run in another order).  For a matrix the results are views of column-major arrays
-        (the chord steps' iterates are columns picked out of a matrix: column-major already,
-        so that no copy is made)."""
-        S, R = self.S, self.P.shape[0]
-        if not self._blocked:
-            # a mesh whose Jacobian is factored dense has the template anyway (system_matrix),
-            # and at these sizes (< 80 unknowns, or one piece) two products beat the six
-            # operations below
-            return self.template @ U, self.P @ U[:S]
-        if U.ndim == 1:
-            X = U.reshape(2, S) @ self.P_D.T  # row k: field k's values, then its reference derivative
-            F = np.empty(self.size)
-            np.divide(X[0, R:], self.half_width, out=F[:R])  # g_y
-            F[:R] -= self._flux_metric * X[1, :R]  # - z_y w
-            np.divide(X[1, R:], self.half_width, out=F[R : 2 * R])  # w_y
-            F[2 * R :] = self.constraint_rows @ U
-            return F, X[0, :R]
-        K = U.shape[1]
-        Ut = U.T  # (K, 2S), a view: C-contiguous when U is column-major
-        Y = (Ut.reshape(2 * K, S) @ self.P_D.T).reshape(K, 2, 2 * R)  # (column, field, values then derivative)
-        G = np.empty((K, self.size))
-        np.divide(Y[:, 0, R:], self.half_width, out=G[:, :R])
-        G[:, :R] -= self._flux_metric * Y[:, 1, :R]
-        np.divide(Y[:, 1, R:], self.half_width, out=G[:, R : 2 * R])
-        G[:, 2 * R :] = Ut @ self.constraint_rows.T
-        return G.T, Y[:, 0, :R].T
-
     def residual(self, u: np.ndarray) -> np.ndarray:
-        """The rows at ``u = [g; H w]``: the linear rows (:meth:`linear_rows`) plus
-        ``H z_y f(g, s)`` on the flux rows (the residual is evaluated several times per
-        Newton solve)."""
-        F, gt = self.linear_rows(u)
+        """The rows at ``u = [g; H w]``: one product with the template, plus
+        ``H z_y f(g, s)`` on the flux rows (two matrix-vector products instead
+        of six: the residual is evaluated several times per Newton solve).
+
+        (The linear rows from the pieces' operators instead of the dense template, which a
+        first sweep builds and pages in for every layout, were measured, issue 23: ~6 ms less
+        on the first 200-point Fr curve, but ~3 ms more on every warm one -- six array
+        operations per evaluation where the template needs two.)"""
+        gt = self.P @ u[: self.S]
+        F = self.template @ u
         R = gt.size
         F[R : 2 * R] += self.term.weighted_value(gt, self.points, self.flux_scale)
         return F
@@ -307,8 +267,8 @@ class CollocatedEquation:
 
     def _build_block_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         # the template's entries inside the blocks, from the piece operators (the numbers of
-        # blocks_of(template), bit for bit, without the dense template: issue 23, a first Fr
-        # curve built and paged in 25 of them)
+        # blocks_of(template), bit for bit, without the flat gather index into the dense
+        # matrix and its ~13k entries per layout: issue 23)
         basis, flux = self.grid.basis, -self._flux_metric
         pieces = []
         for j, piece in enumerate(basis.pieces):
@@ -332,15 +292,10 @@ class CollocatedEquation:
         blocks[at] = coef[rows] * p_values
         return blocks
 
-    @cached_property
-    def _blocked(self) -> bool:
-        # the Jacobian is factored block by block (use_blocks), not dense
-        return use_blocks(self.structure)
-
     def factor_jacobian(self, u: np.ndarray) -> LUFactors | None:
         """LU factors of :meth:`jacobian` at ``u`` (block by block or dense, :func:`~ngf_spectral.solvers.block_lu.use_blocks`),
         or None if it is singular or not finite."""
-        if self._blocked:
+        if use_blocks(self.structure):
             return factor_blocks(self.structure, self.jacobian_blocks(u))
         return factor_dense(self.jacobian(u))
 

@@ -75,49 +75,37 @@ def _piece_matrices(n: int, y0: float, y1: float) -> tuple[np.ndarray, np.ndarra
     return _piece_nodes(n, y0, y1), mid + half * t, P, PD / half
 
 
-@lru_cache(maxsize=256)
-def _block_reference(degrees: tuple[int, ...]) -> np.ndarray:
-    """``[P; D]`` over pieces of these degrees (read-only): the block-diagonal resampling P
-    stacked on the block-diagonal *reference* derivative ``D`` (``P @ D`` of each piece on
-    [-1, 1]; a piece's ``d/dy`` is its reference derivative over its half-width).  Neither
-    depends on the pieces' ends, so the layouts of one set of degrees share it (a first Fr
-    curve has 25 layouts but 14 sets of degrees: less to build and page in, issue 23), and a
-    residual gets the values and reference derivatives of both fields in one product."""
-    N, S = sum(degrees), sum(n + 1 for n in degrees)
-    stacked = np.zeros((2 * N, S))
+def _block_diagonal(blocks: Sequence[np.ndarray]) -> np.ndarray:
+    """``scipy.linalg.block_diag`` of 2-D float blocks, without its generic checks (~10x faster
+    here: a first sweep assembles some 40 layouts, issue 23)."""
+    out = np.zeros((sum(b.shape[0] for b in blocks), sum(b.shape[1] for b in blocks)))
     i = j = 0
-    for n in degrees:
-        _, _, P, PD = _reference_matrices(n)
-        stacked[i : i + n, j : j + n + 1] = P
-        stacked[N + i : N + i + n, j : j + n + 1] = PD
-        i, j = i + n, j + n + 1
-    stacked.setflags(write=False)
-    return stacked
+    for b in blocks:
+        out[i : i + b.shape[0], j : j + b.shape[1]] = b
+        i, j = i + b.shape[0], j + b.shape[1]
+    return out
 
 
 @lru_cache(maxsize=256)
-def _block_operators(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
-    """(t, the half-width of its piece at every collocation point) over a layout (read-only)."""
-    t = np.concatenate([_piece_matrices(*key)[1] for key in layout])
-    half = np.concatenate([np.full(n, 0.5 * (y1 - y0)) for n, y0, y1 in layout])
-    for arr in (t, half):
+def _block_resampling(degrees: tuple[int, ...]) -> np.ndarray:
+    """P assembled over pieces of these degrees (read-only): resampling does not depend on the
+    pieces' ends, so the layouts of one set of degrees share it (a first Fr curve has 25
+    layouts but 14 sets of degrees: less to build, less fresh memory to touch, issue 23)."""
+    P = _block_diagonal([_reference_matrices(n)[2] for n in degrees])
+    P.setflags(write=False)
+    return P
+
+
+@lru_cache(maxsize=256)
+def _block_operators(layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(P, PD, t) assembled over all pieces of a layout (read-only, shared)."""
+    mats = [_piece_matrices(*key) for key in layout]
+    P = _block_resampling(tuple(n for n, _, _ in layout))
+    PD = _block_diagonal([m[3] for m in mats])
+    t = np.concatenate([m[1] for m in mats])
+    for arr in (PD, t):
         arr.setflags(write=False)
-    return t, half
-
-
-@lru_cache(maxsize=64)
-def _block_derivative(layout: Layout) -> np.ndarray:
-    """PD assembled over all pieces of a layout (read-only; the dense operator, built only
-    where it is asked for: the steady solver reads the pieces' own, :meth:`Piece.PD`)."""
-    N, S = sum(n for n, _, _ in layout), sum(n + 1 for n, _, _ in layout)
-    PD = np.zeros((N, S))
-    i = j = 0
-    for key in layout:
-        n = key[0]
-        PD[i : i + n, j : j + n + 1] = _piece_matrices(*key)[3]
-        i, j = i + n, j + n + 1
-    PD.setflags(write=False)
-    return PD
+    return P, PD, t
 
 
 @lru_cache(maxsize=64)  # a few MB at most for the largest layouts
@@ -266,31 +254,16 @@ class PiecewiseChebyshev(ReadOnlyAttributes):
     @cached_property
     def t(self) -> np.ndarray:
         """All collocation points (first kind, ``n_j`` per piece)."""
-        return _block_operators(self.layout)[0]
+        return _block_operators(self.layout)[2]
 
     @cached_property
     def P(self) -> np.ndarray:
-        """Block-diagonal resampling: nodal values -> values at the collocation points
-        (shared by the layouts of these degrees: the upper half of :attr:`P_D`)."""
-        N = self.N
-        return self.P_D[:N]
+        """Block-diagonal resampling: nodal values -> values at the collocation points."""
+        return _block_operators(self.layout)[0]
 
     @cached_property
     def PD(self) -> np.ndarray:
         """Block-diagonal: nodal values -> ``d/dy`` at the collocation points."""
-        return _block_derivative(self.layout)
-
-    @cached_property
-    def P_D(self) -> np.ndarray:
-        """``[P; D]``: :attr:`P` stacked on the reference derivative ``D`` (``2 N x S``), so that
-        ``PD = D / half_width[:, None]`` (the numbers of :attr:`PD` up to one rounding).  One
-        product gives the values and derivatives of a field at the collocation points; shared
-        by the layouts of these degrees."""
-        return _block_reference(tuple(p.n for p in self.pieces))
-
-    @cached_property
-    def half_width(self) -> np.ndarray:
-        """The half-width in ``y`` of its piece at every collocation point (read-only)."""
         return _block_operators(self.layout)[1]
 
     # -- values on the pieces ---------------------------------------------------
