@@ -43,6 +43,7 @@ an energy balance across the base front; notebook derivations/05_hysteresis.py).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import warnings
 from collections.abc import Callable
@@ -63,7 +64,7 @@ from ngf_spectral.analysis.weakening_branch import (
 )
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.problem import FluidityProblem, RobinBC
-from ngf_spectral.model.rheology import GLASS_BEADS
+from ngf_spectral.model.rheology import GLASS_BEADS, Material
 from ngf_spectral.model.velocity_weakening import VelocityWeakeningRheology
 from ngf_spectral.results import Result, relative_error
 from ngf_spectral.solvers.bvp import froude_number
@@ -349,16 +350,14 @@ def hstop_fold(rheology: VelocityWeakeningRheology, theta_deg: float, *, z_top: 
     i = tr.turning_points[int(np.argmin([tr.H[k] for k in tr.turning_points]))]  # the lowest fold
     pa, pb = tr.points[i], tr.points[i]
     # the growth rates of the points around the turn only (each an eigen-solve, done on demand)
-    lo = max(i - 2, 0)
-    sig = np.array([p.sigma for p in tr.points[lo : i + 4]])
-    change = lo + np.flatnonzero(np.sign(sig[1:]) != np.sign(sig[:-1]))
-    change = change[np.abs(change - i) <= 2]
-    if change.size:
+    # (in order, up to the first sign change: each is a dense eigen-solve, the later ones unused)
+    near = tr.points[max(i - 2, 0) : i + 4]
+    change = next((k for k in range(len(near) - 1) if np.sign(near[k + 1].sigma) != np.sign(near[k].sigma)), None)
+    if change is not None:
         # start where the leading eigenvalue, interpolated between the two points around its sign
         # change, vanishes: next to a fold that sits close to rest the turning point itself may lie
         # on the lower branch, from which Newton can slide to the branch point at H_start
-        j = int(change[0])
-        pa, pb = tr.points[j], tr.points[j + 1]
+        pa, pb = near[change], near[change + 1]
     t = pa.sigma / (pa.sigma - pb.sigma) if pa.sigma != pb.sigma else 0.0
     if pa.u.size != pb.u.size or pa.mesh.N != pb.mesh.N:  # the two sides of a re-meshing
         pb = dataclasses.replace(pb, u=pb.mesh.transfer(pb.u, pa.mesh), mesh=pa.mesh)
@@ -486,10 +485,19 @@ def maxwell_angle(rheology: VelocityWeakeningRheology, theta_deg_bracket: tuple[
     spread of the roots at two quadrature tolerances (three, and ten times it, when quad reports
     round-off, as it does for small ``delta_mu``).
     """
+    rh = canonical_scale(_check_rheology(rheology))[0]  # theta_M is independent of b and phi
+    return _maxwell_angle_of(rh.material, rh.delta_mu, rh.width)
+
+
+@functools.lru_cache(maxsize=64)
+def _maxwell_angle_of(material: Material, delta_mu: float, width: float) -> tuple[float, float]:
+    """:func:`maxwell_angle` of the law with these parameters, kept per law: every
+    :func:`hstop_fold` asks for it (three Brent roots of adaptive quadratures, ~0.1 s), and the
+    angles of one curve share one law (issue 23)."""
     from scipy.integrate import quad
     from scipy.optimize import brentq
 
-    rh = canonical_scale(_check_rheology(rheology))[0]  # theta_M is independent of b and phi
+    rh = VelocityWeakeningRheology(material, delta_mu, width)
     if rh.delta_mu == 0:
         return rh.theta_range_deg[0], 0.0
     m = rh.material

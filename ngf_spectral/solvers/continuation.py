@@ -68,6 +68,7 @@ from ngf_spectral.solvers.bvp import (
     resolution,
     solve_from,
 )
+from ngf_spectral.solvers.collocated import collocated
 from ngf_spectral.solvers.eigen import (
     growth_rate,
     leading_eigenvalue,
@@ -494,7 +495,22 @@ def parameter_derivative(family: Family, parameter_map: ParameterMap, mesh: Mesh
     h = parameter_map.difference_step(lam)
     plus = mesh.with_problem(family(parameter_map.parameter(lam + h)))
     minus = mesh.with_problem(family(parameter_map.parameter(lam - h)))
-    return (residual(plus, u) - residual(minus, u)) / (2 * h)
+    return collocated(plus).residual_change(collocated(minus), u) / (2 * h)
+
+
+#: The corrector's Newton goes on with chord steps (its last factors) once a full step is below
+#: this: one chord step then usually meets the corrector's tolerance as the next Newton step
+#: would, at one dense factorisation fewer.  Issue 23, counted on the width-20 hysteresis case
+#: (delta_mu 0.2, 24 deg) and nine more weakening branches with their hstop_fold (delta_mu
+#: 0.01-0.25, widths 0.5-20, z_top 0-0.5): factorisations -18 to -24 % (1802 -> 1364 on the
+#: width-20 branch, 463 unknowns); H_stop the same to 2e-15 and its bound to 0.5 %; the same
+#: steps and points (to <= 1e-13) but on one branch (delta_mu 0.09665, 25.845 deg, z_top 0:
+#: Newton counts 316 -> 319 shifted its steps, same 60 points, H by <= 1.2e-5 relative; the
+#: states read off it are refined by Newton at fixed H, the same).  1e-8 saved less (-16 % at
+#: width 20) and moved the width-20 branch's steps instead; 1e-4 added points (272 for 270).
+_CORRECTOR_CHORD_SWITCH = 1e-6
+#: A chord step more than this times the one before refactors (as the steady solver's).
+_CORRECTOR_CHORD_CONTRACTION = 0.2
 
 
 @dataclass(frozen=True, eq=False)
@@ -555,19 +571,30 @@ class BranchSystem:
         arclength, pmap = self.arclength, self.parameter_map
         row_u, row_l = arclength.row(mesh, t)
         lam_scale = options.parameter_tol / options.tol_u
+        # the meshes of the last few lambdas: Newton factors at the point whose residual the
+        # damping test evaluated, at the same lambda (one mesh, grid and equation, not two)
+        meshes: dict[float, Mesh] = {}
+
+        def on(lam: float) -> Mesh:
+            m = meshes.get(lam)
+            if m is None:
+                if len(meshes) >= 4:
+                    meshes.clear()
+                m = meshes[lam] = self.on(mesh, lam)
+            return m
 
         def bordered_residual(x: np.ndarray) -> np.ndarray:
             u, lam = x[:n], float(x[n])
             if not pmap.valid(lam):  # outside the family: the damping backs off
                 return np.full(n + 1, math.nan)
             arc = arclength.condition(mesh, t, u - u_pred, lam - lam_pred)
-            return np.concatenate([residual(self.on(mesh, lam), u), [arc]])
+            return np.concatenate([residual(on(lam), u), [arc]])
 
         def bordered_jacobian(x: np.ndarray) -> np.ndarray:
             u, lam = x[:n], float(x[n])
             if not pmap.valid(lam):
                 return np.full((n + 1, n + 1), math.nan)
-            m = self.on(mesh, lam)
+            m = on(lam)
             # filled in place: np.block's concatenations were a quarter of this function's time
             bordered = np.empty((n + 1, n + 1))
             bordered[:n, :n] = jacobian(m, u)
@@ -581,7 +608,8 @@ class BranchSystem:
 
         x, report = damped_newton(bordered_residual, dense_lu(bordered_jacobian), np.concatenate([u_pred, [lam_pred]]),
                                   tol=options.tol_u, max_iter=options.corrector_iterations, scale=scale,
-                                  give_up_above=10.0)
+                                  give_up_above=10.0, chord_switch=_CORRECTOR_CHORD_SWITCH,
+                                  chord_contraction=_CORRECTOR_CHORD_CONTRACTION)
         if not report.converged:
             return None
         return x[:n], float(x[n]), report.iterations
