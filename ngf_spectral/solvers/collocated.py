@@ -24,8 +24,8 @@ Jacobian that :mod:`ngf_spectral.solvers.bvp`, :mod:`~ngf_spectral.solvers.eigen
 :mod:`~ngf_spectral.solvers.dynamics`, continuation and the fold solve read, and
 the LU factors of the Jacobian the steady Newton uses
 (:meth:`CollocatedEquation.factor_jacobian`: block by block on the
-almost-block-diagonal structure of the pieces, built from the template without
-the dense matrix, or dense below the crossover; :mod:`ngf_spectral.solvers.block_lu`).
+almost-block-diagonal structure of the pieces, filled from the piece operators
+without any dense matrix, or dense below the crossover; :mod:`ngf_spectral.solvers.block_lu`).
 Another stability problem (other rows on the same mesh) would sit beside it.
 """
 
@@ -33,7 +33,9 @@ from __future__ import annotations
 
 import threading
 import weakref
+from collections.abc import Callable
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
@@ -53,19 +55,45 @@ from ngf_spectral.spectral.collocation import Mesh
 __all__ = ["CollocatedEquation", "collocated", "system_matrix", "system_template", "mass_matrix",
            "constraint_rows", "elimination"]
 
-#: Templates of :meth:`CollocatedEquation.system_matrix` shared by the meshes of one
-#: geometry.  Keyed by (layout, coordinate, H, z_top, surface, base).
-_TEMPLATES: dict[tuple[object, ...], np.ndarray] = {}
-#: Most bytes :data:`_TEMPLATES` holds (the templates of a sweep to R = 1e4 fit).
-_TEMPLATE_BYTES = 64 * 2**20
-#: The bytes :data:`_TEMPLATES` holds, kept as templates come and go (under the lock): summing
-#: them at every fetch (one per mesh) was ~1/4 of a `hysteresis` run's time, 3.9 s -> 3.0 s
-#: with 70 templates held (issue 23).
-_TEMPLATES_NBYTES = 0
-_TEMPLATES_LOCK = threading.Lock()
+class _BytesLRU:
+    """Read-only arrays (or tuples of them) by key, the least recently used dropped first once
+    they hold more than ``max_bytes`` (thread-safe: the count and the dict change together,
+    also under a thread pool).  Bounded in bytes, not in count: a count of 24 that cleared
+    the cache when full rebuilt every template of a 200-point Fr curve (25 layouts) ~3 times
+    per curve; the byte count is kept as items come and go (summing it at every fetch was
+    ~1/4 of a `hysteresis` run's time, issue 23)."""
 
-#: :attr:`CollocatedEquation._block_rows` of the templates in ``_TEMPLATES``, by the same key.
-_BLOCK_ROWS: dict[tuple[object, ...], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+    def __init__(self, max_bytes: int) -> None:
+        self.max_bytes = max_bytes
+        self.items: dict[tuple[object, ...], Any] = {}
+        self.nbytes = 0
+        self.lock = threading.Lock()
+
+    @staticmethod
+    def _size(value: Any) -> int:
+        return sum(a.nbytes for a in value) if isinstance(value, tuple) else int(value.nbytes)
+
+    def get(self, key: tuple[object, ...], build: Callable[[], Any]) -> Any:
+        """The item of ``key``, built by ``build()`` if it is not held (and then held)."""
+        with self.lock:
+            value = self.items.pop(key, None)
+            if value is None:
+                value = build()
+                self.nbytes += self._size(value)
+            self.items[key] = value  # (re)inserted last: the dict's order is least recently used first
+            while len(self.items) > 1 and self.nbytes > self.max_bytes:
+                self.nbytes -= self._size(self.items.pop(next(iter(self.items))))
+        return value
+
+
+#: Templates of :meth:`CollocatedEquation.system_matrix` shared by the meshes of one
+#: geometry, keyed by (layout, coordinate, H, z_top, surface, base) (a template of 800
+#: unknowns is 5 MB).
+_TEMPLATES = _BytesLRU(64 * 2**20)
+#: :attr:`CollocatedEquation._block_rows` by the same key (the templates of a sweep to R = 1e4 fit).
+_BLOCK_ROWS = _BytesLRU(64 * 2**20)
+#: :attr:`CollocatedEquation.constraint_rows` by the same key.
+_CONSTRAINTS = _BytesLRU(16 * 2**20)
 
 #: :attr:`CollocatedEquation.points` of every live grid, by z_top.
 _POINTS: weakref.WeakKeyDictionary[object, dict[float, WeightedPoints]] = weakref.WeakKeyDictionary()
@@ -132,23 +160,7 @@ class CollocatedEquation:
     @cached_property
     def template(self) -> np.ndarray:
         """:meth:`system_matrix` with no coefficient (read-only, shared by the meshes of one geometry)."""
-        global _TEMPLATES_NBYTES
-        key = self._template_key
-        with _TEMPLATES_LOCK:  # (the count and the dict change together, also under a thread pool)
-            A = _TEMPLATES.pop(key, None)
-            if A is None:
-                A = self._build_template()
-                A.setflags(write=False)
-                _TEMPLATES_NBYTES += A.nbytes
-            _TEMPLATES[key] = A  # (re)inserted last: the dict's order is least recently used first
-            # bounded in bytes, least recently used out first (a template of 800 unknowns is 5 MB);
-            # a count of 24 that cleared the cache when full rebuilt every template of a 200-point
-            # Fr curve (25 layouts) ~3 times per curve (issue 23)
-            while len(_TEMPLATES) > 1 and _TEMPLATES_NBYTES > _TEMPLATE_BYTES:
-                oldest = next(iter(_TEMPLATES))
-                _TEMPLATES_NBYTES -= _TEMPLATES.pop(oldest).nbytes
-                _BLOCK_ROWS.pop(oldest, None)  # (its blocks go with it)
-        return A
+        return _TEMPLATES.get(self._template_key, self._build_template)
 
     def _build_template(self) -> np.ndarray:
         R, S = self.P.shape
@@ -157,6 +169,7 @@ class CollocatedEquation:
         A[:R, S:] = -(self.zy_t / self.flux_scale)[:, None] * self.P
         A[R : 2 * R, S:] = self.PD
         A[2 * R :] = self.constraint_rows
+        A.setflags(write=False)
         return A
 
     @cached_property
@@ -179,7 +192,12 @@ class CollocatedEquation:
 
     @cached_property
     def constraint_rows(self) -> np.ndarray:
-        """BCs at both ends and continuity of g and w across every interface."""
+        """BCs at both ends and continuity of g and w across every interface (read-only, shared
+        by the meshes of one geometry like the template: a sweep builds a new mesh at every
+        point, and the Jacobian's blocks read them)."""
+        return _CONSTRAINTS.get(self._template_key, self._build_constraint_rows)
+
+    def _build_constraint_rows(self) -> np.ndarray:
         rows = [self._bc_row(self.problem.surface, "surface")]
         offsets = self.grid.basis.offsets
         for j in range(len(self.grid.basis.pieces) - 1):
@@ -189,7 +207,9 @@ class CollocatedEquation:
                 r[shift + i_end], r[shift + i_start] = 1.0, -1.0
                 rows.append(r)
         rows.append(self._bc_row(self.problem.base, "base"))
-        return np.array(rows)
+        C = np.array(rows)
+        C.setflags(write=False)
+        return C
 
     @cached_property
     def elimination(self) -> np.ndarray:
@@ -208,10 +228,20 @@ class CollocatedEquation:
         return E
 
     # -- the steady equation -------------------------------------------------------------
+    @cached_property
+    def _flux_metric(self) -> np.ndarray:
+        # z_y / H at the collocation points: the first equation's coefficient of H w
+        return self.zy_t / self.flux_scale
+
     def residual(self, u: np.ndarray) -> np.ndarray:
         """The rows at ``u = [g; H w]``: one product with the template, plus
         ``H z_y f(g, s)`` on the flux rows (two matrix-vector products instead
-        of six: the residual is evaluated several times per Newton solve)."""
+        of six: the residual is evaluated several times per Newton solve).
+
+        (The linear rows from the pieces' operators instead of the dense template, which a
+        first sweep builds and pages in for every layout, were measured, issue 23: ~6 ms less
+        on the first 200-point Fr curve, but ~3 ms more on every warm one -- six array
+        operations per evaluation where the template needs two.)"""
         gt = self.P @ u[: self.S]
         F = self.template @ u
         R = gt.size
@@ -254,16 +284,23 @@ class CollocatedEquation:
     def _block_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         # the blocks of the template, and where in them the coefficient rows (coef * P) go:
         # position in the blocks, collocation row of coef, value of P (shared like the template)
-        template = self.template
-        found = _BLOCK_ROWS.get(self._template_key)
-        if found is not None:
-            return found
-        st = self.structure
-        at, rows, cols = st.coefficient_entries  # (shared by the layouts of these degrees)
-        out = (st.blocks_of(template), at, rows, self.P[rows, cols])
+        return _BLOCK_ROWS.get(self._template_key, self._build_block_rows)
+
+    def _build_block_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        # the template's entries inside the blocks, from the piece operators (the numbers of
+        # blocks_of(template), bit for bit, without the flat gather index into the dense
+        # matrix and its ~13k entries per layout: issue 23)
+        basis, flux = self.grid.basis, -self._flux_metric
+        pieces = []
+        for j, piece in enumerate(basis.pieces):
+            rows = slice(basis.row_offsets[j], basis.row_offsets[j + 1])
+            PD_j = piece.PD  # (the dense PD's block, the piece's own matrix)
+            pieces.append((PD_j, flux[rows, None] * piece.P, None, PD_j))
+        blocks = self.structure.assemble(pieces, self.constraint_rows)
+        at, rows_at, cols_at = self.structure.coefficient_entries  # (shared by the layouts of these degrees)
+        out = (blocks, at, rows_at, self.P[rows_at, cols_at])
         for a in (out[0], out[3]):
             a.setflags(write=False)
-        _BLOCK_ROWS[self._template_key] = out
         return out
 
     def jacobian_blocks(self, u: np.ndarray) -> np.ndarray:
@@ -271,8 +308,8 @@ class CollocatedEquation:
         numbers), built without the dense matrix."""
         gt = self.P @ u[: self.S]
         coef = self.term.weighted_dg(gt, self.points) * self.flux_scale
-        template, at, rows, p_values = self._block_rows
-        blocks = template.copy()
+        base, at, rows, p_values = self._block_rows
+        blocks = base.copy()
         blocks[at] = coef[rows] * p_values
         return blocks
 
