@@ -62,9 +62,10 @@ _IMMUTABLE_SCALARS = frozenset({float, int, bool, str, complex, type(None), np.f
 
 #: What :func:`deep_readonly` looks inside (anything else it returns as it is).
 _CONTAINER_KINDS = (np.ndarray, list, tuple, dict, MappingProxyType)
-#: Field types met that are none of those (a problem, a mesh, a nested result): passed over by
-#: type in :meth:`FrozenResult.__post_init__`, without the call.
-_OPAQUE_KINDS: set[type] = set()
+#: Field types :meth:`FrozenResult.__post_init__` passes over by type, without a call: the immutable
+#: scalars, and the types met that are none of the containers (a problem, a mesh, a nested result,
+#: added as met).
+_PASSED_KINDS: set[type] = set(_IMMUTABLE_SCALARS)
 
 
 def deep_readonly(value: Any) -> Any:
@@ -122,22 +123,25 @@ class FrozenResult:
 
     def __post_init__(self) -> None:
         fields_now = self.__dict__  # (the fields of a dataclass without slots, read without getattr)
-        for name in _field_names(type(self)):
-            try:
-                value = fields_now[name]
-            except KeyError:  # a field a subclass has not set (init=False): getattr's own error
-                value = getattr(self, name)
+        names = _field_names(type(self))
+        try:
+            # the fields that may need freezing, in one pass over the names: most are scalars or
+            # parts that freeze themselves, passed over by type (issue 23: this loop, one call per
+            # field, was ~5 us of every result built in a 0.4 ms solve)
+            pending = [name for name in names if type(fields_now[name]) not in _PASSED_KINDS]
+        except KeyError:  # a field a subclass has not set (init=False): getattr's own error, or its value
+            pending = [name for name in names if type(getattr(self, name)) not in _PASSED_KINDS]
+        for name in pending:
+            value = fields_now[name] if name in fields_now else getattr(self, name)
             kind = type(value)
-            if kind in _IMMUTABLE_SCALARS or kind in _OPAQUE_KINDS:  # most fields: nothing to freeze, no call
-                continue
-            if kind is np.ndarray:  # the next most common: deep_readonly's readonly, inline
+            if kind is np.ndarray:  # the most common: deep_readonly's readonly, inline
                 if value.flags.writeable:
                     view = value.view()
                     view.flags.writeable = False
                     object.__setattr__(self, name, view)
                 continue
             if not issubclass(kind, _CONTAINER_KINDS):
-                _OPAQUE_KINDS.add(kind)  # deep_readonly returns it as it is (it freezes itself)
+                _PASSED_KINDS.add(kind)  # deep_readonly returns it as it is (it freezes itself)
                 continue
             frozen = deep_readonly(value)
             if frozen is not value:
