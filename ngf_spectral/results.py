@@ -57,7 +57,7 @@ def readonly(array: np.ndarray) -> np.ndarray:
 #: Types :func:`deep_readonly` returns as they are (immutable, nothing inside to freeze): checked
 #: first by exact type, since most fields of a result are such scalars (issue 23: the walk over
 #: every field of every result was ~14 % of a small solve).
-_IMMUTABLE_SCALARS = frozenset({float, int, bool, str, complex, type(None), np.float64, np.int64, np.bool_})
+_IMMUTABLE_SCALARS: frozenset[type] = frozenset({float, int, bool, str, complex, type(None), np.float64, np.int64, np.bool_})
 
 
 #: What :func:`deep_readonly` looks inside (anything else it returns as it is).
