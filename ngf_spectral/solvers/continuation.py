@@ -1188,13 +1188,55 @@ def _wall_layer(X: np.ndarray) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=256)
-def _mode_cube_integral(H: float, z_top: float) -> float:
-    """``int_0^H cos^3(pi z/2H)/sqrt(z + z_top) dz`` by Gauss--Legendre in ``s = sqrt(z + z_top)``
-    (the onset predictor's projection; kept per (H, z_top): a single solve at one H repeats it)."""
+def _two_mode_integrals(H: float, z_top: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """The onset predictor's projections: for ``phi_1 = cos(k z)``, ``phi_3 = cos(3 k z)``
+    (``k = pi/2H``) and each test mode ``phi_j``, ``int (phi_1^2, 2 phi_1 phi_3, phi_3^2) phi_j /
+    sqrt(z + z_top) dz``, by Gauss--Legendre in ``s = sqrt(z + z_top)`` (smooth there also at
+    ``z_top = 0``); kept per (H, z_top): a single solve at one H repeats them."""
     k = 0.5 * math.pi / H
     s0, s1 = math.sqrt(z_top), math.sqrt(H + z_top)
     s = 0.5 * (s1 + s0) + 0.5 * (s1 - s0) * _GL_X
-    return 0.5 * (s1 - s0) * float(_GL_W @ (2.0 * np.cos(k * (s * s - z_top)) ** 3))  # dz/sqrt = 2 ds
+    z = s * s - z_top
+    w = (s1 - s0) * _GL_W  # dz/sqrt(z + z_top) = 2 ds, ds = (s1 - s0)/2 dx
+    p1, p3 = np.cos(k * z), np.cos(3.0 * k * z)
+    q = np.stack([p1 * p1, 2.0 * p1 * p3, p3 * p3]) * w
+    i1, i3 = q @ p1, q @ p3
+    return (float(i1[0]), float(i1[1]), float(i1[2])), (float(i3[0]), float(i3[1]), float(i3[2]))
+
+
+def _two_mode_amplitudes(a: float, b: float, H: float, z_top: float) -> tuple[float, float]:
+    """``(c1, c3)`` of the Galerkin state ``c1 cos(k z) + c3 cos(3 k z)`` of the steady equation
+    with the paper's BCs (``k = pi/2H``; both modes meet them): its projections on the two modes,
+    ``(a - j^2 k^2) c_j H/2 = b int g^2 phi_j/sqrt(z + z_top)``, solved by Newton from the one-mode
+    amplitude ``c1 = (a - k^2) (H/2)/(b int phi_1^3/sqrt(z + z_top))`` (the weakly nonlinear state).
+
+    The one-mode state is off by 20-40 % at R = 1.5 (its shape, not its amplitude); the second
+    mode takes the first Newton step from there down to 3-15 % (issue 23, counted: 4-6 instead
+    of 5-9 iterations, no more factorisations, at every R tried in (1, 2): Eq. 18, Jop at 21.5,
+    24, 28, 31 deg with z_top = 0, 0.5, 2).  Should Newton here fail (it has not), the one-mode
+    state is returned.
+    """
+    k = 0.5 * math.pi / H
+    (i11, i13, i33), (j11, j13, j33) = _two_mode_integrals(H, z_top)
+    # a - k^2 written with the mode's own k (not paper_static_rate / kappa: the division by kappa
+    # would round differently, the last bit of c at 7% of (theta, H) near onset)
+    lin1, lin3 = (a - k * k) * 0.5 * H, (a - 9.0 * k * k) * 0.5 * H  # int_0^H cos^2 = H/2
+    c1 = lin1 / (b * i11)
+    one_mode = (c1, 0.0)
+    c3 = b * j11 * c1 * c1 / lin3  # the second projection with c3 in its linear term only
+    for _ in range(12):
+        f1 = lin1 * c1 - b * (i11 * c1 * c1 + i13 * c1 * c3 + i33 * c3 * c3)
+        f3 = lin3 * c3 - b * (j11 * c1 * c1 + j13 * c1 * c3 + j33 * c3 * c3)
+        a11, a13 = lin1 - b * (2.0 * i11 * c1 + i13 * c3), -b * (i13 * c1 + 2.0 * i33 * c3)
+        a31, a33 = -b * (2.0 * j11 * c1 + j13 * c3), lin3 - b * (j13 * c1 + 2.0 * j33 * c3)
+        det = a11 * a33 - a13 * a31
+        if not (math.isfinite(det) and det != 0.0):
+            return one_mode
+        d1, d3 = (a13 * f3 - a33 * f1) / det, (a31 * f1 - a11 * f3) / det
+        c1, c3 = c1 + d1, c3 + d3
+        if abs(d1) + abs(d3) <= 1e-13 * abs(c1):
+            break
+    return (c1, c3) if math.isfinite(c1) and math.isfinite(c3) and c1 > 0 else one_mode
 
 
 def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.ndarray]:
@@ -1204,7 +1246,9 @@ def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.n
       state ``c cos(pi z/2H)`` (docs/design.md, section 3; the leading term of
       ``ngf_spectral.analysis.asymptotics.onset_expansion``), with the
       projected amplitude ``c = lambda_1 int phi^2 / (b int phi^3/sqrt(z + z_top))``
-      and ``lambda_1 = a - (pi/2H)^2`` in closed form.
+      and ``lambda_1 = a - (pi/2H)^2`` in closed form, corrected by the
+      Galerkin state on ``cos(pi z/2H)`` and ``cos(3 pi z/2H)``
+      (:func:`_two_mode_amplitudes`: 4-6 Newton iterations at R = 1.5 instead of 7-9).
     * Otherwise the leading-order tall-layer composite (the leading term of
       ``tall_layer_expansion``): the outer, local solution
       ``(a/b) sqrt(z + z_top)`` (``a g = b g^2/sqrt(z + z_top)``) times the
@@ -1230,11 +1274,8 @@ def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.n
     a, b, H, zt = problem.a, problem.b, problem.H, problem.z_top
     if problem.paper_bcs and problem.R < _ONSET_PREDICTOR_R:
         k = 0.5 * math.pi / H
-        i3 = _mode_cube_integral(H, zt)
-        # a - k^2 = problem.paper_static_rate / kappa, written with the mode's own k: the division
-        # by kappa would round differently (the last bit of c at 7% of (theta, H) near onset)
-        c = (a - k * k) * 0.5 * H / (b * i3)  # int_0^H cos^2 = H/2
-        return lambda z: c * np.cos(k * np.asarray(z))
+        c1, c3 = _two_mode_amplitudes(a, b, H, zt)
+        return lambda z: c1 * np.cos(k * np.asarray(z)) + c3 * np.cos(3.0 * k * np.asarray(z))
     ra = math.sqrt(a)
     ell_s, ell_b = problem.surface.ell, problem.base.ell
     shift = zt if math.isfinite(ell_s) else zt + SURFACE_LAYER_H0**2 / ra
