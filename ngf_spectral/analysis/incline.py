@@ -278,8 +278,11 @@ def solve_incline(
     tol = check.tolerance("tol", tol)
     incline = Incline.build(material, rheology, beta=beta, B=B, z_top=z_top, surface=surface, base=base)
     rh = incline.rheology
-    problem = incline.problem(theta_deg, H_over_d)  # (incline_problem would build the Incline again)
-    theta = float(theta_deg)
+    # checked here, not in Incline.problem: a small angle's warning then names the caller's line
+    # (stacklevel counts from this frame), not this module's
+    theta = check.angle_deg("theta_deg", theta_deg)
+    H = check.in_range("H_over_d", H_over_d, *check.H_OVER_D_RANGE)
+    problem = incline.problem_checked(theta, H)  # (incline_problem would build the Incline again)
     mu = math.tan(math.radians(theta))
     hs = incline_hstop(problem)
     static: Spectrum | None = None
@@ -458,9 +461,10 @@ def incline_curve(
         check.in_range("H_over_d", h, *check.H_OVER_D_RANGE)
     incline = Incline.build(material, rheology, beta=beta, B=B, z_top=z_top, surface=surface, base=base)
     rh = incline.rheology
-    problem = incline.problem(theta_deg, float(np.max(Hs)))
+    theta = check.angle_deg("theta_deg", theta_deg)  # here: the warning names the caller's line
+    problem = incline.problem_checked(theta, float(np.max(Hs)))
     hs = incline_hstop(problem)
-    mu = math.tan(math.radians(float(theta_deg)))
+    mu = math.tan(math.radians(theta))
     out: list[InclineFlow | None] = [None] * Hs.size
     flowing = (Hs > hs) if math.isfinite(hs) else np.zeros(Hs.size, dtype=bool)
     solved: dict[float, SteadyState] = {}
@@ -468,7 +472,7 @@ def incline_curve(
         targets = np.unique(Hs[flowing])
         _check_flowing_range(problem, hs, float(targets[-1]))
         if rh.subcritical_onset:  # no continuation from a subcritical onset: each point on its own
-            states = [_weakening_flow(rh, float(theta_deg), problem.with_H(float(H)), tol)[0] for H in targets]
+            states = [_weakening_flow(rh, theta, problem.with_H(float(H)), tol)[0] for H in targets]
         else:
             states = march(unit_scaled(problem).with_H, hs, targets, tol=tol)
         solved = {float(H): rescaled_state(st, problem.with_H(float(H))) for H, st in zip(targets, states, strict=True)}
@@ -479,7 +483,7 @@ def incline_curve(
         else:
             static = spectrum(p, modes=1)
             rate = static.leading
-        common = dict(theta_deg=float(theta_deg), H_over_d=float(H), z_top=p.z_top, rheology=rh.name,
+        common = dict(theta_deg=theta, H_over_d=float(H), z_top=p.z_top, rheology=rh.name,
                       surface=p.surface.name, base=p.base.name, hstop_over_d=hs,
                       static_growth_rate=rate, incline=incline, tol=tol)
         if not flowing[i] or rate <= 0:

@@ -1,0 +1,106 @@
+"""One solve from its predictor (issue 23): the two-mode onset start, and the entry points' warnings.
+
+The two-mode start is checked against its own definition -- the Galerkin projections of the
+steady equation, integrated independently by mpmath at 30 digits -- and by what it is for:
+fewer Newton iterations than the one-mode state, on the same mesh, to the same state.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import mpmath
+import numpy as np
+import pytest
+
+from ngf_spectral.analysis.incline import incline_curve, solve_incline, unit_scaled
+from ngf_spectral.errors import AngleUnitWarning
+from ngf_spectral.model.problem import FluidityProblem, scaled_problem
+from ngf_spectral.model.rheology import GLASS_BEADS
+from ngf_spectral.solvers.bvp import initial_state, solve_from
+from ngf_spectral.solvers.continuation import leading_order_guess
+from ngf_spectral.spectral.collocation import apriori_mesh
+
+
+def _projections(a: float, b: float, H: float, z_top: float, c1: float, c3: float) -> list[float]:
+    """``(a - j^2 k^2) c_j H/2 - b int_0^H g^2 cos(j k z)/sqrt(z + z_top) dz`` for j = 1, 3, with
+    ``g = c1 cos(k z) + c3 cos(3 k z)``, by mpmath (tanh-sinh copes with z_top = 0's endpoint)."""
+    mpmath.mp.dps = 30
+    k = mpmath.pi / (2 * mpmath.mpf(H))
+    g = lambda z: c1 * mpmath.cos(k * z) + c3 * mpmath.cos(3 * k * z)  # noqa: E731
+    out = []
+    for j, c in ((1, c1), (3, c3)):
+        proj = mpmath.quad(lambda z, j=j: g(z) ** 2 * mpmath.cos(j * k * z) / mpmath.sqrt(z + z_top), [0, H])
+        out.append(float((a - (j * k) ** 2) * c * mpmath.mpf(H) / 2 - b * proj))
+    return out
+
+
+@pytest.mark.parametrize(("R", "z_top"), [(1.01, 0.0), (1.5, 0.0), (1.5, 0.5), (1.9, 2.0)])
+def test_two_mode_start_solves_its_galerkin_equations(R: float, z_top: float) -> None:
+    """Below R = 2 (paper BCs) the predictor is ``c1 cos(kz) + c3 cos(3kz)`` with both Galerkin
+    projections zero (mpmath at 30 digits: to 1e-13 of the linear term), c3 of the sign and
+    size the quadratic term gives (negative, a few % of c1)."""
+    H = 3.0
+    k = 0.5 * math.pi / H
+    a = (k * R) ** 2  # a H^2 = (pi R/2)^2: H/H_stop = R with the paper's BCs
+    p = FluidityProblem(a=a, b=0.7 * a, H=H, z_top=z_top)  # (Neumann surface, Dirichlet base)
+    assert p.paper_bcs and p.R == pytest.approx(R, rel=1e-14)
+    guess = leading_order_guess(p)
+    z = np.array([0.0, H])
+    c1_plus_c3, c3_sign = guess(z)[0], guess(np.array([H / 3.0]))[0]  # cos(3k H/3) = cos(pi/2) = 0
+    c1 = c3_sign / math.cos(k * H / 3.0)
+    c3 = c1_plus_c3 - c1
+    assert abs(guess(z)[1]) <= 1e-15 * c1  # g(H) = 0 (Dirichlet base)
+    residual = _projections(a, p.b, H, z_top, c1, c3)
+    scale = abs((a - k * k) * c1 * H / 2)
+    assert max(abs(r) for r in residual) <= 1e-13 * scale
+    assert -0.2 * c1 < c3 < 0.0
+
+
+def _one_mode_amplitude(p: FluidityProblem) -> float:
+    """The weakly nonlinear one-mode amplitude ``(a - k^2) (H/2) / (b int cos^3(kz)/sqrt(z + z_top))``
+    (the predictor before the second mode), its integral by mpmath."""
+    mpmath.mp.dps = 30
+    k = mpmath.pi / (2 * mpmath.mpf(p.H))
+    i3 = mpmath.quad(lambda z: mpmath.cos(k * z) ** 3 / mpmath.sqrt(z + p.z_top), [0, p.H])
+    return float((p.a - k * k) * mpmath.mpf(p.H) / 2 / (p.b * i3))
+
+
+@pytest.mark.parametrize(("case", "most", "before"), [("R = 1.5", 5, 8), ("H = 4, z_top = 0", 5, 9),
+                                                      ("H = 4, z_top = 0.5", 4, 7)])
+def test_two_mode_start_saves_newton_iterations(case: str, most: int, before: int) -> None:
+    """Counted (issue 23): Newton from the two-mode start takes ``most`` iterations or fewer where the
+    one-mode state takes ``before`` (Eq. 18 at R = 1.5; Jop at 24 deg, H = 4 d), on the same a-priori
+    mesh and to the same state (first moment within 1e-13 of the one-mode start's)."""
+    if case.startswith("R"):
+        p = unit_scaled(scaled_problem(1.5))
+    else:
+        z_top = 0.0 if case.endswith("= 0") else 0.5
+        flow = solve_incline(GLASS_BEADS, 24.0, 4.0, z_top=z_top)
+        assert flow.state is not None
+        p = unit_scaled(flow.state.problem)
+    mesh = apriori_mesh(p, 1e-10)
+    st = solve_from(mesh, initial_state(mesh, leading_order_guess(p)), tol=1e-10)
+    assert st.newton.iterations <= most, st.newton.step_history
+    k, c = 0.5 * math.pi / p.H, _one_mode_amplitude(p)
+    one_mode = solve_from(mesh, initial_state(mesh, lambda z: c * np.cos(k * z)), tol=1e-10)
+    assert one_mode.newton.iterations == before
+    assert st.first_moment() == pytest.approx(one_mode.first_moment(), rel=1e-13)
+
+
+def _warned_file(call: object) -> str:
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        call()  # type: ignore[operator]
+    hits = [w for w in record if issubclass(w.category, AngleUnitWarning)]
+    assert len(hits) == 1, [str(w.message) for w in record]
+    return hits[0].filename
+
+
+def test_small_angle_warning_names_the_callers_line() -> None:
+    """solve_incline's and incline_curve's radians-as-degrees warning points at the line that called
+    them (this file), not into the package (it named analysis/incline.py)."""
+    # 1.5 deg is below theta_1: rest, no flowing solve
+    assert _warned_file(lambda: solve_incline(GLASS_BEADS, 1.5, 10.0)) == __file__
+    assert _warned_file(lambda: incline_curve(GLASS_BEADS, 1.5, [5.0, 10.0])) == __file__
