@@ -1204,6 +1204,7 @@ def _two_mode_integrals(H: float, z_top: float) -> tuple[tuple[float, float, flo
     return (float(i1[0]), float(i1[1]), float(i1[2])), (float(i3[0]), float(i3[1]), float(i3[2]))
 
 
+@functools.lru_cache(maxsize=256)
 def _two_mode_amplitudes(a: float, b: float, H: float, z_top: float) -> tuple[float, float]:
     """``(c1, c3)`` of the Galerkin state ``c1 cos(k z) + c3 cos(3 k z)`` of the steady equation
     with the paper's BCs (``k = pi/2H``; both modes meet them): its projections on the two modes,
@@ -1214,7 +1215,9 @@ def _two_mode_amplitudes(a: float, b: float, H: float, z_top: float) -> tuple[fl
     mode takes the first Newton step from there down to 3-15 % (issue 23, counted: 4-6 instead
     of 5-9 iterations, no more factorisations, at every R tried in (1, 2): Eq. 18, Jop at 21.5,
     24, 28, 31 deg with z_top = 0, 0.5, 2).  Should Newton here fail (it has not), the one-mode
-    state is returned.
+    state is returned.  A start needs no more than a few digits: Newton stops at a correction
+    of 1e-6 (the amplitudes then to ~1e-12; 4 iterations at R = 1.5).  Kept per problem (a
+    function of its arguments alone; a single solve asked again repeats it).
     """
     k = 0.5 * math.pi / H
     (i11, i13, i33), (j11, j13, j33) = _two_mode_integrals(H, z_top)
@@ -1234,7 +1237,7 @@ def _two_mode_amplitudes(a: float, b: float, H: float, z_top: float) -> tuple[fl
             return one_mode
         d1, d3 = (a13 * f3 - a33 * f1) / det, (a31 * f1 - a11 * f3) / det
         c1, c3 = c1 + d1, c3 + d3
-        if abs(d1) + abs(d3) <= 1e-13 * abs(c1):
+        if abs(d1) + abs(d3) <= 1e-6 * abs(c1):
             break
     return (c1, c3) if math.isfinite(c1) and math.isfinite(c3) and c1 > 0 else one_mode
 
