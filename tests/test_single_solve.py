@@ -104,3 +104,28 @@ def test_small_angle_warning_names_the_callers_line() -> None:
     # 1.5 deg is below theta_1: rest, no flowing solve
     assert _warned_file(lambda: solve_incline(GLASS_BEADS, 1.5, 10.0)) == __file__
     assert _warned_file(lambda: incline_curve(GLASS_BEADS, 1.5, [5.0, 10.0])) == __file__
+
+
+def test_rescaled_state_is_the_state_its_constructor_builds() -> None:
+    """rescaled_state builds the rescaled SteadyState without the constructor (issue 23): the result
+    equals, field by field, the one the constructor builds from the same values (its derived report
+    included), is read-only, and solves the physical problem (collocation residual at round-off of
+    the unit-scale one's, relative to max |F| of the start)."""
+    from ngf_spectral.solvers.bvp import SteadyState, rescaled_state, residual
+
+    flow = solve_incline(GLASS_BEADS, 24.0, 4.0, z_top=0.0)
+    assert flow.state is not None
+    p = flow.state.problem
+    unit = solve_from(apriori_mesh(unit_scaled(p), 1e-10),
+                      initial_state(apriori_mesh(unit_scaled(p), 1e-10), leading_order_guess(unit_scaled(p))))
+    c = unit.problem.b / p.b
+    fast = rescaled_state(unit, p)
+    built = SteadyState(p, unit.mesh.with_problem(p), unit.u * c, unit.coefficient_tail, unit.newton,
+                        unit.resolution_history, N=unit.N, error_estimate=unit.error_estimate, status=unit.status)
+    assert type(fast) is SteadyState and fast == built
+    assert (fast.converged, fast.message, fast.N, fast.error_estimate) == (
+        built.converged, built.message, built.N, built.error_estimate)
+    assert not fast.u.flags.writeable and not unit.u.flags.writeable
+    assert np.array_equal(fast.u, unit.u * c) and fast.problem == p and fast.mesh.problem == p
+    start = residual(fast.mesh, initial_state(fast.mesh, lambda z: fast.max_g * np.cos(0.5 * math.pi * z / p.H)))
+    assert float(np.max(np.abs(residual(fast.mesh, fast.u)))) <= 1e-11 * float(np.max(np.abs(start)))

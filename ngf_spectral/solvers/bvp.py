@@ -42,7 +42,7 @@ from ngf_spectral.blas import BLAS_THREADS, blas_capped
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.local_term import QuadraticLocalTerm, batch_weighted_value
 from ngf_spectral.model.problem import FluidityProblem
-from ngf_spectral.results import Result
+from ngf_spectral.results import Result, readonly
 from ngf_spectral.solvers.block_lu import LUFactors
 from ngf_spectral.solvers.collocated import collocated
 from ngf_spectral.solvers.newton import (
@@ -291,8 +291,18 @@ def rescaled_state(state: SteadyState, problem: FluidityProblem) -> SteadyState:
     if not same_but_b or not problem.b > 0 or not (local is None or type(local) is QuadraticLocalTerm):
         raise ValueError("rescaled_state: the problems must differ only in b > 0 (quadratic local term)")
     c = old.b / problem.b
+    mesh = state.mesh.with_problem(problem)
+    if type(state) is SteadyState:
+        # the state's fields with three replaced, without the constructor: the others are frozen
+        # already, and the derived report (converged, message) reads only newton, N and
+        # coefficient_tail, which rescaling keeps (issue 23: a construction was ~3 % of a solve)
+        rescaled = object.__new__(SteadyState)
+        fields = rescaled.__dict__
+        fields.update(state.__dict__)
+        fields.update(problem=problem, mesh=mesh, u=readonly(state.u * c))
+        return rescaled
     # (dataclasses.replace, written out: the fields but the report, which is derived again)
-    return type(state)(problem, state.mesh.with_problem(problem), state.u * c, state.coefficient_tail, state.newton,
+    return type(state)(problem, mesh, state.u * c, state.coefficient_tail, state.newton,
                        state.resolution_history, N=state.N, error_estimate=state.error_estimate, status=state.status)
 
 
