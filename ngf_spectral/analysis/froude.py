@@ -57,12 +57,15 @@ class FroudeCurve(Result):
     tol: float = 1e-10
 
     def _derive_report(self) -> dict[str, Any]:
-        return {"converged": bool(np.all(self.error_estimate <= self.tol)),
-                "message": self._message_of_fields()}
-
-    def _message_of_fields(self) -> str:
-        text = f"{self.R.size} points resolved, N <= {int(np.max(self.N))}"
+        # converged: every estimate within tol, i.e. the worst one (NaN is the worst: argmax finds it)
         worst = int(np.argmax(self.error_estimate))
+        return {"converged": bool(self.error_estimate[worst] <= self.tol),
+                "message": self._message_of_fields(worst)}
+
+    def _message_of_fields(self, worst: int | None = None) -> str:
+        text = f"{self.R.size} points resolved, N <= {int(np.max(self.N))}"
+        if worst is None:
+            worst = int(np.argmax(self.error_estimate))
         short = onset_shortfall(float(self.error_estimate[worst]), self.tol, float(self.R[worst]), 1.0)
         return f"{text}; at R = {float(self.R[worst])!r}: {short}" if short else text
 
@@ -200,6 +203,8 @@ def _onset_values(R: np.ndarray, beta: float, Fr: np.ndarray, gs: np.ndarray, er
     3e-4), and its estimate is reported.  ``g~(0)`` is left from the state, to its own
     error (its onset expansion has no measured third term).
     """
+    if R.size == 1 and not 0.0 < float(R[0]) - 1.0 < 1e-3:  # (one R away from onset: no array work)
+        return
     cand = (R > 1.0) & (R - 1.0 < 1e-3)
     if not np.any(cand):
         return

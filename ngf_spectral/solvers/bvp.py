@@ -337,7 +337,8 @@ def check_flowing(mesh: Mesh, u: np.ndarray, tol: float) -> str | None:
     # the nodes inside, and the ends that are not Dirichlet (a Dirichlet end is zero to round-off)
     inner = g[(0 if p.surface.ell != 0 else 1) : (g.size if p.base.ell != 0 else g.size - 1)]
     gmin = float(inner.min())
-    if gmin <= -max(tol, 1e3 * _EPS) * gmax or float(g.max()) <= 0:
+    # (max g <= 0 needs max g only when the inner nodes do not show g > 0 already)
+    if gmin <= -max(tol, 1e3 * _EPS) * gmax or (gmin <= 0 and float(g.max()) <= 0):
         return f"solution changes sign (min g = {gmin:.3g}, max |g| = {gmax:.3g}): not the physical branch"
     return None
 
@@ -346,8 +347,12 @@ def initial_state(mesh: Mesh, guess: Callable[[np.ndarray], np.ndarray]) -> np.n
     """``[g; H w]`` on ``mesh`` from a callable ``g(z)``; ``w`` by spectral differentiation."""
     g = np.asarray(guess(mesh.z), dtype=float)
     gy, zy = mesh.diff_y(g), mesh.dz_dy
-    w = np.divide(gy, zy, out=np.zeros_like(gy), where=zy > 0)
-    return mesh.join(g, w)
+    # (mesh.join, written into one vector: H w = H (g_y / z_y), 0 where z_y = 0)
+    u = np.zeros(2 * g.size)
+    u[: g.size] = g
+    flux = np.divide(gy, zy, out=u[g.size :], where=zy > 0)
+    flux *= mesh.flux_scale
+    return u
 
 
 @blas_capped

@@ -1278,7 +1278,12 @@ def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.n
     if problem.paper_bcs and problem.R < _ONSET_PREDICTOR_R:
         k = 0.5 * math.pi / H
         c1, c3 = _two_mode_amplitudes(a, b, H, zt)
-        return lambda z: c1 * np.cos(k * np.asarray(z)) + c3 * np.cos(3.0 * k * np.asarray(z))
+
+        def two_mode(z: np.ndarray) -> np.ndarray:
+            kz = k * np.asarray(z)
+            return c1 * np.cos(kz) + c3 * np.cos(3.0 * kz)
+
+        return two_mode
     ra = math.sqrt(a)
     ell_s, ell_b = problem.surface.ell, problem.base.ell
     shift = zt if math.isfinite(ell_s) else zt + SURFACE_LAYER_H0**2 / ra
