@@ -129,3 +129,46 @@ def test_rescaled_state_is_the_state_its_constructor_builds() -> None:
     assert np.array_equal(fast.u, unit.u * c) and fast.problem == p and fast.mesh.problem == p
     start = residual(fast.mesh, initial_state(fast.mesh, lambda z: fast.max_g * np.cos(0.5 * math.pi * z / p.H)))
     assert float(np.max(np.abs(residual(fast.mesh, fast.u)))) <= 1e-11 * float(np.max(np.abs(start)))
+
+
+def test_tall_layer_start_meets_the_neumann_surface() -> None:
+    """The tall-layer composite at a Neumann surface (R >= 2) has dg/dz = 0 at z = 0 (its outer
+    solution's slope taken out over the surface layer) and keeps the surface layer's value
+    g(0) = (a/b) h0 a^(-1/4) at z_top = 0 (h0 of the free-surface inner problem); its slope is
+    measured by a one-sided difference of the guess itself.  (R >= 30: the base's wall layer,
+    ~exp(-sqrt(a) H) at the surface, is below round-off there.)"""
+    from ngf_spectral.solvers.continuation import SURFACE_LAYER_H0
+
+    for R in (30.0, 3e3):
+        p = unit_scaled(scaled_problem(R))
+        guess = leading_order_guess(p)
+        h = 1e-6 / math.sqrt(p.a)
+        z = np.array([0.0, h, 2.0 * h])
+        g0, g1, g2 = guess(z)
+        scale = p.a / p.b * p.a ** -0.25
+        assert g0 == pytest.approx(scale * SURFACE_LAYER_H0, rel=1e-12)
+        slope = (-3.0 * g0 + 4.0 * g1 - g2) / (2.0 * h)  # one-sided, second order
+        outer_slope = p.a / p.b * 0.5 / math.sqrt(SURFACE_LAYER_H0**2 / math.sqrt(p.a))
+        assert abs(slope) <= 1e-5 * outer_slope
+
+
+@pytest.mark.parametrize(("H", "z_top", "most_lu", "most_it"), [(64.0, 0.0, 2, 6), (300.0, 0.0, 1, 10),
+                                                              (300.0, 0.5, 1, 14)])
+def test_tall_layer_start_factorisations(H: float, z_top: float, most_lu: int, most_it: int) -> None:
+    """Counted (issue 23): the single solve of a tall layer (Jop, 24 deg) factors its Jacobian at
+    most ``most_lu`` times in ``most_it`` Newton iterations (2 in 8, 2 in 8, 2 in 7 before the
+    surface slope was taken out of the start), to the state the march reaches (Fr within 1e-12)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from _baselines import LUCounter  # (counts CollocatedEquation.factor_jacobian)
+
+    from ngf_spectral.analysis.incline import incline_curve
+
+    with LUCounter() as lu:
+        flow = solve_incline(GLASS_BEADS, 24.0, H, z_top=z_top)
+    assert lu.factorisations <= most_lu
+    assert flow.state is not None and flow.state.newton.iterations <= most_it
+    marched = incline_curve(GLASS_BEADS, 24.0, [H], z_top=z_top)[0]
+    assert flow.Fr == pytest.approx(marched.Fr, rel=1e-12)

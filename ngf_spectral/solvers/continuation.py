@@ -1268,6 +1268,13 @@ def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.n
       surface value 0 was the largest error.  (Issue 23, counted: 105 instead
       of 132 factorisations over 50 solves -- Jop at 24 and 28 deg, H = 6 ... 3000 d,
       z_top = 0.5 and 0, Dirichlet and Robin bases; Eq. 18 at R = 2 ... 1e4.)
+      The shifted outer solution still has a slope ``s0 = (a/b)/(2 sqrt(shift))`` at
+      the surface, where ``dg/dz = 0``; ``- s0 z exp(-sqrt(a) z)`` takes it out over the
+      surface layer's width ``1/sqrt(a)`` and keeps ``g(0)``: the flux ``H dg/dz``, the
+      largest part of the unknowns, was the first step's largest error (0.1-0.4 of
+      ``max |H w|``).  (Issue 23, counted over 30 solves -- Jop at 24 deg, H = 6 ... 3000 d,
+      z_top = 0 and 0.5, Dirichlet and Robin:1 bases; Eq. 18 at R = 2.5 ... 1e4: 54
+      instead of 64 factorisations; one solve is 0.77-1.01x the time it took, measured.)
 
     The steady operator is concave in ``g`` (``-b g^2``), so Newton from the
     composite, which lies above the flowing state in the interior, descends to
@@ -1287,10 +1294,14 @@ def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.n
     ra = math.sqrt(a)
     ell_s, ell_b = problem.surface.ell, problem.base.ell
     shift = zt if math.isfinite(ell_s) else zt + SURFACE_LAYER_H0**2 / ra
+    # at a Neumann surface, the outer solution's slope there, taken out over the surface layer
+    slope = 0.0 if math.isfinite(ell_s) else (a / b) * 0.5 / math.sqrt(shift)
 
     def guess(z: np.ndarray) -> np.ndarray:
         z = np.asarray(z, dtype=float)
         g = (a / b) * np.sqrt(z + shift)
+        if slope:
+            g = g - slope * z * np.exp(-ra * z)
         if math.isfinite(ell_b):
             g = g * _wall_layer(ra * (H + ell_b - z))
         if math.isfinite(ell_s):
