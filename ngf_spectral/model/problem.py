@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 
@@ -161,16 +160,23 @@ class FluidityProblem:
         for name in ("a", "b", "H", "z_top", "kappa"):
             object.__setattr__(self, name, float(getattr(self, name)))
 
-    @cached_property
+    @property
     def local_term(self) -> LocalTerm:
         """The local term ``f(g, s)`` the solvers evaluate: :attr:`local`, or the quadratic
-        ``a g - b g^2/s`` of this problem's ``a`` and ``b`` when ``local`` is None."""
-        return self.local if self.local is not None else QuadraticLocalTerm(self.a, self.b)
+        ``a g - b g^2/s`` of this problem's ``a`` and ``b`` when ``local`` is None (built once
+        per problem, kept in the instance dict: ``functools.cached_property`` took a lock on
+        every first read, and a single solve builds its problems afresh, issue 23)."""
+        term = self.__dict__.get("_local_term")
+        if term is None:
+            term = self.local if self.local is not None else QuadraticLocalTerm(self.a, self.b)
+            object.__setattr__(self, "_local_term", term)  # (not a field: eq, hash and repr ignore it)
+        return term
 
     @property
     def paper_bcs(self) -> bool:
         """Neumann at the surface and Dirichlet at the base."""
-        return self.surface == NEUMANN and self.base == DIRICHLET
+        s, b = self.surface, self.base  # (the shared constants themselves, most often: no __eq__ call)
+        return (s is NEUMANN or s == NEUMANN) and (b is DIRICHLET or b == DIRICHLET)
 
     @property
     def hstop_default(self) -> float:
