@@ -8,9 +8,11 @@ default thread count and at one thread; ratios are within one child.
   paper BCs) for H = 4, 20, 64, 300 d, and ``froude_curve([R])`` for R = 1.5,
   10, 100, 1000: a single call each, which solves by Newton from the
   leading-order predictor (no march from H_stop); minimum wall time over
-  up to 39 warm calls (1 s budget; solve_bvp's over up to 9, 2 s), and the
+  up to 45 warm calls (solve_bvp's over up to 9), and the
   first call (``first``: the very first call of the process for the first
-  case, the first of its case after the others for the rest).
+  case, the first of its case after the others for the rest).  Ours and
+  solve_bvp are sampled interleaved (9 rounds of 5 calls of ours and one of
+  solve_bvp's, 3 s budget), so that both minima see the same load.
 * **Baseline**: ``scipy.integrate.solve_bvp`` on the same a, b, H, z_top from
   the Bagnold profile (``_baselines.bvp_single``: smooth s form, analytic
   Jacobians, unknown scaled by the Bagnold amplitude) at tol 1e-10, or at
@@ -31,6 +33,7 @@ import math
 import os
 import sys
 import time
+from collections.abc import Callable
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
@@ -38,6 +41,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(HERE), "tests"))
 
 from _baselines import (  # noqa: E402
     LUCounter,
+    Timing,
     bvp_single,
     machine_info,
     print_table,
@@ -74,26 +78,56 @@ def cases() -> list[dict]:
     return out
 
 
+def _one(fn: Callable[[], object]) -> tuple[float, float, object]:
+    c0, t0 = time.process_time(), time.perf_counter()
+    out = fn()
+    return time.process_time() - c0, time.perf_counter() - t0, out
+
+
+def interleaved(ours: Callable[[], object], theirs: Callable[[], object], rounds: int = 9,
+                per_round: int = 5, budget_s: float = 3.0) -> tuple[Timing, object, Timing, object]:
+    """Minima over ``rounds`` rounds of ``per_round`` calls of ``ours`` then one of ``theirs``
+    (both called once before, warm): the two minima are taken over the same stretch of time, so
+    that a busy spell of the machine slows both, not one (issue 23: sampled one after the other,
+    the ratio of a 0.3 ms call to a 10 ms one moved by 2x from run to run at load ~2)."""
+    best = {"ours": [math.inf, math.inf, 0, None], "theirs": [math.inf, math.inf, 0, None]}
+    t_start = time.perf_counter()
+    for _ in range(rounds):
+        for name, fn, n in (("ours", ours, per_round), ("theirs", theirs, 1)):
+            for _ in range(n):
+                dc, dw, out = _one(fn)
+                rec = best[name]
+                rec[0], rec[1], rec[2], rec[3] = min(rec[0], dc), min(rec[1], dw), rec[2] + 1, out
+        if time.perf_counter() - t_start > budget_s:
+            break
+    o, t = best["ours"], best["theirs"]
+    return Timing(o[0], o[1], o[2], True), o[3], Timing(t[0], t[1], t[2], True), t[3]
+
+
 def child() -> dict:
     rows = []
     for c in cases():
         w0 = time.perf_counter()
         c["call"]()  # the first call of this case (of the process, for the first case)
         first = time.perf_counter() - w0
-        # minima over up to 39 warm calls (1 s budget; 7 before issue 23's third step: too few for
-        # a 0.4 ms call, whose first repeats after another case are slower) and, below, over up to
-        # 9 solve_bvp calls (2 s budget; was 2)
-        t, Fr = timed(c["call"], budget_s=1.0, max_runs=40)
         with LUCounter() as lu:
             c["call"]()
         floor = lu.floor_s()
-        bvp, t_b, tol_b = None, None, None
+        # solve_bvp at the tightest tolerance at which it converges (one call each to find it)
+        bvp, tol_b = None, None
         for tol in (1e-10, 1e-9, 1e-8):
-            t_b, bvp = timed(lambda tol=tol, c=c: bvp_single(c["a"], c["b"], c["H"], c["z_top"], tol=tol),
-                             budget_s=2.0, max_runs=10)
+            dc, dw, bvp = _one(lambda tol=tol, c=c: bvp_single(c["a"], c["b"], c["H"], c["z_top"], tol=tol))
             if bvp.ok:
                 tol_b = tol
                 break
+        if tol_b is not None:
+            # minima over 9 rounds of 5 of our calls and one of solve_bvp's (3 s budget), interleaved
+            # (before: 39 of ours, then 9 of solve_bvp's, each at its own moment)
+            t, Fr, t_b, bvp = interleaved(
+                c["call"], lambda tol=tol_b, c=c: bvp_single(c["a"], c["b"], c["H"], c["z_top"], tol=tol))
+        else:  # no baseline to interleave with (solve_bvp fails at R >= 10): ours alone, 45 calls
+            t, Fr = timed(c["call"], budget_s=1.0, max_runs=46)
+            t_b = Timing(dc, dw, 1, False)  # (its failed call at 1e-8, for the record)
         rows.append(dict(label=c["label"], R=c["R"], a=c["a"], b=c["b"], H=c["H"], z_top=c["z_top"],
                          ours_wall_s=t.wall, ours_cpu_s=t.cpu, first_wall_s=first, Fr=Fr, floor_s=floor,
                          factorisations=lu.factorisations, lu_solves=lu.solves, sizes=sorted(lu.factor),
