@@ -42,7 +42,7 @@ from ngf_spectral.blas import BLAS_THREADS, blas_capped
 from ngf_spectral.errors import ConvergenceError
 from ngf_spectral.model.local_term import QuadraticLocalTerm, batch_weighted_value
 from ngf_spectral.model.problem import FluidityProblem
-from ngf_spectral.results import Result
+from ngf_spectral.results import Result, readonly
 from ngf_spectral.solvers.block_lu import LUFactors
 from ngf_spectral.solvers.collocated import collocated
 from ngf_spectral.solvers.newton import (
@@ -291,8 +291,18 @@ def rescaled_state(state: SteadyState, problem: FluidityProblem) -> SteadyState:
     if not same_but_b or not problem.b > 0 or not (local is None or type(local) is QuadraticLocalTerm):
         raise ValueError("rescaled_state: the problems must differ only in b > 0 (quadratic local term)")
     c = old.b / problem.b
+    mesh = state.mesh.with_problem(problem)
+    if type(state) is SteadyState:
+        # the state's fields with three replaced, without the constructor: the others are frozen
+        # already, and the derived report (converged, message) reads only newton, N and
+        # coefficient_tail, which rescaling keeps (issue 23: a construction was ~3 % of a solve)
+        rescaled = object.__new__(SteadyState)
+        fields = rescaled.__dict__
+        fields.update(state.__dict__)
+        fields.update(problem=problem, mesh=mesh, u=readonly(state.u * c))
+        return rescaled
     # (dataclasses.replace, written out: the fields but the report, which is derived again)
-    return type(state)(problem, state.mesh.with_problem(problem), state.u * c, state.coefficient_tail, state.newton,
+    return type(state)(problem, mesh, state.u * c, state.coefficient_tail, state.newton,
                        state.resolution_history, N=state.N, error_estimate=state.error_estimate, status=state.status)
 
 
@@ -327,7 +337,8 @@ def check_flowing(mesh: Mesh, u: np.ndarray, tol: float) -> str | None:
     # the nodes inside, and the ends that are not Dirichlet (a Dirichlet end is zero to round-off)
     inner = g[(0 if p.surface.ell != 0 else 1) : (g.size if p.base.ell != 0 else g.size - 1)]
     gmin = float(inner.min())
-    if gmin <= -max(tol, 1e3 * _EPS) * gmax or float(g.max()) <= 0:
+    # (max g <= 0 needs max g only when the inner nodes do not show g > 0 already)
+    if gmin <= -max(tol, 1e3 * _EPS) * gmax or (gmin <= 0 and float(g.max()) <= 0):
         return f"solution changes sign (min g = {gmin:.3g}, max |g| = {gmax:.3g}): not the physical branch"
     return None
 
@@ -336,8 +347,12 @@ def initial_state(mesh: Mesh, guess: Callable[[np.ndarray], np.ndarray]) -> np.n
     """``[g; H w]`` on ``mesh`` from a callable ``g(z)``; ``w`` by spectral differentiation."""
     g = np.asarray(guess(mesh.z), dtype=float)
     gy, zy = mesh.diff_y(g), mesh.dz_dy
-    w = np.divide(gy, zy, out=np.zeros_like(gy), where=zy > 0)
-    return mesh.join(g, w)
+    # (mesh.join, written into one vector: H w = H (g_y / z_y), 0 where z_y = 0)
+    u = np.zeros(2 * g.size)
+    u[: g.size] = g
+    flux = np.divide(gy, zy, out=u[g.size :], where=zy > 0)
+    flux *= mesh.flux_scale
+    return u
 
 
 @blas_capped
