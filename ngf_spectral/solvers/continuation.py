@@ -1339,22 +1339,6 @@ def leading_order_guess(problem: FluidityProblem) -> Callable[[np.ndarray], np.n
     return guess
 
 
-@functools.lru_cache(maxsize=16)  # (a mesh keeps its equation's matrices alive: ~1 MB at N ~ 200)
-def _apriori_mesh_of(problem: FluidityProblem, tol: float) -> Mesh:
-    return apriori_mesh(problem, tol)
-
-
-def _kept_apriori_mesh(problem: FluidityProblem, tol: float) -> Mesh:
-    """:func:`apriori_mesh`, the same (immutable) mesh for an equal problem asked again: a single
-    solve repeated then reuses the mesh's collocated equation (its template, points and block
-    structure) instead of laying them out again (issue 23); a problem that cannot be hashed (a
-    user's local term) gets a new mesh."""
-    try:
-        return _apriori_mesh_of(problem, tol)
-    except TypeError:
-        return apriori_mesh(problem, tol)
-
-
 @blas_capped
 def solve_direct(family: Family, p_onset: float, p: float, *, tol: float = 1e-10) -> SteadyState:
     """The flowing state at one parameter value ``p > p_onset``, without a march.
@@ -1374,7 +1358,7 @@ def solve_direct(family: Family, p_onset: float, p: float, *, tol: float = 1e-10
         return _weakly_nonlinear_state(family, p_onset, eps, tol)
     problem = family(p)
     if problem.a > 0 and problem.b > 0:
-        mesh = _kept_apriori_mesh(problem, tol)
+        mesh = apriori_mesh(problem, tol)
         u = initial_state(mesh, leading_order_guess(problem))
         if np.all(np.isfinite(u)):
             try:
