@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
+import sys
 from typing import Any
 
 import numpy as np
@@ -157,8 +159,23 @@ def angle_deg(name: str, value: Any) -> float:
 
         warnings.warn(f"{name} = {theta:g} is below {RADIANS_SUSPECT_DEG:g} deg: angles are in degrees; if "
                       f"{theta:g} is in radians, that is {math.degrees(theta):.6g} deg", AngleUnitWarning,
-                      stacklevel=3)
+                      stacklevel=user_stacklevel())
     return theta
+
+
+_PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
+
+
+def user_stacklevel() -> int:
+    """The ``stacklevel`` for a warning raised by this function's caller that names the first
+    line outside the package: the user's, however deep in the toolkit the check ran (a fixed
+    level named a line of spec.py or incline.py when the check sat one call further down)."""
+    frame = sys._getframe(1)  # the caller, the one that calls warnings.warn: stacklevel 1
+    level = 1
+    while frame.f_back is not None and frame.f_code.co_filename.startswith(_PACKAGE_DIR):
+        frame = frame.f_back
+        level += 1
+    return level
 
 
 def froude_slope(name: str, value: Any) -> float:

@@ -14,10 +14,12 @@ import mpmath
 import numpy as np
 import pytest
 
+from ngf_spectral.analysis.hstop import stopping_height
 from ngf_spectral.analysis.incline import incline_curve, solve_incline, unit_scaled
+from ngf_spectral.analysis.spec import Incline
 from ngf_spectral.errors import AngleUnitWarning
 from ngf_spectral.model.problem import FluidityProblem, scaled_problem
-from ngf_spectral.model.rheology import GLASS_BEADS
+from ngf_spectral.model.rheology import GLASS_BEADS, make_rheology
 from ngf_spectral.solvers.bvp import initial_state, solve_from
 from ngf_spectral.solvers.continuation import leading_order_guess
 from ngf_spectral.spectral.collocation import apriori_mesh
@@ -104,6 +106,11 @@ def test_small_angle_warning_names_the_callers_line() -> None:
     # 1.5 deg is below theta_1: rest, no flowing solve
     assert _warned_file(lambda: solve_incline(GLASS_BEADS, 1.5, 10.0)) == __file__
     assert _warned_file(lambda: incline_curve(GLASS_BEADS, 1.5, [5.0, 10.0])) == __file__
+    # checks further down the package (validation.user_stacklevel): H_stop through the incline
+    # object (it named analysis/spec.py) and through stopping_height, one call deeper
+    rheology = make_rheology("jop", GLASS_BEADS)
+    assert _warned_file(lambda: Incline.build(GLASS_BEADS).hstop(1.5)) == __file__
+    assert _warned_file(lambda: stopping_height(rheology, 1.5)) == __file__
 
 
 def test_rescaled_state_is_the_state_its_constructor_builds() -> None:

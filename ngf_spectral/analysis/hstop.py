@@ -53,7 +53,8 @@ def stopping_height(rheology: Rheology, theta_deg: float, *, surface: str | Robi
     if not isinstance(rheology, Rheology):
         raise ValueError(f"rheology must be a Rheology (e.g. make_rheology('jop', material)), got {rheology!r}")
     sb, bb = parse_bc(surface), parse_bc(base)
-    theta = check.angle_deg("theta_deg", theta_deg)  # a scalar here (Incline.hstop takes arrays)
+    # a scalar angle here (Incline.hstop takes arrays); its small-angle warning is Incline.hstop's
+    theta = check.in_range("theta_deg", theta_deg, 0.0, 90.0, lo_open=True, hi_open=True)
     return Incline(rheology, surface=sb, base=bb).hstop(theta)
 
 

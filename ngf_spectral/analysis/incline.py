@@ -278,8 +278,8 @@ def solve_incline(
     tol = check.tolerance("tol", tol)
     incline = Incline.build(material, rheology, beta=beta, B=B, z_top=z_top, surface=surface, base=base)
     rh = incline.rheology
-    # checked here, not in Incline.problem: a small angle's warning then names the caller's line
-    # (stacklevel counts from this frame), not this module's
+    # checked once here (Incline.problem would check again); a small angle's warning names the
+    # caller's line (validation.user_stacklevel)
     theta = check.angle_deg("theta_deg", theta_deg)
     H = check.in_range("H_over_d", H_over_d, *check.H_OVER_D_RANGE)
     problem = incline.problem_checked(theta, H)  # (incline_problem would build the Incline again)
@@ -461,7 +461,7 @@ def incline_curve(
         check.in_range("H_over_d", h, *check.H_OVER_D_RANGE)
     incline = Incline.build(material, rheology, beta=beta, B=B, z_top=z_top, surface=surface, base=base)
     rh = incline.rheology
-    theta = check.angle_deg("theta_deg", theta_deg)  # here: the warning names the caller's line
+    theta = check.angle_deg("theta_deg", theta_deg)
     problem = incline.problem_checked(theta, float(np.max(Hs)))
     hs = incline_hstop(problem)
     mu = math.tan(math.radians(theta))

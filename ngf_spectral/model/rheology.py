@@ -598,7 +598,7 @@ class Rheology(metaclass=_ReadOnlyOnceBuilt):
 
             warnings.warn(f"the source of the {self.name} rheology is not increasing in its flowing range: "
                           "source_inverse (theta_stop) takes the lowest mu at which it reaches s",
-                          UserWarning, stacklevel=2)
+                          UserWarning, stacklevel=check.user_stacklevel())
             reach = values[None, :] >= flat[:, None]
             j = np.argmax(reach, axis=1)
             found = reach[np.arange(flat.size), j] & ~beyond & (flat > 0)
