@@ -34,6 +34,7 @@ _blas_libraries: list[Any] = []  # the controller's BLAS libraries (threadpoolct
 _controller_modules = -1  # len(sys.modules) when sys.modules was last looked at
 _known_modules: set[str] = set()  # the names in sys.modules then
 _capped_depth = 0
+_restore: list[tuple[Any, int]] = []  # (library, its threads before the cap), restored by the outermost call
 
 
 def _controller_stale() -> bool:
@@ -56,40 +57,58 @@ def _controller_stale() -> bool:
 def blas_capped(fn: _F) -> _F:
     """Run ``fn`` with BLAS capped at :data:`BLAS_THREADS` threads (restored after).
 
-    Nested calls pay almost nothing: the limit is set by the outermost call,
-    and set again by a nested one only if compiled modules were imported since
-    (an import inside the capped region -- the CLI imports scipy lazily -- may
-    load another BLAS, which the outer limit does not know: scipy ships its own
-    OpenBLAS).  Making a controller costs ~2 ms (7 ms the first time in a
-    process), setting and restoring the threads a few us.
+    Nested calls pay almost nothing: the limit is set by the outermost call and restored when
+    it returns.  A nested call looks again only if compiled modules were imported since (an
+    import inside the capped region -- the CLI imports scipy lazily -- may load another BLAS,
+    which the outer limit does not know: scipy ships its own OpenBLAS); it caps such a library
+    too, and leaves its restoring to the outermost call (restored at the nested call's end, it
+    ran the rest of the outer call at its default threads: the width-20 hysteresis CLI did 78 of
+    89 samples' worth of its LU factorisations on two threads, twice the CPU for the same wall
+    time, measured).  Making a controller costs ~2 ms (7 ms the first time in a process),
+    setting and restoring the threads a few us.
     """
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        global _controller, _controller_modules, _capped_depth
+        global _capped_depth
         if BLAS_THREADS <= 0:
             return fn(*args, **kwargs)
-        stale = _controller_stale()
-        if _capped_depth and not stale:
+        if _controller_stale():
+            _scan()
+            if _capped_depth:
+                _cap()  # a library loaded inside the capped region: capped now, restored by the outermost call
+        if _capped_depth:
             return fn(*args, **kwargs)
-        if stale:
-            _known_modules.update(sys.modules.keys())
-            _controller, _controller_modules = ThreadpoolController(), len(sys.modules)
-            _blas_libraries[:] = [lib for lib in _controller.lib_controllers if lib.user_api == "blas"]
-        # set and restored library by library (ThreadpoolController.limit builds the full
-        # info() of every library on the way in, ~30 us a call, issue 23); nothing to set
-        # when BLAS runs at the cap already (OPENBLAS_NUM_THREADS=1, say)
-        before = [lib.num_threads for lib in _blas_libraries]
-        changed = [(lib, n) for lib, n in zip(_blas_libraries, before, strict=True)
-                   if isinstance(n, int) and n != BLAS_THREADS]  # (None: a library that cannot tell)
+        _cap()
         _capped_depth += 1
         try:
-            for lib, _ in changed:
-                lib.set_num_threads(BLAS_THREADS)
             return fn(*args, **kwargs)
         finally:
-            for lib, n in changed:
-                lib.set_num_threads(n)
             _capped_depth -= 1
+            for lib, n in reversed(_restore):
+                lib.set_num_threads(n)
+            _restore.clear()
 
     return wrapper  # type: ignore[return-value]
+
+
+def _scan() -> None:
+    """A new controller over the BLAS libraries loaded now."""
+    global _controller, _controller_modules
+    _known_modules.update(sys.modules.keys())
+    _controller, _controller_modules = ThreadpoolController(), len(sys.modules)
+    _blas_libraries[:] = [lib for lib in _controller.lib_controllers if lib.user_api == "blas"]
+
+
+def _cap() -> None:
+    """Every BLAS library not at the cap set to it, the threads it had kept for the outermost call to
+    restore (set library by library: ThreadpoolController.limit builds the full info() of every
+    library on the way in, ~30 us a call, issue 23); nothing to set when BLAS runs at the cap already
+    (OPENBLAS_NUM_THREADS=1, say), and a library that cannot tell (None) is left alone."""
+    kept = {lib.filepath for lib, _ in _restore}
+    for lib in _blas_libraries:
+        n = lib.num_threads
+        if isinstance(n, int) and n != BLAS_THREADS:
+            if lib.filepath not in kept:
+                _restore.append((lib, n))
+            lib.set_num_threads(BLAS_THREADS)
