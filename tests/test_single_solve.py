@@ -7,6 +7,7 @@ fewer Newton iterations than the one-mode state, on the same mesh, to the same s
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 
@@ -179,3 +180,15 @@ def test_tall_layer_start_factorisations(H: float, z_top: float, most_lu: int, m
     assert flow.state is not None and flow.state.newton.iterations <= most_it
     marched = incline_curve(GLASS_BEADS, 24.0, [H], z_top=z_top)[0]
     assert flow.Fr == pytest.approx(marched.Fr, rel=1e-12)
+
+
+def test_the_rescaled_state_shortcut_copies_no_cache() -> None:
+    """rescaled_state copies a SteadyState's instance dict and replaces problem, mesh and u: valid
+    only while SteadyState keeps no cached property (a cache of the old state, e.g. of its Fr,
+    would be copied with it, stale).  A cached property added to SteadyState must change
+    rescaled_state first."""
+    from ngf_spectral.solvers.bvp import SteadyState
+
+    cached = [name for cls in SteadyState.__mro__ for name, v in vars(cls).items()
+              if isinstance(v, functools.cached_property)]
+    assert cached == []
