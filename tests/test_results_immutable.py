@@ -101,8 +101,17 @@ def _all_subclasses(cls: type) -> list[type]:
 
 
 def test_every_result_type_is_frozen() -> None:
-    import ngf_spectral.analysis.asymptotics  # noqa: F401  (load every result module)
+    import importlib
+    import pkgutil
+
+    import ngf_spectral
     from ngf_spectral.results import Result
+
+    # every module of the package imported, so that every result type is defined whatever ran
+    # before (alone, this test found 37 classes: only those its own imports had loaded)
+    for info in pkgutil.walk_packages(ngf_spectral.__path__, "ngf_spectral."):
+        if not info.name.endswith("__main__"):
+            importlib.import_module(info.name)
 
     classes = [c for c in _all_subclasses(FrozenResult) if c is not Result]
     assert len(classes) > 40
