@@ -57,15 +57,12 @@ def _controller_stale() -> bool:
 def blas_capped(fn: _F) -> _F:
     """Run ``fn`` with BLAS capped at :data:`BLAS_THREADS` threads (restored after).
 
-    Nested calls pay almost nothing: the limit is set by the outermost call and restored when
-    it returns.  A nested call looks again only if compiled modules were imported since (an
-    import inside the capped region -- the CLI imports scipy lazily -- may load another BLAS,
-    which the outer limit does not know: scipy ships its own OpenBLAS); it caps such a library
-    too, and leaves its restoring to the outermost call (restored at the nested call's end, it
-    ran the rest of the outer call at its default threads: the width-20 hysteresis CLI did 78 of
-    89 samples' worth of its LU factorisations on two threads, twice the CPU for the same wall
-    time, measured).  Making a controller costs ~2 ms (7 ms the first time in a process),
-    setting and restoring the threads a few us.
+    The outermost call sets the limit and restores it when it returns; nested calls pay almost
+    nothing.  A nested call looks again only if compiled modules were imported since: an import
+    inside the capped region (the CLI imports scipy lazily) may load another BLAS -- scipy ships
+    its own OpenBLAS -- which it then caps as well, leaving its restoring to the outermost call.
+    Making a controller costs ~2 ms (7 ms the first time in a process), setting and restoring
+    the threads a few us.
     """
 
     @functools.wraps(fn)
@@ -73,11 +70,12 @@ def blas_capped(fn: _F) -> _F:
         global _capped_depth
         if BLAS_THREADS <= 0:
             return fn(*args, **kwargs)
-        if _controller_stale():
+        stale = _controller_stale()
+        if stale:
             _scan()
-            if _capped_depth:
-                _cap()  # a library loaded inside the capped region: capped now, restored by the outermost call
         if _capped_depth:
+            if stale:
+                _cap()  # a library loaded inside the capped region: capped now, restored by the outermost call
             return fn(*args, **kwargs)
         _cap()
         _capped_depth += 1
